@@ -1,0 +1,51 @@
+cmake_minimum_required(VERSION 3.25)
+project(discern VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(DISCERN_BUILD_TESTS "Build the unit tests and benchmarks" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+# Every dependency is a Debian 12 package; scripts/install_deps.sh installs them.
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(absl REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d flann calib3d)
+# PCL's config otherwise drags in VTK, whose config fails without MPI; nothing here needs VTK.
+set(CMAKE_DISABLE_FIND_PACKAGE_VTK ON)
+find_package(PCL 1.12 REQUIRED COMPONENTS common io kdtree search sample_consensus segmentation
+                                           surface filters features)
+
+include(cmake/discern_helpers.cmake)
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+if(DISCERN_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  find_package(benchmark REQUIRED)
+endif()
+
+add_subdirectory(core)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/proto/CMakeLists.txt)
+  add_subdirectory(proto)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server/CMakeLists.txt)
+  add_subdirectory(server)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/client/CMakeLists.txt)
+  add_subdirectory(client)
+endif()
+if(DISCERN_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

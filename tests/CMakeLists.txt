@@ -1,0 +1,26 @@
+include(GoogleTest)
+
+add_library(discern_testing INTERFACE)
+target_include_directories(discern_testing INTERFACE ${PROJECT_SOURCE_DIR})
+target_link_libraries(discern_testing INTERFACE GTest::gmock absl::status absl::statusor)
+add_library(discern::testing ALIAS discern_testing)
+
+discern_cc_test(NAME common_test
+  SRCS core/common/camera_intrinsics_test.cc core/common/rgbd_frame_test.cc
+  DEPS discern::common)
+
+discern_cc_test(NAME geometry_test
+  SRCS core/geometry/range_projection_test.cc core/geometry/zbuffer_test.cc core/geometry/upsample_test.cc
+  DEPS discern::geometry)
+
+# Module test directories add themselves as they appear.
+foreach(module io synth eval segmentation regionlets scoring structure planes recognition pipeline)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/${module}/CMakeLists.txt)
+    add_subdirectory(core/${module})
+  endif()
+endforeach()
+foreach(dir server client deploy bench)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
