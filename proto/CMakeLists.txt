@@ -1,0 +1,29 @@
+# discern::proto: the discern.v1 messages and gRPC stubs, generated once for every C++ user (server, client,
+# tests). Generated headers are included as "discern/v1/<file>.pb.h" / "discern/v1/<file>.grpc.pb.h".
+# Other languages generate their own stubs from the same files (${DISCERN_PROTO_DIR}), e.g.
+#   python3 -m grpc_tools.protoc -I proto --python_out=OUT --grpc_python_out=OUT proto/discern/v1/*.proto
+
+set(DISCERN_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR} CACHE INTERNAL "Import root of the discern.v1 protos")
+set(DISCERN_PROTO_FILES
+    ${CMAKE_CURRENT_SOURCE_DIR}/discern/v1/frame.proto
+    ${CMAKE_CURRENT_SOURCE_DIR}/discern/v1/scene.proto
+    ${CMAKE_CURRENT_SOURCE_DIR}/discern/v1/discern_service.proto
+    CACHE INTERNAL "The discern.v1 proto files")
+
+set(discern_proto_out ${PROJECT_BINARY_DIR}/proto)
+file(MAKE_DIRECTORY ${discern_proto_out})
+
+add_library(discern_proto STATIC ${DISCERN_PROTO_FILES})
+protobuf_generate(TARGET discern_proto LANGUAGE cpp
+                  IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+                  PROTOC_OUT_DIR ${discern_proto_out})
+protobuf_generate(TARGET discern_proto LANGUAGE grpc
+                  GENERATE_EXTENSIONS .grpc.pb.h .grpc.pb.cc
+                  PLUGIN "protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>"
+                  IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+                  PROTOC_OUT_DIR ${discern_proto_out})
+target_include_directories(discern_proto PUBLIC ${discern_proto_out})
+target_link_libraries(discern_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+# Generated code is not ours to warn about.
+target_compile_options(discern_proto PRIVATE -w)
+add_library(discern::proto ALIAS discern_proto)
