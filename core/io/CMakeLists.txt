@@ -1,0 +1,11 @@
+# discern::io — the only core library that reads files or bytes: PCD (through PCL, kept PRIVATE), mOSD scenes,
+# colour/depth images (OpenCV imgcodecs), intrinsics files (OpenCV FileStorage, PCL grabber XML, JSON) and
+# recorded sequences. See docs/io.md.
+
+discern_cc_library(NAME io
+  SRCS image_io.cc pcd_io.cc mosd.cc
+  HDRS image_io.h pcd_io.h mosd.h
+  DEPS discern::common absl::status absl::statusor opencv_core
+  PRIVATE_DEPS absl::strings opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES})
+target_include_directories(discern_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(discern_io PRIVATE ${PCL_DEFINITIONS})

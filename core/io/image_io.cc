@@ -1,0 +1,312 @@
+// File: core/io/image_io.cc
+
+#include "core/io/image_io.h"
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "core/common/status_macros.h"
+#include "opencv2/imgcodecs.hpp"
+#include "opencv2/imgproc.hpp"
+
+namespace discern::io {
+namespace {
+
+absl::Status WithPath(const absl::Status& s, const std::string& path) {
+  if (s.ok()) return s;
+  return absl::Status(s.code(), absl::StrCat(path, ": ", s.message()));
+}
+
+constexpr unsigned char kPngSignature[8] = {0x89, 'P',  'N',  'G',
+                                            '\r', '\n', 0x1a, '\n'};
+
+// Structural checks that catch cut streams before a decoder can half-decode
+// them.
+absl::Status CheckContainer(absl::string_view bytes) {
+  if (bytes.empty()) return absl::InvalidArgumentError("image bytes are empty");
+  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
+  if (bytes.size() < 8 && std::memcmp(b, kPngSignature, bytes.size()) == 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("truncated PNG: ", bytes.size(),
+                     " bytes, not even the 8-byte signature"));
+  }
+  if (bytes.size() >= 8 && std::memcmp(b, kPngSignature, 8) == 0) {
+    // Walk the chunks: each is length (4, big-endian), type (4), data, CRC (4);
+    // the last must be IEND.
+    size_t pos = 8;
+    while (true) {
+      if (pos + 12 > bytes.size()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("truncated PNG: stream ends at byte ", bytes.size(),
+                         " inside a chunk header"));
+      }
+      const uint32_t length =
+          (uint32_t{b[pos]} << 24) | (uint32_t{b[pos + 1]} << 16) |
+          (uint32_t{b[pos + 2]} << 8) | uint32_t{b[pos + 3]};
+      if (length > bytes.size() || pos + 12 + length > bytes.size()) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "truncated PNG: chunk '", bytes.substr(pos + 4, 4), "' of ", length,
+            " bytes runs past the end (", bytes.size(), " bytes)"));
+      }
+      if (bytes.substr(pos + 4, 4) == "IEND") return absl::OkStatus();
+      pos += 12 + length;
+    }
+  }
+  if (bytes.size() >= 2 && b[0] == 0xFF && b[1] == 0xD8) {
+    // JPEG: the stream must end with the EOI marker (trailing zero padding is
+    // tolerated).
+    size_t end = bytes.size();
+    while (end > 2 && b[end - 1] == 0) --end;
+    if (end < 4 || b[end - 2] != 0xFF || b[end - 1] != 0xD9) {
+      return absl::InvalidArgumentError(
+          "truncated JPEG: no end-of-image marker (FFD9)");
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<cv::Mat> Decode(std::string_view bytes) {
+  DISCERN_RETURN_IF_ERROR(
+      CheckContainer(absl::string_view(bytes.data(), bytes.size())));
+  cv::Mat image;
+  try {
+    const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1,
+                         const_cast<char*>(bytes.data()));
+    image = cv::imdecode(buffer, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("corrupt image: OpenCV: ", e.what()));
+  }
+  if (image.empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("corrupt or unsupported image (", bytes.size(),
+                     " bytes): no decoder accepted it"));
+  }
+  return image;
+}
+
+absl::Status CheckScale(double units_per_metre) {
+  if (!std::isfinite(units_per_metre) || units_per_metre <= 0.0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "units_per_metre: must be finite and > 0, got ", units_per_metre));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<cv::Mat> ToColor(cv::Mat image,
+                                const ColorImageOptions& options) {
+  if (image.depth() == CV_16U) {
+    cv::Mat eight;
+    image.convertTo(eight, CV_8U, 1.0 / 257.0);
+    image = eight;
+  } else if (image.depth() != CV_8U) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "colour image must be 8 or 16 bits per channel, got OpenCV depth ",
+        image.depth()));
+  }
+  cv::Mat out;
+  switch (image.channels()) {
+    case 1:
+      if (options.keep_gray) return image;
+      cv::cvtColor(image, out, cv::COLOR_GRAY2RGB);
+      return out;
+    case 3:
+      cv::cvtColor(image, out, cv::COLOR_BGR2RGB);
+      return out;
+    case 4:
+      cv::cvtColor(image, out, cv::COLOR_BGRA2RGB);
+      return out;
+    default:
+      return absl::InvalidArgumentError(absl::StrCat(
+          "colour image must have 1, 3 or 4 channels, got ", image.channels()));
+  }
+}
+
+absl::StatusOr<cv::Mat> ToDepth(const cv::Mat& image, double units_per_metre) {
+  if (image.channels() != 1) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "depth image must have 1 channel, got ", image.channels()));
+  }
+  const double scale = 1.0 / units_per_metre;
+  cv::Mat depth(image.rows, image.cols, CV_32FC1);
+  switch (image.depth()) {
+    case CV_16U:
+      image.convertTo(depth, CV_32F, scale);
+      return depth;
+    case CV_32F:
+      for (int y = 0; y < image.rows; ++y) {
+        const float* in = image.ptr<float>(y);
+        float* out = depth.ptr<float>(y);
+        for (int x = 0; x < image.cols; ++x) {
+          const float v = in[x];
+          if (std::isnan(v)) {
+            out[x] = 0.0f;
+          } else if (!std::isfinite(v) || v < 0.0f) {
+            return absl::InvalidArgumentError(
+                absl::StrCat("depth image has an invalid value ", v,
+                             " at pixel (", x, ", ", y, ")"));
+          } else {
+            out[x] = static_cast<float>(v * scale);
+          }
+        }
+      }
+      return depth;
+    case CV_8U:
+    case CV_8S:
+      return absl::InvalidArgumentError(
+          "depth image is 8-bit: a depth map needs 16-bit samples "
+          "(PNG/PGM/TIFF) or 32-bit float TIFF");
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat("depth image must be 16-bit unsigned or 32-bit float, "
+                       "got OpenCV depth ",
+                       image.depth()));
+  }
+}
+
+absl::StatusOr<std::string> Encode(const cv::Mat& image) {
+  std::vector<uchar> buffer;
+  try {
+    if (!cv::imencode(".png", image, buffer))
+      return absl::InternalError("PNG encoder failed");
+  } catch (const cv::Exception& e) {
+    return absl::InternalError(absl::StrCat("PNG encoder failed: ", e.what()));
+  }
+  return std::string(buffer.begin(), buffer.end());
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> ReadFileBytes(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec))
+    return absl::NotFoundError(absl::StrCat(path, ": no such file"));
+  if (std::filesystem::is_directory(path, ec)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": is a directory, not a file"));
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in)
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": cannot be opened for reading"));
+  std::string bytes((std::istreambuf_iterator<char>(in)),
+                    std::istreambuf_iterator<char>());
+  if (in.bad())
+    return absl::InvalidArgumentError(absl::StrCat(path, ": read error"));
+  return bytes;
+}
+
+absl::Status WriteFileBytes(const std::string& path, std::string_view bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out)
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": cannot be opened for writing"));
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.close();
+  if (!out)
+    return absl::InvalidArgumentError(absl::StrCat(path, ": write failed"));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<cv::Mat> DecodeColorImage(std::string_view bytes,
+                                         const ColorImageOptions& options) {
+  DISCERN_ASSIGN_OR_RETURN(cv::Mat image, Decode(bytes));
+  return ToColor(std::move(image), options);
+}
+
+absl::StatusOr<cv::Mat> DecodeDepthImage(std::string_view bytes,
+                                         double units_per_metre) {
+  DISCERN_RETURN_IF_ERROR(CheckScale(units_per_metre));
+  DISCERN_ASSIGN_OR_RETURN(cv::Mat image, Decode(bytes));
+  return ToDepth(image, units_per_metre);
+}
+
+absl::StatusOr<cv::Mat> ReadColorImage(const std::string& path,
+                                       const ColorImageOptions& options) {
+  DISCERN_ASSIGN_OR_RETURN(std::string bytes, ReadFileBytes(path));
+  absl::StatusOr<cv::Mat> image = DecodeColorImage(bytes, options);
+  if (!image.ok()) return WithPath(image.status(), path);
+  return image;
+}
+
+absl::StatusOr<cv::Mat> ReadDepthImage(const std::string& path,
+                                       double units_per_metre) {
+  DISCERN_RETURN_IF_ERROR(CheckScale(units_per_metre));
+  DISCERN_ASSIGN_OR_RETURN(std::string bytes, ReadFileBytes(path));
+  absl::StatusOr<cv::Mat> depth = DecodeDepthImage(bytes, units_per_metre);
+  if (!depth.ok()) return WithPath(depth.status(), path);
+  return depth;
+}
+
+absl::StatusOr<std::string> EncodePng(const cv::Mat& image) {
+  if (image.empty()) return absl::InvalidArgumentError("image: is empty");
+  if (image.depth() != CV_8U && image.depth() != CV_16U) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("image: PNG needs 8- or 16-bit samples, got OpenCV depth ",
+                     image.depth()));
+  }
+  cv::Mat bgr;
+  switch (image.channels()) {
+    case 1:
+      return Encode(image);
+    case 3:
+      cv::cvtColor(image, bgr, cv::COLOR_RGB2BGR);
+      return Encode(bgr);
+    case 4:
+      cv::cvtColor(image, bgr, cv::COLOR_RGBA2BGRA);
+      return Encode(bgr);
+    default:
+      return absl::InvalidArgumentError(absl::StrCat(
+          "image: PNG needs 1, 3 or 4 channels, got ", image.channels()));
+  }
+}
+
+absl::StatusOr<std::string> EncodeDepthPng(const cv::Mat& depth_m,
+                                           double units_per_metre) {
+  DISCERN_RETURN_IF_ERROR(CheckScale(units_per_metre));
+  if (depth_m.empty() || depth_m.type() != CV_32FC1) {
+    return absl::InvalidArgumentError(
+        "depth_m: must be a non-empty CV_32FC1 image in metres");
+  }
+  cv::Mat raw(depth_m.rows, depth_m.cols, CV_16UC1);
+  for (int y = 0; y < depth_m.rows; ++y) {
+    const float* in = depth_m.ptr<float>(y);
+    uint16_t* out = raw.ptr<uint16_t>(y);
+    for (int x = 0; x < depth_m.cols; ++x) {
+      const float z = in[x];
+      if (std::isnan(z) || z == 0.0f) {
+        out[x] = 0;
+        continue;
+      }
+      const double v = std::round(static_cast<double>(z) * units_per_metre);
+      if (!std::isfinite(z) || z < 0.0f || v > 65535.0) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("depth_m: value ", z, " m at pixel (", x, ", ", y,
+                         ") is negative, infinite or beyond 65535 units at ",
+                         units_per_metre, " units per metre"));
+      }
+      out[x] = static_cast<uint16_t>(v);
+    }
+  }
+  return Encode(raw);
+}
+
+absl::Status WritePng(const std::string& path, const cv::Mat& image) {
+  DISCERN_ASSIGN_OR_RETURN(std::string bytes, EncodePng(image));
+  return WriteFileBytes(path, bytes);
+}
+
+absl::Status WriteDepthPng(const std::string& path, const cv::Mat& depth_m,
+                           double units_per_metre) {
+  DISCERN_ASSIGN_OR_RETURN(std::string bytes,
+                           EncodeDepthPng(depth_m, units_per_metre));
+  return WriteFileBytes(path, bytes);
+}
+
+}  // namespace discern::io

@@ -1,0 +1,220 @@
+// Tests for core/io/image_io.h: real TUM / rgbd-sequence / grabber images,
+// encode-decode round trips, and bad images and bytes.
+
+#include "core/io/image_io.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include "absl/strings/str_cat.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "opencv2/imgcodecs.hpp"
+#include "tests/testing/status_matchers.h"
+#include "tests/testing/test_data.h"
+
+namespace discern::io {
+namespace {
+
+using ::discern::testing::StatusIs;
+using ::testing::HasSubstr;
+
+namespace fs = std::filesystem;
+
+std::string TempFile(const std::string& name) {
+  return (fs::temp_directory_path() /
+          absl::StrCat("discern_io_img_", getpid(), "_", name))
+      .string();
+}
+
+TEST(ImageIoTest, TumDepthIsMetresAtScale5000) {
+  DISCERN_REQUIRE_DATA(path, "tum/1_depth.png");
+  ASSERT_OK_AND_ASSIGN(cv::Mat depth,
+                       ReadDepthImage(path.string(), kTumDepthUnitsPerMetre));
+  const cv::Mat raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(raw.type(), CV_16UC1);
+  ASSERT_EQ(depth.type(), CV_32FC1);
+  ASSERT_EQ(depth.size(), cv::Size(640, 480));
+  int valid = 0;
+  double min_z = 1e9, max_z = 0;
+  for (int y = 0; y < 480; ++y) {
+    for (int x = 0; x < 640; ++x) {
+      const uint16_t v = raw.at<uint16_t>(y, x);
+      const float z = depth.at<float>(y, x);
+      EXPECT_FLOAT_EQ(z, v / 5000.0f);
+      if (v == 0) continue;
+      ++valid;
+      min_z = std::min<double>(min_z, z);
+      max_z = std::max<double>(max_z, z);
+    }
+  }
+  // A desk seen by a Kinect: readings between 0.4 m and 10 m, most of the image
+  // valid.
+  EXPECT_GT(valid, 640 * 480 / 2);
+  EXPECT_GT(min_z, 0.4);
+  EXPECT_LT(max_z, 10.0);
+}
+
+TEST(ImageIoTest, TumColorIsRgb) {
+  DISCERN_REQUIRE_DATA(path, "tum/1.png");
+  ASSERT_OK_AND_ASSIGN(cv::Mat rgb, ReadColorImage(path.string()));
+  ASSERT_EQ(rgb.type(), CV_8UC3);
+  ASSERT_EQ(rgb.size(), cv::Size(640, 480));
+  const cv::Mat bgr = cv::imread(path.string(), cv::IMREAD_COLOR);
+  const cv::Vec3b a = rgb.at<cv::Vec3b>(200, 300),
+                  b = bgr.at<cv::Vec3b>(200, 300);
+  EXPECT_EQ(a[0], b[2]);
+  EXPECT_EQ(a[2], b[0]);
+}
+
+TEST(ImageIoTest, Pgm16BitBigEndianMillimetres) {
+  DISCERN_REQUIRE_DATA(path, "rgbd-sequence/depth/1.pgm");
+  ASSERT_OK_AND_ASSIGN(
+      cv::Mat depth,
+      ReadDepthImage(path.string(), kMillimetreDepthUnitsPerMetre));
+  ASSERT_EQ(depth.size(), cv::Size(640, 480));
+  // Decode the first non-zero big-endian sample by hand.
+  std::ifstream in(path, std::ios::binary);
+  std::string magic;
+  int w, h, maxval;
+  in >> magic >> w >> h >> maxval;
+  in.get();
+  ASSERT_EQ(magic, "P5");
+  ASSERT_EQ(maxval, 65535);
+  std::vector<unsigned char> data(static_cast<size_t>(w) * h * 2);
+  in.read(reinterpret_cast<char*>(data.data()),
+          static_cast<std::streamsize>(data.size()));
+  int checked = 0;
+  for (int i = 0; i < w * h && checked < 1000; i += 97) {
+    const int v = data[2 * i] * 256 + data[2 * i + 1];
+    EXPECT_FLOAT_EQ(depth.at<float>(i / w, i % w), v / 1000.0f);
+    checked += v > 0;
+  }
+  EXPECT_GT(checked, 100);
+  double max_z;
+  cv::minMaxLoc(depth, nullptr, &max_z);
+  EXPECT_GT(max_z, 1.0);
+  EXPECT_LT(max_z, 12.0);
+}
+
+TEST(ImageIoTest, GrayKeepsOneChannelOnRequest) {
+  DISCERN_REQUIRE_DATA(path, "images/box.png");
+  ASSERT_OK_AND_ASSIGN(cv::Mat rgb, ReadColorImage(path.string()));
+  EXPECT_EQ(rgb.type(), CV_8UC3);
+  ASSERT_OK_AND_ASSIGN(cv::Mat gray,
+                       ReadColorImage(path.string(), {.keep_gray = true}));
+  EXPECT_EQ(gray.type(), CV_8UC1);
+  EXPECT_EQ(gray.size(), cv::Size(324, 223));
+}
+
+cv::Mat Pattern() {
+  cv::Mat rgb(7, 5, CV_8UC3);
+  for (int y = 0; y < rgb.rows; ++y)
+    for (int x = 0; x < rgb.cols; ++x)
+      rgb.at<cv::Vec3b>(y, x) = cv::Vec3b(x * 40, y * 30, 255 - x - y);
+  return rgb;
+}
+
+TEST(ImageIoTest, PngRoundTripsKeepRgbOrderAndDepth) {
+  const cv::Mat rgb = Pattern();
+  ASSERT_OK_AND_ASSIGN(std::string png, EncodePng(rgb));
+  ASSERT_OK_AND_ASSIGN(cv::Mat back, DecodeColorImage(png));
+  EXPECT_EQ(cv::norm(rgb, back, cv::NORM_INF), 0.0);
+
+  cv::Mat depth(4, 6, CV_32FC1, cv::Scalar(0));
+  depth.at<float>(1, 2) = 1.2346f;
+  depth.at<float>(3, 5) = 4.0f;
+  depth.at<float>(0, 0) = std::numeric_limits<float>::quiet_NaN();
+  ASSERT_OK_AND_ASSIGN(std::string dpng,
+                       EncodeDepthPng(depth, kTumDepthUnitsPerMetre));
+  ASSERT_OK_AND_ASSIGN(cv::Mat dback,
+                       DecodeDepthImage(dpng, kTumDepthUnitsPerMetre));
+  EXPECT_NEAR(dback.at<float>(1, 2), 1.2346f, 0.5 / 5000);
+  EXPECT_FLOAT_EQ(dback.at<float>(3, 5), 4.0f);
+  EXPECT_EQ(dback.at<float>(0, 0), 0.0f);
+
+  cv::Mat raw16(2, 2, CV_16UC1, cv::Scalar(40000));
+  ASSERT_OK_AND_ASSIGN(std::string p16, EncodePng(raw16));
+  ASSERT_OK_AND_ASSIGN(cv::Mat d16, DecodeDepthImage(p16, 1000.0));
+  EXPECT_FLOAT_EQ(d16.at<float>(1, 1), 40.0f);
+}
+
+TEST(ImageIoTest, JpegDecodesAndTruncatedJpegIsRejected) {
+  std::vector<uchar> jpeg;
+  cv::Mat big(64, 64, CV_8UC3, cv::Scalar(10, 120, 230));
+  ASSERT_TRUE(cv::imencode(".jpg", big, jpeg));
+  const std::string bytes(jpeg.begin(), jpeg.end());
+  ASSERT_OK_AND_ASSIGN(cv::Mat rgb, DecodeColorImage(bytes));
+  EXPECT_NEAR(rgb.at<cv::Vec3b>(10, 10)[0], 230,
+              3);  // imencode took BGR, so R = 230
+  EXPECT_THAT(DecodeColorImage(bytes.substr(0, bytes.size() / 2)),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("truncated JPEG")));
+}
+
+TEST(ImageIoTest, TruncatedAndCorruptPngBytesAreRejected) {
+  ASSERT_OK_AND_ASSIGN(std::string png, EncodePng(Pattern()));
+  for (size_t cut : {size_t{4}, size_t{20}, png.size() / 2, png.size() - 1}) {
+    EXPECT_THAT(
+        DecodeColorImage(png.substr(0, cut)),
+        StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("truncated")))
+        << cut;
+  }
+  EXPECT_THAT(DecodeColorImage(""),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("empty")));
+  std::string corrupt = png;
+  for (size_t i = 40; i < corrupt.size() - 20; ++i)
+    corrupt[i] = static_cast<char>(i * 7);
+  EXPECT_THAT(DecodeColorImage(corrupt),
+              StatusIs(absl::StatusCode::kInvalidArgument, ::testing::_));
+  EXPECT_THAT(DecodeColorImage("definitely not an image"),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("no decoder accepted it")));
+}
+
+TEST(ImageIoTest, BadDepthImagesAreRejected) {
+  // An 8-bit "depth" image.
+  ASSERT_OK_AND_ASSIGN(std::string gray8,
+                       EncodePng(cv::Mat(3, 3, CV_8UC1, cv::Scalar(7))));
+  EXPECT_THAT(DecodeDepthImage(gray8, 1000.0),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("8-bit")));
+  const std::string path = TempFile("gray8.png");
+  ASSERT_OK(WriteFileBytes(path, gray8));
+  EXPECT_THAT(ReadDepthImage(path, 1000.0),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("gray8.png: depth image is 8-bit")));
+  fs::remove(path);
+  // Three channels.
+  ASSERT_OK_AND_ASSIGN(std::string rgb16,
+                       EncodePng(cv::Mat(3, 3, CV_16UC3, cv::Scalar(7, 8, 9))));
+  EXPECT_THAT(DecodeDepthImage(rgb16, 1000.0),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("must have 1 channel, got 3")));
+  // Scale.
+  ASSERT_OK_AND_ASSIGN(std::string d16,
+                       EncodePng(cv::Mat(3, 3, CV_16UC1, cv::Scalar(7))));
+  EXPECT_THAT(DecodeDepthImage(d16, 0.0),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("units_per_metre")));
+  EXPECT_THAT(DecodeDepthImage(d16, -5.0),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("units_per_metre")));
+  EXPECT_THAT(ReadDepthImage("/nonexistent.png", 1000.0),
+              StatusIs(absl::StatusCode::kNotFound, HasSubstr("no such file")));
+  // Depth beyond 16 bits at the TUM scale cannot be encoded.
+  cv::Mat far(1, 1, CV_32FC1, cv::Scalar(20.0));
+  EXPECT_THAT(EncodeDepthPng(far, kTumDepthUnitsPerMetre),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("beyond 65535 units")));
+}
+
+TEST(ImageIoTest, TruncatedPgmIsRejected) {
+  DISCERN_REQUIRE_DATA(path, "rgbd-sequence/depth/1.pgm");
+  ASSERT_OK_AND_ASSIGN(std::string bytes, ReadFileBytes(path.string()));
+  EXPECT_THAT(DecodeDepthImage(
+                  std::string_view(bytes).substr(0, bytes.size() / 2), 1000.0),
+              StatusIs(absl::StatusCode::kInvalidArgument, ::testing::_));
+}
+
+}  // namespace
+}  // namespace discern::io

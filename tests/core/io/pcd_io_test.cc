@@ -1,0 +1,363 @@
+// Tests for core/io/pcd_io.h: real PCL sample clouds, round trips in every PCD
+// data format, and malformed files written into a temporary folder, each of
+// which must give a precise error.
+
+#include "core/io/pcd_io.h"
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <string>
+
+#include "absl/strings/str_cat.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/testing/status_matchers.h"
+#include "tests/testing/test_data.h"
+
+namespace discern::io {
+namespace {
+
+using ::discern::testing::StatusIs;
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+
+namespace fs = std::filesystem;
+
+class TempDir {
+ public:
+  TempDir() {
+    path_ = fs::temp_directory_path() /
+            absl::StrCat(
+                "discern_io_",
+                ::testing::UnitTest::GetInstance()->current_test_info()->name(),
+                "_", getpid());
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  std::string File(const std::string& name) const {
+    return (path_ / name).string();
+  }
+
+ private:
+  fs::path path_;
+};
+
+void WriteText(const std::string& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)),
+                     std::istreambuf_iterator<char>());
+}
+
+// A 3x2 organized cloud with one NaN point, distinct colours and labels.
+PointCloud SmallCloud() {
+  PointCloud cloud = PointCloud::Organized(3, 2);
+  cloud.colors.resize(6);
+  for (int i = 0; i < 6; ++i) {
+    cloud.points[i] =
+        Eigen::Vector3f(0.1f * i - 0.2f, 0.05f * i, 1.0f + 0.25f * i);
+    cloud.colors[i] =
+        Rgb8{static_cast<uint8_t>(10 * i + 1), static_cast<uint8_t>(200 - i),
+             static_cast<uint8_t>(i)};
+  }
+  cloud.points[4] = InvalidPoint();
+  return cloud;
+}
+
+void ExpectSameCloud(const PointCloud& a, const PointCloud& b) {
+  ASSERT_EQ(a.width, b.width);
+  ASSERT_EQ(a.height, b.height);
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_EQ(a.HasColors(), b.HasColors());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(IsValidPoint(a.points[i]), IsValidPoint(b.points[i])) << i;
+    if (IsValidPoint(a.points[i]))
+      EXPECT_LT((a.points[i] - b.points[i]).norm(), 1e-6f) << i;
+    if (a.HasColors()) EXPECT_EQ(a.colors[i], b.colors[i]) << i;
+  }
+}
+
+TEST(PcdIoTest, RoundTripsInEveryFormatWithRgbAndRgba) {
+  TempDir tmp;
+  const PointCloud cloud = SmallCloud();
+  const std::vector<int32_t> labels = {0, 1, 2, 23, 0, 31};
+  for (PcdDataFormat format : {PcdDataFormat::kAscii, PcdDataFormat::kBinary,
+                               PcdDataFormat::kBinaryCompressed}) {
+    for (bool rgba : {false, true}) {
+      SCOPED_TRACE(
+          absl::StrCat("format ", static_cast<int>(format), " rgba ", rgba));
+      const std::string path = tmp.File("cloud.pcd");
+      ASSERT_OK(
+          WritePcd(path, cloud, {.data_format = format, .rgba = rgba}, labels));
+      ASSERT_OK_AND_ASSIGN(PcdContents back, ReadPcdContents(path));
+      EXPECT_EQ(back.data_format, format);
+      ExpectSameCloud(cloud, back.cloud);
+      EXPECT_EQ(back.labels, labels);
+      // The NaN point keeps its slot in the organized grid.
+      EXPECT_FALSE(IsValidPoint(back.cloud.at(1, 1)));
+    }
+  }
+}
+
+TEST(PcdIoTest, UnorganizedCloudWithoutColoursRoundTrips) {
+  TempDir tmp;
+  PointCloud cloud =
+      PointCloud::Unorganized({{1, 2, 3}, {-1, 0.5f, 2}, {0, 0, 0.3f}});
+  ASSERT_OK(WritePcd(tmp.File("u.pcd"), cloud,
+                     {.data_format = PcdDataFormat::kBinary}));
+  ASSERT_OK_AND_ASSIGN(PointCloud back, ReadPcd(tmp.File("u.pcd")));
+  EXPECT_FALSE(back.IsOrganized());
+  EXPECT_FALSE(back.HasColors());
+  ExpectSameCloud(cloud, back);
+}
+
+TEST(PcdIoTest, HandWrittenAsciiWithDoublesAndNan) {
+  TempDir tmp;
+  WriteText(tmp.File("a.pcd"),
+            "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 8 8 4\nTYPE F F "
+            "F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 2\n"
+            "VIEWPOINT 1 2 3 1 0 0 0\nPOINTS 4\nDATA ascii\n0.5 0.25 2\nnan "
+            "nan nan\n-1 0 1.5\n0 nan 3\n");
+  ASSERT_OK_AND_ASSIGN(PcdContents c, ReadPcdContents(tmp.File("a.pcd")));
+  ASSERT_EQ(c.cloud.size(), 4u);
+  EXPECT_TRUE(c.cloud.IsOrganized());
+  EXPECT_FLOAT_EQ(c.cloud.at(0, 0).x(), 0.5f);
+  EXPECT_FLOAT_EQ(c.cloud.at(0, 1).z(), 1.5f);
+  EXPECT_FALSE(IsValidPoint(c.cloud.at(1, 0)));
+  // Partly NaN is no reading: the whole point becomes NaN.
+  EXPECT_TRUE(std::isnan(c.cloud.at(1, 1).x()));
+  EXPECT_EQ(c.cloud.CountValid(), 2u);
+  EXPECT_TRUE(c.sensor_pose.translation().isApprox(Eigen::Vector3d(1, 2, 3)));
+}
+
+TEST(PcdIoTest, RealCloudsLoad) {
+  DISCERN_REQUIRE_DATA(office, "pcl/office1.pcd");
+  ASSERT_OK_AND_ASSIGN(PointCloud o,
+                       ReadPcd(office.string()));  // xyz + float-packed rgb
+  EXPECT_EQ(o.width, 640);
+  EXPECT_EQ(o.height, 480);
+  EXPECT_TRUE(o.HasColors());
+  EXPECT_GT(o.CountValid(), 200000u);
+  EXPECT_OK(Validate(o));
+
+  DISCERN_REQUIRE_DATA(people, "pcl/five_people.pcd");
+  ASSERT_OK_AND_ASSIGN(PointCloud p,
+                       ReadPcd(people.string()));  // xyz + U32 rgba
+  EXPECT_TRUE(p.IsOrganized());
+  EXPECT_TRUE(p.HasColors());
+
+  DISCERN_REQUIRE_DATA(milk, "pcl/milk.pcd");
+  ASSERT_OK_AND_ASSIGN(PointCloud m, ReadPcd(milk.string()));  // unorganized
+  EXPECT_FALSE(m.IsOrganized());
+  EXPECT_EQ(m.size(), 12575u);
+  EXPECT_EQ(m.CountValid(), 12575u);
+
+  // Colour images look like images: not all one colour.
+  size_t differing = 0;
+  for (size_t i = 1; i < o.size(); ++i)
+    differing += !(o.colors[i] == o.colors[0]);
+  EXPECT_GT(differing, o.size() / 2);
+}
+
+TEST(PcdIoTest, OrganizedColouredCloudBecomesFrame) {
+  DISCERN_REQUIRE_DATA(path, "pcl/office1.pcd");
+  ReadPcdFrameOptions options;
+  options.intrinsics.cx = 320;
+  options.intrinsics.cy = 240;
+  options.timestamp_ns = 42;
+  ASSERT_OK_AND_ASSIGN(RgbdFrame frame, ReadPcdFrame(path.string(), options));
+  EXPECT_OK(Validate(frame));
+  EXPECT_EQ(frame.frame_id, "office1");
+  EXPECT_EQ(frame.timestamp_ns, 42);
+  EXPECT_EQ(frame.color_format, ColorFormat::kRgb8);
+  EXPECT_EQ(frame.range_kind, RangeKind::kPoints);
+  EXPECT_DOUBLE_EQ(frame.range_intrinsics.cx, 320.0);
+  EXPECT_DOUBLE_EQ(frame.color_intrinsics.cx, 320.0);
+  EXPECT_TRUE(frame.range_to_color.isApprox(Eigen::Isometry3d::Identity()));
+  const Rgb8 c = frame.points.colors[100 * 640 + 200];
+  EXPECT_EQ(frame.color.at<cv::Vec3b>(100, 200), cv::Vec3b(c.r, c.g, c.b));
+
+  ReadPcdFrameOptions wrong;
+  wrong.intrinsics = KinectIntrinsics().Scaled(0.5);
+  EXPECT_THAT(ReadPcdFrame(path.string(), wrong),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("differs from the cloud's 640x480")));
+}
+
+TEST(PcdIoTest, UnorganizedOrColourlessCloudIsNoFrame) {
+  TempDir tmp;
+  ASSERT_OK(WritePcd(tmp.File("u.pcd"), PointCloud::Unorganized({{1, 2, 3}})));
+  EXPECT_THAT(
+      ReadPcdFrame(tmp.File("u.pcd")),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("unorganized")));
+  PointCloud grey = SmallCloud();
+  grey.colors.clear();
+  ASSERT_OK(WritePcd(tmp.File("g.pcd"), grey));
+  ReadPcdFrameOptions options;
+  options.intrinsics = KinectIntrinsics();
+  EXPECT_THAT(
+      ReadPcdFrame(tmp.File("g.pcd"), options),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("no rgb/rgba")));
+}
+
+// ---- Bad files ----
+
+const char kHeader3[] =
+    "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH "
+    "2\nHEIGHT 1\nPOINTS 2\n";
+
+TEST(PcdIoTest, MissingFileIsNotFound) {
+  EXPECT_THAT(ReadPcd("/nonexistent/cloud.pcd"),
+              StatusIs(absl::StatusCode::kNotFound, HasSubstr("no such file")));
+}
+
+TEST(PcdIoTest, TruncatedFilesAreRejected) {
+  TempDir tmp;
+  const PointCloud cloud = SmallCloud();
+  for (PcdDataFormat format : {PcdDataFormat::kAscii, PcdDataFormat::kBinary,
+                               PcdDataFormat::kBinaryCompressed}) {
+    SCOPED_TRACE(static_cast<int>(format));
+    ASSERT_OK(WritePcd(tmp.File("whole.pcd"), cloud, {.data_format = format}));
+    const std::string whole = ReadAll(tmp.File("whole.pcd"));
+    // PCL pads binary files, so cut well inside the body: 30 bytes after the
+    // DATA line (6 points need 96).
+    const size_t body = whole.find('\n', whole.find("DATA ")) + 1;
+    WriteText(tmp.File("cut.pcd"), whole.substr(0, body + 30));
+    EXPECT_THAT(ReadPcd(tmp.File("cut.pcd")),
+                StatusIs(absl::StatusCode::kInvalidArgument,
+                         AllOf(HasSubstr("cut.pcd"), HasSubstr("truncated"))));
+  }
+  // Cut inside the header.
+  WriteText(tmp.File("header.pcd"), "VERSION 0.7\nFIELDS x y z\nSIZE 4 4");
+  EXPECT_THAT(
+      ReadPcd(tmp.File("header.pcd")),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("DATA: missing")));
+}
+
+TEST(PcdIoTest, TruncatedRealSceneIsRejected) {
+  DISCERN_REQUIRE_DATA(path, "mosd/learn/learn0.pcd");
+  TempDir tmp;
+  const std::string whole = ReadAll(path.string());
+  WriteText(tmp.File("half.pcd"), whole.substr(0, whole.size() / 2));
+  EXPECT_THAT(ReadPcd(tmp.File("half.pcd")),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("truncated PCD: binary_compressed body has")));
+}
+
+TEST(PcdIoTest, CorruptCompressedBodyIsRejected) {
+  TempDir tmp;
+  ASSERT_OK(WritePcd(tmp.File("whole.pcd"), SmallCloud(),
+                     {.data_format = PcdDataFormat::kBinaryCompressed}));
+  std::string bytes = ReadAll(tmp.File("whole.pcd"));
+  const size_t body = bytes.find("DATA binary_compressed\n") + 23;
+  // Keep the size header, scramble the LZF stream.
+  for (size_t i = body + 8; i < bytes.size(); ++i)
+    bytes[i] = static_cast<char>(0xE0 | (i & 0x1f));
+  WriteText(tmp.File("corrupt.pcd"), bytes);
+  EXPECT_THAT(
+      ReadPcd(tmp.File("corrupt.pcd")),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("corrupt PCD")));
+  // A size header that disagrees with the points.
+  bytes = ReadAll(tmp.File("whole.pcd"));
+  const uint32_t wrong = 12345;
+  std::memcpy(&bytes[body + 4], &wrong, 4);
+  WriteText(tmp.File("sizes.pcd"), bytes);
+  EXPECT_THAT(ReadPcd(tmp.File("sizes.pcd")),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("decompresses to 12345 bytes")));
+}
+
+TEST(PcdIoTest, MissingCoordinateFieldIsNamed) {
+  TempDir tmp;
+  WriteText(tmp.File("f.pcd"),
+            "VERSION 0.7\nFIELDS x y rgb\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 "
+            "1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\n"
+            "DATA ascii\n1 2 0\n");
+  EXPECT_THAT(ReadPcd(tmp.File("f.pcd")),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("no 'z' field (fields are x y rgb)")));
+}
+
+TEST(PcdIoTest, WrongFieldSizesAreNamed) {
+  TempDir tmp;
+  WriteText(tmp.File("s.pcd"),
+            "VERSION 0.7\nFIELDS x y z\nSIZE 4 2 4\nTYPE F F F\nWIDTH "
+            "1\nPOINTS 1\nDATA ascii\n1 2 3\n");
+  EXPECT_THAT(ReadPcd(tmp.File("s.pcd")),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("field 'y' is F with size 2")));
+  WriteText(tmp.File("u.pcd"),
+            "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F U\nWIDTH "
+            "1\nPOINTS 1\nDATA ascii\n1 2 3\n");
+  EXPECT_THAT(ReadPcd(tmp.File("u.pcd")),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("field 'z': must be one F4 or F8 value")));
+  WriteText(tmp.File("c.pcd"),
+            "VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 2\nTYPE F F F U\nWIDTH "
+            "1\nPOINTS 1\nDATA ascii\n1 2 3 4\n");
+  EXPECT_THAT(ReadPcd(tmp.File("c.pcd")),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("field 'rgb': must be one 4-byte value")));
+  WriteText(tmp.File("n.pcd"),
+            "VERSION 0.7\nFIELDS x y z\nSIZE 4 4\nTYPE F F F\nWIDTH 1\nPOINTS "
+            "1\nDATA ascii\n1 2 3\n");
+  EXPECT_THAT(ReadPcd(tmp.File("n.pcd")),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("SIZE: has 2 entries for 3 FIELDS")));
+}
+
+TEST(PcdIoTest, WidthTimesHeightMustMatchPoints) {
+  TempDir tmp;
+  WriteText(tmp.File("w.pcd"),
+            "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH "
+            "2\nHEIGHT 2\nPOINTS 3\nDATA ascii\n"
+            "1 2 3\n1 2 3\n1 2 3\n");
+  EXPECT_THAT(ReadPcd(tmp.File("w.pcd")),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("WIDTH x HEIGHT = 2 x 2 = 4 but POINTS = 3")));
+}
+
+TEST(PcdIoTest, InfiniteCoordinatesAreRejected) {
+  TempDir tmp;
+  WriteText(tmp.File("a.pcd"),
+            std::string(kHeader3) + "DATA ascii\n1 2 3\n1 inf 3\n");
+  EXPECT_THAT(ReadPcd(tmp.File("a.pcd")),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("point 1: infinite y coordinate")));
+  std::string binary = std::string(kHeader3) + "DATA binary\n";
+  const float values[6] = {1, 2, 3,
+                           4, 5, std::numeric_limits<float>::infinity()};
+  binary.append(reinterpret_cast<const char*>(values), sizeof(values));
+  WriteText(tmp.File("b.pcd"), binary);
+  EXPECT_THAT(ReadPcd(tmp.File("b.pcd")),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("PCD point 1 (column 1, row 0): infinite")));
+}
+
+TEST(PcdIoTest, GarbageAndWrongAsciiRowsAreRejected) {
+  TempDir tmp;
+  WriteText(tmp.File("g.pcd"), "this is not a point cloud\n\x01\x02\x03");
+  EXPECT_THAT(ReadPcd(tmp.File("g.pcd")),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("unknown header line")));
+  WriteText(tmp.File("r.pcd"),
+            std::string(kHeader3) + "DATA ascii\n1 2 3\n1 2\n");
+  EXPECT_THAT(
+      ReadPcd(tmp.File("r.pcd")),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("ascii point 1 has 2 values, the header needs 3")));
+  WriteText(tmp.File("x.pcd"), std::string(kHeader3) + "DATA zip\n");
+  EXPECT_THAT(ReadPcd(tmp.File("x.pcd")),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("unknown format 'zip'")));
+}
+
+}  // namespace
+}  // namespace discern::io
