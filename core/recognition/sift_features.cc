@@ -1,0 +1,112 @@
+#include "core/recognition/sift_features.h"
+
+#include <algorithm>
+#include <numeric>
+#include <string>
+
+#include "absl/strings/str_cat.h"
+#include "opencv2/features2d.hpp"
+#include "opencv2/imgproc.hpp"
+
+namespace discern::recognition {
+
+absl::Status Validate(const SiftOptions& options) {
+  if (options.max_features < 0 || options.max_features > 100000) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sift.max_features must be in [0, 100000], got ",
+                     options.max_features));
+  }
+  if (options.octave_layers < 1 || options.octave_layers > 8) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "sift.octave_layers must be in [1, 8], got ", options.octave_layers));
+  }
+  if (!(options.contrast_threshold > 0.0 &&
+        options.contrast_threshold <= 1.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sift.contrast_threshold must be in (0, 1], got ",
+                     options.contrast_threshold));
+  }
+  if (!(options.edge_threshold >= 1.0 && options.edge_threshold <= 100.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sift.edge_threshold must be in [1, 100], got ",
+                     options.edge_threshold));
+  }
+  if (!(options.sigma >= 0.5 && options.sigma <= 5.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sift.sigma must be in [0.5, 5], got ", options.sigma));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<cv::Mat> ToGray(const cv::Mat& image) {
+  if (image.empty()) return absl::InvalidArgumentError("image is empty");
+  cv::Mat gray;
+  switch (image.type()) {
+    case CV_8UC1:
+      return image;
+    case CV_8UC3:
+      cv::cvtColor(image, gray, cv::COLOR_RGB2GRAY);
+      return gray;
+    case CV_8UC4:
+      cv::cvtColor(image, gray, cv::COLOR_RGBA2GRAY);
+      return gray;
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat("image must be CV_8UC1, CV_8UC3 or CV_8UC4, got type ",
+                       image.type()));
+  }
+}
+
+absl::StatusOr<SiftFeatures> ExtractSift(const cv::Mat& gray,
+                                         const cv::Mat& mask,
+                                         const SiftOptions& options) {
+  if (absl::Status s = Validate(options); !s.ok()) return s;
+  if (gray.empty()) return absl::InvalidArgumentError("image is empty");
+  if (gray.type() != CV_8UC1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("image must be CV_8UC1, got type ", gray.type()));
+  }
+  if (!mask.empty() && (mask.type() != CV_8UC1 || mask.size() != gray.size())) {
+    return absl::InvalidArgumentError(
+        "mask must be empty or CV_8UC1 of the image's size");
+  }
+  SiftFeatures out;
+  try {
+    // max_features is applied here (not by OpenCV) so that ties are broken the
+    // same way on every run.
+    cv::Ptr<cv::SIFT> sift =
+        cv::SIFT::create(0, options.octave_layers, options.contrast_threshold,
+                         options.edge_threshold, options.sigma);
+    cv::Mat descriptors;
+    sift->detectAndCompute(gray, mask, out.keypoints, descriptors);
+    if (options.max_features > 0 &&
+        static_cast<int>(out.keypoints.size()) > options.max_features) {
+      std::vector<int> order(out.keypoints.size());
+      std::iota(order.begin(), order.end(), 0);
+      std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+        return out.keypoints[a].response > out.keypoints[b].response;
+      });
+      order.resize(options.max_features);
+      std::sort(order.begin(), order.end());
+      std::vector<cv::KeyPoint> kept;
+      cv::Mat kept_desc(static_cast<int>(order.size()), descriptors.cols,
+                        descriptors.type());
+      for (size_t i = 0; i < order.size(); ++i) {
+        kept.push_back(out.keypoints[order[i]]);
+        descriptors.row(order[i]).copyTo(kept_desc.row(static_cast<int>(i)));
+      }
+      out.keypoints = std::move(kept);
+      descriptors = kept_desc;
+    }
+    if (out.keypoints.empty()) {
+      out.descriptors = cv::Mat(0, 128, CV_32F);
+    } else {
+      descriptors.convertTo(out.descriptors, CV_32F);
+    }
+  } catch (const cv::Exception& e) {
+    return absl::InternalError(absl::StrCat("SIFT failed: ", e.what()));
+  }
+  return out;
+}
+
+}  // namespace discern::recognition

@@ -1,0 +1,59 @@
+// File: core/recognition/sift_features.h
+//
+// SIFT keypoints and descriptors (Lowe 2004, OpenCV's implementation in
+// features2d), shared by model building and recognition so that both sides use
+// the same detector settings.
+//
+//   DISCERN_ASSIGN_OR_RETURN(SiftFeatures f, ExtractSift(gray, mask, {}));
+//   // f.keypoints[i] is described by row i of f.descriptors (CV_32F, 128
+//   columns).
+
+#ifndef DISCERN_CORE_RECOGNITION_SIFT_FEATURES_H_
+#define DISCERN_CORE_RECOGNITION_SIFT_FEATURES_H_
+
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "opencv2/core.hpp"
+
+namespace discern::recognition {
+
+struct SiftOptions {
+  int max_features =
+      0;  // keep the strongest N by response; 0 = all. Range: [0, 100000].
+  int octave_layers = 3;  // scales per octave (Lowe's s). Range: [1, 8].
+  double contrast_threshold =
+      0.04;  // DoG contrast threshold (OpenCV units). Range: (0, 1].
+  double edge_threshold =
+      10.0;            // principal-curvature ratio r. Range: [1, 100].
+  double sigma = 1.6;  // base blur, pixels. Range: [0.5, 5].
+};
+
+// OK, or kInvalidArgument naming the first field out of range.
+absl::Status Validate(const SiftOptions& options);
+
+struct SiftFeatures {
+  // x, y in pixels of the input image; size = diameter in pixels; angle in
+  // degrees [0, 360); response; octave as OpenCV packs it (octave | layer << 8
+  // | scale bits).
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;  // CV_32F, keypoints.size() x 128 (empty when there are
+                        // no keypoints)
+};
+
+// Detects and describes SIFT features in a CV_8UC1 image. `mask` is empty or
+// CV_8UC1 of the image's size (non-zero = keypoints allowed). kInvalidArgument
+// for an empty image, a wrong type or a mask of another size; kInternal when
+// OpenCV fails.
+absl::StatusOr<SiftFeatures> ExtractSift(const cv::Mat& gray,
+                                         const cv::Mat& mask,
+                                         const SiftOptions& options = {});
+
+// The image as CV_8UC1: CV_8UC1 as is, CV_8UC3 taken as RGB, CV_8UC4 as RGBA.
+// kInvalidArgument otherwise.
+absl::StatusOr<cv::Mat> ToGray(const cv::Mat& image);
+
+}  // namespace discern::recognition
+
+#endif  // DISCERN_CORE_RECOGNITION_SIFT_FEATURES_H_
