@@ -1,0 +1,108 @@
+// File: core/synth/internal/scene_layout.h
+//
+// The pieces shared by the scene and sequence generators: the sampled world
+// (table, wall, floor, objects, light), the camera pose parametrisation, and
+// rendering one view of the world into a SyntheticScene.
+
+#ifndef DISCERN_CORE_SYNTH_INTERNAL_SCENE_LAYOUT_H_
+#define DISCERN_CORE_SYNTH_INTERNAL_SCENE_LAYOUT_H_
+
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "Eigen/Core"
+#include "Eigen/Geometry"
+#include "absl/status/statusor.h"
+#include "core/common/camera_intrinsics.h"
+#include "core/synth/scene_generator.h"
+
+namespace discern::synth_internal {
+
+// A portable random source: std::mt19937_64 with distributions written out here
+// (the standard library's distributions are implementation-defined), so the
+// same seed gives the same numbers everywhere.
+class Rng {
+ public:
+  explicit Rng(uint64_t seed);
+  double Uniform();                      // [0, 1)
+  double Uniform(double lo, double hi);  // [lo, hi)
+  int UniformInt(int lo, int hi);        // [lo, hi], lo <= hi
+  bool Bernoulli(double p);
+  double Normal();  // standard normal, Box-Muller
+
+ private:
+  std::mt19937_64 engine_;
+};
+
+// SplitMix64 finaliser: decorrelates seeds derived from one user seed.
+uint64_t MixSeed(uint64_t seed, uint64_t stream);
+
+struct Primitive {
+  synth::ShapeKind shape = synth::ShapeKind::kBox;
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();  // world
+  double yaw_rad = 0.0;                              // about world z
+  Eigen::Vector3d half =
+      Eigen::Vector3d::Zero();  // box half sides; cylinder (r, r, h/2); sphere
+                                // (r, r, r)
+  Rgb8 color;
+  Rgb8 color2;  // the texture's second colour
+  synth::TextureKind texture = synth::TextureKind::kPlain;
+  double texture_scale_m = 0.03;
+  uint32_t texture_seed = 0;
+  int resting_on = 1;
+};
+
+struct Surface {  // table top, wall and floor appearance
+  Rgb8 color;
+  Rgb8 color2;
+  synth::TextureKind texture = synth::TextureKind::kPlain;
+  double texture_scale_m = 0.05;
+  uint32_t texture_seed = 0;
+};
+
+struct World {
+  double table_height_m = 0.75;
+  double table_half_x_m = 0.6;
+  double table_half_y_m = 0.4;
+  double wall_y_m = 0.8;  // the wall is the plane y = wall_y_m
+  Surface table, wall, floor;
+  Eigen::Vector3d light_dir =
+      Eigen::Vector3d(0.3, -0.5, 1.0).normalized();  // towards the light
+  double ambient = 0.35;
+  std::vector<Primitive> objects;
+};
+
+struct CameraPose {
+  double distance_m = 1.0;
+  double pitch_rad = 0.7;
+  double azimuth_rad = 0.0;
+  double roll_rad = 0.0;
+  double height_offset_m = 0.0;  // added to the camera centre's height, then
+                                 // the camera re-aims at the target
+  Eigen::Vector2d target_xy = Eigen::Vector2d::Zero();
+};
+
+// World -> camera for a camera looking at (target, table height) from the pose.
+Eigen::Isometry3d WorldToCamera(const World& world, const CameraPose& pose);
+
+struct Layout {
+  World world;
+  CameraPose pose;
+};
+
+// Samples a world and camera pose meeting the options' fairness constraints
+// (checked by rendering).
+absl::StatusOr<Layout> SampleLayout(const synth::SceneOptions& options);
+
+// Renders the world from `world_to_color` with the options' rig, applies noise
+// drawn from `noise_seed`, and fills the ground truth. frame_id and timestamp
+// are left to the caller.
+synth::SyntheticScene RenderScene(const World& world,
+                                  const Eigen::Isometry3d& world_to_color,
+                                  const synth::SceneOptions& options,
+                                  uint64_t noise_seed);
+
+}  // namespace discern::synth_internal
+
+#endif  // DISCERN_CORE_SYNTH_INTERNAL_SCENE_LAYOUT_H_

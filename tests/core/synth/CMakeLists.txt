@@ -1,0 +1,3 @@
+discern_cc_test(NAME synth_test
+  SRCS scene_generator_test.cc sequence_generator_test.cc
+  DEPS discern::synth discern::geometry)
