@@ -1,0 +1,201 @@
+// Tests for core/io/intrinsics_io.h: every format reads the same camera, the
+// PCL grabber XML of the shared data reads as documented, and missing or bad
+// fields give errors naming the field.
+
+#include "core/io/intrinsics_io.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include "absl/strings/str_cat.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "opencv2/core/persistence.hpp"
+#include "tests/testing/status_matchers.h"
+#include "tests/testing/test_data.h"
+
+namespace discern::io {
+namespace {
+
+using ::discern::testing::StatusIs;
+using ::testing::HasSubstr;
+
+namespace fs = std::filesystem;
+
+class IntrinsicsIoTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ =
+        fs::temp_directory_path() / absl::StrCat("discern_io_intr_", getpid());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string Write(const std::string& name, const std::string& text) {
+    const std::string path = (dir_ / name).string();
+    std::ofstream(path) << text;
+    return path;
+  }
+  fs::path dir_;
+};
+
+CameraIntrinsics Camera() {
+  CameraIntrinsics k;
+  k.width = 640;
+  k.height = 480;
+  k.fx = 520.9;
+  k.fy = 521.0;
+  k.cx = 325.1;
+  k.cy = 249.7;
+  k.distortion = {0.2312, -0.7849, -0.0033, -0.0001, 0.9172};
+  return k;
+}
+
+void ExpectSame(const CameraIntrinsics& a, const CameraIntrinsics& b) {
+  EXPECT_EQ(a.width, b.width);
+  EXPECT_EQ(a.height, b.height);
+  EXPECT_DOUBLE_EQ(a.fx, b.fx);
+  EXPECT_DOUBLE_EQ(a.fy, b.fy);
+  EXPECT_DOUBLE_EQ(a.cx, b.cx);
+  EXPECT_DOUBLE_EQ(a.cy, b.cy);
+  for (int i = 0; i < 5; ++i)
+    EXPECT_DOUBLE_EQ(a.distortion[i], b.distortion[i]) << i;
+}
+
+TEST_F(IntrinsicsIoTest, JsonRoundTrips) {
+  const std::string path = (dir_ / "k.json").string();
+  ASSERT_OK(WriteIntrinsicsJson(path, Camera()));
+  ASSERT_OK_AND_ASSIGN(CameraIntrinsics k, ReadIntrinsics(path));
+  ExpectSame(k, Camera());
+  ASSERT_OK_AND_ASSIGN(
+      CameraIntrinsics plain,
+      ParseIntrinsics(
+          R"({"width": 640, "height": 480, "fx": 525, "fy": 525, "cx": 319.5,
+                                           "cy": 239.5})"));
+  ExpectSame(plain, KinectIntrinsics());
+}
+
+TEST_F(IntrinsicsIoTest, OpenCvYamlAndXmlWrittenByFileStorage) {
+  const CameraIntrinsics c = Camera();
+  const cv::Mat K =
+      (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+  const cv::Mat D = (cv::Mat_<double>(1, 5) << c.distortion[0], c.distortion[1],
+                     c.distortion[2], c.distortion[3], c.distortion[4]);
+  for (const char* ext : {".yaml", ".xml"}) {
+    const std::string path = (dir_ / absl::StrCat("calib", ext)).string();
+    {
+      cv::FileStorage fs(path, cv::FileStorage::WRITE);
+      fs << "image_width" << 640 << "image_height" << 480 << "camera_matrix"
+         << K << "distortion_coefficients" << D;
+    }
+    ASSERT_OK_AND_ASSIGN(CameraIntrinsics k, ReadIntrinsics(path));
+    ExpectSame(k, c);
+  }
+}
+
+TEST_F(IntrinsicsIoTest, RosStyleYamlWithShortNames) {
+  const std::string path =
+      Write("ros.yaml",
+            "%YAML:1.0\nwidth: 640\nheight: 480\n"
+            "K: [525.0, 0.0, 319.5, 0.0, 525.0, 239.5, 0.0, 0.0, 1.0]\n"
+            "D: [0.0, 0.0, 0.0, 0.0, 0.0]\n");
+  ASSERT_OK_AND_ASSIGN(CameraIntrinsics k, ReadIntrinsics(path));
+  ExpectSame(k, KinectIntrinsics());
+}
+
+TEST_F(IntrinsicsIoTest, PclGrabberXmlOfTheSharedData) {
+  DISCERN_REQUIRE_DATA(path,
+                       "pcl/grabber_sequences/"
+                       "camera_intrinsics_frame_20121214T142255.814212.xml");
+  EXPECT_THAT(ReadIntrinsics(path.string()),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("stores no image size")));
+  ASSERT_OK_AND_ASSIGN(
+      CameraIntrinsics k,
+      ReadIntrinsics(path.string(), {.width = 640, .height = 480}));
+  EXPECT_DOUBLE_EQ(k.fx, 525.0);
+  EXPECT_DOUBLE_EQ(k.fy, 525.0);
+  EXPECT_DOUBLE_EQ(k.cx, 320.0);
+  EXPECT_DOUBLE_EQ(k.cy, 240.0);
+  ASSERT_OK_AND_ASSIGN(PclGrabberCalibration c,
+                       ReadPclGrabberCalibration(path.string(), 640, 480));
+  EXPECT_DOUBLE_EQ(c.depth_units_per_metre, 1000.0);
+  EXPECT_DOUBLE_EQ(c.depth.cx, 320.0);
+}
+
+TEST_F(IntrinsicsIoTest, MissingFieldsAreNamed) {
+  EXPECT_THAT(
+      ReadIntrinsics(Write(
+          "a.json",
+          R"({"width": 640, "height": 480, "fx": 525, "cx": 1, "cy": 2})")),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("a.json: missing field 'fy'")));
+  EXPECT_THAT(
+      ReadIntrinsics(
+          Write("b.yaml", "%YAML:1.0\nimage_width: 640\nimage_height: 480\n")),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("missing field 'camera_matrix'")));
+  EXPECT_THAT(
+      ReadIntrinsics(Write(
+          "c.yaml",
+          "%YAML:1.0\nimage_width: 640\nK: [1, 0, 1, 0, 1, 1, 0, 0, 1]\n")),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("missing field 'image_height'")));
+  EXPECT_THAT(
+      ReadIntrinsics(
+          Write("d.xml", "<rgb><focal_length_x>525</focal_length_x></rgb>"),
+          {.width = 640, .height = 480}),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("missing field 'rgb/focal_length_y'")));
+  EXPECT_THAT(ReadIntrinsics((dir_ / "none.json").string()),
+              StatusIs(absl::StatusCode::kNotFound, HasSubstr("none.json")));
+}
+
+TEST_F(IntrinsicsIoTest, BadValuesAreRejected) {
+  EXPECT_THAT(
+      ReadIntrinsics(Write(
+          "f.json",
+          R"({"width": 640, "height": 480, "fx": 0, "fy": 525, "cx": 1, "cy": 2})")),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("fx")));
+  EXPECT_THAT(
+      ReadIntrinsics(Write(
+          "n.json",
+          R"({"width": 640, "height": 480, "fx": -3, "fy": 525, "cx": 1, "cy": 2})")),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("fx")));
+  EXPECT_THAT(
+      ParseIntrinsics(
+          R"({"width": "640", "height": 480, "fx": 1, "fy": 1, "cx": 1, "cy": 2})"),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("field 'width': must be an integer")));
+  EXPECT_THAT(
+      ParseIntrinsics(
+          R"({"width": 640, "height": 480, "fx": 1, "fy": 1, "cx": 1, "cy": 2,
+                                  "distortion": [0, 0, 0, 0, 0, 0.5]})"),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("only k1 k2 p1 p2 k3")));
+  EXPECT_THAT(ParseIntrinsics(R"({"width": 640, )"),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("JSON parse error")));
+  EXPECT_THAT(ParseIntrinsics("%YAML:1.0\nimage_width: 640\nimage_height: "
+                              "480\nK: [1, 0, 1, 0, 1, 1]\n"),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("must be 3x3, has 6 numbers")));
+  EXPECT_THAT(ParseIntrinsics("%YAML:1.0\nimage_width: 640\nimage_height: "
+                              "480\nK: [1, 0.5, 1, 0, 1, 1, 0, 0, 1]\n"),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("skew")));
+  EXPECT_THAT(ParseIntrinsics(
+                  "<rgb><focal_length_x>525</"
+                  "focal_length_x><focal_length_y>-1</focal_length_y>"
+                  "<principal_point_x>1</"
+                  "principal_point_x><principal_point_y>1</principal_point_y>"
+                  "</rgb><depth></depth>",
+                  {.width = 640, .height = 480}),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("fy")));
+  EXPECT_THAT(ParseIntrinsics(""),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("empty")));
+  EXPECT_THAT(
+      WriteIntrinsicsJson((dir_ / "w.json").string(), CameraIntrinsics{}),
+      StatusIs(absl::StatusCode::kInvalidArgument, ::testing::_));
+}
+
+}  // namespace
+}  // namespace discern::io
