@@ -1,0 +1,332 @@
+#include "core/planes/tabletop.h"
+
+#include <pcl/ModelCoefficients.h>
+#include <pcl/PointIndices.h>
+#include <pcl/filters/project_inliers.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/sample_consensus/method_types.h>
+#include <pcl/sample_consensus/model_types.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/extract_clusters.h>
+#include <pcl/segmentation/extract_polygonal_prism_data.h>
+#include <pcl/segmentation/sac_segmentation.h>
+#include <pcl/surface/convex_hull.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <exception>
+#include <unordered_map>
+
+#include "absl/strings/str_cat.h"
+#include "core/planes/internal/frame_points.h"
+#include "core/planes/internal/option_table.h"
+#include "core/planes/internal/timer.h"
+
+namespace discern::planes {
+namespace {
+
+using planes_internal::ColorPoints;
+using planes_internal::Field;
+using planes_internal::OptionField;
+using O = TabletopOptions;
+
+const std::vector<OptionField<O>>& Table() {
+  static const auto* table = new std::vector<OptionField<O>>{
+      Field<O>("leaf_size_m", 0, 0.1,
+               "voxel-grid leaf of the working cloud, metres (0 = none)",
+               [](O& o) -> double& { return o.leaf_size_m; }),
+      Field<O>("ransac_distance_m", 0.001, 0.5,
+               "RANSAC plane inlier distance, metres",
+               [](O& o) -> double& { return o.ransac_distance_m; }),
+      Field<O>("ransac_max_iterations", 1, 100000, "RANSAC iterations at most",
+               [](O& o) -> int& { return o.ransac_max_iterations; }),
+      Field<O>("candidate_planes", 1, 10, "RANSAC planes tried as the support",
+               [](O& o) -> int& { return o.candidate_planes; }),
+      Field<O>("min_plane_points", 3, 1e8,
+               "least inliers of a plane, working points",
+               [](O& o) -> int& { return o.min_plane_points; }),
+      Field<O>("prism_min_height_m", 0, 5,
+               "prism above the hull starts at, metres",
+               [](O& o) -> double& { return o.prism_min_height_m; }),
+      Field<O>("prism_max_height_m", 0, 10,
+               "prism above the hull ends at, metres",
+               [](O& o) -> double& { return o.prism_max_height_m; }),
+      Field<O>("cluster_tolerance_m", 0.001, 1,
+               "Euclidean clustering distance, metres",
+               [](O& o) -> double& { return o.cluster_tolerance_m; }),
+      Field<O>("min_cluster_points", 1, 1e8,
+               "smallest Euclidean cluster, working points",
+               [](O& o) -> int& { return o.min_cluster_points; }),
+      Field<O>("max_cluster_points", 1, 1e9,
+               "largest Euclidean cluster, working points",
+               [](O& o) -> int& { return o.max_cluster_points; }),
+      Field<O>("min_cluster_pixels", 1, 1e8,
+               "smaller clusters are dropped, colour pixels",
+               [](O& o) -> int& { return o.min_cluster_pixels; }),
+  };
+  return *table;
+}
+
+// A voxel-grid downsampling that remembers, for every input point, the voxel
+// (working point) it went to.
+struct Voxelized {
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud{new pcl::PointCloud<pcl::PointXYZ>};
+  std::vector<int> voxel_of;  // per input point
+};
+
+Voxelized Voxelize(const std::vector<Eigen::Vector3f>& pts, double leaf) {
+  Voxelized v;
+  v.voxel_of.resize(pts.size());
+  if (leaf <= 0.0) {
+    v.cloud->points.reserve(pts.size());
+    for (size_t i = 0; i < pts.size(); ++i) {
+      v.cloud->points.emplace_back(pts[i].x(), pts[i].y(), pts[i].z());
+      v.voxel_of[i] = static_cast<int>(i);
+    }
+  } else {
+    const float inv = static_cast<float>(1.0 / leaf);
+    std::unordered_map<uint64_t, int> index;
+    index.reserve(pts.size() / 4 + 16);
+    std::vector<Eigen::Vector3d> sums;
+    std::vector<int> counts;
+    uint64_t last_key = ~uint64_t{0};
+    int last = -1;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      const Eigen::Vector3f& p = pts[i];
+      const auto c = [&](float x) {
+        return static_cast<uint64_t>(static_cast<int64_t>(std::floor(x * inv)) +
+                                     (int64_t{1} << 20)) &
+               0x1fffff;
+      };
+      const uint64_t key = (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
+      if (key != last_key) {
+        const auto [it, inserted] =
+            index.try_emplace(key, static_cast<int>(sums.size()));
+        if (inserted) {
+          sums.emplace_back(Eigen::Vector3d::Zero());
+          counts.push_back(0);
+        }
+        last_key = key;
+        last = it->second;
+      }
+      sums[last] += p.cast<double>();
+      ++counts[last];
+      v.voxel_of[i] = last;
+    }
+    v.cloud->points.reserve(sums.size());
+    for (size_t k = 0; k < sums.size(); ++k) {
+      const Eigen::Vector3d m = sums[k] / counts[k];
+      v.cloud->points.emplace_back(static_cast<float>(m.x()),
+                                   static_cast<float>(m.y()),
+                                   static_cast<float>(m.z()));
+    }
+  }
+  v.cloud->width = static_cast<uint32_t>(v.cloud->points.size());
+  v.cloud->height = 1;
+  v.cloud->is_dense = true;
+  return v;
+}
+
+struct Candidate {
+  Eigen::Vector4f plane;
+  std::vector<int> inliers;  // working points
+  std::vector<int> prism;    // working points above its hull
+};
+
+}  // namespace
+
+absl::Status Validate(const TabletopOptions& options) {
+  if (absl::Status s =
+          planes_internal::ValidateFields(Table(), options, "TabletopOptions.");
+      !s.ok())
+    return s;
+  if (!(options.prism_max_height_m > options.prism_min_height_m)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "TabletopOptions.prism_max_height_m: ", options.prism_max_height_m,
+        " must exceed prism_min_height_m (", options.prism_min_height_m, ")"));
+  }
+  if (options.max_cluster_points < options.min_cluster_points) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "TabletopOptions.max_cluster_points: ", options.max_cluster_points,
+        " is below min_cluster_points (", options.min_cluster_points, ")"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status SetTabletopOption(TabletopOptions& options, std::string_view name,
+                               double value) {
+  return planes_internal::SetField(Table(), options, name, value,
+                                   "TabletopOptions.");
+}
+
+std::vector<OptionInfo> ListTabletopOptions() {
+  return planes_internal::ListFields(Table());
+}
+
+absl::StatusOr<PlaneSegmentation> SegmentTabletop(
+    const RgbdFrame& frame, const TabletopOptions& options) {
+  if (absl::Status s = Validate(options); !s.ok()) return s;
+  PlaneSegmentation result;
+  planes_internal::StageTimer timer(result.timings);
+  absl::StatusOr<ColorPoints> aligned =
+      planes_internal::ColorAlignedPoints(frame, /*upsample=*/false, 0.05f);
+  if (!aligned.ok()) return aligned.status();
+  const ColorPoints& cp = *aligned;
+  const int n = static_cast<int>(cp.points.size());
+  timer.Lap("range_to_color");
+
+  const Voxelized work = Voxelize(cp.points, options.leaf_size_m);
+  const int m = static_cast<int>(work.cloud->size());
+  timer.Lap("voxel_grid");
+
+  std::vector<Candidate> candidates;
+  std::vector<int> labels_work(m, -1);
+  int cluster_count = 0;
+  int support = -1;
+  try {
+    // RANSAC planes, each with the prism above its convex hull.
+    pcl::PointIndices::Ptr remaining(new pcl::PointIndices);
+    remaining->indices.resize(m);
+    for (int i = 0; i < m; ++i) remaining->indices[i] = i;
+    for (int c = 0; c < options.candidate_planes; ++c) {
+      if (static_cast<int>(remaining->indices.size()) <
+          options.min_plane_points)
+        break;
+      pcl::SACSegmentation<pcl::PointXYZ> sac;
+      sac.setOptimizeCoefficients(true);
+      sac.setModelType(pcl::SACMODEL_PLANE);
+      sac.setMethodType(pcl::SAC_RANSAC);
+      sac.setDistanceThreshold(options.ransac_distance_m);
+      sac.setMaxIterations(options.ransac_max_iterations);
+      sac.setInputCloud(work.cloud);
+      sac.setIndices(remaining);
+      pcl::PointIndices::Ptr inliers(new pcl::PointIndices);
+      pcl::ModelCoefficients::Ptr coefficients(new pcl::ModelCoefficients);
+      sac.segment(*inliers, *coefficients);
+      if (static_cast<int>(inliers->indices.size()) <
+              options.min_plane_points ||
+          coefficients->values.size() != 4) {
+        break;
+      }
+      Candidate cand;
+      cand.plane << coefficients->values[0], coefficients->values[1],
+          coefficients->values[2], coefficients->values[3];
+      cand.plane /= cand.plane.head<3>().norm();
+      if (cand.plane[3] < 0.0f) cand.plane = -cand.plane;
+      cand.inliers = inliers->indices;
+
+      pcl::PointCloud<pcl::PointXYZ>::Ptr projected(
+          new pcl::PointCloud<pcl::PointXYZ>);
+      pcl::ProjectInliers<pcl::PointXYZ> project;
+      project.setModelType(pcl::SACMODEL_PLANE);
+      project.setInputCloud(work.cloud);
+      project.setIndices(inliers);
+      project.setModelCoefficients(coefficients);
+      project.filter(*projected);
+      pcl::PointCloud<pcl::PointXYZ>::Ptr hull(
+          new pcl::PointCloud<pcl::PointXYZ>);
+      pcl::ConvexHull<pcl::PointXYZ> chull;
+      chull.setInputCloud(projected);
+      chull.setDimension(2);
+      chull.reconstruct(*hull);
+      if (hull->size() >= 3) {
+        pcl::ExtractPolygonalPrismData<pcl::PointXYZ> prism;
+        prism.setInputCloud(work.cloud);
+        prism.setInputPlanarHull(hull);
+        prism.setHeightLimits(options.prism_min_height_m,
+                              options.prism_max_height_m);
+        pcl::PointIndices above;
+        prism.segment(above);
+        cand.prism = std::move(above.indices);
+      }
+      // The next RANSAC runs on what this plane left.
+      std::vector<char> is_inlier(m, 0);
+      for (int i : cand.inliers) is_inlier[i] = 1;
+      std::vector<int> rest;
+      for (int i : remaining->indices) {
+        if (!is_inlier[i]) rest.push_back(i);
+      }
+      remaining->indices = std::move(rest);
+      candidates.push_back(std::move(cand));
+    }
+    timer.Lap("ransac_hull_prism");
+
+    for (size_t c = 0; c < candidates.size(); ++c) {
+      if (support < 0 ||
+          candidates[c].prism.size() > candidates[support].prism.size()) {
+        support = static_cast<int>(c);
+      }
+    }
+    if (support >= 0 && !candidates[support].prism.empty()) {
+      pcl::PointIndices::Ptr prism_indices(new pcl::PointIndices);
+      prism_indices->indices = candidates[support].prism;
+      pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(
+          new pcl::search::KdTree<pcl::PointXYZ>);
+      tree->setInputCloud(work.cloud, std::make_shared<const pcl::Indices>(
+                                          candidates[support].prism));
+      pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
+      ec.setClusterTolerance(options.cluster_tolerance_m);
+      ec.setMinClusterSize(options.min_cluster_points);
+      ec.setMaxClusterSize(options.max_cluster_points);
+      ec.setSearchMethod(tree);
+      ec.setInputCloud(work.cloud);
+      ec.setIndices(prism_indices);
+      std::vector<pcl::PointIndices> clusters;
+      ec.extract(clusters);
+      for (const pcl::PointIndices& cl : clusters) {
+        for (int i : cl.indices) labels_work[i] = cluster_count;
+        ++cluster_count;
+      }
+    }
+    timer.Lap("euclidean_clusters");
+  } catch (const std::exception& e) {
+    return absl::InternalError(
+        absl::StrCat("tabletop: PCL failed: ", e.what()));
+  }
+
+  // Full-resolution points take their voxel's cluster; planes report
+  // full-resolution inliers.
+  std::vector<int> point_labels(n, -1);
+  for (int i = 0; i < n; ++i) point_labels[i] = labels_work[work.voxel_of[i]];
+  std::vector<int> order;
+  if (support >= 0) order.push_back(support);
+  for (int c = 0; c < static_cast<int>(candidates.size()); ++c) {
+    if (c != support) order.push_back(c);
+  }
+  for (int c : order) {
+    std::vector<char> in(m, 0);
+    for (int i : candidates[c].inliers) in[i] = 1;
+    std::vector<int> full;
+    for (int i = 0; i < n; ++i) {
+      if (in[work.voxel_of[i]]) full.push_back(i);
+    }
+    Plane plane;
+    plane.coefficients = candidates[c].plane;
+    plane.inlier_count = static_cast<int>(full.size());
+    plane.role = c == support ? PlaneRole::kSupport : PlaneRole::kBackground;
+    plane.outline = planes_internal::PixelOutline(cp, full);
+    result.planes.push_back(std::move(plane));
+  }
+  std::vector<std::vector<std::pair<std::string, double>>> extra(cluster_count);
+  if (support >= 0) {
+    const Eigen::Vector4f& pl = candidates[support].plane;
+    std::vector<double> sum(cluster_count, 0.0);
+    std::vector<int> count(cluster_count, 0);
+    for (int i = 0; i < n; ++i) {
+      if (point_labels[i] < 0) continue;
+      sum[point_labels[i]] += pl.head<3>().dot(cp.points[i]) + pl[3];
+      ++count[point_labels[i]];
+    }
+    for (int c = 0; c < cluster_count; ++c)
+      extra[c] = {{"mean_height_m", count[c] ? sum[c] / count[c] : 0.0}};
+  }
+  result.clusters = planes_internal::RankedStructures(
+      cp, point_labels, cluster_count, options.min_cluster_pixels,
+      Modality::kTabletop, extra, result.labels);
+  timer.Lap("clusters");
+  return result;
+}
+
+}  // namespace discern::planes
