@@ -28,13 +28,10 @@
 #include <string>
 #include <vector>
 
-#include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "core/recognition/object_model.h"
-
-struct sqlite3;
 
 namespace discern::store {
 
@@ -106,11 +103,18 @@ class ModelStore {
   absl::StatusOr<int> SchemaVersion() const;
 
  private:
-  ModelStore(sqlite3* db, std::string path, const ModelStoreOptions& options);
+  struct Connection;  // one SQLite connection and the mutex that serializes its
+                      // statements
 
-  mutable absl::Mutex
-      mu_;  // one connection; statements and transactions are serialized on it
-  sqlite3* const db_ ABSL_PT_GUARDED_BY(mu_);
+  ModelStore(std::shared_ptr<Connection> writer,
+             std::shared_ptr<Connection> reader, std::string path,
+             const ModelStoreOptions& options);
+
+  // Add, Rename and Delete use the writer; List, Get and the checks use the
+  // reader, so that reads through this object proceed while a registration is
+  // being written. For ":memory:" both are the same connection.
+  const std::shared_ptr<Connection> writer_;
+  const std::shared_ptr<Connection> reader_;
   const std::string path_;
   const ModelStoreOptions options_;
 };
