@@ -1,0 +1,150 @@
+// File: core/io/sequence.h
+//
+// Recorded RGB-D sequences on disk, read frame by frame, and the TUM RGB-D
+// layout written back.
+//
+// Layouts (detected from the folder, or forced with
+// SequenceReaderOptions::layout):
+//   kTum            rgb.txt + depth.txt ("timestamp path" lines, '#' comments;
+//   associations.txt alone also
+//                   works), colour PNG + 16-bit depth PNG at 5000 per metre.
+//                   Colour and depth are paired by nearest timestamp, greedily
+//                   and one-to-one, within max_time_difference_s (TUM's
+//                   associate.py). Optional groundtruth.txt (t tx ty tz qx qy
+//                   qz qw) gives poses.
+//   kPclGrabberPcd  PCL's grabber recording:
+//   pcd/frame_<YYYYMMDDTHHMMSS.ffffff>.pcd organized coloured clouds
+//   kPclGrabberTiff ... or tiff/frame_<stamp>_rgb.tiff +
+//   frame_<stamp>_depth.tiff (16-bit, millimetres), with
+//                   the intrinsics XML (camera_intrinsics_*.xml) beside pcd/
+//                   and tiff/; timestamps from names.
+//   kPcdFiles       a folder of .pcd files or a glob ("dir/*.pcd"), natural
+//   name order; each an organized
+//                   coloured cloud (see ReadPcdFrame).
+//   kColorDepthPose color/N.png + depth/N.pgm (16-bit, millimetres) + pose.txt
+//   (one "tx ty tz qx qy qz qw"
+//                   line per frame, camera to world), N numeric.
+// Intrinsics, in order of precedence: options.intrinsics;
+// options.intrinsics_path; a file in the folder (intrinsics.{json,yaml,yml,xml}
+// for kTum / kColorDepthPose / kPcdFiles, the grabber XML for the PCL layouts);
+// else KinectIntrinsics(). Frames are registered (range_to_color = identity);
+// depth_intrinsics.json in a TUM folder gives the depth camera its own
+// intrinsics. Timestamps are nanoseconds; layouts without them
+// (kColorDepthPose, plain PCD names) get i / nominal_frame_rate_hz.
+//
+//   DISCERN_ASSIGN_OR_RETURN(std::unique_ptr<SequenceReader> seq,
+//   SequenceReader::Create(dir)); for (size_t i = 0; i < seq->size(); ++i) {
+//   DISCERN_ASSIGN_OR_RETURN(RgbdFrame f, seq->Read(i)); ... }
+
+#ifndef DISCERN_CORE_IO_SEQUENCE_H_
+#define DISCERN_CORE_IO_SEQUENCE_H_
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "Eigen/Geometry"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/common/camera_intrinsics.h"
+#include "core/common/rgbd_frame.h"
+
+namespace discern::io {
+
+enum class SequenceLayout {
+  kAuto,
+  kTum,
+  kPclGrabberPcd,
+  kPclGrabberTiff,
+  kPcdFiles,
+  kColorDepthPose
+};
+
+// "tum", "pcl_grabber_pcd", ... (for messages and logs).
+const char* SequenceLayoutName(SequenceLayout layout);
+
+struct SequenceReaderOptions {
+  SequenceLayout layout = SequenceLayout::kAuto;  // kAuto: detect; a PCL
+                                                  // grabber folder prefers pcd/
+  double max_time_difference_s =
+      0.02;  // TUM colour-depth association window, > 0
+  double depth_units_per_metre =
+      0.0;  // 0: the layout's own (TUM 5000, grabber XML factor, mm 1000)
+  std::optional<CameraIntrinsics> intrinsics;  // overrides every file
+  std::string intrinsics_path;  // an intrinsics file (see intrinsics_io.h)
+  double nominal_frame_rate_hz =
+      30.0;  // timestamps for layouts that store none, > 0
+};
+
+// OK, or kInvalidArgument naming the field.
+absl::Status Validate(const SequenceReaderOptions& options);
+
+class SequenceReader {
+ public:
+  // Scans `path` (a folder, a glob of PCD files or one PCD file) and lists its
+  // frames; frames are read lazily by Read(). Errors: kNotFound for a missing
+  // path; kInvalidArgument for an unknown layout, a malformed list / pose /
+  // calibration file, a forced layout that does not fit, or invalid options.
+  static absl::StatusOr<std::unique_ptr<SequenceReader>> Create(
+      const std::string& path, const SequenceReaderOptions& options = {});
+
+  size_t size() const { return entries_.size(); }
+  SequenceLayout layout() const { return layout_; }
+  int64_t timestamp_ns(size_t i) const { return entries_.at(i).timestamp_ns; }
+  const std::string& frame_id(size_t i) const {
+    return entries_.at(i).frame_id;
+  }
+  bool has_poses() const { return has_poses_; }
+
+  // Frame i (0-based): colour RGB8, range as a depth image in metres (kTum,
+  // kPclGrabberTiff, kColorDepthPose) or organized points (kPclGrabberPcd,
+  // kPcdFiles). Errors: kOutOfRange for i >= size(), the reader errors of the
+  // frame's files, and frames that fail Validate(RgbdFrame) (e.g. intrinsics of
+  // another size than the images).
+  absl::StatusOr<RgbdFrame> Read(size_t i) const;
+
+  // Camera-to-world pose of frame i (kColorDepthPose pose.txt; kTum
+  // groundtruth.txt within max_time_difference_s). kNotFound when the sequence
+  // or the frame has none.
+  absl::StatusOr<Eigen::Isometry3d> Pose(size_t i) const;
+
+ private:
+  struct Entry {
+    std::string color_path;
+    std::string depth_path;
+    std::string pcd_path;
+    int64_t timestamp_ns = 0;
+    std::string frame_id;
+    std::optional<Eigen::Isometry3d> pose;
+  };
+  SequenceReader() = default;
+
+  SequenceLayout layout_ = SequenceLayout::kAuto;
+  std::vector<Entry> entries_;
+  double depth_units_per_metre_ = 1000.0;
+  // Intrinsics of colour and depth; a size of 0 means "the size of the frame's
+  // image".
+  std::optional<CameraIntrinsics> color_intrinsics_;
+  std::optional<CameraIntrinsics> depth_intrinsics_;
+  bool has_poses_ = false;
+
+  friend class SequenceScanner;
+};
+
+// Writes `frames` in the TUM layout: rgb/<name>.png (8-bit RGB),
+// depth/<name>.png (16-bit, 5000 per metre), rgb.txt, depth.txt,
+// associations.txt and intrinsics.json (colour; depth_intrinsics.json too when
+// the depth camera differs). <name> is the frame id when it is a plain file
+// name ([A-Za-z0-9_.-], unique), else the timestamp in seconds. Frames need
+// depth (kDepthImage, or organized points with range_intrinsics of their grid),
+// range_to_color = identity and strictly increasing timestamps >= 0. Mono
+// colour is written as RGB. SequenceReader::Create(dir) gives the frames back
+// (depth within 0.1 mm, the quantisation).
+absl::Status WriteTumSequence(const std::string& dir,
+                              const std::vector<RgbdFrame>& frames);
+
+}  // namespace discern::io
+
+#endif  // DISCERN_CORE_IO_SEQUENCE_H_

@@ -1,0 +1,345 @@
+// Tests for core/io/sequence.h on the shared recordings (PCL grabber in PCD and
+// TIFF form, rgbd-sequence, TUM frames arranged into a TUM folder) and a
+// write/read round trip of the TUM layout.
+
+#include "core/io/sequence.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "absl/strings/str_cat.h"
+#include "core/io/image_io.h"
+#include "core/io/intrinsics_io.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "opencv2/imgcodecs.hpp"
+#include "tests/testing/status_matchers.h"
+#include "tests/testing/test_data.h"
+
+namespace discern::io {
+namespace {
+
+using ::discern::testing::StatusIs;
+using ::testing::HasSubstr;
+
+namespace fs = std::filesystem;
+
+class SequenceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           absl::StrCat(
+               "discern_io_seq_",
+               ::testing::UnitTest::GetInstance()->current_test_info()->name(),
+               "_", getpid());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  void Write(const std::string& name, const std::string& text) {
+    fs::create_directories((dir_ / name).parent_path());
+    std::ofstream(dir_ / name) << text;
+  }
+  fs::path dir_;
+};
+
+TEST_F(SequenceTest, PclGrabberPcdAndTiffAgreeOnDepth) {
+  DISCERN_REQUIRE_DATA(dir, "pcl/grabber_sequences");
+  ASSERT_OK_AND_ASSIGN(auto pcd, SequenceReader::Create(dir.string()));
+  EXPECT_EQ(pcd->layout(), SequenceLayout::kPclGrabberPcd);
+  ASSERT_OK_AND_ASSIGN(
+      auto tiff,
+      SequenceReader::Create(dir.string(),
+                             {.layout = SequenceLayout::kPclGrabberTiff}));
+  ASSERT_EQ(pcd->size(), 3u);
+  ASSERT_EQ(tiff->size(), 3u);
+  // 2012-12-14 14:22:55.814212 UTC, and frames about a quarter second apart.
+  EXPECT_EQ(pcd->timestamp_ns(0), 1355494975814212000);
+  EXPECT_EQ(tiff->timestamp_ns(0), pcd->timestamp_ns(0));
+  EXPECT_NEAR((pcd->timestamp_ns(2) - pcd->timestamp_ns(0)) * 1e-9, 0.518,
+              0.001);
+  for (size_t i = 0; i < 3; ++i) {
+    ASSERT_OK_AND_ASSIGN(RgbdFrame a, pcd->Read(i));
+    ASSERT_OK_AND_ASSIGN(RgbdFrame b, tiff->Read(i));
+    EXPECT_EQ(a.frame_id, b.frame_id);
+    ASSERT_EQ(a.range_kind, RangeKind::kPoints);
+    ASSERT_EQ(b.range_kind, RangeKind::kDepthImage);
+    EXPECT_DOUBLE_EQ(a.range_intrinsics.fx, 525.0);
+    EXPECT_DOUBLE_EQ(b.range_intrinsics.cx, 320.0);
+    ASSERT_EQ(b.depth.size(), cv::Size(a.points.width, a.points.height));
+    int both = 0, close = 0;
+    double worst = 0.0, sum_z = 0.0;
+    for (int y = 0; y < b.depth.rows; ++y) {
+      for (int x = 0; x < b.depth.cols; ++x) {
+        const Eigen::Vector3f& p = a.points.at(x, y);
+        const float z = b.depth.at<float>(y, x);
+        if (!IsValidPoint(p) || z <= 0.0f) continue;
+        ++both;
+        sum_z += z;
+        const double d = std::abs(p.z() - z);
+        worst = std::max(worst, d);
+        close += d < 0.003;
+      }
+    }
+    std::cout << "frame " << i << ": " << both
+              << " pixels valid in both, max |z_pcd - z_tiff| = "
+              << worst * 1000 << " mm\n";
+    EXPECT_GT(both, 200000) << i;
+    EXPECT_EQ(close, both) << "frame " << i
+                           << ": worst |z_pcd - z_tiff| = " << worst << " m";
+    // A laptop and a box on the floor: the mean depth is a few metres.
+    EXPECT_GT(sum_z / both, 0.5);
+    EXPECT_LT(sum_z / both, 5.0);
+    // Colour agrees where it was stored in both forms.
+    EXPECT_LT(cv::norm(a.color, b.color, cv::NORM_L1) / (a.color.total() * 3.0),
+              1.0)
+        << i;
+  }
+}
+
+TEST_F(SequenceTest, PclGrabberTiffFolderDirectly) {
+  DISCERN_REQUIRE_DATA(dir, "pcl/grabber_sequences/tiff");
+  ASSERT_OK_AND_ASSIGN(auto seq, SequenceReader::Create(dir.string()));
+  EXPECT_EQ(seq->layout(), SequenceLayout::kPclGrabberTiff);
+  EXPECT_EQ(seq->size(), 3u);
+  ASSERT_OK_AND_ASSIGN(RgbdFrame f, seq->Read(1));
+  EXPECT_DOUBLE_EQ(f.color_intrinsics.cy, 240.0);  // the XML one folder up
+}
+
+TEST_F(SequenceTest, RgbdSequenceWithPoses) {
+  DISCERN_REQUIRE_DATA(dir, "rgbd-sequence");
+  CameraIntrinsics k;
+  k.width = 640;
+  k.height = 480;
+  k.fx = 518;
+  k.fy = 519;
+  k.cx = 325.5;
+  k.cy = 253.5;
+  ASSERT_OK_AND_ASSIGN(auto seq,
+                       SequenceReader::Create(dir.string(), {.intrinsics = k}));
+  EXPECT_EQ(seq->layout(), SequenceLayout::kColorDepthPose);
+  ASSERT_EQ(seq->size(), 5u);
+  EXPECT_TRUE(seq->has_poses());
+  EXPECT_EQ(seq->frame_id(0), "1");
+  EXPECT_EQ(seq->frame_id(4), "5");
+  EXPECT_EQ(seq->timestamp_ns(3), 100000000);  // 3 / 30 Hz
+  ASSERT_OK_AND_ASSIGN(Eigen::Isometry3d pose0, seq->Pose(0));
+  // First line of pose.txt: -0.228993 0.00645704 0.0287837 -0.0004327 -0.113131
+  // -0.0326832 0.993042.
+  EXPECT_NEAR(pose0.translation().x(), -0.228993, 1e-6);
+  EXPECT_NEAR(pose0.translation().z(), 0.0287837, 1e-6);
+  ASSERT_OK_AND_ASSIGN(Eigen::Isometry3d pose4, seq->Pose(4));
+  EXPECT_GT((pose4.translation() - pose0.translation()).norm(),
+            0.3);  // the camera moves
+  ASSERT_OK_AND_ASSIGN(RgbdFrame f, seq->Read(0));
+  EXPECT_DOUBLE_EQ(f.color_intrinsics.fx, 518.0);
+  const cv::Mat raw =
+      cv::imread((dir / "depth" / "1.pgm").string(), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(raw.type(), CV_16UC1);
+  EXPECT_FLOAT_EQ(f.depth.at<float>(240, 320),
+                  raw.at<uint16_t>(240, 320) / 1000.0f);
+  EXPECT_THAT(seq->Read(5), StatusIs(absl::StatusCode::kOutOfRange,
+                                     HasSubstr("frame 5 of a sequence of 5")));
+}
+
+// The shared TUM frames arranged as a TUM folder: colour and depth stamps
+// differ by a few ms, an extra depth map has no colour partner, and the
+// intrinsics file sits in the folder.
+TEST_F(SequenceTest, TumFolderAssociatesByNearestTimestamp) {
+  DISCERN_REQUIRE_DATA(tum, "tum");
+  fs::create_directories(dir_ / "rgb");
+  fs::create_directories(dir_ / "depth");
+  for (const char* name : {"1.png", "2.png"})
+    fs::copy_file(tum / name, dir_ / "rgb" / name);
+  for (const char* name : {"1_depth.png", "2_depth.png"})
+    fs::copy_file(tum / name, dir_ / "depth" / name);
+  Write("rgb.txt",
+        "# color images\n# timestamp filename\n1311868164.363181 "
+        "rgb/1.png\n1311868164.399026 rgb/2.png\n");
+  Write("depth.txt",
+        "# depth maps\n1311868164.338541 depth/2_depth.png\n1311868164.373557 "
+        "depth/1_depth.png\n"
+        "1311868164.407784 depth/2_depth.png\n");
+  CameraIntrinsics fr2;
+  fr2.width = 640;
+  fr2.height = 480;
+  fr2.fx = 520.9;
+  fr2.fy = 521.0;
+  fr2.cx = 325.1;
+  fr2.cy = 249.7;
+  ASSERT_OK(WriteIntrinsicsJson((dir_ / "intrinsics.json").string(), fr2));
+
+  ASSERT_OK_AND_ASSIGN(auto seq, SequenceReader::Create(dir_.string()));
+  EXPECT_EQ(seq->layout(), SequenceLayout::kTum);
+  ASSERT_EQ(seq->size(), 2u);
+  EXPECT_EQ(seq->timestamp_ns(0), 1311868164363181000);
+  EXPECT_EQ(seq->timestamp_ns(1), 1311868164399026000);
+  for (size_t i = 0; i < 2; ++i) {
+    ASSERT_OK_AND_ASSIGN(RgbdFrame f, seq->Read(i));
+    EXPECT_DOUBLE_EQ(f.color_intrinsics.fx, 520.9);
+    const std::string depth_name = absl::StrCat(i + 1, "_depth.png");
+    const cv::Mat raw =
+        cv::imread((tum / depth_name).string(), cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(raw.type(), CV_16UC1);
+    int checked = 0;
+    for (int y = 0; y < 480; y += 7) {
+      for (int x = 0; x < 640; x += 7) {
+        ASSERT_FLOAT_EQ(f.depth.at<float>(y, x),
+                        raw.at<uint16_t>(y, x) / 5000.0f);
+        checked += raw.at<uint16_t>(y, x) > 0;
+      }
+    }
+    EXPECT_GT(checked, 1000);
+    double min_z, max_z;
+    cv::Mat valid = f.depth > 0;
+    cv::minMaxLoc(f.depth, &min_z, &max_z, nullptr, nullptr, valid);
+    EXPECT_GT(min_z, 0.4);
+    EXPECT_LT(max_z, 12.0);
+  }
+  // A window of 5 ms leaves frame 1 (9 ms from its depth) unpaired... and 2 ms
+  // pairs nothing at all.
+  ASSERT_OK_AND_ASSIGN(
+      auto tight,
+      SequenceReader::Create(dir_.string(), {.max_time_difference_s = 0.0105}));
+  EXPECT_EQ(tight->size(), 2u);
+  ASSERT_OK_AND_ASSIGN(
+      auto tighter,
+      SequenceReader::Create(dir_.string(), {.max_time_difference_s = 0.009}));
+  EXPECT_EQ(tighter->size(), 1u);
+  EXPECT_EQ(tighter->frame_id(0), "2");
+}
+
+TEST_F(SequenceTest, WriteTumSequenceRoundTrips) {
+  DISCERN_REQUIRE_DATA(dir, "rgbd-sequence");
+  CameraIntrinsics k = KinectIntrinsics();
+  ASSERT_OK_AND_ASSIGN(auto source,
+                       SequenceReader::Create(dir.string(), {.intrinsics = k}));
+  std::vector<RgbdFrame> frames;
+  for (size_t i = 0; i < source->size(); ++i) {
+    ASSERT_OK_AND_ASSIGN(RgbdFrame f, source->Read(i));
+    f.timestamp_ns = 1700000000123456789 + static_cast<int64_t>(i) * 33366667;
+    frames.push_back(std::move(f));
+  }
+  frames[2].frame_id = "not a file/name";  // falls back to the timestamp
+  const fs::path out = dir_ / "tum";
+  ASSERT_OK(WriteTumSequence(out.string(), frames));
+  EXPECT_TRUE(fs::exists(out / "associations.txt"));
+  EXPECT_FALSE(fs::exists(out / "depth_intrinsics.json"));
+  ASSERT_OK_AND_ASSIGN(auto back, SequenceReader::Create(out.string()));
+  EXPECT_EQ(back->layout(), SequenceLayout::kTum);
+  ASSERT_EQ(back->size(), frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) {
+    ASSERT_OK_AND_ASSIGN(RgbdFrame f, back->Read(i));
+    EXPECT_EQ(f.timestamp_ns, frames[i].timestamp_ns);
+    EXPECT_EQ(f.frame_id, i == 2 ? "1700000000.190190123" : frames[i].frame_id);
+    EXPECT_EQ(cv::norm(f.color, frames[i].color, cv::NORM_INF), 0.0) << i;
+    EXPECT_LE(cv::norm(f.depth, frames[i].depth, cv::NORM_INF),
+              0.5 / 5000 + 1e-6)
+        << i;
+    EXPECT_DOUBLE_EQ(f.color_intrinsics.fx, k.fx);
+    EXPECT_DOUBLE_EQ(f.range_intrinsics.cy, k.cy);
+  }
+}
+
+TEST_F(SequenceTest, WriteTumSequenceRejectsBadFrames) {
+  cv::Mat rgb(3, 4, CV_8UC3, cv::Scalar(1, 2, 3));
+  cv::Mat depth(3, 4, CV_32FC1, cv::Scalar(1.5));
+  CameraIntrinsics k = KinectIntrinsics().Scaled(4.0 / 640);
+  RgbdFrame a = MakeRegisteredFrame(rgb, depth, k);
+  a.timestamp_ns = 100;
+  RgbdFrame b = a;
+  b.frame_id = "b";
+  EXPECT_THAT(WriteTumSequence(dir_.string(), {a, b}),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("frames[1]: timestamp_ns: must increase")));
+  b.timestamp_ns = 200;
+  b.range_to_color.translation() = Eigen::Vector3d(0.05, 0, 0);
+  EXPECT_THAT(WriteTumSequence(dir_.string(), {a, b}),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("frames[1]: range_to_color")));
+  RgbdFrame c = a;
+  c.range_kind = RangeKind::kNone;
+  c.depth = cv::Mat();
+  EXPECT_THAT(WriteTumSequence(dir_.string(), {c}),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("frames[0]: range: has no depth")));
+  EXPECT_FALSE(fs::exists(dir_ / "rgb.txt"));  // nothing written on error
+}
+
+TEST_F(SequenceTest, PcdGlobAndFolder) {
+  DISCERN_REQUIRE_DATA(dir, "mosd/learn");
+  ASSERT_OK_AND_ASSIGN(auto glob,
+                       SequenceReader::Create((dir / "learn1*.pcd").string()));
+  EXPECT_EQ(glob->layout(), SequenceLayout::kPcdFiles);
+  ASSERT_EQ(glob->size(), 11u);  // learn1, learn10..learn19
+  EXPECT_EQ(glob->frame_id(0), "learn1");
+  EXPECT_EQ(glob->frame_id(1), "learn10");
+  EXPECT_EQ(glob->frame_id(10), "learn19");
+  ASSERT_OK_AND_ASSIGN(RgbdFrame f, glob->Read(1));
+  EXPECT_EQ(f.frame_id, "learn10");
+  EXPECT_EQ(f.range_kind, RangeKind::kPoints);
+  EXPECT_DOUBLE_EQ(f.range_intrinsics.cx, 319.5);
+  ASSERT_OK_AND_ASSIGN(auto folder, SequenceReader::Create(dir.string()));
+  EXPECT_EQ(folder->size(), 45u);
+  EXPECT_EQ(folder->frame_id(44), "learn44");
+}
+
+TEST_F(SequenceTest, BadSequencesGivePreciseErrors) {
+  EXPECT_THAT(SequenceReader::Create((dir_ / "missing").string()),
+              StatusIs(absl::StatusCode::kNotFound,
+                       HasSubstr("no such file or folder")));
+  EXPECT_THAT(SequenceReader::Create(dir_.string()),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("no known sequence layout")));
+  EXPECT_THAT(
+      SequenceReader::Create(dir_.string(), {.layout = SequenceLayout::kTum}),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("needs rgb.txt and depth.txt")));
+  EXPECT_THAT(
+      SequenceReader::Create(dir_.string(), {.max_time_difference_s = 0}),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("max_time_difference_s")));
+  Write("rgb.txt", "1.0 rgb/1.png\nbroken-line\n");
+  Write("depth.txt", "1.0 depth/1.png\n");
+  EXPECT_THAT(SequenceReader::Create(dir_.string()),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("rgb.txt:2: expected 'timestamp path'")));
+  Write("rgb.txt", "1.0 rgb/1.png\n");
+  ASSERT_OK_AND_ASSIGN(auto seq, SequenceReader::Create(dir_.string()));
+  ASSERT_EQ(seq->size(), 1u);
+  EXPECT_THAT(seq->Read(0), StatusIs(absl::StatusCode::kNotFound,
+                                     HasSubstr("rgb/1.png: no such file")));
+
+  // color/ + depth/ with a pose file of the wrong length.
+  const fs::path cdp = dir_ / "cdp";
+  fs::create_directories(cdp / "color");
+  fs::create_directories(cdp / "depth");
+  ASSERT_OK(WritePng((cdp / "color" / "1.png").string(),
+                     cv::Mat(2, 2, CV_8UC3, cv::Scalar(9, 9, 9))));
+  ASSERT_OK(WritePng((cdp / "depth" / "1.png").string(),
+                     cv::Mat(2, 2, CV_16UC1, cv::Scalar(900))));
+  std::ofstream(cdp / "pose.txt") << "0 0 0 0 0 0 1\n0 0 0 0 0 0 1\n";
+  EXPECT_THAT(SequenceReader::Create(cdp.string()),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("pose.txt has 2 poses for 1 frames")));
+  std::ofstream(cdp / "pose.txt") << "0 0 0 0 0 1\n";
+  EXPECT_THAT(
+      SequenceReader::Create(cdp.string()),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("pose.txt:1: expected 'tx ty tz qx qy qz qw'")));
+  std::ofstream(cdp / "pose.txt") << "0 0 0 0 0 0 1\n";
+  // The default Kinect intrinsics do not fit a 2x2 image: the frame says so.
+  ASSERT_OK_AND_ASSIGN(auto tiny, SequenceReader::Create(cdp.string()));
+  EXPECT_THAT(tiny->Read(0), StatusIs(absl::StatusCode::kInvalidArgument,
+                                      HasSubstr("frame 0 (1): color")));
+  CameraIntrinsics k = KinectIntrinsics().Scaled(2.0 / 640);
+  ASSERT_OK_AND_ASSIGN(auto fitted,
+                       SequenceReader::Create(cdp.string(), {.intrinsics = k}));
+  ASSERT_OK_AND_ASSIGN(RgbdFrame f, fitted->Read(0));
+  EXPECT_FLOAT_EQ(f.depth.at<float>(1, 1), 0.9f);
+}
+
+}  // namespace
+}  // namespace discern::io
