@@ -759,9 +759,26 @@ int Rng::UniformInt(int lo, int hi) {
 bool Rng::Bernoulli(double p) { return Uniform() < p; }
 
 double Rng::Normal() {
+  if (has_cached_normal_) {
+    has_cached_normal_ = false;
+    return cached_normal_;
+  }
   const double u1 = 1.0 - Uniform();  // (0, 1]
   const double u2 = Uniform();
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
+  const double r = std::sqrt(-2.0 * std::log(u1));
+  cached_normal_ = r * std::sin(2.0 * kPi * u2);
+  has_cached_normal_ = true;
+  return r * std::cos(2.0 * kPi * u2);
+}
+
+double Rng::ApproxNormal() {
+  const uint64_t bits = engine_();
+  const double sum =
+      static_cast<double>((bits & 0xFFFF) + ((bits >> 16) & 0xFFFF) +
+                          ((bits >> 32) & 0xFFFF) + ((bits >> 48) & 0xFFFF)) +
+      2.0;  // four uniforms on (k + 0.5) / 65536
+  // Mean 2, variance 4 / 12 for four U(0, 1).
+  return (sum / 65536.0 - 2.0) * std::sqrt(3.0);
 }
 
 uint64_t MixSeed(uint64_t seed, uint64_t stream) {
@@ -874,7 +891,7 @@ synth::SyntheticScene RenderScene(const World& w,
       for (int c = 0; c < 3; ++c) {
         double value = src[u][c];
         if (noise.enabled && noise.color_sigma > 0)
-          value += noise.color_sigma * rng.Normal();
+          value += noise.color_sigma * rng.ApproxNormal();
         dst[u][c] =
             static_cast<uint8_t>(std::clamp(std::lround(value), 0L, 255L));
       }

@@ -29,10 +29,17 @@ class Rng {
   double Uniform(double lo, double hi);  // [lo, hi)
   int UniformInt(int lo, int hi);        // [lo, hi], lo <= hi
   bool Bernoulli(double p);
-  double Normal();  // standard normal, Box-Muller
+  double
+  Normal();  // standard normal, Box-Muller (both values of a pair are used)
+  // An approximately normal value with unit variance from one 64-bit draw: the
+  // sum of four 16-bit uniforms (Irwin-Hall), bounded at +-3.46. Cheap enough
+  // for per-pixel colour noise.
+  double ApproxNormal();
 
  private:
   std::mt19937_64 engine_;
+  double cached_normal_ = 0.0;
+  bool has_cached_normal_ = false;
 };
 
 // SplitMix64 finaliser: decorrelates seeds derived from one user seed.
