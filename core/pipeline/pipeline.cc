@@ -1,0 +1,425 @@
+// File: core/pipeline/pipeline.cc
+
+#include "core/pipeline/pipeline.h"
+
+#include <algorithm>
+#include <string_view>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "absl/time/clock.h"
+#include "core/common/status_macros.h"
+#if DISCERN_PIPELINE_HAS_STRUCTURE
+#include "core/structure/structure.h"
+#include "core/structure/structure_options.h"
+#endif
+#if DISCERN_PIPELINE_HAS_PLANES
+#include "core/planes/hough_mean_shift.h"
+#include "core/planes/tabletop.h"
+#endif
+
+namespace discern::pipeline {
+namespace {
+
+constexpr char kStructurePrefix[] = "structure.";
+constexpr char kTabletopPrefix[] = "tabletop.";
+constexpr char kHoughPrefix[] = "hough_mean_shift.";
+constexpr char kRecognitionPrefix[] = "recognition.";
+
+// The options of every stage, after the overrides.
+struct StageOptions {
+#if DISCERN_PIPELINE_HAS_STRUCTURE
+  structure::StructureOptions structure;
+#endif
+#if DISCERN_PIPELINE_HAS_PLANES
+  planes::TabletopOptions tabletop;
+  planes::HoughMeanShiftOptions hough;
+#endif
+  recognition::RecognizeOptions recognize;
+};
+
+absl::Status KeyError(const std::string& key, const absl::Status& status) {
+  return absl::Status(status.code(), absl::StrCat("parameters[\"", key,
+                                                  "\"]: ", status.message()));
+}
+
+// The part of `name` after `prefix`, when it starts with it.
+bool StripPrefix(std::string_view name, std::string_view prefix,
+                 std::string_view* rest) {
+  if (name.substr(0, prefix.size()) != prefix) return false;
+  *rest = name.substr(prefix.size());
+  return true;
+}
+
+absl::Status ApplyParameter(const std::string& key, double value,
+                            StageOptions& stages) {
+  const std::string_view name(key);
+  std::string_view rest;
+  if (StripPrefix(name, kRecognitionPrefix, &rest)) {
+    if (rest == "ratio")
+      rest = "ratio_threshold";  // the short name of Lowe's ratio
+    absl::Status s =
+        recognition::SetRecognizeOption(stages.recognize, rest, value);
+    return s.ok() ? s : KeyError(key, s);
+  }
+#if DISCERN_PIPELINE_HAS_STRUCTURE
+  if (StripPrefix(name, kStructurePrefix, &rest)) {
+    absl::Status s =
+        structure::SetStructureOption(stages.structure, rest, value);
+    if (s.code() == absl::StatusCode::kNotFound)
+      s = absl::InvalidArgumentError(s.message());
+    return s.ok() ? s : KeyError(key, s);
+  }
+#endif
+#if DISCERN_PIPELINE_HAS_PLANES
+  if (StripPrefix(name, kTabletopPrefix, &rest)) {
+    absl::Status s = planes::SetTabletopOption(stages.tabletop, rest, value);
+    return s.ok() ? s : KeyError(key, s);
+  }
+  if (StripPrefix(name, kHoughPrefix, &rest)) {
+    absl::Status s = planes::SetHoughMeanShiftOption(stages.hough, rest, value);
+    return s.ok() ? s : KeyError(key, s);
+  }
+#endif
+  return absl::InvalidArgumentError(absl::StrCat(
+      "parameters[\"", key, "\"]: unknown parameter (names start with ",
+      kStructurePrefix, ", ", kTabletopPrefix, ", ", kHoughPrefix, " or ",
+      kRecognitionPrefix, "; GetServerInfo lists them all)"));
+}
+
+absl::StatusOr<StageOptions> StageOptionsFor(const PipelineOptions& options) {
+  StageOptions stages;
+  for (const auto& [key, value] : options.parameters)
+    DISCERN_RETURN_IF_ERROR(ApplyParameter(key, value, stages));
+  return stages;
+}
+
+double MsSince(absl::Time start) {
+  return absl::ToDoubleMilliseconds(absl::Now() - start);
+}
+
+absl::Status Check(const CancelToken* cancel, const char* where) {
+  return cancel == nullptr ? absl::OkStatus() : cancel->Check(where);
+}
+
+// One segmentation pipeline's output in common form.
+struct Segmentation {
+  std::vector<Structure> structures;  // ranked, rank 0 first
+  std::vector<Plane> planes;
+  cv::Mat labels;  // CV_32SC1, index into `structures`, -1 for none
+  std::vector<StageTiming> timings;
+};
+
+absl::StatusOr<Segmentation> RunSegmentation(PipelineKind kind,
+                                             const RgbdFrame& frame,
+                                             const StageOptions& stages) {
+  switch (kind) {
+#if DISCERN_PIPELINE_HAS_STRUCTURE
+    case PipelineKind::kStructureDiscovery: {
+      absl::StatusOr<structure::StructureResult> found =
+          structure::DiscoverStructures(frame, stages.structure);
+      if (!found.ok()) return found.status();
+      return Segmentation{std::move(found->structures),
+                          {},
+                          std::move(found->scene_labels),
+                          std::move(found->timings)};
+    }
+#endif
+#if DISCERN_PIPELINE_HAS_PLANES
+    case PipelineKind::kTabletop:
+    case PipelineKind::kHoughMeanShift: {
+      absl::StatusOr<planes::PlaneSegmentation> seg =
+          kind == PipelineKind::kTabletop
+              ? planes::SegmentTabletop(frame, stages.tabletop)
+              : planes::SegmentHoughMeanShift(frame, stages.hough);
+      if (!seg.ok()) return seg.status();
+      return Segmentation{std::move(seg->clusters), std::move(seg->planes),
+                          std::move(seg->labels), std::move(seg->timings)};
+    }
+#endif
+    default:
+      break;
+  }
+  return absl::UnavailableError(absl::StrCat("pipeline ", PipelineName(kind),
+                                             " is not built into this server"));
+}
+
+}  // namespace
+
+const char* PipelineName(PipelineKind kind) {
+  switch (kind) {
+    case PipelineKind::kStructureDiscovery:
+      return "structure_discovery";
+    case PipelineKind::kTabletop:
+      return "tabletop";
+    case PipelineKind::kHoughMeanShift:
+      return "hough_mean_shift";
+  }
+  return "unknown";
+}
+
+absl::Status Validate(const PipelineOptions& options) {
+  if (options.pipelines.empty())
+    return absl::InvalidArgumentError("pipelines: empty (name at least one)");
+  for (size_t i = 0; i < options.pipelines.size(); ++i) {
+    for (size_t j = 0; j < i; ++j) {
+      if (options.pipelines[i] == options.pipelines[j]) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "pipelines[", i, "]: ", PipelineName(options.pipelines[i]),
+            " is listed twice"));
+      }
+    }
+  }
+  if (options.top_n < 0)
+    return absl::InvalidArgumentError(
+        absl::StrCat("top_n: ", options.top_n, " must be >= 0"));
+  return StageOptionsFor(options).status();
+}
+
+absl::StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(
+    recognition::Recognizer* recognizer, store::ModelStore* store) {
+  return std::unique_ptr<Pipeline>(new Pipeline(recognizer, store));
+}
+
+absl::StatusOr<SceneResult> Pipeline::Analyze(const RgbdFrame& frame,
+                                              const PipelineOptions& options,
+                                              const CancelToken* cancel) const {
+  const absl::Time start = absl::Now();
+  DISCERN_RETURN_IF_ERROR(Validate(options));
+  DISCERN_ASSIGN_OR_RETURN(StageOptions stages, StageOptionsFor(options));
+  const bool recognize = options.recognition.value_or(
+      recognizer_ != nullptr && recognizer_->ModelCount() > 0);
+  if (recognize && recognizer_ == nullptr) {
+    return absl::FailedPreconditionError(
+        "recognition: this pipeline has no recognizer (no model store open)");
+  }
+
+  SceneResult result;
+  result.frame_id = frame.frame_id;
+  result.timestamp_ns = frame.timestamp_ns;
+  result.image_width = frame.color.cols;
+  result.image_height = frame.color.rows;
+  size_t first_count =
+      0;  // structures of the first pipeline (the recognition candidates)
+  for (size_t p = 0; p < options.pipelines.size(); ++p) {
+    const PipelineKind kind = options.pipelines[p];
+    const char* name = PipelineName(kind);
+    DISCERN_RETURN_IF_ERROR(Check(cancel, name));
+    const absl::Time t0 = absl::Now();
+    DISCERN_ASSIGN_OR_RETURN(Segmentation seg,
+                             RunSegmentation(kind, frame, stages));
+    result.timings.push_back({name, MsSince(t0)});
+    for (const StageTiming& t : seg.timings)
+      result.timings.push_back({absl::StrCat(name, ".", t.stage), t.ms});
+
+    // Ranks are per pipeline; keep the best top_n.
+    std::vector<int> order(seg.structures.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+      return seg.structures[a].rank < seg.structures[b].rank;
+    });
+    if (options.top_n > 0 && static_cast<int>(order.size()) > options.top_n)
+      order.resize(options.top_n);
+    std::vector<int> new_rank(seg.structures.size(), -1);
+    for (size_t i = 0; i < order.size(); ++i) {
+      Structure s = std::move(seg.structures[order[i]]);
+      new_rank[order[i]] = static_cast<int>(i);
+      s.rank = static_cast<int>(i);
+      s.detection = -1;
+      result.structures.push_back(std::move(s));
+      result.structure_pipelines.push_back(kind);
+    }
+    if (p == 0) {
+      first_count = order.size();
+      if (options.include_label_image && !seg.labels.empty()) {
+        result.labels = LabelImage(seg.labels.size(), CV_32SC1);
+        for (int y = 0; y < seg.labels.rows; ++y) {
+          const int32_t* in = seg.labels.ptr<int32_t>(y);
+          int32_t* out = result.labels.ptr<int32_t>(y);
+          for (int x = 0; x < seg.labels.cols; ++x) {
+            out[x] = in[x] >= 0 && in[x] < static_cast<int>(new_rank.size())
+                         ? new_rank[in[x]]
+                         : -1;
+          }
+        }
+      }
+    }
+    for (Plane& plane : seg.planes) {
+      result.planes.push_back(std::move(plane));
+      result.plane_pipelines.push_back(kind);
+    }
+  }
+
+  if (recognize) {
+    DISCERN_RETURN_IF_ERROR(Check(cancel, "recognition"));
+    const absl::Time t0 = absl::Now();
+    if (recognizer_->ModelCount() == 0)
+      result.warnings.push_back("recognition: no models are registered");
+    const std::vector<Structure> candidates(
+        result.structures.begin(), result.structures.begin() + first_count);
+    DISCERN_ASSIGN_OR_RETURN(
+        result.detections,
+        recognizer_->Recognize(frame, stages.recognize, &candidates));
+    // Detections come by decreasing confidence: each structure carries its most
+    // confident one.
+    for (size_t i = 0; i < result.detections.size(); ++i) {
+      const int s = result.detections[i].structure;
+      if (s < 0 || s >= static_cast<int>(first_count)) {
+        result.detections[i].structure = -1;
+        continue;
+      }
+      if (result.structures[s].detection < 0)
+        result.structures[s].detection = static_cast<int>(i);
+    }
+    result.timings.push_back({"recognition", MsSince(t0)});
+  }
+
+  for (Structure& s : result.structures) {
+    if (!options.include_masks) s.mask = cv::Mat();
+    if (!options.include_features) s.features.clear();
+  }
+  result.timings.push_back({"total", MsSince(start)});
+  return result;
+}
+
+std::vector<ParameterInfo> Pipeline::Parameters() {
+  std::vector<ParameterInfo> out;
+#if DISCERN_PIPELINE_HAS_STRUCTURE
+  for (const structure::OptionInfo& o : structure::ListStructureOptions()) {
+    out.push_back({absl::StrCat(kStructurePrefix, o.name), o.default_value,
+                   absl::StrCat(o.doc, " Range: [", o.min_value, ", ",
+                                o.max_value, "].")});
+  }
+#endif
+#if DISCERN_PIPELINE_HAS_PLANES
+  for (const planes::OptionInfo& o : planes::ListTabletopOptions()) {
+    out.push_back({absl::StrCat(kTabletopPrefix, o.name), o.default_value,
+                   absl::StrCat(o.doc, " Range: [", o.min_value, ", ",
+                                o.max_value, "].")});
+  }
+  for (const planes::OptionInfo& o : planes::ListHoughMeanShiftOptions()) {
+    out.push_back({absl::StrCat(kHoughPrefix, o.name), o.default_value,
+                   absl::StrCat(o.doc, " Range: [", o.min_value, ", ",
+                                o.max_value, "].")});
+  }
+#endif
+  for (const recognition::RecognizeOptionInfo& o :
+       recognition::RecognizeOptionList()) {
+    out.push_back({absl::StrCat(kRecognitionPrefix, o.name), o.default_value,
+                   o.description});
+  }
+  std::sort(out.begin(), out.end(),
+            [](const ParameterInfo& a, const ParameterInfo& b) {
+              return a.name < b.name;
+            });
+  return out;
+}
+
+std::vector<PipelineKind> Pipeline::Available() {
+  std::vector<PipelineKind> out;
+#if DISCERN_PIPELINE_HAS_STRUCTURE
+  out.push_back(PipelineKind::kStructureDiscovery);
+#endif
+#if DISCERN_PIPELINE_HAS_PLANES
+  out.push_back(PipelineKind::kTabletop);
+  out.push_back(PipelineKind::kHoughMeanShift);
+#endif
+  return out;
+}
+
+absl::StatusOr<int> Pipeline::LoadModels() const {
+  if (store_ == nullptr || recognizer_ == nullptr)
+    return absl::FailedPreconditionError("no model store is open");
+  DISCERN_ASSIGN_OR_RETURN(std::vector<recognition::ObjectModel> models,
+                           store_->GetAll());
+  int loaded = 0;
+  for (const recognition::ObjectModel& m : models) {
+    absl::Status s = recognizer_->AddModel(m);
+    if (s.code() == absl::StatusCode::kAlreadyExists) continue;
+    DISCERN_RETURN_IF_ERROR(s);
+    ++loaded;
+  }
+  return loaded;
+}
+
+namespace {
+
+absl::StatusOr<recognition::ObjectModel> StoreAndIndex(
+    recognition::ObjectModel model, store::ModelStore* store,
+    recognition::Recognizer* recognizer) {
+  DISCERN_ASSIGN_OR_RETURN(model.id, store->Add(model));
+  absl::Status indexed = recognizer->AddModel(model);
+  if (!indexed.ok()) {
+    // Keep the store and the index in agreement: a model the recognizer refuses
+    // is not kept.
+    (void)store->Delete(model.id);
+    return indexed;
+  }
+  return model;
+}
+
+}  // namespace
+
+absl::StatusOr<recognition::ObjectModel> Pipeline::RegisterObject(
+    const std::string& label,
+    const std::vector<recognition::TrainingImage>& images) const {
+  if (store_ == nullptr || recognizer_ == nullptr)
+    return absl::FailedPreconditionError("no model store is open");
+  DISCERN_RETURN_IF_ERROR(store::ValidateLabel(label));
+  DISCERN_ASSIGN_OR_RETURN(recognition::ObjectModel model,
+                           recognition::BuildModel(label, images));
+  return StoreAndIndex(std::move(model), store_, recognizer_);
+}
+
+absl::StatusOr<recognition::ObjectModel> Pipeline::RegisterStructure(
+    const std::string& label, const RgbdFrame& frame,
+    const PipelineOptions& options, int structure_rank) const {
+  if (store_ == nullptr || recognizer_ == nullptr)
+    return absl::FailedPreconditionError("no model store is open");
+  DISCERN_RETURN_IF_ERROR(store::ValidateLabel(label));
+  PipelineOptions analysis = options;
+  analysis.pipelines.resize(std::min<size_t>(analysis.pipelines.size(), 1));
+  analysis.recognition = false;
+  analysis.include_masks = true;
+  analysis.top_n = 0;
+  DISCERN_ASSIGN_OR_RETURN(SceneResult scene, Analyze(frame, analysis));
+  if (structure_rank < 0 ||
+      structure_rank >= static_cast<int>(scene.structures.size())) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("structure_rank: ", structure_rank, " but the frame has ",
+                     scene.structures.size(), " structures"));
+  }
+  DISCERN_ASSIGN_OR_RETURN(recognition::ObjectModel model,
+                           recognition::BuildModelFromStructure(
+                               label, frame, scene.structures[structure_rank]));
+  return StoreAndIndex(std::move(model), store_, recognizer_);
+}
+
+absl::StatusOr<std::vector<store::ModelSummary>> Pipeline::ListObjects() const {
+  if (store_ == nullptr)
+    return absl::FailedPreconditionError("no model store is open");
+  return store_->List();
+}
+
+absl::StatusOr<recognition::ObjectModel> Pipeline::GetObject(int64_t id) const {
+  if (store_ == nullptr)
+    return absl::FailedPreconditionError("no model store is open");
+  return store_->Get(id);
+}
+
+absl::Status Pipeline::DeleteObject(int64_t id) const {
+  if (store_ == nullptr)
+    return absl::FailedPreconditionError("no model store is open");
+  DISCERN_RETURN_IF_ERROR(store_->Delete(id));
+  if (recognizer_ != nullptr) {
+    absl::Status s = recognizer_->RemoveModel(id);
+    if (!s.ok() && s.code() != absl::StatusCode::kNotFound) return s;
+  }
+  return absl::OkStatus();
+}
+
+int Pipeline::ModelCount() const {
+  return recognizer_ == nullptr ? 0 : recognizer_->ModelCount();
+}
+
+}  // namespace discern::pipeline

@@ -1,0 +1,152 @@
+// File: core/pipeline/pipeline.h
+//
+// The composition of the stages for one request, still pure (no gRPC, no I/O
+// besides the model store it is given): the selected segmentation pipelines
+// (structure discovery, tabletop, Hough + mean shift), then object recognition
+// on the first pipeline's structures, detections attached to the structures
+// they fall in, top-N and the output choices applied. Parameter overrides
+// arrive by documented name ("structure.image_k_min",
+// "tabletop.cluster_tolerance_m", "hough.<name>",
+// "recognition.ratio_threshold", ...) and are handed to each stage's
+// Set*Option; cancellation and the deadline are checked between stages.
+//
+//   DISCERN_ASSIGN_OR_RETURN(std::unique_ptr<Pipeline> p,
+//   Pipeline::Create(recognizer.get(), store.get()));
+//   DISCERN_ASSIGN_OR_RETURN(SceneResult scene, p->Analyze(frame, {.top_n =
+//   10}));
+//
+// Thread safety: Analyze, the model calls and Parameters may run concurrently
+// (the recognizer and the store are thread-safe); the Pipeline holds no mutable
+// state of its own.
+
+#ifndef DISCERN_CORE_PIPELINE_PIPELINE_H_
+#define DISCERN_CORE_PIPELINE_PIPELINE_H_
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/common/rgbd_frame.h"
+#include "core/common/scene.h"
+#include "core/pipeline/cancel_token.h"
+#include "core/recognition/object_model.h"
+#include "core/recognition/recognizer.h"
+#include "core/store/model_store.h"
+
+namespace discern::pipeline {
+
+enum class PipelineKind { kStructureDiscovery, kTabletop, kHoughMeanShift };
+
+// "structure_discovery", "tabletop", "hough_mean_shift".
+const char* PipelineName(PipelineKind kind);
+
+struct PipelineOptions {
+  // The pipelines to run, in order, each at most once; not empty.
+  std::vector<PipelineKind> pipelines = {PipelineKind::kStructureDiscovery};
+  // Recognition on the first pipeline's structures. nullopt: on when the
+  // recognizer holds a model.
+  std::optional<bool> recognition;
+  int top_n = 0;  // structures kept per pipeline (best ranked); 0 = all. >= 0
+  bool include_masks = true;         // false: Structure::mask is left empty
+  bool include_label_image = false;  // true: SceneResult::labels is filled
+  bool include_features = true;      // false: Structure::features is left empty
+  // Overrides by name ("<stage>.<option>", see Parameters()); applied in order.
+  std::vector<std::pair<std::string, double>> parameters;
+};
+
+// OK, or kInvalidArgument naming the field: no pipeline, a pipeline listed
+// twice, top_n < 0, or a parameter whose name is unknown (the message names the
+// key) or whose value is out of the option's range.
+absl::Status Validate(const PipelineOptions& options);
+
+struct SceneResult {
+  std::string frame_id;
+  int64_t timestamp_ns = 0;
+  int image_width = 0;  // colour image, pixels
+  int image_height = 0;
+  // Every pipeline's structures, grouped in options.pipelines order; within a
+  // group rank 0 first (ranks are per pipeline). Structure::detection indexes
+  // `detections`.
+  std::vector<Structure> structures;
+  std::vector<PipelineKind> structure_pipelines;  // one per structure
+  std::vector<Plane> planes;
+  std::vector<PipelineKind> plane_pipelines;  // one per plane
+  // Detection::structure indexes `structures` (-1 for none).
+  std::vector<Detection> detections;
+  // With include_label_image: CV_32SC1 of the colour image's size, the rank of
+  // the structure of the first pipeline owning each pixel, -1 for none (or for
+  // a structure cut by top_n).
+  LabelImage labels;
+  std::vector<StageTiming> timings;  // in order; "<pipeline>" totals,
+                                     // "<pipeline>.<stage>" details, "total"
+  std::vector<std::string> warnings;
+};
+
+// One accepted parameter name.
+struct ParameterInfo {
+  std::string name;  // "<stage>.<option>"
+  double default_value = 0.0;
+  std::string description;  // with unit and range
+};
+
+class Pipeline {
+ public:
+  // `recognizer` and `store` may be null (recognition and model management are
+  // then unavailable: kFailedPrecondition); they must outlive the Pipeline.
+  static absl::StatusOr<std::unique_ptr<Pipeline>> Create(
+      recognition::Recognizer* recognizer, store::ModelStore* store);
+
+  // The analysis of `frame`. kInvalidArgument for an invalid frame or options
+  // (named), kCancelled / kDeadlineExceeded when `cancel` says so between
+  // stages, kFailedPrecondition when recognition is asked for without a
+  // recognizer, and the stages' own errors.
+  absl::StatusOr<SceneResult> Analyze(
+      const RgbdFrame& frame, const PipelineOptions& options = {},
+      const CancelToken* cancel = nullptr) const;
+
+  // Every accepted parameter name with its default, sorted by name.
+  static std::vector<ParameterInfo> Parameters();
+
+  // The pipelines this build can run.
+  static std::vector<PipelineKind> Available();
+
+  // Loads every model of the store into the recognizer (start-up). Returns the
+  // number loaded.
+  absl::StatusOr<int> LoadModels() const;
+
+  // Builds a model from training images, stores it (durable once this returns)
+  // and adds it to the recognizer.
+  absl::StatusOr<recognition::ObjectModel> RegisterObject(
+      const std::string& label,
+      const std::vector<recognition::TrainingImage>& images) const;
+
+  // Analyzes `frame` with `options` and registers the structure of rank
+  // `structure_rank` of the first pipeline. kInvalidArgument when there is no
+  // structure of that rank.
+  absl::StatusOr<recognition::ObjectModel> RegisterStructure(
+      const std::string& label, const RgbdFrame& frame,
+      const PipelineOptions& options, int structure_rank) const;
+
+  absl::StatusOr<std::vector<store::ModelSummary>> ListObjects() const;
+  absl::StatusOr<recognition::ObjectModel> GetObject(int64_t id) const;
+  // Deletes from the store, then from the recognizer. kNotFound for an unknown
+  // id.
+  absl::Status DeleteObject(int64_t id) const;
+  int ModelCount() const;
+
+ private:
+  Pipeline(recognition::Recognizer* recognizer, store::ModelStore* store)
+      : recognizer_(recognizer), store_(store) {}
+
+  recognition::Recognizer* const recognizer_;
+  store::ModelStore* const store_;
+};
+
+}  // namespace discern::pipeline
+
+#endif  // DISCERN_CORE_PIPELINE_PIPELINE_H_

@@ -1,0 +1,646 @@
+// File: server/discern_service.cc
+
+#include "server/discern_service.h"
+
+#include <chrono>
+#include <deque>
+#include <utility>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "core/common/status_macros.h"
+#include "server/logging.h"
+#include "server/proto_conversions.h"
+#include "server/status_conversions.h"
+
+namespace discern::server {
+namespace {
+
+using pipeline::CancelToken;
+
+absl::Time DeadlineOf(const grpc::CallbackServerContext* context) {
+  const auto deadline = context->deadline();
+  if (deadline >= std::chrono::system_clock::time_point::max() -
+                      std::chrono::hours(24 * 365)) {
+    return absl::InfiniteFuture();
+  }
+  return absl::FromChrono(deadline);
+}
+
+double MsSince(absl::Time start) {
+  return absl::ToDoubleMilliseconds(absl::Now() - start);
+}
+
+// Decode -> pipeline -> encode for one frame, with the server's own stages
+// timed around the pipeline's: "decode", the pipeline's stages, "pipeline" (the
+// core's total), "encode", "total".
+absl::Status AnalyzeFrame(const pipeline::Pipeline& p,
+                          const v1::Frame& frame_proto,
+                          const pipeline::PipelineOptions& options,
+                          const CancelToken& token, Metrics* metrics,
+                          v1::AnalyzeResult* result) {
+  const absl::Time start = absl::Now();
+  DISCERN_RETURN_IF_ERROR(token.Check("decode"));
+  DISCERN_ASSIGN_OR_RETURN(RgbdFrame frame, FrameFromProto(frame_proto));
+  const double decode_ms = MsSince(start);
+  DISCERN_ASSIGN_OR_RETURN(pipeline::SceneResult scene,
+                           p.Analyze(frame, options, &token));
+  const absl::Time encode_start = absl::Now();
+  std::vector<StageTiming> timings;
+  timings.push_back({"decode", decode_ms});
+  for (StageTiming& t : scene.timings) {
+    timings.push_back(t.stage == "total" ? StageTiming{"pipeline", t.ms}
+                                         : std::move(t));
+  }
+  scene.timings.clear();
+  DISCERN_RETURN_IF_ERROR(SceneResultToProto(scene, result));
+  timings.push_back({"encode", MsSince(encode_start)});
+  timings.push_back({"total", MsSince(start)});
+  for (const StageTiming& t : timings) {
+    v1::StageTiming* out = result->add_timings();
+    out->set_stage(t.stage);
+    out->set_ms(t.ms);
+    metrics->ObserveStage(t.stage, t.ms);
+  }
+  return absl::OkStatus();
+}
+
+// A unary reactor whose cancellation reaches the work through a shared
+// CancelToken.
+class UnaryReactor : public grpc::ServerUnaryReactor {
+ public:
+  explicit UnaryReactor(absl::Time deadline)
+      : token_(std::make_shared<CancelToken>(deadline)) {}
+  void OnCancel() override { token_->Cancel(); }
+  void OnDone() override { delete this; }
+  std::shared_ptr<CancelToken> token() const { return token_; }
+
+ private:
+  std::shared_ptr<CancelToken> token_;
+};
+
+class RejectedStream
+    : public grpc::ServerBidiReactor<v1::StreamAnalyzeRequest,
+                                     v1::StreamAnalyzeResponse> {
+ public:
+  explicit RejectedStream(const grpc::Status& status) { Finish(status); }
+  void OnDone() override { delete this; }
+};
+
+}  // namespace
+
+absl::Status Validate(const ServiceOptions& o) {
+  if (o.worker_threads < 1)
+    return absl::InvalidArgumentError("worker_threads: must be >= 1");
+  if (o.max_concurrent_analyses < 1)
+    return absl::InvalidArgumentError("max_concurrent_analyses: must be >= 1");
+  if (o.max_streams < 1)
+    return absl::InvalidArgumentError("max_streams: must be >= 1");
+  if (o.default_queued_frames < 1)
+    return absl::InvalidArgumentError("default_queued_frames: must be >= 1");
+  if (o.max_queued_frames < o.default_queued_frames) {
+    return absl::InvalidArgumentError(
+        "max_queued_frames: must be >= default_queued_frames");
+  }
+  for (const std::string& t : o.tokens) {
+    if (t.empty())
+      return absl::InvalidArgumentError(
+          "tokens: an empty token is not allowed");
+  }
+  return absl::OkStatus();
+}
+
+// --- StreamAnalyze
+// ---------------------------------------------------------------------------------------------
+
+class StreamReactor
+    : public grpc::ServerBidiReactor<v1::StreamAnalyzeRequest,
+                                     v1::StreamAnalyzeResponse> {
+ public:
+  StreamReactor(DiscernService* service, grpc::CallbackServerContext* context)
+      : service_(service), token_(DeadlineOf(context)) {
+    service_->metrics_->AddActiveStreams(1);
+    absl::MutexLock lock(&mu_);
+    read_in_flight_ = true;
+    StartRead(&request_);
+  }
+
+  ~StreamReactor() override {
+    service_->metrics_->AddQueueDepth(-static_cast<int64_t>(queue_.size()));
+    service_->metrics_->AddActiveStreams(-1);
+    service_->Unregister(this);
+  }
+
+  void OnReadDone(bool ok) override {
+    absl::MutexLock lock(&mu_);
+    read_in_flight_ = false;
+    if (!ok) {
+      reads_done_ = true;
+      MaybeFinishLocked();
+      return;
+    }
+    if (cancelled_ || finished_) return;
+    Pending pending;
+    pending.received = absl::Now();
+    pending.frame = std::move(*request_.mutable_frame());
+    if (first_) {
+      first_ = false;
+      real_time_ =
+          request_.options().stream_mode() == v1::STREAM_MODE_REAL_TIME;
+      const int asked = static_cast<int>(
+          std::min<uint32_t>(request_.options().max_queued_frames(), 1u << 20));
+      capacity_ = asked == 0
+                      ? service_->options_.default_queued_frames
+                      : std::min(asked, service_->options_.max_queued_frames);
+    }
+    if (request_.has_options()) {
+      absl::StatusOr<pipeline::PipelineOptions> options =
+          OptionsFromProto(request_.options());
+      if (options.ok()) {
+        options_ = std::make_shared<const pipeline::PipelineOptions>(
+            *std::move(options));
+      } else {
+        pending.error = options.status();  // this frame fails; later frames
+                                           // keep the previous options
+      }
+    }
+    pending.options = options_;
+    request_.Clear();
+    if (real_time_ && !queue_.empty()) {
+      // Keep only the newest waiting frame; the replaced one is reported in the
+      // next result.
+      dropped_.push_back(queue_.back().frame.frame_id());
+      queue_.pop_back();
+      service_->metrics_->AddDroppedFrames(1);
+      service_->metrics_->AddQueueDepth(-1);
+    }
+    queue_.push_back(std::move(pending));
+    service_->metrics_->AddQueueDepth(1);
+    MaybeScheduleLocked();
+    MaybeReadLocked();
+  }
+
+  void OnWriteDone(bool ok) override {
+    absl::MutexLock lock(&mu_);
+    writing_ = false;
+    if (!out_.empty()) out_.pop_front();
+    if (!ok) {  // the client is gone
+      cancelled_ = true;
+      token_.Cancel();
+      out_.clear();
+    }
+    MaybeWriteLocked();
+    MaybeScheduleLocked();
+    MaybeReadLocked();
+    MaybeFinishLocked();
+  }
+
+  void OnCancel() override {
+    token_.Cancel();
+    absl::MutexLock lock(&mu_);
+    cancelled_ = true;
+    service_->metrics_->AddQueueDepth(-static_cast<int64_t>(queue_.size()));
+    queue_.clear();
+    MaybeFinishLocked();
+  }
+
+  void OnDone() override { Release(); }
+
+  // Server shutdown: stop reading, finish what is queued, end the stream.
+  void Drain() {
+    absl::MutexLock lock(&mu_);
+    draining_ = true;
+    MaybeFinishLocked();
+  }
+
+ private:
+  struct Pending {
+    v1::Frame frame;
+    std::shared_ptr<const pipeline::PipelineOptions> options;
+    absl::Status error;  // the options of this message were invalid
+    absl::Time received;
+  };
+
+  void Release() {
+    if (refs_.fetch_sub(1) == 1) delete this;
+  }
+
+  void MaybeReadLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (read_in_flight_ || reads_done_ || draining_ || cancelled_ || finished_)
+      return;
+    // LOSSLESS: stop reading while the queue is full (back-pressure).
+    // REAL_TIME: always read (and replace).
+    if (!real_time_ && static_cast<int>(queue_.size()) >= capacity_) return;
+    read_in_flight_ = true;
+    StartRead(&request_);
+  }
+
+  void MaybeScheduleLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (processing_ || queue_.empty() || cancelled_ || finished_) return;
+    if (static_cast<int>(out_.size()) > capacity_)
+      return;  // results not read by the client hold us back
+    processing_ = true;
+    refs_.fetch_add(1);
+    if (!service_->pool_.Submit([this] { Process(); })) {
+      processing_ = false;
+      refs_.fetch_sub(1);
+      cancelled_ = true;
+    }
+  }
+
+  void MaybeWriteLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (writing_ || out_.empty() || cancelled_ || finished_) return;
+    writing_ = true;
+    StartWrite(&out_.front());
+  }
+
+  void MaybeFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (finished_ || processing_ || writing_) return;
+    if (cancelled_) {
+      finished_ = true;
+      Finish(grpc::Status(grpc::StatusCode::CANCELLED, "stream cancelled"));
+      return;
+    }
+    if (!(reads_done_ || draining_) || !queue_.empty() || !out_.empty()) return;
+    finished_ = true;
+    Finish(reads_done_ ? grpc::Status::OK
+                       : grpc::Status(grpc::StatusCode::UNAVAILABLE,
+                                      "server shutting down; stream ended"));
+  }
+
+  void Process() {
+    Pending pending;
+    {
+      absl::MutexLock lock(&mu_);
+      if (queue_.empty()) {
+        processing_ = false;
+        MaybeFinishLocked();
+      } else {
+        pending = std::move(queue_.front());
+        queue_.pop_front();
+        service_->metrics_->AddQueueDepth(-1);
+        MaybeReadLocked();
+      }
+    }
+    if (pending.options != nullptr || !pending.error.ok()) {
+      v1::StreamAnalyzeResponse response;
+      v1::AnalyzeResult* result = response.mutable_result();
+      absl::Status status = pending.error;
+      const pipeline::Pipeline* p = service_->pipeline_.load();
+      if (status.ok()) {
+        status = p == nullptr
+                     ? absl::UnavailableError("server is not ready")
+                     : AnalyzeFrame(*p, pending.frame, *pending.options, token_,
+                                    service_->metrics_, result);
+      }
+      if (!status.ok()) {
+        result->Clear();
+        ToFrameError(status, result->mutable_error());
+        Log(LogLevel::kDebug, "frame_error",
+            {{"frame_id", pending.frame.frame_id()},
+             {"code", GrpcCodeName(static_cast<int>(status.code()))},
+             {"message", std::string(status.message())}});
+      }
+      result->set_frame_id(pending.frame.frame_id());
+      result->set_timestamp_ns(pending.frame.timestamp_ns());
+      service_->metrics_->CountRequest("StreamAnalyze",
+                                       static_cast<int>(status.code()));
+      service_->metrics_->ObserveLatency("StreamAnalyze",
+                                         MsSince(pending.received));
+      absl::MutexLock lock(&mu_);
+      result->set_dropped_frames_before(static_cast<uint32_t>(dropped_.size()));
+      for (std::string& id : dropped_)
+        result->add_dropped_frame_ids(std::move(id));
+      dropped_.clear();
+      if (!cancelled_) out_.push_back(std::move(response));
+      processing_ = false;
+      MaybeWriteLocked();
+      MaybeScheduleLocked();
+      MaybeReadLocked();
+      MaybeFinishLocked();
+    }
+    Release();
+  }
+
+  DiscernService* const service_;
+  CancelToken token_;
+  std::atomic<int> refs_{
+      1};  // gRPC's (released in OnDone) + one per scheduled Process
+
+  absl::Mutex mu_;
+  v1::StreamAnalyzeRequest request_ ABSL_GUARDED_BY(mu_);
+  std::deque<Pending> queue_ ABSL_GUARDED_BY(mu_);
+  std::deque<v1::StreamAnalyzeResponse> out_
+      ABSL_GUARDED_BY(mu_);  // front is being written when writing_
+  std::vector<std::string> dropped_ ABSL_GUARDED_BY(mu_);
+  std::shared_ptr<const pipeline::PipelineOptions> options_ ABSL_GUARDED_BY(
+      mu_) = std::make_shared<const pipeline::PipelineOptions>();
+  bool first_ ABSL_GUARDED_BY(mu_) = true;
+  bool real_time_ ABSL_GUARDED_BY(mu_) = false;
+  int capacity_ ABSL_GUARDED_BY(mu_) = 1;
+  bool read_in_flight_ ABSL_GUARDED_BY(mu_) = false;
+  bool reads_done_ ABSL_GUARDED_BY(mu_) = false;
+  bool writing_ ABSL_GUARDED_BY(mu_) = false;
+  bool processing_ ABSL_GUARDED_BY(mu_) = false;
+  bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
+  bool draining_ ABSL_GUARDED_BY(mu_) = false;
+  bool finished_ ABSL_GUARDED_BY(mu_) = false;
+};
+
+// --- The service
+// -----------------------------------------------------------------------------------------------
+
+DiscernService::DiscernService(const ServiceOptions& options, Metrics* metrics)
+    : options_(options), metrics_(metrics), pool_(options.worker_threads) {}
+
+DiscernService::~DiscernService() { pool_.Stop(); }
+
+void DiscernService::SetPipeline(const pipeline::Pipeline* pipeline) {
+  pipeline_.store(pipeline);
+}
+
+void DiscernService::BeginShutdown() {
+  draining_.store(true);
+  std::vector<StreamReactor*> streams;
+  {
+    absl::MutexLock lock(&streams_mu_);
+    streams.assign(streams_.begin(), streams_.end());
+    // Drain under the registry lock so that no stream is deleted meanwhile
+    // (deletion unregisters first).
+    for (StreamReactor* s : streams) s->Drain();
+  }
+}
+
+void DiscernService::Stop() { pool_.Stop(); }
+
+int DiscernService::OpenStreams() const {
+  absl::MutexLock lock(&streams_mu_);
+  return static_cast<int>(streams_.size());
+}
+
+void DiscernService::Unregister(StreamReactor* stream) {
+  absl::MutexLock lock(&streams_mu_);
+  streams_.erase(stream);
+}
+
+grpc::Status DiscernService::Admit(grpc::CallbackServerContext* context) const {
+  if (!options_.tokens.empty()) {
+    const auto& metadata = context->client_metadata();
+    auto it = metadata.find("authorization");
+    if (it == metadata.end()) {
+      return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
+                          "authorization: missing; send metadata "
+                          "\"authorization: Bearer <token>\"");
+    }
+    const std::string value(it->second.data(), it->second.size());
+    if (!absl::StartsWith(value, "Bearer ")) {
+      return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
+                          "authorization: must be \"Bearer <token>\"");
+    }
+    const std::string token = value.substr(7);
+    bool known = false;
+    for (const std::string& t : options_.tokens) {
+      // Compare every byte so the time does not depend on where the first
+      // difference is.
+      if (t.size() == token.size()) {
+        unsigned char diff = 0;
+        for (size_t i = 0; i < t.size(); ++i)
+          diff |= static_cast<unsigned char>(t[i] ^ token[i]);
+        known = known || diff == 0;
+      }
+    }
+    if (!known)
+      return grpc::Status(grpc::StatusCode::PERMISSION_DENIED,
+                          "authorization: token not accepted");
+  }
+  if (draining_.load())
+    return grpc::Status(grpc::StatusCode::UNAVAILABLE,
+                        "server is shutting down");
+  if (pipeline_.load() == nullptr) {
+    return grpc::Status(grpc::StatusCode::UNAVAILABLE,
+                        "server is starting (model store not open yet)");
+  }
+  return grpc::Status::OK;
+}
+
+template <typename Work>
+grpc::ServerUnaryReactor* DiscernService::RunUnary(
+    const char* method, grpc::CallbackServerContext* context, bool heavy,
+    Work work) {
+  auto* reactor = new UnaryReactor(DeadlineOf(context));
+  const absl::Time start = absl::Now();
+  grpc::Status admit = Admit(context);
+  if (admit.ok() && heavy &&
+      inflight_.fetch_add(1) >= options_.max_concurrent_analyses) {
+    inflight_.fetch_sub(1);
+    metrics_->CountRejected();
+    admit = grpc::Status(
+        grpc::StatusCode::RESOURCE_EXHAUSTED,
+        absl::StrCat(
+            "server busy: ", options_.max_concurrent_analyses,
+            " calls in progress (max_concurrent_analyses); retry later"));
+  }
+  if (!admit.ok()) {
+    metrics_->CountRequest(method, admit.error_code());
+    reactor->Finish(admit);
+    return reactor;
+  }
+  std::shared_ptr<CancelToken> token = reactor->token();
+  auto run = [this, method, reactor, token, start, heavy,
+              work = std::move(work)]() mutable {
+    const pipeline::Pipeline& p = *pipeline_.load();
+    const absl::Status status = work(p, *token);
+    if (heavy) inflight_.fetch_sub(1);
+    metrics_->CountRequest(method, static_cast<int>(status.code()));
+    metrics_->ObserveLatency(method, MsSince(start));
+    reactor->Finish(ToGrpcStatus(status));
+  };
+  if (!heavy) {
+    run();
+    return reactor;
+  }
+  metrics_->AddInflight(1);
+  auto counted = [this, run = std::move(run)]() mutable {
+    run();
+    metrics_->AddInflight(-1);
+  };
+  if (!pool_.Submit(std::move(counted))) {
+    inflight_.fetch_sub(1);
+    metrics_->AddInflight(-1);
+    reactor->Finish(
+        grpc::Status(grpc::StatusCode::UNAVAILABLE, "server is shutting down"));
+  }
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* DiscernService::Analyze(
+    grpc::CallbackServerContext* context, const v1::AnalyzeRequest* request,
+    v1::AnalyzeResponse* response) {
+  return RunUnary(
+      "Analyze", context, true,
+      [this, request, response](const pipeline::Pipeline& p,
+                                const CancelToken& token) -> absl::Status {
+        DISCERN_ASSIGN_OR_RETURN(pipeline::PipelineOptions options,
+                                 OptionsFromProto(request->options()));
+        return AnalyzeFrame(p, request->frame(), options, token, metrics_,
+                            response->mutable_result());
+      });
+}
+
+grpc::ServerBidiReactor<v1::StreamAnalyzeRequest, v1::StreamAnalyzeResponse>*
+DiscernService::StreamAnalyze(grpc::CallbackServerContext* context) {
+  grpc::Status admit = Admit(context);
+  absl::MutexLock lock(&streams_mu_);
+  if (admit.ok() && static_cast<int>(streams_.size()) >= options_.max_streams) {
+    metrics_->CountRejected();
+    admit = grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                         absl::StrCat("server busy: ", options_.max_streams,
+                                      " streams open (max_streams)"));
+  }
+  if (!admit.ok()) {
+    metrics_->CountRequest("StreamAnalyze", admit.error_code());
+    return new RejectedStream(admit);
+  }
+  auto* stream = new StreamReactor(this, context);
+  streams_.insert(stream);
+  return stream;
+}
+
+grpc::ServerUnaryReactor* DiscernService::RegisterObject(
+    grpc::CallbackServerContext* context,
+    const v1::RegisterObjectRequest* request,
+    v1::RegisterObjectResponse* response) {
+  return RunUnary(
+      "RegisterObject", context, true,
+      [request, response](const pipeline::Pipeline& p,
+                          const CancelToken&) -> absl::Status {
+        const bool from_structure = request->has_from_structure();
+        if (from_structure == (request->images_size() > 0)) {
+          return absl::InvalidArgumentError(
+              "images / from_structure: set exactly one of the two");
+        }
+        recognition::ObjectModel model;
+        if (from_structure) {
+          const v1::FrameStructure& fs = request->from_structure();
+          DISCERN_ASSIGN_OR_RETURN(
+              RgbdFrame frame,
+              FrameFromProto(fs.frame(), "from_structure.frame"));
+          DISCERN_ASSIGN_OR_RETURN(pipeline::PipelineOptions options,
+                                   OptionsFromProto(fs.options()));
+          DISCERN_ASSIGN_OR_RETURN(
+              model,
+              p.RegisterStructure(request->label(), frame, options,
+                                  static_cast<int>(fs.structure_rank())));
+        } else {
+          std::vector<recognition::TrainingImage> images;
+          for (int i = 0; i < request->images_size(); ++i) {
+            DISCERN_ASSIGN_OR_RETURN(
+                recognition::TrainingImage image,
+                TrainingImageFromProto(request->images(i),
+                                       absl::StrCat("images[", i, "]")));
+            images.push_back(std::move(image));
+          }
+          DISCERN_ASSIGN_OR_RETURN(model,
+                                   p.RegisterObject(request->label(), images));
+        }
+        ObjectModelToProto(model, absl::ToUnixMillis(absl::Now()), true,
+                           response->mutable_model());
+        Log(LogLevel::kInfo, "model_registered",
+            {{"model_id", model.id}, {"label", model.label}});
+        return absl::OkStatus();
+      });
+}
+
+grpc::ServerUnaryReactor* DiscernService::ListObjects(
+    grpc::CallbackServerContext* context, const v1::ListObjectsRequest* request,
+    v1::ListObjectsResponse* response) {
+  return RunUnary(
+      "ListObjects", context, true,
+      [request, response](const pipeline::Pipeline& p,
+                          const CancelToken&) -> absl::Status {
+        DISCERN_ASSIGN_OR_RETURN(std::vector<store::ModelSummary> models,
+                                 p.ListObjects());
+        for (const store::ModelSummary& m : models) {
+          if (request->label().empty() || m.label == request->label()) {
+            ModelSummaryToProto(m, response->add_models());
+          }
+        }
+        return absl::OkStatus();
+      });
+}
+
+grpc::ServerUnaryReactor* DiscernService::GetObject(
+    grpc::CallbackServerContext* context, const v1::GetObjectRequest* request,
+    v1::GetObjectResponse* response) {
+  return RunUnary(
+      "GetObject", context, true,
+      [request, response](const pipeline::Pipeline& p,
+                          const CancelToken&) -> absl::Status {
+        DISCERN_ASSIGN_OR_RETURN(recognition::ObjectModel model,
+                                 p.GetObject(request->model_id()));
+        int64_t created = 0;
+        DISCERN_ASSIGN_OR_RETURN(std::vector<store::ModelSummary> models,
+                                 p.ListObjects());
+        for (const store::ModelSummary& m : models) {
+          if (m.id == model.id) created = m.created_unix_ms;
+        }
+        ObjectModelToProto(model, created, true, response->mutable_model());
+        return absl::OkStatus();
+      });
+}
+
+grpc::ServerUnaryReactor* DiscernService::DeleteObject(
+    grpc::CallbackServerContext* context,
+    const v1::DeleteObjectRequest* request,
+    v1::DeleteObjectResponse* response) {
+  return RunUnary(
+      "DeleteObject", context, true,
+      [request](const pipeline::Pipeline& p,
+                const CancelToken&) -> absl::Status {
+        DISCERN_RETURN_IF_ERROR(p.DeleteObject(request->model_id()));
+        Log(LogLevel::kInfo, "model_deleted",
+            {{"model_id", request->model_id()}});
+        return absl::OkStatus();
+      });
+}
+
+grpc::ServerUnaryReactor* DiscernService::GetServerInfo(
+    grpc::CallbackServerContext* context,
+    const v1::GetServerInfoRequest* request,
+    v1::GetServerInfoResponse* response) {
+  return RunUnary(
+      "GetServerInfo", context, false,
+      [this, response](const pipeline::Pipeline& p,
+                       const CancelToken&) -> absl::Status {
+        response->set_version(options_.version);
+        for (pipeline::PipelineKind kind : pipeline::Pipeline::Available()) {
+          response->add_pipelines(PipelineToProto(kind));
+        }
+        OptionsToProto(pipeline::PipelineOptions{},
+                       response->mutable_default_options());
+        response->mutable_default_options()->clear_recognition();
+        for (const pipeline::ParameterInfo& info :
+             pipeline::Pipeline::Parameters()) {
+          v1::ParameterInfo* out = response->add_parameters();
+          out->set_name(info.name);
+          out->set_default_value(info.default_value);
+          out->set_description(info.description);
+        }
+        v1::ServerLimits* limits = response->mutable_limits();
+        limits->set_max_receive_message_bytes(
+            options_.max_receive_message_bytes);
+        limits->set_max_send_message_bytes(options_.max_send_message_bytes);
+        limits->set_max_concurrent_analyses(options_.max_concurrent_analyses);
+        limits->set_max_queued_frames_per_stream(options_.max_queued_frames);
+        limits->set_default_queued_frames_per_stream(
+            options_.default_queued_frames);
+        limits->set_max_streams(options_.max_streams);
+        response->set_model_count(p.ModelCount());
+        response->set_tls(options_.tls);
+        response->set_token_auth(!options_.tokens.empty());
+        return absl::OkStatus();
+      });
+}
+
+}  // namespace discern::server

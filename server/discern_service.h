@@ -1,0 +1,138 @@
+// File: server/discern_service.h
+//
+// The discern.v1.Discern service on gRPC's callback API. Handlers only convert,
+// hand the heavy work (decoding, the pipeline, model building) to a WorkerPool,
+// convert back and map the status: no algorithm code here.
+//
+// StreamAnalyze: each stream has a bounded queue of received frames and
+// analyses them one after the other, so results leave in frame order. LOSSLESS
+// streams stop reading when the queue is full (HTTP/2 flow control then holds
+// the sender back); REAL_TIME streams keep only the newest waiting frame and
+// report each replaced frame in the next result. An invalid frame gives a
+// result with `error` set and the stream goes on. Writes are bounded too: a
+// stream whose client does not read its results stops being analysed until it
+// does.
+//
+// Admission: at most max_concurrent_analyses unary analyses and max_streams
+// streams at once; beyond that calls get RESOURCE_EXHAUSTED. Deadlines and
+// cancellation reach the pipeline through a CancelToken.
+//
+//   DiscernService service(options, &metrics);
+//   service.SetPipeline(pipeline.get());     // until then every call answers
+//   UNAVAILABLE builder.RegisterService(&service);
+//   ...
+//   service.BeginShutdown();                 // new calls UNAVAILABLE, streams
+//   stop reading and drain
+
+#ifndef DISCERN_SERVER_DISCERN_SERVICE_H_
+#define DISCERN_SERVER_DISCERN_SERVICE_H_
+
+#include <atomic>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
+#include "core/pipeline/pipeline.h"
+#include "discern/v1/discern_service.grpc.pb.h"
+#include "server/metrics.h"
+#include "server/worker_pool.h"
+
+namespace discern::server {
+
+struct ServiceOptions {
+  int worker_threads = 2;  // pool threads doing the heavy work. >= 1
+  int max_concurrent_analyses =
+      32;  // unary Analyze / RegisterObject calls admitted at once. >= 1
+  int max_streams = 64;  // StreamAnalyze calls open at once. >= 1
+  int default_queued_frames =
+      4;  // per-stream queue when the client asks for 0. >= 1
+  int max_queued_frames = 64;  // per-stream queue cap. >= default_queued_frames
+  // Bearer tokens accepted in "authorization: Bearer <token>"; empty = no token
+  // authentication.
+  std::vector<std::string> tokens;
+  // Reported by GetServerInfo only (the limits themselves are set on the gRPC
+  // server builder).
+  std::string version = "0.1.0";
+  uint64_t max_receive_message_bytes = 16u << 20;
+  uint64_t max_send_message_bytes = 16u << 20;
+  bool tls = false;
+};
+
+// OK, or kInvalidArgument naming the field.
+absl::Status Validate(const ServiceOptions& options);
+
+class StreamReactor;
+
+class DiscernService final : public v1::Discern::CallbackService {
+ public:
+  DiscernService(const ServiceOptions& options, Metrics* metrics);
+  ~DiscernService() override;
+
+  // The pipeline that serves the calls (must outlive the service, or until
+  // BeginShutdown + Stop).
+  void SetPipeline(const pipeline::Pipeline* pipeline);
+
+  // New calls get UNAVAILABLE; open streams stop reading, finish the frames
+  // they hold and end (OK when the client had half-closed, else UNAVAILABLE
+  // "server shutting down").
+  void BeginShutdown();
+  // Joins the workers (after the gRPC server's Shutdown has returned).
+  void Stop();
+
+  int OpenStreams() const;
+
+  grpc::ServerUnaryReactor* Analyze(grpc::CallbackServerContext* context,
+                                    const v1::AnalyzeRequest* request,
+                                    v1::AnalyzeResponse* response) override;
+  grpc::ServerBidiReactor<v1::StreamAnalyzeRequest, v1::StreamAnalyzeResponse>*
+  StreamAnalyze(grpc::CallbackServerContext* context) override;
+  grpc::ServerUnaryReactor* RegisterObject(
+      grpc::CallbackServerContext* context,
+      const v1::RegisterObjectRequest* request,
+      v1::RegisterObjectResponse* response) override;
+  grpc::ServerUnaryReactor* ListObjects(
+      grpc::CallbackServerContext* context,
+      const v1::ListObjectsRequest* request,
+      v1::ListObjectsResponse* response) override;
+  grpc::ServerUnaryReactor* GetObject(grpc::CallbackServerContext* context,
+                                      const v1::GetObjectRequest* request,
+                                      v1::GetObjectResponse* response) override;
+  grpc::ServerUnaryReactor* DeleteObject(
+      grpc::CallbackServerContext* context,
+      const v1::DeleteObjectRequest* request,
+      v1::DeleteObjectResponse* response) override;
+  grpc::ServerUnaryReactor* GetServerInfo(
+      grpc::CallbackServerContext* context,
+      const v1::GetServerInfoRequest* request,
+      v1::GetServerInfoResponse* response) override;
+
+ private:
+  friend class StreamReactor;
+
+  // OK, UNAUTHENTICATED (no bearer token) or PERMISSION_DENIED (an unknown
+  // one); then UNAVAILABLE while starting or shutting down.
+  grpc::Status Admit(grpc::CallbackServerContext* context) const;
+  // Runs `work` on the pool with admission control and finishes the returned
+  // reactor with its status.
+  template <typename Work>
+  grpc::ServerUnaryReactor* RunUnary(const char* method,
+                                     grpc::CallbackServerContext* context,
+                                     bool heavy, Work work);
+  void Unregister(StreamReactor* stream);
+
+  const ServiceOptions options_;
+  Metrics* const metrics_;
+  WorkerPool pool_;
+  std::atomic<const pipeline::Pipeline*> pipeline_{nullptr};
+  std::atomic<bool> draining_{false};
+  std::atomic<int> inflight_{0};
+  mutable absl::Mutex streams_mu_;
+  std::set<StreamReactor*> streams_ ABSL_GUARDED_BY(streams_mu_);
+};
+
+}  // namespace discern::server
+
+#endif  // DISCERN_SERVER_DISCERN_SERVICE_H_

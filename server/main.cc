@@ -1,0 +1,161 @@
+// File: server/main.cc
+//
+// discern-server: flags (the only ABSL_FLAGs of the server), an optional YAML
+// config file (--config; flags given on the command line override it), then
+// DiscernServer until SIGTERM or SIGINT, which shut down gracefully within
+// --shutdown_grace_s. Prints "discern-server listening on HOST:PORT" (and
+// "discern-server metrics on HOST:PORT") on stdout once serving, so that --port
+// 0 can be used by scripts.
+
+#include <pthread.h>
+#include <signal.h>
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "absl/flags/flag.h"
+#include "absl/flags/parse.h"
+#include "absl/flags/usage.h"
+#include "absl/strings/str_split.h"
+#include "absl/time/time.h"
+#include "server/logging.h"
+#include "server/server.h"
+#include "server/server_config.h"
+
+ABSL_FLAG(std::string, config, "",
+          "YAML config file (keys as the flags); flags given here override it");
+ABSL_FLAG(std::string, host, "127.0.0.1",
+          "listen address (0.0.0.0 for all interfaces)");
+ABSL_FLAG(int, port, 50051, "gRPC port; 0 picks a free one and prints it");
+ABSL_FLAG(std::string, metrics_host, "127.0.0.1",
+          "address of the Prometheus metrics endpoint");
+ABSL_FLAG(int, metrics_port, -1,
+          "port of http://HOST:PORT/metrics; -1 off, 0 a free one (printed)");
+ABSL_FLAG(std::string, model_store, "discern_models.db",
+          "SQLite model store file (created when missing)");
+ABSL_FLAG(int, worker_threads, 2, "threads doing the analyses");
+ABSL_FLAG(int, max_concurrent_analyses, 32,
+          "unary calls admitted at once; beyond: RESOURCE_EXHAUSTED");
+ABSL_FLAG(int, max_streams, 64,
+          "StreamAnalyze calls open at once; beyond: RESOURCE_EXHAUSTED");
+ABSL_FLAG(int, default_queued_frames, 4,
+          "per-stream frame queue when the client asks for 0");
+ABSL_FLAG(int, max_queued_frames, 64, "per-stream frame queue cap");
+ABSL_FLAG(int64_t, max_receive_message_bytes, 16 << 20,
+          "largest request message (default fits 1360x1024 RGB + depth)");
+ABSL_FLAG(int64_t, max_send_message_bytes, 16 << 20,
+          "largest response message");
+ABSL_FLAG(std::string, tls_cert_file, "",
+          "PEM server certificate chain (enables TLS)");
+ABSL_FLAG(std::string, tls_key_file, "", "PEM server private key");
+ABSL_FLAG(std::string, tls_client_ca_file, "",
+          "PEM CA of client certificates (enables mutual TLS)");
+ABSL_FLAG(std::string, auth_tokens, "",
+          "comma-separated bearer tokens accepted (enables token auth)");
+ABSL_FLAG(std::string, auth_token_file, "",
+          "file of bearer tokens, one per line (enables token auth)");
+ABSL_FLAG(double, shutdown_grace_s, 10.0,
+          "seconds in-flight work may take to finish after SIGTERM/SIGINT");
+ABSL_FLAG(std::string, log_level, "info", "debug, info, warning or error");
+
+namespace {
+
+std::vector<std::string>
+    g_args;  // argv as given, to tell which flags were on the command line
+
+bool Given(const char* name) {
+  for (const std::string& arg : g_args) {
+    for (const char* dashes : {"--", "-"}) {
+      const std::string flag = std::string(dashes) + name;
+      if (arg == flag || arg.rfind(flag + "=", 0) == 0) return true;
+    }
+    if (arg == "--") break;
+  }
+  return false;
+}
+
+// Flags override the config file only when given, so that a file's values are
+// not reset to flag defaults.
+void ApplyFlags(discern::server::ServerConfig& c, bool from_file) {
+#define DISCERN_APPLY(field) \
+  if (!from_file || Given(#field)) c.field = absl::GetFlag(FLAGS_##field)
+  DISCERN_APPLY(host);
+  DISCERN_APPLY(port);
+  DISCERN_APPLY(metrics_host);
+  DISCERN_APPLY(metrics_port);
+  DISCERN_APPLY(model_store);
+  DISCERN_APPLY(worker_threads);
+  DISCERN_APPLY(max_concurrent_analyses);
+  DISCERN_APPLY(max_streams);
+  DISCERN_APPLY(default_queued_frames);
+  DISCERN_APPLY(max_queued_frames);
+  DISCERN_APPLY(max_receive_message_bytes);
+  DISCERN_APPLY(max_send_message_bytes);
+  DISCERN_APPLY(tls_cert_file);
+  DISCERN_APPLY(tls_key_file);
+  DISCERN_APPLY(tls_client_ca_file);
+  DISCERN_APPLY(auth_token_file);
+  DISCERN_APPLY(shutdown_grace_s);
+  DISCERN_APPLY(log_level);
+#undef DISCERN_APPLY
+  if (!from_file || Given("auth_tokens")) {
+    c.auth_tokens.clear();
+    for (absl::string_view t : absl::StrSplit(absl::GetFlag(FLAGS_auth_tokens),
+                                              ',', absl::SkipWhitespace())) {
+      c.auth_tokens.emplace_back(t);
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  absl::SetProgramUsageMessage(
+      "discern-server: the discern.v1 gRPC service (see docs/server.md)");
+  g_args.assign(argv + 1, argv + argc);
+  absl::ParseCommandLine(argc, argv);
+
+  // Block the shutdown signals before any thread starts, so that every thread
+  // inherits the mask and the main thread receives them in sigwait below.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  discern::server::ServerConfig config;
+  const std::string config_file = absl::GetFlag(FLAGS_config);
+  if (!config_file.empty()) {
+    absl::Status loaded = discern::server::LoadConfigFile(config_file, &config);
+    if (!loaded.ok()) {
+      discern::server::Log(discern::server::LogLevel::kError, "config_error",
+                           {{"error", loaded.ToString()}});
+      return 2;
+    }
+  }
+  ApplyFlags(config, !config_file.empty());
+
+  absl::StatusOr<std::unique_ptr<discern::server::DiscernServer>> server =
+      discern::server::DiscernServer::Start(config);
+  if (!server.ok()) {
+    discern::server::Log(discern::server::LogLevel::kError, "start_failed",
+                         {{"error", server.status().ToString()}});
+    return 1;
+  }
+  std::printf("discern-server listening on %s\n", (*server)->address().c_str());
+  if ((*server)->metrics_port() > 0) {
+    std::printf("discern-server metrics on %s:%d\n",
+                config.metrics_host.c_str(), (*server)->metrics_port());
+  }
+  std::fflush(stdout);
+
+  int signal_number = 0;
+  sigwait(&signals, &signal_number);
+  discern::server::Log(
+      discern::server::LogLevel::kInfo, "signal",
+      {{"signal", signal_number == SIGTERM ? "SIGTERM" : "SIGINT"}});
+  (*server)->Shutdown(absl::Seconds(config.shutdown_grace_s));
+  server->reset();
+  return 0;
+}

@@ -1,0 +1,162 @@
+// File: server/server_config.cc
+
+#include "server/server_config.h"
+
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
+#include "yaml-cpp/yaml.h"
+
+namespace discern::server {
+namespace {
+
+template <typename T>
+std::function<void(const YAML::Node&)> Setter(T* field) {
+  return [field](const YAML::Node& node) { *field = node.as<T>(); };
+}
+
+}  // namespace
+
+absl::Status LoadConfigFile(const std::string& path, ServerConfig* config) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec))
+    return absl::NotFoundError(
+        absl::StrCat("config: ", path, " does not exist"));
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("config: ", path, ": ", e.what()));
+  }
+  if (root.IsNull()) return absl::OkStatus();
+  if (!root.IsMap())
+    return absl::InvalidArgumentError(
+        absl::StrCat("config: ", path, ": the top level must be a map"));
+  ServerConfig& c = *config;
+  const std::map<std::string, std::function<void(const YAML::Node&)>> setters =
+      {
+          {"host", Setter(&c.host)},
+          {"port", Setter(&c.port)},
+          {"metrics_host", Setter(&c.metrics_host)},
+          {"metrics_port", Setter(&c.metrics_port)},
+          {"model_store", Setter(&c.model_store)},
+          {"worker_threads", Setter(&c.worker_threads)},
+          {"max_concurrent_analyses", Setter(&c.max_concurrent_analyses)},
+          {"max_streams", Setter(&c.max_streams)},
+          {"default_queued_frames", Setter(&c.default_queued_frames)},
+          {"max_queued_frames", Setter(&c.max_queued_frames)},
+          {"max_receive_message_bytes", Setter(&c.max_receive_message_bytes)},
+          {"max_send_message_bytes", Setter(&c.max_send_message_bytes)},
+          {"tls_cert_file", Setter(&c.tls_cert_file)},
+          {"tls_key_file", Setter(&c.tls_key_file)},
+          {"tls_client_ca_file", Setter(&c.tls_client_ca_file)},
+          {"auth_tokens", Setter(&c.auth_tokens)},
+          {"auth_token_file", Setter(&c.auth_token_file)},
+          {"shutdown_grace_s", Setter(&c.shutdown_grace_s)},
+          {"log_level", Setter(&c.log_level)},
+      };
+  for (const auto& entry : root) {
+    const std::string key = entry.first.as<std::string>("");
+    auto it = setters.find(key);
+    if (it == setters.end()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("config: ", path, ": unknown key \"", key, "\""));
+    }
+    try {
+      it->second(entry.second);
+    } catch (const YAML::Exception& e) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "config: ", path, ": ", key, ": wrong type (", e.what(), ")"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status Validate(const ServerConfig& c) {
+  auto bad = [](const char* field, const std::string& why) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ": ", why));
+  };
+  if (c.host.empty()) return bad("host", "empty");
+  if (c.port < 0 || c.port > 65535)
+    return bad("port", absl::StrCat(c.port, " is outside [0, 65535]"));
+  if (c.metrics_port < -1 || c.metrics_port > 65535) {
+    return bad("metrics_port",
+               absl::StrCat(c.metrics_port, " is outside [-1, 65535]"));
+  }
+  if (c.model_store.empty()) return bad("model_store", "empty");
+  if (c.worker_threads < 1) return bad("worker_threads", "must be >= 1");
+  if (c.max_concurrent_analyses < 1)
+    return bad("max_concurrent_analyses", "must be >= 1");
+  if (c.max_streams < 1) return bad("max_streams", "must be >= 1");
+  if (c.default_queued_frames < 1)
+    return bad("default_queued_frames", "must be >= 1");
+  if (c.max_queued_frames < c.default_queued_frames)
+    return bad("max_queued_frames", "must be >= default_queued_frames");
+  constexpr int64_t kMaxMessage = (int64_t{1} << 31) - 1;
+  if (c.max_receive_message_bytes < 4096 ||
+      c.max_receive_message_bytes > kMaxMessage) {
+    return bad("max_receive_message_bytes",
+               absl::StrCat(c.max_receive_message_bytes,
+                            " is outside [4096, 2^31 - 1]"));
+  }
+  if (c.max_send_message_bytes < 4096 ||
+      c.max_send_message_bytes > kMaxMessage) {
+    return bad(
+        "max_send_message_bytes",
+        absl::StrCat(c.max_send_message_bytes, " is outside [4096, 2^31 - 1]"));
+  }
+  if (c.tls_cert_file.empty() != c.tls_key_file.empty()) {
+    return bad("tls_cert_file", "tls_cert_file and tls_key_file go together");
+  }
+  if (!c.tls_client_ca_file.empty() && c.tls_cert_file.empty()) {
+    return bad("tls_client_ca_file",
+               "mutual TLS needs tls_cert_file and tls_key_file too");
+  }
+  if (!(c.shutdown_grace_s >= 0.0 && c.shutdown_grace_s <= 3600.0)) {
+    return bad("shutdown_grace_s",
+               absl::StrCat(c.shutdown_grace_s, " is outside [0, 3600]"));
+  }
+  if (c.log_level != "debug" && c.log_level != "info" &&
+      c.log_level != "warning" && c.log_level != "error") {
+    return bad("log_level",
+               absl::StrCat("\"", c.log_level,
+                            "\" is not debug, info, warning or error"));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<ServiceOptions> ServiceOptionsFor(const ServerConfig& c) {
+  ServiceOptions o;
+  o.worker_threads = c.worker_threads;
+  o.max_concurrent_analyses = c.max_concurrent_analyses;
+  o.max_streams = c.max_streams;
+  o.default_queued_frames = c.default_queued_frames;
+  o.max_queued_frames = c.max_queued_frames;
+  o.tokens = c.auth_tokens;
+  if (!c.auth_token_file.empty()) {
+    std::ifstream in(c.auth_token_file);
+    if (!in)
+      return absl::NotFoundError(
+          absl::StrCat("auth_token_file: cannot read ", c.auth_token_file));
+    std::string line;
+    while (std::getline(in, line)) {
+      const std::string token(absl::StripAsciiWhitespace(line));
+      if (!token.empty() && token[0] != '#') o.tokens.push_back(token);
+    }
+    if (o.tokens.empty())
+      return absl::InvalidArgumentError("auth_token_file: holds no token");
+  }
+  o.version = c.version;
+  o.max_receive_message_bytes =
+      static_cast<uint64_t>(c.max_receive_message_bytes);
+  o.max_send_message_bytes = static_cast<uint64_t>(c.max_send_message_bytes);
+  o.tls = !c.tls_cert_file.empty();
+  return o;
+}
+
+}  // namespace discern::server

@@ -1,0 +1,76 @@
+// File: server/server_config.h
+//
+// Everything discern-server can be told, as one struct: listen address, model
+// store, limits, TLS, tokens, metrics, shutdown grace. Filled from an optional
+// YAML file (LoadConfigFile), then from flags in main.cc (flags given on the
+// command line win). Keys in the YAML file are the field names below.
+//
+//   ServerConfig config;
+//   DISCERN_RETURN_IF_ERROR(LoadConfigFile("/etc/discern/server.yaml",
+//   &config)); DISCERN_RETURN_IF_ERROR(Validate(config));
+
+#ifndef DISCERN_SERVER_SERVER_CONFIG_H_
+#define DISCERN_SERVER_SERVER_CONFIG_H_
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "server/discern_service.h"
+
+namespace discern::server {
+
+struct ServerConfig {
+  std::string host =
+      "127.0.0.1";  // listen address ("0.0.0.0" / "[::]" for all interfaces)
+  int port =
+      50051;  // 0 = pick a free port (printed on stdout). Range: [0, 65535].
+  // Prometheus text metrics over HTTP at
+  // http://metrics_host:metrics_port/metrics; -1 = off, 0 = a free port.
+  std::string metrics_host = "127.0.0.1";
+  int metrics_port = -1;
+  std::string model_store =
+      "discern_models.db";  // SQLite file (created when missing); ":memory:" =
+                            // private
+  int worker_threads = 2;   // >= 1
+  int max_concurrent_analyses = 32;
+  int max_streams = 64;
+  int default_queued_frames = 4;
+  int max_queued_frames = 64;
+  // 16 MiB: a 1360x1024 RGB8 frame (4.2 MB) plus float32 depth of the same size
+  // (5.6 MB) with room to spare.
+  int64_t max_receive_message_bytes = 16 << 20;  // Range: [4096, 2^31 - 1].
+  int64_t max_send_message_bytes = 16 << 20;     // Range: [4096, 2^31 - 1].
+  // TLS: server certificate chain and key (PEM files). With tls_client_ca_file
+  // as well, clients must present a certificate signed by that CA (mutual TLS).
+  std::string tls_cert_file;
+  std::string tls_key_file;
+  std::string tls_client_ca_file;
+  // Bearer tokens (inline, and/or one per line in auth_token_file); none = no
+  // token authentication.
+  std::vector<std::string> auth_tokens;
+  std::string auth_token_file;
+  double shutdown_grace_s = 10.0;  // in-flight work may finish for this long
+                                   // after SIGTERM. Range: [0, 3600].
+  std::string log_level = "info";  // debug, info, warning, error
+  std::string version = "0.1.0";
+};
+
+// Reads the YAML file at `path` into `config` (keys not in the file keep their
+// values). kNotFound for a missing file, kInvalidArgument naming the key for an
+// unknown key or a value of the wrong type.
+absl::Status LoadConfigFile(const std::string& path, ServerConfig* config);
+
+// OK, or kInvalidArgument naming the field: ports out of range, limits < 1,
+// message sizes out of range, a key without a certificate (or the reverse), a
+// client CA without a server certificate, an unknown log level.
+absl::Status Validate(const ServerConfig& config);
+
+// The service options the config implies (tokens from the file are read here:
+// kNotFound / kInvalidArgument).
+absl::StatusOr<ServiceOptions> ServiceOptionsFor(const ServerConfig& config);
+
+}  // namespace discern::server
+
+#endif  // DISCERN_SERVER_SERVER_CONFIG_H_
