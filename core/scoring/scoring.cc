@@ -1,0 +1,638 @@
+#include "core/scoring/scoring.h"
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+#include "Eigen/Eigenvalues"
+#include "absl/strings/str_cat.h"
+#include "core/segmentation/parallel.h"
+
+namespace discern::scoring {
+namespace {
+
+using regionlets::FrameData;
+using regionlets::Regionlet;
+using regionlets::SubRegionlet;
+
+constexpr int kHistBins = 512;  // 8 x 8 x 8 RGB bins
+
+struct Moments {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d sq = Eigen::Matrix3d::Zero();
+  int n = 0;
+  // Accumulated relative to an origin for numerical stability.
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  void Add(const Eigen::Vector3f& p) {
+    if (n == 0) origin = p.cast<double>();
+    const Eigen::Vector3d d = p.cast<double>() - origin;
+    sum += d;
+    sq += d * d.transpose();
+    ++n;
+  }
+};
+
+struct Pca {
+  bool ok = false;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d eig = Eigen::Vector3d::Zero();       // descending
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();  // columns match eig
+  Eigen::Vector3d normal =
+      Eigen::Vector3d::UnitZ();  // smallest axis, towards the camera
+  Eigen::Vector3d lps =
+      Eigen::Vector3d(0, 0, 1);  // linear-, planar-, scatter-ness
+};
+
+Pca PcaOf(const Moments& m) {
+  Pca p;
+  if (m.n < 3) {
+    if (m.n > 0) p.mean = m.origin + m.sum / m.n;
+    return p;
+  }
+  const Eigen::Vector3d mu = m.sum / m.n;
+  p.mean = m.origin + mu;
+  p.cov = m.sq / m.n - mu * mu.transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+  solver.computeDirect(p.cov);
+  for (int i = 0; i < 3; ++i) {
+    p.eig(i) = std::max(0.0, solver.eigenvalues()(2 - i));
+    p.axes.col(i) = solver.eigenvectors().col(2 - i);
+  }
+  p.normal = p.axes.col(2);
+  if (p.normal.dot(-p.mean) < 0.0) p.normal = -p.normal;
+  if (p.eig(0) > 0.0) {
+    p.lps = {(p.eig(0) - p.eig(1)) / p.eig(0), (p.eig(1) - p.eig(2)) / p.eig(0),
+             p.eig(2) / p.eig(0)};
+  }
+  p.ok = true;
+  return p;
+}
+
+struct PixelMoments {
+  double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+  int n = 0;
+  void Add(double x, double y) {
+    sx += x, sy += y, sxx += x * x, syy += y * y, sxy += x * y;
+    ++n;
+  }
+  // Product of the two standard deviations of the pixel positions (area of the
+  // 1-sigma PCA box / 4).
+  double SigmaProduct() const {
+    if (n < 2) return 0.0;
+    const double mx = sx / n, my = sy / n;
+    const double a = sxx / n - mx * mx, b = sxy / n - mx * my,
+                 c = syy / n - my * my;
+    return std::sqrt(
+        std::max(0.0, a * c - b * b));  // sqrt(det) = sqrt(mu1 mu2)
+  }
+};
+
+struct CellStats {
+  Moments moments;
+  Pca pca;
+  PixelMoments pix;
+  double mean_z = 0.0;
+  std::vector<int>
+      ctrl;  // cloud index per control bin (G x G, row-major), -1 none
+  int centre_point = -1;  // the point nearest the cell's centre pixel
+  std::array<int, kHistBins> hist{};
+  int area = 0;
+  int perimeter = 0;
+  double self_continuity = 1.0, verticality = 1.0, compactness = 1.0,
+         log_phi = 0.0;
+};
+
+class Scorer {
+ public:
+  Scorer(const FrameData& data, const ScoringOptions& o,
+         const std::vector<uint16_t>& bins)
+      : data_(data),
+        o_(o),
+        bins_(bins),
+        width_(data.image_size.width),
+        height_(data.image_size.height) {
+    mask_ = cv::Mat::zeros(data.image_size, CV_8UC1);
+  }
+
+  RegionletScore Score(const Regionlet& r);
+
+ private:
+  double Normalise(double error_m, double depth_m) const {
+    const double scale = o_.noise_at_1m_m * std::pow(std::max(depth_m, 1e-3),
+                                                     o_.noise_depth_exponent);
+    return std::exp2(-std::max(0.0, error_m) / scale);
+  }
+  double Clamp(double f) const { return std::clamp(f, o_.min_feature, 1.0); }
+  double Compactness(int area, int perimeter) const {
+    if (perimeter <= 0) return 1.0;
+    return std::min(1.0,
+                    16.0 * area / (static_cast<double>(perimeter) * perimeter));
+  }
+  // Verticality: image-projected area (pixel spread at the mean depth) over the
+  // 3D area spanned along the two directions of largest variation.
+  double Verticality(const Pca& pca, const PixelMoments& pix,
+                     double mean_z) const {
+    if (!pca.ok || pix.n < 3) return 1.0;
+    const double area3 = std::sqrt(pca.eig(0) * pca.eig(1));
+    if (!(area3 > 1e-12)) return 1.0;
+    const double m_per_px = mean_z / data_.focal_px;
+    return std::min(1.0, pix.SigmaProduct() * m_per_px * m_per_px / area3);
+  }
+  // Excess of the 3D distance between two control points over the distance
+  // their pixel offset spans at their depth: the depth gap, which a
+  // discontinuity makes large.
+  double Gap(int a, int b) const {
+    const Eigen::Vector3f& pa = data_.cloud.points[a];
+    const Eigen::Vector3f& pb = data_.cloud.points[b];
+    const double d = (pa - pb).norm();
+    const double s = (data_.pixels[a] - data_.pixels[b]).norm() * 0.5 *
+                     (pa.z() + pb.z()) / data_.focal_px;
+    return std::max(0.0, d - s);
+  }
+  void ControlPoints(const Regionlet& r, const SubRegionlet& s,
+                     CellStats& c) const;
+  double PairContinuity(const SubRegionlet& a, const CellStats& ca,
+                        const SubRegionlet& b, const CellStats& cb) const;
+
+  const FrameData& data_;
+  const ScoringOptions& o_;
+  const std::vector<uint16_t>& bins_;
+  const int width_, height_;
+  cv::Mat mask_;
+};
+
+void Scorer::ControlPoints(const Regionlet& r, const SubRegionlet& s,
+                           CellStats& c) const {
+  const int g = o_.control_grid;
+  const double side = r.cell_size_px;
+  c.ctrl.assign(g * g, -1);
+  std::vector<float> best(g * g, std::numeric_limits<float>::infinity());
+  float best_centre = std::numeric_limits<float>::infinity();
+  const float x0 = static_cast<float>(s.cell.x_min) - 0.5f,
+              y0 = static_cast<float>(s.cell.y_min) - 0.5f;
+  const float bin = static_cast<float>(side / g);
+  const Eigen::Vector2f centre(x0 + 0.5f * static_cast<float>(side),
+                               y0 + 0.5f * static_cast<float>(side));
+  for (int t = s.point_begin; t < s.point_end; ++t) {
+    const int p = r.points[t];
+    const Eigen::Vector2f& uv = data_.pixels[p];
+    const int bx = std::clamp(static_cast<int>((uv.x() - x0) / bin), 0, g - 1);
+    const int by = std::clamp(static_cast<int>((uv.y() - y0) / bin), 0, g - 1);
+    const Eigen::Vector2f cp(x0 + (bx + 0.5f) * bin, y0 + (by + 0.5f) * bin);
+    const float d2 = (uv - cp).squaredNorm();
+    const int k = by * g + bx;
+    if (d2 < best[k]) {
+      best[k] = d2;
+      c.ctrl[k] = p;
+    }
+    const float dc = (uv - centre).squaredNorm();
+    if (dc < best_centre) {
+      best_centre = dc;
+      c.centre_point = p;
+    }
+  }
+}
+
+double Scorer::PairContinuity(const SubRegionlet& a, const CellStats& ca,
+                              const SubRegionlet& b,
+                              const CellStats& cb) const {
+  const int g = o_.control_grid;
+  const bool horizontal = a.grid_y == b.grid_y;
+  const bool a_first = horizontal ? a.grid_x < b.grid_x : a.grid_y < b.grid_y;
+  // The line of control points (column or row) of `c` nearest the other cell
+  // that holds any.
+  auto facing = [&](const CellStats& c, bool towards_high) {
+    std::vector<int> pts;
+    for (int step = 0; step < g && pts.empty(); ++step) {
+      const int line = towards_high ? g - 1 - step : step;
+      for (int t = 0; t < g; ++t) {
+        const int k = horizontal ? t * g + line : line * g + t;
+        if (c.ctrl[k] >= 0) pts.push_back(c.ctrl[k]);
+      }
+    }
+    return pts;
+  };
+  const std::vector<int> fa = facing(ca, a_first), fb = facing(cb, !a_first);
+  if (fa.empty() || fb.empty()) return 1.0;
+  double total = 0.0;
+  int m = 0;
+  auto nearest = [&](const std::vector<int>& from, const std::vector<int>& to) {
+    for (int p : from) {
+      double best = std::numeric_limits<double>::infinity();
+      for (int q : to) best = std::min(best, Gap(p, q));
+      total += best;
+      ++m;
+    }
+  };
+  nearest(fa, fb);
+  nearest(fb, fa);
+  return Normalise(total / m, 0.5 * (ca.mean_z + cb.mean_z));
+}
+
+RegionletScore Scorer::Score(const Regionlet& r) {
+  RegionletScore out;
+  const int nsub = static_cast<int>(r.subregionlets.size());
+  std::vector<CellStats> cells(nsub);
+  uint8_t* mask = mask_.ptr<uint8_t>(0);
+  for (int32_t p : r.pixels) mask[p] = 1;
+  auto perimeter_of = [&](int32_t p) {
+    const int x = p % width_, y = p / width_;
+    int n = 0;
+    n += (x == 0 || !mask[p - 1]);
+    n += (x + 1 == width_ || !mask[p + 1]);
+    n += (y == 0 || !mask[p - width_]);
+    n += (y + 1 == height_ || !mask[p + width_]);
+    return n;
+  };
+  // Regionlet-level statistics over all its pixels and points.
+  int perimeter = 0;
+  for (int32_t p : r.pixels) perimeter += perimeter_of(p);
+  Moments all;
+  PixelMoments all_pix;
+  for (int32_t q : r.points) {
+    all.Add(data_.cloud.points[q]);
+    all_pix.Add(data_.pixels[q].x(), data_.pixels[q].y());
+  }
+  const Pca pca = PcaOf(all);
+  const double mean_z = std::max(1e-3, pca.mean.z());
+
+  for (int i = 0; i < nsub; ++i) {
+    const SubRegionlet& s = r.subregionlets[i];
+    CellStats& c = cells[i];
+    for (int t = s.pixel_begin; t < s.pixel_end; ++t) {
+      const int32_t p = r.pixels[t];
+      ++c.hist[bins_[p]];
+      c.perimeter += perimeter_of(p);
+    }
+    c.area = s.pixel_count();
+    for (int t = s.point_begin; t < s.point_end; ++t) {
+      const int q = r.points[t];
+      c.moments.Add(data_.cloud.points[q]);
+      c.pix.Add(data_.pixels[q].x(), data_.pixels[q].y());
+    }
+    c.pca = PcaOf(c.moments);
+    c.mean_z = std::max(1e-3, c.pca.mean.z());
+    ControlPoints(r, s, c);
+    // Self-continuity (Eq. 5) over the 4-connected control grid.
+    const int g = o_.control_grid;
+    double worst = 0.0;
+    for (int by = 0; by < g; ++by) {
+      for (int bx = 0; bx < g; ++bx) {
+        const int a = c.ctrl[by * g + bx];
+        if (a < 0) continue;
+        if (bx + 1 < g && c.ctrl[by * g + bx + 1] >= 0)
+          worst = std::max(worst, Gap(a, c.ctrl[by * g + bx + 1]));
+        if (by + 1 < g && c.ctrl[(by + 1) * g + bx] >= 0)
+          worst = std::max(worst, Gap(a, c.ctrl[(by + 1) * g + bx]));
+      }
+    }
+    c.self_continuity = Normalise(worst, c.mean_z);
+    c.verticality = Verticality(c.pca, c.pix, c.mean_z);
+    c.compactness = Compactness(c.area, c.perimeter);
+    const double wsum =
+        o_.w_self_continuity + o_.w_verticality + o_.w_compactness;
+    const double phi = (o_.w_self_continuity * Clamp(c.self_continuity) +
+                        o_.w_verticality * Clamp(c.verticality) +
+                        o_.w_compactness * Clamp(c.compactness)) /
+                       wsum;
+    c.log_phi = std::log(Clamp(phi));
+  }
+  for (int32_t p : r.pixels) mask[p] = 0;
+
+  // Regionlet-level self-continuity: the sub-regionlet centres, connected like
+  // the sub-regionlets.
+  double worst = 0.0;
+  for (int i = 0; i < nsub; ++i) {
+    for (int j : r.subregionlets[i].neighbors) {
+      if (j <= i || cells[i].centre_point < 0 || cells[j].centre_point < 0)
+        continue;
+      worst =
+          std::max(worst, Gap(cells[i].centre_point, cells[j].centre_point));
+    }
+  }
+  const double npix_image = static_cast<double>(width_) * height_;
+  const double appearance =
+      std::log(std::max<double>(2.0, r.pixels.size())) / std::log(npix_image);
+  double shape = 1.0;
+  const double extent =
+      4.0 * std::sqrt(pca.eig(0));  // +-2 sigma along the main axis, metres
+  auto halving = [](double value, double lo, double hi) {
+    if (value <= 0.0) return 0.0;
+    if (value < lo) return value / lo;
+    if (value > hi) return hi / value;
+    return 1.0;
+  };
+  switch (o_.shape_model) {
+    case kShapePlanar:
+      shape = pca.ok ? Normalise(std::sqrt(pca.eig(2)), mean_z) : 0.0;
+      break;
+    case kShapeSize:
+      shape = halving(extent, o_.size_min_m, o_.size_max_m);
+      break;
+    case kShapeScale: {
+      const double target = o_.scale_extent_per_depth * mean_z;
+      shape = halving(extent, target, target);
+      break;
+    }
+    default:
+      break;
+  }
+  const double self_continuity = Normalise(worst, mean_z);
+  const double verticality = Verticality(pca, all_pix, mean_z);
+  const double compactness =
+      Compactness(static_cast<int>(r.pixels.size()), perimeter);
+  const double shape_w = o_.shape_model == kShapeNone ? 0.0 : o_.w_shape;
+  const double wsum = o_.w_appearance + shape_w + o_.w_self_continuity +
+                      o_.w_verticality + o_.w_compactness;
+  const double phi_r =
+      (o_.w_appearance * Clamp(appearance) + shape_w * Clamp(shape) +
+       o_.w_self_continuity * Clamp(self_continuity) +
+       o_.w_verticality * Clamp(verticality) +
+       o_.w_compactness * Clamp(compactness)) /
+      wsum;
+  const double log_phi_r = std::log(Clamp(phi_r));
+
+  // Pairwise terms (Eq. 6) on neighbouring sub-regionlets, each unordered pair
+  // evaluated once.
+  const double wpair = o_.w_pair_continuity + o_.w_concavity + o_.w_projection +
+                       o_.w_alignment + o_.w_color + o_.w_surface;
+  std::vector<double> pair_log_sum(nsub, 0.0);
+  std::vector<int> pair_count(nsub, 0);
+  double sums[6] = {0, 0, 0, 0, 0, 0};
+  int npairs = 0;
+  for (int i = 0; i < nsub; ++i) {
+    for (int j : r.subregionlets[i].neighbors) {
+      if (j <= i) continue;
+      const CellStats& a = cells[i];
+      const CellStats& b = cells[j];
+      const double z = 0.5 * (a.mean_z + b.mean_z);
+      const double pc =
+          PairContinuity(r.subregionlets[i], a, r.subregionlets[j], b);
+      double cv = 1.0, proj = 1.0, align = 1.0, surf = 1.0;
+      if (a.pca.ok && b.pca.ok) {
+        const double cosa =
+            std::clamp(a.pca.normal.dot(b.pca.normal), -1.0, 1.0);
+        const double sina = std::sqrt(1.0 - cosa * cosa);
+        const bool convex =
+            (a.pca.normal - b.pca.normal).dot(a.pca.mean - b.pca.mean) > 0.0;
+        if (o_.concavity_mode == 0) {
+          cv = 0.5 * (1.0 + (convex ? sina : -sina));
+        } else {
+          cv = convex ? 1.0 : 1.0 - sina;
+        }
+        const Eigen::Vector3d dmu = a.pca.mean - b.pca.mean;
+        // RMS distance of one cell's points to the other's plane (Eq. 8-9 with
+        // the mean of squared errors).
+        auto rms = [](const Pca& from, const Pca& plane,
+                      const Eigen::Vector3d& offset) {
+          const Eigen::Vector3d& n = plane.normal;
+          return std::sqrt(
+              std::max(0.0, n.dot(from.cov * n) + std::pow(n.dot(offset), 2)));
+        };
+        proj = Normalise(
+            std::min(rms(a.pca, b.pca, dmu), rms(b.pca, a.pca, -dmu)), z);
+        align = Normalise(std::min(std::abs(b.pca.normal.dot(dmu)),
+                                   std::abs(a.pca.normal.dot(dmu))),
+                          z);
+        surf = 1.0 - (a.pca.lps - b.pca.lps).norm() / std::sqrt(2.0);
+      }
+      double inter = 0.0;
+      if (a.area > 0 && b.area > 0) {
+        const double ia = 1.0 / a.area, ib = 1.0 / b.area;
+        for (int k = 0; k < kHistBins; ++k) {
+          if (a.hist[k] && b.hist[k])
+            inter += std::min(a.hist[k] * ia, b.hist[k] * ib);
+        }
+      }
+      const double values[6] = {pc, cv, proj, align, inter, surf};
+      const double weights[6] = {o_.w_pair_continuity, o_.w_concavity,
+                                 o_.w_projection,      o_.w_alignment,
+                                 o_.w_color,           o_.w_surface};
+      double phi = 0.0;
+      for (int k = 0; k < 6; ++k) {
+        phi += weights[k] * Clamp(values[k]);
+        sums[k] += values[k];
+      }
+      const double lp = std::log(Clamp(phi / wpair));
+      ++npairs;
+      pair_log_sum[i] += lp;
+      pair_log_sum[j] += lp;
+      ++pair_count[i];
+      ++pair_count[j];
+    }
+  }
+  // Eq. 2-3 in log space.
+  double children = 0.0;
+  double sub_sums[3] = {0, 0, 0};
+  for (int i = 0; i < nsub; ++i) {
+    sub_sums[0] += cells[i].self_continuity;
+    sub_sums[1] += cells[i].verticality;
+    sub_sums[2] += cells[i].compactness;
+    if (o_.combine_mode == kCombineProduct) {
+      children += cells[i].log_phi + pair_log_sum[i];
+    } else {
+      children += cells[i].log_phi +
+                  (pair_count[i] > 0 ? pair_log_sum[i] / pair_count[i] : 0.0);
+    }
+  }
+  if (nsub == 0) {
+    children = std::log(o_.min_feature);
+  } else if (o_.combine_mode == kCombineMean) {
+    children /= nsub;
+  }
+  out.log_score =
+      log_phi_r + children +
+      o_.appearance_log_weight *
+          std::log(std::max<double>(1.0, r.pixels.size()) / npix_image);
+
+  const double inv_sub = nsub > 0 ? 1.0 / nsub : 0.0,
+               inv_pairs = npairs > 0 ? 1.0 / npairs : 0.0;
+  out.features = {{"appearance", appearance},
+                  {"shape", shape},
+                  {"self_continuity", self_continuity},
+                  {"verticality", verticality},
+                  {"compactness", compactness},
+                  {"sub_self_continuity", sub_sums[0] * inv_sub},
+                  {"sub_verticality", sub_sums[1] * inv_sub},
+                  {"sub_compactness", sub_sums[2] * inv_sub},
+                  {"pair_continuity", sums[0] * inv_pairs},
+                  {"concavity", sums[1] * inv_pairs},
+                  {"projection", sums[2] * inv_pairs},
+                  {"alignment", sums[3] * inv_pairs},
+                  {"color_histogram", sums[4] * inv_pairs},
+                  {"surface_compatibility", sums[5] * inv_pairs},
+                  {"log_phi_regionlet", log_phi_r},
+                  {"log_children", children},
+                  {"subregionlets", static_cast<double>(nsub)},
+                  {"pairs", static_cast<double>(npairs)}};
+
+  // Centroid and PCA box of its points.
+  out.centroid = pca.mean.cast<float>();
+  if (!r.points.empty()) {
+    Eigen::Matrix3d axes = pca.axes;
+    if (axes.determinant() < 0.0) axes.col(2) = -axes.col(2);
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(
+                        std::numeric_limits<double>::infinity()),
+                    hi = -lo;
+    for (int32_t q : r.points) {
+      const Eigen::Vector3d v =
+          axes.transpose() * (data_.cloud.points[q].cast<double>() - pca.mean);
+      lo = lo.cwiseMin(v);
+      hi = hi.cwiseMax(v);
+    }
+    out.box3d.axes = axes.cast<float>();
+    out.box3d.extent = (hi - lo).cast<float>();
+    out.box3d.center = (pca.mean + axes * (0.5 * (lo + hi))).cast<float>();
+  }
+  return out;
+}
+
+}  // namespace
+
+absl::Status Validate(const ScoringOptions& o) {
+  const std::pair<const char*, double> weights[] = {
+      {"w_appearance", o.w_appearance},
+      {"w_shape", o.w_shape},
+      {"w_self_continuity", o.w_self_continuity},
+      {"w_verticality", o.w_verticality},
+      {"w_compactness", o.w_compactness},
+      {"w_pair_continuity", o.w_pair_continuity},
+      {"w_concavity", o.w_concavity},
+      {"w_projection", o.w_projection},
+      {"w_alignment", o.w_alignment},
+      {"w_color", o.w_color},
+      {"w_surface", o.w_surface}};
+  for (const auto& [name, w] : weights) {
+    if (!(w >= 0.0) || !std::isfinite(w)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          name, ": feature weight must be finite and >= 0, got ", w));
+    }
+  }
+  if (o.w_self_continuity + o.w_verticality + o.w_compactness <= 0.0) {
+    return absl::InvalidArgumentError(
+        "w_self_continuity: the sub-regionlet unary weights "
+        "(w_self_continuity, w_verticality, w_compactness) "
+        "must not all be 0");
+  }
+  if (o.w_pair_continuity + o.w_concavity + o.w_projection + o.w_alignment +
+          o.w_color + o.w_surface <=
+      0.0) {
+    return absl::InvalidArgumentError(
+        "w_pair_continuity: the pairwise weights must not all be 0");
+  }
+  if (o.shape_model < kShapeNone || o.shape_model > kShapeScale) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("shape_model: must be 0 (none), 1 (planar), 2 (size) or 3 "
+                     "(scale), got ",
+                     o.shape_model));
+  }
+  if (!(o.size_min_m > 0.0) || !(o.size_max_m >= o.size_min_m) ||
+      !std::isfinite(o.size_max_m)) {
+    return absl::InvalidArgumentError(
+        "size_min_m: needs 0 < size_min_m <= size_max_m (finite)");
+  }
+  if (!(o.scale_extent_per_depth > 0.0) ||
+      !std::isfinite(o.scale_extent_per_depth)) {
+    return absl::InvalidArgumentError(
+        "scale_extent_per_depth: must be finite and > 0");
+  }
+  if (!(o.noise_at_1m_m > 0.0) || !std::isfinite(o.noise_at_1m_m)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "noise_at_1m_m: must be finite and > 0, got ", o.noise_at_1m_m));
+  }
+  if (!(o.noise_depth_exponent >= 0.0 && o.noise_depth_exponent <= 3.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("noise_depth_exponent: must be in [0, 3], got ",
+                     o.noise_depth_exponent));
+  }
+  if (o.concavity_mode != 0 && o.concavity_mode != 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("concavity_mode: must be 0 or 1, got ", o.concavity_mode));
+  }
+  if (o.combine_mode != kCombineProduct && o.combine_mode != kCombineMean) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "combine_mode: must be 0 (product) or 1 (mean), got ", o.combine_mode));
+  }
+  if (!(o.appearance_log_weight >= 0.0 && o.appearance_log_weight <= 10.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("appearance_log_weight: must be in [0, 10], got ",
+                     o.appearance_log_weight));
+  }
+  if (!(o.min_feature > 0.0 && o.min_feature < 1.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("min_feature: must be in (0, 1), got ", o.min_feature));
+  }
+  if (o.control_grid < 2 || o.control_grid > 16) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("control_grid: must be in [2, 16], got ", o.control_grid));
+  }
+  if (o.num_threads < 0)
+    return absl::InvalidArgumentError("num_threads: must be >= 0");
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::vector<RegionletScore>> ScoreRegionlets(
+    const FrameData& data, const std::vector<Regionlet>& regionlets,
+    const ScoringOptions& o) {
+  if (absl::Status s = Validate(o); !s.ok()) return s;
+  const int64_t npix = static_cast<int64_t>(data.image_size.area());
+  if (data.rgb.type() != CV_8UC3 || data.rgb.size() != data.image_size ||
+      data.pixels.size() != data.cloud.size() || !(data.focal_px > 0.0)) {
+    return absl::InvalidArgumentError(
+        "data: frame data is inconsistent; build it with PrepareFrame");
+  }
+  for (size_t i = 0; i < regionlets.size(); ++i) {
+    const Regionlet& r = regionlets[i];
+    for (int32_t p : r.pixels) {
+      if (p < 0 || p >= npix)
+        return absl::InvalidArgumentError(absl::StrCat(
+            "regionlets[", i, "]: pixel ", p, " outside the image"));
+    }
+    for (int32_t q : r.points) {
+      if (q < 0 || static_cast<size_t>(q) >= data.cloud.size() ||
+          data.pixel_of_point[q] < 0) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "regionlets[", i, "]: point ", q, " is not a visible point"));
+      }
+    }
+    for (const SubRegionlet& s : r.subregionlets) {
+      if (s.pixel_begin < 0 ||
+          s.pixel_end > static_cast<int>(r.pixels.size()) ||
+          s.point_begin < 0 ||
+          s.point_end > static_cast<int>(r.points.size()) ||
+          r.cell_size_px <= 0) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "regionlets[", i, "]: sub-regionlet ranges out of bounds"));
+      }
+    }
+  }
+  std::vector<uint16_t> bins(npix);
+  for (int y = 0; y < data.rgb.rows; ++y) {
+    const uint8_t* row = data.rgb.ptr<uint8_t>(y);
+    for (int x = 0; x < data.rgb.cols; ++x) {
+      bins[y * data.rgb.cols + x] = static_cast<uint16_t>(
+          ((row[3 * x] >> 5) << 6) | ((row[3 * x + 1] >> 5) << 3) |
+          (row[3 * x + 2] >> 5));
+    }
+  }
+  std::vector<RegionletScore> out(regionlets.size());
+  const int n = static_cast<int>(regionlets.size());
+  const int threads =
+      std::min(segmentation::ResolveThreadCount(o.num_threads), std::max(1, n));
+  std::atomic<int> next{0};
+  auto worker = [&]() {
+    Scorer scorer(data, o, bins);
+    for (int i = next.fetch_add(1); i < n; i = next.fetch_add(1))
+      out[i] = scorer.Score(regionlets[i]);
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& th : pool) th.join();
+  return out;
+}
+
+}  // namespace discern::scoring

@@ -1,0 +1,92 @@
+// File: core/segmentation/graph_segmentation.h
+//
+// Felzenszwalb-Huttenlocher graph segmentation (IJCV 2004) for many thresholds
+// k on one graph: the edge list is sorted once (a stable counting sort on
+// quantised weights, O(E)), then every threshold is one linear union-find pass
+// over the same sorted list, followed by the usual merge of components smaller
+// than `min_segment_size`. Weights are quantised before sorting and the
+// quantised value is the weight FH sees, so the shared run equals a separate
+// sort-and-segment run per threshold exactly.
+//
+//   SortedGraph graph = SortEdges(num_pixels, std::move(edges),
+//   /*weight_quantum=*/0.125f);
+//   DISCERN_ASSIGN_OR_RETURN(std::vector<Segmentation> segs,
+//   SegmentThresholds(graph, {50, 100, 150}, {}));
+
+#ifndef DISCERN_CORE_SEGMENTATION_GRAPH_SEGMENTATION_H_
+#define DISCERN_CORE_SEGMENTATION_GRAPH_SEGMENTATION_H_
+
+#include <cstdint>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+
+namespace discern::segmentation {
+
+// An undirected edge between vertices a and b with weight weight_q * quantum.
+struct GraphEdge {
+  uint32_t a = 0;
+  uint32_t b = 0;
+  uint32_t weight_q =
+      0;  // quantised weight, in units of SortedGraph::weight_quantum
+};
+
+struct SortedGraph {
+  int num_vertices = 0;
+  float weight_quantum = 1.0f;  // weight units per quantisation step, > 0
+  std::vector<GraphEdge>
+      edges;  // ascending weight_q; equal weights keep construction order
+  // Empty (all vertices take part) or one flag per vertex; vertices with 0 get
+  // label -1 (no data).
+  std::vector<uint8_t> active;
+};
+
+// Quantises a non-negative weight: round(weight / quantum), saturated at 2^24.
+uint32_t QuantiseWeight(float weight, float quantum);
+
+// Sorts `edges` by weight_q with a stable counting sort (O(E + max weight_q));
+// edges keep their relative order among equal weights, so the result is
+// deterministic.
+SortedGraph SortEdges(int num_vertices, std::vector<GraphEdge> edges,
+                      float weight_quantum, std::vector<uint8_t> active = {});
+
+struct GraphSegmentationOptions {
+  // Components smaller than this (vertices) are merged into a neighbour after
+  // the threshold pass, in sorted edge order, as in FH's reference code. >= 1
+  // (1 = no post-processing).
+  int min_segment_size = 20;
+  // Threads for SegmentThresholds (0 = all hardware threads); results are
+  // identical for any count.
+  int num_threads = 0;
+};
+
+absl::Status Validate(const GraphSegmentationOptions& options);
+
+struct Segmentation {
+  double k = 0.0;  // the threshold it was made with (weight units x vertices)
+  int num_segments = 0;         // labels are 0 .. num_segments - 1
+  std::vector<int32_t> labels;  // one per vertex; -1 for inactive vertices
+};
+
+// One FH run at threshold k (k > 0, in the graph's weight units). Labels are
+// numbered in order of each segment's first vertex. kInvalidArgument for k <= 0
+// or not finite, invalid options or an edge naming a vertex outside the graph.
+absl::StatusOr<Segmentation> SegmentGraph(
+    const SortedGraph& graph, double k,
+    const GraphSegmentationOptions& options = {});
+
+// SegmentGraph for every k, sharing the one sorted edge list; runs thresholds
+// in parallel. Errors as SegmentGraph (naming the offending k) or an empty
+// `k_values`.
+absl::StatusOr<std::vector<Segmentation>> SegmentThresholds(
+    const SortedGraph& graph, const std::vector<double>& k_values,
+    const GraphSegmentationOptions& options = {});
+
+// The thresholds min, min + step, ... up to max (inclusive, with a tolerance of
+// 1e-9 step).
+std::vector<double> ThresholdRange(double k_min, double k_max, double k_step);
+
+}  // namespace discern::segmentation
+
+#endif  // DISCERN_CORE_SEGMENTATION_GRAPH_SEGMENTATION_H_

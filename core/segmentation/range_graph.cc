@@ -1,0 +1,236 @@
+#include "core/segmentation/range_graph.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "Eigen/Eigenvalues"
+#include "absl/strings/str_cat.h"
+#include "core/segmentation/parallel.h"
+#include "pcl/kdtree/kdtree_flann.h"
+#include "pcl/point_cloud.h"
+#include "pcl/point_types.h"
+
+namespace discern::segmentation {
+namespace {
+
+// Features and normal from accumulated first and second moments of n points.
+bool FeaturesFromMoments(const Eigen::Vector3d& sum,
+                         const Eigen::Matrix3d& sum_sq, int n,
+                         Eigen::Vector3f* f, Eigen::Vector3f* normal,
+                         const Eigen::Vector3f& towards) {
+  if (n < 3) return false;
+  const Eigen::Vector3d mean = sum / n;
+  const Eigen::Matrix3d cov = sum_sq / n - mean * mean.transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+  solver.computeDirect(cov);
+  const Eigen::Vector3d ev = solver.eigenvalues();  // ascending
+  const double l1 = std::max(ev(2), 0.0), l2 = std::max(ev(1), 0.0),
+               l3 = std::max(ev(0), 0.0);
+  if (!(l1 > 0.0)) {
+    *f = {0.0f, 0.0f, 1.0f};
+    *normal = {0.0f, 0.0f, 0.0f};
+    return true;
+  }
+  *f = Eigen::Vector3f(static_cast<float>((l1 - l2) / l1),
+                       static_cast<float>((l2 - l3) / l1),
+                       static_cast<float>(l3 / l1));
+  Eigen::Vector3f nrm = solver.eigenvectors().col(0).cast<float>();
+  if (nrm.dot(towards) < 0.0f) nrm = -nrm;
+  *normal = nrm;
+  return true;
+}
+
+struct NeighborScratch {
+  std::vector<std::pair<float, int>> candidates;
+};
+
+}  // namespace
+
+absl::Status Validate(const RangeGraphOptions& o) {
+  if (o.max_neighbors < 3 || o.max_neighbors > 64) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "max_neighbors: must be in [3, 64], got ", o.max_neighbors));
+  }
+  if (o.window_radius_cells < 1 || o.window_radius_cells > 5) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "window_radius_cells: must be in [1, 5], got ", o.window_radius_cells));
+  }
+  if (!(o.max_relative_jump > 0.0f && o.max_relative_jump <= 1.0f)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "max_relative_jump: must be in (0, 1], got ", o.max_relative_jump));
+  }
+  if (!(o.normal_weight >= 0.0f && o.normal_weight <= 100.0f)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "normal_weight: must be in [0, 100], got ", o.normal_weight));
+  }
+  if (!(o.feature_scale > 0.0f && o.feature_scale <= 1000.0f)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "feature_scale: must be in (0, 1000], got ", o.feature_scale));
+  }
+  if (!(o.weight_quantum > 0.0f && o.weight_quantum <= 1.0f)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "weight_quantum: must be in (0, 1], got ", o.weight_quantum));
+  }
+  if (o.knn_edges < 1 || o.knn_edges > 32) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("knn_edges: must be in [1, 32], got ", o.knn_edges));
+  }
+  if (o.num_threads < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("num_threads: must be >= 0, got ", o.num_threads));
+  }
+  return absl::OkStatus();
+}
+
+bool EigenFeaturesOf(const std::vector<Eigen::Vector3f>& points,
+                     Eigen::Vector3f* features, Eigen::Vector3f* normal) {
+  if (points.size() < 3) return false;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d sq = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) {
+    const Eigen::Vector3d d = p.cast<double>();
+    sum += d;
+    sq += d * d.transpose();
+  }
+  const Eigen::Vector3f towards = -(sum / points.size()).cast<float>();
+  return FeaturesFromMoments(sum, sq, static_cast<int>(points.size()), features,
+                             normal, towards);
+}
+
+absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
+                                           const RangeGraphOptions& o) {
+  if (absl::Status s = Validate(o); !s.ok()) return s;
+  if (absl::Status s = Validate(cloud); !s.ok()) return s;
+  const int n = static_cast<int>(cloud.size());
+  RangeGraph out;
+  out.features.assign(n, Eigen::Vector3f::Zero());
+  out.normals.assign(n, Eigen::Vector3f::Zero());
+  std::vector<uint8_t> active(n, 0);
+  auto jump_ok = [&](const Eigen::Vector3f& p, const Eigen::Vector3f& q) {
+    return std::abs(p.z() - q.z()) <=
+           o.max_relative_jump * std::min(p.z(), q.z());
+  };
+  auto weight = [&](int i, int j) {
+    float w = (out.features[i] - out.features[j]).norm();
+    if (o.normal_weight > 0.0f)
+      w += o.normal_weight *
+           (1.0f - std::abs(out.normals[i].dot(out.normals[j])));
+    return QuantiseWeight(w * o.feature_scale, o.weight_quantum);
+  };
+  std::vector<GraphEdge> edges;
+
+  if (cloud.IsOrganized()) {
+    const int w = cloud.width, h = cloud.height, r = o.window_radius_cells;
+    // Rows are independent: each writes only its own points' features.
+    ParallelFor(h, o.num_threads, [&](int y) {
+      std::vector<std::pair<float, int>> cand;
+      for (int x = 0; x < w; ++x) {
+        const int i = y * w + x;
+        const Eigen::Vector3f& p = cloud.points[i];
+        if (!IsValidPoint(p) || p.z() <= 0.0f) continue;
+        cand.clear();
+        ForEachGridNeighbor(
+            cloud, x, y, r, [&](int nx, int ny, const Eigen::Vector3f& q) {
+              if (jump_ok(p, q))
+                cand.push_back({(q - p).squaredNorm(), ny * w + nx});
+            });
+        if (static_cast<int>(cand.size()) > o.max_neighbors) {
+          std::nth_element(cand.begin(), cand.begin() + o.max_neighbors,
+                           cand.end());
+          cand.resize(o.max_neighbors);
+        }
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        Eigen::Matrix3d sq = Eigen::Matrix3d::Zero();
+        for (const auto& c : cand) {
+          // Centre on p for numerical stability; features are translation
+          // invariant.
+          const Eigen::Vector3d d = (cloud.points[c.second] - p).cast<double>();
+          sum += d;
+          sq += d * d.transpose();
+        }
+        if (FeaturesFromMoments(sum, sq, static_cast<int>(cand.size()),
+                                &out.features[i], &out.normals[i], -p)) {
+          active[i] = 1;
+        }
+      }
+    });
+    edges.reserve(static_cast<size_t>(n) * 4);
+    const int dx[4] = {1, 0, 1, -1}, dy[4] = {0, 1, 1, 1};
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const int i = y * w + x;
+        if (!active[i]) continue;
+        for (int e = 0; e < 4; ++e) {
+          const int nx = x + dx[e], ny = y + dy[e];
+          if (nx < 0 || nx >= w || ny >= h) continue;
+          const int j = ny * w + nx;
+          if (!active[j] || !jump_ok(cloud.points[i], cloud.points[j]))
+            continue;
+          edges.push_back({static_cast<uint32_t>(i), static_cast<uint32_t>(j),
+                           weight(i, j)});
+        }
+      }
+    }
+  } else {
+    pcl::PointCloud<pcl::PointXYZ>::Ptr pc(new pcl::PointCloud<pcl::PointXYZ>);
+    std::vector<int> ids;
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3f& p = cloud.points[i];
+      if (!IsValidPoint(p)) continue;
+      pc->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+      ids.push_back(i);
+    }
+    const int m = static_cast<int>(ids.size());
+    std::vector<std::vector<int>> nbrs(m);
+    if (m >= 3) {
+      pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+      tree.setInputCloud(pc);
+      const int kq = std::min(m, std::max(o.max_neighbors, o.knn_edges + 1));
+      ParallelFor(m, o.num_threads, [&](int a) {
+        std::vector<int> idx;
+        std::vector<float> d2;
+        tree.nearestKSearch((*pc)[a], kq, idx, d2);
+        const Eigen::Vector3f& p = cloud.points[ids[a]];
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        Eigen::Matrix3d sq = Eigen::Matrix3d::Zero();
+        int count = 0;
+        for (size_t t = 0; t < idx.size() && count < o.max_neighbors;
+             ++t, ++count) {
+          const Eigen::Vector3d d =
+              (cloud.points[ids[idx[t]]] - p).cast<double>();
+          sum += d;
+          sq += d * d.transpose();
+        }
+        const int i = ids[a];
+        if (FeaturesFromMoments(sum, sq, count, &out.features[i],
+                                &out.normals[i], -p))
+          active[i] = 1;
+        for (size_t t = 0;
+             t < idx.size() && static_cast<int>(nbrs[a].size()) < o.knn_edges;
+             ++t) {
+          if (idx[t] != a) nbrs[a].push_back(idx[t]);
+        }
+      });
+    }
+    for (int a = 0; a < m; ++a) {
+      const int i = ids[a];
+      if (!active[i]) continue;
+      for (int b : nbrs[a]) {
+        const int j = ids[b];
+        // Each undirected pair once: from the lower index, or from the higher
+        // when the lower does not list it.
+        if (!active[j]) continue;
+        const bool mutual =
+            std::find(nbrs[b].begin(), nbrs[b].end(), a) != nbrs[b].end();
+        if (mutual && j < i) continue;
+        edges.push_back(
+            {static_cast<uint32_t>(i), static_cast<uint32_t>(j), weight(i, j)});
+      }
+    }
+  }
+  out.graph =
+      SortEdges(n, std::move(edges), o.weight_quantum, std::move(active));
+  return out;
+}
+
+}  // namespace discern::segmentation

@@ -1,0 +1,293 @@
+#include "core/structure/structure.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+#include "absl/strings/str_cat.h"
+#include "core/geometry/range_projection.h"
+#include "core/regionlets/build_regionlets.h"
+#include "core/regionlets/frame_data.h"
+#include "core/scoring/scoring.h"
+#include "core/segmentation/graph_segmentation.h"
+#include "core/segmentation/image_graph.h"
+#include "core/segmentation/parallel.h"
+#include "core/segmentation/range_graph.h"
+#include "core/structure/internal/options_internal.h"
+
+namespace discern::structure {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+regionlets::FrameDataOptions FrameDataOptionsOf(const StructureOptions& o) {
+  regionlets::FrameDataOptions f;
+  f.range_target_width = o.range_target_width;
+  f.visibility_relative_jump = static_cast<float>(o.visibility_relative_jump);
+  f.paint.spacing_factor = static_cast<float>(o.paint_spacing_factor);
+  f.paint.max_radius_px = static_cast<float>(o.paint_max_radius_px);
+  f.paint.max_relative_jump = static_cast<float>(o.range_max_relative_jump);
+  return f;
+}
+
+segmentation::RangeGraphOptions RangeGraphOptionsOf(const StructureOptions& o) {
+  segmentation::RangeGraphOptions r;
+  r.max_neighbors = o.range_max_neighbors;
+  r.window_radius_cells = o.range_window_radius_cells;
+  r.max_relative_jump = static_cast<float>(o.range_max_relative_jump);
+  r.normal_weight = static_cast<float>(o.range_normal_weight);
+  r.feature_scale = static_cast<float>(o.range_feature_scale);
+  r.num_threads = o.num_threads;
+  return r;
+}
+
+regionlets::RegionletOptions RegionletOptionsOf(const StructureOptions& o) {
+  regionlets::RegionletOptions r;
+  r.min_pixels = o.min_regionlet_pixels;
+  r.min_points = o.min_regionlet_points;
+  r.subregionlet_divisor = o.subregionlet_divisor;
+  r.min_cell_fill = static_cast<float>(o.min_cell_fill);
+  r.min_cell_points = o.min_cell_points;
+  r.merge_iou = o.merge_iou;
+  r.num_threads = o.num_threads;
+  return r;
+}
+
+scoring::ScoringOptions ScoringOptionsOf(const StructureOptions& o) {
+  scoring::ScoringOptions s;
+  s.w_appearance = o.w_appearance;
+  s.w_shape = o.w_shape;
+  s.w_self_continuity = o.w_self_continuity;
+  s.w_verticality = o.w_verticality;
+  s.w_compactness = o.w_compactness;
+  s.w_pair_continuity = o.w_pair_continuity;
+  s.w_concavity = o.w_concavity;
+  s.w_projection = o.w_projection;
+  s.w_alignment = o.w_alignment;
+  s.w_color = o.w_color;
+  s.w_surface = o.w_surface;
+  s.shape_model = o.shape_model;
+  s.size_min_m = o.size_min_m;
+  s.size_max_m = o.size_max_m;
+  s.scale_extent_per_depth = o.scale_extent_per_depth;
+  s.noise_at_1m_m = o.noise_at_1m_m;
+  s.noise_depth_exponent = o.noise_depth_exponent;
+  s.concavity_mode = o.concavity_mode;
+  s.combine_mode = o.combine_mode;
+  s.appearance_log_weight = o.appearance_log_weight;
+  s.control_grid = o.control_grid;
+  s.num_threads = o.num_threads;
+  return s;
+}
+
+}  // namespace
+
+absl::Status Validate(const StructureOptions& o) {
+  if (absl::Status s = ValidateRanges(o); !s.ok()) return s;
+  if (!o.use_image && !o.use_range) {
+    return absl::InvalidArgumentError(
+        "use_image: at least one of use_image and use_range must be 1");
+  }
+  if (o.image_k_min > o.image_k_max) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("image_k_min: ", o.image_k_min, " is above image_k_max ",
+                     o.image_k_max));
+  }
+  if (o.range_k_min > o.range_k_max) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("range_k_min: ", o.range_k_min, " is above range_k_max ",
+                     o.range_k_max));
+  }
+  if ((o.image_k_max - o.image_k_min) / o.image_k_step > 1000 ||
+      (o.range_k_max - o.range_k_min) / o.range_k_step > 1000) {
+    return absl::InvalidArgumentError(
+        "image_k_step: more than 1000 thresholds per modality");
+  }
+  if (o.size_min_m > o.size_max_m) {
+    return absl::InvalidArgumentError("size_min_m: is above size_max_m");
+  }
+  if (absl::Status s = regionlets::Validate(FrameDataOptionsOf(o)); !s.ok())
+    return s;
+  if (absl::Status s = segmentation::Validate(RangeGraphOptionsOf(o)); !s.ok())
+    return s;
+  if (absl::Status s = regionlets::Validate(RegionletOptionsOf(o)); !s.ok())
+    return s;
+  return scoring::Validate(ScoringOptionsOf(o));
+}
+
+absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
+                                                   const StructureOptions& o) {
+  if (absl::Status s = Validate(o); !s.ok()) return s;
+  const Clock::time_point t_total = Clock::now();
+  StructureResult result;
+  auto stage = [&](const char* name, double ms) {
+    result.timings.push_back({name, ms});
+  };
+
+  Clock::time_point t0 = Clock::now();
+  absl::StatusOr<regionlets::FrameData> data_or =
+      regionlets::PrepareFrame(frame, FrameDataOptionsOf(o));
+  if (!data_or.ok()) return data_or.status();
+  const regionlets::FrameData& data = *data_or;
+  stage("prepare_frame", MsSince(t0));
+
+  // Both graphs at once (one per core), then every threshold of both modalities
+  // in one parallel pass over the two shared sorted edge lists.
+  absl::StatusOr<segmentation::SortedGraph> image_graph =
+      absl::InternalError("image graph not built");
+  absl::StatusOr<segmentation::RangeGraph> range_graph =
+      absl::InternalError("range graph not built");
+  double image_graph_ms = 0.0, range_graph_ms = 0.0;
+  segmentation::ImageGraphOptions image_options;
+  image_options.smoothing_sigma_px = o.image_smoothing_sigma_px;
+  segmentation::RangeGraphOptions range_options = RangeGraphOptionsOf(o);
+  range_options.num_threads = 1;
+  segmentation::ParallelFor(2, o.num_threads, [&](int task) {
+    const Clock::time_point t = Clock::now();
+    if (task == 0) {
+      if (o.use_image)
+        image_graph = segmentation::BuildImageGraph(data.rgb, image_options);
+      image_graph_ms = MsSince(t);
+    } else {
+      if (o.use_range)
+        range_graph = segmentation::BuildRangeGraph(data.cloud, range_options);
+      range_graph_ms = MsSince(t);
+    }
+  });
+  if (o.use_image && !image_graph.ok()) return image_graph.status();
+  if (o.use_range && !range_graph.ok()) return range_graph.status();
+  stage("image_graph", image_graph_ms);
+  stage("range_graph", range_graph_ms);
+
+  t0 = Clock::now();
+  struct Job {
+    Modality modality;
+    double k;
+  };
+  std::vector<Job> jobs;
+  if (o.use_image) {
+    for (double k : segmentation::ThresholdRange(o.image_k_min, o.image_k_max,
+                                                 o.image_k_step)) {
+      jobs.push_back({Modality::kImage, k});
+    }
+  }
+  if (o.use_range) {
+    for (double k : segmentation::ThresholdRange(o.range_k_min, o.range_k_max,
+                                                 o.range_k_step)) {
+      jobs.push_back({Modality::kRange, k});
+    }
+  }
+  std::vector<absl::StatusOr<segmentation::Segmentation>> segs(
+      jobs.size(), absl::InternalError("not run"));
+  segmentation::ParallelFor(
+      static_cast<int>(jobs.size()), o.num_threads, [&](int i) {
+        segmentation::GraphSegmentationOptions g;
+        g.num_threads = 1;
+        if (jobs[i].modality == Modality::kImage) {
+          g.min_segment_size = o.image_min_segment_px;
+          segs[i] = segmentation::SegmentGraph(*image_graph, jobs[i].k, g);
+        } else {
+          g.min_segment_size = o.range_min_segment_points;
+          segs[i] =
+              segmentation::SegmentGraph(range_graph->graph, jobs[i].k, g);
+        }
+      });
+  std::vector<regionlets::SegmentationInput> inputs;
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    if (!segs[i].ok()) return segs[i].status();
+    inputs.push_back({jobs[i].modality, &*segs[i]});
+  }
+  stage("segmentation", MsSince(t0));
+
+  t0 = Clock::now();
+  absl::StatusOr<std::vector<regionlets::Regionlet>> regs =
+      regionlets::BuildRegionlets(data, inputs, RegionletOptionsOf(o));
+  if (!regs.ok()) return regs.status();
+  stage("regionlets", MsSince(t0));
+
+  t0 = Clock::now();
+  absl::StatusOr<std::vector<scoring::RegionletScore>> scores =
+      scoring::ScoreRegionlets(data, *regs, ScoringOptionsOf(o));
+  if (!scores.ok()) return scores.status();
+  stage("scoring", MsSince(t0));
+
+  // Ranking (ties by hypothesis order, so the ranking is deterministic) and the
+  // scene segmentation.
+  t0 = Clock::now();
+  const int n = static_cast<int>(regs->size());
+  std::vector<int> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    return (*scores)[a].log_score > (*scores)[b].log_score;
+  });
+  const int width = data.image_size.width, height = data.image_size.height;
+  std::vector<int32_t> owner_rank(static_cast<size_t>(width) * height, -1);
+  std::vector<int> owned(n, 0);
+  for (int rank = 0; rank < n; ++rank) {
+    for (int32_t p : (*regs)[order[rank]].pixels) {
+      if (owner_rank[p] < 0) {
+        owner_rank[p] = rank;
+        ++owned[rank];
+      }
+    }
+  }
+  std::vector<int> out_index(n, -1);
+  const int top = o.max_structures == 0 ? n : std::min(n, o.max_structures);
+  for (int rank = 0; rank < n; ++rank) {
+    if (rank >= top && owned[rank] == 0) continue;
+    out_index[rank] = static_cast<int>(result.structures.size());
+    const regionlets::Regionlet& r = (*regs)[order[rank]];
+    const scoring::RegionletScore& sc = (*scores)[order[rank]];
+    Structure s;
+    s.rank = out_index[rank];
+    s.score = sc.log_score;
+    s.modality = r.modality;
+    s.threshold_k = r.threshold_k;
+    s.features = sc.features;
+    s.features.push_back(
+        {"merged_hypotheses", static_cast<double>(r.merged_count)});
+    s.features.push_back({"scene_pixels", static_cast<double>(owned[rank])});
+    s.box = r.box;
+    s.mask = cv::Mat::zeros(r.box.height(), r.box.width(), CV_8UC1);
+    for (int32_t p : r.pixels)
+      s.mask.at<uint8_t>(p / width - r.box.y_min, p % width - r.box.x_min) =
+          255;
+    s.pixel_count = static_cast<int>(r.pixels.size());
+    s.point_count = static_cast<int>(r.points.size());
+    s.centroid = sc.centroid;
+    s.box3d = sc.box3d;
+    result.structures.push_back(std::move(s));
+  }
+  result.scene_labels = cv::Mat(height, width, CV_32SC1);
+  int32_t* labels = result.scene_labels.ptr<int32_t>(0);
+  for (size_t p = 0; p < owner_rank.size(); ++p)
+    labels[p] = owner_rank[p] < 0 ? -1 : out_index[owner_rank[p]];
+  // Points of the frame's own range data: the owner of the pixel each is seen
+  // at (visible points only).
+  absl::StatusOr<PointCloud> full = geometry::RangeInColorFrame(frame);
+  if (!full.ok()) return full.status();
+  const std::vector<Eigen::Vector2f> uv =
+      geometry::ProjectPoints(*full, frame.color_intrinsics);
+  result.point_labels.assign(full->size(), -1);
+  for (size_t i = 0; i < full->size(); ++i) {
+    if (!std::isfinite(uv[i].x())) continue;
+    const int x = static_cast<int>(std::lround(uv[i].x())),
+              y = static_cast<int>(std::lround(uv[i].y()));
+    if (x < 0 || y < 0 || x >= width || y >= height) continue;
+    const int owner = data.owner.at<int32_t>(y, x);
+    if (owner < 0) continue;
+    const float z = full->points[i].z(), zo = data.cloud.points[owner].z();
+    if (z - zo <= o.visibility_relative_jump * z)
+      result.point_labels[i] = labels[y * width + x];
+  }
+  stage("ranking", MsSince(t0));
+  stage("total", MsSince(t_total));
+  return result;
+}
+
+}  // namespace discern::structure

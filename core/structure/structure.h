@@ -1,0 +1,131 @@
+// File: core/structure/structure.h
+//
+// Structure discovery (the first paper, Collet et al.):
+// Felzenszwalb-Huttenlocher segmentations of the colour image (k = 50..500) and
+// of the range data (eigenvalue features, k = 1..10) are turned into
+// multi-modal regionlets, near-duplicates merged, every regionlet scored for
+// structure-ness (Eq. 2-9 in log space) and ranked; the scene segmentation
+// gives each pixel (and each 3D point) to the highest-ranked regionlet that
+// contains it. Every knob is a field of StructureOptions and can also be set by
+// its documented name (structure_options.h).
+//
+//   DISCERN_ASSIGN_OR_RETURN(structure::StructureResult result,
+//   structure::DiscoverStructures(frame)); const Structure& best =
+//   result.structures[0];   // rank 0; best.features say why
+
+#ifndef DISCERN_CORE_STRUCTURE_STRUCTURE_H_
+#define DISCERN_CORE_STRUCTURE_STRUCTURE_H_
+
+#include <cstdint>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/common/rgbd_frame.h"
+#include "core/common/scene.h"
+#include "opencv2/core.hpp"
+
+namespace discern::structure {
+
+// All knobs, flat so that each has one name (ListStructureOptions() gives
+// names, ranges and docs; integer fields hold counts or switches). Defaults are
+// the values tuned on the whole mOSD learn set.
+struct StructureOptions {
+  // Hypotheses (Section III). Image: FH on RGB distance, thresholds
+  // k_min..k_max by k_step.
+  int use_image = 1;  // 0/1: image segmentations
+  double image_k_min = 50.0;
+  double image_k_max = 500.0;
+  double image_k_step = 50.0;
+  double image_smoothing_sigma_px =
+      0.5;  // Gaussian pre-smoothing (FH: 0.5); 0 = none
+  int image_min_segment_px =
+      50;  // FH post-processing merge of smaller components
+  // Range: FH on eigenvalue-feature distance.
+  int use_range = 1;  // 0/1: range segmentations
+  double range_k_min = 1.0;
+  double range_k_max = 10.0;
+  double range_k_step = 1.0;
+  int range_min_segment_points = 30;  // FH post-processing, range points
+  int range_max_neighbors = 20;       // covariance neighbourhood size (points)
+  int range_window_radius_cells = 2;  // organized grid window half-width
+  double range_max_relative_jump =
+      0.04;  // depth jump (fraction of depth) that cuts grid neighbours
+  double range_normal_weight =
+      0.0;  // extra edge weight on normal angle (0 = paper)
+  double range_feature_scale = 1.0;  // edge weight = scale * feature distance
+  int range_target_width =
+      320;  // organized range data wider than this is subsampled on its grid
+  double visibility_relative_jump =
+      0.05;  // a point is visible at its pixel within this depth fraction
+  double paint_spacing_factor =
+      0.75;  // Z-buffer disc radius = factor * neighbour spacing (pixels)
+  double paint_max_radius_px = 12.0;
+  // Regionlets (Section IV).
+  int min_regionlet_pixels = 400;
+  int min_regionlet_points = 20;
+  int subregionlet_divisor =
+      12;  // sub-regionlet side = image height / divisor (40 px at 480 rows)
+  double min_cell_fill =
+      0.15;  // fraction of a cell's square its pixels must cover
+  int min_cell_points = 6;
+  double merge_iou =
+      0.9;  // near-duplicate hypotheses (mask IoU above) are merged
+  // Scoring (Section V): feature weights (Eq. 4, 6).
+  double w_appearance = 1.0;
+  double w_shape = 1.0;
+  double w_self_continuity = 1.0;
+  double w_verticality = 1.0;
+  double w_compactness = 1.0;
+  double w_pair_continuity = 1.0;
+  double w_concavity = 1.0;
+  double w_projection = 1.0;
+  double w_alignment = 1.0;
+  double w_color = 1.0;
+  double w_surface = 1.0;
+  int shape_model = 0;  // 0 none, 1 planar (PCA), 2 size, 3 scale
+  double size_min_m = 0.04;
+  double size_max_m = 0.6;
+  double scale_extent_per_depth = 0.2;
+  double noise_at_1m_m =
+      0.03;  // error scoring 0.5 at 1 m (RGB-D 3 %; stereo 0.015)
+  double noise_depth_exponent = 1.0;  // 1 RGB-D (relative), 2 stereo
+  int concavity_mode =
+      1;  // 0: (1 + sin a) / 2; 1: only concave pairs penalised
+  int combine_mode =
+      1;  // 0: literal product of Eq. 2-3; 1: mean over sub-regionlets / pairs
+  double appearance_log_weight = 0.0;  // extra log(|I| / image pixels) term
+  int control_grid = 8;                // control points per sub-regionlet side
+  // Output.
+  int max_structures =
+      20;  // top structures returned (plus any that own scene pixels); 0 = all
+  int num_threads =
+      0;  // 0 = all hardware threads; results identical for any count
+};
+
+struct StructureResult {
+  // Ranked, rank 0 best: every structure in the top max_structures and every
+  // one owning scene pixels.
+  std::vector<Structure> structures;
+  cv::Mat scene_labels;  // CV_32SC1 colour-image size: index into `structures`
+                         // of the owner, -1 none
+  std::vector<StageTiming> timings;  // per stage, ms
+  // One per point of the frame's range data (its own layout, e.g. 640x480 for
+  // an organized cloud): index into `structures` of the owner of the pixel the
+  // point is seen at, -1 when not visible or unowned.
+  std::vector<int32_t> point_labels;
+};
+
+// OK, or kInvalidArgument naming the first option out of range (or
+// inconsistent, e.g. image_k_min > image_k_max, or both modalities off).
+absl::Status Validate(const StructureOptions& options);
+
+// Structure discovery on one frame (any colour/range resolutions and R,t).
+// kInvalidArgument for invalid options, an invalid frame (Validate(RgbdFrame))
+// or a frame without range data.
+absl::StatusOr<StructureResult> DiscoverStructures(
+    const RgbdFrame& frame, const StructureOptions& options = {});
+
+}  // namespace discern::structure
+
+#endif  // DISCERN_CORE_STRUCTURE_STRUCTURE_H_

@@ -1,0 +1,256 @@
+#include "core/segmentation/graph_segmentation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+#include <set>
+
+#include "core/segmentation/image_graph.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "opencv2/imgproc.hpp"
+#include "tests/testing/status_matchers.h"
+
+namespace discern::segmentation {
+namespace {
+
+using ::discern::testing::StatusIs;
+using ::testing::HasSubstr;
+
+// A textbook FH run (std::stable_sort of the construction-order edges, then the
+// threshold pass and the min-size merge), written independently of the
+// shared-edge-list code: the reference "separate run".
+std::vector<int32_t> ReferenceFh(int n, std::vector<GraphEdge> edges,
+                                 float quantum, double k, int min_size) {
+  std::stable_sort(edges.begin(), edges.end(),
+                   [](const GraphEdge& a, const GraphEdge& b) {
+                     return a.weight_q < b.weight_q;
+                   });
+  std::vector<int> parent(n), size(n, 1);
+  std::vector<float> thr(n, static_cast<float>(k));
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int x) {
+    while (parent[x] != x) {
+      parent[x] = parent[parent[x]];
+      x = parent[x];
+    }
+    return x;
+  };
+  auto join = [&](int a, int b) {
+    if (size[a] < size[b]) std::swap(a, b);
+    parent[b] = a;
+    size[a] += size[b];
+    return a;
+  };
+  for (const GraphEdge& e : edges) {
+    const int a = find(e.a), b = find(e.b);
+    if (a == b) continue;
+    const float w = static_cast<float>(e.weight_q) * quantum;
+    if (w <= thr[a] && w <= thr[b]) {
+      const int r = join(a, b);
+      thr[r] = w + static_cast<float>(k) / static_cast<float>(size[r]);
+    }
+  }
+  for (const GraphEdge& e : edges) {
+    const int a = find(e.a), b = find(e.b);
+    if (a != b && (size[a] < min_size || size[b] < min_size)) join(a, b);
+  }
+  std::vector<int32_t> labels(n);
+  std::vector<int32_t> root_label(n, -1);
+  int next = 0;
+  for (int i = 0; i < n; ++i) {
+    const int r = find(i);
+    if (root_label[r] < 0) root_label[r] = next++;
+    labels[i] = root_label[r];
+  }
+  return labels;
+}
+
+// A 96x72 image of noisy coloured rectangles, so that segmentations differ
+// between thresholds.
+cv::Mat TestImage(uint32_t seed) {
+  cv::Mat img(72, 96, CV_8UC3, cv::Scalar(120, 120, 120));
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> pos(0, 80), col(0, 255);
+  for (int i = 0; i < 6; ++i) {
+    const int x = pos(rng), y = pos(rng) % 60;
+    cv::rectangle(img, {x, y, 20, 14}, cv::Scalar(col(rng), col(rng), col(rng)),
+                  cv::FILLED);
+  }
+  cv::Mat noise(img.size(), CV_8UC3);
+  cv::randn(noise, 0, 12);
+  cv::add(img, noise, img);
+  return img;
+}
+
+std::vector<GraphEdge> GridEdges(const cv::Mat& img) {
+  std::vector<GraphEdge> edges;
+  const int w = img.cols, h = img.rows;
+  auto d = [&](int a, int b) {
+    const cv::Vec3b p = img.at<cv::Vec3b>(a / w, a % w),
+                    q = img.at<cv::Vec3b>(b / w, b % w);
+    const float s = std::sqrt(static_cast<float>(
+        (p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) +
+        (p[2] - q[2]) * (p[2] - q[2])));
+    return QuantiseWeight(s, 0.125f);
+  };
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const int i = y * w + x;
+      if (x + 1 < w)
+        edges.push_back({uint32_t(i), uint32_t(i + 1), d(i, i + 1)});
+      if (y + 1 < h)
+        edges.push_back({uint32_t(i), uint32_t(i + w), d(i, i + w)});
+      if (y + 1 < h && x + 1 < w)
+        edges.push_back({uint32_t(i), uint32_t(i + w + 1), d(i, i + w + 1)});
+      if (y + 1 < h && x > 0)
+        edges.push_back({uint32_t(i), uint32_t(i + w - 1), d(i, i + w - 1)});
+    }
+  }
+  return edges;
+}
+
+TEST(SortEdges, CountingSortIsStableAndAscending) {
+  std::vector<GraphEdge> edges = {
+      {0, 1, 5}, {1, 2, 0}, {2, 3, 5}, {3, 4, 2}, {4, 5, 0}};
+  const SortedGraph g = SortEdges(6, edges, 1.0f);
+  ASSERT_EQ(g.edges.size(), 5u);
+  const std::vector<uint32_t> firsts = {
+      g.edges[0].a, g.edges[1].a, g.edges[2].a, g.edges[3].a, g.edges[4].a};
+  EXPECT_EQ(firsts, (std::vector<uint32_t>{1, 4, 3, 0, 2}));
+}
+
+TEST(SegmentThresholds, SharedSortedEdgeListEqualsSeparateRuns) {
+  for (uint32_t seed : {1u, 2u, 3u}) {
+    const cv::Mat img = TestImage(seed);
+    const std::vector<GraphEdge> edges = GridEdges(img);
+    const int n = img.rows * img.cols;
+    const SortedGraph graph = SortEdges(n, edges, 0.125f);
+    const std::vector<double> ks = ThresholdRange(50, 500, 50);
+    ASSERT_EQ(ks.size(), 10u);
+    ASSERT_OK_AND_ASSIGN(
+        std::vector<Segmentation> shared,
+        SegmentThresholds(graph, ks, {.min_segment_size = 20}));
+    std::set<int> distinct_counts;
+    for (size_t i = 0; i < ks.size(); ++i) {
+      EXPECT_EQ(shared[i].labels, ReferenceFh(n, edges, 0.125f, ks[i], 20))
+          << "k = " << ks[i];
+      EXPECT_EQ(shared[i].k, ks[i]);
+      distinct_counts.insert(shared[i].num_segments);
+    }
+    // The thresholds give genuinely different segmentations, so the comparison
+    // is not vacuous.
+    EXPECT_GE(distinct_counts.size(), 3u);
+  }
+}
+
+TEST(SegmentThresholds, ImageGraphSharedRunEqualsRebuildingPerThreshold) {
+  const cv::Mat img = TestImage(9);
+  ASSERT_OK_AND_ASSIGN(SortedGraph graph, BuildImageGraph(img));
+  const std::vector<double> ks = {50, 150, 300, 500};
+  ASSERT_OK_AND_ASSIGN(std::vector<Segmentation> shared,
+                       SegmentThresholds(graph, ks));
+  for (size_t i = 0; i < ks.size(); ++i) {
+    ASSERT_OK_AND_ASSIGN(SortedGraph fresh, BuildImageGraph(img));
+    ASSERT_OK_AND_ASSIGN(Segmentation one, SegmentGraph(fresh, ks[i]));
+    EXPECT_EQ(one.labels, shared[i].labels);
+    EXPECT_EQ(one.num_segments, shared[i].num_segments);
+  }
+}
+
+TEST(SegmentThresholds, SameResultForOneAndTwoThreads) {
+  const cv::Mat img = TestImage(4);
+  ASSERT_OK_AND_ASSIGN(SortedGraph graph, BuildImageGraph(img));
+  const std::vector<double> ks = ThresholdRange(50, 500, 50);
+  ASSERT_OK_AND_ASSIGN(auto one,
+                       SegmentThresholds(graph, ks, {.num_threads = 1}));
+  ASSERT_OK_AND_ASSIGN(auto two,
+                       SegmentThresholds(graph, ks, {.num_threads = 2}));
+  for (size_t i = 0; i < ks.size(); ++i)
+    EXPECT_EQ(one[i].labels, two[i].labels);
+}
+
+TEST(SegmentGraph, SeparatesTwoFlatColours) {
+  cv::Mat img(40, 60, CV_8UC3, cv::Scalar(200, 30, 30));
+  img(cv::Rect(30, 0, 30, 40)).setTo(cv::Scalar(20, 30, 220));
+  // Without smoothing (which would blend a two-pixel strip of its own along the
+  // border).
+  ASSERT_OK_AND_ASSIGN(SortedGraph graph,
+                       BuildImageGraph(img, {.smoothing_sigma_px = 0.0}));
+  ASSERT_OK_AND_ASSIGN(Segmentation seg, SegmentGraph(graph, 100));
+  EXPECT_EQ(seg.num_segments, 2);
+  EXPECT_NE(seg.labels[0], seg.labels[59]);
+  EXPECT_EQ(seg.labels[0], seg.labels[39 * 60 + 29]);
+}
+
+TEST(SegmentGraph, SmallComponentsAreMergedByMinSize) {
+  cv::Mat img(40, 40, CV_8UC3, cv::Scalar(200, 200, 200));
+  img(cv::Rect(10, 10, 3, 3)).setTo(cv::Scalar(0, 0, 0));  // 9 pixels
+  ASSERT_OK_AND_ASSIGN(SortedGraph graph,
+                       BuildImageGraph(img, {.smoothing_sigma_px = 0.0}));
+  ASSERT_OK_AND_ASSIGN(Segmentation keep,
+                       SegmentGraph(graph, 10, {.min_segment_size = 1}));
+  ASSERT_OK_AND_ASSIGN(Segmentation merged,
+                       SegmentGraph(graph, 10, {.min_segment_size = 10}));
+  EXPECT_EQ(keep.num_segments, 2);
+  EXPECT_EQ(merged.num_segments, 1);
+}
+
+TEST(SegmentGraph, InactiveVerticesGetMinusOne) {
+  const SortedGraph g =
+      SortEdges(4, {{0, 1, 1}, {2, 3, 1}}, 1.0f, {1, 1, 0, 1});
+  ASSERT_OK_AND_ASSIGN(Segmentation seg,
+                       SegmentGraph(g, 5.0, {.min_segment_size = 1}));
+  EXPECT_EQ(seg.labels[2], -1);
+  EXPECT_EQ(seg.labels[0], seg.labels[1]);
+  EXPECT_EQ(seg.num_segments, 2);
+}
+
+TEST(SegmentGraph, RejectsBadThresholdAndOptions) {
+  const SortedGraph g = SortEdges(2, {{0, 1, 1}}, 1.0f);
+  EXPECT_THAT(SegmentGraph(g, 0.0),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("k:")));
+  EXPECT_THAT(SegmentGraph(g, 1.0, {.min_segment_size = 0}),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("min_segment_size")));
+  EXPECT_THAT(
+      SegmentThresholds(g, {}),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("k_values")));
+  EXPECT_THAT(
+      SegmentThresholds(g, {1.0, -2.0}),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("k_values")));
+  const SortedGraph bad = SortEdges(2, {{0, 7, 1}}, 1.0f);
+  EXPECT_THAT(
+      SegmentGraph(bad, 1.0),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("outside")));
+}
+
+TEST(BuildImageGraph, RejectsWrongTypeAndOptions) {
+  EXPECT_THAT(BuildImageGraph(cv::Mat()),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("empty")));
+  EXPECT_THAT(
+      BuildImageGraph(cv::Mat(4, 4, CV_32FC1, cv::Scalar(0))),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("CV_8UC3")));
+  EXPECT_THAT(
+      BuildImageGraph(cv::Mat(4, 4, CV_8UC3), {.smoothing_sigma_px = -1.0}),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("smoothing_sigma_px")));
+}
+
+TEST(BuildImageGraph, HasEightNeighbourEdges) {
+  ASSERT_OK_AND_ASSIGN(SortedGraph g, BuildImageGraph(cv::Mat(
+                                          5, 7, CV_8UC3, cv::Scalar(1, 2, 3))));
+  // Right (6*5) + down (7*4) + two diagonals (6*4 each).
+  EXPECT_EQ(g.edges.size(), static_cast<size_t>(30 + 28 + 24 + 24));
+  EXPECT_EQ(g.num_vertices, 35);
+}
+
+TEST(ThresholdRange, IncludesBothEnds) {
+  EXPECT_EQ(ThresholdRange(1, 10, 1).size(), 10u);
+  EXPECT_EQ(ThresholdRange(50, 500, 50).back(), 500.0);
+  EXPECT_TRUE(ThresholdRange(5, 1, 1).empty());
+}
+
+}  // namespace
+}  // namespace discern::segmentation

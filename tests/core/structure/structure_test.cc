@@ -1,0 +1,92 @@
+#include "core/structure/structure.h"
+
+#include "core/synth/scene_generator.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/testing/status_matchers.h"
+
+namespace discern::structure {
+namespace {
+
+using ::discern::testing::StatusIs;
+using ::testing::HasSubstr;
+
+synth::SyntheticScene Scene(
+    uint64_t seed, synth::SensorRig rig = synth::RegisteredKinectRig()) {
+  absl::StatusOr<synth::SyntheticScene> s =
+      synth::GenerateScene({.seed = seed, .sensors = rig});
+  EXPECT_TRUE(s.ok()) << s.status();
+  return *std::move(s);
+}
+
+TEST(DiscoverStructures, OutputsAreConsistent) {
+  const synth::SyntheticScene scene = Scene(11);
+  ASSERT_OK_AND_ASSIGN(StructureResult r, DiscoverStructures(scene.frame));
+  ASSERT_FALSE(r.structures.empty());
+  EXPECT_EQ(r.scene_labels.type(), CV_32SC1);
+  EXPECT_EQ(r.scene_labels.size(), scene.frame.color.size());
+  for (size_t i = 0; i < r.structures.size(); ++i) {
+    const Structure& s = r.structures[i];
+    EXPECT_EQ(s.rank, static_cast<int>(i));
+    if (i > 0) EXPECT_LE(s.score, r.structures[i - 1].score);
+    EXPECT_EQ(s.mask.rows, s.box.height());
+    EXPECT_EQ(s.mask.cols, s.box.width());
+    EXPECT_EQ(cv::countNonZero(s.mask), s.pixel_count);
+    EXPECT_GT(s.point_count, 0);
+    EXPECT_GT(s.centroid.z(), 0.3f);
+    EXPECT_FALSE(s.features.empty());
+  }
+  // Scene labels point into the structures and only at pixels of their masks.
+  for (int y = 0; y < r.scene_labels.rows; y += 7) {
+    for (int x = 0; x < r.scene_labels.cols; x += 7) {
+      const int l = r.scene_labels.at<int32_t>(y, x);
+      if (l < 0) continue;
+      ASSERT_LT(l, static_cast<int>(r.structures.size()));
+      const Structure& s = r.structures[l];
+      ASSERT_TRUE(x >= s.box.x_min && x <= s.box.x_max && y >= s.box.y_min &&
+                  y <= s.box.y_max);
+      EXPECT_EQ(s.mask.at<uint8_t>(y - s.box.y_min, x - s.box.x_min), 255);
+    }
+  }
+  bool has_total = false;
+  for (const StageTiming& t : r.timings)
+    has_total |= t.stage == "total" && t.ms > 0.0;
+  EXPECT_TRUE(has_total);
+}
+
+TEST(DiscoverStructures, SameResultForOneAndTwoThreads) {
+  const synth::SyntheticScene scene = Scene(5);
+  StructureOptions one, two;
+  one.num_threads = 1;
+  two.num_threads = 2;
+  ASSERT_OK_AND_ASSIGN(StructureResult a, DiscoverStructures(scene.frame, one));
+  ASSERT_OK_AND_ASSIGN(StructureResult b, DiscoverStructures(scene.frame, two));
+  ASSERT_EQ(a.structures.size(), b.structures.size());
+  for (size_t i = 0; i < a.structures.size(); ++i) {
+    EXPECT_EQ(a.structures[i].score, b.structures[i].score);
+    EXPECT_EQ(a.structures[i].pixel_count, b.structures[i].pixel_count);
+    EXPECT_EQ(a.structures[i].threshold_k, b.structures[i].threshold_k);
+  }
+  EXPECT_EQ(cv::countNonZero(a.scene_labels != b.scene_labels), 0);
+  EXPECT_EQ(a.point_labels, b.point_labels);
+}
+
+TEST(DiscoverStructures, RejectsFrameWithoutRangeAndBadOptions) {
+  synth::SyntheticScene scene = Scene(2);
+  RgbdFrame colour_only = scene.frame;
+  colour_only.range_kind = RangeKind::kNone;
+  EXPECT_THAT(DiscoverStructures(colour_only),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("range")));
+  StructureOptions o;
+  o.merge_iou = 0.0;
+  EXPECT_THAT(
+      DiscoverStructures(scene.frame, o),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("merge_iou")));
+  RgbdFrame broken = scene.frame;
+  broken.color = cv::Mat();
+  EXPECT_THAT(DiscoverStructures(broken),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("color")));
+}
+
+}  // namespace
+}  // namespace discern::structure
