@@ -10,6 +10,7 @@
 #include <iterator>
 #include <vector>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
 #include "opencv2/imgcodecs.hpp"
@@ -25,6 +26,88 @@ absl::Status WithPath(const absl::Status& s, const std::string& path) {
 
 constexpr unsigned char kPngSignature[8] = {0x89, 'P',  'N',  'G',
                                             '\r', '\n', 0x1a, '\n'};
+
+// The largest image side accepted from bytes, as for intrinsics (a hostile
+// header must not make the decoder allocate gigabytes).
+constexpr int64_t kMaxImageSide = 16384;
+
+absl::Status CheckSize(absl::string_view format, int64_t width,
+                       int64_t height) {
+  if (width <= 0 || height <= 0 || width > kMaxImageSide ||
+      height > kMaxImageSide) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        format, " header says ", width, "x", height, ": sides must be 1..",
+        kMaxImageSide, " (corrupt header?)"));
+  }
+  return absl::OkStatus();
+}
+
+uint32_t BigEndian32(const unsigned char* p) {
+  return (uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) |
+         (uint32_t{p[2]} << 8) | uint32_t{p[3]};
+}
+
+// The image size in a JPEG's start-of-frame segment, or an error.
+absl::Status CheckJpegSize(absl::string_view bytes) {
+  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
+  size_t pos = 2;
+  while (pos + 4 <= bytes.size()) {
+    if (b[pos] != 0xFF)
+      return absl::InvalidArgumentError("corrupt JPEG: bad marker");
+    const unsigned char marker = b[pos + 1];
+    if (marker == 0xFF) {  // fill byte
+      ++pos;
+      continue;
+    }
+    if (marker == 0xD8 || (marker >= 0xD0 && marker <= 0xD7) ||
+        marker == 0x01) {
+      pos += 2;
+      continue;
+    }
+    const size_t length = (size_t{b[pos + 2]} << 8) | b[pos + 3];
+    const bool sof = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 &&
+                     marker != 0xC8 && marker != 0xCC;
+    if (sof) {
+      if (pos + 9 > bytes.size())
+        return absl::InvalidArgumentError("truncated JPEG header");
+      const int64_t height = (int64_t{b[pos + 5]} << 8) | b[pos + 6];
+      const int64_t width = (int64_t{b[pos + 7]} << 8) | b[pos + 8];
+      return CheckSize("JPEG", width, height);
+    }
+    if (marker == 0xDA || length < 2)
+      break;  // scan data before any frame header
+    pos += 2 + length;
+  }
+  return absl::InvalidArgumentError(
+      "corrupt JPEG: no frame header (SOF) before the image data");
+}
+
+// The size in a binary or text PNM header (P2, P3, P5, P6).
+absl::Status CheckPnmSize(absl::string_view bytes) {
+  size_t pos = 2;
+  int64_t values[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    while (pos < bytes.size()) {
+      if (bytes[pos] == '#') {
+        while (pos < bytes.size() && bytes[pos] != '\n') ++pos;
+      } else if (absl::ascii_isspace(static_cast<unsigned char>(bytes[pos]))) {
+        ++pos;
+      } else {
+        break;
+      }
+    }
+    int digits = 0;
+    while (pos < bytes.size() &&
+           absl::ascii_isdigit(static_cast<unsigned char>(bytes[pos])) &&
+           digits < 12) {
+      values[k] = values[k] * 10 + (bytes[pos++] - '0');
+      ++digits;
+    }
+    if (digits == 0)
+      return absl::InvalidArgumentError("corrupt PNM header: no image size");
+  }
+  return CheckSize("PNM", values[0], values[1]);
+}
 
 // Structural checks that catch cut streams before a decoder can half-decode
 // them.
@@ -54,6 +137,14 @@ absl::Status CheckContainer(absl::string_view bytes) {
             "truncated PNG: chunk '", bytes.substr(pos + 4, 4), "' of ", length,
             " bytes runs past the end (", bytes.size(), " bytes)"));
       }
+      if (pos == 8) {
+        if (bytes.substr(pos + 4, 4) != "IHDR" || length < 8) {
+          return absl::InvalidArgumentError(
+              "corrupt PNG: the first chunk is not IHDR");
+        }
+        DISCERN_RETURN_IF_ERROR(CheckSize("PNG", BigEndian32(b + pos + 8),
+                                          BigEndian32(b + pos + 12)));
+      }
       if (bytes.substr(pos + 4, 4) == "IEND") return absl::OkStatus();
       pos += 12 + length;
     }
@@ -67,6 +158,11 @@ absl::Status CheckContainer(absl::string_view bytes) {
       return absl::InvalidArgumentError(
           "truncated JPEG: no end-of-image marker (FFD9)");
     }
+    return CheckJpegSize(bytes);
+  }
+  if (bytes.size() >= 2 && b[0] == 'P' &&
+      std::strchr("2356", b[1]) != nullptr && b[1] != '\0') {
+    return CheckPnmSize(bytes);
   }
   return absl::OkStatus();
 }
@@ -82,6 +178,9 @@ absl::StatusOr<cv::Mat> Decode(std::string_view bytes) {
   } catch (const cv::Exception& e) {
     return absl::InvalidArgumentError(
         absl::StrCat("corrupt image: OpenCV: ", e.what()));
+  } catch (const std::exception& e) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("corrupt image: ", e.what()));
   }
   if (image.empty()) {
     return absl::InvalidArgumentError(

@@ -299,6 +299,15 @@ absl::Status CheckBody(const PcdHeader& h, absl::string_view bytes) {
                   "PCD point ", line_no, ": infinite ", f.name, " coordinate"));
             }
           }
+          for (int k = 0; k < f.count; ++k) {
+            double v = 0;
+            if (!absl::SimpleAtod(tok[col + k], &v) &&
+                absl::AsciiStrToLower(tok[col + k]) != "nan") {
+              return absl::InvalidArgumentError(absl::StrCat(
+                  "corrupt PCD: ascii point ", line_no, " field '", f.name,
+                  "' has '", tok[col + k], "', not a number"));
+            }
+          }
           col += f.count;
         }
         ++line_no;
@@ -314,24 +323,38 @@ absl::Status CheckBody(const PcdHeader& h, absl::string_view bytes) {
   return absl::OkStatus();
 }
 
-std::mutex& PclConsoleMutex() {
-  static std::mutex m;
-  return m;
-}
-
-// Silences PCL's console while it runs: its messages must not be the only
-// report of an error.
+// Silences PCL's console while PCL runs (its messages must not be the only
+// report of an error). Reference counted, so that concurrent readers do not
+// serialise: the first one in saves the level, the last one out restores it.
 class QuietPclConsole {
  public:
-  QuietPclConsole()
-      : lock_(PclConsoleMutex()), previous_(pcl::console::getVerbosityLevel()) {
-    pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+  QuietPclConsole() {
+    std::lock_guard<std::mutex> lock(Mutex());
+    if (Users()++ == 0) {
+      Saved() = pcl::console::getVerbosityLevel();
+      pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+    }
   }
-  ~QuietPclConsole() { pcl::console::setVerbosityLevel(previous_); }
+  ~QuietPclConsole() {
+    std::lock_guard<std::mutex> lock(Mutex());
+    if (--Users() == 0) pcl::console::setVerbosityLevel(Saved());
+  }
+  QuietPclConsole(const QuietPclConsole&) = delete;
+  QuietPclConsole& operator=(const QuietPclConsole&) = delete;
 
  private:
-  std::lock_guard<std::mutex> lock_;
-  pcl::console::VERBOSITY_LEVEL previous_;
+  static std::mutex& Mutex() {
+    static std::mutex m;
+    return m;
+  }
+  static int& Users() {
+    static int users = 0;
+    return users;
+  }
+  static pcl::console::VERBOSITY_LEVEL& Saved() {
+    static pcl::console::VERBOSITY_LEVEL level = pcl::console::L_INFO;
+    return level;
+  }
 };
 
 const pcl::PCLPointField* FindField(const pcl::PCLPointCloud2& c,

@@ -216,5 +216,47 @@ TEST(ImageIoTest, TruncatedPgmIsRejected) {
               StatusIs(absl::StatusCode::kInvalidArgument, ::testing::_));
 }
 
+// Bytes from the network may be anything: every single-byte corruption and
+// every cut of PNG, JPEG and PGM streams gives an image or an InvalidArgument
+// status, never a crash, hang or exception.
+TEST(ImageIoTest, EveryByteFlipAndCutIsHandled) {
+  std::vector<uchar> jpeg;
+  ASSERT_TRUE(cv::imencode(".jpg", Pattern(), jpeg));
+  std::vector<uchar> pgm;
+  ASSERT_TRUE(
+      cv::imencode(".pgm", cv::Mat(5, 4, CV_16UC1, cv::Scalar(3000)), pgm));
+  ASSERT_OK_AND_ASSIGN(std::string png, EncodePng(Pattern()));
+  ASSERT_OK_AND_ASSIGN(std::string png16,
+                       EncodePng(cv::Mat(5, 4, CV_16UC1, cv::Scalar(3000))));
+  for (const std::string& whole :
+       {png, png16, std::string(jpeg.begin(), jpeg.end()),
+        std::string(pgm.begin(), pgm.end())}) {
+    for (size_t i = 0; i < whole.size(); ++i) {
+      std::string bytes = whole;
+      bytes[i] = static_cast<char>(bytes[i] ^ 0x5a);
+      for (const std::string& b : {bytes, whole.substr(0, i)}) {
+        absl::StatusOr<cv::Mat> color = DecodeColorImage(b);
+        if (!color.ok())
+          EXPECT_EQ(color.status().code(), absl::StatusCode::kInvalidArgument);
+        absl::StatusOr<cv::Mat> depth = DecodeDepthImage(b, 1000.0);
+        if (!depth.ok())
+          EXPECT_EQ(depth.status().code(), absl::StatusCode::kInvalidArgument);
+      }
+    }
+  }
+}
+
+TEST(ImageIoTest, HugeHeaderSizesAreRejected) {
+  ASSERT_OK_AND_ASSIGN(std::string png, EncodePng(Pattern()));
+  png[16] = 0x7f;  // IHDR width's high byte (CRC is now wrong too, but the size
+                   // check comes first)
+  EXPECT_THAT(DecodeColorImage(png),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("PNG header says")));
+  EXPECT_THAT(DecodeDepthImage("P5\n100000 100000\n65535\n\x01\x02", 1000.0),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("PNM header says 100000x100000")));
+}
+
 }  // namespace
 }  // namespace discern::io

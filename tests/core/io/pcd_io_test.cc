@@ -359,5 +359,58 @@ TEST(PcdIoTest, GarbageAndWrongAsciiRowsAreRejected) {
                        HasSubstr("unknown format 'zip'")));
 }
 
+TEST(PcdIoTest, NonNumericAsciiValueIsNamed) {
+  TempDir tmp;
+  WriteText(tmp.File("t.pcd"),
+            std::string(kHeader3) + "DATA ascii\n1 2 3\n1 abc 3\n");
+  EXPECT_THAT(
+      ReadPcd(tmp.File("t.pcd")),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("ascii point 1 field 'y' has 'abc', not a number")));
+}
+
+TEST(PcdIoTest, EmptyCloudLoads) {
+  TempDir tmp;
+  WriteText(tmp.File("e.pcd"),
+            "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH "
+            "0\nHEIGHT 1\nPOINTS 0\nDATA binary\n");
+  absl::StatusOr<PointCloud> cloud = ReadPcd(tmp.File("e.pcd"));
+  // PCL may accept or refuse an empty body; either way the answer is a value or
+  // a status, and an accepted cloud is empty.
+  if (cloud.ok())
+    EXPECT_TRUE(cloud->empty());
+  else
+    EXPECT_EQ(cloud.status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+// Every single-byte corruption and every cut of a small compressed file gives a
+// value or an InvalidArgument status: never a crash, a hang or an exception.
+TEST(PcdIoTest, EveryByteFlipAndCutIsHandled) {
+  TempDir tmp;
+  ASSERT_OK(WritePcd(tmp.File("w.pcd"), SmallCloud(),
+                     {.data_format = PcdDataFormat::kBinaryCompressed},
+                     {1, 2, 3, 4, 5, 6}));
+  const std::string whole = ReadAll(tmp.File("w.pcd"));
+  int rejected = 0;
+  for (size_t i = 0; i < whole.size(); ++i) {
+    std::string bytes = whole;
+    bytes[i] = static_cast<char>(bytes[i] ^ 0x5a);
+    WriteText(tmp.File("f.pcd"), bytes);
+    absl::StatusOr<PcdContents> c = ReadPcdContents(tmp.File("f.pcd"));
+    if (!c.ok()) {
+      EXPECT_EQ(c.status().code(), absl::StatusCode::kInvalidArgument)
+          << i << ": " << c.status();
+      ++rejected;
+    } else {
+      EXPECT_OK(Validate(c->cloud)) << i;
+    }
+    WriteText(tmp.File("c.pcd"), whole.substr(0, i));
+    absl::StatusOr<PcdContents> cut = ReadPcdContents(tmp.File("c.pcd"));
+    if (!cut.ok())
+      EXPECT_EQ(cut.status().code(), absl::StatusCode::kInvalidArgument) << i;
+  }
+  EXPECT_GT(rejected, 20);
+}
+
 }  // namespace
 }  // namespace discern::io
