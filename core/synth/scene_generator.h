@@ -195,8 +195,9 @@ absl::StatusOr<SyntheticScene> GenerateScene(const SceneOptions& options = {});
 double DepthNoiseSigmaM(double z_m, DepthNoiseModel model,
                         const NoiseOptions& noise);
 
-// A CV_8UC3 RGB image showing each label in a fixed distinct colour (0 black, 1
-// grey, negative dark red).
+// A CV_8UC3 RGB image showing each label of a CV_32SC1 image in a fixed
+// distinct colour (0 black, 1 grey, negative dark red); any other input type
+// gives an all-black image of its size.
 cv::Mat ColorizeLabels(const cv::Mat& labels);
 
 }  // namespace discern::synth

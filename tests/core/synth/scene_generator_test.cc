@@ -321,6 +321,46 @@ TEST(GenerateScene, HolesAppearAtDepthEdges) {
   EXPECT_GT(flat_holes, 0);  // the random dropouts
 }
 
+// Grazing angles: seen from a low camera (15 degrees down), far table pixels
+// whose ray is more than 75 degrees from the table normal are all holes, while
+// nearer table pixels (below 70 degrees) keep their depth.
+TEST(GenerateScene, HolesAppearAtGrazingAngles) {
+  SceneOptions o;
+  o.seed = 4;
+  o.camera.min_pitch_deg = o.camera.max_pitch_deg = 15.0;
+  o.camera.min_distance_m = o.camera.max_distance_m = 1.3;
+  ASSERT_OK_AND_ASSIGN(SyntheticScene s, GenerateScene(o));
+  const CameraIntrinsics& k = s.frame.color_intrinsics;
+  const Eigen::Vector3d n = s.planes[0].coefficients.head<3>();
+  int grazing = 0, grazing_holes = 0, steep = 0, steep_holes = 0;
+  for (int y = 1; y < k.height - 1; ++y) {
+    for (int x = 1; x < k.width - 1; ++x) {
+      bool all_table = true;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx)
+          all_table =
+              all_table && s.instance_labels.at<int>(y + dy, x + dx) == 1;
+      }
+      if (!all_table) continue;
+      const Eigen::Vector3d ray =
+          k.BackProject(Eigen::Vector2d(x, y), 1.0).normalized();
+      const double angle_deg = std::acos(std::abs(n.dot(ray))) * 180.0 / M_PI;
+      const bool hole = s.frame.depth.at<float>(y, x) == 0.0f;
+      if (angle_deg > 75.5) {
+        ++grazing;
+        grazing_holes += hole;
+      } else if (angle_deg < 70.0) {
+        ++steep;
+        steep_holes += hole;
+      }
+    }
+  }
+  ASSERT_GT(grazing, 1000);
+  ASSERT_GT(steep, 1000);
+  EXPECT_EQ(grazing_holes, grazing);
+  EXPECT_LT(static_cast<double>(steep_holes) / steep, 0.01);
+}
+
 TEST(GenerateScene, RejectsInvalidOptions) {
   EXPECT_THAT(
       GenerateScene({.min_objects = 0}),
