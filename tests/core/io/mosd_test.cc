@@ -2,7 +2,9 @@
 
 #include "core/io/mosd.h"
 
+#include <algorithm>
 #include <filesystem>
+#include <iostream>
 #include <set>
 
 #include "gmock/gmock.h"
@@ -70,11 +72,19 @@ TEST(MosdTest, AllLearnPointsProjectIntoTheirGridCell) {
   const CameraIntrinsics k = KinectIntrinsics();
   double worst = 0.0;
   size_t valid = 0;
+  int objects = 0, min_objects = 1000, max_objects = 0;
   for (const std::string& path : scenes) {
     ASSERT_OK_AND_ASSIGN(MosdScene scene, ReadMosdScene(path));
+    EXPECT_GE(scene.num_objects, 1) << path;
+    objects += scene.num_objects;
+    min_objects = std::min(min_objects, scene.num_objects);
+    max_objects = std::max(max_objects, scene.num_objects);
     const PointCloud& cloud = scene.frame.points;
+    std::set<int> labels;
     for (int y = 0; y < cloud.height; ++y) {
       for (int x = 0; x < cloud.width; ++x) {
+        if (scene.object_labels.at<int>(y, x) >= 2)
+          labels.insert(scene.object_labels.at<int>(y, x));
         const Eigen::Vector3f& p = cloud.at(x, y);
         if (!IsValidPoint(p)) continue;
         ++valid;
@@ -82,7 +92,13 @@ TEST(MosdTest, AllLearnPointsProjectIntoTheirGridCell) {
         worst = std::max({worst, std::abs(uv.x() - x), std::abs(uv.y() - y)});
       }
     }
+    // Objects are numbered without gaps: 2..num_objects+1 all occur.
+    EXPECT_EQ(static_cast<int>(labels.size()), scene.num_objects) << path;
   }
+  std::cout << "mOSD learn: " << scenes.size() << " scenes, " << valid
+            << " valid points, " << objects << " objects (" << min_objects
+            << ".." << max_objects << " per scene), worst offset " << worst
+            << " px\n";
   EXPECT_GT(valid, 45u * 100000u);
   EXPECT_LT(worst, 0.5) << "worst reprojection offset over " << valid
                         << " points";

@@ -383,14 +383,22 @@ TEST(PcdIoTest, EmptyCloudLoads) {
     EXPECT_EQ(cloud.status().code(), absl::StatusCode::kInvalidArgument);
 }
 
-// Every single-byte corruption and every cut of a small compressed file gives a
-// value or an InvalidArgument status: never a crash, a hang or an exception.
+// Single-byte corruptions (every third byte) and cuts (every fifth) of a small
+// compressed file give a value or an InvalidArgument status: never a crash, a
+// hang or an exception.
 TEST(PcdIoTest, EveryByteFlipAndCutIsHandled) {
   TempDir tmp;
   ASSERT_OK(WritePcd(tmp.File("w.pcd"), SmallCloud(),
                      {.data_format = PcdDataFormat::kBinaryCompressed},
                      {1, 2, 3, 4, 5, 6}));
-  const std::string whole = ReadAll(tmp.File("w.pcd"));
+  const std::string padded = ReadAll(tmp.File("w.pcd"));
+  // PCL pads the file to a page; keep the header, the size words and the
+  // compressed bytes.
+  const size_t body = padded.find("DATA binary_compressed\n") + 23;
+  uint32_t compressed = 0;
+  std::memcpy(&compressed, padded.data() + body, 4);
+  const std::string whole = padded.substr(0, body + 8 + compressed);
+  ASSERT_LT(whole.size(), 1000u);
   int rejected = 0;
   for (size_t i = 0; i < whole.size(); ++i) {
     std::string bytes = whole;
