@@ -10,6 +10,9 @@
 namespace discern::eval {
 namespace {
 
+// Per-label tables are dense; instance ids stay far below this.
+constexpr int kMaxLabel = 1 << 20;
+
 // Grows a box to hold the pixels added.
 struct BoxAccumulator {
   int x_min = std::numeric_limits<int>::max();
@@ -192,6 +195,11 @@ absl::StatusOr<FrameEvaluation> EvaluateFrame(
     const int* row = labels.ptr<int>(y);
     for (int x = 0; x < size.width; ++x)
       max_label = std::max(max_label, row[x]);
+  }
+  if (max_label > kMaxLabel) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("ground_truth.object_labels: label ", max_label,
+                     " is above the largest supported label ", kMaxLabel));
   }
   std::vector<long> label_pixels(max_label + 1, 0);
   std::vector<BoxAccumulator> label_boxes(max_label + 1);

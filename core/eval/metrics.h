@@ -116,9 +116,9 @@ struct FrameEvaluation {
 // `rank` field is not used); each mask is CV_8UC1 of its box's size (non-zero =
 // inside). `scene_segmentation` is CV_32SC1 of the labels' size (segment value
 // >= 0, -1 = unassigned), or empty to skip the segmentation metrics.
-// kInvalidArgument: labels empty or not CV_32SC1; object_ids below 2;
-// segmentation of another type or size; a structure whose mask disagrees with
-// its box or whose box leaves the image; invalid options.
+// kInvalidArgument: labels empty, not CV_32SC1 or above 2^20; object_ids below
+// 2; segmentation of another type or size; a structure whose mask disagrees
+// with its box or whose box leaves the image; invalid options.
 absl::StatusOr<FrameEvaluation> EvaluateFrame(
     const GroundTruth& ground_truth,
     const std::vector<Structure>& ranked_structures,

@@ -225,6 +225,11 @@ TEST(EvaluateFrame, RejectsBadInput) {
   EXPECT_THAT(
       EvaluateFrame({.object_labels = cv::Mat(10, 20, CV_8UC1)}, {}, cv::Mat()),
       StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("object_labels")));
+  cv::Mat huge = labels.clone();
+  huge.at<int>(0, 0) = 1 << 30;
+  EXPECT_THAT(EvaluateFrame({.object_labels = huge}, {}, cv::Mat()),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("largest supported label")));
   EXPECT_THAT(
       EvaluateFrame({.object_labels = labels, .object_ids = {1}}, {},
                     cv::Mat()),
