@@ -1,0 +1,293 @@
+// Tests of core/pipeline: composition of the stages on synthetic scenes,
+// parameter overrides by name, top-N and output choices, cancellation between
+// stages, and model registration through the store into the recognizer.
+
+#include "core/pipeline/pipeline.h"
+
+#include <set>
+
+#include "core/recognition/recognizer.h"
+#include "core/store/model_store.h"
+#include "core/synth/scene_generator.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/testing/status_matchers.h"
+
+namespace discern::pipeline {
+namespace {
+
+using ::discern::testing::IsOk;
+using ::discern::testing::StatusIs;
+using ::testing::HasSubstr;
+
+const synth::SyntheticScene& Scene() {
+  static const synth::SyntheticScene* scene = [] {
+    absl::StatusOr<synth::SyntheticScene> s =
+        synth::GenerateScene({.seed = 3, .min_objects = 4, .max_objects = 5});
+    return s.ok() ? new synth::SyntheticScene(*std::move(s)) : nullptr;
+  }();
+  return *scene;
+}
+
+class PipelineTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_NE(&Scene(), nullptr);
+    ASSERT_OK_AND_ASSIGN(store_, store::ModelStore::Open(":memory:"));
+    ASSERT_OK_AND_ASSIGN(recognizer_, recognition::Recognizer::Create());
+    ASSERT_OK_AND_ASSIGN(pipeline_,
+                         Pipeline::Create(recognizer_.get(), store_.get()));
+  }
+  std::unique_ptr<store::ModelStore> store_;
+  std::unique_ptr<recognition::Recognizer> recognizer_;
+  std::unique_ptr<Pipeline> pipeline_;
+};
+
+TEST(PipelineOptions, RejectsUnknownParameterNamingTheKey) {
+  PipelineOptions o;
+  o.parameters = {{"tabletop.no_such_option", 1.0}};
+  EXPECT_THAT(Validate(o), StatusIs(absl::StatusCode::kInvalidArgument,
+                                    HasSubstr("tabletop.no_such_option")));
+  o.parameters = {{"bogus", 1.0}};
+  EXPECT_THAT(Validate(o), StatusIs(absl::StatusCode::kInvalidArgument,
+                                    HasSubstr("\"bogus\"")));
+  o.parameters = {{"structure.no_such_option", 1.0}};
+  EXPECT_THAT(Validate(o), StatusIs(absl::StatusCode::kInvalidArgument,
+                                    HasSubstr("structure.no_such_option")));
+}
+
+TEST(PipelineOptions, RejectsOutOfRangeValueNamingTheKey) {
+  PipelineOptions o;
+  o.parameters = {{"tabletop.cluster_tolerance_m", -1.0}};
+  EXPECT_THAT(Validate(o), StatusIs(absl::StatusCode::kInvalidArgument,
+                                    HasSubstr("tabletop.cluster_tolerance_m")));
+  o.parameters = {{"recognition.ratio", 5.0}};
+  EXPECT_THAT(Validate(o), StatusIs(absl::StatusCode::kInvalidArgument,
+                                    HasSubstr("recognition.ratio")));
+}
+
+TEST(PipelineOptions, AcceptsDocumentedNames) {
+  PipelineOptions o;
+  o.parameters = {{"structure.image_k_min", 100.0},
+                  {"tabletop.cluster_tolerance_m", 0.03},
+                  {"hough_mean_shift.hough.max_planes", 2.0},
+                  {"recognition.ratio", 0.7},
+                  {"recognition.ratio_threshold", 0.75}};
+  EXPECT_THAT(Validate(o), IsOk());
+}
+
+TEST(PipelineOptions, RejectsEmptyAndRepeatedPipelinesAndNegativeTopN) {
+  EXPECT_THAT(
+      Validate(PipelineOptions{.pipelines = {}}),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("pipelines")));
+  EXPECT_THAT(
+      Validate(PipelineOptions{
+          .pipelines = {PipelineKind::kTabletop, PipelineKind::kTabletop}}),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("pipelines[1]")));
+  EXPECT_THAT(Validate(PipelineOptions{.top_n = -1}),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("top_n")));
+}
+
+TEST(PipelineParameters, ListsEveryStagePrefixSortedByName) {
+  const std::vector<ParameterInfo> params = Pipeline::Parameters();
+  std::set<std::string> names;
+  for (const ParameterInfo& p : params) names.insert(p.name);
+  EXPECT_TRUE(names.count("structure.image_k_min"));
+  EXPECT_TRUE(names.count("tabletop.cluster_tolerance_m"));
+  EXPECT_TRUE(names.count("hough_mean_shift.hough.max_planes"));
+  EXPECT_TRUE(names.count("recognition.ratio_threshold"));
+  for (size_t i = 1; i < params.size(); ++i)
+    EXPECT_LT(params[i - 1].name, params[i].name);
+  for (const ParameterInfo& p : params) {
+    PipelineOptions o;
+    o.parameters = {{p.name, p.default_value}};
+    EXPECT_THAT(Validate(o), IsOk())
+        << p.name << " rejects its own default " << p.default_value;
+  }
+}
+
+TEST_F(PipelineTest, TabletopThenHoughGroupsStructuresAndPlanesByPipeline) {
+  ASSERT_OK_AND_ASSIGN(
+      SceneResult r,
+      pipeline_->Analyze(Scene().frame,
+                         {.pipelines = {PipelineKind::kTabletop,
+                                        PipelineKind::kHoughMeanShift},
+                          .include_label_image = true}));
+  ASSERT_EQ(r.structures.size(), r.structure_pipelines.size());
+  ASSERT_EQ(r.planes.size(), r.plane_pipelines.size());
+  ASSERT_FALSE(r.structures.empty());
+  // Tabletop first, each group ranked 0, 1, 2, ...
+  int expected_rank = 0;
+  PipelineKind group = PipelineKind::kTabletop;
+  bool saw_hough = false;
+  for (size_t i = 0; i < r.structures.size(); ++i) {
+    if (r.structure_pipelines[i] != group) {
+      EXPECT_EQ(group, PipelineKind::kTabletop);
+      group = r.structure_pipelines[i];
+      expected_rank = 0;
+    }
+    saw_hough = saw_hough || group == PipelineKind::kHoughMeanShift;
+    EXPECT_EQ(r.structures[i].rank, expected_rank++);
+    EXPECT_FALSE(r.structures[i].mask.empty());
+    EXPECT_EQ(r.structures[i].detection, -1);
+  }
+  EXPECT_TRUE(saw_hough);
+  // At least one support plane from each plane pipeline.
+  std::set<PipelineKind> with_support;
+  for (size_t i = 0; i < r.planes.size(); ++i) {
+    if (r.planes[i].role == PlaneRole::kSupport)
+      with_support.insert(r.plane_pipelines[i]);
+  }
+  EXPECT_EQ(with_support.size(), 2u);
+  // The label image is the first pipeline's, holding its ranks.
+  ASSERT_EQ(r.labels.type(), CV_32SC1);
+  EXPECT_EQ(r.labels.cols, Scene().frame.color.cols);
+  double min_label = 0, max_label = 0;
+  cv::minMaxLoc(r.labels, &min_label, &max_label);
+  EXPECT_EQ(min_label, -1);
+  EXPECT_GE(max_label, 0);
+  EXPECT_EQ(r.frame_id, Scene().frame.frame_id);
+  std::set<std::string> stages;
+  for (const StageTiming& t : r.timings) stages.insert(t.stage);
+  EXPECT_TRUE(stages.count("tabletop"));
+  EXPECT_TRUE(stages.count("hough_mean_shift"));
+  EXPECT_EQ(r.timings.back().stage, "total");
+  EXPECT_TRUE(r.detections.empty());  // recognition is off without models
+}
+
+TEST_F(PipelineTest, StructureDiscoveryIsTheDefault) {
+  ASSERT_OK_AND_ASSIGN(SceneResult r, pipeline_->Analyze(Scene().frame));
+  ASSERT_FALSE(r.structures.empty());
+  for (PipelineKind k : r.structure_pipelines)
+    EXPECT_EQ(k, PipelineKind::kStructureDiscovery);
+  EXPECT_FALSE(r.structures[0].features.empty());
+  EXPECT_TRUE(r.labels.empty());  // not asked for
+}
+
+TEST_F(PipelineTest, TopNKeepsTheBestAndCutsTheLabelImage) {
+  ASSERT_OK_AND_ASSIGN(SceneResult all, pipeline_->Analyze(Scene().frame));
+  ASSERT_GE(all.structures.size(), 4u);
+  ASSERT_OK_AND_ASSIGN(
+      SceneResult top,
+      pipeline_->Analyze(Scene().frame,
+                         {.top_n = 3, .include_label_image = true}));
+  ASSERT_EQ(top.structures.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(top.structures[i].rank, i);
+    EXPECT_EQ(top.structures[i].pixel_count, all.structures[i].pixel_count);
+    EXPECT_DOUBLE_EQ(top.structures[i].score, all.structures[i].score);
+  }
+  // Pixels owned by structures cut by top_n are unowned in the label image.
+  double min_label = 0, max_label = 0;
+  cv::minMaxLoc(top.labels, &min_label, &max_label);
+  EXPECT_LE(max_label, 2);
+  EXPECT_EQ(min_label, -1);
+}
+
+TEST_F(PipelineTest, OutputChoicesDropMasksAndFeatures) {
+  ASSERT_OK_AND_ASSIGN(
+      SceneResult r,
+      pipeline_->Analyze(Scene().frame, {.pipelines = {PipelineKind::kTabletop},
+                                         .include_masks = false,
+                                         .include_features = false}));
+  ASSERT_FALSE(r.structures.empty());
+  for (const Structure& s : r.structures) {
+    EXPECT_TRUE(s.mask.empty());
+    EXPECT_TRUE(s.features.empty());
+    EXPECT_GT(s.pixel_count, 0);
+  }
+}
+
+TEST_F(PipelineTest, ParameterOverrideReachesTheStage) {
+  // No cluster can have 10^8 pixels in a 640x480 image: the override must empty
+  // the result.
+  PipelineOptions o{.pipelines = {PipelineKind::kTabletop}};
+  o.parameters = {{"tabletop.min_cluster_pixels", 1e8}};
+  ASSERT_OK_AND_ASSIGN(SceneResult r, pipeline_->Analyze(Scene().frame, o));
+  EXPECT_TRUE(r.structures.empty());
+  EXPECT_FALSE(r.planes.empty());
+}
+
+TEST_F(PipelineTest, CancelledTokenStopsBeforeTheFirstStage) {
+  CancelToken token;
+  token.Cancel();
+  EXPECT_THAT(
+      pipeline_->Analyze(Scene().frame, {}, &token),
+      StatusIs(absl::StatusCode::kCancelled, HasSubstr("structure_discovery")));
+}
+
+TEST_F(PipelineTest, PassedDeadlineGivesDeadlineExceeded) {
+  CancelToken token(absl::Now() - absl::Milliseconds(1));
+  EXPECT_THAT(
+      pipeline_->Analyze(Scene().frame,
+                         {.pipelines = {PipelineKind::kTabletop}}, &token),
+      StatusIs(absl::StatusCode::kDeadlineExceeded, HasSubstr("tabletop")));
+}
+
+TEST_F(PipelineTest, ColourOnlyFrameIsAnInvalidArgumentFromTheStage) {
+  RgbdFrame frame = Scene().frame;
+  frame.range_kind = RangeKind::kNone;
+  frame.depth = cv::Mat();
+  EXPECT_EQ(pipeline_->Analyze(frame, {.pipelines = {PipelineKind::kTabletop}})
+                .status()
+                .code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(PipelineWithoutStore, RecognitionAndModelsNeedAStore) {
+  ASSERT_OK_AND_ASSIGN(std::unique_ptr<Pipeline> p,
+                       Pipeline::Create(nullptr, nullptr));
+  EXPECT_THAT(
+      p->Analyze(Scene().frame,
+                 {.pipelines = {PipelineKind::kTabletop}, .recognition = true}),
+      StatusIs(absl::StatusCode::kFailedPrecondition, HasSubstr("recognizer")));
+  EXPECT_EQ(p->ListObjects().status().code(),
+            absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(p->ModelCount(), 0);
+}
+
+TEST_F(PipelineTest, RegisteredStructureIsRecognisedAndAttachedToItsStructure) {
+  // Register the best tabletop cluster of the scene as an object, then analyse
+  // the same frame again: the detection must come back attached to a structure,
+  // and the structure carries it.
+  const PipelineOptions tabletop{.pipelines = {PipelineKind::kTabletop}};
+  ASSERT_OK_AND_ASSIGN(
+      recognition::ObjectModel model,
+      pipeline_->RegisterStructure("thing", Scene().frame, tabletop, 0));
+  EXPECT_GT(model.id, 0);
+  EXPECT_EQ(pipeline_->ModelCount(), 1);
+  ASSERT_OK_AND_ASSIGN(std::vector<store::ModelSummary> listed,
+                       pipeline_->ListObjects());
+  ASSERT_EQ(listed.size(), 1u);
+  EXPECT_EQ(listed[0].label, "thing");
+
+  ASSERT_OK_AND_ASSIGN(
+      SceneResult r,
+      pipeline_->Analyze(Scene().frame,
+                         tabletop));  // recognition on by default
+  ASSERT_FALSE(r.detections.empty());
+  EXPECT_EQ(r.detections[0].label, "thing");
+  const int s = r.detections[0].structure;
+  ASSERT_GE(s, 0);
+  EXPECT_EQ(r.structures[s].detection, 0);
+  bool timed = false;
+  for (const StageTiming& t : r.timings)
+    timed = timed || t.stage == "recognition";
+  EXPECT_TRUE(timed);
+
+  EXPECT_THAT(pipeline_->DeleteObject(model.id), IsOk());
+  EXPECT_EQ(pipeline_->ModelCount(), 0);
+  EXPECT_EQ(pipeline_->DeleteObject(model.id).code(),
+            absl::StatusCode::kNotFound);
+}
+
+TEST_F(PipelineTest, RegisterStructureRejectsARankBeyondTheStructures) {
+  EXPECT_THAT(
+      pipeline_->RegisterStructure(
+          "x", Scene().frame, {.pipelines = {PipelineKind::kTabletop}}, 999),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("structure_rank")));
+}
+
+}  // namespace
+}  // namespace discern::pipeline
