@@ -10,6 +10,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "opencv2/imgcodecs.hpp"
+#include "opencv2/imgproc.hpp"
 #include "tests/testing/status_matchers.h"
 #include "tests/testing/test_data.h"
 
@@ -214,6 +215,40 @@ TEST(ImageIoTest, TruncatedPgmIsRejected) {
   EXPECT_THAT(DecodeDepthImage(
                   std::string_view(bytes).substr(0, bytes.size() / 2), 1000.0),
               StatusIs(absl::StatusCode::kInvalidArgument, ::testing::_));
+}
+
+TEST(ImageIoTest, PpmTiffAndSixteenBitColour) {
+  const cv::Mat rgb = Pattern();
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  for (const char* ext : {".ppm", ".tiff", ".bmp"}) {
+    std::vector<uchar> bytes;
+    ASSERT_TRUE(cv::imencode(ext, bgr, bytes));
+    ASSERT_OK_AND_ASSIGN(cv::Mat back, DecodeColorImage(std::string(
+                                           bytes.begin(), bytes.end())));
+    EXPECT_EQ(cv::norm(rgb, back, cv::NORM_INF), 0.0) << ext;
+  }
+  // 16-bit colour is reduced to 8 bits: 65535 -> 255, 257 * 100 -> 100.
+  cv::Mat rgb16(2, 2, CV_16UC3, cv::Scalar(65535, 25700, 0));
+  ASSERT_OK_AND_ASSIGN(std::string png16, EncodePng(rgb16));
+  ASSERT_OK_AND_ASSIGN(cv::Mat eight, DecodeColorImage(png16));
+  EXPECT_EQ(eight.at<cv::Vec3b>(1, 1), cv::Vec3b(255, 100, 0));
+  // Float TIFF depth in file units; NaN is no reading, negative values are
+  // errors.
+  cv::Mat depth_mm(2, 3, CV_32FC1, cv::Scalar(1500.0f));
+  depth_mm.at<float>(0, 1) = std::numeric_limits<float>::quiet_NaN();
+  std::vector<uchar> tiff;
+  ASSERT_TRUE(cv::imencode(".tiff", depth_mm, tiff));
+  ASSERT_OK_AND_ASSIGN(
+      cv::Mat depth,
+      DecodeDepthImage(std::string(tiff.begin(), tiff.end()), 1000.0));
+  EXPECT_FLOAT_EQ(depth.at<float>(1, 2), 1.5f);
+  EXPECT_EQ(depth.at<float>(0, 1), 0.0f);
+  depth_mm.at<float>(1, 0) = -2.0f;
+  ASSERT_TRUE(cv::imencode(".tiff", depth_mm, tiff));
+  EXPECT_THAT(DecodeDepthImage(std::string(tiff.begin(), tiff.end()), 1000.0),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("invalid value -2 at pixel (0, 1)")));
 }
 
 // Bytes from the network may be anything: every single-byte corruption and

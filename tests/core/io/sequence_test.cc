@@ -170,12 +170,23 @@ TEST_F(SequenceTest, TumFolderAssociatesByNearestTimestamp) {
   fr2.cx = 325.1;
   fr2.cy = 249.7;
   ASSERT_OK(WriteIntrinsicsJson((dir_ / "intrinsics.json").string(), fr2));
+  Write(
+      "groundtruth.txt",
+      "# timestamp tx ty tz qx qy qz qw\n1311868164.3600 1.0 2.0 3.0 0 0 0 1\n"
+      "1311868164.3700 1.5 2.0 3.0 0 0 0.7071068 0.7071068\n");
 
   ASSERT_OK_AND_ASSIGN(auto seq, SequenceReader::Create(dir_.string()));
   EXPECT_EQ(seq->layout(), SequenceLayout::kTum);
   ASSERT_EQ(seq->size(), 2u);
   EXPECT_EQ(seq->timestamp_ns(0), 1311868164363181000);
   EXPECT_EQ(seq->timestamp_ns(1), 1311868164399026000);
+  // Poses by nearest timestamp: colour 0 (.3632) is nearest .3600; colour 1
+  // (.3990) is 29 ms from .3700, outside the 20 ms window.
+  EXPECT_TRUE(seq->has_poses());
+  ASSERT_OK_AND_ASSIGN(Eigen::Isometry3d pose0, seq->Pose(0));
+  EXPECT_TRUE(pose0.translation().isApprox(Eigen::Vector3d(1, 2, 3)));
+  EXPECT_THAT(seq->Pose(1), StatusIs(absl::StatusCode::kNotFound,
+                                     HasSubstr("frame 1 has no pose")));
   for (size_t i = 0; i < 2; ++i) {
     ASSERT_OK_AND_ASSIGN(RgbdFrame f, seq->Read(i));
     EXPECT_DOUBLE_EQ(f.color_intrinsics.fx, 520.9);
