@@ -1,0 +1,31 @@
+# Deployment tests (docs/deploy.md). The container test itself (scripts/container_test.sh) is slow and runs as
+# its own CI step, not under ctest.
+
+# Debian's python3, which has python3-yaml (scripts/install_deps.sh); a python3 earlier on PATH may not.
+find_program(DISCERN_DEPLOY_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT DISCERN_DEPLOY_PYTHON3)
+  find_program(DISCERN_DEPLOY_PYTHON3 NAMES python3 REQUIRED)
+endif()
+
+if(TARGET discern-server)
+  # The manifests parse and agree with the server's default flags, the image's EXPOSE/ENV/VOLUME/USER and the
+  # image name the container test builds.
+  add_test(NAME deploy_k8s_manifests_agree_with_server
+           COMMAND ${DISCERN_DEPLOY_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/k8s_check.py
+                   --root ${PROJECT_SOURCE_DIR} --server $<TARGET_FILE:discern-server>)
+  # Each of those checks reports its own mistake when one field is broken (so the check above can fail).
+  add_test(NAME deploy_k8s_check_catches_mismatches
+           COMMAND ${DISCERN_DEPLOY_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/k8s_check.py
+                   --root ${PROJECT_SOURCE_DIR} --server $<TARGET_FILE:discern-server> --self-test)
+  set_tests_properties(deploy_k8s_manifests_agree_with_server deploy_k8s_check_catches_mismatches
+                       PROPERTIES TIMEOUT 60 LABELS deploy)
+endif()
+
+if(TARGET discern-server AND TARGET discern-client)
+  # docs/deploy.md's local multi-replica recipe, run as written (three servers, --server a,b,c), and the
+  # fact the docs state about it: a registration lands in exactly one replica's store.
+  add_test(NAME deploy_multi_replica_recipe
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/multi_replica_test.sh
+                   $<TARGET_FILE:discern-server> $<TARGET_FILE:discern-client>)
+  set_tests_properties(deploy_multi_replica_recipe PROPERTIES TIMEOUT 600 LABELS deploy)
+endif()

@@ -1,0 +1,338 @@
+#!/usr/bin/env python3
+"""Offline check of deploy/k8s against the server and the image (issue 8, docs/deploy.md).
+
+Parses every manifest and checks the fields that must agree with discern-server and deploy/Containerfile:
+the server's defaults come from the binary itself (`discern-server --helpfull`), the image's configuration
+from the Containerfile's runtime stage (ENV FLAGS_*, EXPOSE, VOLUME, USER, ENTRYPOINT, HEALTHCHECK), the
+image name from deploy/image.env (which scripts/container_test.sh builds). The pod's effective server
+configuration is: server default < image ENV < Deployment env.
+
+  k8s_check.py --root REPO --server build/bin/discern-server            # the check; exit 1 on any problem
+  k8s_check.py --root REPO --server build/bin/discern-server --self-test  # every check catches its mistake
+
+Needs python3 and PyYAML (Debian python3-yaml).
+"""
+
+import argparse
+import copy
+import json
+import pathlib
+import re
+import shlex
+import subprocess
+import sys
+
+import yaml
+
+EXPECTED_KINDS = {
+    "Deployment": "apps/v1",
+    "Service": "v1",
+    "HorizontalPodAutoscaler": "autoscaling/v2",
+    "PersistentVolumeClaim": "v1",
+}
+
+
+def server_defaults(server_binary):
+    """Flag name -> default value (as text, quotes removed), from the binary's --helpfull."""
+    out = subprocess.run([server_binary, "--helpfull"], capture_output=True, text=True, timeout=30)
+    text = " ".join((out.stdout + out.stderr).split())  # undo the help text's line wrapping
+    defaults = {}
+    for m in re.finditer(r"--(\w+) \(.*?\); default: (\"[^\"]*\"|[^;]*);", text):
+        defaults[m.group(1)] = m.group(2).strip('"')
+    return defaults
+
+
+def parse_containerfile(path):
+    """The runtime (last) stage of a Dockerfile-syntax file: env, exposed ports, volumes, user, entrypoint."""
+    lines, current = [], ""
+    for raw in pathlib.Path(path).read_text().splitlines():
+        if not current and raw.lstrip().startswith("#"):
+            continue
+        if raw.rstrip().endswith("\\"):
+            current += raw.rstrip()[:-1] + " "
+            continue
+        current += raw
+        if current.strip():
+            lines.append(current.strip())
+        current = ""
+    stages, stage = [], None
+    for line in lines:
+        word, _, rest = line.partition(" ")
+        word = word.upper()
+        if word == "FROM":
+            stage = {"env": {}, "expose": [], "volume": [], "user": None, "entrypoint": None,
+                     "healthcheck": None, "from": rest.strip()}
+            stages.append(stage)
+        elif stage is None:
+            continue
+        elif word == "ENV":
+            for token in shlex.split(rest):
+                key, _, value = token.partition("=")
+                stage["env"][key] = value
+        elif word == "EXPOSE":
+            stage["expose"] += [int(p.split("/")[0]) for p in rest.split()]
+        elif word == "VOLUME":
+            rest = rest.strip()
+            stage["volume"] += json.loads(rest) if rest.startswith("[") else rest.split()
+        elif word == "USER":
+            stage["user"] = rest.strip()
+        elif word == "ENTRYPOINT":
+            stage["entrypoint"] = json.loads(rest)
+        elif word == "HEALTHCHECK":
+            stage["healthcheck"] = rest.strip()
+    if not stages:
+        raise ValueError(f"{path}: no FROM")
+    return stages[-1]
+
+
+def load_manifests(k8s_dir):
+    docs, problems = {}, []
+    files = sorted(pathlib.Path(k8s_dir).glob("*.yaml"))
+    if not files:
+        problems.append(f"{k8s_dir}: no *.yaml manifests")
+    for f in files:
+        try:
+            loaded = [d for d in yaml.safe_load_all(f.read_text()) if d is not None]
+        except yaml.YAMLError as e:
+            problems.append(f"{f.name}: does not parse: {e}")
+            continue
+        for d in loaded:
+            if not isinstance(d, dict) or "kind" not in d or "apiVersion" not in d:
+                problems.append(f"{f.name}: a document without kind/apiVersion")
+                continue
+            docs.setdefault(d["kind"], []).append((f.name, d))
+    return docs, problems
+
+
+def check(docs, image_cf, defaults, image, kustomize_files):
+    """Returns the list of problems (empty when everything agrees)."""
+    problems = []
+
+    def need(cond, message):
+        if not cond:
+            problems.append(message)
+        return cond
+
+    for kind, api in EXPECTED_KINDS.items():
+        found = docs.get(kind, [])
+        if need(len(found) == 1, f"{kind}: expected exactly one, found {len(found)}"):
+            need(found[0][1]["apiVersion"] == api, f"{kind}: apiVersion {found[0][1]['apiVersion']}, expected {api}")
+    if problems:
+        return problems
+    deployment = docs["Deployment"][0][1]
+    service = docs["Service"][0][1]
+    hpa = docs["HorizontalPodAutoscaler"][0][1]
+    pvc = docs["PersistentVolumeClaim"][0][1]
+
+    if kustomize_files is not None:
+        resources = docs.get("Kustomization", [(None, {})])[0][1].get("resources", [])
+        need(sorted(resources) == sorted(kustomize_files),
+             f"kustomization.yaml: resources {sorted(resources)} != the manifests {sorted(kustomize_files)}")
+
+    # The image's entry point reads FLAGS_<name> only for the names in --tryfromenv.
+    entrypoint = image_cf["entrypoint"] or []
+    need(bool(entrypoint) and entrypoint[0].endswith("discern-server"),
+         f"Containerfile: ENTRYPOINT {entrypoint} does not run discern-server")
+    fromenv = set()
+    for arg in entrypoint[1:]:
+        if arg.startswith("--tryfromenv=") or arg.startswith("--fromenv="):
+            fromenv |= set(arg.split("=", 1)[1].split(","))
+    for name in sorted(fromenv):
+        need(name in defaults, f"Containerfile: --tryfromenv names {name!r}, which discern-server has no flag for")
+
+    pod = deployment["spec"]["template"]
+    spec = pod["spec"]
+    containers = spec.get("containers", [])
+    if not need(len(containers) == 1, f"Deployment: expected one container, found {len(containers)}"):
+        return problems
+    c = containers[0]
+
+    # Effective configuration: server default < image ENV < Deployment env.
+    config = dict(defaults)
+    for source, env in (("Containerfile ENV", image_cf["env"]),
+                        ("Deployment env", {e["name"]: str(e.get("value", "")) for e in c.get("env", [])})):
+        for key, value in env.items():
+            if not key.startswith("FLAGS_"):
+                continue
+            name = key[len("FLAGS_"):]
+            if need(name in defaults, f"{source}: {key} is not a discern-server flag"):
+                need(name in fromenv, f"{source}: {key} is set but the ENTRYPOINT's --tryfromenv does not read it")
+                config[name] = value
+    need(not c.get("args") and not c.get("command"),
+         "Deployment: the container sets command/args; configure by env so that this check sees the values")
+
+    port = int(config["port"])
+    metrics_port = int(config["metrics_port"])
+    need(port == int(defaults["port"]), f"gRPC port {port} != the server's default --port {defaults['port']}")
+    need(config["host"] in ("0.0.0.0", "[::]", "::"),
+         f"host {config['host']!r}: the server must listen on all interfaces for probes and the Service")
+    need(metrics_port > 0, f"metrics_port {metrics_port}: the pod should serve /metrics on a fixed port")
+    need(port in image_cf["expose"], f"Containerfile: EXPOSE {image_cf['expose']} lacks the gRPC port {port}")
+    need(metrics_port in image_cf["expose"],
+         f"Containerfile: EXPOSE {image_cf['expose']} lacks the metrics port {metrics_port}")
+    ports = {p.get("name"): p["containerPort"] for p in c.get("ports", [])}
+    need(ports.get("grpc") == port, f"Deployment: containerPort 'grpc' is {ports.get('grpc')}, the server's is {port}")
+    need(ports.get("metrics") == metrics_port,
+         f"Deployment: containerPort 'metrics' is {ports.get('metrics')}, the server's is {metrics_port}")
+    annotations = pod.get("metadata", {}).get("annotations", {})
+    if "prometheus.io/port" in annotations:
+        need(str(annotations["prometheus.io/port"]) == str(metrics_port),
+             f"Deployment: prometheus.io/port {annotations['prometheus.io/port']} != metrics port {metrics_port}")
+
+    need(c.get("image") == image, f"Deployment: image {c.get('image')!r} != {image!r} (deploy/image.env)")
+
+    for probe_name in ("readinessProbe", "livenessProbe", "startupProbe"):
+        probe = c.get(probe_name)
+        if probe_name != "startupProbe" and not need(probe is not None, f"Deployment: no {probe_name}"):
+            continue
+        if probe is None:
+            continue
+        grpc = probe.get("grpc")
+        if need(isinstance(grpc, dict), f"Deployment: {probe_name} is not a native gRPC probe"):
+            need(grpc.get("port") == port, f"Deployment: {probe_name} port {grpc.get('port')} != gRPC port {port}")
+            need("service" in grpc and grpc["service"] == "",
+                 f"Deployment: {probe_name} service {grpc.get('service')!r}: the server's overall health is \"\"")
+
+    grace = float(config["shutdown_grace_s"])
+    termination = spec.get("terminationGracePeriodSeconds", 30)
+    need(termination >= grace + 1,
+         f"Deployment: terminationGracePeriodSeconds {termination} < shutdown_grace_s {grace} + 1 s margin")
+
+    resources = c.get("resources", {})
+    for part in ("requests", "limits"):
+        for what in ("cpu", "memory"):
+            need(what in resources.get(part, {}), f"Deployment: resources.{part}.{what} missing")
+
+    # The model store file lies on the PVC-backed volume, which the image declares as a VOLUME.
+    store = config["model_store"]
+    mounts = {m["name"]: m["mountPath"] for m in c.get("volumeMounts", [])}
+    volumes = {v["name"]: v for v in spec.get("volumes", [])}
+    holder = [n for n, p in mounts.items() if store.startswith(p.rstrip("/") + "/")]
+    if need(len(holder) == 1, f"Deployment: no volumeMount holds model_store {store}"):
+        claim = volumes.get(holder[0], {}).get("persistentVolumeClaim", {}).get("claimName")
+        need(claim == pvc["metadata"]["name"],
+             f"Deployment: the model store volume claims {claim!r}, the PVC is {pvc['metadata']['name']!r}")
+        need(mounts[holder[0]] in image_cf["volume"],
+             f"Containerfile: VOLUME {image_cf['volume']} lacks the model store folder {mounts[holder[0]]}")
+
+    uid = (image_cf["user"] or "").split(":")[0]
+    need(uid.isdigit() and uid != "0", f"Containerfile: USER {image_cf['user']!r} is not a numeric non-root uid")
+    security = spec.get("securityContext", {})
+    need(security.get("runAsNonRoot") is True, "Deployment: securityContext.runAsNonRoot is not true")
+    need(str(security.get("runAsUser")) == uid,
+         f"Deployment: runAsUser {security.get('runAsUser')} != the image's user {uid}")
+    need("discern-client" in (image_cf["healthcheck"] or "") and " health" in (image_cf["healthcheck"] or ""),
+         "Containerfile: HEALTHCHECK does not use `discern-client health`")
+
+    labels = pod.get("metadata", {}).get("labels", {})
+    selector = deployment["spec"].get("selector", {}).get("matchLabels", {})
+    need(selector and all(labels.get(k) == v for k, v in selector.items()),
+         "Deployment: selector does not match the pod template's labels")
+    need(service["spec"].get("clusterIP") == "None", "Service: not headless (clusterIP: None)")
+    service_selector = service["spec"].get("selector", {})
+    need(service_selector and all(labels.get(k) == v for k, v in service_selector.items()),
+         "Service: selector does not match the pods")
+    by_name = {"grpc": port, "metrics": metrics_port}
+    for p in service["spec"].get("ports", []):
+        target = p.get("targetPort", p.get("port"))
+        target_port = ports.get(target) if isinstance(target, str) else target
+        if p.get("name") in by_name:
+            need(target_port == by_name[p["name"]] and p.get("port") == by_name[p["name"]],
+                 f"Service: port {p.get('name')} is {p.get('port')} -> {target}, the server's is {by_name[p['name']]}")
+    need("grpc" in {p.get("name") for p in service["spec"].get("ports", [])}, "Service: no port named grpc")
+
+    target = hpa["spec"].get("scaleTargetRef", {})
+    need(target.get("kind") == "Deployment" and target.get("name") == deployment["metadata"]["name"],
+         f"HorizontalPodAutoscaler: scaleTargetRef {target} is not the Deployment")
+    cpu = [m for m in hpa["spec"].get("metrics", [])
+           if m.get("type") == "Resource" and m.get("resource", {}).get("name") == "cpu"]
+    need(len(cpu) == 1, "HorizontalPodAutoscaler: no CPU resource metric")
+    need(1 <= hpa["spec"].get("minReplicas", 1) <= hpa["spec"].get("maxReplicas", 0),
+         "HorizontalPodAutoscaler: minReplicas/maxReplicas out of order")
+    return problems
+
+
+def mutations():
+    """(description, function that breaks one field of the docs or the image) for --self-test."""
+
+    def dep(docs):
+        return docs["Deployment"][0][1]
+
+    def ctr(docs):
+        return dep(docs)["spec"]["template"]["spec"]["containers"][0]
+
+    def env(docs, name, value):
+        for e in ctr(docs)["env"]:
+            if e["name"] == name:
+                e["value"] = value
+
+    return [
+        ("gRPC port moved in env", lambda d, i: env(d, "FLAGS_port", "50052")),
+        ("containerPort differs", lambda d, i: ctr(d)["ports"][0].update(containerPort=50099)),
+        ("probe port differs", lambda d, i: ctr(d)["readinessProbe"]["grpc"].update(port=50099)),
+        ("probe service named", lambda d, i: ctr(d)["livenessProbe"]["grpc"].update(service="discern.v1.Discern")),
+        ("probe not gRPC", lambda d, i: ctr(d).update(livenessProbe={"tcpSocket": {"port": 50051}})),
+        ("grace too short", lambda d, i: dep(d)["spec"]["template"]["spec"].update(terminationGracePeriodSeconds=10)),
+        ("server grace raised", lambda d, i: env(d, "FLAGS_shutdown_grace_s", "30")),
+        ("image renamed", lambda d, i: ctr(d).update(image="discern:latest")),
+        ("unknown flag in env", lambda d, i: ctr(d)["env"].append({"name": "FLAGS_prot", "value": "1"})),
+        ("loopback host", lambda d, i: env(d, "FLAGS_host", "127.0.0.1")),
+        ("EXPOSE lacks port", lambda d, i: i.update(expose=[9464])),
+        ("service not headless", lambda d, i: d["Service"][0][1]["spec"].update(clusterIP="10.0.0.1")),
+        ("store off the volume", lambda d, i: env(d, "FLAGS_model_store", "/tmp/models.db")),
+        ("limits missing", lambda d, i: ctr(d)["resources"].pop("limits")),
+        ("HPA targets another", lambda d, i: d["HorizontalPodAutoscaler"][0][1]["spec"]["scaleTargetRef"].update(
+            name="other")),
+        ("root user", lambda d, i: i.update(user="root")),
+    ]
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--root", required=True, help="the repository top")
+    parser.add_argument("--server", required=True, help="the discern-server binary (its --helpfull)")
+    parser.add_argument("--self-test", action="store_true", help="check that each check catches its mistake")
+    args = parser.parse_args()
+    root = pathlib.Path(args.root)
+    k8s_dir = root / "deploy" / "k8s"
+
+    defaults = server_defaults(args.server)
+    for flag in ("host", "port", "metrics_port", "model_store", "shutdown_grace_s"):
+        if flag not in defaults:
+            print(f"FAIL: discern-server --helpfull shows no default for --{flag}")
+            return 1
+    image_env = (root / "deploy" / "image.env").read_text()
+    image = re.search(r"^image=(\S+)", image_env, re.M).group(1)
+    image_cf = parse_containerfile(root / "deploy" / "Containerfile")
+    docs, problems = load_manifests(k8s_dir)
+    kustomize = None
+    if (k8s_dir / "kustomization.yaml").exists():
+        kustomize = [f.name for f in sorted(k8s_dir.glob("*.yaml")) if f.name != "kustomization.yaml"]
+
+    if args.self_test:
+        if problems or check(docs, image_cf, defaults, image, kustomize):
+            print("FAIL: the manifests themselves do not pass; run without --self-test")
+            return 1
+        missed = 0
+        for what, mutate in mutations():
+            d, i = copy.deepcopy(docs), copy.deepcopy(image_cf)
+            mutate(d, i)
+            found = check(d, i, defaults, image, kustomize)
+            print(f"{'ok  ' if found else 'MISS'} - {what}: {found[0] if found else 'not detected'}")
+            missed += not found
+        print(f"{len(mutations()) - missed} passed, {missed} failed")
+        return 1 if missed else 0
+
+    problems += check(docs, image_cf, defaults, image, kustomize)
+    print(f"server defaults: port={defaults['port']} metrics_port={defaults['metrics_port']} "
+          f"shutdown_grace_s={defaults['shutdown_grace_s']}; image {image}")
+    for kind, found in sorted(docs.items()):
+        print(f"parsed {kind} {found[0][1].get('metadata', {}).get('name', '')} ({found[0][0]})")
+    for p in problems:
+        print(f"FAIL: {p}")
+    print("k8s_check: " + ("all fields agree" if not problems else f"{len(problems)} problem(s)"))
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,98 @@
+#!/usr/bin/env bash
+# The local multi-replica recipe of docs/deploy.md, run as written: three discern-server processes, each with
+# its own model store, and discern-client's client-side round-robin over `--server a,b,c`.
+# Checks (one line each, then "N passed, N failed"):
+#   - a stream through the comma list gets every result, counted by the replicas' metrics endpoints;
+#   - a model registered through the list is stored by exactly one replica, and only that replica lists it:
+#     replicas do not share object models (docs/deploy.md, "How replicas share object models").
+# Usage: multi_replica_test.sh DISCERN_SERVER DISCERN_CLIENT
+set -euo pipefail
+SERVER_BIN=$1
+CLIENT_BIN=$2
+WORK=$(mktemp -d "${TMPDIR:-/tmp}/discern_multi_replica.XXXXXX")
+pids=()
+cleanup() {
+  for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null || true; done
+  for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+  rm -rf "$WORK"
+}
+trap cleanup EXIT
+pass=0
+fail=0
+check() {
+  local what=$1
+  shift
+  if "$@"; then
+    echo "ok   - $what"
+    pass=$((pass + 1))
+  else
+    echo "FAIL - $what"
+    fail=$((fail + 1))
+  fi
+}
+
+# Three replicas on free ports (--port 0 / --metrics_port 0 print the ports they chose).
+addresses=()
+metrics=()
+for i in 1 2 3; do
+  "$SERVER_BIN" --port 0 --metrics_port 0 --model_store "$WORK/replica$i.db" \
+    >"$WORK/replica$i.out" 2>"$WORK/replica$i.log" &
+  pids+=($!)
+done
+for i in 1 2 3; do
+  for _ in $(seq 1 600); do  # up to 60 s each: a loaded CI machine starts slowly
+    grep -q "metrics on" "$WORK/replica$i.out" 2>/dev/null && break
+    kill -0 "${pids[$((i - 1))]}" 2>/dev/null || break
+    sleep 0.1
+  done
+  address=$(sed -n 's/^discern-server listening on //p' "$WORK/replica$i.out")
+  metrics_address=$(sed -n 's/^discern-server metrics on //p' "$WORK/replica$i.out")
+  if [ -z "$address" ] || [ -z "$metrics_address" ]; then
+    echo "FAIL - replica $i did not start:"
+    cat "$WORK/replica$i.log"
+    exit 1
+  fi
+  addresses+=("$address")
+  metrics+=("$metrics_address")
+done
+list=$(IFS=,; echo "${addresses[*]}")
+echo "replicas: $list"
+
+requests() {  # requests <metrics host:port>: the replica's StreamAnalyze count
+  python3 - "http://$1/metrics" <<'PY'
+import sys, urllib.request
+text = urllib.request.urlopen(sys.argv[1], timeout=10).read().decode()
+print(int(sum(float(l.rsplit(" ", 1)[1]) for l in text.splitlines()
+              if l.startswith("discern_requests_total{") and 'method="StreamAnalyze"' in l)))
+PY
+}
+
+# The recipe's stream through the comma list: every frame answered. That the client spreads concurrent streams
+# over all replicas is tested by the client's own ClientRoundRobin.EveryReplicaReceivesStreams
+# (tests/client/client_e2e_test.cc); here the per-replica counts are printed for the record.
+FRAMES=3
+"$CLIENT_BIN" --server "$list" --pipeline tabletop --out "$WORK/out" stream "synthetic:$FRAMES" --rate max \
+  >"$WORK/stream.out" 2>&1 || { cat "$WORK/stream.out"; exit 1; }
+results=$(ls "$WORK"/out/*.json | wc -l)
+check "a stream through --server a,b,c gets every result ($results of $FRAMES)" test "$results" -eq "$FRAMES"
+counts=()
+for i in 1 2 3; do counts+=("$(requests "${metrics[$((i - 1))]}")"); done
+total=$((counts[0] + counts[1] + counts[2]))
+echo "StreamAnalyze requests per replica: ${counts[*]}"
+check "the replicas counted those frames between them ($total)" test "$total" -ge "$FRAMES"
+
+# A registration through the list goes to one replica; the others never see it.
+"$CLIENT_BIN" synth "$WORK/synth" --frames 1 >/dev/null
+"$CLIENT_BIN" --server "$list" register --label shared-or-not --image "$(ls "$WORK"/synth/rgb/*.png | head -n1)" \
+  >"$WORK/register.out" 2>&1 || { cat "$WORK/register.out"; exit 1; }
+holders=0
+for i in 1 2 3; do
+  if "$CLIENT_BIN" --server "${addresses[$((i - 1))]}" objects list --label shared-or-not --json |
+    python3 -c "import json, sys; sys.exit(0 if json.load(sys.stdin).get('models') else 1)"; then
+    holders=$((holders + 1))
+  fi
+done
+check "the registered model is held by exactly one replica ($holders of 3)" test "$holders" -eq 1
+
+echo "multi_replica: $pass passed, $fail failed"
+test "$fail" -eq 0
