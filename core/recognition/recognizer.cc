@@ -217,6 +217,11 @@ const std::vector<OptionEntry>& OptionTable() {
        "SIFT edge (curvature ratio) threshold. Range: [1, 100].", Kind::kDouble,
        1, 100, false,
        [](RecognizeOptions& o) -> void* { return &o.sift.edge_threshold; }},
+      {"sift.double_image",
+       "double the image before SIFT's first octave (1, Lowe) or not (0, ~4x "
+       "faster).",
+       Kind::kBool, 0, 1, false,
+       [](RecognizeOptions& o) -> void* { return &o.sift.double_image; }},
       {"sift.sigma", "SIFT base blur, pixels. Range: [0.5, 5].", Kind::kDouble,
        0.5, 5, false,
        [](RecognizeOptions& o) -> void* { return &o.sift.sigma; }},

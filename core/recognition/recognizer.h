@@ -39,8 +39,11 @@
 namespace discern::recognition {
 
 struct RecognizeOptions {
-  SiftOptions sift;  // must match the settings the models were built with for
-                     // best results
+  // The frame's SIFT settings. By default the image is not doubled before the
+  // first octave (about 4x faster than Lowe's doubling, for the latency target;
+  // see docs/recognition.md for both modes' figures); models are built with
+  // doubling (ModelOptions), which keeps the finest training keypoints.
+  SiftOptions sift = {.double_image = false};
   // Lowe's ratio test: a match is kept when d1 < ratio * d2 (d2 = nearest
   // neighbour from another model, or the farthest of the k retrieved when all
   // come from the same model). Range: (0, 1].

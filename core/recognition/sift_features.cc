@@ -78,7 +78,25 @@ absl::StatusOr<SiftFeatures> ExtractSift(const cv::Mat& gray,
         cv::SIFT::create(0, options.octave_layers, options.contrast_threshold,
                          options.edge_threshold, options.sigma);
     cv::Mat descriptors;
-    sift->detectAndCompute(gray, mask, out.keypoints, descriptors);
+    if (options.double_image || gray.cols < 16 || gray.rows < 16) {
+      sift->detectAndCompute(gray, mask, out.keypoints, descriptors);
+    } else {
+      // OpenCV doubles its input; giving it the image halved starts the pyramid
+      // at the original resolution.
+      cv::Mat half, half_mask;
+      cv::resize(gray, half, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+      if (!mask.empty()) {
+        cv::resize(mask, half_mask, half.size(), 0, 0, cv::INTER_NEAREST);
+      }
+      sift->detectAndCompute(half, half_mask, out.keypoints, descriptors);
+      for (cv::KeyPoint& k : out.keypoints) {
+        // Half-image pixel centres map back as x = 2 x' + 0.5.
+        k.pt = k.pt * 2.0f + cv::Point2f(0.5f, 0.5f);
+        k.size *= 2.0f;
+        const int octave = static_cast<int8_t>(k.octave & 255) + 1;
+        k.octave = (k.octave & ~255) | (octave & 255);
+      }
+    }
     if (options.max_features > 0 &&
         static_cast<int>(out.keypoints.size()) > options.max_features) {
       std::vector<int> order(out.keypoints.size());

@@ -28,6 +28,11 @@ struct SiftOptions {
   double edge_threshold =
       10.0;            // principal-curvature ratio r. Range: [1, 100].
   double sigma = 1.6;  // base blur, pixels. Range: [0.5, 5].
+  // Lowe's doubling of the image before the first octave (OpenCV always does
+  // it). false runs the detector on the image halved and maps the keypoints
+  // back: the same pyramid from octave 0 up, about 4x less work, but the
+  // finest-scale keypoints (octave -1) are lost.
+  bool double_image = true;
 };
 
 // OK, or kInvalidArgument naming the first field out of range.

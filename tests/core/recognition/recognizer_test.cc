@@ -1,6 +1,9 @@
 #include "core/recognition/recognizer.h"
 
+#include <atomic>
+#include <cmath>
 #include <filesystem>
+#include <thread>
 #include <vector>
 
 #include "core/recognition/object_model.h"
@@ -8,6 +11,7 @@
 #include "gtest/gtest.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
+#include "tests/core/recognition/synthetic_scenes.h"
 #include "tests/testing/status_matchers.h"
 #include "tests/testing/test_data.h"
 
@@ -28,6 +32,321 @@ RgbdFrame GrayFrame(const cv::Mat& gray) {
                             .cx = (gray.cols - 1) / 2.0,
                             .cy = (gray.rows - 1) / 2.0};
   return frame;
+}
+
+RgbdFrame RgbFrame(const cv::Mat& rgb) {
+  RgbdFrame frame;
+  frame.color = rgb;
+  frame.color_format = ColorFormat::kRgb8;
+  frame.color_intrinsics = KinectIntrinsics();
+  return frame;
+}
+
+ObjectModel TexModel(int64_t id, uint64_t seed, cv::Size size = {160, 120}) {
+  absl::StatusOr<ObjectModel> m =
+      BuildModel("tex" + std::to_string(seed),
+                 {TrainingImage{.image = testing::Texture(size, seed, 40)}});
+  EXPECT_TRUE(m.ok()) << m.status();
+  m->id = id;
+  return *m;
+}
+
+double MaxCornerError(const Detection& d,
+                      const std::vector<cv::Point2f>& truth) {
+  double err = 0.0;
+  for (size_t i = 0; i < truth.size() && i < d.quad.size(); ++i) {
+    err = std::max<double>(err, std::hypot(d.quad[i].x() - truth[i].x,
+                                           d.quad[i].y() - truth[i].y));
+  }
+  return err;
+}
+
+TEST(RecognizeOptions, DefaultsAreValidAndBadValuesNameTheField) {
+  RecognizeOptions o;
+  EXPECT_OK(Validate(o));
+  EXPECT_DOUBLE_EQ(o.ratio_threshold, 0.8);
+  o.ratio_threshold = 0.0;
+  EXPECT_THAT(Validate(o), StatusIs(absl::StatusCode::kInvalidArgument,
+                                    HasSubstr("ratio_threshold")));
+  o = {};
+  o.min_cluster_votes = 2;
+  EXPECT_THAT(Validate(o), StatusIs(absl::StatusCode::kInvalidArgument,
+                                    HasSubstr("min_cluster_votes")));
+  o = {};
+  o.sift.sigma = 0.1;
+  EXPECT_THAT(Validate(o), StatusIs(absl::StatusCode::kInvalidArgument,
+                                    HasSubstr("sift.sigma")));
+}
+
+TEST(RecognizeOptions, SetByNameCoversEveryListedOption) {
+  RecognizeOptions o;
+  ASSERT_OK(SetRecognizeOption(o, "ratio_threshold", 0.7));
+  EXPECT_DOUBLE_EQ(o.ratio_threshold, 0.7);
+  ASSERT_OK(SetRecognizeOption(o, "min_inliers", 12));
+  EXPECT_EQ(o.min_inliers, 12);
+  ASSERT_OK(SetRecognizeOption(o, "use_candidate_regions", 0));
+  EXPECT_FALSE(o.use_candidate_regions);
+  ASSERT_OK(SetRecognizeOption(o, "sift.double_image", 1));
+  EXPECT_TRUE(o.sift.double_image);
+  EXPECT_THAT(SetRecognizeOption(o, "no_such_option", 1),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("no_such_option")));
+  EXPECT_THAT(SetRecognizeOption(o, "min_inliers", 12.5),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("whole")));
+  EXPECT_THAT(SetRecognizeOption(o, "ratio_threshold", 1.5),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("ratio_threshold must be in (0, 1]")));
+  // Every listed option can be set to its own default, and the list names the
+  // defaults.
+  const std::vector<RecognizeOptionInfo> list = RecognizeOptionList();
+  EXPECT_GE(list.size(), 20u);
+  for (const RecognizeOptionInfo& info : list) {
+    RecognizeOptions fresh;
+    EXPECT_OK(SetRecognizeOption(fresh, info.name, info.default_value))
+        << info.name;
+    EXPECT_FALSE(info.description.empty()) << info.name;
+  }
+}
+
+TEST(Recognizer, AddRemoveAndErrors) {
+  EXPECT_THAT(
+      Recognizer::Create({.kdtree_count = 0}),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("kdtree_count")));
+  ASSERT_OK_AND_ASSIGN(auto r, Recognizer::Create());
+  ObjectModel m = TexModel(0, 1);
+  EXPECT_THAT(r->AddModel(m),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("id")));
+  m.id = 5;
+  ASSERT_OK(r->AddModel(m));
+  EXPECT_THAT(r->AddModel(m),
+              StatusIs(absl::StatusCode::kAlreadyExists, HasSubstr("5")));
+  EXPECT_THAT(r->RemoveModel(6),
+              StatusIs(absl::StatusCode::kNotFound, HasSubstr("6")));
+  EXPECT_THAT(r->RenameModel(6, "x"),
+              StatusIs(absl::StatusCode::kNotFound, HasSubstr("6")));
+  EXPECT_EQ(r->ModelCount(), 1);
+  EXPECT_EQ(r->DescriptorCount(), m.KeypointCount());
+  ASSERT_OK(r->RemoveModel(5));
+  EXPECT_EQ(r->ModelCount(), 0);
+  EXPECT_EQ(r->DescriptorCount(), 0);
+  EXPECT_EQ(r->SegmentCount(), 0);
+}
+
+TEST(Recognizer, IndexGrowsBySegmentsOfGeometricSize) {
+  ASSERT_OK_AND_ASSIGN(auto r, Recognizer::Create());
+  int total = 0;
+  for (int i = 1; i <= 16; ++i) {
+    ObjectModel m = TexModel(i, 100 + i);
+    total += m.KeypointCount();
+    ASSERT_OK(r->AddModel(m));
+    // Bentley-Saxe merging keeps O(log n) segments.
+    EXPECT_LE(r->SegmentCount(),
+              static_cast<int>(std::ceil(std::log2(i + 1))) + 2)
+        << i << " models";
+  }
+  EXPECT_EQ(r->DescriptorCount(), total);
+  EXPECT_EQ(r->ModelIds().size(), 16u);
+}
+
+TEST(Recognizer, FindsSeveralObjectsAndInstancesInOneFrame) {
+  ASSERT_OK_AND_ASSIGN(auto r, Recognizer::Create());
+  const cv::Mat a = testing::Texture({160, 120}, 21, 40);
+  const cv::Mat b = testing::Texture({160, 120}, 22, 40);
+  ObjectModel ma = *BuildModel("a", {TrainingImage{.image = a}});
+  ObjectModel mb = *BuildModel("b", {TrainingImage{.image = b}});
+  ma.id = 1;
+  mb.id = 2;
+  ASSERT_OK(r->AddModel(ma));
+  ASSERT_OK(r->AddModel(mb));
+  ASSERT_OK(r->AddModel(TexModel(3, 23)));  // registered, not in the frame
+  cv::Mat frame = testing::Texture({640, 480}, 24, 100);
+  const auto s1 = testing::PasteWithHomography(
+      a, frame, testing::Similarity(a, {120, 110}, 20, 1.0), 1);
+  const auto s2 = testing::PasteWithHomography(
+      a, s1.frame_rgb, testing::Similarity(a, {500, 120}, -35, 0.9), 2);
+  const auto s3 = testing::PasteWithHomography(
+      b, s2.frame_rgb, testing::Similarity(b, {320, 360}, 170, 1.2), 3);
+  ASSERT_OK_AND_ASSIGN(std::vector<Detection> found,
+                       r->Recognize(RgbFrame(s3.frame_rgb)));
+  ASSERT_EQ(found.size(), 3u);
+  int a_count = 0, b_count = 0;
+  for (const Detection& d : found) {
+    if (d.model_id == 1) {
+      ++a_count;
+      EXPECT_LT(std::min(MaxCornerError(d, s1.true_corners),
+                         MaxCornerError(d, s2.true_corners)),
+                3.0);
+    } else if (d.model_id == 2) {
+      ++b_count;
+      EXPECT_EQ(d.label, "b");
+      EXPECT_LT(MaxCornerError(d, s3.true_corners), 3.0);
+    }
+    EXPECT_GE(d.inlier_count, 10);
+  }
+  EXPECT_EQ(a_count, 2);
+  EXPECT_EQ(b_count, 1);
+  EXPECT_GE(found[0].confidence, found[1].confidence);
+  EXPECT_GE(found[1].confidence, found[2].confidence);
+}
+
+TEST(Recognizer, CandidateRegionsRestrictTheSearchAndNameTheStructure) {
+  ASSERT_OK_AND_ASSIGN(auto r, Recognizer::Create());
+  const cv::Mat a = testing::Texture({160, 120}, 31, 40);
+  ObjectModel ma = *BuildModel("a", {TrainingImage{.image = a}});
+  ma.id = 1;
+  ASSERT_OK(r->AddModel(ma));
+  const auto scene = testing::PasteWithHomography(
+      a, testing::Texture({640, 480}, 32, 100),
+      testing::Similarity(a, {420, 300}, 15, 1.1), 4);
+  std::vector<Structure> regions(2);
+  regions[0].box = {20, 20, 199, 199};    // elsewhere
+  regions[1].box = {320, 210, 529, 399};  // around the object, with a mask
+  regions[1].mask = cv::Mat(regions[1].box.height(), regions[1].box.width(),
+                            CV_8UC1, cv::Scalar(255));
+  ASSERT_OK_AND_ASSIGN(std::vector<Detection> found,
+                       r->Recognize(RgbFrame(scene.frame_rgb), {}, &regions));
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].structure, 1);
+  EXPECT_LT(MaxCornerError(found[0], scene.true_corners), 3.0);
+  // Only the far region: SIFT never sees the object.
+  std::vector<Structure> far(regions.begin(), regions.begin() + 1);
+  ASSERT_OK_AND_ASSIGN(found,
+                       r->Recognize(RgbFrame(scene.frame_rgb), {}, &far));
+  EXPECT_TRUE(found.empty());
+  // ... unless the regions are switched off; the detection then overlaps no
+  // given structure.
+  RecognizeOptions whole;
+  whole.use_candidate_regions = false;
+  ASSERT_OK_AND_ASSIGN(found,
+                       r->Recognize(RgbFrame(scene.frame_rgb), whole, &far));
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].structure, -1);
+  // A region whose mask disagrees with its box.
+  std::vector<Structure> bad(1);
+  bad[0].box = {0, 0, 9, 9};
+  bad[0].mask = cv::Mat::zeros(5, 5, CV_8UC1);
+  EXPECT_THAT(r->Recognize(RgbFrame(scene.frame_rgb), {}, &bad),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("candidate_regions[0].mask")));
+}
+
+TEST(Recognizer, CentroidAndExtentComeFromTheRangeData) {
+  ASSERT_OK_AND_ASSIGN(auto r, Recognizer::Create());
+  const cv::Mat a = testing::Texture({160, 120}, 41, 40);
+  ObjectModel ma = *BuildModel("a", {TrainingImage{.image = a}});
+  ma.id = 1;
+  ASSERT_OK(r->AddModel(ma));
+  const auto scene = testing::PasteWithHomography(
+      a, testing::Texture({640, 480}, 42, 100),
+      testing::Similarity(a, {320, 240}, 0, 1.0), 5);
+  // The object is a fronto-parallel card at 0.8 m in front of a wall at 2 m.
+  cv::Mat depth(480, 640, CV_32FC1, cv::Scalar(2.0f));
+  depth(cv::Rect(240, 180, 160, 120)).setTo(0.8f);
+  const RgbdFrame frame =
+      MakeRegisteredFrame(scene.frame_rgb, depth, KinectIntrinsics());
+  ASSERT_OK_AND_ASSIGN(std::vector<Detection> found, r->Recognize(frame));
+  ASSERT_EQ(found.size(), 1u);
+  const Detection& d = found[0];
+  ASSERT_TRUE(d.has_3d);
+  EXPECT_NEAR(d.centroid.z(), 0.8f, 1e-3f);
+  EXPECT_NEAR(d.centroid.x(), 0.0f, 0.01f);
+  EXPECT_NEAR(d.centroid.y(), 0.0f, 0.01f);
+  // 160 px at 0.8 m and f = 525 px is 0.244 m wide; the 5-95 % spread of a
+  // uniform card is 90 % of it.
+  EXPECT_NEAR(d.extent.x(), 0.9f * 160 * 0.8f / 525, 0.01f);
+  EXPECT_NEAR(d.extent.z(), 0.0f, 1e-3f);
+  // The box holds the quad (corners within 3 px of (240, 180) and (399, 299)), rounded outwards.
+  EXPECT_NEAR(d.box.x_min, 240, 3);
+  EXPECT_NEAR(d.box.y_max, 299, 3);
+}
+
+TEST(Recognizer, EmptyIndexAndBadFrames) {
+  ASSERT_OK_AND_ASSIGN(auto r, Recognizer::Create());
+  const cv::Mat rgb = testing::Texture({640, 480}, 51, 60);
+  ASSERT_OK_AND_ASSIGN(std::vector<Detection> none,
+                       r->Recognize(RgbFrame(rgb)));
+  EXPECT_TRUE(none.empty());
+  RgbdFrame bad = RgbFrame(rgb);
+  bad.color_intrinsics.width = 100;
+  EXPECT_EQ(r->Recognize(bad).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  RecognizeOptions o;
+  o.knn = 1;
+  EXPECT_THAT(r->Recognize(RgbFrame(rgb), o),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("knn")));
+}
+
+TEST(Recognizer, SameFrameGivesTheSameDetections) {
+  ASSERT_OK_AND_ASSIGN(auto r, Recognizer::Create());
+  const cv::Mat a = testing::Texture({160, 120}, 61, 40);
+  ObjectModel ma = *BuildModel("a", {TrainingImage{.image = a}});
+  ma.id = 1;
+  ASSERT_OK(r->AddModel(ma));
+  const auto scene =
+      testing::PasteObject(a, testing::Texture({640, 480}, 62, 100), 63);
+  ASSERT_OK_AND_ASSIGN(std::vector<Detection> x,
+                       r->Recognize(RgbFrame(scene.frame_rgb)));
+  ASSERT_OK_AND_ASSIGN(std::vector<Detection> y,
+                       r->Recognize(RgbFrame(scene.frame_rgb)));
+  ASSERT_EQ(x.size(), 1u);
+  ASSERT_EQ(y.size(), 1u);
+  EXPECT_EQ(x[0].inlier_count, y[0].inlier_count);
+  EXPECT_EQ(x[0].quad, y[0].quad);
+}
+
+TEST(Recognizer, ConcurrentRecognitionWhileModelsAreAddedAndRemoved) {
+  ASSERT_OK_AND_ASSIGN(auto r, Recognizer::Create());
+  const cv::Mat a = testing::Texture({160, 120}, 71, 40);
+  ObjectModel ma = *BuildModel("a", {TrainingImage{.image = a}});
+  ma.id = 1;
+  ASSERT_OK(r->AddModel(ma));
+  const auto scene = testing::PasteWithHomography(
+      a, testing::Texture({640, 480}, 72, 100),
+      testing::Similarity(a, {300, 200}, 40, 1.0), 6);
+  const RgbdFrame frame = RgbFrame(scene.frame_rgb);
+  std::vector<ObjectModel> others;
+  for (int i = 0; i < 6; ++i) others.push_back(TexModel(100 + i, 700 + i));
+  std::atomic<int> failures{0};
+  std::thread writer([&] {
+    for (const ObjectModel& m : others) {
+      if (!r->AddModel(m).ok()) ++failures;
+    }
+    for (int i = 0; i < 3; ++i) {
+      if (!r->RemoveModel(100 + i).ok()) ++failures;
+    }
+  });
+  std::vector<std::thread> readers;
+  for (int t = 0; t < 2; ++t) {
+    readers.emplace_back([&] {
+      for (int i = 0; i < 3; ++i) {
+        absl::StatusOr<std::vector<Detection>> d = r->Recognize(frame);
+        if (!d.ok() || d->size() != 1 || (*d)[0].model_id != 1) ++failures;
+      }
+    });
+  }
+  writer.join();
+  for (auto& t : readers) t.join();
+  EXPECT_EQ(failures.load(), 0);
+  EXPECT_EQ(r->ModelCount(), 4);
+}
+
+TEST(Recognizer, RenamedAndRemovedModelsShowInDetections) {
+  ASSERT_OK_AND_ASSIGN(auto r, Recognizer::Create());
+  const cv::Mat a = testing::Texture({160, 120}, 81, 40);
+  ObjectModel ma = *BuildModel("a", {TrainingImage{.image = a}});
+  ma.id = 9;
+  ASSERT_OK(r->AddModel(ma));
+  ASSERT_OK(r->AddModel(TexModel(10, 82)));
+  const auto scene =
+      testing::PasteObject(a, testing::Texture({640, 480}, 83, 100), 84);
+  ASSERT_OK(r->RenameModel(9, "cereal"));
+  ASSERT_OK_AND_ASSIGN(std::vector<Detection> found,
+                       r->Recognize(RgbFrame(scene.frame_rgb)));
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].label, "cereal");
+  ASSERT_OK(r->RemoveModel(9));
+  ASSERT_OK_AND_ASSIGN(found, r->Recognize(RgbFrame(scene.frame_rgb)));
+  EXPECT_TRUE(found.empty());
 }
 
 TEST(Recognizer, FindsBoxInClutteredScene) {

@@ -23,7 +23,13 @@ RgbdFrame RgbFrame(const cv::Mat& rgb) {
   return frame;
 }
 
-TEST(SyntheticRecognition, CornersWithin3PxIn95PercentAndNoFalseDetections) {
+// Run for both SIFT modes: Lowe's doubled first octave (the default) and the
+// ~4x faster undoubled pyramid.
+class SyntheticRecognition : public ::testing::TestWithParam<bool> {};
+
+TEST_P(SyntheticRecognition, CornersWithin3PxIn95PercentAndNoFalseDetections) {
+  RecognizeOptions options;
+  options.sift.double_image = GetParam();
   constexpr int kCases = 40;
   const cv::Size object_size(240, 180);
   int located = 0, found = 0, empty_backgrounds_clean = 0;
@@ -51,8 +57,9 @@ TEST(SyntheticRecognition, CornersWithin3PxIn95PercentAndNoFalseDetections) {
     const testing::SyntheticScene scene =
         testing::PasteObject(object, background, 77 + seed);
 
-    ASSERT_OK_AND_ASSIGN(std::vector<Detection> with,
-                         recognizer->Recognize(RgbFrame(scene.frame_rgb)));
+    ASSERT_OK_AND_ASSIGN(
+        std::vector<Detection> with,
+        recognizer->Recognize(RgbFrame(scene.frame_rgb), options));
     double best_error = 1e9;
     for (const Detection& d : with) {
       if (d.model_id != 1 || d.quad.size() != 4) continue;
@@ -74,7 +81,7 @@ TEST(SyntheticRecognition, CornersWithin3PxIn95PercentAndNoFalseDetections) {
              with.size());
     }
     ASSERT_OK_AND_ASSIGN(std::vector<Detection> without,
-                         recognizer->Recognize(RgbFrame(background)));
+                         recognizer->Recognize(RgbFrame(background), options));
     if (without.empty()) {
       ++empty_backgrounds_clean;
     } else {
@@ -86,14 +93,20 @@ TEST(SyntheticRecognition, CornersWithin3PxIn95PercentAndNoFalseDetections) {
     }
   }
   printf(
-      "synthetic: %d/%d located within 3 px (%.1f %%), %d/%d found, worst "
+      "synthetic (double_image=%d): %d/%d located within 3 px (%.1f %%), %d/%d "
+      "found, worst "
       "located error %.2f px; "
       "%d/%d backgrounds without detections\n",
-      located, kCases, 100.0 * located / kCases, found, kCases,
-      worst_located_error, empty_backgrounds_clean, kCases);
+      GetParam() ? 1 : 0, located, kCases, 100.0 * located / kCases, found,
+      kCases, worst_located_error, empty_backgrounds_clean, kCases);
   EXPECT_GE(located, (95 * kCases + 99) / 100);
   EXPECT_EQ(empty_backgrounds_clean, kCases);
 }
+
+INSTANTIATE_TEST_SUITE_P(SiftModes, SyntheticRecognition, ::testing::Bool(),
+                         [](const ::testing::TestParamInfo<bool>& info) {
+                           return info.param ? "DoubledImage" : "Undoubled";
+                         });
 
 }  // namespace
 }  // namespace discern::recognition

@@ -97,6 +97,59 @@ struct SyntheticScene {
       true_corners;  // the object's image corners mapped into the frame
 };
 
+// The object image warped by `h` into `background` (alpha-blended edges) with
+// Gaussian noise (sigma 3 grey levels, seeded).
+inline SyntheticScene PasteWithHomography(const cv::Mat& object,
+                                          const cv::Mat& background,
+                                          const cv::Matx33d& h,
+                                          uint64_t noise_seed) {
+  SyntheticScene s;
+  s.homography = h;
+  const std::vector<cv::Point2f> corners = {
+      {0, 0},
+      {static_cast<float>(object.cols - 1), 0},
+      {static_cast<float>(object.cols - 1),
+       static_cast<float>(object.rows - 1)},
+      {0, static_cast<float>(object.rows - 1)}};
+  cv::perspectiveTransform(corners, s.true_corners, cv::Mat(h));
+  cv::Mat warped, alpha;
+  cv::warpPerspective(object, warped, cv::Mat(h), background.size(),
+                      cv::INTER_LINEAR);
+  cv::warpPerspective(cv::Mat(object.size(), CV_32FC1, cv::Scalar(1.0f)), alpha,
+                      cv::Mat(h), background.size(), cv::INTER_LINEAR);
+  cv::Mat out(background.size(), CV_8UC3);
+  for (int y = 0; y < out.rows; ++y) {
+    for (int x = 0; x < out.cols; ++x) {
+      const float a = alpha.at<float>(y, x);
+      const cv::Vec3b& o = warped.at<cv::Vec3b>(y, x);
+      const cv::Vec3b& g = background.at<cv::Vec3b>(y, x);
+      for (int ch = 0; ch < 3; ++ch) {
+        out.at<cv::Vec3b>(y, x)[ch] =
+            cv::saturate_cast<uchar>(a * o[ch] + (1 - a) * g[ch]);
+      }
+    }
+  }
+  cv::RNG rng(noise_seed);
+  cv::Mat noise(out.size(), CV_16SC3);
+  rng.fill(noise, cv::RNG::NORMAL, 0, 3);
+  cv::Mat noisy;
+  out.convertTo(noisy, CV_16SC3);
+  noisy += noise;
+  noisy.convertTo(s.frame_rgb, CV_8UC3);
+  return s;
+}
+
+// A similarity transform: the object scaled by `scale`, rotated by `angle_deg`
+// about its centre, with the centre placed at `center`.
+inline cv::Matx33d Similarity(const cv::Mat& object, cv::Point2f center,
+                              double angle_deg, double scale) {
+  const double a = angle_deg * CV_PI / 180.0, c = std::cos(a) * scale,
+               s = std::sin(a) * scale;
+  const double ox = (object.cols - 1) / 2.0, oy = (object.rows - 1) / 2.0;
+  return cv::Matx33d(c, -s, center.x - (c * ox - s * oy), s, c,
+                     center.y - (s * ox + c * oy), 0, 0, 1);
+}
+
 // The object image warped by a random homography (rotation in [0, 360), scale
 // log-uniform in [0.5, 2], each corner moved by up to 10 % of the object's size
 // for perspective) into `background`, with noise.
@@ -133,33 +186,9 @@ inline SyntheticScene PasteObject(const cv::Mat& object,
                        ? rng.uniform(-bound.y, H - bound.y - bound.height)
                        : H / 2 - bound.y - bound.height / 2;
   for (cv::Point2f& p : moved) p += cv::Point2f(cx, cy);
-  SyntheticScene s;
-  s.homography = cv::Matx33d(cv::getPerspectiveTransform(corners, moved));
-  s.true_corners = moved;
-  cv::Mat warped, alpha;
-  cv::warpPerspective(object, warped, cv::Mat(s.homography), background.size(),
-                      cv::INTER_LINEAR);
-  cv::warpPerspective(cv::Mat(object.size(), CV_32FC1, cv::Scalar(1.0f)), alpha,
-                      cv::Mat(s.homography), background.size(),
-                      cv::INTER_LINEAR);
-  cv::Mat out(background.size(), CV_8UC3);
-  for (int y = 0; y < out.rows; ++y) {
-    for (int x = 0; x < out.cols; ++x) {
-      const float a = alpha.at<float>(y, x);
-      const cv::Vec3b& o = warped.at<cv::Vec3b>(y, x);
-      const cv::Vec3b& g = background.at<cv::Vec3b>(y, x);
-      for (int ch = 0; ch < 3; ++ch)
-        out.at<cv::Vec3b>(y, x)[ch] =
-            cv::saturate_cast<uchar>(a * o[ch] + (1 - a) * g[ch]);
-    }
-  }
-  cv::Mat noise(out.size(), CV_16SC3);
-  rng.fill(noise, cv::RNG::NORMAL, 0, 3);
-  cv::Mat noisy;
-  out.convertTo(noisy, CV_16SC3);
-  noisy += noise;
-  noisy.convertTo(s.frame_rgb, CV_8UC3);
-  return s;
+  return PasteWithHomography(
+      object, background,
+      cv::Matx33d(cv::getPerspectiveTransform(corners, moved)), rng.state);
 }
 
 }  // namespace discern::recognition::testing
