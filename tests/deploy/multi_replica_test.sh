@@ -85,14 +85,50 @@ check "the replicas counted those frames between them ($total)" test "$total" -g
 "$CLIENT_BIN" synth "$WORK/synth" --frames 1 >/dev/null
 "$CLIENT_BIN" --server "$list" register --label shared-or-not --image "$(ls "$WORK"/synth/rgb/*.png | head -n1)" \
   >"$WORK/register.out" 2>&1 || { cat "$WORK/register.out"; exit 1; }
+listed() {  # listed <address> <label>: the number of models with that label the replica lists
+  "$CLIENT_BIN" --server "$1" objects list --label "$2" --json |
+    python3 -c "import json, sys; print(len(json.load(sys.stdin).get('models', [])))"
+}
+gauge() {  # gauge <metrics host:port> <name>: a gauge's value
+  python3 - "http://$1/metrics" "$2" <<'PY'
+import sys, urllib.request
+text = urllib.request.urlopen(sys.argv[1], timeout=10).read().decode()
+print(int(sum(float(l.rsplit(" ", 1)[1]) for l in text.splitlines() if l.split(" ")[0].split("{")[0] == sys.argv[2])))
+PY
+}
 holders=0
+holder=0
 for i in 1 2 3; do
-  if "$CLIENT_BIN" --server "${addresses[$((i - 1))]}" objects list --label shared-or-not --json |
-    python3 -c "import json, sys; sys.exit(0 if json.load(sys.stdin).get('models') else 1)"; then
+  if [ "$(listed "${addresses[$((i - 1))]}" shared-or-not)" -gt 0 ]; then
     holders=$((holders + 1))
+    holder=$i
   fi
 done
 check "the registered model is held by exactly one replica ($holders of 3)" test "$holders" -eq 1
+
+# Two servers on one store file (what the Kubernetes Deployment's replicas do on their shared volume): the
+# second loads the models it finds at start; a model registered later through the first is listed by both
+# (ListObjects reads the file) but recognised only by the first until the second restarts (discern_models).
+if [ "$holder" -gt 0 ]; then
+  "$SERVER_BIN" --port 0 --metrics_port 0 --model_store "$WORK/replica$holder.db" \
+    >"$WORK/shared.out" 2>"$WORK/shared.log" &
+  pids+=($!)
+  for _ in $(seq 1 600); do
+    grep -q "metrics on" "$WORK/shared.out" 2>/dev/null && break
+    sleep 0.1
+  done
+  shared=$(sed -n 's/^discern-server listening on //p' "$WORK/shared.out")
+  shared_metrics=$(sed -n 's/^discern-server metrics on //p' "$WORK/shared.out")
+  check "a second server on the same store file loaded the model at start" \
+    test "$(gauge "$shared_metrics" discern_models)" -eq 1
+  "$CLIENT_BIN" --server "${addresses[$((holder - 1))]}" register --label registered-later \
+    --image "$(ls "$WORK"/synth/rgb/*.png | head -n1)" >>"$WORK/register.out" 2>&1
+  check "it lists a model registered later through the first server" test "$(listed "$shared" registered-later)" -eq 1
+  first_models=$(gauge "${metrics[$((holder - 1))]}" discern_models)
+  shared_models=$(gauge "$shared_metrics" discern_models)
+  check "but only the first recognises it until a restart (discern_models $first_models vs $shared_models)" \
+    test "$first_models" -eq 2 -a "$shared_models" -eq 1
+fi
 
 echo "multi_replica: $pass passed, $fail failed"
 test "$fail" -eq 0
