@@ -7,7 +7,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <vector>
 
 #include "absl/strings/ascii.h"
@@ -290,14 +289,21 @@ absl::StatusOr<std::string> ReadFileBytes(const std::string& path) {
     return absl::InvalidArgumentError(
         absl::StrCat(path, ": is a directory, not a file"));
   }
-  std::ifstream in(path, std::ios::binary);
-  if (!in)
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) {
     return absl::InvalidArgumentError(
         absl::StrCat(path, ": cannot be opened for reading"));
-  std::string bytes((std::istreambuf_iterator<char>(in)),
-                    std::istreambuf_iterator<char>());
-  if (in.bad())
+  }
+  const std::streamoff size = in.tellg();
+  if (size < 0)
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": cannot tell its size"));
+  std::string bytes(static_cast<size_t>(size), '\0');
+  in.seekg(0);
+  in.read(bytes.data(), size);
+  if (in.gcount() != size) {
     return absl::InvalidArgumentError(absl::StrCat(path, ": read error"));
+  }
   return bytes;
 }
 

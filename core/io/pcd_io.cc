@@ -475,18 +475,14 @@ absl::StatusOr<PcdContents> Convert(const pcl::PCLPointCloud2& c,
 
 }  // namespace
 
-absl::StatusOr<PcdContents> ReadPcdContents(const std::string& path) {
-  DISCERN_ASSIGN_OR_RETURN(std::string bytes, ReadFileBytes(path));
-  auto fail = [&](const absl::Status& s) {
-    return absl::Status(s.code(), absl::StrCat(path, ": ", s.message()));
-  };
-  absl::StatusOr<PcdHeader> header = ParseHeader(bytes);
-  if (!header.ok()) return fail(header.status());
-  if (absl::Status s = CheckFields(*header); !s.ok()) return fail(s);
-  if (absl::Status s = CheckBody(*header, bytes); !s.ok()) return fail(s);
-  bytes.clear();
-  bytes.shrink_to_fit();
+absl::StatusOr<PcdContents> DecodePcd(std::string_view data) {
+  const absl::string_view bytes(data.data(), data.size());
+  DISCERN_ASSIGN_OR_RETURN(PcdHeader header, ParseHeader(bytes));
+  DISCERN_RETURN_IF_ERROR(CheckFields(header));
+  DISCERN_RETURN_IF_ERROR(CheckBody(header, bytes));
 
+  // PCL decodes from memory what PCDReader::read would decode from its file
+  // mapping.
   pcl::PCLPointCloud2 cloud2;
   int result = -1;
   std::string exception;
@@ -496,8 +492,23 @@ absl::StatusOr<PcdContents> ReadPcdContents(const std::string& path) {
       pcl::PCDReader reader;
       Eigen::Vector4f origin;
       Eigen::Quaternionf orientation;
-      int version = 0;
-      result = reader.read(path, cloud2, origin, orientation, version);
+      int version = 0, data_type = 0;
+      unsigned int data_idx = 0;
+      std::istringstream stream{
+          std::string(bytes.substr(0, header.body_offset))};
+      result = reader.readHeader(stream, cloud2, origin, orientation, version,
+                                 data_type, data_idx);
+      if (result >= 0) {
+        if (data_type == 0) {
+          std::istringstream body{std::string(bytes)};
+          body.seekg(data_idx);
+          result = reader.readBodyASCII(body, cloud2, version);
+        } else {
+          result = reader.readBodyBinary(
+              reinterpret_cast<const unsigned char*>(bytes.data()), cloud2,
+              version, data_type == 2, data_idx);
+        }
+      }
     } catch (const pcl::PCLException& e) {
       exception = e.detailedMessage();
     } catch (const std::exception& e) {
@@ -505,19 +516,27 @@ absl::StatusOr<PcdContents> ReadPcdContents(const std::string& path) {
     }
   }
   if (!exception.empty()) {
-    return fail(absl::InvalidArgumentError(
-        absl::StrCat("corrupt PCD: PCL failed: ", exception)));
+    return absl::InvalidArgumentError(
+        absl::StrCat("corrupt PCD: PCL failed: ", exception));
   }
   if (result < 0) {
-    return fail(absl::InvalidArgumentError(absl::StrCat(
+    return absl::InvalidArgumentError(absl::StrCat(
         "corrupt PCD: PCL could not decode the ",
-        header->data_format == PcdDataFormat::kAscii    ? "ascii"
-        : header->data_format == PcdDataFormat::kBinary ? "binary"
-                                                        : "binary_compressed",
-        " body (code ", result, ")")));
+        header.data_format == PcdDataFormat::kAscii    ? "ascii"
+        : header.data_format == PcdDataFormat::kBinary ? "binary"
+                                                       : "binary_compressed",
+        " body (code ", result, ")"));
   }
-  absl::StatusOr<PcdContents> contents = Convert(cloud2, *header);
-  if (!contents.ok()) return fail(contents.status());
+  return Convert(cloud2, header);
+}
+
+absl::StatusOr<PcdContents> ReadPcdContents(const std::string& path) {
+  DISCERN_ASSIGN_OR_RETURN(std::string bytes, ReadFileBytes(path));
+  absl::StatusOr<PcdContents> contents = DecodePcd(bytes);
+  if (!contents.ok()) {
+    return absl::Status(contents.status().code(),
+                        absl::StrCat(path, ": ", contents.status().message()));
+  }
   return contents;
 }
 

@@ -15,6 +15,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "Eigen/Geometry"
@@ -48,6 +49,10 @@ struct PcdContents {
 // infinite coordinate. A point with any NaN coordinate becomes fully NaN
 // (invalid) and keeps its slot.
 absl::StatusOr<PcdContents> ReadPcdContents(const std::string& path);
+
+// The same from the bytes of a PCD file in memory (e.g. received over the
+// network).
+absl::StatusOr<PcdContents> DecodePcd(std::string_view bytes);
 
 // ReadPcdContents(path).cloud.
 absl::StatusOr<PointCloud> ReadPcd(const std::string& path);
