@@ -213,6 +213,18 @@ const char kHeader3[] =
     "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH "
     "2\nHEIGHT 1\nPOINTS 2\n";
 
+TEST(PcdIoTest, DecodesFromMemoryAsFromFile) {
+  DISCERN_REQUIRE_DATA(path, "mosd/learn/learn3.pcd");
+  ASSERT_OK_AND_ASSIGN(PcdContents from_file, ReadPcdContents(path.string()));
+  ASSERT_OK_AND_ASSIGN(PcdContents from_bytes,
+                       DecodePcd(ReadAll(path.string())));
+  ExpectSameCloud(from_file.cloud, from_bytes.cloud);
+  EXPECT_EQ(from_file.labels, from_bytes.labels);
+  EXPECT_EQ(from_bytes.data_format, PcdDataFormat::kBinaryCompressed);
+  EXPECT_THAT(DecodePcd(""), StatusIs(absl::StatusCode::kInvalidArgument,
+                                      HasSubstr("DATA: missing")));
+}
+
 TEST(PcdIoTest, MissingFileIsNotFound) {
   EXPECT_THAT(ReadPcd("/nonexistent/cloud.pcd"),
               StatusIs(absl::StatusCode::kNotFound, HasSubstr("no such file")));
