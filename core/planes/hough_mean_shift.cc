@@ -8,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/planes/internal/frame_points.h"
 #include "core/planes/internal/hough.h"
+#include "core/planes/internal/key_index.h"
 #include "core/planes/internal/mean_shift.h"
 #include "core/planes/internal/option_table.h"
 #include "core/planes/internal/timer.h"
@@ -89,6 +90,10 @@ const std::vector<OptionField<O>>& Table() {
       Field<O>("object_max_height_m", 0, 10,
                "largest cluster height above the support, metres",
                [](O& o) -> double& { return o.object_max_height_m; }),
+      Field<O>("max_object_face_area_m2", 0, 100,
+               "a plane on an earlier one covering less is an object's face, "
+               "square metres",
+               [](O& o) -> double& { return o.max_object_face_area_m2; }),
       Field<O>("min_cluster_pixels", 1, 1e8,
                "smaller clusters are dropped, colour pixels",
                [](O& o) -> int& { return o.min_cluster_pixels; }),
@@ -139,6 +144,25 @@ double FractionAbove(const std::vector<Eigen::Vector3f>& pts,
     if (h >= min_h && h <= max_h && footprint.Contains(p)) ++hit;
   }
   return static_cast<double>(hit) / total;
+}
+
+// The area the points cover on `plane`: 2 cm cells of the plane holding at
+// least one of them (checked on a stride of at most ~50000 points).
+double CoveredAreaM2(const std::vector<Eigen::Vector3f>& pts,
+                     const std::vector<int>& indices,
+                     const Eigen::Vector4f& plane) {
+  constexpr double kCellM = 0.02;
+  const Eigen::Vector3f n = plane.head<3>();
+  const Eigen::Vector3f u = n.unitOrthogonal(), v = n.cross(u);
+  planes_internal::KeyIndex cells(4096);
+  const size_t step = std::max<size_t>(1, indices.size() / 50000);
+  for (size_t k = 0; k < indices.size(); k += step) {
+    const Eigen::Vector3f& p = pts[indices[k]];
+    cells.FindOrInsert(planes_internal::CellKey(
+        static_cast<int64_t>(std::floor(p.dot(u) / kCellM)),
+        static_cast<int64_t>(std::floor(p.dot(v) / kCellM)), 0));
+  }
+  return static_cast<double>(cells.size()) * kCellM * kCellM;
 }
 
 }  // namespace
@@ -220,10 +244,13 @@ absl::StatusOr<PlaneSegmentation> SegmentHoughMeanShift(
     std::vector<int> inliers =
         Inliers(pts, candidates, plane, ho.distance_threshold_m);
     if (inliers.size() < min_inliers) break;
+    // A small plane standing on an earlier one is an object's face.
     bool object_face = false;
     for (const PlaneFootprint& f : footprints) {
       if (FractionAbove(pts, inliers, f, options.object_min_height_m,
-                        options.object_max_height_m) >= 0.5) {
+                        options.object_max_height_m) >= 0.5 &&
+          CoveredAreaM2(pts, inliers, plane) <
+              options.max_object_face_area_m2) {
         object_face = true;
       }
     }

@@ -13,19 +13,20 @@
 // trigonometric tables; the winning cell is refined by least squares on its
 // inliers, which are then removed (distance threshold); repeated up to
 // hough.max_planes times. A plane is rejected, and the search stops, when it
-// has too few inliers or when most of its inliers sit on an earlier plane
-// (inside its footprint, at object height): it is then an object's face, not a
-// background plane. (2) The supporting surface is the roughly horizontal plane
-// (normal within support_max_tilt_deg of the camera's up, -y) with the most
-// remaining points above it inside its footprint; the others are background.
-// (3) The points above the support (object_min_height_m .. object_max_height_m,
-// inside its footprint) are clustered by mean shift; clusters below
+// has too few inliers, or when most of its inliers stand on an earlier plane
+// (inside its footprint, at object height) over a small area: it is then an
+// object's face, not a background plane (a wall behind the table covers far
+// more). (2) The supporting surface is the roughly horizontal plane (normal
+// within support_max_tilt_deg of the camera's up, -y) with the most remaining
+// points above it inside its footprint; the others are background. (3) The
+// points above the support (object_min_height_m .. object_max_height_m, inside
+// its footprint) are clustered by mean shift; clusters below
 // min_cluster_pixels are dropped.
 //
 //   DISCERN_ASSIGN_OR_RETURN(PlaneSegmentation seg,
-//   SegmentHoughMeanShift(frame, {})); HoughMeanShiftOptions o;
-//   DISCERN_RETURN_IF_ERROR(SetHoughMeanShiftOption(o,
-//   "mean_shift.spatial_bandwidth_m", 0.04));
+//   SegmentHoughMeanShift(frame)); HoughMeanShiftOptions o;
+//   DISCERN_RETURN_IF_ERROR(
+//       SetHoughMeanShiftOption(o, "mean_shift.spatial_bandwidth_m", 0.05));
 
 #ifndef DISCERN_CORE_PLANES_HOUGH_MEAN_SHIFT_H_
 #define DISCERN_CORE_PLANES_HOUGH_MEAN_SHIFT_H_
@@ -42,57 +43,66 @@
 namespace discern::planes {
 
 struct HoughPlaneOptions {
-  double theta_step_deg =
-      3.0;  // accumulator bin in theta (over [0, 180]). Range: [0.25, 30].
-  double phi_step_deg =
-      3.0;  // accumulator bin in phi (over [-90, 90]). Range: [0.25, 30].
-  double rho_step_m = 0.02;  // accumulator bin in rho. Range: [0.001, 1].
-  int max_planes =
-      3;  // planes removed at most (the paper: two). Range: [0, 10].
-  double distance_threshold_m = 0.015;  // points closer than this to a plane
-                                        // are its inliers. Range: [0.001, 0.5].
-  int vote_points =
-      1000;  // size of the random subsample that votes. Range: [50, 1000000].
-  int refine_iterations =
-      3;  // least-squares refits on the inliers. Range: [0, 20].
-  int min_plane_points =
-      2000;  // a plane needs at least this many inliers. Range: [3, 1e8].
-  double min_plane_fraction =
-      0.05;  // ... and this fraction of all range points. Range: [0, 1].
-  uint64_t seed = 1;  // seeds the vote subsample. Range: [0, 2^53].
+  // Accumulator bins: theta over [0, 180] and phi over [-90, 90] degrees, each
+  // in [0.25, 30]; rho in metres, [0.001, 1].
+  double theta_step_deg = 3.0;
+  double phi_step_deg = 3.0;
+  double rho_step_m = 0.02;
+  // Planes removed at most (the paper: two major planes). [0, 10].
+  int max_planes = 3;
+  // Points closer than this to a plane are its inliers, metres. [0.001, 0.5].
+  double distance_threshold_m = 0.015;
+  // Size of the seeded random subsample that votes. [50, 1e6].
+  int vote_points = 1000;
+  // Least-squares refits of each plane on its inliers. [0, 20].
+  int refine_iterations = 3;
+  // A plane needs at least this many inliers [3, 1e8] and this fraction of all
+  // range points [0, 1].
+  int min_plane_points = 2000;
+  double min_plane_fraction = 0.05;
+  // Seeds the vote and mean-shift subsamples. [0, 2^53].
+  uint64_t seed = 1;
 };
 
 struct MeanShiftOptions {
-  double spatial_bandwidth_m =
-      0.03;  // Gaussian kernel width in position. Range: [0.001, 1].
-  double color_bandwidth = 20.0;  // Gaussian kernel width in CIE L*a*b* (8-bit
-                                  // scale). Range: [0.5, 1000].
-  int sample_points = 1500;  // mean shift runs on a seeded random sample of
-                             // this size. Range: [10, 1e6].
-  int max_iterations = 20;   // per sample. Range: [1, 1000].
-  double merge_bandwidths =
-      0.5;  // modes closer than this (in bandwidths) merge. Range: [0.01, 5].
-  double cutoff_bandwidths =
-      2.5;  // kernel support (in bandwidths). Range: [1, 10].
-  double assign_bandwidths = 1.5;  // a point joins the cluster of its nearest
-                                   // sample within this. Range: [0.1, 10].
+  // Gaussian kernel widths: position in metres [0.001, 1]; colour in CIE
+  // L*a*b* on OpenCV's 8-bit scale [0.5, 1000].
+  double spatial_bandwidth_m = 0.04;
+  double color_bandwidth = 50.0;
+  // Mean shift runs on a seeded random sample of this many points; every other
+  // point joins the cluster of its nearest sample. [10, 1e6].
+  int sample_points = 800;
+  // Iterations per sample. [1, 1000].
+  int max_iterations = 20;
+  // In bandwidths: modes closer than merge_bandwidths merge [0.01, 5]; the
+  // kernel is cut at cutoff_bandwidths [1, 10]; a point farther than
+  // assign_bandwidths from every sample stays unlabelled [0.1, 10].
+  double merge_bandwidths = 0.5;
+  double cutoff_bandwidths = 2.5;
+  double assign_bandwidths = 1.5;
 };
 
 struct HoughMeanShiftOptions {
   HoughPlaneOptions hough;
   MeanShiftOptions mean_shift;
-  bool upsample_to_color = true;  // up-sample low-resolution organized range
-                                  // data into the colour camera
-  double upsample_max_relative_jump =
-      0.05;  // depth-edge test of the up-sampling. Range: (0, 1].
-  double support_max_tilt_deg = 75.0;  // support normal within this of the
-                                       // camera's up (-y). Range: [0, 180].
-  double object_min_height_m =
-      0.01;  // clusters sit this far above the support at least. Range: [0, 5].
-  double object_max_height_m =
-      0.5;  // ... and at most. Range: (object_min_height_m, 10].
-  int min_cluster_pixels = 300;  // smaller clusters (colour-image pixels) are
-                                 // dropped. Range: [1, 1e8].
+  // Up-sample low-resolution organized range data into the colour camera, with
+  // this depth-edge test (fraction of depth, (0, 1]).
+  bool upsample_to_color = true;
+  double upsample_max_relative_jump = 0.05;
+  // The support's normal is within this of the camera's up (-y), degrees; when
+  // no plane qualifies, every plane does. [0, 180].
+  double support_max_tilt_deg = 75.0;
+  // Clusters sit between these heights above the support, metres:
+  // 0 <= min < max <= 10.
+  double object_min_height_m = 0.01;
+  double object_max_height_m = 0.5;
+  // A plane whose inliers mostly stand on an earlier plane (inside its
+  // footprint, at object height) and cover less than this area (square
+  // metres, 2 cm cells) is an object's face: not removed, and the search
+  // stops. [0, 100].
+  double max_object_face_area_m2 = 0.25;
+  // Smaller clusters (colour-image pixels) are dropped. [1, 1e8].
+  int min_cluster_pixels = 300;
 };
 
 // OK, or kInvalidArgument naming the first field out of range

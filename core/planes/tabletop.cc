@@ -17,10 +17,11 @@
 #include <cmath>
 #include <cstdint>
 #include <exception>
-#include <unordered_map>
+#include <numbers>
 
 #include "absl/strings/str_cat.h"
 #include "core/planes/internal/frame_points.h"
+#include "core/planes/internal/key_index.h"
 #include "core/planes/internal/option_table.h"
 #include "core/planes/internal/timer.h"
 
@@ -47,6 +48,9 @@ const std::vector<OptionField<O>>& Table() {
       Field<O>("min_plane_points", 3, 1e8,
                "least inliers of a plane, working points",
                [](O& o) -> int& { return o.min_plane_points; }),
+      Field<O>("support_max_tilt_deg", 0, 180,
+               "support normal from the camera's up, degrees",
+               [](O& o) -> double& { return o.support_max_tilt_deg; }),
       Field<O>("prism_min_height_m", 0, 5,
                "prism above the hull starts at, metres",
                [](O& o) -> double& { return o.prism_min_height_m; }),
@@ -87,29 +91,24 @@ Voxelized Voxelize(const std::vector<Eigen::Vector3f>& pts, double leaf) {
     }
   } else {
     const float inv = static_cast<float>(1.0 / leaf);
-    std::unordered_map<uint64_t, int> index;
-    index.reserve(pts.size() / 4 + 16);
+    planes_internal::KeyIndex index(pts.size() / 8 + 16);
     std::vector<Eigen::Vector3d> sums;
     std::vector<int> counts;
     uint64_t last_key = ~uint64_t{0};
     int last = -1;
     for (size_t i = 0; i < pts.size(); ++i) {
       const Eigen::Vector3f& p = pts[i];
-      const auto c = [&](float x) {
-        return static_cast<uint64_t>(static_cast<int64_t>(std::floor(x * inv)) +
-                                     (int64_t{1} << 20)) &
-               0x1fffff;
-      };
-      const uint64_t key = (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
+      const uint64_t key = planes_internal::CellKey(
+          static_cast<int64_t>(std::floor(p.x() * inv)),
+          static_cast<int64_t>(std::floor(p.y() * inv)),
+          static_cast<int64_t>(std::floor(p.z() * inv)));
       if (key != last_key) {
-        const auto [it, inserted] =
-            index.try_emplace(key, static_cast<int>(sums.size()));
-        if (inserted) {
+        last = index.FindOrInsert(key);
+        if (last == static_cast<int>(sums.size())) {
           sums.emplace_back(Eigen::Vector3d::Zero());
           counts.push_back(0);
         }
         last_key = key;
-        last = it->second;
       }
       sums[last] += p.cast<double>();
       ++counts[last];
@@ -133,6 +132,8 @@ struct Candidate {
   Eigen::Vector4f plane;
   std::vector<int> inliers;  // working points
   std::vector<int> prism;    // working points above its hull
+  bool has_prism = false;    // a support candidate (roughly horizontal)
+  pcl::ModelCoefficients::Ptr coefficients;
 };
 
 }  // namespace
@@ -216,31 +217,7 @@ absl::StatusOr<PlaneSegmentation> SegmentTabletop(
       cand.plane /= cand.plane.head<3>().norm();
       if (cand.plane[3] < 0.0f) cand.plane = -cand.plane;
       cand.inliers = inliers->indices;
-
-      pcl::PointCloud<pcl::PointXYZ>::Ptr projected(
-          new pcl::PointCloud<pcl::PointXYZ>);
-      pcl::ProjectInliers<pcl::PointXYZ> project;
-      project.setModelType(pcl::SACMODEL_PLANE);
-      project.setInputCloud(work.cloud);
-      project.setIndices(inliers);
-      project.setModelCoefficients(coefficients);
-      project.filter(*projected);
-      pcl::PointCloud<pcl::PointXYZ>::Ptr hull(
-          new pcl::PointCloud<pcl::PointXYZ>);
-      pcl::ConvexHull<pcl::PointXYZ> chull;
-      chull.setInputCloud(projected);
-      chull.setDimension(2);
-      chull.reconstruct(*hull);
-      if (hull->size() >= 3) {
-        pcl::ExtractPolygonalPrismData<pcl::PointXYZ> prism;
-        prism.setInputCloud(work.cloud);
-        prism.setInputPlanarHull(hull);
-        prism.setHeightLimits(options.prism_min_height_m,
-                              options.prism_max_height_m);
-        pcl::PointIndices above;
-        prism.segment(above);
-        cand.prism = std::move(above.indices);
-      }
+      cand.coefficients = coefficients;
       // The next RANSAC runs on what this plane left.
       std::vector<char> is_inlier(m, 0);
       for (int i : cand.inliers) is_inlier[i] = 1;
@@ -251,9 +228,57 @@ absl::StatusOr<PlaneSegmentation> SegmentTabletop(
       remaining->indices = std::move(rest);
       candidates.push_back(std::move(cand));
     }
+    // Hull and prism of each roughly horizontal candidate (of every candidate
+    // when none is).
+    const double cos_tilt =
+        std::cos(options.support_max_tilt_deg * std::numbers::pi / 180.0);
+    bool any_flat = false;
+    for (const Candidate& cand : candidates) {
+      any_flat |= -cand.plane.y() >= cos_tilt;
+    }
+    for (Candidate& cand : candidates) {
+      if (any_flat && -cand.plane.y() < cos_tilt) continue;
+      pcl::PointIndices::Ptr inliers(new pcl::PointIndices);
+      inliers->indices = cand.inliers;
+      pcl::PointCloud<pcl::PointXYZ>::Ptr projected(
+          new pcl::PointCloud<pcl::PointXYZ>);
+      pcl::ProjectInliers<pcl::PointXYZ> project;
+      project.setModelType(pcl::SACMODEL_PLANE);
+      project.setInputCloud(work.cloud);
+      project.setIndices(inliers);
+      project.setModelCoefficients(cand.coefficients);
+      project.filter(*projected);
+      pcl::PointCloud<pcl::PointXYZ>::Ptr hull(
+          new pcl::PointCloud<pcl::PointXYZ>);
+      pcl::ConvexHull<pcl::PointXYZ> chull;
+      chull.setInputCloud(projected);
+      chull.setDimension(2);
+      chull.reconstruct(*hull);
+      if (hull->size() < 3) continue;
+      pcl::ExtractPolygonalPrismData<pcl::PointXYZ> prism;
+      prism.setInputCloud(work.cloud);
+      prism.setInputPlanarHull(hull);
+      prism.setHeightLimits(options.prism_min_height_m,
+                            options.prism_max_height_m);
+      pcl::PointIndices above;
+      prism.segment(above);
+      cand.prism = std::move(above.indices);
+      cand.has_prism = true;
+    }
     timer.Lap("ransac_hull_prism");
 
+    // The support: of the candidates with a prism and at least a quarter of
+    // the largest one's inliers (a box top is far smaller than the table), the
+    // one with the most points in its prism.
+    size_t largest = 0;
+    for (const Candidate& cand : candidates) {
+      if (cand.has_prism) largest = std::max(largest, cand.inliers.size());
+    }
     for (size_t c = 0; c < candidates.size(); ++c) {
+      if (!candidates[c].has_prism ||
+          4 * candidates[c].inliers.size() < largest) {
+        continue;
+      }
       if (support < 0 ||
           candidates[c].prism.size() > candidates[support].prism.size()) {
         support = static_cast<int>(c);

@@ -11,10 +11,13 @@
 // For speed the four steps run on a voxel-grid downsampling of the points
 // (leaf_size_m; 0 keeps every point); each full-resolution point then takes the
 // cluster of its voxel. With candidate_planes > 1, RANSAC is repeated on the
-// points left after each plane, and the support is the plane whose prism holds
-// the most points (a wall or floor that outnumbers the table does not win).
-// RANSAC here is PCL's, which is deterministic (PCL seeds its generator with a
-// constant), so the same frame and options give the same result.
+// points left after each plane; the support is the roughly horizontal plane
+// (normal within support_max_tilt_deg of the camera's up, -y) with at least a
+// quarter of the largest such plane's inliers whose prism holds the most
+// points, so that a wall or floor that outnumbers the table does not win, nor
+// does a box top. RANSAC here is
+// PCL's, which is deterministic (PCL seeds its generator with a constant), so
+// the same frame and options give the same result.
 //
 //   DISCERN_ASSIGN_OR_RETURN(PlaneSegmentation seg, SegmentTabletop(frame,
 //   {.cluster_tolerance_m = 0.02}));
@@ -33,28 +36,30 @@
 namespace discern::planes {
 
 struct TabletopOptions {
-  double leaf_size_m = 0.005;  // voxel grid leaf for the working cloud, 0 =
-                               // none. Range: [0, 0.1].
-  double ransac_distance_m =
-      0.01;  // RANSAC inlier distance. Range: [0.001, 0.5].
-  int ransac_max_iterations =
-      1000;  // RANSAC iterations at most. Range: [1, 100000].
-  int candidate_planes =
-      3;  // RANSAC planes tried as the support. Range: [1, 10].
-  int min_plane_points =
-      500;  // least inliers of a plane (working cloud). Range: [3, 1e8].
-  double prism_min_height_m =
-      0.01;  // the prism above the hull starts here ... Range: [0, 5].
-  double prism_max_height_m =
-      0.5;  // ... and ends here. Range: (prism_min_height_m, 10].
-  double cluster_tolerance_m =
-      0.02;  // Euclidean clustering distance. Range: [0.001, 1].
-  int min_cluster_points =
-      30;  // smallest cluster (working cloud). Range: [1, 1e8].
-  int max_cluster_points =
-      10000000;  // largest cluster (working cloud). Range: [1, 1e9].
-  int min_cluster_pixels = 300;  // smaller clusters (colour-image pixels) are
-                                 // dropped. Range: [1, 1e8].
+  // Voxel-grid leaf of the working cloud, metres; 0 = every point. [0, 0.1].
+  double leaf_size_m = 0.01;
+  // RANSAC inlier distance, metres. [0.001, 0.5].
+  double ransac_distance_m = 0.01;
+  // RANSAC iterations at most. [1, 100000].
+  int ransac_max_iterations = 1000;
+  // RANSAC planes tried as the support. [1, 10].
+  int candidate_planes = 3;
+  // Least inliers of a plane, working points. [3, 1e8].
+  int min_plane_points = 500;
+  // The support's normal is within this of the camera's up (-y), degrees; when
+  // no plane qualifies, every plane does. [0, 180].
+  double support_max_tilt_deg = 75.0;
+  // The prism above the hull, metres: [prism_min_height_m, prism_max_height_m]
+  // with 0 <= min < max <= 10.
+  double prism_min_height_m = 0.01;
+  double prism_max_height_m = 0.5;
+  // Euclidean clustering distance, metres. [0.001, 1].
+  double cluster_tolerance_m = 0.02;
+  // Cluster sizes in working points: [1, 1e8] and [min_cluster_points, 1e9].
+  int min_cluster_points = 30;
+  int max_cluster_points = 10000000;
+  // Smaller clusters (colour-image pixels) are dropped. [1, 1e8].
+  int min_cluster_pixels = 300;
 };
 
 // OK, or kInvalidArgument naming the first field out of range

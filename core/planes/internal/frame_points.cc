@@ -21,6 +21,9 @@ absl::StatusOr<ColorPoints> ColorAlignedPoints(const RgbdFrame& frame,
   const CameraIntrinsics& ci = frame.color_intrinsics;
   ColorPoints cp;
   cp.image_size = cv::Size(ci.width, ci.height);
+  cp.points.reserve(cloud->size());
+  cp.uv.reserve(cloud->size());
+  cp.pixel.reserve(cloud->size());
   const std::vector<Eigen::Vector2f> uv = geometry::ProjectPoints(*cloud, ci);
 
   // A colour-resolution grid whose every point projects into its own pixel
@@ -111,12 +114,17 @@ cv::Mat PaintLabels(const ColorPoints& cp,
 bool FitPlane(const std::vector<Eigen::Vector3f>& points,
               const std::vector<int>& indices, Eigen::Vector4f& plane) {
   if (indices.size() < 3) return false;
+  // A stride of at most ~20000 points is as good a fit and bounds the cost.
+  const size_t step = std::max<size_t>(1, indices.size() / 20000);
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (int i : indices) mean += points[i].cast<double>();
-  mean /= static_cast<double>(indices.size());
+  size_t used = 0;
+  for (size_t k = 0; k < indices.size(); k += step, ++used) {
+    mean += points[indices[k]].cast<double>();
+  }
+  mean /= static_cast<double>(used);
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  for (int i : indices) {
-    const Eigen::Vector3d d = points[i].cast<double>() - mean;
+  for (size_t k = 0; k < indices.size(); k += step) {
+    const Eigen::Vector3d d = points[indices[k]].cast<double>() - mean;
     cov += d * d.transpose();
   }
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);

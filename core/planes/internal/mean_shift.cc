@@ -1,55 +1,76 @@
 #include "core/planes/internal/mean_shift.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <numeric>
-#include <unordered_map>
+
+#include "core/planes/internal/key_index.h"
 
 namespace discern::planes_internal {
 namespace {
 
-// A hash grid over the first three (scaled position) coordinates.
+// A hash grid over the first three (scaled position) coordinates, with the
+// items of each cell stored contiguously.
 class Grid {
  public:
   Grid(const std::vector<Feature6>& items, float cell)
-      : items_(items), inv_cell_(1.0f / cell) {
-    cells_.reserve(items.size());
-    for (size_t i = 0; i < items.size(); ++i)
-      cells_[Key(Cell(items[i]))].push_back(static_cast<int>(i));
+      : inv_cell_(1.0f / cell), index_(items.size() / 4 + 16) {
+    std::vector<int> cell_of(items.size());
+    for (size_t i = 0; i < items.size(); ++i) {
+      cell_of[i] = index_.FindOrInsert(Key(Cell(items[i])));
+    }
+    start_.assign(index_.size() + 1, 0);
+    for (int c : cell_of) ++start_[c + 1];
+    for (size_t c = 0; c < index_.size(); ++c) start_[c + 1] += start_[c];
+    order_.resize(items.size());
+    std::vector<int> fill(start_.begin(), start_.end() - 1);
+    for (size_t i = 0; i < items.size(); ++i) {
+      order_[fill[cell_of[i]]++] = static_cast<int>(i);
+    }
   }
 
-  // Calls f(index) for every item in the 3x3x3 cells around `q`.
+  // Calls f(index) for every item in the cell of `q`.
   template <typename F>
-  void ForNeighbors(const Feature6& q, F&& f) const {
+  void ForCell(const Feature6& q, F&& f) const {
+    Visit(Cell(q), f);
+  }
+
+  // Calls f(index) for every item in the 3x3x3 cells around `q`; with
+  // `skip_centre`, not for those in q's own cell.
+  template <typename F>
+  void ForNeighbors(const Feature6& q, F&& f, bool skip_centre = false) const {
     const Eigen::Vector3i c = Cell(q);
     for (int dz = -1; dz <= 1; ++dz) {
       for (int dy = -1; dy <= 1; ++dy) {
         for (int dx = -1; dx <= 1; ++dx) {
-          const auto it = cells_.find(Key(c + Eigen::Vector3i(dx, dy, dz)));
-          if (it == cells_.end()) continue;
-          for (int i : it->second) f(i);
+          if (skip_centre && dx == 0 && dy == 0 && dz == 0) continue;
+          Visit(c + Eigen::Vector3i(dx, dy, dz), f);
         }
       }
     }
   }
 
  private:
+  template <typename F>
+  void Visit(const Eigen::Vector3i& c, F& f) const {
+    const int id = index_.Find(Key(c));
+    if (id < 0) return;
+    for (int k = start_[id]; k < start_[id + 1]; ++k) f(order_[k]);
+  }
   Eigen::Vector3i Cell(const Feature6& q) const {
     return {static_cast<int>(std::floor(q[0] * inv_cell_)),
             static_cast<int>(std::floor(q[1] * inv_cell_)),
             static_cast<int>(std::floor(q[2] * inv_cell_))};
   }
   static uint64_t Key(const Eigen::Vector3i& c) {
-    return (static_cast<uint64_t>(static_cast<uint32_t>(c.x()) & 0x1fffff)
-            << 42) |
-           (static_cast<uint64_t>(static_cast<uint32_t>(c.y()) & 0x1fffff)
-            << 21) |
-           (static_cast<uint64_t>(static_cast<uint32_t>(c.z()) & 0x1fffff));
+    return CellKey(c.x(), c.y(), c.z());
   }
 
-  const std::vector<Feature6>& items_;
   float inv_cell_;
-  std::unordered_map<uint64_t, std::vector<int>> cells_;
+  KeyIndex index_;
+  std::vector<int> start_;  // per cell id, into order_
+  std::vector<int> order_;  // item indices grouped by cell
 };
 
 int Find(std::vector<int>& parent, int i) {
@@ -124,16 +145,23 @@ std::vector<int> AssignToNearestSample(const std::vector<Feature6>& samples,
   if (samples.empty()) return out;
   const Grid grid(samples, max_distance);
   const float max2 = max_distance * max_distance;
+  // A sample in the query's own cell within a quarter of the radius is taken
+  // at once (a near neighbour, good enough for labelling); otherwise the
+  // nearest in the 27 cells around it.
+  const float near2 = max2 / 16.0f;
   for (size_t q = 0; q < queries.size(); ++q) {
     float best = max2;
     int best_i = -1;
-    grid.ForNeighbors(queries[q], [&](int i) {
+    const auto visit = [&](int i) {
       const float d2 = (samples[i] - queries[q]).squaredNorm();
       if (d2 <= best) {
         best = d2;
         best_i = i;
       }
-    });
+    };
+    grid.ForCell(queries[q], visit);
+    if (best > near2)
+      grid.ForNeighbors(queries[q], visit, /*skip_centre=*/true);
     if (best_i >= 0) out[q] = cluster[best_i];
   }
   return out;
