@@ -420,30 +420,48 @@ absl::StatusOr<std::unique_ptr<Recognizer>> Recognizer::Create(
 }
 
 absl::Status Recognizer::AddModel(const ObjectModel& model) {
-  DISCERN_RETURN_IF_ERROR(Validate(model));
-  if (model.id == 0)
-    return absl::InvalidArgumentError(
-        "model.id must be non-zero (store the model first)");
+  return AddModels({model});
+}
+
+absl::Status Recognizer::AddModels(const std::vector<ObjectModel>& models) {
+  for (size_t i = 0; i < models.size(); ++i) {
+    if (absl::Status s = Validate(models[i]); !s.ok()) {
+      return models.size() == 1 ? s
+                                : absl::InvalidArgumentError(absl::StrCat(
+                                      "models[", i, "]: ", s.message()));
+    }
+    if (models[i].id == 0) {
+      return absl::InvalidArgumentError(
+          "model.id must be non-zero (store the model first)");
+    }
+  }
+  if (models.empty()) return absl::OkStatus();
   absl::MutexLock write_lock(&write_mu_);
   std::shared_ptr<const State> old;
   {
     absl::ReaderMutexLock lock(&mu_);
     old = state_;
   }
-  if (old->models.count(model.id) != 0) {
-    return absl::AlreadyExistsError(
-        absl::StrCat("model id ", model.id, " is already in the recognizer"));
-  }
   auto next = std::make_shared<State>(*old);
-  ModelEntry entry;
-  entry.model = std::make_shared<const ObjectModel>(model);
-  entry.label = model.label;
-  for (const TrainingView& v : model.views)
-    entry.geometry.push_back(GeometryOf(v));
+  std::vector<std::pair<std::shared_ptr<const ObjectModel>, int64_t>> added;
+  for (const ObjectModel& model : models) {
+    if (next->models.count(model.id) != 0) {
+      return absl::AlreadyExistsError(
+          absl::StrCat("model id ", model.id, " is already in the recognizer"));
+    }
+    ModelEntry entry;
+    entry.model = std::make_shared<const ObjectModel>(model);
+    entry.label = model.label;
+    for (const TrainingView& v : model.views) {
+      entry.geometry.push_back(GeometryOf(v));
+    }
+    added.emplace_back(entry.model, model.id);
+    next->models.emplace(model.id, std::move(entry));
+    next->descriptor_count += model.KeypointCount();
+  }
   DISCERN_ASSIGN_OR_RETURN(
       std::shared_ptr<const Segment> seg,
-      BuildSegment({{entry.model, model.id}}, options_.kdtree_count));
-  next->models.emplace(model.id, std::move(entry));
+      BuildSegment(std::move(added), options_.kdtree_count));
   next->segments.push_back(std::move(seg));
   // Bentley-Saxe: merge while the previous segment is not much larger than the
   // newest.
@@ -453,8 +471,9 @@ absl::Status Recognizer::AddModel(const ObjectModel& model) {
     if (a->descriptors.rows > 2 * b->descriptors.rows) break;
     std::vector<std::pair<std::shared_ptr<const ObjectModel>, int64_t>> members;
     for (const auto& s : {a, b}) {
-      for (int64_t id : s->model_ids)
+      for (int64_t id : s->model_ids) {
         members.emplace_back(next->models.at(id).model, id);
+      }
     }
     DISCERN_ASSIGN_OR_RETURN(
         std::shared_ptr<const Segment> merged,
@@ -462,7 +481,6 @@ absl::Status Recognizer::AddModel(const ObjectModel& model) {
     next->segments.pop_back();
     next->segments.back() = std::move(merged);
   }
-  next->descriptor_count = old->descriptor_count + model.KeypointCount();
   absl::MutexLock lock(&mu_);
   state_ = std::move(next);
   return absl::OkStatus();

@@ -121,6 +121,11 @@ class Recognizer {
   // kAlreadyExists for an id already present.
   absl::Status AddModel(const ObjectModel& model);
 
+  // Adds several models as one segment (start-up from the model store: one
+  // kd-forest build instead of one per model). All or nothing; errors as
+  // AddModel, the message naming models[i].
+  absl::Status AddModels(const std::vector<ObjectModel>& models);
+
   // Removes a model (the segment holding it is rebuilt without it). kNotFound
   // for an unknown id.
   absl::Status RemoveModel(int64_t model_id);

@@ -148,6 +148,23 @@ TEST(Recognizer, IndexGrowsBySegmentsOfGeometricSize) {
   EXPECT_EQ(r->ModelIds().size(), 16u);
 }
 
+TEST(Recognizer, AddModelsInBulkIsAllOrNothing) {
+  ASSERT_OK_AND_ASSIGN(auto r, Recognizer::Create());
+  std::vector<ObjectModel> models = {TexModel(1, 201), TexModel(2, 202),
+                                     TexModel(3, 203)};
+  ASSERT_OK(r->AddModels(models));
+  EXPECT_EQ(r->ModelCount(), 3);
+  EXPECT_EQ(r->SegmentCount(), 1);
+  std::vector<ObjectModel> clash = {TexModel(4, 204), TexModel(2, 205)};
+  EXPECT_THAT(r->AddModels(clash),
+              StatusIs(absl::StatusCode::kAlreadyExists, HasSubstr("2")));
+  EXPECT_EQ(r->ModelCount(), 3);  // model 4 was not added either
+  clash[1].views.clear();
+  clash[1].id = 5;
+  EXPECT_THAT(r->AddModels(clash), StatusIs(absl::StatusCode::kInvalidArgument,
+                                            HasSubstr("models[1]")));
+}
+
 TEST(Recognizer, FindsSeveralObjectsAndInstancesInOneFrame) {
   ASSERT_OK_AND_ASSIGN(auto r, Recognizer::Create());
   const cv::Mat a = testing::Texture({160, 120}, 21, 40);
@@ -255,7 +272,8 @@ TEST(Recognizer, CentroidAndExtentComeFromTheRangeData) {
   // uniform card is 90 % of it.
   EXPECT_NEAR(d.extent.x(), 0.9f * 160 * 0.8f / 525, 0.01f);
   EXPECT_NEAR(d.extent.z(), 0.0f, 1e-3f);
-  // The box holds the quad (corners within 3 px of (240, 180) and (399, 299)), rounded outwards.
+  // The box holds the quad (corners within 3 px of (240, 180) and (399, 299)),
+  // rounded outwards.
   EXPECT_NEAR(d.box.x_min, 240, 3);
   EXPECT_NEAR(d.box.y_max, 299, 3);
 }
