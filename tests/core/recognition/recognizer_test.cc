@@ -388,6 +388,11 @@ TEST(Recognizer, FindsBoxInClutteredScene) {
   ASSERT_EQ(d.quad.size(), 4u);
   std::vector<cv::Point2f> quad;
   for (const auto& p : d.quad) quad.emplace_back(p.x(), p.y());
+  printf(
+      "box: %d inliers, confidence %.3f, quad (%.1f, %.1f) (%.1f, %.1f) (%.1f, "
+      "%.1f) (%.1f, %.1f)\n",
+      d.inlier_count, d.confidence, quad[0].x, quad[0].y, quad[1].x, quad[1].y,
+      quad[2].x, quad[2].y, quad[3].x, quad[3].y);
   // Hand-measured on the image (pixels): points on the box's visible face (its
   // top-left corner, the "BASTONCINI" lettering, the "PAN DUCALE" label, the
   // photo of the biscuits, the visible lower-left part) must be inside the
