@@ -108,6 +108,37 @@ absl::Status CheckPnmSize(absl::string_view bytes) {
   return CheckSize("PNM", values[0], values[1]);
 }
 
+// The size in the first IFD of a TIFF (little- or big-endian).
+absl::Status CheckTiffSize(absl::string_view bytes) {
+  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
+  const bool little = b[0] == 'I';
+  auto u16 = [&](size_t at) -> uint32_t {
+    return little ? (uint32_t{b[at]} | (uint32_t{b[at + 1]} << 8))
+                  : ((uint32_t{b[at]} << 8) | uint32_t{b[at + 1]});
+  };
+  auto u32 = [&](size_t at) -> uint32_t {
+    return little ? (u16(at) | (u16(at + 2) << 16))
+                  : ((u16(at) << 16) | u16(at + 2));
+  };
+  if (bytes.size() < 8)
+    return absl::InvalidArgumentError("truncated TIFF header");
+  const size_t ifd = u32(4);
+  if (ifd + 2 > bytes.size())
+    return absl::InvalidArgumentError("truncated TIFF: no image directory");
+  const size_t entries = u16(ifd);
+  int64_t width = -1, height = -1;
+  for (size_t k = 0; k < entries; ++k) {
+    const size_t e = ifd + 2 + 12 * k;
+    if (e + 12 > bytes.size())
+      return absl::InvalidArgumentError("truncated TIFF image directory");
+    const uint32_t tag = u16(e), type = u16(e + 2);
+    if (tag != 256 && tag != 257) continue;
+    const int64_t value = type == 3 ? u16(e + 8) : u32(e + 8);
+    (tag == 256 ? width : height) = value;
+  }
+  return CheckSize("TIFF", width, height);
+}
+
 // Structural checks that catch cut streams before a decoder can half-decode
 // them.
 absl::Status CheckContainer(absl::string_view bytes) {
@@ -162,6 +193,11 @@ absl::Status CheckContainer(absl::string_view bytes) {
   if (bytes.size() >= 2 && b[0] == 'P' &&
       std::strchr("2356", b[1]) != nullptr && b[1] != '\0') {
     return CheckPnmSize(bytes);
+  }
+  if (bytes.size() >= 4 &&
+      ((b[0] == 'I' && b[1] == 'I' && b[2] == 42 && b[3] == 0) ||
+       (b[0] == 'M' && b[1] == 'M' && b[2] == 0 && b[3] == 42))) {
+    return CheckTiffSize(bytes);
   }
   return absl::OkStatus();
 }

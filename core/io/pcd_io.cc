@@ -274,6 +274,15 @@ absl::Status CheckBody(const PcdHeader& h, absl::string_view bytes) {
             absl::StrCat("truncated PCD: binary_compressed body has ",
                          body.size() - 8, " of its ", compressed, " bytes"));
       }
+      // LZF expands at most ~90x (a 3-byte back reference copies 264 bytes): a
+      // header promising more is corrupt, and must not make the decoder
+      // allocate that much.
+      if (static_cast<uint64_t>(uncompressed) >
+          uint64_t{compressed} * 100 + 1024) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "corrupt PCD: ", compressed, " compressed bytes cannot hold ",
+            uncompressed, " bytes of points"));
+      }
       return absl::OkStatus();
     }
     case PcdDataFormat::kAscii: {

@@ -3,6 +3,7 @@
 
 #include "core/io/image_io.h"
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -260,12 +261,16 @@ TEST(ImageIoTest, EveryByteFlipAndCutIsHandled) {
   std::vector<uchar> pgm;
   ASSERT_TRUE(
       cv::imencode(".pgm", cv::Mat(5, 4, CV_16UC1, cv::Scalar(3000)), pgm));
+  std::vector<uchar> tiff;
+  ASSERT_TRUE(
+      cv::imencode(".tiff", cv::Mat(5, 4, CV_16UC1, cv::Scalar(3000)), tiff));
   ASSERT_OK_AND_ASSIGN(std::string png, EncodePng(Pattern()));
   ASSERT_OK_AND_ASSIGN(std::string png16,
                        EncodePng(cv::Mat(5, 4, CV_16UC1, cv::Scalar(3000))));
   for (const std::string& whole :
        {png, png16, std::string(jpeg.begin(), jpeg.end()),
-        std::string(pgm.begin(), pgm.end())}) {
+        std::string(pgm.begin(), pgm.end()),
+        std::string(tiff.begin(), tiff.end())}) {
     for (size_t i = 0; i < whole.size(); ++i) {
       std::string bytes = whole;
       bytes[i] = static_cast<char>(bytes[i] ^ 0x5a);
@@ -288,6 +293,33 @@ TEST(ImageIoTest, HugeHeaderSizesAreRejected) {
   EXPECT_THAT(DecodeColorImage(png),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("PNG header says")));
+  std::vector<uchar> tiff;
+  ASSERT_TRUE(
+      cv::imencode(".tiff", cv::Mat(3, 2, CV_16UC1, cv::Scalar(5)), tiff));
+  ASSERT_OK(
+      DecodeDepthImage(std::string(tiff.begin(), tiff.end()), 1000.0).status());
+  // Little-endian TIFF: set the ImageWidth entry of the first directory to
+  // 70000 (a LONG).
+  std::string big(tiff.begin(), tiff.end());
+  const uint32_t ifd = static_cast<uint8_t>(big[4]) |
+                       (static_cast<uint8_t>(big[5]) << 8) |
+                       (static_cast<uint8_t>(big[6]) << 16) |
+                       (static_cast<uint8_t>(big[7]) << 24);
+  const uint16_t entries = static_cast<uint8_t>(big[ifd]) |
+                           (static_cast<uint8_t>(big[ifd + 1]) << 8);
+  for (uint16_t k = 0; k < entries; ++k) {
+    const size_t e = ifd + 2 + 12 * k;
+    if (static_cast<uint8_t>(big[e]) == 0 &&
+        static_cast<uint8_t>(big[e + 1]) == 1) {  // tag 256
+      big[e + 2] = 4;
+      big[e + 3] = 0;
+      const uint32_t w = 70000;
+      std::memcpy(&big[e + 8], &w, 4);
+    }
+  }
+  EXPECT_THAT(DecodeDepthImage(big, 1000.0),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("TIFF header says 70000x3")));
   EXPECT_THAT(DecodeDepthImage("P5\n100000 100000\n65535\n\x01\x02", 1000.0),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("PNM header says 100000x100000")));

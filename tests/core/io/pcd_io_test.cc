@@ -286,6 +286,26 @@ TEST(PcdIoTest, CorruptCompressedBodyIsRejected) {
                        HasSubstr("decompresses to 12345 bytes")));
 }
 
+// A tiny file whose header promises 1.2 GB of points is refused before anything
+// is allocated.
+TEST(PcdIoTest, CompressionBombIsRejected) {
+  TempDir tmp;
+  std::string bytes =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH "
+      "100000000\nHEIGHT 1\nPOINTS 100000000\n"
+      "DATA binary_compressed\n";
+  const uint32_t sizes[2] = {16, 1200000000};
+  bytes.append(reinterpret_cast<const char*>(sizes), 8);
+  bytes.append(16, '\0');
+  WriteText(tmp.File("bomb.pcd"), bytes);
+  EXPECT_THAT(
+      ReadPcd(tmp.File("bomb.pcd")),
+      StatusIs(
+          absl::StatusCode::kInvalidArgument,
+          HasSubstr(
+              "16 compressed bytes cannot hold 1200000000 bytes of points")));
+}
+
 TEST(PcdIoTest, MissingCoordinateFieldIsNamed) {
   TempDir tmp;
   WriteText(tmp.File("f.pcd"),
