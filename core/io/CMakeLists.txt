@@ -6,6 +6,7 @@ discern_cc_library(NAME io
   SRCS image_io.cc pcd_io.cc mosd.cc intrinsics_io.cc sequence.cc
   HDRS image_io.h pcd_io.h mosd.h intrinsics_io.h sequence.h
   DEPS discern::common absl::status absl::statusor opencv_core
-  PRIVATE_DEPS absl::strings absl::str_format opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES})
+  PRIVATE_DEPS absl::strings absl::str_format opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json
+               ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES})
 target_include_directories(discern_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(discern_io PRIVATE ${PCL_DEFINITIONS})

@@ -38,7 +38,7 @@ struct MosdScene {
   std::string category;  // "boxes", "stacked_boxes", "occluded", "cylindrical"
                          // (learn), also "mixed", "complex" (test); empty when
                          // the file name is not learnN / testN
-  int index = -1;  // N of learnN.pcd / testN.pcd, -1 otherwise
+  int index = -1;        // N of learnN.pcd / testN.pcd, -1 otherwise
 };
 
 // Reads one mOSD scene. Errors: those of ReadPcd; a cloud that is not
