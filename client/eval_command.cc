@@ -1,0 +1,224 @@
+// The `eval` subcommand: every scene of a labelled dataset (mOSD folder or
+// synthetic scenes) through Analyze, scored against its ground truth with
+// core/eval, aggregated overall and per category.
+
+#include <filesystem>
+#include <functional>
+
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "client/commands.h"
+#include "client/internal/command_util.h"
+#include "client/label_image.h"
+#include "client/proto_convert.h"
+#include "core/eval/dataset_evaluation.h"
+#include "core/eval/metrics.h"
+#include "core/io/mosd.h"
+#include "core/synth/scene_generator.h"
+
+namespace discern::client {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct LabelledScene {
+  RgbdFrame frame;
+  eval::GroundTruth truth;
+};
+
+struct SceneEntry {
+  std::string name;
+  std::function<absl::StatusOr<LabelledScene>()> load;
+};
+
+absl::StatusOr<std::vector<SceneEntry>> ListScenes(const EvalCommand& c) {
+  std::vector<SceneEntry> scenes;
+  if (c.dataset == "synthetic" || absl::StartsWith(c.dataset, "synthetic:")) {
+    int n = c.synthetic_scenes;
+    if (c.dataset != "synthetic" &&
+        (!absl::SimpleAtoi(c.dataset.substr(10), &n) || n < 1 || n > 100000)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "dataset: \"", c.dataset, "\": synthetic:N needs N in 1..100000"));
+    }
+    for (int i = 0; i < n; ++i) {
+      const uint64_t seed = c.seed + static_cast<uint64_t>(i);
+      scenes.push_back({absl::StrCat("synthetic_", seed),
+                        [seed]() -> absl::StatusOr<LabelledScene> {
+                          absl::StatusOr<synth::SyntheticScene> s =
+                              synth::GenerateScene({.seed = seed});
+                          if (!s.ok()) return s.status();
+                          s->frame.frame_id = absl::StrCat("synthetic_", seed);
+                          return LabelledScene{
+                              std::move(s->frame),
+                              {.object_labels = s->instance_labels,
+                               .object_ids = {},
+                               .category = "synthetic"}};
+                        }});
+    }
+  } else {
+    const std::vector<std::string> paths = io::ListMosdScenes(c.dataset);
+    if (paths.empty()) {
+      return absl::NotFoundError(absl::StrCat(
+          "dataset: no learnN.pcd / testN.pcd scenes in \"", c.dataset, "\""));
+    }
+    for (const std::string& path : paths) {
+      scenes.push_back(
+          {std::filesystem::path(path).stem().string(),
+           [path]() -> absl::StatusOr<LabelledScene> {
+             absl::StatusOr<io::MosdScene> s = io::ReadMosdScene(path);
+             if (!s.ok()) return s.status();
+             s->frame.frame_id = std::filesystem::path(path).stem().string();
+             return LabelledScene{std::move(s->frame),
+                                  {.object_labels = s->object_labels,
+                                   .object_ids = {},
+                                   .category = s->category}};
+           }});
+    }
+  }
+  if (c.limit > 0 && static_cast<int>(scenes.size()) > c.limit)
+    scenes.resize(c.limit);
+  return scenes;
+}
+
+std::string Rate(double r) { return absl::StrFormat("%.3f", r); }
+
+Table SummaryTable(const eval::EvalSummary& summary) {
+  Table t{.header = {"category", "frames", "objects", "found_mask", "found_box",
+                     "found_mask_any", "found_box_any"},
+          .rows = {}};
+  for (const auto& [k, rate] : summary.overall.recall_at_k_mask)
+    t.header.push_back(absl::StrCat("recall@", k));
+  t.header.insert(t.header.end(), {"precision", "median_ms", "p95_ms"});
+  std::vector<const eval::EvalSummaryRow*> rows{&summary.overall};
+  for (const eval::EvalSummaryRow& r : summary.categories) rows.push_back(&r);
+  for (const eval::EvalSummaryRow* r : rows) {
+    std::vector<std::string> row{r->category,
+                                 absl::StrCat(r->frames),
+                                 absl::StrCat(r->objects),
+                                 Rate(r->found_mask_rate),
+                                 Rate(r->found_box_rate),
+                                 Rate(r->found_mask_rate_structures),
+                                 Rate(r->found_box_rate_structures)};
+    for (size_t i = 0; i < summary.overall.recall_at_k_mask.size(); ++i) {
+      row.push_back(i < r->recall_at_k_mask.size()
+                        ? Rate(r->recall_at_k_mask[i].second)
+                        : "");
+    }
+    row.insert(row.end(), {Rate(r->structure_precision),
+                           absl::StrFormat("%.1f", r->median_ms),
+                           absl::StrFormat("%.1f", r->p95_ms)});
+    t.rows.push_back(std::move(row));
+  }
+  return t;
+}
+
+}  // namespace
+
+absl::Status RunEval(const CommandContext& context,
+                     const EvalCommand& command) {
+  if (command.dataset.empty())
+    return absl::InvalidArgumentError(
+        "dataset: required (an mOSD folder or \"synthetic\")");
+  if (command.limit < 0)
+    return absl::InvalidArgumentError("limit: must be >= 0");
+  absl::StatusOr<std::vector<SceneEntry>> scenes = ListScenes(command);
+  if (!scenes.ok()) return scenes.status();
+  AnalysisSettings settings = context.analysis;
+  settings.label_image =
+      true;  // the scene segmentation feeds the segmentation metrics
+  absl::StatusOr<v1::AnalyzeOptions> options = ToAnalyzeOptions(settings);
+  if (!options.ok()) return options.status();
+  absl::StatusOr<std::unique_ptr<OutputWriter>> writer =
+      client_internal::MaybeWriter(context);
+  if (!writer.ok()) return writer.status();
+  absl::StatusOr<std::unique_ptr<DiscernClient>> client =
+      client_internal::Connect(context);
+  if (!client.ok()) return client.status();
+  std::ostream& out = *context.out;
+  // With --json, stdout carries only the JSON document; progress goes to
+  // stderr.
+  std::ostream& log = command.json ? std::cerr : out;
+
+  eval::DatasetEvaluation dataset;
+  for (const SceneEntry& entry : *scenes) {
+    absl::StatusOr<LabelledScene> scene = entry.load();
+    if (!scene.ok())
+      return absl::Status(
+          scene.status().code(),
+          absl::StrCat(entry.name, ": ", scene.status().message()));
+    absl::StatusOr<v1::Frame> wire =
+        FrameToProto(scene->frame, {.encode_png = settings.encode_png});
+    if (!wire.ok()) return wire.status();
+    v1::AnalyzeRequest request;
+    *request.mutable_frame() = *std::move(wire);
+    *request.mutable_options() = *options;
+    const Clock::time_point start = Clock::now();
+    absl::StatusOr<v1::AnalyzeResponse> response = (*client)->Analyze(request);
+    const double ms = client_internal::MsBetween(start, Clock::now());
+    if (!response.ok()) {
+      return absl::Status(
+          response.status().code(),
+          absl::StrCat(entry.name, ": Analyze: ", response.status().message()));
+    }
+    absl::StatusOr<FrameResult> result = FrameResultFromProto(
+        response->result(),
+        {.pipeline = client_internal::FirstPipeline(*options)});
+    if (!result.ok()) return result.status();
+    result->latency_ms = ms;
+    std::vector<Structure> ranked = result->structures;
+    std::stable_sort(
+        ranked.begin(), ranked.end(),
+        [](const Structure& a, const Structure& b) { return a.rank < b.rank; });
+    absl::StatusOr<cv::Mat> labels = SceneLabels(*result);
+    if (!labels.ok()) return labels.status();
+    cv::Mat segmentation;
+    labels->convertTo(segmentation, CV_32SC1);
+    segmentation -= 1;  // 0 (none) -> -1 (unassigned), 1 + rank -> rank
+    absl::StatusOr<eval::FrameEvaluation> e =
+        eval::EvaluateFrame(scene->truth, ranked, segmentation);
+    if (!e.ok())
+      return absl::Status(e.status().code(),
+                          absl::StrCat(entry.name, ": ", e.status().message()));
+    dataset.Add(*e, ms);
+    log << absl::StrFormat(
+               "scene %s (%s): %d objects, found %d by mask, %d by box; %d "
+               "structures; %.0f ms\n",
+               entry.name, e->category.empty() ? "-" : e->category,
+               e->objects.size(), e->found_mask, e->found_box, ranked.size(),
+               ms)
+        << std::flush;
+    if (*writer != nullptr) {
+      if (absl::Status s = (*writer)->Write(*result, ColorAsRgb(scene->frame));
+          !s.ok())
+        return s;
+    }
+  }
+  const eval::EvalSummary summary = eval::Summarize(dataset);
+  if (command.json) {
+    out << eval::ToJson(summary) << "\n";
+  } else {
+    out << eval::FormatTable(dataset);
+  }
+  if (*writer != nullptr && context.output.report) {
+    Report report{
+        .title = absl::StrCat("discern eval: ", command.dataset),
+        .summary = {{"server", context.connection.servers},
+                    {"scenes", absl::StrCat(scenes->size())},
+                    {"found_mask / found_box",
+                     "scene segmentation segment with mask / box IoU >= 0.5"},
+                    {"*_any, recall@K",
+                     "any of the (top K) ranked structures with IoU >= 0.5"},
+                    {"time", "client round trip per frame"}},
+        .tables = {{"Metrics", SummaryTable(summary)}},
+        .frames = {}};
+    if (absl::Status s = (*writer)->WriteReport(std::move(report)); !s.ok())
+      return s;
+    log << "overlays: " << (*writer)->overlay_dir()
+        << "\nreport: " << (*writer)->report_path() << "\n";
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace discern::client
