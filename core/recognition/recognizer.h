@@ -48,36 +48,39 @@ struct RecognizeOptions {
   // neighbour from another model, or the farthest of the k retrieved when all
   // come from the same model). Range: (0, 1].
   double ratio_threshold = 0.8;
-  int flann_checks =
-      64;       // leaves visited per kd-tree search. Range: [1, 10000].
-  int knn = 2;  // neighbours retrieved per descriptor. Range: [2, 16].
-  // Candidate regions (when given to Recognize): each structure's mask (or box)
-  // is dilated by this radius.
-  int region_dilation_px = 8;  // Range: [0, 200].
-  bool use_candidate_regions =
-      true;  // false = the whole image even when regions are given
+  // Leaves visited per kd-tree search. Range: [1, 10000].
+  int flann_checks = 64;
+  // Neighbours retrieved per descriptor. Range: [2, 16].
+  int knn = 2;
+  // Candidate regions (when given to Recognize): each structure's mask (or
+  // box) is dilated by this radius. Range: [0, 200].
+  int region_dilation_px = 8;
+  // false = the whole image even when regions are given.
+  bool use_candidate_regions = true;
   // Hough pose clustering (Lowe 2004, Section 7.3): bin widths; each match
   // votes for the two nearest bins in every dimension (16 bins).
   double orientation_bin_deg = 30.0;  // Range: [1, 180].
   double scale_bin_factor = 2.0;      // Range: (1, 8].
-  double position_bin_fraction =
-      0.25;  // of the model's largest dimension at the predicted scale. (0, 2].
+  // Position bin width as a fraction of the model's largest dimension at the
+  // bin's scale. Range: (0, 2].
+  double position_bin_fraction = 0.25;
   int min_cluster_votes = 3;  // Range: [3, 1000].
-  // RANSAC verification.
-  double ransac_reprojection_px =
-      5.0;  // inlier distance in the frame. Range: (0, 100].
+  // RANSAC verification: inlier distance in the frame, pixels. Range: (0, 100].
+  double ransac_reprojection_px = 5.0;
   int ransac_iterations = 2000;  // Range: [10, 100000].
   int min_inliers = 10;          // Range: [4, 10000].
-  double max_scale_change =
-      8.0;  // the model may appear 1/x to x times its training size. [1, 100].
-  // Confidence = n / (n + confidence_half_inliers) for n inliers (0.5 at n =
-  // confidence_half_inliers).
-  double confidence_half_inliers = 20.0;  // Range: (0, 10000].
-  double min_confidence = 0.0;  // detections below are dropped. Range: [0, 1].
-  int max_detections = 50;      // Range: [1, 1000].
+  // The model may appear 1/x to x times its training size. Range: [1, 100].
+  double max_scale_change = 8.0;
+  // Confidence = n / (n + confidence_half_inliers) for n inliers (0.5 at
+  // n = confidence_half_inliers). Range: (0, 10000].
+  double confidence_half_inliers = 20.0;
+  // Detections below are dropped. Range: [0, 1].
+  double min_confidence = 0.0;
+  int max_detections = 50;          // Range: [1, 1000].
   int max_instances_per_model = 8;  // Range: [1, 100].
-  int min_depth_points =
-      10;  // 3D centroid/extent need this many range points. Range: [1, 1e6].
+  // The 3D centroid and extent need this many range points in the quad.
+  // Range: [1, 1000000].
+  int min_depth_points = 10;
 };
 
 // OK, or kInvalidArgument naming the first field out of range.
