@@ -60,8 +60,8 @@ SensorRig ThirdResolutionRig();
 SensorRig TimeOfFlightRig();
 
 struct NoiseOptions {
-  bool enabled =
-      true;  // false: exact depth everywhere (no holes) and exact colour
+  // False: exact depth everywhere (no holes) and exact colour.
+  bool enabled = true;
   // Kinect model (Khoshelham & Elberink 2012): depth sigma =
   // kinect_sigma_coeff_per_m * z^2. >= 0.
   double kinect_sigma_coeff_per_m = 1.425e-3;
@@ -69,8 +69,8 @@ struct NoiseOptions {
   // to this step. >= 0 (0 = off).
   double disparity_step_px = 0.125;
   double baseline_m = 0.075;  // > 0
-  double disparity_focal_px =
-      525.0;  // the Kinect's native focal length, independent of the rig. > 0
+  // The Kinect's native focal length, independent of the rig. > 0.
+  double disparity_focal_px = 525.0;
   // Time-of-flight model: sigma = tof_sigma_m + tof_sigma_relative * z. >= 0.
   double tof_sigma_m = 0.004;
   double tof_sigma_relative = 0.004;
@@ -86,11 +86,11 @@ struct NoiseOptions {
   double edge_hole_probability_far = 0.8;
   double edge_hole_probability_near = 0.25;
   double dropout_probability = 0.002;  // isolated random holes, [0, 1]
-  double min_range_m =
-      0.4;  // readings outside [min_range_m, max_range_m] are 0. >= 0
+  // Readings outside [min_range_m, max_range_m] are 0. >= 0.
+  double min_range_m = 0.4;
   double max_range_m = 6.0;  // > min_range_m
-  double color_sigma =
-      2.5;  // Gaussian colour noise per channel, grey levels. >= 0
+  // Gaussian colour noise per channel, grey levels. >= 0.
+  double color_sigma = 2.5;
 };
 
 struct CameraPoseOptions {
@@ -125,12 +125,12 @@ struct SceneOptions {
   // 1]; pixels >= 0.
   double min_visible_fraction = 0.4;
   int min_object_pixels = 1500;
-  double touching_probability =
-      0.35;  // chance an object is placed touching an earlier one. [0, 1]
-  double stacking_probability =
-      0.15;  // chance a box is stacked on an earlier box. [0, 1]
-  int max_layout_attempts =
-      400;  // layouts tried before giving up (kFailedPrecondition). >= 1
+  // Chance an object is placed touching an earlier one. [0, 1]
+  double touching_probability = 0.35;
+  // Chance a box is stacked on an earlier box (touching + stacking <= 1).
+  double stacking_probability = 0.15;
+  // Layouts tried before giving up (kFailedPrecondition). >= 1.
+  int max_layout_attempts = 400;
 };
 
 // OK, or kInvalidArgument naming the first field out of range.
@@ -154,8 +154,8 @@ struct SceneObject {
   int resting_on = 1;  // 1 = the table, else the id of the box it is stacked on
   PixelBox box;        // of its visible pixels in instance_labels
   int visible_pixel_count = 0;
-  double visible_fraction =
-      0.0;  // visible / unoccluded pixels in the colour image
+  // Visible / unoccluded pixels in the colour image.
+  double visible_fraction = 0.0;
 };
 
 struct ScenePlane {
@@ -167,18 +167,20 @@ struct ScenePlane {
 };
 
 struct SyntheticScene {
-  RgbdFrame frame;  // RGB8 colour, depth image (kDepthImage) per the rig, noise
-                    // applied when enabled
+  // RGB8 colour, depth image (kDepthImage) per the rig, noise applied when
+  // enabled.
+  RgbdFrame frame;
   // CV_32SC1 of the colour image's size, from the geometry seen by the colour
   // camera: 0 = wall, floor or nothing; 1 = table; 2..N+1 = objects (the mOSD
   // convention).
   cv::Mat instance_labels;
-  cv::Mat ideal_depth;  // CV_32FC1 of the range image's size: exact depth
-                        // before noise (0 = no surface)
+  // CV_32FC1 of the range image's size: exact depth before noise (0 = no
+  // surface).
+  cv::Mat ideal_depth;
   std::vector<SceneObject> objects;
-  std::vector<ScenePlane> planes;    // table, wall, floor
-  Eigen::Isometry3d world_to_color;  // world (z up, table top centre at (0, 0,
-                                     // h)) -> colour camera
+  std::vector<ScenePlane> planes;  // table, wall, floor
+  // World (z up, table top centre at (0, 0, h)) -> colour camera.
+  Eigen::Isometry3d world_to_color;
   Eigen::Vector2d table_size_m{0.0,
                                0.0};  // table top extent along world x and y
   double table_height_m = 0.0;        // above the floor

@@ -28,11 +28,11 @@ struct SequenceOptions {
   // camera options give that pose.
   SceneOptions scene = {};
   int frame_count = 30;  // 1..10000
-  double arc_deg =
-      20.0;  // total azimuth sweep, centred on the middle pose. [0, 120]
-  double height_change_m = 0.05;  // the camera rises by this much from first to
-                                  // last frame. [-0.5, 0.5]
-  double frame_rate_hz = 30.0;    // (0, 1000]
+  // Total azimuth sweep, centred on the middle pose. [0, 120]
+  double arc_deg = 20.0;
+  // The camera rises by this much from first to last frame. [-0.5, 0.5]
+  double height_change_m = 0.05;
+  double frame_rate_hz = 30.0;     // (0, 1000]
   int64_t start_timestamp_ns = 0;  // >= 0
 };
 

@@ -49,9 +49,8 @@ struct Primitive {
   synth::ShapeKind shape = synth::ShapeKind::kBox;
   Eigen::Vector3d center = Eigen::Vector3d::Zero();  // world
   double yaw_rad = 0.0;                              // about world z
-  Eigen::Vector3d half =
-      Eigen::Vector3d::Zero();  // box half sides; cylinder (r, r, h/2); sphere
-                                // (r, r, r)
+  // Box half sides; cylinder (r, r, h/2); sphere (r, r, r).
+  Eigen::Vector3d half = Eigen::Vector3d::Zero();
   Rgb8 color;
   Rgb8 color2;  // the texture's second colour
   synth::TextureKind texture = synth::TextureKind::kPlain;
@@ -74,8 +73,8 @@ struct World {
   double table_half_y_m = 0.4;
   double wall_y_m = 0.8;  // the wall is the plane y = wall_y_m
   Surface table, wall, floor;
-  Eigen::Vector3d light_dir =
-      Eigen::Vector3d(0.3, -0.5, 1.0).normalized();  // towards the light
+  // Towards the light.
+  Eigen::Vector3d light_dir = Eigen::Vector3d(0.3, -0.5, 1.0).normalized();
   double ambient = 0.35;
   std::vector<Primitive> objects;
 };
@@ -85,8 +84,8 @@ struct CameraPose {
   double pitch_rad = 0.7;
   double azimuth_rad = 0.0;
   double roll_rad = 0.0;
-  double height_offset_m = 0.0;  // added to the camera centre's height, then
-                                 // the camera re-aims at the target
+  // Added to the camera centre's height, then the camera re-aims at the target.
+  double height_offset_m = 0.0;
   Eigen::Vector2d target_xy = Eigen::Vector2d::Zero();
 };
 

@@ -1,6 +1,8 @@
 #include "core/synth/scene_generator.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <set>
 
@@ -47,17 +49,63 @@ double PlaneDistance(const ScenePlane& plane, const Eigen::Vector3d& p) {
   return plane.coefficients.head<3>().dot(p) + plane.coefficients.w();
 }
 
-// The label of the surface a colour-frame point lies on (within tol_m), judged
-// from the ground-truth geometry alone; -1 when it lies on none of them.
-int SurfaceLabel(const SyntheticScene& scene, const Eigen::Vector3d& p,
-                 double tol_m) {
-  for (const SceneObject& o : scene.objects) {
-    if (std::abs(SurfaceDistance(o, o.pose.inverse() * p)) < tol_m) return o.id;
+// The labels of the surfaces a colour-frame point lies on (within tol_m),
+// judged from the ground-truth geometry alone: objects, the finite table top,
+// then the wall and floor planes (label 0). Several where surfaces meet (an
+// object standing on the table); empty when it lies on none of them.
+std::vector<int> SurfaceLabels(const SyntheticScene& s,
+                               const Eigen::Vector3d& p, double tol_m) {
+  std::vector<int> labels;
+  for (const SceneObject& o : s.objects) {
+    if (std::abs(SurfaceDistance(o, o.pose.inverse() * p)) < tol_m) {
+      labels.push_back(o.id);
+    }
   }
-  for (const ScenePlane& plane : scene.planes) {
-    if (std::abs(PlaneDistance(plane, p)) < tol_m) return plane.label;
+  const Eigen::Vector3d w = s.world_to_color.inverse() * p;
+  if (std::abs(PlaneDistance(s.planes[0], p)) < tol_m &&
+      std::abs(w.x()) <= 0.5 * s.table_size_m.x() + tol_m &&
+      std::abs(w.y()) <= 0.5 * s.table_size_m.y() + tol_m) {
+    labels.push_back(1);
   }
-  return -1;
+  for (size_t i = 1; i < s.planes.size(); ++i) {
+    if (labels.empty() && std::abs(PlaneDistance(s.planes[i], p)) < tol_m) {
+      labels.push_back(0);
+    }
+  }
+  return labels;
+}
+
+bool Contains(const std::vector<int>& v, int x) {
+  return std::find(v.begin(), v.end(), x) != v.end();
+}
+
+// True when a surface other than those in `own` lies between the colour
+// camera's centre and p: sphere tracing against the objects, and the crossing
+// of the finite table top.
+bool HiddenFromColorCamera(const SyntheticScene& s, const Eigen::Vector3d& p,
+                           const std::vector<int>& own) {
+  const double length = p.norm();
+  const Eigen::Vector3d dir = p / length;
+  if (!Contains(own, 1)) {
+    const Eigen::Vector4d& c = s.planes[0].coefficients;
+    const double t = -c.w() / c.head<3>().dot(dir);
+    const Eigen::Vector3d w = s.world_to_color.inverse() * (t * dir);
+    if (t > 0 && t < length - 1e-3 &&
+        std::abs(w.x()) <= 0.5 * s.table_size_m.x() &&
+        std::abs(w.y()) <= 0.5 * s.table_size_m.y()) {
+      return true;
+    }
+  }
+  for (double t = 0.0; t < length - 1e-3;) {
+    double d = 1e9;
+    for (const SceneObject& o : s.objects) {
+      if (Contains(own, o.id)) continue;
+      d = std::min(d, SurfaceDistance(o, o.pose.inverse() * (t * dir)));
+    }
+    if (d < 1e-6) return true;
+    t += d;
+  }
+  return false;
 }
 
 SceneOptions NoiseFree(uint64_t seed) {
@@ -95,7 +143,7 @@ TEST(GenerateScene, NoiseDoesNotChangeTheLayout) {
 // Over many seeds: 3..6 objects, each at least 1500 pixels and 40 % visible,
 // all labels present, and the label image uses exactly 0, 1 and the object ids.
 TEST(GenerateScene, EveryObjectIsFairlyVisible) {
-  int touching_or_occluded = 0;
+  int occluded = 0;
   for (uint64_t seed = 1; seed <= 20; ++seed) {
     ASSERT_OK_AND_ASSIGN(SyntheticScene s, GenerateScene({.seed = seed}));
     EXPECT_GE(s.objects.size(), 3u);
@@ -114,11 +162,86 @@ TEST(GenerateScene, EveryObjectIsFairlyVisible) {
       EXPECT_GE(o.visible_fraction, 0.4)
           << "seed " << seed << " object " << o.id;
       EXPECT_EQ(counts[o.id], o.visible_pixel_count);
-      if (o.visible_fraction < 0.999) ++touching_or_occluded;
+      if (o.visible_fraction < 0.999) ++occluded;
     }
   }
   // Occlusion happens: a good share of objects are partly hidden by others.
-  EXPECT_GE(touching_or_occluded, 10);
+  EXPECT_GE(occluded, 10);
+}
+
+// Object placement: objects rest exactly on the table top or on a box below
+// (inside its top face), never interpenetrate, and some pairs touch (footprint
+// gap below 1.5 mm), over seeds 1-20.
+TEST(GenerateScene, ObjectsRestOnSupportsAndSomeTouch) {
+  int touching = 0, stacked = 0;
+  for (uint64_t seed = 1; seed <= 20; ++seed) {
+    // More stacking than the default, so that the stacked case is exercised.
+    SceneOptions options;
+    options.seed = seed;
+    options.touching_probability = 0.4;
+    options.stacking_probability = 0.4;
+    ASSERT_OK_AND_ASSIGN(SyntheticScene s, GenerateScene(options));
+    const Eigen::Isometry3d color_to_world = s.world_to_color.inverse();
+    struct Footprint {
+      Eigen::Vector2d c;
+      double yaw;
+      Eigen::Vector3d half;
+      double bottom;
+      bool round;
+      int resting_on;
+    };
+    std::vector<Footprint> f;
+    for (const SceneObject& o : s.objects) {
+      const Eigen::Isometry3d w = color_to_world * o.pose;
+      // Objects stay upright: their z axis is the world's.
+      ASSERT_NEAR(w.linear().col(2).z(), 1.0, 1e-9);
+      f.push_back({w.translation().head<2>(),
+                   std::atan2(w.linear()(1, 0), w.linear()(0, 0)),
+                   0.5 * o.dimensions,
+                   w.translation().z() - 0.5 * o.dimensions.z(),
+                   o.shape != ShapeKind::kBox, o.resting_on});
+    }
+    for (size_t i = 0; i < f.size(); ++i) {
+      if (f[i].resting_on == 1) {
+        EXPECT_NEAR(f[i].bottom, s.table_height_m, 1e-9);
+        continue;
+      }
+      ++stacked;
+      const Footprint& base = f[f[i].resting_on - 2];
+      EXPECT_FALSE(base.round);
+      EXPECT_NEAR(f[i].bottom, base.bottom + 2 * base.half.z(), 1e-9);
+      const Eigen::Vector2d local =
+          Eigen::Rotation2Dd(-base.yaw) * (f[i].c - base.c);
+      EXPECT_LE(std::abs(local.x()), base.half.x());
+      EXPECT_LE(std::abs(local.y()), base.half.y());
+    }
+    // Gaps between footprints of objects on the table (round-round and
+    // box-round pairs, where the distance is exact): never negative, sometimes
+    // (touching) below 1.5 mm.
+    for (size_t i = 0; i < f.size(); ++i) {
+      for (size_t j = 0; j < f.size(); ++j) {
+        if (i == j || f[i].resting_on != 1 || f[j].resting_on != 1 ||
+            !f[j].round)
+          continue;
+        if (f[i].round && j < i) continue;
+        double gap;
+        if (f[i].round) {
+          gap = (f[i].c - f[j].c).norm() - f[i].half.x() - f[j].half.x();
+        } else {
+          const Eigen::Vector2d q =
+              Eigen::Rotation2Dd(-f[i].yaw) * (f[j].c - f[i].c);
+          const Eigen::Vector2d clamped(
+              std::clamp(q.x(), -f[i].half.x(), f[i].half.x()),
+              std::clamp(q.y(), -f[i].half.y(), f[i].half.y()));
+          gap = (q - clamped).norm() - f[j].half.x();
+        }
+        EXPECT_GE(gap, -1e-9) << "seed " << seed;
+        touching += gap < 1.5e-3;
+      }
+    }
+  }
+  EXPECT_GE(touching, 5);
+  EXPECT_GE(stacked, 5);
 }
 
 // Noise-free: every object pixel back-projects onto that object's surface
@@ -203,9 +326,10 @@ TEST(GenerateScene, ObjectBoxesMatchTheLabelImage) {
   }
 }
 
-// All three rigs give valid frames of the right sizes, and (noise-free) the
-// range points, moved into the colour camera, land on pixels labelled with the
-// surface they lie on.
+// All three rigs give valid frames of the right sizes, and (noise-free) every
+// range point, moved into the colour camera, lands on a pixel labelled with the
+// surface it lies on, or is hidden from the colour camera by another surface
+// (ToF parallax), or sits on an outline (a neighbouring pixel has its label).
 TEST(GenerateScene, AllSensorSetupsProjectRangeOntoTheRightLabels) {
   struct Case {
     const char* name;
@@ -227,26 +351,51 @@ TEST(GenerateScene, AllSensorSetupsProjectRangeOntoTheRightLabels) {
                          geometry::RangeInColorFrame(s.frame));
     const std::vector<Eigen::Vector2f> uv =
         geometry::ProjectPoints(cloud, s.frame.color_intrinsics);
-    int inside = 0, agree = 0, on_objects = 0;
+    int inside = 0, agree = 0, outline = 0, occluded = 0, on_objects = 0;
     for (size_t i = 0; i < cloud.size(); ++i) {
       if (!IsValidPoint(cloud.points[i]) ||
           !s.frame.color_intrinsics.Contains(uv[i].cast<double>()))
         continue;
       const Eigen::Vector3d p = cloud.points[i].cast<double>();
-      const int truth = SurfaceLabel(s, p, 1e-3);
-      ASSERT_GE(truth, 0) << "range point off every surface";
-      const int label =
-          s.instance_labels.at<int>(static_cast<int>(std::lround(uv[i].y())),
-                                    static_cast<int>(std::lround(uv[i].x())));
+      const std::vector<int> truth = SurfaceLabels(s, p, 1e-3);
+      ASSERT_FALSE(truth.empty()) << "range point off every surface";
+      const int px = static_cast<int>(std::lround(uv[i].x()));
+      const int py = static_cast<int>(std::lround(uv[i].y()));
       ++inside;
-      agree += label == truth;
-      on_objects += truth >= 2;
+      on_objects += truth[0] >= 2;
+      if (Contains(truth, s.instance_labels.at<int>(py, px))) {
+        ++agree;
+        continue;
+      }
+      // Hidden from the colour camera by another surface (parallax).
+      if (HiddenFromColorCamera(s, p, truth)) {
+        ++occluded;
+        continue;
+      }
+      // Otherwise it must be an outline pixel: next to its label.
+      bool near = false;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int x = std::clamp(px + dx, 0, s.instance_labels.cols - 1);
+          const int y = std::clamp(py + dy, 0, s.instance_labels.rows - 1);
+          near = near || Contains(truth, s.instance_labels.at<int>(y, x));
+        }
+      }
+      EXPECT_TRUE(near) << "range point of label " << truth[0] << " at pixel "
+                        << px << "," << py << " labelled "
+                        << s.instance_labels.at<int>(py, px);
+      outline += near;
     }
     EXPECT_GT(inside, 1000);
     EXPECT_GT(on_objects, 100);
-    // Disagreement only at object outlines (rounding to the nearest pixel, and
-    // parallax in the ToF rig).
-    EXPECT_GT(static_cast<double>(agree) / inside, 0.97);
+    // Seed 21 gives: Kinect 307200 of 307200 agree; third resolution 34029 of
+    // 34080 agree, 51 outline; ToF 7286 of 7540 agree, 246 hidden by
+    // parallax, 8 outline.
+    if (std::string(c.name) == "kinect") EXPECT_EQ(agree, inside);
+    EXPECT_GT(static_cast<double>(agree) / inside, 0.95);
+    EXPECT_LT(static_cast<double>(outline) / inside, 0.01);
+    // Only the ToF camera sits beside the colour camera.
+    if (std::string(c.name) != "tof") EXPECT_EQ(occluded, 0);
   }
 }
 
