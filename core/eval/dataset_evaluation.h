@@ -41,8 +41,8 @@ struct EvalTotals {
   int over_segmented_objects = 0;
   int under_segmented_objects = 0;
   int under_segmented_segments = 0;
-  double sum_segmentation_mask_iou =
-      0.0;  // over objects, for the mean best IoU
+  // Over objects, for the mean best IoU.
+  double sum_segmentation_mask_iou = 0.0;
   std::vector<double> frame_times_ms;
 };
 

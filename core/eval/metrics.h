@@ -26,10 +26,10 @@
 
 namespace discern::eval {
 
-inline constexpr int kTableLabel =
-    1;  // ground-truth label of the supporting table
-inline constexpr int kFirstObjectLabel =
-    2;  // ground-truth objects are labels >= 2; 0 is background
+// Ground-truth label of the supporting table.
+inline constexpr int kTableLabel = 1;
+// Ground-truth objects are labels >= 2; 0 is background.
+inline constexpr int kFirstObjectLabel = 2;
 
 struct GroundTruth {
   // CV_32SC1 of the colour image's size: 0 (or negative) = background / no
@@ -44,12 +44,12 @@ struct GroundTruth {
 struct EvalOptions {
   double iou_threshold = 0.5;  // "found" / "match" when IoU >= this. (0, 1]
   std::vector<int> recall_at_k = {1, 5, 10};  // each >= 1
-  int precision_at_k =
-      10;  // structure precision uses the top this-many structures. >= 1
-  int min_object_pixels =
-      100;  // smaller ground-truth objects are ignored. >= 1
-  int min_segment_pixels =
-      100;  // smaller segments are left out of segment precision. >= 1
+  // Structure precision uses the top this-many structures. >= 1.
+  int precision_at_k = 10;
+  // Smaller ground-truth objects are ignored. >= 1.
+  int min_object_pixels = 100;
+  // Smaller segments are left out of segment precision. >= 1.
+  int min_segment_pixels = 100;
   // Over-segmentation: an object covered to >= over_coverage by segments that
   // each hold >= over_min_share of it (at least two such segments), none
   // reaching iou_threshold. Both in (0, 1].
@@ -72,27 +72,28 @@ struct ObjectEvaluation {
   // maximised independently (they may come from different segments).
   double segmentation_mask_iou = 0.0;
   double segmentation_box_iou = 0.0;
-  int segmentation_best_segment =
-      -1;                   // segment value with the best mask IoU, -1 for none
+  // Segment value with the best mask IoU, -1 for none.
+  int segmentation_best_segment = -1;
   bool found_mask = false;  // segmentation_mask_iou >= iou_threshold
   bool found_box = false;   // segmentation_box_iou >= iou_threshold (PASCAL)
   // Against each ranked structure's own mask and box.
   double structures_mask_iou = 0.0;
   double structures_box_iou = 0.0;
-  int first_mask_match = -1;  // index in the ranked list of the first structure
-                              // with mask IoU >= threshold
-  int first_box_match = -1;   // same for box IoU
+  // Index in the ranked list of the first structure with mask IoU >= threshold.
+  int first_mask_match = -1;
+  int first_box_match = -1;  // same for box IoU
   bool over_segmented = false;
-  bool under_segmented = false;  // not found by mask and >= under_min_share
-                                 // inside an under-segmenting segment
+  // Not found by mask and >= under_min_share inside an under-segmenting
+  // segment.
+  bool under_segmented = false;
 };
 
 struct FrameEvaluation {
   std::string category;
   std::vector<int> recall_k;  // the K values (copied from the options)
   std::vector<ObjectEvaluation> objects;  // evaluated objects, by increasing id
-  int ignored_objects =
-      0;  // labels >= 2 below min_object_pixels (or not listed)
+  // Labels >= 2 below min_object_pixels (or not listed)
+  int ignored_objects = 0;
   // Counts over objects.
   int found_mask = 0;
   int found_box = 0;
