@@ -81,13 +81,19 @@ std::vector<Regionlet> FromSegmentation(const FrameData& data,
       out[local[l]].points.push_back(static_cast<int32_t>(p));
   }
   // Adjacency: kept segments meeting across a 4-neighbour pixel edge.
+  // Runs of boundary pixels repeat the same pair, so a pair equal to the last
+  // one pushed is skipped before the sort.
   std::vector<uint64_t> pairs;
+  uint64_t last = ~uint64_t{0};
   auto add_pair = [&](int32_t a, int32_t b) {
-    if (a < 0 || b < 0 || a == b) return;
+    if (a == b || a < 0 || b < 0) return;
     const int la = local[a], lb = local[b];
     if (la < 0 || lb < 0) return;
-    pairs.push_back((static_cast<uint64_t>(std::min(la, lb)) << 32) |
-                    static_cast<uint32_t>(std::max(la, lb)));
+    const uint64_t key = (static_cast<uint64_t>(std::min(la, lb)) << 32) |
+                         static_cast<uint32_t>(std::max(la, lb));
+    if (key == last) return;
+    last = key;
+    pairs.push_back(key);
   };
   for (int y = 0; y < height; ++y) {
     for (int x = 0; x < width; ++x) {

@@ -126,6 +126,18 @@ class Scorer {
     return std::exp2(-std::max(0.0, error_m) / scale);
   }
   double Clamp(double f) const { return std::clamp(f, o_.min_feature, 1.0); }
+  // log of the weighted mean of Eq. 4 / Eq. 6: arithmetic (the paper's) or
+  // geometric (feature_mean = 1, the mean of the logs).
+  double LogMean(const double* values, const double* weights, int n) const {
+    double wsum = 0.0, acc = 0.0;
+    for (int i = 0; i < n; ++i) {
+      wsum += weights[i];
+      acc += weights[i] * (o_.feature_mean == 1 ? std::log(Clamp(values[i]))
+                                                : Clamp(values[i]));
+    }
+    if (wsum <= 0.0) return 0.0;
+    return o_.feature_mean == 1 ? acc / wsum : std::log(Clamp(acc / wsum));
+  }
   double Compactness(int area, int perimeter) const {
     if (perimeter <= 0) return 1.0;
     return std::min(1.0,
@@ -292,13 +304,10 @@ RegionletScore Scorer::Score(const Regionlet& r) {
     c.self_continuity = Normalise(worst, c.mean_z);
     c.verticality = Verticality(c.pca, c.pix, c.mean_z);
     c.compactness = Compactness(c.area, c.perimeter);
-    const double wsum =
-        o_.w_self_continuity + o_.w_verticality + o_.w_compactness;
-    const double phi = (o_.w_self_continuity * Clamp(c.self_continuity) +
-                        o_.w_verticality * Clamp(c.verticality) +
-                        o_.w_compactness * Clamp(c.compactness)) /
-                       wsum;
-    c.log_phi = std::log(Clamp(phi));
+    const double v[3] = {c.self_continuity, c.verticality, c.compactness};
+    const double w[3] = {o_.w_self_continuity, o_.w_verticality,
+                         o_.w_compactness};
+    c.log_phi = LogMean(v, w, 3);
   }
   for (int32_t p : r.pixels) mask[p] = 0;
 
@@ -345,20 +354,14 @@ RegionletScore Scorer::Score(const Regionlet& r) {
   const double compactness =
       Compactness(static_cast<int>(r.pixels.size()), perimeter);
   const double shape_w = o_.shape_model == kShapeNone ? 0.0 : o_.w_shape;
-  const double wsum = o_.w_appearance + shape_w + o_.w_self_continuity +
-                      o_.w_verticality + o_.w_compactness;
-  const double phi_r =
-      (o_.w_appearance * Clamp(appearance) + shape_w * Clamp(shape) +
-       o_.w_self_continuity * Clamp(self_continuity) +
-       o_.w_verticality * Clamp(verticality) +
-       o_.w_compactness * Clamp(compactness)) /
-      wsum;
-  const double log_phi_r = std::log(Clamp(phi_r));
+  const double rv[5] = {appearance, shape, self_continuity, verticality,
+                        compactness};
+  const double rw[5] = {o_.w_appearance, shape_w, o_.w_self_continuity,
+                        o_.w_verticality, o_.w_compactness};
+  const double log_phi_r = LogMean(rv, rw, 5);
 
   // Pairwise terms (Eq. 6) on neighbouring sub-regionlets, each unordered pair
   // evaluated once.
-  const double wpair = o_.w_pair_continuity + o_.w_concavity + o_.w_projection +
-                       o_.w_alignment + o_.w_color + o_.w_surface;
   std::vector<double> pair_log_sum(nsub, 0.0);
   std::vector<int> pair_count(nsub, 0);
   double sums[6] = {0, 0, 0, 0, 0, 0};
@@ -411,12 +414,8 @@ RegionletScore Scorer::Score(const Regionlet& r) {
       const double weights[6] = {o_.w_pair_continuity, o_.w_concavity,
                                  o_.w_projection,      o_.w_alignment,
                                  o_.w_color,           o_.w_surface};
-      double phi = 0.0;
-      for (int k = 0; k < 6; ++k) {
-        phi += weights[k] * Clamp(values[k]);
-        sums[k] += values[k];
-      }
-      const double lp = std::log(Clamp(phi / wpair));
+      for (int k = 0; k < 6; ++k) sums[k] += values[k];
+      const double lp = LogMean(values, weights, 6);
       ++npairs;
       pair_log_sum[i] += lp;
       pair_log_sum[j] += lp;
@@ -551,6 +550,11 @@ absl::Status Validate(const ScoringOptions& o) {
   if (o.concavity_mode != 0 && o.concavity_mode != 1) {
     return absl::InvalidArgumentError(
         absl::StrCat("concavity_mode: must be 0 or 1, got ", o.concavity_mode));
+  }
+  if (o.feature_mean != 0 && o.feature_mean != 1) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "feature_mean: must be 0 (arithmetic) or 1 (geometric), got ",
+        o.feature_mean));
   }
   if (o.combine_mode != kCombineProduct && o.combine_mode != kCombineMean) {
     return absl::InvalidArgumentError(absl::StrCat(

@@ -70,6 +70,9 @@ struct ScoringOptions {
   // concave, flat = 0.5); 1 = flat and convex score 1, concave 1 - sin(alpha).
   int concavity_mode = 1;
   int combine_mode = kCombineMean;  // CombineMode
+  // Eq. 4 and 6 as a weighted arithmetic mean (0, the paper's) or a weighted
+  // geometric mean (1: log phi is the weighted mean of the features' logs).
+  int feature_mean = 0;
   // Weight of the maximality prior added outside Eq. 4 as appearance_log_weight
   // * log(|I| / image pixels) (0 keeps App only inside phi(R)). [0, 10]
   double appearance_log_weight = 0.0;

@@ -12,33 +12,39 @@ namespace {
 
 constexpr uint32_t kMaxWeightQ = 1u << 24;
 
-// Union-find with union by size and path halving; `thr` is FH's Int(C) + k /
-// |C| of each root.
+// Union-find with union by size and path halving. A node packs parent, size and
+// FH's threshold Int(C) + k/|C| of its root, so that one cache line serves all
+// three.
+struct Node {
+  uint32_t parent;
+  int32_t size;
+  float thr;
+};
+
 class Forest {
  public:
-  explicit Forest(int n) : parent_(n), size_(n, 1), thr_(n) {
-    std::iota(parent_.begin(), parent_.end(), 0u);
+  Forest(int n, float k) : nodes_(n) {
+    for (int i = 0; i < n; ++i) nodes_[i] = {static_cast<uint32_t>(i), 1, k};
   }
   uint32_t Find(uint32_t x) {
-    while (parent_[x] != x) {
-      parent_[x] = parent_[parent_[x]];
-      x = parent_[x];
+    while (nodes_[x].parent != x) {
+      const uint32_t gp = nodes_[nodes_[x].parent].parent;
+      nodes_[x].parent = gp;
+      x = gp;
     }
     return x;
   }
   uint32_t Join(uint32_t a, uint32_t b) {
-    if (size_[a] < size_[b]) std::swap(a, b);
-    parent_[b] = a;
-    size_[a] += size_[b];
+    if (nodes_[a].size < nodes_[b].size) std::swap(a, b);
+    nodes_[b].parent = a;
+    nodes_[a].size += nodes_[b].size;
     return a;
   }
-  int Size(uint32_t root) const { return size_[root]; }
-  float& Threshold(uint32_t root) { return thr_[root]; }
+  int Size(uint32_t root) const { return nodes_[root].size; }
+  float& Threshold(uint32_t root) { return nodes_[root].thr; }
 
  private:
-  std::vector<uint32_t> parent_;
-  std::vector<int> size_;
-  std::vector<float> thr_;
+  std::vector<Node> nodes_;
 };
 
 absl::Status CheckGraph(const SortedGraph& graph) {
@@ -67,25 +73,32 @@ absl::Status CheckGraph(const SortedGraph& graph) {
 
 Segmentation RunOne(const SortedGraph& graph, double k, int min_size) {
   const int n = graph.num_vertices;
-  Forest forest(n);
   const float kf = static_cast<float>(k);
-  for (int i = 0; i < n; ++i) forest.Threshold(i) = kf;
+  Forest forest(n, kf);
   const float q = graph.weight_quantum;
-  for (const GraphEdge& e : graph.edges) {
-    uint32_t a = forest.Find(e.a), b = forest.Find(e.b);
+  // Edges rejected by the threshold pass are the only ones that can join two
+  // components in the min-size pass (every other edge ends inside one
+  // component), so only they are kept for it, in sorted order.
+  std::vector<uint32_t> rejected;
+  if (min_size > 1) rejected.reserve(graph.edges.size() / 4);
+  const GraphEdge* edges = graph.edges.data();
+  const size_t m = graph.edges.size();
+  for (size_t i = 0; i < m; ++i) {
+    const GraphEdge& e = edges[i];
+    const uint32_t a = forest.Find(e.a), b = forest.Find(e.b);
     if (a == b) continue;
     const float w = static_cast<float>(e.weight_q) * q;
     if (w <= forest.Threshold(a) && w <= forest.Threshold(b)) {
       const uint32_t root = forest.Join(a, b);
       forest.Threshold(root) = w + kf / static_cast<float>(forest.Size(root));
+    } else if (min_size > 1) {
+      rejected.push_back(static_cast<uint32_t>(i));
     }
   }
-  if (min_size > 1) {
-    for (const GraphEdge& e : graph.edges) {
-      uint32_t a = forest.Find(e.a), b = forest.Find(e.b);
-      if (a != b && (forest.Size(a) < min_size || forest.Size(b) < min_size))
-        forest.Join(a, b);
-    }
+  for (uint32_t i : rejected) {
+    const uint32_t a = forest.Find(edges[i].a), b = forest.Find(edges[i].b);
+    if (a != b && (forest.Size(a) < min_size || forest.Size(b) < min_size))
+      forest.Join(a, b);
   }
   Segmentation seg;
   seg.k = k;
@@ -167,6 +180,36 @@ absl::StatusOr<std::vector<Segmentation>> SegmentThresholds(
               [&](int i) {
                 out[i] = RunOne(graph, k_values[i], options.min_segment_size);
               });
+  return out;
+}
+
+absl::StatusOr<std::vector<Segmentation>> SegmentJobs(
+    const std::vector<ThresholdJob>& jobs, int num_threads) {
+  if (num_threads < 0)
+    return absl::InvalidArgumentError("num_threads: must be >= 0");
+  std::vector<const SortedGraph*> checked;
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    const ThresholdJob& j = jobs[i];
+    if (j.graph == nullptr)
+      return absl::InvalidArgumentError(
+          absl::StrCat("jobs[", i, "]: graph is null"));
+    if (!(j.k > 0.0) || !std::isfinite(j.k)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "jobs[", i, "]: threshold k must be finite and > 0, got ", j.k));
+    }
+    if (j.min_segment_size < 1) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("jobs[", i, "]: min_segment_size must be >= 1"));
+    }
+    if (std::find(checked.begin(), checked.end(), j.graph) == checked.end()) {
+      if (absl::Status s = CheckGraph(*j.graph); !s.ok()) return s;
+      checked.push_back(j.graph);
+    }
+  }
+  std::vector<Segmentation> out(jobs.size());
+  ParallelFor(static_cast<int>(jobs.size()), num_threads, [&](int i) {
+    out[i] = RunOne(*jobs[i].graph, jobs[i].k, jobs[i].min_segment_size);
+  });
   return out;
 }
 

@@ -83,6 +83,20 @@ absl::StatusOr<std::vector<Segmentation>> SegmentThresholds(
     const SortedGraph& graph, const std::vector<double>& k_values,
     const GraphSegmentationOptions& options = {});
 
+// One threshold run of SegmentJobs: a graph (not owned), its threshold and its
+// post-processing size.
+struct ThresholdJob {
+  const SortedGraph* graph = nullptr;
+  double k = 0.0;
+  int min_segment_size = 20;
+};
+
+// SegmentGraph for each job, all jobs in parallel on up to `num_threads`
+// threads (0 = all), every distinct graph validated once. Errors as
+// SegmentGraph, naming the job.
+absl::StatusOr<std::vector<Segmentation>> SegmentJobs(
+    const std::vector<ThresholdJob>& jobs, int num_threads);
+
 // The thresholds min, min + step, ... up to max (inclusive, with a tolerance of
 // 1e-9 step).
 std::vector<double> ThresholdRange(double k_min, double k_max, double k_step);

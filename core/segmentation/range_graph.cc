@@ -63,6 +63,10 @@ absl::Status Validate(const RangeGraphOptions& o) {
     return absl::InvalidArgumentError(absl::StrCat(
         "normal_weight: must be in [0, 100], got ", o.normal_weight));
   }
+  if (!(o.concavity_weight >= 0.0f && o.concavity_weight <= 1000.0f)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "concavity_weight: must be in [0, 1000], got ", o.concavity_weight));
+  }
   if (!(o.feature_scale > 0.0f && o.feature_scale <= 1000.0f)) {
     return absl::InvalidArgumentError(absl::StrCat(
         "feature_scale: must be in (0, 1000], got ", o.feature_scale));
@@ -111,11 +115,18 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
            o.max_relative_jump * std::min(p.z(), q.z());
   };
   auto weight = [&](int i, int j) {
-    float w = (out.features[i] - out.features[j]).norm();
-    if (o.normal_weight > 0.0f)
-      w += o.normal_weight *
-           (1.0f - std::abs(out.normals[i].dot(out.normals[j])));
-    return QuantiseWeight(w * o.feature_scale, o.weight_quantum);
+    float w = o.feature_scale * (out.features[i] - out.features[j]).norm();
+    const float bend = 1.0f - std::abs(out.normals[i].dot(out.normals[j]));
+    if (o.normal_weight > 0.0f) w += o.normal_weight * bend;
+    // LCCP's convexity test: the connection is concave when the normals
+    // (towards the sensor) turn towards each other, (n_i - n_j).(p_i - p_j) <
+    // 0.
+    if (o.concavity_weight > 0.0f &&
+        (out.normals[i] - out.normals[j])
+                .dot(cloud.points[i] - cloud.points[j]) < 0.0f) {
+      w += o.concavity_weight * bend;
+    }
+    return QuantiseWeight(w, o.weight_quantum);
   };
   std::vector<GraphEdge> edges;
 

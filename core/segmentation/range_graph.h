@@ -38,6 +38,10 @@ struct RangeGraphOptions {
   // feature distance as normal_weight * (1 - |n_i . n_j|); 0 gives the paper's
   // pure feature distance. [0, 100].
   float normal_weight = 0.0f;
+  // Extra weight concavity_weight * (1 - |n_i . n_j|) on concave connections
+  // only (LCCP's test), so that convex object edges stay joined and concave
+  // creases (object on table) separate; 0 = the paper's weights. [0, 1000].
+  float concavity_weight = 0.0f;
   float feature_scale = 1.0f;    // multiplies the edge weight; (0, 1000]
   float weight_quantum = 1e-3f;  // (0, 1]
   int knn_edges =

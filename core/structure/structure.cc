@@ -15,6 +15,7 @@
 #include "core/segmentation/parallel.h"
 #include "core/segmentation/range_graph.h"
 #include "core/structure/internal/options_internal.h"
+#include "opencv2/imgproc.hpp"
 
 namespace discern::structure {
 namespace {
@@ -42,6 +43,7 @@ segmentation::RangeGraphOptions RangeGraphOptionsOf(const StructureOptions& o) {
   r.max_relative_jump = static_cast<float>(o.range_max_relative_jump);
   r.normal_weight = static_cast<float>(o.range_normal_weight);
   r.feature_scale = static_cast<float>(o.range_feature_scale);
+  r.concavity_weight = static_cast<float>(o.range_concavity_weight);
   r.num_threads = o.num_threads;
   return r;
 }
@@ -79,6 +81,7 @@ scoring::ScoringOptions ScoringOptionsOf(const StructureOptions& o) {
   s.noise_depth_exponent = o.noise_depth_exponent;
   s.concavity_mode = o.concavity_mode;
   s.combine_mode = o.combine_mode;
+  s.feature_mean = o.feature_mean;
   s.appearance_log_weight = o.appearance_log_weight;
   s.control_grid = o.control_grid;
   s.num_threads = o.num_threads;
@@ -147,11 +150,22 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
   image_options.smoothing_sigma_px = o.image_smoothing_sigma_px;
   segmentation::RangeGraphOptions range_options = RangeGraphOptionsOf(o);
   range_options.num_threads = 1;
+  const int width = data.image_size.width, height = data.image_size.height;
+  cv::Mat graph_image = data.rgb;
+  const bool scaled = o.image_scale < 1.0;
+  if (scaled) {
+    cv::resize(
+        data.rgb, graph_image,
+        cv::Size(
+            std::max(1, static_cast<int>(std::lround(width * o.image_scale))),
+            std::max(1, static_cast<int>(std::lround(height * o.image_scale)))),
+        0, 0, cv::INTER_AREA);
+  }
   segmentation::ParallelFor(2, o.num_threads, [&](int task) {
     const Clock::time_point t = Clock::now();
     if (task == 0) {
       if (o.use_image)
-        image_graph = segmentation::BuildImageGraph(data.rgb, image_options);
+        image_graph = segmentation::BuildImageGraph(graph_image, image_options);
       image_graph_ms = MsSince(t);
     } else {
       if (o.use_range)
@@ -164,43 +178,63 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
   stage("image_graph", image_graph_ms);
   stage("range_graph", range_graph_ms);
 
+  // Every threshold of both modalities in one parallel pass over the two shared
+  // sorted edge lists.
   t0 = Clock::now();
-  struct Job {
-    Modality modality;
-    double k;
-  };
-  std::vector<Job> jobs;
+  std::vector<segmentation::ThresholdJob> jobs;
+  std::vector<Modality> job_modality;
+  std::vector<double> job_k;  // in full-resolution units
+  const double area_scale =
+      scaled ? static_cast<double>(graph_image.total()) / (width * height)
+             : 1.0;
   if (o.use_image) {
     for (double k : segmentation::ThresholdRange(o.image_k_min, o.image_k_max,
                                                  o.image_k_step)) {
-      jobs.push_back({Modality::kImage, k});
+      jobs.push_back({&*image_graph, k * area_scale,
+                      std::max(1, static_cast<int>(std::lround(
+                                      o.image_min_segment_px * area_scale)))});
+      job_modality.push_back(Modality::kImage);
+      job_k.push_back(k);
     }
   }
   if (o.use_range) {
     for (double k : segmentation::ThresholdRange(o.range_k_min, o.range_k_max,
                                                  o.range_k_step)) {
-      jobs.push_back({Modality::kRange, k});
+      jobs.push_back({&range_graph->graph, k, o.range_min_segment_points});
+      job_modality.push_back(Modality::kRange);
+      job_k.push_back(k);
     }
   }
-  std::vector<absl::StatusOr<segmentation::Segmentation>> segs(
-      jobs.size(), absl::InternalError("not run"));
-  segmentation::ParallelFor(
-      static_cast<int>(jobs.size()), o.num_threads, [&](int i) {
-        segmentation::GraphSegmentationOptions g;
-        g.num_threads = 1;
-        if (jobs[i].modality == Modality::kImage) {
-          g.min_segment_size = o.image_min_segment_px;
-          segs[i] = segmentation::SegmentGraph(*image_graph, jobs[i].k, g);
-        } else {
-          g.min_segment_size = o.range_min_segment_points;
-          segs[i] =
-              segmentation::SegmentGraph(range_graph->graph, jobs[i].k, g);
-        }
-      });
+  absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
+      segmentation::SegmentJobs(jobs, o.num_threads);
+  if (!segs.ok()) return segs.status();
+  if (scaled) {
+    // Each full-resolution pixel takes the label of the graph pixel it falls
+    // in.
+    const int gw = graph_image.cols, gh = graph_image.rows;
+    std::vector<int> map_x(width), map_y(height);
+    for (int x = 0; x < width; ++x)
+      map_x[x] = std::min(gw - 1, static_cast<int>((x + 0.5) * gw / width));
+    for (int y = 0; y < height; ++y)
+      map_y[y] = std::min(gh - 1, static_cast<int>((y + 0.5) * gh / height));
+    segmentation::ParallelFor(
+        static_cast<int>(jobs.size()), o.num_threads, [&](int i) {
+          if (job_modality[i] != Modality::kImage) return;
+          segmentation::Segmentation& seg = (*segs)[i];
+          std::vector<int32_t> full(static_cast<size_t>(width) * height);
+          for (int y = 0; y < height; ++y) {
+            const int32_t* row =
+                seg.labels.data() + static_cast<size_t>(map_y[y]) * gw;
+            int32_t* out = full.data() + static_cast<size_t>(y) * width;
+            for (int x = 0; x < width; ++x) out[x] = row[map_x[x]];
+          }
+          seg.labels = std::move(full);
+        });
+  }
   std::vector<regionlets::SegmentationInput> inputs;
   for (size_t i = 0; i < jobs.size(); ++i) {
-    if (!segs[i].ok()) return segs[i].status();
-    inputs.push_back({jobs[i].modality, &*segs[i]});
+    (*segs)[i].k = job_k[i];  // reported in full-resolution units
+    inputs.push_back({job_modality[i], &(*segs)[i]});
   }
   stage("segmentation", MsSince(t0));
 
@@ -225,7 +259,6 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
     return (*scores)[a].log_score > (*scores)[b].log_score;
   });
-  const int width = data.image_size.width, height = data.image_size.height;
   std::vector<int32_t> owner_rank(static_cast<size_t>(width) * height, -1);
   std::vector<int> owned(n, 0);
   for (int rank = 0; rank < n; ++rank) {

@@ -41,6 +41,11 @@ struct StructureOptions {
       0.5;  // Gaussian pre-smoothing (FH: 0.5); 0 = none
   int image_min_segment_px =
       50;  // FH post-processing merge of smaller components
+  // The image graph is built on the colour image resized by this factor (area
+  // interpolation), with k and the minimum size scaled by its square so that
+  // they keep their meaning in full-resolution pixels; labels are mapped back
+  // to every full-resolution pixel. 1 = the paper's full-resolution graph.
+  double image_scale = 0.5;
   // Range: FH on eigenvalue-feature distance.
   int use_range = 1;  // 0/1: range segmentations
   double range_k_min = 1.0;
@@ -53,6 +58,7 @@ struct StructureOptions {
       0.04;  // depth jump (fraction of depth) that cuts grid neighbours
   double range_normal_weight =
       0.0;  // extra edge weight on normal angle (0 = paper)
+  double range_concavity_weight = 10.0;  // extra weight on concave bends (LCCP)
   double range_feature_scale = 1.0;  // edge weight = scale * feature distance
   int range_target_width =
       320;  // organized range data wider than this is subsampled on its grid
@@ -92,9 +98,17 @@ struct StructureOptions {
   double noise_depth_exponent = 1.0;  // 1 RGB-D (relative), 2 stereo
   int concavity_mode =
       1;  // 0: (1 + sin a) / 2; 1: only concave pairs penalised
-  int combine_mode =
-      1;  // 0: literal product of Eq. 2-3; 1: mean over sub-regionlets / pairs
-  double appearance_log_weight = 0.0;  // extra log(|I| / image pixels) term
+  // How the terms combine in log space (tuned on the whole mOSD learn set and
+  // the synthetic scenes; see docs/structure-discovery.md): the literal
+  // product of Eq. 2-3 (combine_mode 0) with geometric means for Eq. 4 and 6
+  // (feature_mean 1), so that one failing feature (a depth jump, a concave
+  // crease) costs a pair its full log, and the maximality prior as a separate
+  // term appearance_log_weight * log(|I| / image pixels), which the sum over
+  // sub-regionlets otherwise overwhelms (the literal product favours small
+  // regions).
+  int feature_mean = 1;  // Eq. 4/6: 0 arithmetic (paper), 1 geometric mean
+  int combine_mode = 0;  // 0: literal product of Eq. 2-3; 1: means
+  double appearance_log_weight = 8.0;  // extra log(|I| / image pixels) term
   int control_grid = 8;                // control points per sub-regionlet side
   // Output.
   int max_structures =

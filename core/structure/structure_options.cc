@@ -36,6 +36,9 @@ const std::vector<Entry>& Table() {
       DISCERN_OPT(
           image_min_segment_px, 1, 1e6,
           "FH post-processing: image segments smaller than this are merged"),
+      DISCERN_OPT(image_scale, 0.1, 1,
+                  "image graph resolution factor (k and sizes keep "
+                  "full-resolution units)"),
       DISCERN_OPT(use_range, 0, 1, "1 = generate range segmentations"),
       DISCERN_OPT(range_k_min, 1e-3, 1e6,
                   "first FH threshold k of the range segmentations (feature "
@@ -54,6 +57,9 @@ const std::vector<Entry>& Table() {
       DISCERN_OPT(
           range_normal_weight, 0, 100,
           "extra range edge weight per (1 - |n_i . n_j|); 0 = the paper's"),
+      DISCERN_OPT(range_concavity_weight, 0, 1000,
+                  "extra range edge weight per (1 - |n_i . n_j|) on concave "
+                  "connections (LCCP test); 0 = the paper's"),
       DISCERN_OPT(range_feature_scale, 1e-3, 1000,
                   "range edge weight = scale x feature distance"),
       DISCERN_OPT(
@@ -108,6 +114,8 @@ const std::vector<Entry>& Table() {
                   "noise growth with depth: 1 RGB-D (relative), 2 stereo"),
       DISCERN_OPT(concavity_mode, 0, 1,
                   "0: (1 + Cv) / 2; 1: flat/convex 1, concave 1 - sin(alpha)"),
+      DISCERN_OPT(feature_mean, 0, 1,
+                  "Eq. 4/6 weighted mean: 0 arithmetic (paper), 1 geometric"),
       DISCERN_OPT(combine_mode, 0, 1,
                   "0: literal product over sub-regionlets and pairs; 1: means"),
       DISCERN_OPT(appearance_log_weight, 0, 10,

@@ -28,7 +28,9 @@ TEST(DiscoverStructures, OutputsAreConsistent) {
   for (size_t i = 0; i < r.structures.size(); ++i) {
     const Structure& s = r.structures[i];
     EXPECT_EQ(s.rank, static_cast<int>(i));
-    if (i > 0) EXPECT_LE(s.score, r.structures[i - 1].score);
+    if (i > 0) {
+      EXPECT_LE(s.score, r.structures[i - 1].score);
+    }
     EXPECT_EQ(s.mask.rows, s.box.height());
     EXPECT_EQ(s.mask.cols, s.box.width());
     EXPECT_EQ(cv::countNonZero(s.mask), s.pixel_count);

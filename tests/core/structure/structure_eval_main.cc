@@ -1,0 +1,143 @@
+// structure_eval: runs DiscoverStructures on the whole mOSD learn set (from DISCERN_DATA_DIR) and on a fixed
+// set of synthetic scenes, once per configuration given on the command line, and prints the found rates
+// (scene segmentation, mask IoU and PASCAL box), recall@10 and median time, overall and per category. Used to
+// choose the defaults on the whole learn set (never per scene).
+//
+//   structure_eval "" "merge_iou=0.8,w_color=2"      # "" = the defaults
+//   structure_eval --synthetic-only ...
+
+#include <chrono>
+#include <ctime>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_split.h"
+#include "core/eval/dataset_evaluation.h"
+#include "core/eval/metrics.h"
+#include "core/io/mosd.h"
+#include "core/structure/structure.h"
+#include "core/structure/structure_options.h"
+#include "core/synth/scene_generator.h"
+#include "opencv2/imgcodecs.hpp"
+#include "opencv2/imgproc.hpp"
+
+namespace {
+
+struct Item {
+  std::string name;
+  discern::RgbdFrame frame;
+  cv::Mat labels;
+  std::string category;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace discern;
+  bool synthetic_only = false, mosd_only = false;
+  std::vector<std::string> configs;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--synthetic-only") {
+      synthetic_only = true;
+    } else if (a == "--mosd-only") {
+      mosd_only = true;
+    } else {
+      configs.push_back(a);
+    }
+  }
+  if (configs.empty()) configs.push_back("");
+  std::vector<Item> items;
+  if (!synthetic_only) {
+    const char* dir = std::getenv("DISCERN_DATA_DIR");
+    if (dir != nullptr) {
+      for (const std::string& path : io::ListMosdScenes(std::string(dir) + "/mosd/learn")) {
+        absl::StatusOr<io::MosdScene> s = io::ReadMosdScene(path);
+        if (!s.ok()) {
+          std::cerr << path << ": " << s.status() << "\n";
+          return 1;
+        }
+        items.push_back({path, s->frame, s->object_labels, "mosd_" + s->category});
+      }
+    }
+  }
+  if (!mosd_only) {
+    for (uint64_t seed = 1; seed <= 12; ++seed) {
+      absl::StatusOr<synth::SyntheticScene> s = synth::GenerateScene({.seed = seed});
+      if (!s.ok()) {
+        std::cerr << "seed " << seed << ": " << s.status() << "\n";
+        return 1;
+      }
+      items.push_back({"seed" + std::to_string(seed), s->frame, s->instance_labels, "synthetic"});
+    }
+  }
+  std::cerr << items.size() << " frames\n";
+  for (const std::string& config : configs) {
+    structure::StructureOptions options;
+    for (absl::string_view kv : absl::StrSplit(config, ',', absl::SkipEmpty())) {
+      std::vector<std::string> p = absl::StrSplit(kv, '=');
+      double v = 0;
+      if (p.size() != 2 || !absl::SimpleAtod(p[1], &v)) {
+        std::cerr << "bad override " << kv << "\n";
+        return 1;
+      }
+      if (absl::Status s = structure::SetStructureOption(options, p[0], v); !s.ok()) {
+        std::cerr << s << "\n";
+        return 1;
+      }
+    }
+    eval::DatasetEvaluation mosd, synthetic;
+    for (const Item& item : items) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const std::clock_t c0 = std::clock();
+      absl::StatusOr<structure::StructureResult> r = structure::DiscoverStructures(item.frame, options);
+      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      const double cpu_ms = 1000.0 * static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+      if (!r.ok()) {
+        std::cerr << item.name << ": " << r.status() << "\n";
+        return 1;
+      }
+      eval::GroundTruth gt{.object_labels = item.labels, .category = item.category};
+      absl::StatusOr<eval::FrameEvaluation> e = eval::EvaluateFrame(gt, r->structures, r->scene_labels);
+      if (!e.ok()) {
+        std::cerr << item.name << ": " << e.status() << "\n";
+        return 1;
+      }
+      if (std::getenv("STRUCTURE_EVAL_VERBOSE")) {
+        std::cerr << item.name << " found " << e->found_mask << "/" << e->objects.size() << " " << ms << " ms wall, " << cpu_ms << " ms cpu:";
+        for (const StageTiming& t : r->timings) std::cerr << " " << t.stage << "=" << t.ms;
+        std::cerr << " structures=" << r->structures.size() << "\n";
+      }
+      if (const char* dump = std::getenv("STRUCTURE_EVAL_DUMP")) {
+        // Scene segmentation (top 10 structures bright) beside the colour image, for inspection.
+        cv::Mat vis = synth::ColorizeLabels(r->scene_labels + 2);
+        cv::Mat rgb = item.frame.color.clone(), out;
+        for (size_t k = 0; k < std::min<size_t>(10, r->structures.size()); ++k) {
+          const Structure& st = r->structures[k];
+          cv::rectangle(rgb, cv::Rect(st.box.x_min, st.box.y_min, st.box.width(), st.box.height()),
+                        cv::Scalar(255, 255 - 25 * k, 0), 2);
+        }
+        cv::hconcat(rgb, vis, out);
+        cv::cvtColor(out, out, cv::COLOR_RGB2BGR);
+        std::string base = item.name.substr(item.name.find_last_of('/') + 1);
+        cv::imwrite(std::string(dump) + "/" + base + ".png", out);
+      }
+      (item.category == "synthetic" ? synthetic : mosd).Add(*e, ms);
+    }
+    std::cout << "== config: " << (config.empty() ? "(defaults)" : config) << "\n";
+    for (const eval::DatasetEvaluation* d : {&mosd, &synthetic}) {
+      if (d->overall().frames == 0) continue;
+      const eval::EvalSummary sum = eval::Summarize(*d);
+      std::cout << "any-structure found (mask/box): " << 100 * sum.overall.found_mask_rate_structures << " / "
+                << 100 * sum.overall.found_box_rate_structures << "\n";
+    }
+    if (mosd.overall().frames > 0) std::cout << eval::FormatTable(mosd);
+    if (synthetic.overall().frames > 0) std::cout << eval::FormatTable(synthetic);
+    std::cout.flush();
+  }
+  return 0;
+}
