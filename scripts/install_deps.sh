@@ -18,6 +18,8 @@ PACKAGES=(
   python3 python3-grpcio python3-grpc-tools
   # the offline check of the Kubernetes manifests (tests/deploy/k8s_check.py)
   python3-yaml
+  # libFuzzer targets and sanitizer builds (scripts/fuzz.sh, scripts/sanitize.sh)
+  clang libclang-rt-14-dev
 )
 
 missing=()

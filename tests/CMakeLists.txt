@@ -19,7 +19,7 @@ foreach(module io synth eval segmentation regionlets scoring structure planes re
     add_subdirectory(core/${module})
   endif()
 endforeach()
-foreach(dir server client deploy bench)
+foreach(dir server client deploy bench fuzz hardening)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -1,0 +1,185 @@
+// Writes the fuzz seeds of tests/fuzz/corpus/<target>/ from the real data in
+// DISCERN_DATA_DIR, each cut down to a few hundred bytes so that the fuzzer
+// mutates real structure quickly:
+//   image:       a 16x12 crop of a TUM colour frame as PNG, JPEG, TIFF, BMP,
+//   PPM; its depth as 16-bit PNG/PGM pcd:         an 8x6 crop of an mOSD cloud
+//   in ascii, binary and binary_compressed PCD frame_proto: AnalyzeRequest of a
+//   16x12 crop of a TUM frame (raw, and PNG colour + depth PNG) rle: COCO RLE
+//   JSON and a discern.v1.RunLengthMask of a mask of that crop intrinsics:  the
+//   PCL grabber XML, and the JSON and OpenCV YAML forms of TUM intrinsics
+//   config:      a server YAML config
+// Usage: make_seeds OUT_DIR (run by scripts/fuzz.sh --seeds; the output is
+// committed).
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <string>
+
+#include "client/rle.h"
+#include "core/io/image_io.h"
+#include "core/io/intrinsics_io.h"
+#include "core/io/pcd_io.h"
+#include "discern/v1/discern_service.pb.h"
+#include "opencv2/imgcodecs.hpp"
+#include "opencv2/imgproc.hpp"
+#include "server/proto_conversions.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+bool Write(const fs::path& path, const std::string& bytes) {
+  fs::create_directories(path.parent_path());
+  absl::Status s = discern::io::WriteFileBytes(path.string(), bytes);
+  if (!s.ok()) std::cerr << path << ": " << s << "\n";
+  return s.ok();
+}
+
+std::string Encode(const std::string& ext, const cv::Mat& bgr_or_depth) {
+  std::vector<uchar> bytes;
+  cv::imencode(ext, bgr_or_depth, bytes);
+  return std::string(bytes.begin(), bytes.end());
+}
+
+int Run(const fs::path& data, const fs::path& out) {
+  // Images: TUM freiburg2 frame 1, 16x12 crop of the centre.
+  const cv::Rect crop(312, 234, 16, 12);
+  absl::StatusOr<cv::Mat> rgb =
+      discern::io::ReadColorImage((data / "tum/1.png").string());
+  absl::StatusOr<cv::Mat> depth =
+      discern::io::ReadDepthImage((data / "tum/1_depth.png").string(), 5000.0);
+  if (!rgb.ok() || !depth.ok()) {
+    std::cerr << "cannot read tum/1.png or tum/1_depth.png\n";
+    return 1;
+  }
+  const cv::Mat small_rgb = (*rgb)(crop).clone();
+  const cv::Mat small_depth_m = (*depth)(crop).clone();
+  cv::Mat small_bgr;
+  cv::cvtColor(small_rgb, small_bgr, cv::COLOR_RGB2BGR);
+  cv::Mat small_depth_u16;
+  small_depth_m.convertTo(small_depth_u16, CV_16UC1, 1000.0);
+  bool ok = true;
+  const fs::path img = out / "image";
+  for (const char* ext : {".png", ".jpg", ".tiff", ".bmp", ".ppm"}) {
+    ok &= Write(img / (std::string("color") + ext), Encode(ext, small_bgr));
+  }
+  ok &= Write(img / "depth16.png", Encode(".png", small_depth_u16));
+  ok &= Write(img / "depth16.pgm", Encode(".pgm", small_depth_u16));
+
+  // PCD: an 8x6 crop of mOSD learn scene 0 in the three encodings.
+  absl::StatusOr<discern::PointCloud> cloud =
+      discern::io::ReadPcd((data / "mosd/learn/learn0.pcd").string());
+  if (!cloud.ok()) {
+    std::cerr << "mosd/learn/learn0.pcd: " << cloud.status() << "\n";
+    return 1;
+  }
+  discern::PointCloud part = discern::PointCloud::Organized(8, 6);
+  for (int y = 0; y < 6; ++y) {
+    for (int x = 0; x < 8; ++x) {
+      part.at(x, y) = cloud->at(300 + x, 300 + y);
+      if (cloud->HasColors())
+        part.colors.push_back(
+            cloud->colors[(300 + y) * cloud->width + 300 + x]);
+    }
+  }
+  const std::pair<const char*, discern::io::PcdDataFormat> pcd_formats[] = {
+      {"ascii.pcd", discern::io::PcdDataFormat::kAscii},
+      {"binary.pcd", discern::io::PcdDataFormat::kBinary},
+      {"binary_compressed.pcd", discern::io::PcdDataFormat::kBinaryCompressed}};
+  for (const auto& [name, format] : pcd_formats) {
+    const fs::path p = out / "pcd" / name;
+    fs::create_directories(p.parent_path());
+    absl::Status s =
+        discern::io::WritePcd(p.string(), part, {.data_format = format});
+    if (!s.ok()) {
+      std::cerr << p << ": " << s << "\n";
+      ok = false;
+    }
+  }
+
+  // Frames on the wire.
+  discern::RgbdFrame frame;
+  frame.frame_id = "tum1";
+  frame.color = small_rgb;
+  frame.color_format = discern::ColorFormat::kRgb8;
+  frame.depth = small_depth_m;
+  frame.range_kind = discern::RangeKind::kDepthImage;
+  discern::CameraIntrinsics k{.width = 16,
+                              .height = 12,
+                              .fx = 520.9,
+                              .fy = 521.0,
+                              .cx = 13.1,
+                              .cy = 15.7};
+  frame.color_intrinsics = k;
+  frame.range_intrinsics = k;
+  discern::v1::AnalyzeRequest request;
+  absl::Status fs_status =
+      discern::server::FrameToProto(frame, request.mutable_frame());
+  if (!fs_status.ok()) {
+    std::cerr << "FrameToProto: " << fs_status << "\n";
+    return 1;
+  }
+  request.mutable_options()->add_pipelines(discern::v1::PIPELINE_TABLETOP);
+  (*request.mutable_options()
+        ->mutable_parameters())["tabletop.min_cluster_points"] = 5;
+  ok &= Write(out / "frame_proto" / "raw.pb", request.SerializeAsString());
+  request.mutable_frame()->mutable_color()->mutable_encoded()->set_data(
+      Encode(".png", small_bgr));
+  request.mutable_frame()->mutable_range()->mutable_depth_png()->set_png(
+      Encode(".png", small_depth_u16));
+  ok &= Write(out / "frame_proto" / "encoded.pb", request.SerializeAsString());
+
+  // RLE: the pixels nearer than the median depth of the crop.
+  cv::Mat mask = small_depth_m < 1.5;
+  mask.convertTo(mask, CV_8UC1);
+  absl::StatusOr<discern::client::CocoRle> rle =
+      discern::client::EncodeRle(mask);
+  if (!rle.ok()) return 1;
+  ok &=
+      Write(out / "rle" / "mask.json", discern::client::RleToJson(*rle).dump());
+  ok &= Write(
+      out / "rle" / "mask.pb",
+      discern::server::MaskToRle(mask, discern::PixelBox{0, 0, 15, 11}, 16, 12)
+          .SerializeAsString());
+
+  // Intrinsics.
+  const fs::path xml = data /
+                       "pcl/grabber_sequences/"
+                       "camera_intrinsics_frame_20121214T142255.814212.xml";
+  absl::StatusOr<std::string> xml_bytes =
+      discern::io::ReadFileBytes(xml.string());
+  if (xml_bytes.ok())
+    ok &= Write(out / "intrinsics" / "grabber.xml", *xml_bytes);
+  absl::StatusOr<std::string> json = discern::io::IntrinsicsToJson(k);
+  if (json.ok()) ok &= Write(out / "intrinsics" / "tum.json", *json);
+  ok &= Write(out / "intrinsics" / "opencv.yaml",
+              "%YAML:1.0\n---\nimage_width: 16\nimage_height: "
+              "12\ncamera_matrix: !!opencv-matrix\n   rows: 3\n"
+              "   cols: 3\n   dt: d\n   data: [ 520.9, 0., 13.1, 0., 521.0, "
+              "15.7, 0., 0., 1. ]\n"
+              "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: "
+              "5\n   dt: d\n"
+              "   data: [ 0.2, -0.8, 0., 0., 1.1 ]\n");
+
+  // Server config.
+  ok &= Write(
+      out / "config" / "server.yaml",
+      "host: 0.0.0.0\nport: 50051\nmetrics_port: 9090\nmodel_store: "
+      "/var/lib/discern/models.db\n"
+      "worker_threads: 2\nmax_streams: 16\nmax_receive_message_bytes: "
+      "16777216\n"
+      "auth_tokens: [abc, def]\nshutdown_grace_s: 5.5\nlog_level: warning\n");
+  return ok ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const char* data = std::getenv("DISCERN_DATA_DIR");
+  if (argc != 2 || data == nullptr) {
+    std::cerr << "usage: DISCERN_DATA_DIR=... make_seeds OUT_DIR\n";
+    return 2;
+  }
+  return Run(data, argv[1]);
+}
