@@ -1,0 +1,277 @@
+#!/usr/bin/env bash
+# The container test (issue 8, docs/deploy.md): builds deploy/Containerfile with buildah and runs the image
+# with podman, for real, then talks to it from the host's discern-client:
+#   1. health: `discern-client health` from the host, and the image's own HEALTHCHECK (podman healthcheck run);
+#   2. streaming: the synthetic sequence through StreamAnalyze, every frame answered, results written;
+#   3. persistence: a model registered, the container restarted (same volume), the model listed again;
+#   4. the container runs as the non-root user and stops cleanly on SIGTERM within the grace period.
+# Slow (a cold build compiles the whole project inside the build stage); .ci/run calls it as its own step
+# after the unit tests. Exits non-zero on any failure and prints one line per check.
+#
+# Works without an image registry and without systemd: installs buildah, podman, runc and debootstrap with
+# apt-get when missing, and creates debian:bookworm-slim locally (debootstrap --variant=minbase) when the
+# store has no such image. Settings this sandbox needs are passed on the command line, never written to /etc.
+#
+# Environment: DISCERN_CONTAINER_CONTEXT (head, the default: build the committed tree; worktree: the working
+# tree), DISCERN_CONTAINER_WORK (default /var/tmp/discern-container: the base rootfs, logs, the test's
+# output), DISCERN_DEBIAN_MIRROR (default http://deb.debian.org/debian), DISCERN_CONTAINER_KEEP=1 keeps the
+# test container and volume afterwards.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$PWD
+
+IMAGE=$(sed -n 's/^image=//p' deploy/image.env)
+BASE_IMAGE=docker.io/library/debian:bookworm-slim
+WORK=${DISCERN_CONTAINER_WORK:-/var/tmp/discern-container}
+MIRROR=${DISCERN_DEBIAN_MIRROR:-http://deb.debian.org/debian}
+NAME=discern-container-test-$$
+VOLUME=discern-container-test-store-$$
+mkdir -p "$WORK"
+
+t_start=$(date +%s)
+step() { echo "== container_test: $1 ($(date +%T))"; }
+pass=0
+fail=0
+check() {  # check <description> <command...>: one line per check, counted.
+  local what=$1
+  shift
+  if "$@"; then
+    echo "ok   - $what"
+    pass=$((pass + 1))
+  else
+    echo "FAIL - $what"
+    fail=$((fail + 1))
+  fi
+}
+
+# ---- tools ----
+step "tools"
+need=()
+for p in buildah podman runc debootstrap uidmap fuse-overlayfs slirp4netns; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || need+=("$p")
+done
+if [ ${#need[@]} -gt 0 ]; then
+  SUDO=""
+  if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+  echo "installing ${need[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${need[@]}" >"$WORK/apt.log" 2>&1 ||
+    { tail -20 "$WORK/apt.log"; exit 1; }
+fi
+buildah --version
+podman --version
+
+# This sandbox (and many CI runners) cannot raise resource limits: podman's defaults (nofile 1048576) make
+# runc fail with "error setting rlimits". Ask for what the caller already has, capped.
+nofile=$(ulimit -Hn)
+if [ "$nofile" = unlimited ] || [ "$nofile" -gt 65536 ]; then nofile=65536; fi
+nproc=$(ulimit -Hu)
+if [ "$nproc" = unlimited ] || [ "$nproc" -gt 32768 ]; then nproc=32768; fi
+PODMAN_RUN_FLAGS=(--runtime runc --cgroup-manager cgroupfs)
+RUN_FLAGS=(--network host --ulimit "nofile=$nofile:$nofile" --ulimit "nproc=$nproc:$nproc")
+BUILDAH_FLAGS=(--isolation chroot --ulimit "nofile=$nofile:$nofile" --ulimit "nproc=$nproc:$nproc")
+
+# ---- the base image, from Debian packages when no registry has it ----
+step "base image"
+if podman image exists "$BASE_IMAGE"; then
+  echo "$BASE_IMAGE present"
+else
+  rootfs=$WORK/rootfs
+  rm -rf "$rootfs"
+  echo "debootstrap --variant=minbase bookworm from $MIRROR"
+  debootstrap --variant=minbase bookworm "$rootfs" "$MIRROR" >"$WORK/debootstrap.log" 2>&1 ||
+    { tail -20 "$WORK/debootstrap.log"; exit 1; }
+  # What the official slim image also does: the three suites, no package caches, no documentation.
+  rm -f "$rootfs/etc/apt/sources.list"
+  cat >"$rootfs/etc/apt/sources.list.d/debian.sources" <<EOF
+Types: deb
+URIs: ${MIRROR}
+Suites: bookworm bookworm-updates
+Components: main
+Signed-By: /usr/share/keyrings/debian-archive-keyring.gpg
+
+Types: deb
+URIs: ${MIRROR%/debian}/debian-security
+Suites: bookworm-security
+Components: main
+Signed-By: /usr/share/keyrings/debian-archive-keyring.gpg
+EOF
+  rm -rf "$rootfs"/var/cache/apt/archives/*.deb "$rootfs"/var/lib/apt/lists/* "$rootfs"/var/log/* \
+    "$rootfs"/usr/share/doc/* "$rootfs"/usr/share/man/* "$rootfs"/usr/share/info/*
+  tar --numeric-owner -C "$rootfs" -c . | podman import --change 'CMD ["bash"]' - "$BASE_IMAGE"
+  rm -rf "$rootfs"
+fi
+
+# ---- the image ----
+step "build $IMAGE"
+t0=$(date +%s)
+# The build context: the committed tree (git archive HEAD), so that files others have half-edited in a shared
+# checkout do not break the build; DISCERN_CONTAINER_CONTEXT=worktree sends the working tree instead.
+context=.
+if [ "${DISCERN_CONTAINER_CONTEXT:-head}" = head ] && git rev-parse --verify -q HEAD >/dev/null; then
+  context=$WORK/context
+  rm -rf "$context"
+  mkdir -p "$context"
+  git archive HEAD | tar -x -C "$context"
+  # git archive stamps every file with the commit's time, and buildah's COPY cache keys on it: a fixed time
+  # keeps the package layer cached from one commit to the next while scripts/install_deps.sh is unchanged.
+  find "$context" -exec touch -h -d @0 {} +
+  echo "context: HEAD $(git rev-parse --short HEAD)"
+fi
+# Each line of the log gets its time (bash's printf, no fork per line), so that the stages can be timed.
+buildah bud "${BUILDAH_FLAGS[@]}" --format docker --layers --pull=never \
+  --ignorefile deploy/Containerfile.dockerignore -f deploy/Containerfile -t "$IMAGE" "$context" 2>&1 |
+  while IFS= read -r line; do printf '%(%T)T %s\n' -1 "$line"; done >"$WORK/build.log" ||
+  { tail -60 "$WORK/build.log"; exit 1; }
+build_s=$(($(date +%s) - t0))
+grep -E 'STEP|Using cache|Hits:|Misses:|runtime packages' "$WORK/build.log" | cut -c1-160 || true
+echo "image built in ${build_s} s; $(podman image inspect "$IMAGE" --format '{{.Size}}' |
+  awk '{printf "%.0f MB", $1 / 1e6}')"
+
+# ---- what the image holds ----
+step "image contents"
+in_image() { podman run --rm "${PODMAN_RUN_FLAGS[@]}" "${RUN_FLAGS[@]}" --entrypoint /bin/sh "$IMAGE" -c "$1"; }
+contents=$(in_image 'id -u; ls /usr/local/bin | tr "\n" " "; echo; dpkg-query -W -f="\${Package}\n" | grep -c -- "-dev$"; ls /usr/include 2>/dev/null | wc -l; command -v c++ g++ cc cmake | wc -l')
+echo "$contents" | sed 's/^/  /'
+{
+  read -r uid
+  read -r bins
+  read -r dev_packages
+  read -r include_entries
+  read -r compilers
+} <<<"$contents"
+check "runs as the non-root user (uid $uid)" test "$uid" = 10001
+check "carries only the two binaries in /usr/local/bin ($bins)" test "$bins" = "discern-client discern-server "
+check "has no -dev packages ($dev_packages), no headers, no compiler" \
+  test "$dev_packages" = 0 -a "$include_entries" -le 1 -a "$compilers" = 0
+
+# ---- run it, and talk to it from the host ----
+CLIENT=${DISCERN_CLIENT:-$ROOT/build/bin/discern-client}
+if [ ! -x "$CLIENT" ]; then
+  step "host client"
+  cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+  cmake --build build --target discern-client
+fi
+free_port() { python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
+PORT=$(free_port)
+MPORT=$(free_port)
+SERVER=127.0.0.1:$PORT
+OUT=$WORK/out
+rm -rf "$OUT"
+mkdir -p "$OUT"
+
+cleanup() {
+  if [ "${DISCERN_CONTAINER_KEEP:-0}" != 1 ]; then
+    podman rm -f -t 0 "$NAME" >/dev/null 2>&1 || true
+    podman volume rm -f "$VOLUME" >/dev/null 2>&1 || true
+  fi
+}
+trap cleanup EXIT
+
+start_container() {
+  # The store volume is named, so a new container on it finds what the old one wrote. The image's
+  # HEALTHCHECK timer needs systemd, which this sandbox lacks: the check is run by hand below instead.
+  podman run -d --name "$NAME" "${PODMAN_RUN_FLAGS[@]}" "${RUN_FLAGS[@]}" --health-interval disable \
+    -v "$VOLUME:/var/lib/discern" -e "FLAGS_port=$PORT" -e "FLAGS_metrics_port=$MPORT" "$IMAGE" >/dev/null
+}
+wait_serving() {  # seconds until `discern-client health` answers SERVING, or fails after 120 s
+  local t0 i
+  t0=$(date +%s)
+  for i in $(seq 1 240); do
+    if "$CLIENT" --server "$SERVER" --deadline-ms 2000 --attempts 1 health >/dev/null 2>&1; then
+      echo $(($(date +%s) - t0))
+      return 0
+    fi
+    if [ "$(podman inspect -f '{{.State.Running}}' "$NAME" 2>/dev/null)" != true ]; then break; fi
+    sleep 0.5
+  done
+  podman logs "$NAME" 2>&1 | tail -20 >&2
+  return 1
+}
+
+step "run $IMAGE on 127.0.0.1:$PORT (metrics $MPORT)"
+podman volume create "$VOLUME" >/dev/null
+start_container
+serving_s=$(wait_serving) || { echo "FAIL - the container never became SERVING"; exit 1; }
+echo "SERVING after ${serving_s} s"
+check "discern-client health from the host answers SERVING" "$CLIENT" --server "$SERVER" health
+check "the image's HEALTHCHECK (podman healthcheck run) is healthy" podman healthcheck run "$NAME"
+check "the server process runs as uid 10001" \
+  test "$(podman exec "$NAME" sh -c 'awk "/^Uid:/ {print \$2}" /proc/1/status')" = 10001
+
+FRAMES=12
+step "stream $FRAMES synthetic frames into the container"
+t0=$(date +%s.%N)
+check "discern-client stream synthetic:$FRAMES --rate max succeeds" \
+  "$CLIENT" --server "$SERVER" --out "$OUT/stream" stream "synthetic:$FRAMES" --rate max
+stream_s=$(python3 -c "import time; print(f'{time.time() - $t0:.1f}')")
+echo "streamed in ${stream_s} s"
+results_ok() {  # every frame answered once, in order, each result naming its frame and holding structures
+  python3 - "$OUT/stream" "$FRAMES" <<'PY'
+import json, pathlib, sys
+files = sorted(pathlib.Path(sys.argv[1]).glob("*.json"))
+want = int(sys.argv[2])
+results = [json.loads(f.read_text()) for f in files]
+ids = [r["frame_id"] for r in results]
+with_structures = sum(1 for r in results if r.get("structures"))
+print(f"  {len(files)} result files, {len(set(ids))} distinct frame ids, {with_structures} with structures")
+ok = len(files) == want and len(set(ids)) == want and all(f.stem == r["frame_id"] for f, r in zip(files, results))
+sys.exit(0 if ok and with_structures == want else 1)
+PY
+}
+check "one result per frame, named by its frame id, each with structures" results_ok
+metric() {  # metric <name> [label filter]: the sum of a Prometheus counter over matching series
+  python3 - "http://127.0.0.1:$MPORT/metrics" "$1" "${2:-}" <<'PY'
+import sys, urllib.request
+text = urllib.request.urlopen(sys.argv[1], timeout=5).read().decode()
+total = 0.0
+for line in text.splitlines():
+    if line.startswith(sys.argv[2]) and not line.startswith("#") and sys.argv[3] in line:
+        name = line.split("{")[0].split(" ")[0]
+        if name == sys.argv[2]:
+            total += float(line.rsplit(" ", 1)[1])
+print(int(total))
+PY
+}
+peak_kb=$(podman exec "$NAME" awk '/^VmHWM:/ {print $2}' /proc/1/status)
+echo "server peak resident memory after the stream: $((peak_kb / 1024)) MiB (sizes the k8s memory request)"
+requests=$(metric discern_requests_total StreamAnalyze)
+echo "discern_requests_total{StreamAnalyze} = $requests"
+check "the container's metrics endpoint counts the stream" test "$requests" -ge 1
+
+step "register a model, restart, find it again"
+"$CLIENT" synth "$OUT/synth" --frames 1 >/dev/null
+train=$(ls "$OUT"/synth/rgb/*.png | head -n1)
+LABEL=container-test-model
+check "discern-client register --label $LABEL succeeds" \
+  "$CLIENT" --server "$SERVER" register --label "$LABEL" --image "$train"
+listed() { "$CLIENT" --server "$SERVER" objects list --json | python3 -c "
+import json, sys
+models = json.load(sys.stdin)
+models = models.get('models', models) if isinstance(models, dict) else models
+sys.exit(0 if any(m.get('label') == '$LABEL' for m in models) else 1)"; }
+check "the model is listed" listed
+
+# A graceful stop: SIGTERM, in-flight work finishes within the grace period, exit status 0.
+t0=$(date +%s.%N)
+podman stop -t 30 "$NAME" >/dev/null
+stop_s=$(python3 -c "import time; print(f'{time.time() - $t0:.1f}')")
+exit_code=$(podman inspect -f '{{.State.ExitCode}}' "$NAME")
+echo "stopped in ${stop_s} s with exit code $exit_code"
+check "SIGTERM stops the server cleanly (exit 0) well within the grace period" \
+  python3 -c "import sys; sys.exit(0 if $exit_code == 0 and $stop_s < 10 else 1)"
+podman logs "$NAME" >"$WORK/server-1.log" 2>&1
+podman rm "$NAME" >/dev/null
+# A new container on the same volume, as a rescheduled pod would be.
+start_container
+serving_s=$(wait_serving) || { echo "FAIL - the restarted container never became SERVING"; exit 1; }
+echo "a new container on the same volume SERVING after ${serving_s} s"
+check "the model is still there after the restart" listed
+models=$(metric discern_models)
+check "the restarted server loaded it (discern_models = $models)" test "$models" -ge 1
+podman logs "$NAME" >"$WORK/server-2.log" 2>&1
+
+echo "== container_test: image build ${build_s} s, whole test $(($(date +%s) - t_start)) s"
+echo "container_test: $pass passed, $fail failed"
+test "$fail" -eq 0
