@@ -141,14 +141,20 @@ absl::Status Validate(const SceneOptions& options) {
 
 absl::StatusOr<SyntheticScene> GenerateScene(const SceneOptions& options) {
   DISCERN_RETURN_IF_ERROR(Validate(options));
-  DISCERN_ASSIGN_OR_RETURN(synth_internal::Layout layout,
-                           synth_internal::SampleLayout(options));
-  SyntheticScene scene = synth_internal::RenderScene(
-      layout.world, synth_internal::WorldToCamera(layout.world, layout.pose),
-      options, synth_internal::MixSeed(options.seed, 1));
-  scene.frame.frame_id = "synth_000000";
-  scene.frame.timestamp_ns = 0;
-  return scene;
+  // Layouts pass a cheap reduced-resolution check; the full-size check is
+  // made on the final render itself, so that the scene is rendered once.
+  synth_internal::LayoutSampler sampler(options);
+  while (true) {
+    DISCERN_ASSIGN_OR_RETURN(synth_internal::Layout layout,
+                             sampler.Next(/*full_check=*/false));
+    SyntheticScene scene = synth_internal::RenderScene(
+        layout.world, synth_internal::WorldToCamera(layout.world, layout.pose),
+        options, synth_internal::MixSeed(options.seed, 1));
+    if (!synth_internal::MeetsConstraints(scene, options)) continue;
+    scene.frame.frame_id = "synth_000000";
+    scene.frame.timestamp_ns = 0;
+    return scene;
+  }
 }
 
 double DepthNoiseSigmaM(double z_m, DepthNoiseModel model,

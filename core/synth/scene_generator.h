@@ -154,6 +154,8 @@ struct SceneObject {
   int resting_on = 1;  // 1 = the table, else the id of the box it is stacked on
   PixelBox box;        // of its visible pixels in instance_labels
   int visible_pixel_count = 0;
+  // Pixels whose colour-camera ray meets the object at all (occluded or not).
+  int unoccluded_pixel_count = 0;
   // Visible / unoccluded pixels in the colour image.
   double visible_fraction = 0.0;
 };

@@ -43,8 +43,9 @@ absl::Status Validate(const SequenceOptions& options) {
 absl::StatusOr<SyntheticSequence> GenerateSequence(
     const SequenceOptions& options) {
   DISCERN_RETURN_IF_ERROR(Validate(options));
+  synth_internal::LayoutSampler sampler(options.scene);
   DISCERN_ASSIGN_OR_RETURN(synth_internal::Layout layout,
-                           synth_internal::SampleLayout(options.scene));
+                           sampler.Next(/*full_check=*/true));
   SyntheticSequence sequence;
   sequence.frames.reserve(options.frame_count);
   const int n = options.frame_count;

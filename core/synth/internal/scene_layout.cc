@@ -33,10 +33,12 @@ constexpr int kFirstObject = 3;
 struct Hit {
   double t = kInf;
   int surface = kNoSurface;
-  Eigen::Vector3d normal =
-      Eigen::Vector3d::Zero();  // world, unit, facing the ray
-  Eigen::Vector3d local =
-      Eigen::Vector3d::Zero();  // texture coordinates (object frame or world)
+  // World, unit, facing the ray.
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+  // Texture coordinates (object frame or world).
+  Eigen::Vector3d local = Eigen::Vector3d::Zero();
+  // The world ray direction (camera-frame z = 1).
+  Eigen::Vector3d ray = Eigen::Vector3d::Zero();
 };
 
 Eigen::Matrix3d YawMatrix(double yaw) {
@@ -127,6 +129,7 @@ struct ViewObject {
 
 struct View {
   const World* world = nullptr;
+  bool distorted = false;
   Eigen::Isometry3d camera_to_world;
   CameraIntrinsics k;
   std::vector<ViewObject> objects;
@@ -169,6 +172,7 @@ View MakeView(const World& world, const Eigen::Isometry3d& world_to_camera,
   view.world = &world;
   view.camera_to_world = world_to_camera.inverse();
   view.k = k;
+  view.distorted = k.HasDistortion();
   const Eigen::Vector3d origin = view.camera_to_world.translation();
   for (const Primitive& p : world.objects) {
     ViewObject vo;
@@ -184,7 +188,7 @@ View MakeView(const World& world, const Eigen::Isometry3d& world_to_camera,
 // camera-frame z is 1.
 Eigen::Vector3d PixelRay(const View& view, int u, int v) {
   Eigen::Vector3d dir_cam;
-  if (view.k.HasDistortion()) {
+  if (view.distorted) {
     dir_cam = view.k.BackProject(Eigen::Vector2d(u, v), 1.0);
   } else {
     dir_cam = Eigen::Vector3d((u - view.k.cx) / view.k.fx,
@@ -200,6 +204,7 @@ Hit CastPixel(const View& view, int u, int v, std::vector<char>* any_hit) {
   const Eigen::Vector3d o = view.camera_to_world.translation();
   const Eigen::Vector3d d = PixelRay(view, u, v);
   Hit hit;
+  hit.ray = d;
   // Floor z = 0, wall y = wall_y, table top z = h inside its rectangle.
   if (std::abs(d.z()) > 1e-15) {
     const double t = -o.z() / d.z();
@@ -390,8 +395,8 @@ RenderOutput RenderView(const World& w,
         cos_row[u] = 0.0f;
       } else {
         depth_row[u] = static_cast<float>(hit.t);
-        const Eigen::Vector3d d = PixelRay(view, u, v);
-        cos_row[u] = static_cast<float>(std::abs(hit.normal.dot(d)) / d.norm());
+        cos_row[u] = static_cast<float>(std::abs(hit.normal.dot(hit.ray)) /
+                                        hit.ray.norm());
       }
       if (shade) {
         const Eigen::Vector3d c = Shade(w, hit);
@@ -811,18 +816,26 @@ Eigen::Isometry3d WorldToCamera(const World& world, const CameraPose& pose) {
   return cam_to_world.inverse();
 }
 
-absl::StatusOr<Layout> SampleLayout(const synth::SceneOptions& options) {
-  Rng rng(MixSeed(options.seed, 0));
+LayoutSampler::LayoutSampler(const synth::SceneOptions& options)
+    : options_(options), rng_(MixSeed(options.seed, 0)) {
   const CameraIntrinsics& k = options.sensors.color;
   // The constraints are checked first at about 320x240 (cheap), then at the
   // full size.
-  const double check_scale = std::min(
+  check_scale_ = std::min(
       1.0,
       std::sqrt(320.0 * 240.0 / (static_cast<double>(k.width) * k.height)));
-  const CameraIntrinsics k_check = k.Scaled(check_scale);
-  const int count = rng.UniformInt(options.min_objects, options.max_objects);
+  count_ = rng_.UniformInt(options.min_objects, options.max_objects);
+}
+
+absl::StatusOr<Layout> LayoutSampler::Next(bool full_check) {
+  const synth::SceneOptions& options = options_;
+  Rng& rng = rng_;
+  const int count = count_;
+  const CameraIntrinsics& k = options.sensors.color;
+  const CameraIntrinsics k_check = k.Scaled(check_scale_);
   const synth::CameraPoseOptions& cam = options.camera;
-  for (int attempt = 0; attempt < options.max_layout_attempts; ++attempt) {
+  while (attempts_ < options.max_layout_attempts) {
+    ++attempts_;
     Layout layout;
     World& w = layout.world;
     w.table_half_x_m = rng.Uniform(0.5, 0.8);
@@ -854,7 +867,8 @@ absl::StatusOr<Layout> SampleLayout(const synth::SceneOptions& options) {
     const Eigen::Isometry3d world_to_color = WorldToCamera(w, pose);
     if (!PlaceObjects(w, world_to_color, options, count, rng)) continue;
     if (!MeetsConstraints(w, world_to_color, k_check, options)) continue;
-    if (check_scale < 1.0 && !MeetsConstraints(w, world_to_color, k, options))
+    if (full_check && check_scale_ < 1.0 &&
+        !MeetsConstraints(w, world_to_color, k, options))
       continue;
     return layout;
   }
@@ -864,6 +878,22 @@ absl::StatusOr<Layout> SampleLayout(const synth::SceneOptions& options) {
       " and min_visible_fraction=", options.min_visible_fraction, " in ",
       options.max_layout_attempts, " attempts (seed ", options.seed,
       "); allow fewer objects or move the camera closer"));
+}
+
+bool MeetsConstraints(const synth::SyntheticScene& scene,
+                      const synth::SceneOptions& options) {
+  const CameraIntrinsics& k = scene.frame.color_intrinsics;
+  const double min_pixels = options.min_object_pixels *
+                            (static_cast<double>(k.width) * k.height) /
+                            (640.0 * 480.0);
+  for (const synth::SceneObject& o : scene.objects) {
+    if (o.visible_pixel_count < min_pixels || o.unoccluded_pixel_count == 0)
+      return false;
+    if (o.visible_pixel_count <
+        options.min_visible_fraction * o.unoccluded_pixel_count)
+      return false;
+  }
+  return true;
 }
 
 synth::SyntheticScene RenderScene(const World& w,
@@ -995,6 +1025,7 @@ synth::SyntheticScene RenderScene(const World& w,
     o.dimensions = 2.0 * p.half;
     o.resting_on = p.resting_on;
     o.visible_pixel_count = color_view.visible[i];
+    o.unoccluded_pixel_count = color_view.unoccluded[i];
     o.visible_fraction = color_view.unoccluded[i] > 0
                              ? static_cast<double>(color_view.visible[i]) /
                                    color_view.unoccluded[i]

@@ -97,9 +97,23 @@ struct Layout {
   CameraPose pose;
 };
 
-// Samples a world and camera pose meeting the options' fairness constraints
-// (checked by rendering).
-absl::StatusOr<Layout> SampleLayout(const synth::SceneOptions& options);
+// Draws worlds and camera poses from the options' seed, one after another,
+// keeping those whose objects meet the fairness constraints when rendered at
+// about 320x240 (and, with full_check, at the colour camera's full size).
+class LayoutSampler {
+ public:
+  explicit LayoutSampler(const synth::SceneOptions& options);
+  // The next such layout; kFailedPrecondition once max_layout_attempts
+  // layouts (over all calls) have been drawn.
+  absl::StatusOr<Layout> Next(bool full_check);
+
+ private:
+  synth::SceneOptions options_;
+  Rng rng_;
+  double check_scale_ = 1.0;
+  int count_ = 0;
+  int attempts_ = 0;
+};
 
 // Renders the world from `world_to_color` with the options' rig, applies noise
 // drawn from `noise_seed`, and fills the ground truth. frame_id and timestamp
@@ -108,6 +122,11 @@ synth::SyntheticScene RenderScene(const World& world,
                                   const Eigen::Isometry3d& world_to_color,
                                   const synth::SceneOptions& options,
                                   uint64_t noise_seed);
+
+// True when every object of a rendered scene meets the options' fairness
+// constraints (the same test LayoutSampler applies at full size).
+bool MeetsConstraints(const synth::SyntheticScene& scene,
+                      const synth::SceneOptions& options);
 
 }  // namespace discern::synth_internal
 

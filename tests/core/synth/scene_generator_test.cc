@@ -162,6 +162,10 @@ TEST(GenerateScene, EveryObjectIsFairlyVisible) {
       EXPECT_GE(o.visible_fraction, 0.4)
           << "seed " << seed << " object " << o.id;
       EXPECT_EQ(counts[o.id], o.visible_pixel_count);
+      EXPECT_GE(o.unoccluded_pixel_count, o.visible_pixel_count);
+      EXPECT_DOUBLE_EQ(o.visible_fraction,
+                       static_cast<double>(o.visible_pixel_count) /
+                           o.unoccluded_pixel_count);
       if (o.visible_fraction < 0.999) ++occluded;
     }
   }
