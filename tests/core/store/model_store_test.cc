@@ -230,6 +230,30 @@ TEST(ModelStore, FullDatabaseIsResourceExhausted) {
   EXPECT_EQ(check, "ok");
 }
 
+TEST(ModelStore, WriterBlockedPastTheBusyTimeoutIsUnavailableWhileReadsGoOn) {
+  const auto path = (ScratchDir() / "models.db").string();
+  ASSERT_OK_AND_ASSIGN(auto store,
+                       ModelStore::Open(path, {.busy_timeout_ms = 200}));
+  ASSERT_OK_AND_ASSIGN(int64_t id,
+                       store->Add(SyntheticModel("a", 1, 10, false)));
+  // Another connection holds the write lock.
+  sqlite3* other = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &other), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(other, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_THAT(store->Add(SyntheticModel("b", 2, 10, false)),
+              StatusIs(absl::StatusCode::kUnavailable, HasSubstr("locked")));
+  const double waited_ms = std::chrono::duration<double, std::milli>(
+                               std::chrono::steady_clock::now() - start)
+                               .count();
+  EXPECT_GE(waited_ms, 150.0);  // it waited for the timeout, not failed at once
+  EXPECT_OK(store->Get(id).status());  // reads are not blocked by the writer
+  sqlite3_exec(other, "ROLLBACK", nullptr, nullptr, nullptr);
+  sqlite3_close(other);
+  EXPECT_OK(store->Add(SyntheticModel("b", 2, 10, false)).status());
+}
+
 TEST(ModelStore, ReadersKeepWorkingWhileAWriterAdds) {
   const auto path = (ScratchDir() / "models.db").string();
   ASSERT_OK_AND_ASSIGN(auto writer, ModelStore::Open(path));
