@@ -39,11 +39,11 @@
 namespace discern::recognition {
 
 struct RecognizeOptions {
-  // The frame's SIFT settings. By default the image is not doubled before the
-  // first octave (about 4x faster than Lowe's doubling, for the latency target;
-  // see docs/recognition.md for both modes' figures); models are built with
-  // doubling (ModelOptions), which keeps the finest training keypoints.
-  SiftOptions sift = {.double_image = false};
+  // The frame's SIFT settings. By default Lowe's doubling before the first
+  // octave, as for the models (whole mOSD learn set: 84.8 % of the registered
+  // objects located vs 56.2 % without it); sift.double_image = false is about
+  // 5x faster (docs/recognition.md has both modes' figures).
+  SiftOptions sift;
   // Lowe's ratio test: a match is kept when d1 < ratio * d2 (d2 = nearest
   // neighbour from another model, or the farthest of the k retrieved when all
   // come from the same model). Range: (0, 1].

@@ -86,8 +86,8 @@ TEST(RecognizeOptions, SetByNameCoversEveryListedOption) {
   EXPECT_EQ(o.min_inliers, 12);
   ASSERT_OK(SetRecognizeOption(o, "use_candidate_regions", 0));
   EXPECT_FALSE(o.use_candidate_regions);
-  ASSERT_OK(SetRecognizeOption(o, "sift.double_image", 1));
-  EXPECT_TRUE(o.sift.double_image);
+  ASSERT_OK(SetRecognizeOption(o, "sift.double_image", 0));
+  EXPECT_FALSE(o.sift.double_image);
   EXPECT_THAT(SetRecognizeOption(o, "no_such_option", 1),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("no_such_option")));
