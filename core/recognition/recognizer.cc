@@ -73,8 +73,11 @@ struct ModelEntry {
   std::vector<ViewGeometry> geometry;
 };
 
-absl::Mutex
-    flann_build_mu;  // FLANN's kd-tree construction draws from std::rand
+// FLANN's kd-tree construction draws from std::rand (and cv::theRNG): builds
+// are serialized and reseeded with a constant so that the same models give the
+// same trees in every process. This reseeds the process-wide std::rand;
+// nothing else in discern uses it.
+absl::Mutex flann_build_mu;
 
 absl::StatusOr<std::shared_ptr<const Segment>> BuildSegment(
     std::vector<std::pair<std::shared_ptr<const ObjectModel>, int64_t>> models,
