@@ -560,9 +560,9 @@ absl::Status Validate(const ScoringOptions& o) {
     return absl::InvalidArgumentError(absl::StrCat(
         "combine_mode: must be 0 (product) or 1 (mean), got ", o.combine_mode));
   }
-  if (!(o.appearance_log_weight >= 0.0 && o.appearance_log_weight <= 10.0)) {
+  if (!(o.appearance_log_weight >= 0.0 && o.appearance_log_weight <= 100.0)) {
     return absl::InvalidArgumentError(
-        absl::StrCat("appearance_log_weight: must be in [0, 10], got ",
+        absl::StrCat("appearance_log_weight: must be in [0, 100], got ",
                      o.appearance_log_weight));
   }
   if (!(o.min_feature > 0.0 && o.min_feature < 1.0)) {

@@ -74,7 +74,7 @@ struct ScoringOptions {
   // geometric mean (1: log phi is the weighted mean of the features' logs).
   int feature_mean = 0;
   // Weight of the maximality prior added outside Eq. 4 as appearance_log_weight
-  // * log(|I| / image pixels) (0 keeps App only inside phi(R)). [0, 10]
+  // * log(|I| / image pixels) (0 keeps App only inside phi(R)). [0, 100]
   double appearance_log_weight = 0.0;
   double min_feature =
       1e-3;  // features are clamped to [min_feature, 1] before the log; (0, 1)

@@ -118,7 +118,7 @@ const std::vector<Entry>& Table() {
                   "Eq. 4/6 weighted mean: 0 arithmetic (paper), 1 geometric"),
       DISCERN_OPT(combine_mode, 0, 1,
                   "0: literal product over sub-regionlets and pairs; 1: means"),
-      DISCERN_OPT(appearance_log_weight, 0, 10,
+      DISCERN_OPT(appearance_log_weight, 0, 100,
                   "weight of an extra log(|I| / image pixels) score term"),
       DISCERN_OPT(control_grid, 2, 16,
                   "control points per sub-regionlet side (8: 64 points)"),

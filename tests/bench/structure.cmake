@@ -1,0 +1,5 @@
+# Structure discovery benchmarks (docs/structure-discovery.md has the figures); OpenCV's ximgproc
+# GraphSegmentation is the reference for the shared-edge-list FH.
+discern_cc_benchmark(NAME structure_bench
+  SRCS ${CMAKE_CURRENT_LIST_DIR}/structure_bench.cc
+  DEPS discern::structure discern::segmentation discern::synth discern::io opencv_ximgproc)
