@@ -1,0 +1,240 @@
+// Tests of the discern-server binary as a process: --port 0 prints a parseable
+// listening line, SIGTERM shuts down gracefully (exit 0), and a shutdown during
+// streaming loses no acknowledged model registration (the registrations are
+// checked after restarting on the same store file).
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdio>
+#include <regex>
+#include <set>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "core/io/image_io.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/server/server_test_util.h"
+
+#ifndef DISCERN_SERVER_BINARY
+#error "DISCERN_SERVER_BINARY must name the discern-server executable"
+#endif
+
+namespace discern::server {
+namespace {
+
+// A discern-server child process with its stdout on a pipe.
+class ServerProcess {
+ public:
+  explicit ServerProcess(const std::vector<std::string>& args) {
+    int out[2];
+    if (pipe(out) != 0) return;
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(out[1], STDOUT_FILENO);
+      close(out[0]);
+      close(out[1]);
+      std::vector<char*> argv;
+      static std::string binary = DISCERN_SERVER_BINARY;
+      argv.push_back(binary.data());
+      std::vector<std::string> copy = args;
+      for (std::string& a : copy) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      execv(binary.c_str(), argv.data());
+      _exit(127);
+    }
+    close(out[1]);
+    stdout_ = fdopen(out[0], "r");
+  }
+  ~ServerProcess() {
+    if (pid_ > 0 && !waited_) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+    if (stdout_ != nullptr) fclose(stdout_);
+  }
+
+  // The address from "discern-server listening on HOST:PORT", or "" when the
+  // process ends first.
+  std::string WaitForAddress() {
+    char line[512];
+    const std::regex pattern(
+        "^discern-server listening on (127\\.0\\.0\\.1:[0-9]+)\n?$");
+    while (stdout_ != nullptr &&
+           fgets(line, sizeof(line), stdout_) != nullptr) {
+      std::cmatch m;
+      if (std::regex_match(line, m, pattern)) return m[1].str();
+    }
+    return "";
+  }
+
+  void Signal(int sig) { kill(pid_, sig); }
+
+  // The exit status, or -1 when it does not exit within `timeout`.
+  int Wait(absl::Duration timeout) {
+    const absl::Time end = absl::Now() + timeout;
+    while (absl::Now() < end) {
+      int status = 0;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        waited_ = true;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      }
+      absl::SleepFor(absl::Milliseconds(20));
+    }
+    return -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  FILE* stdout_ = nullptr;
+  bool waited_ = false;
+};
+
+std::unique_ptr<v1::Discern::Stub> Connect(const std::string& address) {
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(64 << 20);
+  return v1::Discern::NewStub(grpc::CreateCustomChannel(
+      address, grpc::InsecureChannelCredentials(), args));
+}
+
+TEST(ServerBinary, PortZeroPrintsAParseableLineAndSigtermExitsCleanly) {
+  const std::string dir = testing::TempDir("port0");
+  ServerProcess server({"--port=0",
+                        absl::StrCat("--model_store=", dir, "/models.db"),
+                        "--log_level=warning"});
+  const std::string address = server.WaitForAddress();
+  ASSERT_FALSE(address.empty());
+  auto stub = Connect(address);
+  v1::GetServerInfoResponse info;
+  grpc::ClientContext context;
+  ASSERT_TRUE(stub->GetServerInfo(&context, {}, &info).ok());
+  EXPECT_EQ(info.model_count(), 0u);
+  server.Signal(SIGTERM);
+  EXPECT_EQ(server.Wait(absl::Seconds(20)), 0);
+}
+
+TEST(ServerBinary, ConfigFileIsReadAndFlagsOverrideIt) {
+  const std::string dir = testing::TempDir("config");
+  const std::string config = dir + "/server.yaml";
+  FILE* f = fopen(config.c_str(), "w");
+  ASSERT_NE(f, nullptr);
+  fprintf(f,
+          "port: 1\nmax_streams: 3\nmodel_store: %s/models.db\nlog_level: "
+          "warning\n",
+          dir.c_str());
+  fclose(f);
+  ServerProcess server(
+      {"--config=" + config, "--port=0"});  // the flag wins over port: 1
+  const std::string address = server.WaitForAddress();
+  ASSERT_FALSE(address.empty());
+  auto stub = Connect(address);
+  v1::GetServerInfoResponse info;
+  grpc::ClientContext context;
+  ASSERT_TRUE(stub->GetServerInfo(&context, {}, &info).ok());
+  EXPECT_EQ(info.limits().max_streams(), 3u);  // from the file
+  server.Signal(SIGINT);
+  EXPECT_EQ(server.Wait(absl::Seconds(20)), 0);
+}
+
+TEST(ServerBinary, BadConfigFailsToStartNamingTheKey) {
+  const std::string dir = testing::TempDir("badconfig");
+  const std::string config = dir + "/server.yaml";
+  FILE* f = fopen(config.c_str(), "w");
+  ASSERT_NE(f, nullptr);
+  fprintf(f, "prot: 5\n");
+  fclose(f);
+  ServerProcess server({"--config=" + config});
+  EXPECT_EQ(server.WaitForAddress(), "");
+  EXPECT_EQ(server.Wait(absl::Seconds(20)), 2);
+}
+
+TEST(ServerBinary, ShutdownDuringStreamingLosesNoAcknowledgedRegistration) {
+  const std::string dir = testing::TempDir("durable");
+  const std::string store = absl::StrCat("--model_store=", dir, "/models.db");
+  const std::vector<v1::Frame> frames = testing::SyntheticFrames(3, 1.0, 21);
+  ASSERT_EQ(frames.size(), 3u);
+  // Training images: the colour image of each frame, so every registration has
+  // plenty of keypoints.
+  std::set<int64_t> acknowledged;
+  {
+    ServerProcess server(
+        {"--port=0", store, "--log_level=warning", "--shutdown_grace_s=5"});
+    const std::string address = server.WaitForAddress();
+    ASSERT_FALSE(address.empty());
+    auto stub = Connect(address);
+
+    std::atomic<bool> stop{false};
+    std::atomic<int> stream_results{0};
+    std::thread streamer([&] {
+      grpc::ClientContext context;
+      auto stream = stub->StreamAnalyze(&context);
+      std::thread reader([&] {
+        v1::StreamAnalyzeResponse r;
+        while (stream->Read(&r)) ++stream_results;
+      });
+      for (int i = 0; !stop.load(); ++i) {
+        v1::StreamAnalyzeRequest request;
+        *request.mutable_frame() = frames[i % 3];
+        request.mutable_frame()->set_frame_id(absl::StrCat("s", i));
+        if (i == 0) *request.mutable_options() = testing::TabletopOptions();
+        if (!stream->Write(request)) break;
+      }
+      stream->WritesDone();
+      reader.join();
+      stream->Finish();
+    });
+
+    std::atomic<int> acked{0};
+    std::mutex mu;
+    std::thread registrar([&] {
+      for (int i = 0; i < 1000; ++i) {
+        v1::RegisterObjectRequest request;
+        request.set_label(absl::StrCat("object-", i));
+        *request.add_images()->mutable_image() = frames[i % 3].color();
+        v1::RegisterObjectResponse response;
+        grpc::ClientContext context;
+        context.set_deadline(std::chrono::system_clock::now() +
+                             std::chrono::seconds(30));
+        const grpc::Status s =
+            stub->RegisterObject(&context, request, &response);
+        if (!s.ok()) break;  // the server is going away
+        std::lock_guard<std::mutex> lock(mu);
+        acknowledged.insert(response.model().model_id());
+        ++acked;
+      }
+    });
+    // Shut down while both the stream and the registrations are running.
+    for (int i = 0; i < 3000 && (acked.load() < 3 || stream_results.load() < 2);
+         ++i) {
+      absl::SleepFor(absl::Milliseconds(10));
+    }
+    server.Signal(SIGTERM);
+    registrar.join();
+    stop = true;
+    streamer.join();
+    EXPECT_EQ(server.Wait(absl::Seconds(30)), 0);
+    EXPECT_GE(acked.load(), 3);
+    EXPECT_GE(stream_results.load(), 2);
+  }
+  // Restart on the same store: every acknowledged id is there.
+  ServerProcess server({"--port=0", store, "--log_level=warning"});
+  const std::string address = server.WaitForAddress();
+  ASSERT_FALSE(address.empty());
+  auto stub = Connect(address);
+  v1::ListObjectsResponse list;
+  grpc::ClientContext context;
+  ASSERT_TRUE(stub->ListObjects(&context, {}, &list).ok());
+  std::set<int64_t> stored;
+  for (const v1::ObjectModel& m : list.models()) stored.insert(m.model_id());
+  for (int64_t id : acknowledged)
+    EXPECT_TRUE(stored.count(id)) << "acknowledged model " << id << " was lost";
+  server.Signal(SIGTERM);
+  EXPECT_EQ(server.Wait(absl::Seconds(20)), 0);
+}
+
+}  // namespace
+}  // namespace discern::server

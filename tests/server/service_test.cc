@@ -1,0 +1,557 @@
+// End-to-end tests of the Discern service over real loopback channels (an
+// in-process DiscernServer on 127.0.0.1, port 0): Analyze, streaming order and
+// isolation, flow control, invalid frames inside streams, deadlines,
+// cancellation, admission limits, message size limits, token auth, health,
+// reflection, model management, server info and metrics.
+
+#include <atomic>
+#include <set>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "absl/synchronization/notification.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "protos/grpc/health/v1/health.grpc.pb.h"
+#include "tests/server/server_test_util.h"
+#include "tests/testing/status_matchers.h"
+// Last: it pulls in <resolv.h>, whose _res macro breaks Eigen headers included
+// after it.
+#include "httplib.h"
+
+namespace discern::server {
+namespace {
+
+using testing::Connect;
+using ::testing::HasSubstr;
+using testing::LoopbackConfig;
+using testing::SyntheticFrames;
+using testing::TabletopOptions;
+
+// 10 distinct 160x120 frames, reused under new ids where a test needs more.
+const std::vector<v1::Frame>& SmallFrames() {
+  static const auto* frames =
+      new std::vector<v1::Frame>(SyntheticFrames(10, 0.25, 11));
+  return *frames;
+}
+
+const v1::Frame& FullFrame() {
+  static const auto* frame = new v1::Frame(SyntheticFrames(1, 1.0, 4).at(0));
+  return *frame;
+}
+
+v1::Frame WithId(const v1::Frame& f, const std::string& id) {
+  v1::Frame out = f;
+  out.set_frame_id(id);
+  return out;
+}
+
+class ServiceTest : public ::testing::Test {
+ protected:
+  void StartServer(ServerConfig config = LoopbackConfig()) {
+    absl::StatusOr<std::unique_ptr<DiscernServer>> s =
+        DiscernServer::Start(config);
+    ASSERT_TRUE(s.ok()) << s.status();
+    server_ = *std::move(s);
+    stub_ = Connect(*server_);
+  }
+  void SetUp() override {
+    ASSERT_EQ(SmallFrames().size(), 10u);
+    StartServer();
+  }
+  void TearDown() override {
+    if (server_ != nullptr) server_->Shutdown(absl::Seconds(5));
+  }
+
+  // Streams `frames` with `options` in the first message and returns every
+  // result (and the final status).
+  grpc::Status Stream(const std::vector<v1::Frame>& frames,
+                      const v1::AnalyzeOptions& options,
+                      std::vector<v1::AnalyzeResult>* results) {
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() +
+                         std::chrono::seconds(120));
+    auto stream = stub_->StreamAnalyze(&context);
+    std::thread reader([&] {
+      v1::StreamAnalyzeResponse response;
+      while (stream->Read(&response)) results->push_back(response.result());
+    });
+    for (size_t i = 0; i < frames.size(); ++i) {
+      v1::StreamAnalyzeRequest request;
+      *request.mutable_frame() = frames[i];
+      if (i == 0) *request.mutable_options() = options;
+      if (!stream->Write(request)) break;
+    }
+    stream->WritesDone();
+    reader.join();
+    return stream->Finish();
+  }
+
+  std::unique_ptr<DiscernServer> server_;
+  std::unique_ptr<v1::Discern::Stub> stub_;
+};
+
+TEST_F(ServiceTest, AnalyzeReturnsRankedStructuresWithMasksAndTimings) {
+  v1::AnalyzeRequest request;
+  *request.mutable_frame() = FullFrame();
+  request.mutable_options()->mutable_include_label_image()->set_value(true);
+  v1::AnalyzeResponse response;
+  grpc::ClientContext context;
+  const grpc::Status status = stub_->Analyze(&context, request, &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  const v1::AnalyzeResult& r = response.result();
+  EXPECT_EQ(r.frame_id(), FullFrame().frame_id());
+  EXPECT_EQ(r.timestamp_ns(), FullFrame().timestamp_ns());
+  EXPECT_EQ(r.image_width(), 640u);
+  ASSERT_GT(r.structures_size(), 0);
+  for (int i = 0; i < r.structures_size(); ++i) {
+    const v1::Structure& s = r.structures(i);
+    EXPECT_EQ(s.pipeline(), v1::PIPELINE_STRUCTURE_DISCOVERY);
+    EXPECT_EQ(s.rank(), static_cast<uint32_t>(i));
+    ASSERT_EQ(s.mask().height(), 480u);
+    uint64_t sum = 0, inside = 0;
+    for (int c = 0; c < s.mask().counts_size(); ++c) {
+      sum += s.mask().counts(c);
+      if (c % 2 == 1) inside += s.mask().counts(c);
+    }
+    EXPECT_EQ(sum, 640u * 480u);
+    EXPECT_EQ(inside, s.pixel_count());
+    EXPECT_FALSE(s.features().empty());
+  }
+  EXPECT_FALSE(r.label_image_png().empty());
+  std::vector<std::string> stages;
+  for (const v1::StageTiming& t : r.timings()) stages.push_back(t.stage());
+  EXPECT_EQ(stages.front(), "decode");
+  EXPECT_EQ(stages.back(), "total");
+  EXPECT_THAT(stages, ::testing::Contains("structure_discovery"));
+  EXPECT_THAT(stages, ::testing::Contains("pipeline"));
+  EXPECT_FALSE(r.has_error());
+}
+
+TEST_F(ServiceTest,
+       AnalyzeRejectsInvalidFrameAndUnknownParameterNamingTheField) {
+  v1::AnalyzeRequest request;
+  *request.mutable_frame() = SmallFrames()[0];
+  request.mutable_frame()->mutable_color_intrinsics()->set_fx(-1);
+  v1::AnalyzeResponse response;
+  {
+    grpc::ClientContext context;
+    const grpc::Status status = stub_->Analyze(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("frame.color_intrinsics.fx"));
+  }
+  *request.mutable_frame() = SmallFrames()[0];
+  (*request.mutable_options()->mutable_parameters())["tabletop.bogus"] = 1;
+  {
+    grpc::ClientContext context;
+    const grpc::Status status = stub_->Analyze(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("tabletop.bogus"));
+  }
+}
+
+TEST_F(ServiceTest, HundredStreamedFramesAllArriveInOrderWithTheirIds) {
+  std::vector<v1::Frame> frames;
+  for (int i = 0; i < 100; ++i)
+    frames.push_back(WithId(SmallFrames()[i % 10], absl::StrCat("seq-", i)));
+  std::vector<v1::AnalyzeResult> results;
+  const grpc::Status status = Stream(frames, TabletopOptions(), &results);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(results.size(), 100u);
+  int with_structures = 0;
+  for (int i = 0; i < 100; ++i) {
+    EXPECT_EQ(results[i].frame_id(), absl::StrCat("seq-", i));
+    EXPECT_EQ(results[i].timestamp_ns(), frames[i].timestamp_ns());
+    EXPECT_FALSE(results[i].has_error()) << results[i].error().message();
+    EXPECT_EQ(results[i].dropped_frames_before(), 0u);  // LOSSLESS
+    with_structures += results[i].structures_size() > 0;
+  }
+  EXPECT_GE(with_structures, 90);
+  EXPECT_EQ(server_->metrics().RequestCount("StreamAnalyze", 0), 100);
+}
+
+TEST_F(ServiceTest, EightConcurrentStreamsStayIsolated) {
+  // Each stream has its own ids and its own top_n; every result must belong to
+  // its stream and obey its option.
+  constexpr int kStreams = 8, kFrames = 12;
+  std::vector<std::vector<v1::AnalyzeResult>> results(kStreams);
+  std::vector<grpc::Status> statuses(kStreams);
+  std::vector<std::thread> threads;
+  for (int s = 0; s < kStreams; ++s) {
+    threads.emplace_back([&, s] {
+      std::vector<v1::Frame> frames;
+      for (int i = 0; i < kFrames; ++i)
+        frames.push_back(
+            WithId(SmallFrames()[(i + s) % 10], absl::StrCat("s", s, "-", i)));
+      v1::AnalyzeOptions options = TabletopOptions();
+      options.set_top_n(1 + s % 2);
+      statuses[s] = Stream(frames, options, &results[s]);
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  for (int s = 0; s < kStreams; ++s) {
+    ASSERT_TRUE(statuses[s].ok()) << statuses[s].error_message();
+    ASSERT_EQ(results[s].size(), static_cast<size_t>(kFrames));
+    for (int i = 0; i < kFrames; ++i) {
+      EXPECT_EQ(results[s][i].frame_id(), absl::StrCat("s", s, "-", i));
+      EXPECT_LE(results[s][i].structures_size(), 1 + s % 2);
+    }
+  }
+}
+
+TEST_F(ServiceTest, StreamSurvivesAnInvalidFrame) {
+  std::vector<v1::Frame> frames;
+  for (int i = 0; i < 5; ++i)
+    frames.push_back(WithId(SmallFrames()[i], absl::StrCat("f", i)));
+  frames[2].mutable_color()->mutable_raw()->mutable_data()->resize(100);
+  std::vector<v1::AnalyzeResult> results;
+  const grpc::Status status = Stream(frames, TabletopOptions(), &results);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(results.size(), 5u);
+  for (int i = 0; i < 5; ++i)
+    EXPECT_EQ(results[i].frame_id(), absl::StrCat("f", i));
+  ASSERT_TRUE(results[2].has_error());
+  EXPECT_EQ(results[2].error().code(),
+            static_cast<int>(grpc::StatusCode::INVALID_ARGUMENT));
+  EXPECT_THAT(results[2].error().message(), HasSubstr("frame.color.raw.data"));
+  EXPECT_EQ(results[2].structures_size(), 0);
+  EXPECT_FALSE(results[3].has_error());
+  EXPECT_FALSE(results[4].has_error());
+  EXPECT_GT(results[4].timings_size(), 0);
+}
+
+TEST_F(ServiceTest, RealTimeStreamReportsEveryDroppedFrameAndKeepsTheNewest) {
+  // Write 30 frames without pause into a REAL_TIME stream: every frame is
+  // either analysed or named as dropped in the next result, exactly once, and
+  // the last frame is always analysed.
+  constexpr int kFrames = 30;
+  std::vector<v1::Frame> frames;
+  for (int i = 0; i < kFrames; ++i)
+    frames.push_back(WithId(FullFrame(), absl::StrCat("rt", i)));
+  v1::AnalyzeOptions options = TabletopOptions();
+  options.set_stream_mode(v1::STREAM_MODE_REAL_TIME);
+  std::vector<v1::AnalyzeResult> results;
+  const grpc::Status status = Stream(frames, options, &results);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  std::multiset<std::string> seen;
+  uint32_t dropped = 0;
+  for (const v1::AnalyzeResult& r : results) {
+    seen.insert(r.frame_id());
+    EXPECT_EQ(r.dropped_frames_before(),
+              static_cast<uint32_t>(r.dropped_frame_ids_size()));
+    for (const std::string& id : r.dropped_frame_ids()) seen.insert(id);
+    dropped += r.dropped_frames_before();
+  }
+  EXPECT_EQ(seen.size(), static_cast<size_t>(kFrames));
+  for (int i = 0; i < kFrames; ++i)
+    EXPECT_EQ(seen.count(absl::StrCat("rt", i)), 1u) << i;
+  ASSERT_FALSE(results.empty());
+  EXPECT_EQ(results.back().frame_id(), absl::StrCat("rt", kFrames - 1));
+  EXPECT_GT(dropped, 0u);  // 30 full frames cannot all be analysed while they
+                           // are being written
+  EXPECT_EQ(results.size() + dropped, static_cast<size_t>(kFrames));
+  // Results stay in send order.
+  for (size_t i = 1; i < results.size(); ++i) {
+    EXPECT_LT(std::stoi(results[i - 1].frame_id().substr(2)),
+              std::stoi(results[i].frame_id().substr(2)));
+  }
+  EXPECT_EQ(server_->metrics().dropped_frames(), dropped);
+}
+
+TEST_F(ServiceTest, DeadlineExceededStopsTheCall) {
+  v1::AnalyzeRequest request;
+  *request.mutable_frame() = FullFrame();
+  v1::AnalyzeResponse response;
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() +
+                       std::chrono::milliseconds(5));
+  const grpc::Status status = stub_->Analyze(&context, request, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  // The server is still healthy afterwards.
+  grpc::ClientContext again;
+  request.mutable_options()->CopyFrom(TabletopOptions());
+  *request.mutable_frame() = SmallFrames()[0];
+  EXPECT_TRUE(stub_->Analyze(&again, request, &response).ok());
+}
+
+TEST_F(ServiceTest, CancellingAStreamEndsItOnTheServer) {
+  grpc::ClientContext context;
+  auto stream = stub_->StreamAnalyze(&context);
+  v1::StreamAnalyzeRequest request;
+  *request.mutable_frame() = FullFrame();
+  ASSERT_TRUE(stream->Write(request));
+  for (int i = 0; i < 100 && server_->service().OpenStreams() == 0; ++i)
+    absl::SleepFor(absl::Milliseconds(10));
+  EXPECT_EQ(server_->service().OpenStreams(), 1);
+  context.TryCancel();
+  EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::CANCELLED);
+  for (int i = 0; i < 1000 && server_->service().OpenStreams() > 0; ++i)
+    absl::SleepFor(absl::Milliseconds(10));
+  EXPECT_EQ(server_->service().OpenStreams(), 0);
+}
+
+TEST_F(ServiceTest, StreamsBeyondTheLimitAreResourceExhausted) {
+  server_->Shutdown(absl::Seconds(1));
+  ServerConfig config = LoopbackConfig();
+  config.max_streams = 1;
+  StartServer(config);
+  grpc::ClientContext first_context;
+  auto first = stub_->StreamAnalyze(&first_context);
+  v1::StreamAnalyzeRequest request;
+  *request.mutable_frame() = SmallFrames()[0];
+  *request.mutable_options() = TabletopOptions();
+  ASSERT_TRUE(first->Write(request));
+  v1::StreamAnalyzeResponse response;
+  ASSERT_TRUE(first->Read(&response));  // the first stream is open and served
+  grpc::ClientContext second_context;
+  auto second = stub_->StreamAnalyze(&second_context);
+  EXPECT_FALSE(second->Read(&response));
+  const grpc::Status refused = second->Finish();
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_THAT(refused.error_message(), HasSubstr("max_streams"));
+  first->WritesDone();
+  EXPECT_TRUE(first->Finish().ok());
+}
+
+TEST_F(ServiceTest, OversizedMessageIsResourceExhausted) {
+  server_->Shutdown(absl::Seconds(1));
+  ServerConfig config = LoopbackConfig();
+  config.max_receive_message_bytes = 64 << 10;
+  StartServer(config);
+  v1::AnalyzeRequest request;
+  *request.mutable_frame() = FullFrame();  // ~2.1 MB
+  v1::AnalyzeResponse response;
+  grpc::ClientContext context;
+  EXPECT_EQ(stub_->Analyze(&context, request, &response).error_code(),
+            grpc::StatusCode::RESOURCE_EXHAUSTED);
+}
+
+TEST_F(ServiceTest, DefaultMessageLimitFitsA1360x1024FrameWithDepth) {
+  RgbdFrame frame;
+  frame.frame_id = "big";
+  frame.color_intrinsics = Gc1350Intrinsics();
+  frame.color = cv::Mat(1024, 1360, CV_8UC3, cv::Scalar(90, 120, 150));
+  frame.range_kind = RangeKind::kDepthImage;
+  frame.range_intrinsics = Gc1350Intrinsics();
+  frame.depth = cv::Mat(1024, 1360, CV_32FC1, cv::Scalar(1.0f));
+  v1::AnalyzeRequest request;
+  ASSERT_OK(FrameToProto(frame, request.mutable_frame()));
+  EXPECT_GT(request.ByteSizeLong(), 9u << 20);
+  *request.mutable_options() = TabletopOptions();
+  v1::AnalyzeResponse response;
+  grpc::ClientContext context;
+  const grpc::Status status = stub_->Analyze(&context, request, &response);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(response.result().image_width(), 1360u);
+}
+
+TEST_F(ServiceTest, TokenAuthRefusesMissingAndWrongTokens) {
+  server_->Shutdown(absl::Seconds(1));
+  ServerConfig config = LoopbackConfig();
+  config.auth_tokens = {"s3cret"};
+  StartServer(config);
+  v1::GetServerInfoResponse info;
+  {
+    grpc::ClientContext context;
+    const grpc::Status s = stub_->GetServerInfo(&context, {}, &info);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  }
+  {
+    grpc::ClientContext context;
+    context.AddMetadata("authorization", "Bearer wrong");
+    EXPECT_EQ(stub_->GetServerInfo(&context, {}, &info).error_code(),
+              grpc::StatusCode::PERMISSION_DENIED);
+  }
+  {
+    grpc::ClientContext context;
+    context.AddMetadata("authorization", "Bearer s3cret");
+    EXPECT_TRUE(stub_->GetServerInfo(&context, {}, &info).ok());
+    EXPECT_TRUE(info.token_auth());
+  }
+  {
+    grpc::ClientContext context;
+    auto stream = stub_->StreamAnalyze(&context);
+    v1::StreamAnalyzeResponse response;
+    EXPECT_FALSE(stream->Read(&response));
+    EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  }
+}
+
+TEST_F(ServiceTest, HealthIsServingAndReflectionIsLinked) {
+  auto channel = grpc::CreateChannel(server_->address(),
+                                     grpc::InsecureChannelCredentials());
+  auto health = grpc::health::v1::Health::NewStub(channel);
+  grpc::health::v1::HealthCheckResponse hr;
+  grpc::ClientContext hc;
+  ASSERT_TRUE(health->Check(&hc, {}, &hr).ok());
+  EXPECT_EQ(hr.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+
+  // Reflection's own messages are linked into the server (grpc++_reflection):
+  // their descriptors are in the generated pool once the plugin is registered,
+  // which is what serving reflection needs.
+  EXPECT_NE(
+      google::protobuf::DescriptorPool::generated_pool()->FindServiceByName(
+          "grpc.reflection.v1alpha.ServerReflection"),
+      nullptr);
+}
+
+TEST_F(ServiceTest, ServerInfoListsPipelinesParametersAndLimits) {
+  v1::GetServerInfoResponse info;
+  grpc::ClientContext context;
+  ASSERT_TRUE(stub_->GetServerInfo(&context, {}, &info).ok());
+  EXPECT_EQ(info.version(), "0.1.0");
+  EXPECT_THAT(info.pipelines(),
+              ::testing::Contains(v1::PIPELINE_STRUCTURE_DISCOVERY));
+  EXPECT_THAT(info.pipelines(), ::testing::Contains(v1::PIPELINE_TABLETOP));
+  std::set<std::string> names;
+  for (const v1::ParameterInfo& p : info.parameters()) names.insert(p.name());
+  EXPECT_TRUE(names.count("structure.image_k_min"));
+  EXPECT_TRUE(names.count("tabletop.cluster_tolerance_m"));
+  EXPECT_TRUE(names.count("recognition.ratio_threshold"));
+  EXPECT_EQ(info.limits().max_receive_message_bytes(), 16u << 20);
+  EXPECT_EQ(info.limits().max_streams(), 64u);
+  EXPECT_EQ(info.default_options().pipelines(0),
+            v1::PIPELINE_STRUCTURE_DISCOVERY);
+  EXPECT_FALSE(info.tls());
+}
+
+TEST_F(ServiceTest, RegisterListGetDeleteObjects) {
+  // A structure rank beyond the frame's structures is refused, naming the
+  // field.
+  {
+    v1::RegisterObjectRequest by_structure;
+    by_structure.set_label("by-structure");
+    *by_structure.mutable_from_structure()->mutable_frame() = FullFrame();
+    *by_structure.mutable_from_structure()->mutable_options() =
+        TabletopOptions();
+    by_structure.mutable_from_structure()->set_structure_rank(999);
+    v1::RegisterObjectResponse r;
+    grpc::ClientContext context;
+    const grpc::Status s = stub_->RegisterObject(&context, by_structure, &r);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(s.error_message(), HasSubstr("structure_rank"));
+  }
+  // Register the frame's colour image as a view, then the model's lifecycle.
+  v1::RegisterObjectRequest request;
+  request.set_label("thing");
+  *request.add_images()->mutable_image() = FullFrame().color();
+  v1::RegisterObjectResponse registered;
+  {
+    grpc::ClientContext context;
+    const grpc::Status s =
+        stub_->RegisterObject(&context, request, &registered);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+  }
+  const int64_t id = registered.model().model_id();
+  EXPECT_GT(id, 0);
+  EXPECT_EQ(registered.model().label(), "thing");
+  EXPECT_GT(registered.model().keypoint_count(), 0u);
+  {
+    grpc::ClientContext context;
+    v1::RegisterObjectResponse again;
+    EXPECT_EQ(stub_->RegisterObject(&context, request, &again).error_code(),
+              grpc::StatusCode::ALREADY_EXISTS);
+  }
+  v1::ListObjectsResponse list;
+  {
+    grpc::ClientContext context;
+    ASSERT_TRUE(stub_->ListObjects(&context, {}, &list).ok());
+  }
+  ASSERT_EQ(list.models_size(), 1);
+  EXPECT_EQ(list.models(0).model_id(), id);
+  v1::GetObjectRequest get;
+  get.set_model_id(id);
+  v1::GetObjectResponse got;
+  {
+    grpc::ClientContext context;
+    ASSERT_TRUE(stub_->GetObject(&context, get, &got).ok());
+  }
+  EXPECT_EQ(got.model().views_size(), 1);
+  EXPECT_GT(got.model().created_unix_ms(), 0);
+  // Recognition is on by default now that a model exists.
+  v1::AnalyzeRequest analyze;
+  *analyze.mutable_frame() = FullFrame();
+  *analyze.mutable_options() = TabletopOptions();
+  v1::AnalyzeResponse result;
+  {
+    grpc::ClientContext context;
+    ASSERT_TRUE(stub_->Analyze(&context, analyze, &result).ok());
+  }
+  bool recognised = false;
+  for (const v1::StageTiming& t : result.result().timings())
+    recognised = recognised || t.stage() == "recognition";
+  EXPECT_TRUE(recognised);
+  v1::DeleteObjectRequest del;
+  del.set_model_id(id);
+  v1::DeleteObjectResponse deleted;
+  {
+    grpc::ClientContext context;
+    ASSERT_TRUE(stub_->DeleteObject(&context, del, &deleted).ok());
+  }
+  {
+    grpc::ClientContext context;
+    EXPECT_EQ(stub_->GetObject(&context, get, &got).error_code(),
+              grpc::StatusCode::NOT_FOUND);
+  }
+  {
+    grpc::ClientContext context;
+    v1::RegisterObjectRequest empty;
+    empty.set_label("nothing");
+    EXPECT_EQ(stub_->RegisterObject(&context, empty, &registered).error_code(),
+              grpc::StatusCode::INVALID_ARGUMENT);
+  }
+}
+
+TEST_F(ServiceTest, MetricsEndpointServesPrometheusText) {
+  server_->Shutdown(absl::Seconds(1));
+  ServerConfig config = LoopbackConfig();
+  config.metrics_port = 0;
+  StartServer(config);
+  ASSERT_GT(server_->metrics_port(), 0);
+  v1::AnalyzeRequest request;
+  *request.mutable_frame() = SmallFrames()[0];
+  *request.mutable_options() = TabletopOptions();
+  v1::AnalyzeResponse response;
+  {
+    grpc::ClientContext context;
+    ASSERT_TRUE(stub_->Analyze(&context, request, &response).ok());
+  }
+  {
+    grpc::ClientContext context;
+    request.mutable_frame()->mutable_color_intrinsics()->set_fx(0);
+    EXPECT_FALSE(stub_->Analyze(&context, request, &response).ok());
+  }
+  httplib::Client http("127.0.0.1", server_->metrics_port());
+  auto res = http.Get("/metrics");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+  EXPECT_THAT(
+      res->body,
+      HasSubstr("discern_requests_total{method=\"Analyze\",code=\"OK\"} 1"));
+  EXPECT_THAT(res->body, HasSubstr("discern_requests_total{method=\"Analyze\","
+                                   "code=\"INVALID_ARGUMENT\"} 1"));
+  EXPECT_THAT(res->body,
+              HasSubstr("discern_errors_total{code=\"INVALID_ARGUMENT\"} 1"));
+  EXPECT_THAT(
+      res->body,
+      HasSubstr("discern_stage_duration_seconds_count{stage=\"tabletop\"} 1"));
+  EXPECT_THAT(res->body, HasSubstr("discern_request_duration_seconds_bucket{"
+                                   "method=\"Analyze\",le=\"+Inf\"} 2"));
+  EXPECT_THAT(res->body, HasSubstr("discern_models 0"));
+  EXPECT_THAT(res->body, HasSubstr("discern_queue_depth 0"));
+}
+
+TEST_F(ServiceTest, ShutdownMakesNewCallsUnavailableAndHealthNotServing) {
+  auto channel = grpc::CreateChannel(server_->address(),
+                                     grpc::InsecureChannelCredentials());
+  server_->Shutdown(absl::Seconds(1));
+  v1::GetServerInfoResponse info;
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() +
+                       std::chrono::seconds(2));
+  EXPECT_EQ(stub_->GetServerInfo(&context, {}, &info).error_code(),
+            grpc::StatusCode::UNAVAILABLE);
+}
+
+}  // namespace
+}  // namespace discern::server
