@@ -53,7 +53,7 @@ struct HoughPlaneOptions {
   // Points closer than this to a plane are its inliers, metres. [0.001, 0.5].
   double distance_threshold_m = 0.015;
   // Size of the seeded random subsample that votes. [50, 1e6].
-  int vote_points = 1000;
+  int vote_points = 500;
   // Least-squares refits of each plane on its inliers. [0, 20].
   int refine_iterations = 3;
   // A plane needs at least this many inliers [3, 1e8] and this fraction of all
@@ -71,7 +71,7 @@ struct MeanShiftOptions {
   double color_bandwidth = 50.0;
   // Mean shift runs on a seeded random sample of this many points; every other
   // point joins the cluster of its nearest sample. [10, 1e6].
-  int sample_points = 800;
+  int sample_points = 500;
   // Iterations per sample. [1, 1000].
   int max_iterations = 20;
   // In bandwidths: modes closer than merge_bandwidths merge [0.01, 5]; the

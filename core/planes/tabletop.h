@@ -41,7 +41,7 @@ struct TabletopOptions {
   // RANSAC inlier distance, metres. [0.001, 0.5].
   double ransac_distance_m = 0.01;
   // RANSAC iterations at most. [1, 100000].
-  int ransac_max_iterations = 1000;
+  int ransac_max_iterations = 250;
   // RANSAC planes tried as the support. [1, 10].
   int candidate_planes = 3;
   // Least inliers of a plane, working points. [3, 1e8].

@@ -73,8 +73,14 @@ void BM_HoughMeanShift(benchmark::State& state) {
 void BM_Tabletop(benchmark::State& state) {
   Run(state, [](const RgbdFrame& f) { return SegmentTabletop(f); });
 }
-BENCHMARK(BM_HoughMeanShift)->DenseRange(0, 3)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Tabletop)->DenseRange(0, 3)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_HoughMeanShift)
+    ->DenseRange(0, 3)
+    ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime();
+BENCHMARK(BM_Tabletop)
+    ->DenseRange(0, 3)
+    ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime();
 
 }  // namespace
 }  // namespace discern::planes

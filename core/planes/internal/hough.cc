@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <thread>
+
+#include "core/planes/internal/parallel.h"
 
 namespace discern::planes_internal {
 
@@ -48,33 +51,52 @@ std::optional<HoughPeak> StrongestHoughPlane(
   // Cell by cell (outer) so that one cell's rho row stays in cache while every
   // point votes into it; each vote is split linearly between the two nearest
   // rho bins, which keeps a plane on a bin border whole.
-  std::vector<float> row(n_rho);
-  HoughPeak best;
-  best.votes = 0.0f;
+  // Theta rows are split between threads; each keeps its own best cell, and
+  // the strongest wins (ties to the lower cell), whatever the thread count.
   const float inv_step = 1.0f / rho_step;
-  for (int i = 0; i < n_theta; ++i) {
-    for (int j = 0; j < n_phi; ++j) {
-      const float nx = cos_t[i] * sin_p[j], ny = sin_t[i] * sin_p[j],
-                  nz = cos_p[j];
-      std::fill(row.begin(), row.end(), 0.0f);
-      for (size_t k = 0; k < n; ++k) {
-        const float f =
-            (nx * xs[k] + ny * ys[k] + nz * zs[k] - rho_origin) * inv_step;
-        const int b = static_cast<int>(f);
-        const float w = f - static_cast<float>(b);
-        row[b] += 1.0f - w;
-        row[b + 1] += w;
-      }
-      const auto it = std::max_element(row.begin(), row.end());
-      if (*it > best.votes) {
-        best.votes = *it;
-        best.theta_rad = (i + 0.5) * d_theta;
-        best.phi_rad = -kPi / 2 + (j + 0.5) * d_phi;
-        best.rho_m =
-            rho_origin + static_cast<float>(it - row.begin()) * rho_step;
-        best.plane << nx, ny, nz, static_cast<float>(-best.rho_m);
+  const int threads = std::max(
+      1,
+      std::min(n_theta, static_cast<int>(std::thread::hardware_concurrency())));
+  std::vector<HoughPeak> bests(threads);
+  std::vector<int> best_cell(threads, -1);
+  const int rows_per = (n_theta + threads - 1) / threads;
+  ParallelFor(threads, threads, 1, [&](int t_begin, int t_end) {
+    std::vector<float> row(n_rho);
+    for (int t = t_begin; t < t_end; ++t) {
+      HoughPeak& best = bests[t];
+      best.votes = 0.0f;
+      for (int i = t * rows_per; i < std::min(n_theta, (t + 1) * rows_per);
+           ++i) {
+        for (int j = 0; j < n_phi; ++j) {
+          const float nx = cos_t[i] * sin_p[j], ny = sin_t[i] * sin_p[j],
+                      nz = cos_p[j];
+          std::fill(row.begin(), row.end(), 0.0f);
+          for (size_t k = 0; k < n; ++k) {
+            const float f =
+                (nx * xs[k] + ny * ys[k] + nz * zs[k] - rho_origin) * inv_step;
+            const int b = static_cast<int>(f);
+            const float w = f - static_cast<float>(b);
+            row[b] += 1.0f - w;
+            row[b + 1] += w;
+          }
+          const auto it = std::max_element(row.begin(), row.end());
+          if (*it > best.votes) {
+            best.votes = *it;
+            best.theta_rad = (i + 0.5) * d_theta;
+            best.phi_rad = -kPi / 2 + (j + 0.5) * d_phi;
+            best.rho_m =
+                rho_origin + static_cast<float>(it - row.begin()) * rho_step;
+            best.plane << nx, ny, nz, static_cast<float>(-best.rho_m);
+            best_cell[t] = i * n_phi + j;
+          }
+        }
       }
     }
+  });
+  HoughPeak best;
+  best.votes = 0.0f;
+  for (int t = 0; t < threads; ++t) {
+    if (bests[t].votes > best.votes) best = bests[t];
   }
   if (!(best.votes > 0.0f)) return std::nullopt;
   if (best.plane[3] < 0.0f) best.plane = -best.plane;

@@ -6,6 +6,7 @@
 #include <numeric>
 
 #include "core/planes/internal/key_index.h"
+#include "core/planes/internal/parallel.h"
 
 namespace discern::planes_internal {
 namespace {
@@ -89,26 +90,28 @@ MeanShiftResult MeanShift(const std::vector<Feature6>& samples,
   const float cutoff2 = params.cutoff * params.cutoff;
   const float conv2 = params.convergence * params.convergence;
   std::vector<Feature6> modes(n);
-  for (size_t s = 0; s < n; ++s) {
-    Feature6 y = samples[s];
-    for (int it = 0; it < params.max_iterations; ++it) {
-      Feature6 sum = Feature6::Zero();
-      float wsum = 0.0f;
-      grid.ForNeighbors(y, [&](int i) {
-        const float d2 = (samples[i] - y).squaredNorm();
-        if (d2 > cutoff2) return;
-        const float w = std::exp(-0.5f * d2);
-        sum += w * samples[i];
-        wsum += w;
-      });
-      if (!(wsum > 0.0f)) break;
-      const Feature6 next = sum / wsum;
-      const float shift2 = (next - y).squaredNorm();
-      y = next;
-      if (shift2 < conv2) break;
+  ParallelFor(static_cast<int>(n), params.threads, 64, [&](int begin, int end) {
+    for (int s = begin; s < end; ++s) {
+      Feature6 y = samples[s];
+      for (int it = 0; it < params.max_iterations; ++it) {
+        Feature6 sum = Feature6::Zero();
+        float wsum = 0.0f;
+        grid.ForNeighbors(y, [&](int i) {
+          const float d2 = (samples[i] - y).squaredNorm();
+          if (d2 > cutoff2) return;
+          const float w = std::exp(-0.5f * d2);
+          sum += w * samples[i];
+          wsum += w;
+        });
+        if (!(wsum > 0.0f)) break;
+        const Feature6 next = sum / wsum;
+        const float shift2 = (next - y).squaredNorm();
+        y = next;
+        if (shift2 < conv2) break;
+      }
+      modes[s] = y;
     }
-    modes[s] = y;
-  }
+  });
   // Merge modes closer than merge_distance, transitively (union-find over a
   // grid of the modes).
   std::vector<int> parent(n);
@@ -140,30 +143,33 @@ MeanShiftResult MeanShift(const std::vector<Feature6>& samples,
 std::vector<int> AssignToNearestSample(const std::vector<Feature6>& samples,
                                        const std::vector<int>& cluster,
                                        const std::vector<Feature6>& queries,
-                                       float max_distance) {
+                                       float max_distance, int threads) {
   std::vector<int> out(queries.size(), -1);
   if (samples.empty()) return out;
   const Grid grid(samples, max_distance);
   const float max2 = max_distance * max_distance;
-  // A sample in the query's own cell within a quarter of the radius is taken
+  // A sample in the query's own cell within half the radius is taken
   // at once (a near neighbour, good enough for labelling); otherwise the
   // nearest in the 27 cells around it.
-  const float near2 = max2 / 16.0f;
-  for (size_t q = 0; q < queries.size(); ++q) {
-    float best = max2;
-    int best_i = -1;
-    const auto visit = [&](int i) {
-      const float d2 = (samples[i] - queries[q]).squaredNorm();
-      if (d2 <= best) {
-        best = d2;
-        best_i = i;
-      }
-    };
-    grid.ForCell(queries[q], visit);
-    if (best > near2)
-      grid.ForNeighbors(queries[q], visit, /*skip_centre=*/true);
-    if (best_i >= 0) out[q] = cluster[best_i];
-  }
+  const float near2 = max2 / 4.0f;
+  ParallelFor(static_cast<int>(queries.size()), threads, 2048,
+              [&](int begin, int end) {
+                for (int q = begin; q < end; ++q) {
+                  float best = max2;
+                  int best_i = -1;
+                  const auto visit = [&](int i) {
+                    const float d2 = (samples[i] - queries[q]).squaredNorm();
+                    if (d2 <= best) {
+                      best = d2;
+                      best_i = i;
+                    }
+                  };
+                  grid.ForCell(queries[q], visit);
+                  if (best > near2)
+                    grid.ForNeighbors(queries[q], visit, /*skip_centre=*/true);
+                  if (best_i >= 0) out[q] = cluster[best_i];
+                }
+              });
   return out;
 }
 

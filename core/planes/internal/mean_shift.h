@@ -24,8 +24,11 @@ struct MeanShiftParams {
   float cutoff = 2.5f;        // kernel support in bandwidths (grid cell size)
   int max_iterations = 20;    // per sample
   float convergence = 0.01f;  // stop when the shift is below this (bandwidths)
-  float merge_distance =
-      0.5f;  // modes closer than this (bandwidths) are one cluster
+  // Modes closer than this (bandwidths) are one cluster.
+  float merge_distance = 0.5f;
+  // Worker threads (0 = the hardware's count); the result does not depend on
+  // it.
+  int threads = 0;
 };
 
 struct MeanShiftResult {
@@ -42,7 +45,7 @@ MeanShiftResult MeanShift(const std::vector<Feature6>& samples,
 std::vector<int> AssignToNearestSample(const std::vector<Feature6>& samples,
                                        const std::vector<int>& cluster,
                                        const std::vector<Feature6>& queries,
-                                       float max_distance);
+                                       float max_distance, int threads = 0);
 
 }  // namespace discern::planes_internal
 

@@ -7,6 +7,7 @@
 
 #include "core/planes/internal/frame_points.h"
 #include "core/planes/internal/hough.h"
+#include "core/planes/internal/key_index.h"
 #include "core/planes/internal/mean_shift.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -101,6 +102,31 @@ TEST(MeanShift, SeparatesBlobsByPositionAndByColourAndFindsTheirCount) {
       {centres[2], (Feature6() << 50, 50, 50, 0, 0, 0).finished()}, 1.5f);
   EXPECT_EQ(q[0], r.cluster[200]);
   EXPECT_EQ(q[1], -1);
+}
+
+TEST(MeanShift, ResultDoesNotDependOnTheThreadCount) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<float> u(0.0f, 10.0f);
+  std::vector<Feature6> samples(600);
+  for (Feature6& f : samples) {
+    for (int k = 0; k < 6; ++k) f[k] = u(rng);
+  }
+  const MeanShiftResult one = MeanShift(samples, {.threads = 1});
+  const MeanShiftResult two = MeanShift(samples, {.threads = 2});
+  EXPECT_EQ(one.cluster, two.cluster);
+  EXPECT_EQ(one.count, two.count);
+  EXPECT_EQ(AssignToNearestSample(samples, one.cluster, samples, 1.5f, 1),
+            AssignToNearestSample(samples, one.cluster, samples, 1.5f, 2));
+}
+
+TEST(KeyIndex, GivesDenseIdsInInsertionOrderAndGrows) {
+  KeyIndex index(2);
+  for (int i = 0; i < 1000; ++i)
+    EXPECT_EQ(index.FindOrInsert(CellKey(i, -i, 3 * i)), i);
+  EXPECT_EQ(index.size(), 1000u);
+  EXPECT_EQ(index.FindOrInsert(CellKey(7, -7, 21)), 7);
+  EXPECT_EQ(index.Find(CellKey(999, -999, 2997)), 999);
+  EXPECT_EQ(index.Find(CellKey(1, 1, 1)), -1);
 }
 
 }  // namespace

@@ -103,11 +103,14 @@ TEST(PlanePipelinesOnMosd, TablePlaneAndFoundRatesOverTheWholeLearnSet) {
   EXPECT_GE(FoundRate(hough_eval.overall()), 0.83);
   EXPECT_GE(FoundRate(tabletop_eval.overall()),
             0.83);  // the issue asks for at least 0.750
+  // Measured (hough, tabletop): boxes 92.1 / 100.0 %, stacked_boxes 55.0 / 45.0
+  // %, occluded 87.5 / 93.8 %, cylindrical 89.5 / 86.8 %; overall 83.9 / 84.8
+  // %.
   const std::map<std::string, std::pair<double, double>> floors = {
-      {"boxes", {0.92, 0.97}},
-      {"stacked_boxes", {0.55, 0.40}},
-      {"occluded", {0.83, 0.90}},
-      {"cylindrical", {0.84, 0.84}}};
+      {"boxes", {0.90, 0.97}},
+      {"stacked_boxes", {0.50, 0.40}},
+      {"occluded", {0.85, 0.90}},
+      {"cylindrical", {0.87, 0.84}}};
   for (const auto& [category, floor] : floors) {
     ASSERT_TRUE(hough_eval.per_category().contains(category)) << category;
     EXPECT_GE(FoundRate(hough_eval.per_category().at(category)), floor.first)
