@@ -28,9 +28,16 @@ from grpc_tools import protoc  # noqa: E402
 import grpc_tools  # noqa: E402
 
 WELL_KNOWN = os.path.join(os.path.dirname(grpc_tools.__file__), "_proto")
+# The health proto goes to a module path of its own (a generated "grpc" package would shadow grpcio); its
+# package, and so the wire name grpc.health.v1.Health, is unchanged.
+HEALTH_DIR = os.path.join(WORK, "health_proto")
+os.makedirs(os.path.join(HEALTH_DIR, "discern_test_health"), exist_ok=True)
+with open(os.path.join(TEST_PROTO_DIR, "grpc/health/v1/health.proto")) as src, \
+        open(os.path.join(HEALTH_DIR, "discern_test_health/health.proto"), "w") as dst:
+    dst.write(src.read())
 protos = [os.path.join("discern/v1", f) for f in ("frame.proto", "scene.proto", "discern_service.proto")]
-args = ["protoc", "-I" + PROTO_DIR, "-I" + TEST_PROTO_DIR, "-I" + WELL_KNOWN, "--python_out=" + STUBS,
-        "--grpc_python_out=" + STUBS] + protos + ["grpc/health/v1/health.proto"]
+args = ["protoc", "-I" + PROTO_DIR, "-I" + HEALTH_DIR, "-I" + WELL_KNOWN, "--python_out=" + STUBS,
+        "--grpc_python_out=" + STUBS] + protos + ["discern_test_health/health.proto"]
 if protoc.main(args) != 0:
     sys.exit("grpc_tools.protoc failed")
 sys.path.insert(0, STUBS)
@@ -40,7 +47,7 @@ from discern.v1 import discern_service_pb2 as pb  # noqa: E402
 from discern.v1 import discern_service_pb2_grpc as pb_grpc  # noqa: E402
 from discern.v1 import frame_pb2  # noqa: E402
 from discern.v1 import scene_pb2  # noqa: E402
-from grpc.health.v1 import health_pb2, health_pb2_grpc  # noqa: E402
+from discern_test_health import health_pb2, health_pb2_grpc  # noqa: E402
 
 failures = []
 
