@@ -58,7 +58,7 @@ struct StructureOptions {
       0.04;  // depth jump (fraction of depth) that cuts grid neighbours
   double range_normal_weight =
       0.0;  // extra edge weight on normal angle (0 = paper)
-  double range_concavity_weight = 10.0;  // extra weight on concave bends (LCCP)
+  double range_concavity_weight = 30.0;  // extra weight on concave bends (LCCP)
   double range_feature_scale = 1.0;  // edge weight = scale * feature distance
   int range_target_width =
       320;  // organized range data wider than this is subsampled on its grid
@@ -108,8 +108,8 @@ struct StructureOptions {
   // regions).
   int feature_mean = 1;  // Eq. 4/6: 0 arithmetic (paper), 1 geometric mean
   int combine_mode = 0;  // 0: literal product of Eq. 2-3; 1: means
-  double appearance_log_weight = 8.0;  // extra log(|I| / image pixels) term
-  int control_grid = 8;                // control points per sub-regionlet side
+  double appearance_log_weight = 16.0;  // extra log(|I| / image pixels) term
+  int control_grid = 8;                 // control points per sub-regionlet side
   // Output.
   int max_structures =
       20;  // top structures returned (plus any that own scene pixels); 0 = all

@@ -38,8 +38,8 @@ TEST(StructureQuality, SyntheticTabletopObjectsAreFoundInTheSceneSegmentation) {
   const eval::EvalSummary summary = eval::Summarize(dataset);
   std::printf("%s", eval::FormatTable(dataset).c_str());
   EXPECT_GE(summary.overall.objects, 40);
-  EXPECT_GE(summary.overall.found_mask_rate, 0.85);
-  EXPECT_GE(summary.overall.found_box_rate, 0.90);
+  EXPECT_GE(summary.overall.found_mask_rate, 0.92);  // measured 94.6 %
+  EXPECT_GE(summary.overall.found_box_rate, 0.92);   // measured 94.6 %
 }
 
 TEST(StructureQuality, MosdLearnSetWholeSet) {
@@ -63,8 +63,8 @@ TEST(StructureQuality, MosdLearnSetWholeSet) {
             : 100 * row.recall_at_k_mask.back().second);
   }
   EXPECT_EQ(summary.overall.objects, 112);
-  EXPECT_GE(summary.overall.found_mask_rate, 0.77);
-  EXPECT_GE(summary.overall.found_box_rate, 0.91);
+  EXPECT_GE(summary.overall.found_mask_rate, 0.91);  // measured 92.9 %
+  EXPECT_GE(summary.overall.found_box_rate, 0.91);   // measured 92.9 %
 }
 
 }  // namespace
