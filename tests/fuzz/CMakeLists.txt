@@ -36,9 +36,8 @@ foreach(entry ${discern_fuzz_targets})
 endforeach()
 
 # The seed writer (scripts/fuzz.sh --seeds regenerates tests/fuzz/corpus from DISCERN_DATA_DIR).
-if(NOT DISCERN_FUZZ AND TARGET discern_server_lib AND TARGET discern_client_lib)
+if(NOT DISCERN_FUZZ AND TARGET discern_server_lib)
   add_executable(fuzz_make_seeds make_seeds.cc)
   target_include_directories(fuzz_make_seeds PRIVATE ${PROJECT_SOURCE_DIR})
-  target_link_libraries(fuzz_make_seeds PRIVATE discern::server_lib discern::client_lib discern::io opencv_imgcodecs
-                                                 opencv_imgproc)
+  target_link_libraries(fuzz_make_seeds PRIVATE discern::server_lib discern::io opencv_imgcodecs opencv_imgproc)
 endif()

@@ -16,7 +16,6 @@
 #include <iostream>
 #include <string>
 
-#include "client/rle.h"
 #include "core/io/image_io.h"
 #include "core/io/intrinsics_io.h"
 #include "core/io/pcd_io.h"
@@ -133,15 +132,14 @@ int Run(const fs::path& data, const fs::path& out) {
   // RLE: the pixels nearer than the median depth of the crop.
   cv::Mat mask = small_depth_m < 1.5;
   mask.convertTo(mask, CV_8UC1);
-  absl::StatusOr<discern::client::CocoRle> rle =
-      discern::client::EncodeRle(mask);
-  if (!rle.ok()) return 1;
-  ok &=
-      Write(out / "rle" / "mask.json", discern::client::RleToJson(*rle).dump());
-  ok &= Write(
-      out / "rle" / "mask.pb",
-      discern::server::MaskToRle(mask, discern::PixelBox{0, 0, 15, 11}, 16, 12)
-          .SerializeAsString());
+  const discern::v1::RunLengthMask rle =
+      discern::server::MaskToRle(mask, discern::PixelBox{0, 0, 15, 11}, 16, 12);
+  std::string json = "{\"size\": [12, 16], \"counts\": [";
+  for (int i = 0; i < rle.counts_size(); ++i)
+    json += (i > 0 ? ", " : "") + std::to_string(rle.counts(i));
+  json += "]}";
+  ok &= Write(out / "rle" / "mask.json", json);
+  ok &= Write(out / "rle" / "mask.pb", rle.SerializeAsString());
 
   // Intrinsics.
   const fs::path xml = data /
@@ -151,8 +149,8 @@ int Run(const fs::path& data, const fs::path& out) {
       discern::io::ReadFileBytes(xml.string());
   if (xml_bytes.ok())
     ok &= Write(out / "intrinsics" / "grabber.xml", *xml_bytes);
-  absl::StatusOr<std::string> json = discern::io::IntrinsicsToJson(k);
-  if (json.ok()) ok &= Write(out / "intrinsics" / "tum.json", *json);
+  absl::StatusOr<std::string> k_json = discern::io::IntrinsicsToJson(k);
+  if (k_json.ok()) ok &= Write(out / "intrinsics" / "tum.json", *k_json);
   ok &= Write(out / "intrinsics" / "opencv.yaml",
               "%YAML:1.0\n---\nimage_width: 16\nimage_height: "
               "12\ncamera_matrix: !!opencv-matrix\n   rows: 3\n"

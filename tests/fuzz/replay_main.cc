@@ -19,8 +19,8 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::filesystem::path root(argv[i]);
     if (!std::filesystem::exists(root)) {
-      std::fprintf(stderr, "replay: %s does not exist\n", argv[i]);
-      return 1;
+      std::printf("replay: %s does not exist, skipped\n", argv[i]);
+      continue;
     }
     std::vector<std::filesystem::path> files;
     if (std::filesystem::is_directory(root)) {
@@ -41,5 +41,5 @@ int main(int argc, char** argv) {
     }
   }
   std::printf("replay: %d inputs, no crash\n", inputs);
-  return 0;
+  return inputs > 0 ? 0 : 1;
 }

@@ -488,8 +488,8 @@ TEST_F(BadInputCatalogueTest,
 // cancel): the server notices the dead connection, closes the stream and keeps
 // serving.
 TEST_F(BadInputCatalogueTest, ClientKilledMidStreamLeavesNoOpenStream) {
-  const client::testing::RunResult run =
-      client::testing::Run({DISCERN_VANISHING_CLIENT, server_->address()}, 4);
+  const client::testing::RunResult run = client::testing::RunProcess(
+      {DISCERN_VANISHING_CLIENT, server_->address()}, 4);
   EXPECT_EQ(run.exit_code, 128 + 9) << run.err;
   EXPECT_THAT(run.out, HasSubstr("result"))
       << "the client never got a result before it was killed: " << run.err;

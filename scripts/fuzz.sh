@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# libFuzzer runs of every decoder of outside bytes (docs/hardening.md).
+#
+#   scripts/fuzz.sh [SECONDS] [TARGET...]   build build-fuzz (clang, -fsanitize=fuzzer,address,undefined) and run
+#                                           each target SECONDS (default 60) from tests/fuzz/corpus/<target>/
+#   scripts/fuzz.sh --seeds BUILD_DIR       rewrite tests/fuzz/corpus from DISCERN_DATA_DIR with BUILD_DIR's
+#                                           fuzz_make_seeds (a normal build)
+#
+# Targets: frame_proto image pcd rle config intrinsics. A crash input is kept in tests/fuzz/regressions/<target>/
+# (commit it: the normal build replays it as the ctest test fuzz_replay_<target>); the script then exits 1.
+# Environment: DISCERN_FUZZ_BUILD (default build-fuzz), JOBS (ninja -j, default 2).
+set -euo pipefail
+ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+ALL_TARGETS=(frame_proto image pcd rle config intrinsics)
+
+if [ "${1:-}" = "--seeds" ]; then
+  build="${2:?usage: fuzz.sh --seeds BUILD_DIR}"
+  : "${DISCERN_DATA_DIR:?set DISCERN_DATA_DIR to the shared data folder}"
+  ninja -C "$build" fuzz_make_seeds
+  "$build/tests/fuzz/fuzz_make_seeds" "$ROOT/tests/fuzz/corpus"
+  exit 0
+fi
+
+seconds="${1:-60}"
+if [ $# -gt 0 ]; then shift; fi
+targets=("$@")
+if [ ${#targets[@]} -eq 0 ]; then targets=("${ALL_TARGETS[@]}"); fi
+build="${DISCERN_FUZZ_BUILD:-$ROOT/build-fuzz}"
+flags="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g"
+
+cmake -S "$ROOT" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+  -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DDISCERN_FUZZ=ON \
+  -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" \
+  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
+ninja -C "$build" -j"${JOBS:-2}" "${targets[@]/#/fuzz_}"
+
+export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:allocator_may_return_null=1}"
+export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+failed=()
+for t in "${targets[@]}"; do
+  work="$build/fuzz-work/$t"          # inputs the fuzzer finds interesting (not committed)
+  keep="$ROOT/tests/fuzz/regressions/$t"
+  mkdir -p "$work" "$keep"
+  echo "=== fuzz_$t: ${seconds}s"
+  start=$(date +%s)
+  if ! "$build/tests/fuzz/fuzz_$t" -max_total_time="$seconds" -timeout=25 -rss_limit_mb=2560 \
+      -max_len=65536 -print_final_stats=1 -artifact_prefix="$keep/" "$work" "$ROOT/tests/fuzz/corpus/$t" \
+      2>"$build/fuzz-work/$t.log"; then
+    failed+=("$t")
+    echo "fuzz_$t FAILED after $(($(date +%s) - start))s; input kept in $keep/, log $build/fuzz-work/$t.log"
+    grep -m1 -A25 "ERROR\|runtime error\|deadly signal\|timeout" "$build/fuzz-work/$t.log" || true
+  else
+    echo "fuzz_$t: clean ($(grep -m1 'stat::number_of_executed_units' "$build/fuzz-work/$t.log" || true))"
+  fi
+done
+if [ ${#failed[@]} -gt 0 ]; then
+  echo "crashes in: ${failed[*]}"
+  exit 1
+fi
+echo "all clean: ${targets[*]}"
