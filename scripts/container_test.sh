@@ -114,9 +114,6 @@ if [ "${DISCERN_CONTAINER_CONTEXT:-head}" = head ] && git rev-parse --verify -q 
   rm -rf "$context"
   mkdir -p "$context"
   git archive HEAD | tar -x -C "$context"
-  # git archive stamps every file with the commit's time, and buildah's COPY cache keys on it: a fixed time
-  # keeps the package layer cached from one commit to the next while scripts/install_deps.sh is unchanged.
-  find "$context" -exec touch -h -d @0 {} +
   echo "context: HEAD $(git rev-parse --short HEAD)"
 fi
 # Each line of the log gets its time (bash's printf, no fork per line), so that the stages can be timed.
