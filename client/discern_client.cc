@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <condition_variable>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include "absl/strings/match.h"
@@ -286,6 +287,28 @@ DiscernClient::DiscernClient(ConnectionOptions options,
 
 bool DiscernClient::WaitForConnected(std::chrono::milliseconds timeout) {
   return channel_->WaitForConnected(std::chrono::system_clock::now() + timeout);
+}
+
+int DiscernClient::WaitForReplicas(std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  std::set<std::string> peers;
+  while (static_cast<int>(peers.size()) < replica_count_ &&
+         std::chrono::steady_clock::now() < end) {
+    grpc::ClientContext context;
+    Prepare(&context);
+    context.set_deadline(std::chrono::system_clock::now() +
+                         std::chrono::seconds(2));
+    v1::GetServerInfoResponse response;
+    const grpc::Status status = stub_->GetServerInfo(&context, {}, &response);
+    if (status.error_code() != grpc::StatusCode::UNAVAILABLE &&
+        status.error_code() != grpc::StatusCode::DEADLINE_EXCEEDED &&
+        !context.peer().empty()) {
+      peers.insert(context.peer());
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+  return static_cast<int>(peers.size());
 }
 
 void DiscernClient::Prepare(grpc::ClientContext* context) const {

@@ -73,6 +73,12 @@ class DiscernClient {
   // True once the channel is READY (at least one replica connected) within
   // `timeout`.
   bool WaitForConnected(std::chrono::milliseconds timeout);
+  // Calls GetServerInfo (any answer counts, errors included) until each of the
+  // replica_count() addresses has answered, as told by the calls' peer
+  // addresses, or `timeout` passes: round_robin only picks replicas that are
+  // connected, so this makes the next calls spread over all of them. Returns
+  // how many answered.
+  int WaitForReplicas(std::chrono::milliseconds timeout);
   // The number of addresses the channel balances over.
   int replica_count() const { return replica_count_; }
 

@@ -117,11 +117,17 @@ absl::Status RunLoad(const CommandContext& context,
     return absl::UnavailableError(absl::StrCat("load: no server reachable at ",
                                                context.connection.servers));
   }
-  // round_robin picks among the replicas that are connected; give the others a
-  // moment to connect too, so that the streams opened next spread over every
-  // replica.
-  if ((*client)->replica_count() > 1)
-    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // round_robin picks among the replicas that are connected: wait until every
+  // replica has answered once, so that the streams opened next spread over all
+  // of them.
+  if ((*client)->replica_count() > 1) {
+    const int answered = (*client)->WaitForReplicas(std::chrono::seconds(20));
+    if (answered < (*client)->replica_count() && !command.json) {
+      *context.out << "load: only " << answered << " of "
+                   << (*client)->replica_count()
+                   << " replicas answered; streams go to those\n";
+    }
+  }
 
   std::vector<StreamStats> stats(command.streams);
   std::vector<std::thread> threads;
