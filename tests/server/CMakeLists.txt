@@ -8,7 +8,7 @@ endif()
 discern_cc_test(NAME server_proto_conversions_test
   SRCS proto_conversions_test.cc
   DEPS discern::server_lib discern::synth discern::io
-  TIMEOUT 120)
+  TIMEOUT 120 LABELS server)
 
 # Client stubs of the standard health protocol (Debian ships only its server side). Reflection's messages are
 # compiled into libgrpc++_reflection, so the test reaches reflection through that library's descriptors.
@@ -29,12 +29,12 @@ target_compile_options(discern_server_test_protos PRIVATE -w)
 discern_cc_test(NAME server_service_test
   SRCS service_test.cc
   DEPS discern::server_lib discern::synth discern_server_test_protos PkgConfig::HTTPLIB gRPC::grpc++_reflection
-  TIMEOUT 240)
+  TIMEOUT 240 LABELS server)
 
 discern_cc_test(NAME server_binary_test
   SRCS server_binary_test.cc
   DEPS discern::server_lib discern::synth discern::io
-  TIMEOUT 240)
+  TIMEOUT 240 LABELS server)
 target_compile_definitions(server_binary_test PRIVATE DISCERN_SERVER_BINARY="$<TARGET_FILE:discern-server>")
 add_dependencies(server_binary_test discern-server)
 
@@ -60,7 +60,7 @@ if(DISCERN_GRPC_PYTHON AND DISCERN_OPENSSL)
            COMMAND ${DISCERN_GRPC_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python_client_test.py
                    $<TARGET_FILE:discern-server> ${PROJECT_SOURCE_DIR}/proto ${CMAKE_CURRENT_SOURCE_DIR}/protos
                    ${CMAKE_CURRENT_BINARY_DIR}/python_client)
-  set_tests_properties(server_python_client_test PROPERTIES TIMEOUT 120)
+  set_tests_properties(server_python_client_test PROPERTIES TIMEOUT 120 LABELS server)
 else()
   message(STATUS "server_python_client_test skipped: no python3 with grpcio + grpc_tools, or no openssl")
 endif()

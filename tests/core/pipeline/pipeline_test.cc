@@ -251,9 +251,19 @@ TEST_F(PipelineTest, RegisteredStructureIsRecognisedAndAttachedToItsStructure) {
   // the same frame again: the detection must come back attached to a structure,
   // and the structure carries it.
   const PipelineOptions tabletop{.pipelines = {PipelineKind::kTabletop}};
-  ASSERT_OK_AND_ASSIGN(
-      recognition::ObjectModel model,
-      pipeline_->RegisterStructure("thing", Scene().frame, tabletop, 0));
+  // The first (seed, rank) whose tabletop cluster is textured enough for a SIFT
+  // model (at least 8 keypoints).
+  synth::SyntheticScene scene;
+  absl::StatusOr<recognition::ObjectModel> registered =
+      absl::NotFoundError("no textured structure");
+  for (uint64_t seed = 1; seed <= 8 && !registered.ok(); ++seed) {
+    ASSERT_OK_AND_ASSIGN(scene, synth::GenerateScene({.seed = seed}));
+    for (int rank = 0; rank < 3 && !registered.ok(); ++rank) {
+      registered =
+          pipeline_->RegisterStructure("thing", scene.frame, tabletop, rank);
+    }
+  }
+  ASSERT_OK_AND_ASSIGN(recognition::ObjectModel model, std::move(registered));
   EXPECT_GT(model.id, 0);
   EXPECT_EQ(pipeline_->ModelCount(), 1);
   ASSERT_OK_AND_ASSIGN(std::vector<store::ModelSummary> listed,
@@ -263,7 +273,7 @@ TEST_F(PipelineTest, RegisteredStructureIsRecognisedAndAttachedToItsStructure) {
 
   ASSERT_OK_AND_ASSIGN(
       SceneResult r,
-      pipeline_->Analyze(Scene().frame,
+      pipeline_->Analyze(scene.frame,
                          tabletop));  // recognition on by default
   ASSERT_FALSE(r.detections.empty());
   EXPECT_EQ(r.detections[0].label, "thing");
