@@ -199,7 +199,14 @@ absl::Status CheckContainer(absl::string_view bytes) {
        (b[0] == 'M' && b[1] == 'M' && b[2] == 0 && b[3] == 42))) {
     return CheckTiffSize(bytes);
   }
-  return absl::OkStatus();
+  if (bytes.size() >= 2 && b[0] == 'B' && b[1] == 'M') return absl::OkStatus();
+  // Anything else is refused before OpenCV sees it: cv::imdecode would try
+  // every codec it was built with (GDCM's DICOM reader among them), and a
+  // 201-byte stream tagged DICM makes that one allocate and clear 4 GB
+  // (tests/fuzz/regressions/image/timeout-dicom-4gb-value-length).
+  return absl::InvalidArgumentError(
+      "unsupported image encoding: expected PNG, JPEG, TIFF, PNM (PGM/PPM) or "
+      "BMP bytes");
 }
 
 absl::StatusOr<cv::Mat> Decode(std::string_view bytes) {

@@ -171,7 +171,16 @@ TEST(ImageIoTest, TruncatedAndCorruptPngBytesAreRejected) {
               StatusIs(absl::StatusCode::kInvalidArgument, ::testing::_));
   EXPECT_THAT(DecodeColorImage("definitely not an image"),
               StatusIs(absl::StatusCode::kInvalidArgument,
-                       HasSubstr("no decoder accepted it")));
+                       HasSubstr("unsupported image encoding")));
+  // Bytes of a format outside the documented ones never reach OpenCV's other
+  // codecs: a DICOM preamble (128 bytes, then "DICM") is refused at once
+  // instead of letting GDCM allocate what its length fields claim.
+  std::string dicom(128, '\0');
+  dicom += "DICM";
+  dicom += std::string("\x02\x00\x00\x00UL\x04\x00\xff\xff\xff\xff", 12);
+  EXPECT_THAT(DecodeColorImage(dicom),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("unsupported image encoding")));
 }
 
 TEST(ImageIoTest, BadDepthImagesAreRejected) {
