@@ -128,7 +128,7 @@ echo "image built in ${build_s} s; $(podman image inspect "$IMAGE" --format '{{.
 
 # ---- what the image holds ----
 step "image contents"
-in_image() { podman run --rm "${PODMAN_RUN_FLAGS[@]}" "${RUN_FLAGS[@]}" --entrypoint /bin/sh "$IMAGE" -c "$1"; }
+in_image() { podman run --rm "${PODMAN_RUN_FLAGS[@]}" "${RUN_FLAGS[@]}" --no-healthcheck --entrypoint /bin/sh "$IMAGE" -c "$1"; }
 contents=$(in_image 'id -u; ls /usr/local/bin | tr "\n" " "; echo; dpkg-query -W -f="\${Package}\n" | grep -c -- "-dev$"; ls /usr/include 2>/dev/null | wc -l; command -v c++ g++ cc cmake | wc -l')
 echo "$contents" | sed 's/^/  /'
 {
@@ -139,7 +139,7 @@ echo "$contents" | sed 's/^/  /'
   read -r compilers
 } <<<"$contents"
 check "runs as the non-root user (uid $uid)" test "$uid" = 10001
-check "carries only the two binaries in /usr/local/bin ($bins)" test "$bins" = "discern-client discern-server "
+check "carries only the two binaries in /usr/local/bin ($bins)" test "$bins" = "discern-client discern-server"
 check "has no -dev packages ($dev_packages), no headers, no compiler" \
   test "$dev_packages" = 0 -a "$include_entries" -le 1 -a "$compilers" = 0
 
