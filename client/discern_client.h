@@ -1,6 +1,6 @@
 // File: client/discern_client.h
 //
-// A typed wrapper over the discern.v1.Discern stub returning absl::Status /
+// A typed wrapper over the generated discern.v1.Discern client returning absl::Status /
 // StatusOr, plus the standard grpc.health.v1 check. One channel serves every
 // call: with several addresses it is one `ipv4:`/`ipv6:` multi-address target
 // with the round_robin load-balancing policy (each call, a stream included,
