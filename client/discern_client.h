@@ -1,11 +1,11 @@
 // File: client/discern_client.h
 //
-// A typed wrapper over the generated discern.v1.Discern client returning absl::Status /
-// StatusOr, plus the standard grpc.health.v1 check. One channel serves every
-// call: with several addresses it is one `ipv4:`/`ipv6:` multi-address target
-// with the round_robin load-balancing policy (each call, a stream included,
-// goes to the next ready replica), and the service config carries a retry
-// policy for UNAVAILABLE with exponential back-off.
+// A typed wrapper over the generated discern.v1.Discern client returning
+// absl::Status / StatusOr, plus the standard grpc.health.v1 check. One channel
+// serves every call: with several addresses it is one `ipv4:`/`ipv6:`
+// multi-address target with the round_robin load-balancing policy (each call, a
+// stream included, goes to the next ready replica), and the service config
+// carries a retry policy for UNAVAILABLE with exponential back-off.
 //
 //   DISCERN_ASSIGN_OR_RETURN(auto client, DiscernClient::Create({.servers =
 //   "127.0.0.1:50051,127.0.0.1:50052"}));
