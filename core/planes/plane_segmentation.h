@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "core/common/option_info.h"
 #include "core/common/scene.h"
 #include "opencv2/core.hpp"
 
@@ -37,18 +38,9 @@ struct PlaneSegmentation {
   std::vector<StageTiming> timings;
 };
 
-// One option that can be set by name (SetHoughMeanShiftOption,
-// SetTabletopOption): its documented name, its in-class default, its valid
-// closed range, whether it takes integer values only (booleans are 0 or 1), and
-// a one-line description with the unit.
-struct OptionInfo {
-  std::string name;
-  double default_value = 0.0;
-  double min_value = 0.0;
-  double max_value = 0.0;
-  bool integer = false;
-  std::string doc;
-};
+// The options SetHoughMeanShiftOption / SetTabletopOption accept are listed as
+// OptionInfo (core/common/option_info.h).
+using ::discern::OptionInfo;  // core/common/option_info.h
 
 }  // namespace discern::planes
 

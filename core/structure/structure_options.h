@@ -18,18 +18,12 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/common/option_info.h"
 #include "core/structure/structure.h"
 
 namespace discern::structure {
 
-struct OptionInfo {
-  std::string name;
-  double default_value = 0.0;
-  double min_value = 0.0;  // inclusive
-  double max_value = 0.0;  // inclusive
-  bool integer = false;    // only whole numbers are accepted
-  std::string doc;
-};
+using ::discern::OptionInfo;  // core/common/option_info.h
 
 // Every option, in declaration order.
 std::vector<OptionInfo> ListStructureOptions();
