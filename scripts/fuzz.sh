@@ -11,6 +11,9 @@
 # Environment: DISCERN_FUZZ_BUILD (default build-fuzz), JOBS (ninja -j, default 2).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+# ccache keyed relative to the checkout, so a clone in another folder reuses the cache.
+export CCACHE_BASEDIR="$ROOT"
+export CCACHE_NOHASHDIR=1
 ALL_TARGETS=(frame_proto image pcd rle config intrinsics)
 
 if [ "${1:-}" = "--seeds" ]; then
@@ -32,7 +35,9 @@ cmake -S "$ROOT" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DDISCERN_FUZZ=ON \
   -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" \
   -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
+start=$(date +%s)
 ninja -C "$build" -j"${JOBS:-2}" "${targets[@]/#/fuzz_}"
+echo "== fuzz build took $(($(date +%s) - start)) s"
 
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:allocator_may_return_null=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"

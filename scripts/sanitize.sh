@@ -6,52 +6,98 @@
 #   scripts/sanitize.sh        both, one after the other
 #
 # Any sanitizer report fails the test that triggered it (halt_on_error, abort_on_error); exits non-zero then.
+# Both builds are optimised (-O2, line tables only: -g1), like the Release code the data-heavy tests normally
+# run; -O0 would make the real-data tests several times slower under the sanitizer.
 # Environment: CC / CXX (default gcc / g++; clang works too), JOBS (default nproc), DISCERN_DATA_DIR (tests that
-# need the shared data skip without it). Prints the time of each build and each ctest run.
+# need the shared data skip without it). ccache is keyed relative to the checkout (CCACHE_BASEDIR), so a clone
+# in another folder reuses the cache. Prints the time of each build and each ctest run.
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 JOBS="${JOBS:-$(nproc)}"
 CC="${CC:-gcc}"
 CXX="${CXX:-g++}"
-# The tests that exercise threads: the service end to end (streams, worker pool, shutdown), the server binary,
-# the bad-input catalogue (client killed mid-stream), the model store and the recognizer (concurrent use).
-TSAN_TESTS='^(server_service_test|server_binary_test|server_proto_conversions_test|hardening_bad_input_test|store_test|recognition_test)$'
-TSAN_TARGETS=(server_service_test server_binary_test server_proto_conversions_test hardening_bad_input_test
-              hardening_vanishing_client discern-server store_test recognition_test)
+export CCACHE_BASEDIR="$ROOT"
+export CCACHE_NOHASHDIR=1
+
+# Tests that cannot run under the sanitizer, by exact ctest name, each with its reason.
+#  - server_python_client_test: the client is CPython + grpcio (not instrumented); it only starts
+#    discern-server and talks to it, which server_service_test / server_binary_test cover under the sanitizer.
+#  - deploy_*: Python/shell checks of the manifests and the multi-replica recipe; they exercise the deploy
+#    files, not the C++ (the servers they start are covered by server_binary_test and client_e2e_test).
+ASAN_EXCLUDE=(server_python_client_test deploy_k8s_manifests_agree_with_server deploy_k8s_check_catches_mismatches
+              deploy_multi_replica_recipe)
+# The binaries whose tests run under TSan: the ones with threads. The service end to end (streams, the worker
+# pool, shutdown), the server binary, the bad-input catalogue (a client killed mid-stream), the model store and
+# the recognizer (concurrent use), the client (streams and load).
+TSAN_BINARIES=(server_service_test server_binary_test server_proto_conversions_test hardening_bad_input_test
+               store_test recognition_test client_e2e_test)
+TSAN_TARGETS=("${TSAN_BINARIES[@]}" hardening_vanishing_client discern-server discern-client)
 
 configure() {  # dir flags
   cmake -S "$ROOT" -B "$1" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_C_COMPILER="$CC" -DCMAKE_CXX_COMPILER="$CXX" \
+    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
     -DCMAKE_C_FLAGS="$2" -DCMAKE_CXX_FLAGS="$2" -DCMAKE_EXE_LINKER_FLAGS="$2" >/dev/null
 }
 
 timed() {  # label command...
-  local start
+  local start rc=0
   start=$(date +%s)
-  "${@:2}"
+  "${@:2}" || rc=$?
   echo "== $1 took $(($(date +%s) - start)) s"
+  return $rc
+}
+
+# Regex (CMake syntax) matching exactly the given ctest names: ^(a|b|...)$ with the specials escaped.
+exact_regex() {
+  python3 -c '
+import sys
+special = set("^$.*+?[]()|\\")
+print("^(" + "|".join("".join("\\" + c if c in special else c for c in n) for n in sys.argv[1:]) + ")$")' "$@"
+}
+
+# The ctest names of every test whose command runs one of the given binaries (gtest discovery names each TEST).
+tests_of_binaries() {  # dir binary...
+  local dir="$1"
+  shift
+  ctest --test-dir "$dir" --show-only=json-v1 | python3 -c '
+import json, os, sys
+want = set(sys.argv[1:])
+for t in json.load(sys.stdin)["tests"]:
+    cmd = t.get("command") or [""]
+    if os.path.basename(cmd[0]) in want and not t["name"].endswith("_NOT_BUILT"):
+        print(t["name"])' "$@"
 }
 
 run_asan() {
   local dir="$ROOT/build-asan"
   configure "$dir" "-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
-  timed "asan build" ninja -C "$dir" -j"$JOBS"
+  # Everything ctest runs; the benchmarks are left out (they are not tests).
+  local targets
+  mapfile -t targets < <(ninja -C "$dir" -t targets | awk -F: '$2 == " phony" {print $1}' |
+    grep -v -E '(/|^(all|test|edit_cache|rebuild_cache|install.*|list_install_components)$|_bench$)')
+  timed "asan build" ninja -C "$dir" -j"$JOBS" "${targets[@]}"
   ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:detect_leaks=1:detect_stack_use_after_return=1" \
   UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1" \
-    timed "asan ctest" ctest --test-dir "$dir" --output-on-failure -j "$JOBS" --timeout 1800
+    timed "asan ctest" ctest --test-dir "$dir" --output-on-failure -j "$JOBS" --timeout 1800 \
+    -E "$(exact_regex "${ASAN_EXCLUDE[@]}")"
 }
 
 run_tsan() {
   local dir="$ROOT/build-tsan"
   configure "$dir" "-fsanitize=thread -fno-omit-frame-pointer"
   timed "tsan build" ninja -C "$dir" -j"$JOBS" "${TSAN_TARGETS[@]}"
-  TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1" \
-    timed "tsan ctest" ctest --test-dir "$dir" --output-on-failure -j "$JOBS" --timeout 1800 -R "$TSAN_TESTS"
+  local names
+  mapfile -t names < <(tests_of_binaries "$dir" "${TSAN_BINARIES[@]}")
+  echo "tsan: ${#names[@]} tests from ${TSAN_BINARIES[*]}"
+  TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$ROOT/tests/hardening/tsan.supp" \
+    timed "tsan ctest" ctest --test-dir "$dir" --output-on-failure -j "$JOBS" --timeout 1800 \
+    -R "$(exact_regex "${names[@]}")"
 }
 
 case "${1:-all}" in
   asan) run_asan ;;
   tsan) run_tsan ;;
-  all) run_asan; run_tsan ;;
+  all) rc=0; run_asan || rc=$?; run_tsan || rc=$?; exit $rc ;;
   *) echo "usage: $0 [asan|tsan|all]" >&2; exit 2 ;;
 esac
