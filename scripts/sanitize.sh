@@ -8,13 +8,12 @@
 # Any sanitizer report fails the test that triggered it (halt_on_error, abort_on_error); exits non-zero then.
 # Both builds are optimised (-O2, line tables only: -g1), like the Release code the data-heavy tests normally
 # run; -O0 would make the real-data tests several times slower under the sanitizer.
-# Environment: CC / CXX (default gcc / g++; clang works too), JOBS (default nproc), DISCERN_DATA_DIR (tests that
+# Environment: CXX (default g++; clang++ works too), JOBS (default nproc), DISCERN_DATA_DIR (tests that
 # need the shared data skip without it). ccache is keyed relative to the checkout (CCACHE_BASEDIR), so a clone
 # in another folder reuses the cache. Prints the time of each build and each ctest run.
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 JOBS="${JOBS:-$(nproc)}"
-CC="${CC:-gcc}"
 CXX="${CXX:-g++}"
 export CCACHE_BASEDIR="$ROOT"
 export CCACHE_NOHASHDIR=1
@@ -35,9 +34,8 @@ TSAN_TARGETS=("${TSAN_BINARIES[@]}" hardening_vanishing_client discern-server di
 
 configure() {  # dir flags
   cmake -S "$ROOT" -B "$1" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-    -DCMAKE_C_COMPILER="$CC" -DCMAKE_CXX_COMPILER="$CXX" \
-    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
-    -DCMAKE_C_FLAGS="$2" -DCMAKE_CXX_FLAGS="$2" -DCMAKE_EXE_LINKER_FLAGS="$2" >/dev/null
+    -DCMAKE_CXX_COMPILER="$CXX" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
+    -DCMAKE_CXX_FLAGS="$2" -DCMAKE_EXE_LINKER_FLAGS="$2" >/dev/null
 }
 
 timed() {  # label command...
@@ -85,7 +83,16 @@ run_asan() {
 
 run_tsan() {
   local dir="$ROOT/build-tsan"
-  configure "$dir" "-fsanitize=thread -fno-omit-frame-pointer"
+  # Debian's Abseil is not instrumented, so TSan cannot see absl::Mutex; tests/hardening/tsan_absl_mutex.cc wraps
+  # its lock/unlock/wait entry points (-Wl,--wrap) to tell TSan (see that file).
+  mkdir -p "$dir"
+  "$CXX" -std=c++20 -O2 -fsanitize=thread -c "$ROOT/tests/hardening/tsan_absl_mutex.cc" -o "$dir/tsan_absl_mutex.o"
+  local wraps
+  wraps=$(nm "$dir/tsan_absl_mutex.o" | awk '$2 == "T" && $3 ~ /^__wrap_/ {sub("__wrap_", "", $3); printf "-Wl,--wrap=%s ", $3}')
+  cmake -S "$ROOT" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_CXX_COMPILER="$CXX" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
+    -DCMAKE_CXX_FLAGS="-fsanitize=thread -fno-omit-frame-pointer" \
+    -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread $wraps $dir/tsan_absl_mutex.o -labsl_synchronization" >/dev/null
   timed "tsan build" ninja -C "$dir" -j"$JOBS" "${TSAN_TARGETS[@]}"
   local names
   mapfile -t names < <(tests_of_binaries "$dir" "${TSAN_BINARIES[@]}")

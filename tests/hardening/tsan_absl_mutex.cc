@@ -1,0 +1,127 @@
+// ThreadSanitizer support for scripts/sanitize.sh tsan (docs/hardening.md).
+//
+// discern locks with absl::Mutex, but Debian's Abseil is a shared library
+// built without ThreadSanitizer: its lock and unlock are atomics and futex
+// calls TSan never sees, so every access guarded by an absl::Mutex in the
+// instrumented code would be reported as a race. The TSan build therefore
+// links this file with -Wl,--wrap=<symbol> for each Mutex / CondVar entry
+// point below: the program's calls reach __wrap_<symbol>, which calls the real
+// function (__real_<symbol>) and tells TSan what it did (__tsan_acquire after
+// taking the mutex, __tsan_release before giving it up; a CondVar wait or an
+// Await gives it up and takes it again). The symbols are those of Debian 12's
+// Abseil (inline namespace debian3); a different Abseil makes the link fail
+// with the missing __real_ name, not pass silently.
+
+#include <sanitizer/tsan_interface.h>
+
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+
+using absl::Condition;
+using absl::CondVar;
+using absl::Duration;
+using absl::Mutex;
+using absl::Time;
+
+extern "C" {
+
+#define LOCK_VOID(sym)                 \
+  void __real_##sym(Mutex* mu);        \
+  void __wrap_##sym(Mutex* mu) {       \
+    __real_##sym(mu);                  \
+    __tsan_acquire(mu);                \
+  }
+#define UNLOCK_VOID(sym)               \
+  void __real_##sym(Mutex* mu);        \
+  void __wrap_##sym(Mutex* mu) {       \
+    __tsan_release(mu);                \
+    __real_##sym(mu);                  \
+  }
+#define TRYLOCK(sym)                   \
+  bool __real_##sym(Mutex* mu);        \
+  bool __wrap_##sym(Mutex* mu) {       \
+    const bool ok = __real_##sym(mu);  \
+    if (ok) __tsan_acquire(mu);        \
+    return ok;                         \
+  }
+LOCK_VOID(_ZN4absl7debian35Mutex4LockEv)
+LOCK_VOID(_ZN4absl7debian35Mutex10ReaderLockEv)
+UNLOCK_VOID(_ZN4absl7debian35Mutex6UnlockEv)
+UNLOCK_VOID(_ZN4absl7debian35Mutex12ReaderUnlockEv)
+TRYLOCK(_ZN4absl7debian35Mutex7TryLockEv)
+TRYLOCK(_ZN4absl7debian35Mutex13ReaderTryLockEv)
+
+void __real__ZN4absl7debian35Mutex8LockWhenERKNS0_9ConditionE(Mutex*, const Condition&);
+void __wrap__ZN4absl7debian35Mutex8LockWhenERKNS0_9ConditionE(Mutex* mu, const Condition& c) {
+  __real__ZN4absl7debian35Mutex8LockWhenERKNS0_9ConditionE(mu, c);
+  __tsan_acquire(mu);
+}
+void __real__ZN4absl7debian35Mutex14ReaderLockWhenERKNS0_9ConditionE(Mutex*, const Condition&);
+void __wrap__ZN4absl7debian35Mutex14ReaderLockWhenERKNS0_9ConditionE(Mutex* mu, const Condition& c) {
+  __real__ZN4absl7debian35Mutex14ReaderLockWhenERKNS0_9ConditionE(mu, c);
+  __tsan_acquire(mu);
+}
+bool __real__ZN4absl7debian35Mutex19LockWhenWithTimeoutERKNS0_9ConditionENS0_8DurationE(Mutex*, const Condition&,
+                                                                                    Duration);
+bool __wrap__ZN4absl7debian35Mutex19LockWhenWithTimeoutERKNS0_9ConditionENS0_8DurationE(Mutex* mu,
+                                                                                    const Condition& c,
+                                                                                    Duration d) {
+  const bool r = __real__ZN4absl7debian35Mutex19LockWhenWithTimeoutERKNS0_9ConditionENS0_8DurationE(mu, c, d);
+  __tsan_acquire(mu);
+  return r;
+}
+bool __real__ZN4absl7debian35Mutex20LockWhenWithDeadlineERKNS0_9ConditionENS0_4TimeE(Mutex*, const Condition&, Time);
+bool __wrap__ZN4absl7debian35Mutex20LockWhenWithDeadlineERKNS0_9ConditionENS0_4TimeE(Mutex* mu, const Condition& c,
+                                                                                 Time t) {
+  const bool r = __real__ZN4absl7debian35Mutex20LockWhenWithDeadlineERKNS0_9ConditionENS0_4TimeE(mu, c, t);
+  __tsan_acquire(mu);
+  return r;
+}
+
+void __real__ZN4absl7debian35Mutex5AwaitERKNS0_9ConditionE(Mutex*, const Condition&);
+void __wrap__ZN4absl7debian35Mutex5AwaitERKNS0_9ConditionE(Mutex* mu, const Condition& c) {
+  __tsan_release(mu);
+  __real__ZN4absl7debian35Mutex5AwaitERKNS0_9ConditionE(mu, c);
+  __tsan_acquire(mu);
+}
+bool __real__ZN4absl7debian35Mutex16AwaitWithTimeoutERKNS0_9ConditionENS0_8DurationE(Mutex*, const Condition&,
+                                                                                 Duration);
+bool __wrap__ZN4absl7debian35Mutex16AwaitWithTimeoutERKNS0_9ConditionENS0_8DurationE(Mutex* mu, const Condition& c,
+                                                                                 Duration d) {
+  __tsan_release(mu);
+  const bool r = __real__ZN4absl7debian35Mutex16AwaitWithTimeoutERKNS0_9ConditionENS0_8DurationE(mu, c, d);
+  __tsan_acquire(mu);
+  return r;
+}
+bool __real__ZN4absl7debian35Mutex17AwaitWithDeadlineERKNS0_9ConditionENS0_4TimeE(Mutex*, const Condition&, Time);
+bool __wrap__ZN4absl7debian35Mutex17AwaitWithDeadlineERKNS0_9ConditionENS0_4TimeE(Mutex* mu, const Condition& c,
+                                                                              Time t) {
+  __tsan_release(mu);
+  const bool r = __real__ZN4absl7debian35Mutex17AwaitWithDeadlineERKNS0_9ConditionENS0_4TimeE(mu, c, t);
+  __tsan_acquire(mu);
+  return r;
+}
+
+void __real__ZN4absl7debian37CondVar4WaitEPNS0_5MutexE(CondVar*, Mutex*);
+void __wrap__ZN4absl7debian37CondVar4WaitEPNS0_5MutexE(CondVar* cv, Mutex* mu) {
+  __tsan_release(mu);
+  __real__ZN4absl7debian37CondVar4WaitEPNS0_5MutexE(cv, mu);
+  __tsan_acquire(mu);
+}
+bool __real__ZN4absl7debian37CondVar15WaitWithTimeoutEPNS0_5MutexENS0_8DurationE(CondVar*, Mutex*, Duration);
+bool __wrap__ZN4absl7debian37CondVar15WaitWithTimeoutEPNS0_5MutexENS0_8DurationE(CondVar* cv, Mutex* mu,
+                                                                              Duration d) {
+  __tsan_release(mu);
+  const bool r = __real__ZN4absl7debian37CondVar15WaitWithTimeoutEPNS0_5MutexENS0_8DurationE(cv, mu, d);
+  __tsan_acquire(mu);
+  return r;
+}
+bool __real__ZN4absl7debian37CondVar16WaitWithDeadlineEPNS0_5MutexENS0_4TimeE(CondVar*, Mutex*, Time);
+bool __wrap__ZN4absl7debian37CondVar16WaitWithDeadlineEPNS0_5MutexENS0_4TimeE(CondVar* cv, Mutex* mu, Time t) {
+  __tsan_release(mu);
+  const bool r = __real__ZN4absl7debian37CondVar16WaitWithDeadlineEPNS0_5MutexENS0_4TimeE(cv, mu, t);
+  __tsan_acquire(mu);
+  return r;
+}
+
+}  // extern "C"
