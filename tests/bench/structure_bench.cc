@@ -8,20 +8,28 @@
 //   structure_bench --benchmark_repetitions=5
 //   --benchmark_report_aggregates_only=true
 
+#include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <ctime>
 #include <map>
 #include <string>
 #include <vector>
 
 #include "benchmark/benchmark.h"
 #include "core/io/mosd.h"
+#include "core/regionlets/build_regionlets.h"
+#include "core/regionlets/frame_data.h"
 #include "core/segmentation/graph_segmentation.h"
 #include "core/segmentation/image_graph.h"
+#include "core/segmentation/range_graph.h"
 #include "core/structure/structure.h"
 #include "core/synth/scene_generator.h"
 #include "opencv2/core.hpp"
+#include "opencv2/imgproc.hpp"
 #include "opencv2/ximgproc/segmentation.hpp"
 
 namespace {
@@ -55,6 +63,16 @@ const std::vector<RgbdFrame>& MosdFrames() {
   return *frames;
 }
 
+// Median of `v` (v is reordered).
+double Median(std::vector<double>& v) {
+  if (v.empty()) return 0.0;
+  const size_t m = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + m, v.end());
+  if (v.size() % 2 == 1) return v[m];
+  return 0.5 * (v[m] + *std::max_element(v.begin(), v.begin() + m));
+}
+
+// End to end; counters are the per-stage medians over the iterations.
 void RunStructure(benchmark::State& state,
                   const std::vector<RgbdFrame>& frames) {
   if (frames.empty()) {
@@ -63,9 +81,8 @@ void RunStructure(benchmark::State& state,
   }
   structure::StructureOptions options;
   options.num_threads = static_cast<int>(state.range(0));
-  std::map<std::string, double> stage_ms;
+  std::map<std::string, std::vector<double>> stage_ms;
   size_t i = 0;
-  int64_t runs = 0;
   for (auto _ : state) {
     absl::StatusOr<structure::StructureResult> r =
         structure::DiscoverStructures(frames[i++ % frames.size()], options);
@@ -73,12 +90,10 @@ void RunStructure(benchmark::State& state,
       state.SkipWithError(std::string(r.status().message()).c_str());
       return;
     }
-    for (const StageTiming& t : r->timings) stage_ms[t.stage] += t.ms;
-    ++runs;
+    for (const StageTiming& t : r->timings) stage_ms[t.stage].push_back(t.ms);
     benchmark::DoNotOptimize(r->structures.data());
   }
-  for (const auto& [stage, ms] : stage_ms)
-    state.counters[stage + "_ms"] = ms / std::max<int64_t>(1, runs);
+  for (auto& [stage, ms] : stage_ms) state.counters[stage + "_ms"] = Median(ms);
 }
 
 void BM_Structure_Synthetic(benchmark::State& state) {
@@ -97,6 +112,302 @@ BENCHMARK(BM_Structure_Mosd)
     ->Arg(2)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+
+// The stages of core/geometry, core/segmentation and core/regionlets, run the
+// way DiscoverStructures runs them with default options (half-resolution image
+// graph, both graphs, 20 thresholds in one parallel pass, labels back to full
+// resolution, regionlets), with their own timings.
+struct StageRun {
+  regionlets::FrameData data;
+  std::vector<segmentation::Segmentation> segs;
+  std::vector<regionlets::Regionlet> regionlets;
+  segmentation::RangeGraph range_graph;
+  double prepare_ms = 0, image_graph_ms = 0, range_graph_ms = 0,
+         segmentation_ms = 0, regionlets_ms = 0;
+  // Process CPU time (all threads) of the same stages: robust to a loaded
+  // machine, where wall times are inflated.
+  double prepare_cpu_ms = 0, image_graph_cpu_ms = 0, range_graph_cpu_ms = 0,
+         segmentation_cpu_ms = 0, regionlets_cpu_ms = 0;
+};
+
+double CpuMs() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(
+             std::chrono::steady_clock::now() - t0)
+      .count();
+}
+
+absl::StatusOr<StageRun> RunStages(const RgbdFrame& frame, int threads) {
+  const structure::StructureOptions o;
+  StageRun run;
+  auto t0 = std::chrono::steady_clock::now();
+  double c0 = CpuMs();
+  regionlets::FrameDataOptions fo;
+  fo.range_target_width = o.range_target_width;
+  fo.visibility_relative_jump = static_cast<float>(o.visibility_relative_jump);
+  fo.paint.spacing_factor = static_cast<float>(o.paint_spacing_factor);
+  fo.paint.max_radius_px = static_cast<float>(o.paint_max_radius_px);
+  fo.paint.max_relative_jump = static_cast<float>(o.range_max_relative_jump);
+  absl::StatusOr<regionlets::FrameData> data =
+      regionlets::PrepareFrame(frame, fo);
+  if (!data.ok()) return data.status();
+  run.data = std::move(*data);
+  run.prepare_ms = MsSince(t0);
+  run.prepare_cpu_ms = CpuMs() - c0;
+
+  t0 = std::chrono::steady_clock::now();
+  c0 = CpuMs();
+  const int width = run.data.image_size.width,
+            height = run.data.image_size.height;
+  cv::Mat small;
+  cv::resize(run.data.rgb, small,
+             cv::Size(static_cast<int>(std::lround(width * o.image_scale)),
+                      static_cast<int>(std::lround(height * o.image_scale))),
+             0, 0, cv::INTER_AREA);
+  absl::StatusOr<segmentation::SortedGraph> ig = segmentation::BuildImageGraph(
+      small, {.smoothing_sigma_px = o.image_smoothing_sigma_px});
+  if (!ig.ok()) return ig.status();
+  run.image_graph_ms = MsSince(t0);
+  run.image_graph_cpu_ms = CpuMs() - c0;
+  t0 = std::chrono::steady_clock::now();
+  c0 = CpuMs();
+  segmentation::RangeGraphOptions ro;
+  ro.max_neighbors = o.range_max_neighbors;
+  ro.window_radius_cells = o.range_window_radius_cells;
+  ro.max_relative_jump = static_cast<float>(o.range_max_relative_jump);
+  ro.normal_weight = static_cast<float>(o.range_normal_weight);
+  ro.feature_scale = static_cast<float>(o.range_feature_scale);
+  ro.concavity_weight = static_cast<float>(o.range_concavity_weight);
+  ro.num_threads = threads;
+  absl::StatusOr<segmentation::RangeGraph> rg =
+      segmentation::BuildRangeGraph(run.data.cloud, ro);
+  if (!rg.ok()) return rg.status();
+  run.range_graph = std::move(*rg);
+  run.range_graph_ms = MsSince(t0);
+  run.range_graph_cpu_ms = CpuMs() - c0;
+
+  t0 = std::chrono::steady_clock::now();
+  c0 = CpuMs();
+  const double area_scale = static_cast<double>(small.total()) /
+                            (static_cast<double>(width) * height);
+  std::vector<segmentation::ThresholdJob> jobs;
+  std::vector<regionlets::SegmentationInput> inputs;
+  for (double k : segmentation::ThresholdRange(o.image_k_min, o.image_k_max,
+                                               o.image_k_step)) {
+    jobs.push_back({&*ig, k * area_scale,
+                    std::max(1, static_cast<int>(std::lround(
+                                    o.image_min_segment_px * area_scale)))});
+  }
+  const size_t num_image = jobs.size();
+  for (double k : segmentation::ThresholdRange(o.range_k_min, o.range_k_max,
+                                               o.range_k_step)) {
+    jobs.push_back({&run.range_graph.graph, k, o.range_min_segment_points});
+  }
+  absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
+      segmentation::SegmentJobs(jobs, threads);
+  if (!segs.ok()) return segs.status();
+  run.segs = std::move(*segs);
+  const int gw = small.cols, gh = small.rows;
+  for (size_t j = 0; j < num_image; ++j) {
+    std::vector<int32_t> full(static_cast<size_t>(width) * height);
+    for (int y = 0; y < height; ++y) {
+      const int sy =
+          std::min(gh - 1, static_cast<int>((y + 0.5) * gh / height));
+      for (int x = 0; x < width; ++x) {
+        const int sx =
+            std::min(gw - 1, static_cast<int>((x + 0.5) * gw / width));
+        full[static_cast<size_t>(y) * width + x] =
+            run.segs[j].labels[static_cast<size_t>(sy) * gw + sx];
+      }
+    }
+    run.segs[j].labels = std::move(full);
+  }
+  for (size_t j = 0; j < run.segs.size(); ++j) {
+    inputs.push_back(
+        {j < num_image ? Modality::kImage : Modality::kRange, &run.segs[j]});
+  }
+  run.segmentation_ms = MsSince(t0);
+  run.segmentation_cpu_ms = CpuMs() - c0;
+
+  t0 = std::chrono::steady_clock::now();
+  c0 = CpuMs();
+  regionlets::RegionletOptions reg;
+  reg.min_pixels = o.min_regionlet_pixels;
+  reg.min_points = o.min_regionlet_points;
+  reg.subregionlet_divisor = o.subregionlet_divisor;
+  reg.min_cell_fill = static_cast<float>(o.min_cell_fill);
+  reg.min_cell_points = o.min_cell_points;
+  reg.merge_iou = o.merge_iou;
+  reg.num_threads = threads;
+  absl::StatusOr<std::vector<regionlets::Regionlet>> regs =
+      regionlets::BuildRegionlets(run.data, inputs, reg);
+  if (!regs.ok()) return regs.status();
+  run.regionlets = std::move(*regs);
+  run.regionlets_ms = MsSince(t0);
+  run.regionlets_cpu_ms = CpuMs() - c0;
+  return run;
+}
+
+// The stages alone (no scoring or ranking); counters are per-stage medians.
+void RunStageBench(benchmark::State& state,
+                   const std::vector<RgbdFrame>& frames) {
+  if (frames.empty()) {
+    state.SkipWithError("no frames (set DISCERN_DATA_DIR for mOSD)");
+    return;
+  }
+  std::vector<double> prep, ig, rg, seg, reg, cpu[5];
+  size_t i = 0;
+  for (auto _ : state) {
+    absl::StatusOr<StageRun> r = RunStages(frames[i++ % frames.size()],
+                                           static_cast<int>(state.range(0)));
+    if (!r.ok()) {
+      state.SkipWithError(std::string(r.status().message()).c_str());
+      return;
+    }
+    prep.push_back(r->prepare_ms);
+    ig.push_back(r->image_graph_ms);
+    rg.push_back(r->range_graph_ms);
+    seg.push_back(r->segmentation_ms);
+    reg.push_back(r->regionlets_ms);
+    cpu[0].push_back(r->prepare_cpu_ms);
+    cpu[1].push_back(r->image_graph_cpu_ms);
+    cpu[2].push_back(r->range_graph_cpu_ms);
+    cpu[3].push_back(r->segmentation_cpu_ms);
+    cpu[4].push_back(r->regionlets_cpu_ms);
+    benchmark::DoNotOptimize(r->regionlets.data());
+  }
+  state.counters["prepare_frame_ms"] = Median(prep);
+  state.counters["image_graph_ms"] = Median(ig);
+  state.counters["range_graph_ms"] = Median(rg);
+  state.counters["segmentation_ms"] = Median(seg);
+  state.counters["regionlets_ms"] = Median(reg);
+  state.counters["prepare_frame_cpu"] = Median(cpu[0]);
+  state.counters["image_graph_cpu"] = Median(cpu[1]);
+  state.counters["range_graph_cpu"] = Median(cpu[2]);
+  state.counters["segmentation_cpu"] = Median(cpu[3]);
+  state.counters["regionlets_cpu"] = Median(cpu[4]);
+}
+
+void BM_Stages_Synthetic(benchmark::State& state) {
+  RunStageBench(state, SyntheticFrames());
+}
+void BM_Stages_Mosd(benchmark::State& state) {
+  RunStageBench(state, MosdFrames());
+}
+BENCHMARK(BM_Stages_Synthetic)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_Stages_Mosd)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// FNV-1a over the stages' complete outputs: the range graph (features,
+// normals, sorted edges), every segmentation's labels and every regionlet
+// (pixels, points, box, neighbours, sub-regionlets, merge counts). Speed
+// changes in these stages must leave it unchanged.
+struct Digest {
+  uint64_t h = 1469598103934665603ull;
+  void Bytes(const void* p, size_t n) {
+    const auto* b = static_cast<const unsigned char*>(p);
+    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+  }
+  template <typename T>
+  void Vec(const std::vector<T>& v) {
+    const uint64_t n = v.size();
+    Bytes(&n, sizeof(n));
+    if (!v.empty()) Bytes(v.data(), v.size() * sizeof(T));
+  }
+  void Int(int64_t v) { Bytes(&v, sizeof(v)); }
+};
+
+uint64_t DigestOf(const StageRun& r) {
+  Digest d;
+  d.Vec(r.range_graph.features);
+  d.Vec(r.range_graph.normals);
+  d.Vec(r.range_graph.graph.active);
+  for (const segmentation::GraphEdge& e : r.range_graph.graph.edges) {
+    d.Int(e.a);
+    d.Int(e.b);
+    d.Int(e.weight_q);
+  }
+  for (const segmentation::Segmentation& s : r.segs) {
+    d.Int(s.num_segments);
+    d.Vec(s.labels);
+  }
+  for (const regionlets::Regionlet& g : r.regionlets) {
+    d.Int(static_cast<int>(g.modality));
+    d.Int(g.segmentation);
+    d.Int(g.segment);
+    d.Int(g.merged_count);
+    d.Vec(g.pixels);
+    d.Vec(g.points);
+    d.Int(g.box.x_min);
+    d.Int(g.box.y_min);
+    d.Int(g.box.x_max);
+    d.Int(g.box.y_max);
+    d.Vec(g.neighbors);
+    d.Int(g.cell_size_px);
+    for (const regionlets::SubRegionlet& c : g.subregionlets) {
+      d.Int(c.grid_x);
+      d.Int(c.grid_y);
+      d.Int(c.cell.x_min);
+      d.Int(c.cell.y_min);
+      d.Int(c.cell.x_max);
+      d.Int(c.cell.y_max);
+      d.Int(c.pixel_begin);
+      d.Int(c.pixel_end);
+      d.Int(c.point_begin);
+      d.Int(c.point_end);
+      d.Vec(c.neighbors);
+    }
+  }
+  return d.h;
+}
+
+// structure_bench --digest: the digest of every synthetic bench frame and of
+// every mOSD learn scene, with 1 and 2 threads; returns 1 when the thread
+// counts disagree.
+int PrintDigests() {
+  std::vector<RgbdFrame> frames = SyntheticFrames();
+  if (const char* dir = std::getenv("DISCERN_DATA_DIR"); dir != nullptr) {
+    for (const std::string& p :
+         io::ListMosdScenes(std::string(dir) + "/mosd/learn")) {
+      absl::StatusOr<io::MosdScene> s = io::ReadMosdScene(p);
+      if (s.ok()) frames.push_back(s->frame);
+    }
+  }
+  Digest all;
+  int status = 0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    uint64_t h[2] = {0, 0};
+    for (int t = 1; t <= 2; ++t) {
+      absl::StatusOr<StageRun> r = RunStages(frames[i], t);
+      if (!r.ok()) {
+        std::printf("frame %zu: %s\n", i,
+                    std::string(r.status().message()).c_str());
+        return 1;
+      }
+      h[t - 1] = DigestOf(*r);
+    }
+    std::printf("frame %zu: %016llx%s\n", i,
+                static_cast<unsigned long long>(h[0]),
+                h[0] == h[1] ? "" : " (2 threads differ)");
+    if (h[0] != h[1]) status = 1;
+    all.Int(static_cast<int64_t>(h[0]));
+  }
+  std::printf("all %zu frames: %016llx\n", frames.size(),
+              static_cast<unsigned long long>(all.h));
+  return status;
+}
 
 // The frames the FH comparison runs on: mOSD when present, else synthetic.
 const std::vector<RgbdFrame>& FhFrames() {
@@ -161,6 +472,9 @@ BENCHMARK(BM_Fh10_OpenCvGraphSegmentation)
 }  // namespace
 
 int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--digest") == 0) return PrintDigests();
+  }
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   if (g_shared_ms > 0.0 && g_opencv_ms > 0.0) {
