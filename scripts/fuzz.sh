@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # libFuzzer runs of every decoder of outside bytes (docs/hardening.md).
 #
-#   scripts/fuzz.sh [SECONDS] [TARGET...]   build build-fuzz (clang, -fsanitize=fuzzer,address,undefined) and run
-#                                           each target SECONDS (default 60) from tests/fuzz/corpus/<target>/
+#   scripts/fuzz.sh [SECONDS] [TARGET...]   build the fuzz targets in build-asan (clang, -fsanitize=fuzzer,address,
+#                                           undefined) and run each SECONDS (default 60) from tests/fuzz/corpus/<target>/
 #   scripts/fuzz.sh --seeds BUILD_DIR       rewrite tests/fuzz/corpus from DISCERN_DATA_DIR with BUILD_DIR's
 #                                           fuzz_make_seeds (a normal build)
 #
 # Targets: frame_proto image pcd rle config intrinsics. A crash input is kept in tests/fuzz/regressions/<target>/
-# (commit it: the normal build replays it as the ctest test fuzz_replay_<target>); the script then exits 1.
-# Environment: DISCERN_FUZZ_BUILD (default build-fuzz), JOBS (ninja -j, default 2).
+# (commit it: the normal and the ASan build replay it as the ctest test fuzz_replay_<target>); the script then
+# exits 1.
+# Environment: DISCERN_FUZZ_BUILD (default build-asan), JOBS (ninja -j, default 2).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 # ccache keyed relative to the checkout, so a clone in another folder reuses the cache.
@@ -28,13 +29,10 @@ seconds="${1:-60}"
 if [ $# -gt 0 ]; then shift; fi
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then targets=("${ALL_TARGETS[@]}"); fi
-build="${DISCERN_FUZZ_BUILD:-$ROOT/build-fuzz}"
-flags="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g"
-
-cmake -S "$ROOT" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
-  -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DDISCERN_FUZZ=ON \
-  -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" \
-  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
+# The fuzz targets live in the ASan + UBSan build of the suite (scripts/sanitize.sh configures it with clang,
+# -fsanitize=fuzzer-no-link,address,undefined and DISCERN_FUZZ=ON), so the code is compiled once for both.
+build="${DISCERN_FUZZ_BUILD:-$ROOT/build-asan}"
+"$ROOT/scripts/sanitize.sh" configure-asan "$build"
 start=$(date +%s)
 ninja -C "$build" -j"${JOBS:-2}" "${targets[@]/#/fuzz_}"
 echo "== fuzz build took $(($(date +%s) - start)) s"

@@ -4,11 +4,12 @@
 #   scripts/sanitize.sh asan   build-asan: the whole suite with AddressSanitizer + UndefinedBehaviorSanitizer
 #   scripts/sanitize.sh tsan   build-tsan: the server and concurrency tests with ThreadSanitizer
 #   scripts/sanitize.sh        both, one after the other
+#   scripts/sanitize.sh configure-asan [DIR]   only configure DIR (default build-asan) as asan does
 #
 # Any sanitizer report fails the test that triggered it (halt_on_error, abort_on_error); exits non-zero then.
 # Both builds are optimised (-O2, line tables only: -g1), like the Release code the data-heavy tests normally
 # run; -O0 would make the real-data tests several times slower under the sanitizer.
-# Environment: CXX (default g++; clang++ works too), JOBS (default nproc), DISCERN_DATA_DIR (tests that
+# Environment: CXX (TSan compiler, default g++), ASAN_CXX (default clang++), JOBS (default nproc), DISCERN_DATA_DIR (tests that
 # need the shared data skip without it). ccache is keyed relative to the checkout (CCACHE_BASEDIR), so a clone
 # in another folder reuses the cache. Prints the time of each build and each ctest run.
 set -euo pipefail
@@ -32,10 +33,14 @@ TSAN_BINARIES=(server_service_test server_binary_test server_proto_conversions_t
                store_test recognition_test client_e2e_test)
 TSAN_TARGETS=("${TSAN_BINARIES[@]}" hardening_vanishing_client discern-server discern-client)
 
-configure() {  # dir flags
+# build-asan: clang (libFuzzer needs it) with ASan + UBSan, and the coverage instrumentation of libFuzzer
+# (fuzzer-no-link) everywhere, so that the same build runs the whole suite and the fuzz targets of
+# scripts/fuzz.sh (DISCERN_FUZZ=ON: tests/fuzz builds fuzz_<target>, replayed by ctest as fuzz_replay_<target>).
+configure_asan() {  # dir
+  local flags="-fsanitize=address,undefined -fsanitize=fuzzer-no-link -fno-sanitize-recover=all -fno-omit-frame-pointer"
   cmake -S "$ROOT" -B "$1" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-    -DCMAKE_CXX_COMPILER="$CXX" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
-    -DCMAKE_CXX_FLAGS="$2" -DCMAKE_EXE_LINKER_FLAGS="$2" >/dev/null
+    -DCMAKE_CXX_COMPILER="${ASAN_CXX:-clang++}" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
+    -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DDISCERN_FUZZ=ON >/dev/null
 }
 
 timed() {  # label command...
@@ -69,11 +74,11 @@ for t in json.load(sys.stdin)["tests"]:
 
 run_asan() {
   local dir="$ROOT/build-asan"
-  configure "$dir" "-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
-  # Everything ctest runs; the benchmarks are left out (they are not tests).
+  configure_asan "$dir"
+  # Everything ctest runs; the benchmarks and the structure_eval tool are left out (they are not tests).
   local targets
   mapfile -t targets < <(ninja -C "$dir" -t targets | awk -F: '$2 == " phony" {print $1}' |
-    grep -v -E '(/|^(all|test|edit_cache|rebuild_cache|install.*|list_install_components)$|_bench$)')
+    grep -v -E '(/|^(all|test|edit_cache|rebuild_cache|install.*|list_install_components|structure_eval)$|_bench$)')
   timed "asan build" ninja -C "$dir" -j"$JOBS" "${targets[@]}"
   ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:detect_leaks=1:detect_stack_use_after_return=1" \
   UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1" \
@@ -103,6 +108,7 @@ run_tsan() {
 }
 
 case "${1:-all}" in
+  configure-asan) configure_asan "${2:-$ROOT/build-asan}" ;;
   asan) run_asan ;;
   tsan) run_tsan ;;
   all) rc=0; run_asan || rc=$?; run_tsan || rc=$?; exit $rc ;;

@@ -1,6 +1,6 @@
 # libFuzzer targets for every decoder of outside bytes (docs/hardening.md). With DISCERN_FUZZ=ON (set by
-# scripts/fuzz.sh in build-fuzz, clang, -fsanitize=fuzzer-no-link,address,undefined for everything) each target
-# is a libFuzzer binary fuzz_<name>. In a normal build each is a replay binary that runs the seeds in
+# scripts/sanitize.sh in build-asan, clang, -fsanitize=fuzzer-no-link,address,undefined for everything) each
+# target is a libFuzzer binary fuzz_<name>, and fuzz_replay_<name> replays the inputs with it. In a normal build each is a replay binary that runs the seeds in
 # corpus/<name>/ and every kept crash input in regressions/<name>/ as a ctest test (fuzz_replay_<name>).
 option(DISCERN_FUZZ "Build the libFuzzer binaries (clang only) instead of the replay tests" OFF)
 
@@ -24,6 +24,13 @@ foreach(entry ${discern_fuzz_targets})
     target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
     target_compile_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
     set(target fuzz_${name})
+    # The same replay, by the libFuzzer binary (given files it runs each once and exits), so that the sanitizer
+    # suite of build-asan also runs every seed and kept crash input.
+    file(GLOB replay_inputs ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name}/* ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name}/*)
+    if(replay_inputs)
+      add_test(NAME fuzz_replay_${name} COMMAND ${target} ${replay_inputs})
+      set_tests_properties(fuzz_replay_${name} PROPERTIES TIMEOUT 300 LABELS fuzz)
+    endif()
   else()
     add_executable(fuzz_${name}_replay ${name}_fuzz.cc replay_main.cc)
     set(target fuzz_${name}_replay)
