@@ -1,9 +1,7 @@
 #include "core/regionlets/build_regionlets.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "core/segmentation/parallel.h"
@@ -12,99 +10,135 @@ namespace discern::regionlets {
 namespace {
 
 using segmentation::ParallelFor;
+using segmentation::ParallelForWorkers;
+
+// Per-worker scratch memory, reused across segmentations and regionlets so
+// that the per-frame work does not allocate and fault in fresh pages for every
+// segmentation (results never depend on it).
+struct Scratch {
+  std::vector<int32_t> pixel_label;  // range modality: label of each pixel
+  std::vector<int32_t> point_label;  // label of each cloud point, -1 none
+  std::vector<int> pix_count, pt_count, local, cursor_pix, cursor_pt;
+  std::vector<uint64_t> pairs;
+  // Sub-regionlets.
+  std::vector<int> cell_of_pixel, cell_of_point, npix, npts, kept, col_cell;
+  std::vector<int32_t> grouped;
+};
 
 // The regionlets of one segmentation; neighbours index this segmentation's
-// output.
+// output. Two passes over the label image: a histogram (by runs of equal
+// labels), then one pass that writes every kept segment's pixels straight into
+// its pre-sized pixel list (ascending), grows the boxes run by run and
+// collects the adjacent label pairs at run ends and between rows.
 std::vector<Regionlet> FromSegmentation(const FrameData& data,
                                         const SegmentationInput& in,
                                         int seg_index,
-                                        const RegionletOptions& o) {
+                                        const RegionletOptions& o, Scratch& s) {
   const segmentation::Segmentation& seg = *in.segmentation;
   const int width = data.image_size.width, height = data.image_size.height;
   const int npix = width * height, nseg = seg.num_segments;
+  const bool image = in.modality == Modality::kImage;
+  const int32_t* labels = seg.labels.data();
   // Label of each pixel in this segmentation.
-  std::vector<int32_t> pixel_label;
-  const int32_t* owner = data.owner.ptr<int32_t>(0);
-  if (in.modality == Modality::kImage) {
-    pixel_label = seg.labels;
-  } else {
-    pixel_label.assign(npix, -1);
-    for (int i = 0; i < npix; ++i) {
-      if (owner[i] >= 0) pixel_label[i] = seg.labels[owner[i]];
-    }
+  const int32_t* pl = labels;
+  if (!image) {
+    s.pixel_label.resize(npix);
+    const int32_t* owner = data.owner.ptr<int32_t>(0);
+    for (int i = 0; i < npix; ++i)
+      s.pixel_label[i] = owner[i] >= 0 ? labels[owner[i]] : -1;
+    pl = s.pixel_label.data();
   }
-  std::vector<int> pix_count(nseg, 0), pt_count(nseg, 0);
-  for (int i = 0; i < npix; ++i) {
-    if (pixel_label[i] >= 0) ++pix_count[pixel_label[i]];
+  s.pix_count.assign(nseg, 0);
+  s.pt_count.assign(nseg, 0);
+  for (int i = 0; i < npix;) {
+    const int32_t l = pl[i];
+    int e = i + 1;
+    while (e < npix && pl[e] == l) ++e;
+    if (l >= 0) s.pix_count[l] += e - i;
+    i = e;
   }
-  auto point_label = [&](size_t p) -> int32_t {
-    const int32_t pix = data.pixel_of_point[p];
-    if (pix < 0) return -1;
-    return in.modality == Modality::kImage ? pixel_label[pix] : seg.labels[p];
-  };
+  // A point's label: its visible pixel's (image) or its own (range).
   const size_t npts = data.cloud.size();
+  s.point_label.resize(npts);
+  const int32_t* pop = data.pixel_of_point.data();
   for (size_t p = 0; p < npts; ++p) {
-    const int32_t l = point_label(p);
-    if (l >= 0) ++pt_count[l];
+    const int32_t pix = pop[p];
+    const int32_t l = pix < 0 ? -1 : (image ? pl[pix] : labels[p]);
+    s.point_label[p] = l;
+    if (l >= 0) ++s.pt_count[l];
   }
-  std::vector<int> local(nseg, -1);
-  std::vector<Regionlet> out;
+  s.local.assign(nseg, -1);
+  int nkept = 0;
   for (int l = 0; l < nseg; ++l) {
-    if (pix_count[l] < o.min_pixels || pt_count[l] < o.min_points) continue;
-    local[l] = static_cast<int>(out.size());
-    Regionlet r;
+    if (s.pix_count[l] >= o.min_pixels && s.pt_count[l] >= o.min_points)
+      s.local[l] = nkept++;
+  }
+  std::vector<Regionlet> out(nkept);
+  for (int l = 0; l < nseg; ++l) {
+    if (s.local[l] < 0) continue;
+    Regionlet& r = out[s.local[l]];
     r.modality = in.modality;
     r.threshold_k = seg.k;
     r.segmentation = seg_index;
     r.segment = l;
-    r.pixels.reserve(pix_count[l]);
-    r.points.reserve(pt_count[l]);
+    r.pixels.resize(s.pix_count[l]);
+    r.points.resize(s.pt_count[l]);
     r.box = {width, height, -1, -1};
-    out.push_back(std::move(r));
   }
-  for (int y = 0; y < height; ++y) {
-    for (int x = 0; x < width; ++x) {
-      const int i = y * width + x;
-      const int32_t l = pixel_label[i];
-      if (l < 0 || local[l] < 0) continue;
-      Regionlet& r = out[local[l]];
-      r.pixels.push_back(i);
-      r.box.x_min = std::min(r.box.x_min, x);
-      r.box.x_max = std::max(r.box.x_max, x);
-      r.box.y_min = std::min(r.box.y_min, y);
-      r.box.y_max = std::max(r.box.y_max, y);
-    }
-  }
-  for (size_t p = 0; p < npts; ++p) {
-    const int32_t l = point_label(p);
-    if (l >= 0 && local[l] >= 0)
-      out[local[l]].points.push_back(static_cast<int32_t>(p));
-  }
-  // Adjacency: kept segments meeting across a 4-neighbour pixel edge.
-  // Runs of boundary pixels repeat the same pair, so a pair equal to the last
-  // one pushed is skipped before the sort.
-  std::vector<uint64_t> pairs;
+  s.cursor_pix.assign(nkept, 0);
+  s.cursor_pt.assign(nkept, 0);
+  // Adjacency: kept segments meeting across a 4-neighbour pixel edge. Runs of
+  // boundary pixels repeat the same pair, so a pair equal to the last one
+  // pushed is skipped before the sort.
+  s.pairs.clear();
   uint64_t last = ~uint64_t{0};
+  const int* local = s.local.data();
   auto add_pair = [&](int32_t a, int32_t b) {
-    if (a == b || a < 0 || b < 0) return;
+    if (a < 0 || b < 0) return;
     const int la = local[a], lb = local[b];
     if (la < 0 || lb < 0) return;
     const uint64_t key = (static_cast<uint64_t>(std::min(la, lb)) << 32) |
                          static_cast<uint32_t>(std::max(la, lb));
     if (key == last) return;
     last = key;
-    pairs.push_back(key);
+    s.pairs.push_back(key);
   };
   for (int y = 0; y < height; ++y) {
-    for (int x = 0; x < width; ++x) {
-      const int i = y * width + x;
-      if (x + 1 < width) add_pair(pixel_label[i], pixel_label[i + 1]);
-      if (y + 1 < height) add_pair(pixel_label[i], pixel_label[i + width]);
+    const int32_t* row = pl + static_cast<size_t>(y) * width;
+    const int32_t base = y * width;
+    for (int x = 0; x < width;) {
+      const int32_t l = row[x];
+      int e = x + 1;
+      while (e < width && row[e] == l) ++e;
+      const int k = l >= 0 ? local[l] : -1;
+      if (k >= 0) {
+        Regionlet& r = out[k];
+        int32_t* dst = r.pixels.data() + s.cursor_pix[k];
+        for (int t = x; t < e; ++t) *dst++ = base + t;
+        s.cursor_pix[k] += e - x;
+        r.box.x_min = std::min(r.box.x_min, x);
+        r.box.x_max = std::max(r.box.x_max, e - 1);
+        r.box.y_min = std::min(r.box.y_min, y);
+        r.box.y_max = std::max(r.box.y_max, y);
+      }
+      if (e < width) add_pair(l, row[e]);
+      x = e;
+    }
+    if (y + 1 < height) {
+      const int32_t* next = row + width;
+      for (int x = 0; x < width; ++x) {
+        if (row[x] != next[x]) add_pair(row[x], next[x]);
+      }
     }
   }
-  std::sort(pairs.begin(), pairs.end());
-  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-  for (uint64_t pr : pairs) {
+  for (size_t p = 0; p < npts; ++p) {
+    const int32_t l = s.point_label[p];
+    const int k = l >= 0 ? local[l] : -1;
+    if (k >= 0) out[k].points[s.cursor_pt[k]++] = static_cast<int32_t>(p);
+  }
+  std::sort(s.pairs.begin(), s.pairs.end());
+  s.pairs.erase(std::unique(s.pairs.begin(), s.pairs.end()), s.pairs.end());
+  for (uint64_t pr : s.pairs) {
     const int a = static_cast<int>(pr >> 32),
               b = static_cast<int>(pr & 0xffffffffu);
     out[a].neighbors.push_back(b);
@@ -114,9 +148,10 @@ std::vector<Regionlet> FromSegmentation(const FrameData& data,
 }
 
 // Groups a regionlet's pixels and points by grid cell and keeps the cells that
-// pass the fill rules.
+// pass the fill rules. Each pixel's cell is found once (rows tracked along the
+// ascending pixel list, columns from a table: no division per pixel).
 void BuildSubRegionlets(const FrameData& data, const RegionletOptions& o,
-                        Regionlet& r) {
+                        Regionlet& r, Scratch& s) {
   const int width = data.image_size.width, height = data.image_size.height;
   const int side =
       std::max(1, static_cast<int>(std::lround(static_cast<double>(height) /
@@ -125,49 +160,66 @@ void BuildSubRegionlets(const FrameData& data, const RegionletOptions& o,
   const int gx = (r.box.width() + side - 1) / side,
             gy = (r.box.height() + side - 1) / side;
   const int ncell = gx * gy;
-  auto cell_of_pixel = [&](int32_t pix) {
-    const int x = pix % width, y = pix / width;
-    return ((y - r.box.y_min) / side) * gx + (x - r.box.x_min) / side;
-  };
-  std::vector<int> npix(ncell, 0), npts(ncell, 0);
-  for (int32_t pix : r.pixels) ++npix[cell_of_pixel(pix)];
+  s.col_cell.resize(std::max(0, r.box.width()));
+  for (int x = 0; x < r.box.width(); ++x) s.col_cell[x] = x / side;
+  s.npix.assign(ncell, 0);
+  s.npts.assign(ncell, 0);
+  const size_t np = r.pixels.size(), nq = r.points.size();
+  s.cell_of_pixel.resize(np);
+  {
+    int row_start = 0, row_cell = 0;
+    bool have_row = false;
+    for (size_t t = 0; t < np; ++t) {
+      const int32_t pix = r.pixels[t];
+      if (!have_row || pix < row_start || pix >= row_start + width) {
+        const int y = pix / width;
+        row_start = y * width;
+        row_cell = ((y - r.box.y_min) / side) * gx;
+        have_row = true;
+      }
+      const int c = row_cell + s.col_cell[pix - row_start - r.box.x_min];
+      s.cell_of_pixel[t] = c;
+      ++s.npix[c];
+    }
+  }
   // A point belongs to the cell its visible pixel falls in; points projecting
   // outside the box are left out.
-  std::vector<int> point_cell(r.points.size(), -1);
-  for (size_t t = 0; t < r.points.size(); ++t) {
+  s.cell_of_point.assign(nq, -1);
+  for (size_t t = 0; t < nq; ++t) {
     const int32_t pix = data.pixel_of_point[r.points[t]];
-    const int x = pix % width, y = pix / width;
+    const int y = pix / width, x = pix - y * width;
     if (x < r.box.x_min || x > r.box.x_max || y < r.box.y_min ||
         y > r.box.y_max)
       continue;
-    point_cell[t] = cell_of_pixel(pix);
-    ++npts[point_cell[t]];
+    const int c = ((y - r.box.y_min) / side) * gx + (x - r.box.x_min) / side;
+    s.cell_of_point[t] = c;
+    ++s.npts[c];
   }
-  std::vector<int> kept(ncell, -1);
+  s.kept.assign(ncell, -1);
   r.subregionlets.clear();
   for (int c = 0; c < ncell; ++c) {
     const int cx = c % gx, cy = c / gx;
     PixelBox cell{r.box.x_min + cx * side, r.box.y_min + cy * side,
                   std::min(width - 1, r.box.x_min + (cx + 1) * side - 1),
                   std::min(height - 1, r.box.y_min + (cy + 1) * side - 1)};
-    if (npix[c] < o.min_cell_fill * static_cast<float>(side * side) ||
-        npix[c] == 0 || npts[c] < o.min_cell_points) {
+    if (s.npix[c] < o.min_cell_fill * static_cast<float>(side * side) ||
+        s.npix[c] == 0 || s.npts[c] < o.min_cell_points) {
       continue;
     }
-    kept[c] = static_cast<int>(r.subregionlets.size());
-    SubRegionlet s;
-    s.grid_x = cx;
-    s.grid_y = cy;
-    s.cell = cell;
-    r.subregionlets.push_back(s);
+    s.kept[c] = static_cast<int>(r.subregionlets.size());
+    SubRegionlet sub;
+    sub.grid_x = cx;
+    sub.grid_y = cy;
+    sub.cell = cell;
+    r.subregionlets.push_back(sub);
   }
   // Stable grouping: offsets of kept cells in order, then everything else.
   const int nk = static_cast<int>(r.subregionlets.size());
   std::vector<int> pix_off(nk + 1, 0), pt_off(nk + 1, 0);
   for (int c = 0; c < ncell; ++c) {
-    if (kept[c] < 0) continue;
-    pix_off[kept[c] + 1] = npix[c];
-    pt_off[kept[c] + 1] = npts[c];
+    if (s.kept[c] < 0) continue;
+    pix_off[s.kept[c] + 1] = s.npix[c];
+    pt_off[s.kept[c] + 1] = s.npts[c];
   }
   for (int k = 0; k < nk; ++k) {
     pix_off[k + 1] += pix_off[k];
@@ -179,29 +231,74 @@ void BuildSubRegionlets(const FrameData& data, const RegionletOptions& o,
     r.subregionlets[k].point_begin = pt_off[k];
     r.subregionlets[k].point_end = pt_off[k + 1];
   }
-  std::vector<int32_t> pixels(r.pixels.size()), points(r.points.size());
-  int rest_pix = pix_off[nk], rest_pt = pt_off[nk];
-  std::vector<int> wp(pix_off.begin(), pix_off.end() - 1),
-      wq(pt_off.begin(), pt_off.end() - 1);
-  for (int32_t pix : r.pixels) {
-    const int k = kept[cell_of_pixel(pix)];
-    pixels[k >= 0 ? wp[k]++ : rest_pix++] = pix;
+  // Scatter into the scratch buffer, then copy back (no new allocation).
+  int rest = pix_off[nk];
+  s.grouped.resize(np);
+  for (size_t t = 0; t < np; ++t) {
+    const int k = s.kept[s.cell_of_pixel[t]];
+    s.grouped[k >= 0 ? pix_off[k]++ : rest++] = r.pixels[t];
   }
-  for (size_t t = 0; t < r.points.size(); ++t) {
-    const int k = point_cell[t] >= 0 ? kept[point_cell[t]] : -1;
-    points[k >= 0 ? wq[k]++ : rest_pt++] = r.points[t];
+  std::copy(s.grouped.begin(), s.grouped.begin() + np, r.pixels.begin());
+  rest = pt_off[nk];
+  s.grouped.resize(std::max(np, nq));
+  for (size_t t = 0; t < nq; ++t) {
+    const int k = s.cell_of_point[t] >= 0 ? s.kept[s.cell_of_point[t]] : -1;
+    s.grouped[k >= 0 ? pt_off[k]++ : rest++] = r.points[t];
   }
-  r.pixels = std::move(pixels);
-  r.points = std::move(points);
+  std::copy(s.grouped.begin(), s.grouped.begin() + nq, r.points.begin());
   for (int c = 0; c < ncell; ++c) {
-    if (kept[c] < 0) continue;
+    if (s.kept[c] < 0) continue;
     const int cx = c % gx, cy = c / gx;
-    SubRegionlet& s = r.subregionlets[kept[c]];
-    if (cx > 0 && kept[c - 1] >= 0) s.neighbors.push_back(kept[c - 1]);
-    if (cx + 1 < gx && kept[c + 1] >= 0) s.neighbors.push_back(kept[c + 1]);
-    if (cy > 0 && kept[c - gx] >= 0) s.neighbors.push_back(kept[c - gx]);
-    if (cy + 1 < gy && kept[c + gx] >= 0) s.neighbors.push_back(kept[c + gx]);
+    SubRegionlet& sub = r.subregionlets[s.kept[c]];
+    if (cx > 0 && s.kept[c - 1] >= 0) sub.neighbors.push_back(s.kept[c - 1]);
+    if (cx + 1 < gx && s.kept[c + 1] >= 0)
+      sub.neighbors.push_back(s.kept[c + 1]);
+    if (cy > 0 && s.kept[c - gx] >= 0) sub.neighbors.push_back(s.kept[c - gx]);
+    if (cy + 1 < gy && s.kept[c + gx] >= 0)
+      sub.neighbors.push_back(s.kept[c + gx]);
   }
+}
+
+// Whether the mask IoU of two ascending pixel lists is above t, decided
+// exactly as MaskIoU(a, b) > t (the same double division) but by a merge of
+// the two sorted lists that stops as soon as the pixels one list has and the
+// other lacks rule out the smallest intersection that would pass.
+bool IouAbove(const std::vector<int32_t>& a, const std::vector<int32_t>& b,
+              double t) {
+  const size_t na = a.size(), nb = b.size(), sum = na + nb;
+  if (sum == 0) return 0.0 > t;
+  auto iou = [&](size_t inter) {
+    return static_cast<double>(inter) / static_cast<double>(sum - inter);
+  };
+  // iou(I) is non-decreasing in I (exact integers, correctly rounded
+  // division), so the passing intersections are I >= i_min.
+  const size_t most = std::min(na, nb);
+  const double estimate = t * static_cast<double>(sum) / (1.0 + t);
+  size_t i_min = estimate > 2.0 ? static_cast<size_t>(estimate) - 2 : 0;
+  if (i_min > most) return false;
+  while (i_min <= most && !(iou(i_min) > t)) ++i_min;
+  if (i_min > most) return false;
+  if (i_min > 0 && iou(i_min - 1) > t) {
+    // The estimate overshot (not expected); fall back to the full count.
+    i_min = 0;
+    while (!(iou(i_min) > t)) ++i_min;
+  }
+  const size_t max_miss_a = na - i_min, max_miss_b = nb - i_min;
+  size_t i = 0, j = 0, inter = 0, miss_a = 0, miss_b = 0;
+  while (i < na && j < nb) {
+    if (a[i] < b[j]) {
+      if (++miss_a > max_miss_a) return false;
+      ++i;
+    } else if (b[j] < a[i]) {
+      if (++miss_b > max_miss_b) return false;
+      ++j;
+    } else {
+      ++inter;
+      ++i;
+      ++j;
+    }
+  }
+  return inter >= i_min;
 }
 
 bool BoxesOverlap(const PixelBox& a, const PixelBox& b) {
@@ -288,9 +385,13 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
       }
     }
   }
+  // One scratch per worker thread (worker ids are below the thread count).
+  std::vector<Scratch> scratch(segmentation::ResolveThreadCount(o.num_threads));
   std::vector<std::vector<Regionlet>> per(inputs.size());
-  ParallelFor(static_cast<int>(inputs.size()), o.num_threads,
-              [&](int i) { per[i] = FromSegmentation(data, inputs[i], i, o); });
+  ParallelForWorkers(
+      static_cast<int>(inputs.size()), o.num_threads, [&](int i, int w) {
+        per[i] = FromSegmentation(data, inputs[i], i, o, scratch[w]);
+      });
   std::vector<Regionlet> all;
   for (auto& v : per) {
     const int base = static_cast<int>(all.size());
@@ -309,28 +410,18 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
   const int n = static_cast<int>(all.size());
   std::vector<std::vector<int>> dup_of(
       n);  // earlier hypotheses j < i with IoU(i, j) > merge_iou
-  const int threads = segmentation::ResolveThreadCount(o.num_threads);
-  std::vector<cv::Mat> scratch(threads);
-  for (auto& m : scratch) m = cv::Mat::zeros(data.image_size, CV_8UC1);
-  std::atomic<int> next{0};
-  auto worker = [&](int t) {
-    for (int i = next.fetch_add(1); i < n; i = next.fetch_add(1)) {
-      const double si = static_cast<double>(all[i].pixels.size());
-      for (int j = 0; j < i; ++j) {
-        const double sj = static_cast<double>(all[j].pixels.size());
-        if (std::min(si, sj) < o.merge_iou * std::max(si, sj)) continue;
-        if (!BoxesOverlap(all[i].box, all[j].box)) continue;
-        if (MaskIoU(all[i], all[j], scratch[t]) > o.merge_iou)
-          dup_of[i].push_back(j);
-      }
+  // Pixel lists are ascending here (FromSegmentation writes them in raster
+  // order), which IouAbove needs.
+  ParallelFor(n, o.num_threads, [&](int i) {
+    const double si = static_cast<double>(all[i].pixels.size());
+    for (int j = 0; j < i; ++j) {
+      const double sj = static_cast<double>(all[j].pixels.size());
+      if (std::min(si, sj) < o.merge_iou * std::max(si, sj)) continue;
+      if (!BoxesOverlap(all[i].box, all[j].box)) continue;
+      if (IouAbove(all[i].pixels, all[j].pixels, o.merge_iou))
+        dup_of[i].push_back(j);
     }
-  };
-  {
-    std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t) pool.emplace_back(worker, t);
-    worker(0);
-    for (auto& th : pool) th.join();
-  }
+  });
   std::vector<int> rep(n, -1);
   for (int i = 0; i < n; ++i) {
     rep[i] = i;
@@ -370,8 +461,9 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
     auto& nb = kept[i].neighbors;
     nb.erase(std::remove(nb.begin(), nb.end(), static_cast<int>(i)), nb.end());
   }
-  ParallelFor(static_cast<int>(kept.size()), o.num_threads,
-              [&](int i) { BuildSubRegionlets(data, o, kept[i]); });
+  ParallelForWorkers(
+      static_cast<int>(kept.size()), o.num_threads,
+      [&](int i, int w) { BuildSubRegionlets(data, o, kept[i], scratch[w]); });
   return kept;
 }
 
