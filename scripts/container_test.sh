@@ -5,17 +5,27 @@
 #   2. streaming: the synthetic sequence through StreamAnalyze, every frame answered, results written;
 #   3. persistence: a model registered, the container restarted (same volume), the model listed again;
 #   4. the container runs as the non-root user and stops cleanly on SIGTERM within the grace period.
-# Slow (a cold build compiles the whole project inside the build stage); .ci/run calls it as its own step
-# after the unit tests. Exits non-zero on any failure and prints one line per check.
+# .ci/run calls it as its own step after the unit tests. Exits non-zero on any failure, prints one line per
+# check and each step's time. Warm (build base stored, ccache filled) it takes a few minutes; cold (no base
+# image, empty ccache) the package install and the compile dominate (docs/deploy.md has both figures).
+#
+# Three images: debian:bookworm-slim (created here when missing); the build base
+# localhost/discern-build-base:<hash of deploy/Containerfile.build-base + scripts/install_deps.sh>, built once
+# and reused while the package list is unchanged; and the image, whose build stage compiles only the two
+# binaries through ccache in a directory of this machine mounted at /ccache.
 #
 # Works without an image registry and without systemd: installs buildah, podman, runc and debootstrap with
 # apt-get when missing, and creates debian:bookworm-slim locally (debootstrap --variant=minbase) when the
 # store has no such image. Settings this sandbox needs are passed on the command line, never written to /etc.
 #
-# Environment: DISCERN_CONTAINER_CONTEXT (head, the default: build the committed tree; worktree: the working
+# Environment: DISCERN_CLIENT (the host's discern-client; default build/bin/discern-client, built there when
+# missing), DISCERN_CONTAINER_CONTEXT (head, the default: build the committed tree; worktree: the working
 # tree), DISCERN_CONTAINER_WORK (default /var/tmp/discern-container: the base rootfs, logs, the test's
-# output), DISCERN_DEBIAN_MIRROR (default http://deb.debian.org/debian), DISCERN_CONTAINER_KEEP=1 keeps the
-# test container and volume afterwards.
+# output), DISCERN_CONTAINER_CCACHE (default $DISCERN_CONTAINER_WORK/ccache: the build stage's ccache),
+# DISCERN_CONTAINER_JOBS (ninja -j in the build stage, default 2), DISCERN_DEBIAN_MIRROR (default
+# http://deb.debian.org/debian), DISCERN_CONTAINER_PRUNE=0 keeps stale images (default: after a successful
+# build, older build bases and dangling images are removed), DISCERN_CONTAINER_KEEP=1 keeps the test
+# container and volume afterwards.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -26,10 +36,29 @@ WORK=${DISCERN_CONTAINER_WORK:-/var/tmp/discern-container}
 MIRROR=${DISCERN_DEBIAN_MIRROR:-http://deb.debian.org/debian}
 NAME=discern-container-test-$$
 VOLUME=discern-container-test-store-$$
-mkdir -p "$WORK"
+CCACHE_HOST_DIR=${DISCERN_CONTAINER_CCACHE:-$WORK/ccache}
+JOBS=${DISCERN_CONTAINER_JOBS:-2}
+mkdir -p "$WORK" "$CCACHE_HOST_DIR"
 
+# step <name>: starts a step and closes the one before with its time; the summary at the end lists them all.
 t_start=$(date +%s)
-step() { echo "== container_test: $1 ($(date +%T))"; }
+step_name=""
+step_t0=0
+step_times=()
+end_step() {
+  if [ -n "$step_name" ]; then
+    local s=$(($(date +%s) - step_t0))
+    echo "== container_test: $step_name took ${s} s"
+    step_times+=("$(printf '%6d s  %s' "$s" "$step_name")")
+  fi
+  step_name=""
+}
+step() {
+  end_step
+  step_name=$1
+  step_t0=$(date +%s)
+  echo "== container_test: $1 ($(date +%T))"
+}
 pass=0
 fail=0
 check() {  # check <description> <command...>: one line per check, counted.
@@ -103,6 +132,26 @@ EOF
   rm -rf "$rootfs"
 fi
 
+# ---- the build base: the compilers and -dev packages, built once per package list ----
+BUILD_BASE_HASH=$(cat deploy/Containerfile.build-base scripts/install_deps.sh | sha256sum | cut -c1-12)
+BUILD_BASE=localhost/discern-build-base:$BUILD_BASE_HASH
+step "build base $BUILD_BASE"
+if podman image exists "$BUILD_BASE"; then
+  echo "$BUILD_BASE present (package list unchanged)"
+else
+  # Its context is the package list alone, so that no other change rebuilds it.
+  base_context=$WORK/build-base-context
+  rm -rf "$base_context"
+  mkdir -p "$base_context/scripts"
+  cp scripts/install_deps.sh "$base_context/scripts/"
+  buildah bud "${BUILDAH_FLAGS[@]}" --format docker --layers --pull=never \
+    -f deploy/Containerfile.build-base -t "$BUILD_BASE" "$base_context" 2>&1 |
+    while IFS= read -r line; do printf '%(%T)T %s\n' -1 "$line"; done >"$WORK/build-base.log" ||
+    { tail -40 "$WORK/build-base.log"; exit 1; }
+  grep -E 'STEP|COMMIT|install_deps:' "$WORK/build-base.log" | cut -c1-160 || true
+  rm -rf "$base_context"
+fi
+
 # ---- the image ----
 step "build $IMAGE"
 t0=$(date +%s)
@@ -118,13 +167,27 @@ if [ "${DISCERN_CONTAINER_CONTEXT:-head}" = head ] && git rev-parse --verify -q 
 fi
 # Each line of the log gets its time (bash's printf, no fork per line), so that the stages can be timed.
 buildah bud "${BUILDAH_FLAGS[@]}" --format docker --layers --pull=never \
+  --build-arg "BUILD_BASE_IMAGE=$BUILD_BASE" --build-arg "BUILD_JOBS=$JOBS" --volume "$CCACHE_HOST_DIR:/ccache" \
   --ignorefile deploy/Containerfile.dockerignore -f deploy/Containerfile -t "$IMAGE" "$context" 2>&1 |
   while IFS= read -r line; do printf '%(%T)T %s\n' -1 "$line"; done >"$WORK/build.log" ||
   { tail -60 "$WORK/build.log"; exit 1; }
 build_s=$(($(date +%s) - t0))
-grep -E 'STEP|Using cache|Hits:|Misses:|runtime packages' "$WORK/build.log" | cut -c1-160 || true
+grep -E 'STEP|Using cache|COMMIT|Hits:|Misses:|[Hh]its *:|Cache size|runtime packages' "$WORK/build.log" |
+  cut -c1-160 || true
 echo "image built in ${build_s} s; $(podman image inspect "$IMAGE" --format '{{.Size}}' |
   awk '{printf "%.0f MB", $1 / 1e6}')"
+if [ "$context" != . ]; then rm -rf "$context"; fi
+
+# Stale images: build bases of older package lists, and dangling images (layers of earlier builds that no
+# tagged image uses; a build stage's compile layer is one: it is rebuilt from ccache on the next commit anyway).
+if [ "${DISCERN_CONTAINER_PRUNE:-1}" = 1 ]; then
+  step "prune stale images"
+  for old in $(podman images --format '{{.Repository}}:{{.Tag}}' localhost/discern-build-base); do
+    if [ "$old" != "$BUILD_BASE" ]; then podman rmi "$old" >/dev/null && echo "removed $old"; fi
+  done
+  podman image prune -f | wc -l | xargs -I{} echo "removed {} dangling images"
+  du -sh "$CCACHE_HOST_DIR" | awk '{print "ccache directory: " $1}'
+fi
 
 # ---- what the image holds ----
 step "image contents"
@@ -269,6 +332,9 @@ models=$(metric discern_models)
 check "the restarted server loaded it (discern_models = $models)" test "$models" -ge 1
 podman logs "$NAME" >"$WORK/server-2.log" 2>&1
 
+end_step
+echo "== container_test: step times"
+printf '%s\n' "${step_times[@]}"
 echo "== container_test: image build ${build_s} s, whole test $(($(date +%s) - t_start)) s"
 echo "container_test: $pass passed, $fail failed"
 test "$fail" -eq 0
