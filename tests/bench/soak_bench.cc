@@ -534,8 +534,9 @@ void BM_Overload(benchmark::State& state) {
         "overload: %d REAL_TIME streams (4 x %d cores), %.0f frames/s each, "
         "%.0f s, server workers %d\n",
         stream_count, cores, flags.overload_fps, flags.overload_seconds, cores);
-    std::printf("%7s %7s %8s %8s %8s %9s %9s  %s\n", "stream", "sent",
-                "results", "errors", "dropped", "p50_ms", "p99_ms", "end");
+    std::printf("%7s %7s %7s %8s %8s %8s %9s %9s  %s\n", "stream", "sent",
+                "sent/s", "results", "errors", "dropped", "p50_ms", "p99_ms",
+                "end");
     int64_t sent = 0, results = 0, errors = 0, dropped = 0;
     std::vector<double> all, medians;
     std::string failures;
@@ -550,13 +551,14 @@ void BM_Overload(benchmark::State& state) {
       all.insert(all.end(), st.latency_ms.begin(), st.latency_ms.end());
       medians.push_back(Percentile(st.latency_ms, 0.5));
       if (!st.failure.empty()) failures += st.failure + "; ";
-      std::printf(
-          "%7d %7lld %8lld %8lld %8lld %9.0f %9.0f  %s\n", s,
-          static_cast<long long>(st.sent), static_cast<long long>(st.results),
-          static_cast<long long>(st.error_results),
-          static_cast<long long>(st.dropped_reported),
-          Percentile(st.latency_ms, 0.5), Percentile(st.latency_ms, 0.99),
-          st.failure.empty() ? "OK" : st.failure.c_str());
+      std::printf("%7d %7lld %7.1f %8lld %8lld %8lld %9.0f %9.0f  %s\n", s,
+                  static_cast<long long>(st.sent), st.sent / elapsed,
+                  static_cast<long long>(st.results),
+                  static_cast<long long>(st.error_results),
+                  static_cast<long long>(st.dropped_reported),
+                  Percentile(st.latency_ms, 0.5),
+                  Percentile(st.latency_ms, 0.99),
+                  st.failure.empty() ? "OK" : st.failure.c_str());
     }
     const bool healthy = server->Metric("discern_active_streams") == 0;
     const std::string stopped = server->Stop();
