@@ -133,34 +133,59 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
   if (cloud.IsOrganized()) {
     const int w = cloud.width, h = cloud.height, r = o.window_radius_cells;
     // Rows are independent: each writes only its own points' features.
+    // Candidates are visited in ForEachGridNeighbor's order (rows, then
+    // columns, the point itself included) into a fixed buffer, the nearest
+    // max_neighbors chosen by the same nth_element, and the moments summed in
+    // the same order with the six distinct products only (the second-moment
+    // matrix is symmetric), so the features are exactly those of the plain
+    // formulation.
+    constexpr int kMaxWindow = 11 * 11;  // window_radius_cells <= 5
     ParallelFor(h, o.num_threads, [&](int y) {
-      std::vector<std::pair<float, int>> cand;
+      std::pair<float, int> cand[kMaxWindow];
+      const int y0 = std::max(0, y - r), y1 = std::min(h - 1, y + r);
       for (int x = 0; x < w; ++x) {
         const int i = y * w + x;
-        const Eigen::Vector3f& p = cloud.points[i];
+        const Eigen::Vector3f p = cloud.points[i];
         if (!IsValidPoint(p) || p.z() <= 0.0f) continue;
-        cand.clear();
-        ForEachGridNeighbor(
-            cloud, x, y, r, [&](int nx, int ny, const Eigen::Vector3f& q) {
-              if (jump_ok(p, q))
-                cand.push_back({(q - p).squaredNorm(), ny * w + nx});
-            });
-        if (static_cast<int>(cand.size()) > o.max_neighbors) {
-          std::nth_element(cand.begin(), cand.begin() + o.max_neighbors,
-                           cand.end());
-          cand.resize(o.max_neighbors);
+        const int x0 = std::max(0, x - r), x1 = std::min(w - 1, x + r);
+        const float jump = o.max_relative_jump;
+        int nc = 0;
+        for (int ny = y0; ny <= y1; ++ny) {
+          const Eigen::Vector3f* row = cloud.points.data() + ny * w;
+          for (int nx = x0; nx <= x1; ++nx) {
+            const Eigen::Vector3f& q = row[nx];
+            if (!IsValidPoint(q)) continue;
+            if (!(std::abs(p.z() - q.z()) <= jump * std::min(p.z(), q.z())))
+              continue;
+            cand[nc++] = {(q - p).squaredNorm(), ny * w + nx};
+          }
         }
-        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-        Eigen::Matrix3d sq = Eigen::Matrix3d::Zero();
-        for (const auto& c : cand) {
+        if (nc > o.max_neighbors) {
+          std::nth_element(cand, cand + o.max_neighbors, cand + nc);
+          nc = o.max_neighbors;
+        }
+        double s0 = 0, s1 = 0, s2 = 0;
+        double q00 = 0, q01 = 0, q02 = 0, q11 = 0, q12 = 0, q22 = 0;
+        for (int c = 0; c < nc; ++c) {
           // Centre on p for numerical stability; features are translation
           // invariant.
-          const Eigen::Vector3d d = (cloud.points[c.second] - p).cast<double>();
-          sum += d;
-          sq += d * d.transpose();
+          const Eigen::Vector3f df = cloud.points[cand[c].second] - p;
+          const double d0 = df.x(), d1 = df.y(), d2 = df.z();
+          s0 += d0;
+          s1 += d1;
+          s2 += d2;
+          q00 += d0 * d0;
+          q01 += d0 * d1;
+          q02 += d0 * d2;
+          q11 += d1 * d1;
+          q12 += d1 * d2;
+          q22 += d2 * d2;
         }
-        if (FeaturesFromMoments(sum, sq, static_cast<int>(cand.size()),
-                                &out.features[i], &out.normals[i], -p)) {
+        const Eigen::Vector3d sum(s0, s1, s2);
+        Eigen::Matrix3d sq;
+        sq << q00, q01, q02, q01, q11, q12, q02, q12, q22;
+        if (FeaturesFromMoments(sum, sq, nc, &out.features[i], &out.normals[i],
+                                -p)) {
           active[i] = 1;
         }
       }
