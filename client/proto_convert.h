@@ -2,8 +2,9 @@
 //
 // The client's side of the wire: core frames (core/common/rgbd_frame.h) to
 // discern.v1.Frame messages, and discern.v1.AnalyzeResult messages back to
-// FrameResult (core result types). The server has its own conversions; these
-// are the other direction of each.
+// FrameResult (core result types). Both use the conversions the server uses too
+// (proto/wire_conversions.h); this file adds what only the client does (keeping
+// one pipeline's structures, re-pointing detections).
 //
 //   DISCERN_ASSIGN_OR_RETURN(v1::Frame wire, FrameToProto(frame, {.encode_png =
 //   true})); DISCERN_ASSIGN_OR_RETURN(FrameResult r,
@@ -18,22 +19,13 @@
 #include "core/common/camera_intrinsics.h"
 #include "core/common/rgbd_frame.h"
 #include "discern/v1/discern_service.pb.h"
+#include "proto/wire_conversions.h"
 
 namespace discern::client {
 
-struct WireOptions {
-  // false: raw colour bytes (RGB8/BGR8/MONO8 as the frame has them) and raw
-  // float32 depth in metres. true: colour as PNG and depth as a 16-bit PNG in
-  // millimetres (a quarter of the bytes, costs encoding time).
-  bool encode_png = false;
-};
-
-// The wire form of `frame` (Validate(frame) first). Errors: those of
-// Validate(RgbdFrame); with encode_png, depths beyond 65.535 m.
-absl::StatusOr<v1::Frame> FrameToProto(const RgbdFrame& frame,
-                                       const WireOptions& options = {});
-
-v1::CameraIntrinsics IntrinsicsToProto(const CameraIntrinsics& intrinsics);
+// The wire form of a frame: raw or PNG-encoded (FrameEncoding::encode_png).
+using WireOptions = wire::FrameEncoding;
+using wire::FrameToProto;
 
 struct ResultOptions {
   // Keep the structures of this pipeline (the one the label image belongs to);

@@ -27,3 +27,11 @@ target_link_libraries(discern_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 # Generated code is not ours to warn about.
 target_compile_options(discern_proto PRIVATE -w)
 add_library(discern::proto ALIAS discern_proto)
+
+# discern::wire: the frame and result conversions both ends of the wire need (proto/wire_conversions.h). Links
+# core/common and core/io only, so the client gets them without the pipeline and PCL.
+discern_cc_library(NAME wire
+  SRCS wire_conversions.cc
+  HDRS wire_conversions.h
+  DEPS discern::common discern::proto absl::status absl::statusor Eigen3::Eigen opencv_core
+  PRIVATE_DEPS discern::io absl::strings opencv_imgproc)

@@ -11,8 +11,8 @@ discern_cc_library(NAME server_lib
        server_config.cc server.cc
   HDRS proto_conversions.h status_conversions.h worker_pool.h metrics.h logging.h discern_service.h
        server_config.h server.h
-  DEPS discern::pipeline discern::proto gRPC::grpc++ absl::status absl::statusor absl::synchronization
-       absl::time nlohmann_json::nlohmann_json opencv_core
+  DEPS discern::pipeline discern::proto discern::wire gRPC::grpc++ absl::status absl::statusor
+       absl::synchronization absl::time nlohmann_json::nlohmann_json opencv_core
   PRIVATE_DEPS discern::io gRPC::grpc++_reflection absl::strings yaml-cpp PkgConfig::HTTPLIB opencv_imgproc)
 
 add_executable(discern-server main.cc)

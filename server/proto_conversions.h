@@ -1,12 +1,9 @@
 // File: server/proto_conversions.h
 //
-// Every conversion between the discern.v1 wire messages and the core types,
-// both ways. Decoding validates everything a client can get wrong (sizes
-// against data lengths, strides, NaN/Inf, focal lengths, singular or non-rigid
-// transforms, unknown enums) and answers kInvalidArgument naming the field
-// ("frame.color.raw.data", "frame.range_to_color.matrix", ...) and the reason.
-// Encoded images go through core/io (DecodeColorImage, DecodeDepthImage,
-// EncodePng), so this file never touches a codec itself.
+// The server's conversions between the discern.v1 wire messages and the core
+// types, both ways: options, pipelines, whole results and object models, on top
+// // of the frame and result conversions of proto/wire_conversions.h. Decoding
+// answers kInvalidArgument naming the field and the reason.
 //
 //   DISCERN_ASSIGN_OR_RETURN(RgbdFrame frame, FrameFromProto(request.frame()));
 //   DISCERN_ASSIGN_OR_RETURN(pipeline::PipelineOptions options,
@@ -34,49 +31,32 @@
 #include "discern/v1/frame.pb.h"
 #include "discern/v1/scene.pb.h"
 #include "opencv2/core.hpp"
+#include "proto/wire_conversions.h"
 
 namespace discern::server {
 
-// --- Frames
-// ---------------------------------------------------------------------------------------------------
-
-// The core frame of a wire frame (colour, range, intrinsics, transform, id,
-// timestamp), validated with Validate(RgbdFrame) as well. `field` prefixes
-// every error message.
-absl::StatusOr<RgbdFrame> FrameFromProto(const v1::Frame& proto,
-                                         const std::string& field = "frame");
-
-// The wire form of a core frame: raw colour in its own format, raw FLOAT32
-// depth (units_per_metre 1) or a packed point set, intrinsics, the transform as
-// a 4x4 matrix. kInvalidArgument for a frame Validate rejects.
-absl::Status FrameToProto(const RgbdFrame& frame, v1::Frame* proto);
-
-absl::StatusOr<CameraIntrinsics> IntrinsicsFromProto(
-    const v1::CameraIntrinsics& proto, const std::string& field);
-void IntrinsicsToProto(const CameraIntrinsics& intrinsics,
-                       v1::CameraIntrinsics* proto);
-
-// Unset -> identity. A matrix needs 16 finite values with the last row 0 0 0 1;
-// rotation_translation needs 9 + 3 finite values; both must be rigid
-// (orthonormal rotation, determinant +1).
-absl::StatusOr<Eigen::Isometry3d> TransformFromProto(
-    const v1::RigidTransform& proto, const std::string& field);
-void TransformToProto(const Eigen::Isometry3d& transform,
-                      v1::RigidTransform* proto);
-
-// A colour image (raw pixels or PNG/JPEG) -> CV_8UC3 / CV_8UC1 and its format.
-// Encoded grey images stay mono.
-struct DecodedColor {
-  cv::Mat image;
-  ColorFormat format = ColorFormat::kRgb8;
-};
-absl::StatusOr<DecodedColor> ColorFromProto(const v1::ColorImage& proto,
-                                            const std::string& field);
-
-// A depth image (raw or 16-bit PNG) -> CV_32FC1 metres. Point sets are rejected
-// here (kInvalidArgument).
-absl::StatusOr<cv::Mat> DepthFromProto(const v1::RangeData& proto,
-                                       const std::string& field);
+// The frame and result conversions both ends share (proto/wire_conversions.h),
+// under their familiar names here.
+using wire::ColorFromProto;
+using wire::CropMask;
+using wire::DecodedColor;
+using wire::DepthFromProto;
+using wire::DetectionFromProto;
+using wire::DetectionToProto;
+using wire::FrameFromProto;
+using wire::FrameToProto;
+using wire::IntrinsicsFromProto;
+using wire::IntrinsicsToProto;
+using wire::LabelImageFromPng;
+using wire::LabelImageToPng;
+using wire::MaskToRle;
+using wire::PlaneFromProto;
+using wire::PlaneToProto;
+using wire::RleToMask;
+using wire::StructureFromProto;
+using wire::StructureToProto;
+using wire::TransformFromProto;
+using wire::TransformToProto;
 
 // --- Options
 // --------------------------------------------------------------------------------------------------
@@ -96,19 +76,6 @@ absl::StatusOr<pipeline::PipelineKind> PipelineFromProto(
 // --- Results
 // --------------------------------------------------------------------------------------------------
 
-// COCO uncompressed RLE of a structure's box-cropped mask placed in a width x
-// height image (column-major, runs alternate starting with zeros). An empty
-// mask gives one run of width * height zeros.
-v1::RunLengthMask MaskToRle(const cv::Mat& box_mask, const PixelBox& box,
-                            int width, int height);
-// The full-image CV_8UC1 mask (255 inside) of an RLE. kInvalidArgument when the
-// counts do not sum to height * width or the size is 0.
-absl::StatusOr<cv::Mat> RleToMask(const v1::RunLengthMask& rle,
-                                  const std::string& field);
-// The box of a full-image mask's non-zero pixels and the mask cropped to it
-// (empty box for an empty mask).
-void CropMask(const cv::Mat& full_mask, PixelBox* box, cv::Mat* box_mask);
-
 // The wire result. kInternal when the label image cannot be encoded.
 absl::Status SceneResultToProto(const pipeline::SceneResult& scene,
                                 v1::AnalyzeResult* proto);
@@ -116,23 +83,6 @@ absl::Status SceneResultToProto(const pipeline::SceneResult& scene,
 // with -1 for none).
 absl::StatusOr<pipeline::SceneResult> SceneResultFromProto(
     const v1::AnalyzeResult& proto);
-
-void StructureToProto(const Structure& structure,
-                      pipeline::PipelineKind pipeline, bool include_mask,
-                      int width, int height, v1::Structure* proto);
-absl::StatusOr<Structure> StructureFromProto(const v1::Structure& proto,
-                                             const std::string& field);
-void PlaneToProto(const Plane& plane, pipeline::PipelineKind pipeline,
-                  v1::Plane* proto);
-absl::StatusOr<Plane> PlaneFromProto(const v1::Plane& proto,
-                                     const std::string& field);
-void DetectionToProto(const Detection& detection, v1::Detection* proto);
-Detection DetectionFromProto(const v1::Detection& proto);
-
-// The scene label image (CV_32SC1, rank or -1) as a 16-bit PNG of 1 + rank (0 =
-// none), and back.
-absl::StatusOr<std::string> LabelImageToPng(const LabelImage& labels);
-absl::StatusOr<LabelImage> LabelImageFromPng(const std::string& png);
 
 // --- Object models
 // --------------------------------------------------------------------------------------------

@@ -80,6 +80,7 @@ v1::AnalyzeResult ResultWithMasks() {
   // rank 0: the whole image.
   v1::Structure* s = r.add_structures();
   s->set_pipeline(v1::PIPELINE_STRUCTURE_DISCOVERY);
+  s->set_modality(v1::MODALITY_IMAGE);
   s->set_rank(0);
   s->set_score(-2.0);
   s->set_detection_index(0);
@@ -88,6 +89,7 @@ v1::AnalyzeResult ResultWithMasks() {
   for (uint32_t c : {2, 1, 1, 2}) s->mutable_mask()->add_counts(c);
   v1::Structure* t = r.add_structures();
   t->set_pipeline(v1::PIPELINE_TABLETOP);
+  t->set_modality(v1::MODALITY_TABLETOP);
   t->set_detection_index(-1);
   t->mutable_mask()->set_height(2);
   t->mutable_mask()->set_width(3);
