@@ -57,6 +57,12 @@ ABSL_FLAG(std::string, auth_token_file, "",
           "file of bearer tokens, one per line (enables token auth)");
 ABSL_FLAG(double, shutdown_grace_s, 10.0,
           "seconds in-flight work may take to finish after SIGTERM/SIGINT");
+ABSL_FLAG(double, max_connection_age_s, 300.0,
+          "seconds a client connection lives before GOAWAY (the client "
+          "reconnects and re-resolves); 0 = forever");
+ABSL_FLAG(double, max_connection_age_grace_s, -1.0,
+          "seconds calls open on an aged connection may continue; -1 = until "
+          "they end");
 ABSL_FLAG(std::string, log_level, "info", "debug, info, warning or error");
 
 namespace {
@@ -97,6 +103,8 @@ void ApplyFlags(discern::server::ServerConfig& c, bool from_file) {
   DISCERN_APPLY(tls_client_ca_file);
   DISCERN_APPLY(auth_token_file);
   DISCERN_APPLY(shutdown_grace_s);
+  DISCERN_APPLY(max_connection_age_s);
+  DISCERN_APPLY(max_connection_age_grace_s);
   DISCERN_APPLY(log_level);
 #undef DISCERN_APPLY
   if (!from_file || Given("auth_tokens")) {

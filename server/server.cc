@@ -84,6 +84,18 @@ absl::StatusOr<std::unique_ptr<DiscernServer>> DiscernServer::Start(
       static_cast<int>(config.max_receive_message_bytes));
   builder.SetMaxSendMessageSize(
       static_cast<int>(config.max_send_message_bytes));
+  // GOAWAY after max_connection_age_s, so that clients re-resolve and spread
+  // over new replicas (docs/deploy.md); unset = gRPC's default (forever).
+  if (config.max_connection_age_s > 0.0) {
+    builder.AddChannelArgument(
+        GRPC_ARG_MAX_CONNECTION_AGE_MS,
+        static_cast<int>(config.max_connection_age_s * 1000.0));
+    if (config.max_connection_age_grace_s >= 0.0) {
+      builder.AddChannelArgument(
+          GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS,
+          static_cast<int>(config.max_connection_age_grace_s * 1000.0));
+    }
+  }
   builder.RegisterService(s->service_.get());
   s->server_ = builder.BuildAndStart();
   if (s->server_ == nullptr || s->port_ == 0) {

@@ -58,6 +58,8 @@ absl::Status LoadConfigFile(const std::string& path, ServerConfig* config) {
           {"auth_tokens", Setter(&c.auth_tokens)},
           {"auth_token_file", Setter(&c.auth_token_file)},
           {"shutdown_grace_s", Setter(&c.shutdown_grace_s)},
+          {"max_connection_age_s", Setter(&c.max_connection_age_s)},
+          {"max_connection_age_grace_s", Setter(&c.max_connection_age_grace_s)},
           {"log_level", Setter(&c.log_level)},
       };
   for (const auto& entry : root) {
@@ -120,6 +122,20 @@ absl::Status Validate(const ServerConfig& c) {
   if (!(c.shutdown_grace_s >= 0.0 && c.shutdown_grace_s <= 3600.0)) {
     return bad("shutdown_grace_s",
                absl::StrCat(c.shutdown_grace_s, " is outside [0, 3600]"));
+  }
+  // A week at most: gRPC takes milliseconds as an int.
+  constexpr double kMaxConnectionAgeS = 7 * 24 * 3600.0;
+  if (!(c.max_connection_age_s >= 0.0 &&
+        c.max_connection_age_s <= kMaxConnectionAgeS)) {
+    return bad("max_connection_age_s",
+               absl::StrCat(c.max_connection_age_s, " is outside [0, 604800]"));
+  }
+  if (!(c.max_connection_age_grace_s == -1.0 ||
+        (c.max_connection_age_grace_s >= 0.0 &&
+         c.max_connection_age_grace_s <= kMaxConnectionAgeS))) {
+    return bad("max_connection_age_grace_s",
+               absl::StrCat(c.max_connection_age_grace_s,
+                            " is neither -1 nor inside [0, 604800]"));
   }
   if (c.log_level != "debug" && c.log_level != "info" &&
       c.log_level != "warning" && c.log_level != "error") {

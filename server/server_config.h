@@ -53,6 +53,15 @@ struct ServerConfig {
   std::string auth_token_file;
   double shutdown_grace_s = 10.0;  // in-flight work may finish for this long
                                    // after SIGTERM. Range: [0, 3600].
+  // The longest a client connection lives: the server then sends GOAWAY, the
+  // client's channel reconnects (re-resolving DNS, so under Kubernetes it
+  // spreads over pods the autoscaler added). gRPC adds +-10 % jitter.
+  // 0 = connections live forever. Range: [0, 604800].
+  double max_connection_age_s = 300.0;
+  // How long calls still open on an aged connection may continue (a stream
+  // beyond it is cancelled); -1 = until they end by themselves (gRPC's
+  // default), so a long robot stream is never cut. Range: -1 or [0, 604800].
+  double max_connection_age_grace_s = -1.0;
   std::string log_level = "info";  // debug, info, warning, error
   std::string version = "0.1.0";
 };
@@ -64,7 +73,8 @@ absl::Status LoadConfigFile(const std::string& path, ServerConfig* config);
 
 // OK, or kInvalidArgument naming the field: ports out of range, limits < 1,
 // message sizes out of range, a key without a certificate (or the reverse), a
-// client CA without a server certificate, an unknown log level.
+// client CA without a server certificate, an unknown log level, a connection
+// age or grace out of range.
 absl::Status Validate(const ServerConfig& config);
 
 // The service options the config implies (tokens from the file are read here:

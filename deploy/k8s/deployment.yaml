@@ -66,6 +66,13 @@ spec:
               value: /var/lib/discern/models.db
             - name: FLAGS_shutdown_grace_s
               value: "10"
+            # Every client connection gets a GOAWAY after 5 minutes (+-10 % jitter): the client reconnects
+            # by itself and re-resolves the headless Service, so connected clients spread onto pods the HPA
+            # added. Open streams run on until they end (grace -1); only new calls use the new connection.
+            - name: FLAGS_max_connection_age_s
+              value: "300"
+            - name: FLAGS_max_connection_age_grace_s
+              value: "-1"
             - name: FLAGS_worker_threads
               value: "2"
           ports:

@@ -29,3 +29,12 @@ if(TARGET discern-server AND TARGET discern-client)
                    $<TARGET_FILE:discern-server> $<TARGET_FILE:discern-client>)
   set_tests_properties(deploy_multi_replica_recipe PROPERTIES TIMEOUT 600 LABELS deploy)
 endif()
+
+if(TARGET discern_server_lib AND TARGET discern_synth)
+  # The server's maximum connection age (what makes clients re-resolve and spread onto new pods): a real
+  # channel is closed after the age and reconnects, an open stream survives it unless a grace is set.
+  discern_cc_test(NAME deploy_connection_age_test
+    SRCS connection_age_test.cc
+    DEPS discern::server_lib discern::synth
+    TIMEOUT 120 LABELS deploy)
+endif()

@@ -198,6 +198,12 @@ def check(docs, image_cf, defaults, image, kustomize_files):
     need(termination >= grace + 1,
          f"Deployment: terminationGracePeriodSeconds {termination} < shutdown_grace_s {grace} + 1 s margin")
 
+    # Connections must age, or gRPC clients never re-resolve the headless Service and pods the HPA adds get
+    # no traffic from clients already connected; an hour at most, so that they do within one.
+    age = float(config.get("max_connection_age_s", 0))
+    need(0 < age <= 3600,
+         f"max_connection_age_s {age}: must be in (0, 3600] so that clients re-resolve onto new pods")
+
     resources = c.get("resources", {})
     for part in ("requests", "limits"):
         for what in ("cpu", "memory"):
@@ -284,6 +290,7 @@ def mutations():
         ("HPA targets another", lambda d, i: d["HorizontalPodAutoscaler"][0][1]["spec"]["scaleTargetRef"].update(
             name="other")),
         ("root user", lambda d, i: i.update(user="root")),
+        ("connection age off", lambda d, i: env(d, "FLAGS_max_connection_age_s", "0")),
     ]
 
 
@@ -297,7 +304,7 @@ def main():
     k8s_dir = root / "deploy" / "k8s"
 
     defaults = server_defaults(args.server)
-    for flag in ("host", "port", "metrics_port", "model_store", "shutdown_grace_s"):
+    for flag in ("host", "port", "metrics_port", "model_store", "shutdown_grace_s", "max_connection_age_s"):
         if flag not in defaults:
             print(f"FAIL: discern-server --helpfull shows no default for --{flag}")
             return 1
@@ -325,7 +332,8 @@ def main():
 
     problems += check(docs, image_cf, defaults, image, kustomize)
     print(f"server defaults: port={defaults['port']} metrics_port={defaults['metrics_port']} "
-          f"shutdown_grace_s={defaults['shutdown_grace_s']}; image {image}")
+          f"shutdown_grace_s={defaults['shutdown_grace_s']} max_connection_age_s={defaults['max_connection_age_s']}; "
+          f"image {image}")
     for kind, found in sorted(docs.items()):
         print(f"parsed {kind} {found[0][1].get('metadata', {}).get('name', '')} ({found[0][0]})")
     for p in problems:
