@@ -470,6 +470,8 @@ RegionletScore Scorer::Score(const Regionlet& r) {
 
   // Centroid and PCA box of its points.
   out.centroid = pca.mean.cast<float>();
+  out.plane_normal = pca.normal.cast<float>();
+  out.plane_rms_m = static_cast<float>(std::sqrt(pca.eig(2)));
   if (!r.points.empty()) {
     Eigen::Matrix3d axes = pca.axes;
     if (axes.determinant() < 0.0) axes.col(2) = -axes.col(2);

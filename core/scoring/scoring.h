@@ -94,6 +94,11 @@ struct RegionletScore {
   Eigen::Vector3f centroid =
       Eigen::Vector3f::Zero();  // mean of its 3D points (colour frame)
   OrientedBox box3d;            // PCA box of its 3D points
+  // PCA plane of its 3D points: unit normal (smallest axis, towards the
+  // camera) through `centroid`, and the RMS distance of the points to it
+  // (metres). Used by the ranking to recognise fragments of one surface.
+  Eigen::Vector3f plane_normal = Eigen::Vector3f::UnitZ();
+  float plane_rms_m = 0.0f;
 };
 
 // One score per regionlet (same order). kInvalidArgument for invalid options or

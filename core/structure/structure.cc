@@ -15,6 +15,7 @@
 #include "core/segmentation/parallel.h"
 #include "core/segmentation/range_graph.h"
 #include "core/structure/internal/options_internal.h"
+#include "core/structure/ranking.h"
 #include "opencv2/imgproc.hpp"
 
 namespace discern::structure {
@@ -88,6 +89,19 @@ scoring::ScoringOptions ScoringOptionsOf(const StructureOptions& o) {
   return s;
 }
 
+RankingOptions RankingOptionsOf(const StructureOptions& o) {
+  RankingOptions r;
+  r.diversify = o.diversify;
+  r.diversity_iou = o.diversity_iou;
+  r.demote_fragments = o.demote_fragments;
+  r.fragment_max_angle_deg = o.fragment_max_angle_deg;
+  r.fragment_tolerance = o.fragment_tolerance;
+  r.noise_at_1m_m = o.noise_at_1m_m;
+  r.noise_depth_exponent = o.noise_depth_exponent;
+  r.max_covered_fraction = o.max_covered_fraction;
+  return r;
+}
+
 }  // namespace
 
 absl::Status Validate(const StructureOptions& o) {
@@ -120,6 +134,7 @@ absl::Status Validate(const StructureOptions& o) {
     return s;
   if (absl::Status s = regionlets::Validate(RegionletOptionsOf(o)); !s.ok())
     return s;
+  if (absl::Status s = Validate(RankingOptionsOf(o)); !s.ok()) return s;
   return scoring::Validate(ScoringOptionsOf(o));
 }
 
@@ -250,15 +265,14 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
   if (!scores.ok()) return scores.status();
   stage("scoring", MsSince(t0));
 
-  // Ranking (ties by hypothesis order, so the ranking is deterministic) and the
-  // scene segmentation.
+  // Ranking (ranking.h: plain by score or diversified) and the scene
+  // segmentation: each pixel to the highest-ranked regionlet containing it.
   t0 = Clock::now();
   const int n = static_cast<int>(regs->size());
-  std::vector<int> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    return (*scores)[a].log_score > (*scores)[b].log_score;
-  });
+  absl::StatusOr<Ranking> ranking =
+      RankRegionlets(*regs, *scores, data.image_size, RankingOptionsOf(o));
+  if (!ranking.ok()) return ranking.status();
+  const std::vector<int>& order = ranking->order;
   std::vector<int32_t> owner_rank(static_cast<size_t>(width) * height, -1);
   std::vector<int> owned(n, 0);
   for (int rank = 0; rank < n; ++rank) {
@@ -285,6 +299,18 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
     s.features.push_back(
         {"merged_hypotheses", static_cast<double>(r.merged_count)});
     s.features.push_back({"scene_pixels", static_cast<double>(owned[rank])});
+    // Why it ranked where it did: its place in the plain score order, and
+    // whether (and by which overlap) diversification demoted it.
+    const int id = order[rank];
+    s.features.push_back(
+        {"score_position", static_cast<double>(ranking->score_position[id])});
+    s.features.push_back(
+        {"demoted", static_cast<double>(ranking->demoted[id])});
+    s.features.push_back(
+        {"demoted_by_rank", static_cast<double>(ranking->demoted_by_rank[id])});
+    s.features.push_back({"demoted_by_iou", ranking->demoted_by_iou[id]});
+    s.features.push_back({"covered_fraction", ranking->covered_fraction[id]});
+    s.features.push_back({"plane_rms_m", sc.plane_rms_m});
     s.box = r.box;
     s.mask = cv::Mat::zeros(r.box.height(), r.box.width(), CV_8UC1);
     for (int32_t p : r.pixels)

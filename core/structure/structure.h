@@ -110,6 +110,22 @@ struct StructureOptions {
   int combine_mode = 0;  // 0: literal product of Eq. 2-3; 1: means
   double appearance_log_weight = 16.0;  // extra log(|I| / image pixels) term
   int control_grid = 8;                 // control points per sub-regionlet side
+  // Ranking (ranking.h). diversify 1 (default): greedy non-maximum suppression
+  // on mask IoU, standard in object-proposal ranking (CPMC's maximal marginal
+  // relevance, NMS in detection), which the paper does not have: a regionlet
+  // overlapping a higher-scoring kept one by IoU > diversity_iou is demoted
+  // behind all kept ones. The plain ranking (diversify 0, the paper's) puts
+  // table and wall variants in every top rank (recall@10 0 % on mOSD).
+  int diversify = 1;
+  double diversity_iou = 0.5;
+  // Surface fragments (ranking.h): a planar regionlet coplanar with a touching
+  // higher-ranked planar one is demoted too (1), the range segmentations cut
+  // a table into many object-sized flat patches that outscore the objects.
+  int demote_fragments = 1;
+  double fragment_max_angle_deg = 15.0;
+  double fragment_tolerance = 2.0;  // x the depth noise (noise_at_1m_m rule)
+  // Demote regionlets more than this fraction covered by kept ones (1 = off).
+  double max_covered_fraction = 0.9;
   // Output.
   int max_structures =
       20;  // top structures returned (plus any that own scene pixels); 0 = all

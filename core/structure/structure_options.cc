@@ -122,6 +122,23 @@ const std::vector<Entry>& Table() {
                   "weight of an extra log(|I| / image pixels) score term"),
       DISCERN_OPT(control_grid, 2, 16,
                   "control points per sub-regionlet side (8: 64 points)"),
+      DISCERN_OPT(diversify, 0, 1,
+                  "ranking: 0 plain by score (paper); 1 demote regionlets "
+                  "overlapping a higher-ranked one (NMS)"),
+      DISCERN_OPT(diversity_iou, 1e-3, 1,
+                  "ranking: mask IoU above which a lower-scoring regionlet is "
+                  "demoted"),
+      DISCERN_OPT(demote_fragments, 0, 1,
+                  "ranking: 1 demote planar regionlets coplanar with a "
+                  "touching higher-ranked planar one"),
+      DISCERN_OPT(fragment_max_angle_deg, 0, 90,
+                  "ranking: largest normal angle of coplanar regionlets"),
+      DISCERN_OPT(fragment_tolerance, 1e-3, 100,
+                  "ranking: coplanarity/planarity tolerance in units of the "
+                  "depth noise"),
+      DISCERN_OPT(max_covered_fraction, 1e-3, 1,
+                  "ranking: demote regionlets covered by kept ones above this "
+                  "fraction (1 = off)"),
       DISCERN_OPT(
           max_structures, 0, 1e6,
           "top structures returned (plus those owning scene pixels); 0 = all"),

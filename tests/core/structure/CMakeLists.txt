@@ -1,5 +1,5 @@
 discern_cc_test(NAME structure_test
-  SRCS structure_options_test.cc structure_test.cc structure_quality_test.cc
+  SRCS ranking_test.cc structure_options_test.cc structure_test.cc structure_quality_test.cc
   DEPS discern::structure discern::synth discern::eval discern::io)
 
 # Whole-set evaluation of configurations (mOSD learn set and synthetic scenes); run by hand to tune defaults.

@@ -112,6 +112,46 @@ int main(int argc, char** argv) {
         for (const StageTiming& t : r->timings) std::cerr << " " << t.stage << "=" << t.ms;
         std::cerr << " structures=" << r->structures.size() << "\n";
       }
+      if (const char* top = std::getenv("STRUCTURE_EVAL_TOP")) {
+        // The top structures: score, size, source, and the ground-truth label (1 table, >= 2 objects) they
+        // overlap best with its mask IoU.
+        double max_label = 0;
+        cv::minMaxLoc(item.labels, nullptr, &max_label);
+        const int nl = static_cast<int>(max_label) + 1;
+        std::vector<int> label_px(nl, 0);
+        for (int y = 0; y < item.labels.rows; ++y)
+          for (int x = 0; x < item.labels.cols; ++x)
+            if (int l = item.labels.at<int32_t>(y, x); l > 0) ++label_px[l];
+        const size_t ntop = std::min<size_t>(std::atoi(top), r->structures.size());
+        for (size_t k = 0; k < ntop; ++k) {
+          const Structure& st = r->structures[k];
+          std::vector<int> inter(nl, 0);
+          for (int y = 0; y < st.mask.rows; ++y)
+            for (int x = 0; x < st.mask.cols; ++x)
+              if (st.mask.at<uint8_t>(y, x)) {
+                const int l = item.labels.at<int32_t>(y + st.box.y_min, x + st.box.x_min);
+                if (l > 0) ++inter[l];
+              }
+          int best = 0;
+          double best_iou = 0;
+          for (int l = 1; l < nl; ++l) {
+            if (label_px[l] == 0) continue;
+            const double iou = static_cast<double>(inter[l]) / (label_px[l] + st.pixel_count - inter[l]);
+            if (iou > best_iou) best_iou = iou, best = l;
+          }
+          std::cerr << "  #" << k << " score=" << st.score << " px=" << st.pixel_count << " mod=" << int(st.modality)
+                    << " k=" << st.threshold_k << " best_label=" << best << " iou=" << best_iou;
+          for (const auto& [name, v] : st.features)
+            if (name == "log_phi_regionlet" || name == "log_children" || name == "subregionlets" ||
+                name == "score_position" || name == "demoted" || name == "plane_rms_m")
+              std::cerr << " " << name << "=" << v;
+          std::cerr << " c=" << st.centroid.transpose() << " n=" << st.box3d.axes.col(2).transpose();
+          std::cerr << "\n";
+        }
+        for (const eval::ObjectEvaluation& ob : e->objects)
+          std::cerr << "  object " << ob.id << " px=" << ob.pixel_count << " seg_iou=" << ob.segmentation_mask_iou
+                    << " struct_iou=" << ob.structures_mask_iou << " first_match=" << ob.first_mask_match << "\n";
+      }
       if (const char* dump = std::getenv("STRUCTURE_EVAL_DUMP")) {
         // Scene segmentation (top 10 structures bright) beside the colour image, for inspection.
         cv::Mat vis = synth::ColorizeLabels(r->scene_labels + 2);

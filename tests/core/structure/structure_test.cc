@@ -1,5 +1,7 @@
 #include "core/structure/structure.h"
 
+#include <string>
+
 #include "core/synth/scene_generator.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -19,6 +21,13 @@ synth::SyntheticScene Scene(
   return *std::move(s);
 }
 
+double Feature(const Structure& s, const std::string& name) {
+  for (const auto& [n, v] : s.features)
+    if (n == name) return v;
+  ADD_FAILURE() << "no feature " << name;
+  return 0.0;
+}
+
 TEST(DiscoverStructures, OutputsAreConsistent) {
   const synth::SyntheticScene scene = Scene(11);
   ASSERT_OK_AND_ASSIGN(StructureResult r, DiscoverStructures(scene.frame));
@@ -28,8 +37,27 @@ TEST(DiscoverStructures, OutputsAreConsistent) {
   for (size_t i = 0; i < r.structures.size(); ++i) {
     const Structure& s = r.structures[i];
     EXPECT_EQ(s.rank, static_cast<int>(i));
+    // The diversified ranking: kept structures first, then demoted ones,
+    // each group in score order.
     if (i > 0) {
-      EXPECT_LE(s.score, r.structures[i - 1].score);
+      const Structure& prev = r.structures[i - 1];
+      const bool demoted = Feature(s, "demoted") > 0;
+      const bool prev_demoted = Feature(prev, "demoted") > 0;
+      EXPECT_TRUE(demoted || !prev_demoted) << "kept after demoted at " << i;
+      if (demoted == prev_demoted) {
+        EXPECT_LE(s.score, prev.score);
+        EXPECT_GT(Feature(s, "score_position"),
+                  Feature(prev, "score_position"));
+      }
+    }
+    // Demoted by overlap (1) or as a surface fragment (2): by a kept one
+    // ranked above it; as covered (3): mostly inside kept ones.
+    const double demotion = Feature(s, "demoted");
+    if (demotion == 1 || demotion == 2) {
+      EXPECT_GE(Feature(s, "demoted_by_rank"), 0);
+      EXPECT_LT(Feature(s, "demoted_by_rank"), static_cast<double>(i));
+    } else if (demotion == 3) {
+      EXPECT_GT(Feature(s, "covered_fraction"), 0.9);
     }
     EXPECT_EQ(s.mask.rows, s.box.height());
     EXPECT_EQ(s.mask.cols, s.box.width());
@@ -54,6 +82,19 @@ TEST(DiscoverStructures, OutputsAreConsistent) {
   for (const StageTiming& t : r.timings)
     has_total |= t.stage == "total" && t.ms > 0.0;
   EXPECT_TRUE(has_total);
+}
+
+TEST(DiscoverStructures, PlainRankingIsTheScoreOrder) {
+  const synth::SyntheticScene scene = Scene(11);
+  StructureOptions plain;
+  plain.diversify = 0;
+  ASSERT_OK_AND_ASSIGN(StructureResult r,
+                       DiscoverStructures(scene.frame, plain));
+  ASSERT_GT(r.structures.size(), 1u);
+  for (size_t i = 1; i < r.structures.size(); ++i) {
+    EXPECT_LE(r.structures[i].score, r.structures[i - 1].score);
+    EXPECT_EQ(Feature(r.structures[i], "demoted"), 0);
+  }
 }
 
 TEST(DiscoverStructures, SameResultForOneAndTwoThreads) {

@@ -1,0 +1,201 @@
+#include "core/structure/ranking.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "absl/strings/str_cat.h"
+
+namespace discern::structure {
+
+absl::Status Validate(const RankingOptions& o) {
+  if (o.diversify != 0 && o.diversify != 1) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "diversify: must be 0 (plain) or 1 (diversified), got ", o.diversify));
+  }
+  if (!(o.diversity_iou > 0.0 && o.diversity_iou <= 1.0)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "diversity_iou: must be in (0, 1], got ", o.diversity_iou));
+  }
+  if (o.demote_fragments != 0 && o.demote_fragments != 1) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "demote_fragments: must be 0 or 1, got ", o.demote_fragments));
+  }
+  if (!(o.fragment_max_angle_deg >= 0.0 && o.fragment_max_angle_deg <= 90.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("fragment_max_angle_deg: must be in [0, 90], got ",
+                     o.fragment_max_angle_deg));
+  }
+  if (!(o.fragment_tolerance > 0.0) || !std::isfinite(o.fragment_tolerance)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("fragment_tolerance: must be finite and > 0, got ",
+                     o.fragment_tolerance));
+  }
+  if (!(o.max_covered_fraction > 0.0 && o.max_covered_fraction <= 1.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_covered_fraction: must be in (0, 1], got ",
+                     o.max_covered_fraction));
+  }
+  if (!(o.noise_at_1m_m > 0.0) || !std::isfinite(o.noise_at_1m_m)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "noise_at_1m_m: must be finite and > 0, got ", o.noise_at_1m_m));
+  }
+  if (!(o.noise_depth_exponent >= 0.0 && o.noise_depth_exponent <= 3.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("noise_depth_exponent: must be in [0, 3], got ",
+                     o.noise_depth_exponent));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<Ranking> RankRegionlets(
+    const std::vector<regionlets::Regionlet>& regionlets,
+    const std::vector<scoring::RegionletScore>& scores, cv::Size image_size,
+    const RankingOptions& o) {
+  if (absl::Status s = Validate(o); !s.ok()) return s;
+  if (scores.size() != regionlets.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("scores: ", scores.size(), " scores for ",
+                     regionlets.size(), " regionlets"));
+  }
+  const int64_t npix = static_cast<int64_t>(image_size.area());
+  const int n = static_cast<int>(regionlets.size());
+  for (int i = 0; i < n; ++i) {
+    const std::vector<int32_t>& px = regionlets[i].pixels;
+    if (px.empty()) continue;
+    const auto [lo, hi] = std::minmax_element(px.begin(), px.end());
+    if (*lo < 0 || *hi >= npix) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("regionlets[", i, "]: pixel outside the ",
+                       image_size.width, "x", image_size.height, " image"));
+    }
+  }
+
+  Ranking out;
+  std::vector<int> by_score(n);
+  std::iota(by_score.begin(), by_score.end(), 0);
+  // Ties by input (hypothesis) order, so that the ranking is deterministic.
+  std::stable_sort(by_score.begin(), by_score.end(), [&](int a, int b) {
+    return scores[a].log_score > scores[b].log_score;
+  });
+  out.score_position.assign(n, 0);
+  for (int i = 0; i < n; ++i) out.score_position[by_score[i]] = i;
+  out.demoted.assign(n, 0);
+  out.demoted_by_iou.assign(n, 0.0);
+  out.covered_fraction.assign(n, 0.0);
+  if (o.diversify == 0) {
+    out.demoted_by_rank.assign(n, -1);
+    out.order = std::move(by_score);
+    out.kept = n;
+    return out;
+  }
+
+  // Greedy NMS. Mask IoU is only computed where it can exceed the threshold:
+  // IoU <= min(|a|, |b|, box overlap) / (|a| + |b| - that bound), which rules
+  // out pairs of very different size or little box overlap without touching
+  // pixels. The candidate's pixels are stamped once into a frame-size map and
+  // the kept regionlet's pixels counted against it (or, for the fragment test,
+  // looked up with their 4-neighbours).
+  const int width = image_size.width, height = image_size.height;
+  const double thr = o.diversity_iou;
+  const double cos_max = std::cos(o.fragment_max_angle_deg * M_PI / 180.0);
+  std::vector<double> tolerance(n, 0.0);
+  std::vector<uint8_t> planar(n, 0);
+  for (int i = 0; i < n; ++i) {
+    const double z = std::max(1e-3f, scores[i].centroid.z());
+    tolerance[i] = o.fragment_tolerance * o.noise_at_1m_m *
+                   std::pow(z, o.noise_depth_exponent);
+    planar[i] = regionlets[i].points.size() >= 3 &&
+                scores[i].plane_rms_m <= 0.5 * tolerance[i];
+  }
+  auto coplanar = [&](int a, int b) {
+    const scoring::RegionletScore& sa = scores[a];
+    const scoring::RegionletScore& sb = scores[b];
+    if (std::abs(sa.plane_normal.dot(sb.plane_normal)) < cos_max) return false;
+    const Eigen::Vector3f d = sa.centroid - sb.centroid;
+    return std::abs(sb.plane_normal.dot(d)) <= tolerance[b] &&
+           std::abs(sa.plane_normal.dot(d)) <= tolerance[a];
+  };
+  std::vector<int32_t> stamp(static_cast<size_t>(npix), -1);
+  std::vector<uint8_t> covered(static_cast<size_t>(npix), 0);
+  std::vector<int> kept, demoted;
+  out.demoted_by_rank.assign(n, -1);
+  kept.reserve(n);
+  for (int c : by_score) {
+    const regionlets::Regionlet& rc = regionlets[c];
+    const double nc = static_cast<double>(rc.pixels.size());
+    int64_t covered_px = 0;
+    for (int32_t p : rc.pixels) covered_px += covered[p];
+    out.covered_fraction[c] =
+        nc > 0 ? static_cast<double>(covered_px) / nc : 0.0;
+    bool stamped = false;
+    auto stamp_once = [&]() {
+      if (stamped) return;
+      for (int32_t p : rc.pixels) stamp[p] = c;
+      stamped = true;
+    };
+    for (int kept_rank = 0; kept_rank < static_cast<int>(kept.size());
+         ++kept_rank) {
+      const int k = kept[kept_rank];
+      const regionlets::Regionlet& rk = regionlets[k];
+      const double nk = static_cast<double>(rk.pixels.size());
+      // Box overlap, and whether the boxes touch (overlap once grown by 1).
+      const int64_t bw = std::min(rc.box.x_max, rk.box.x_max) -
+                         std::max(rc.box.x_min, rk.box.x_min) + 1;
+      const int64_t bh = std::min(rc.box.y_max, rk.box.y_max) -
+                         std::max(rc.box.y_min, rk.box.y_min) + 1;
+      if (bw < 0 || bh < 0) continue;
+      if (bw > 0 && bh > 0) {
+        const double bound = std::min(
+            {nc, nk, static_cast<double>(bw) * static_cast<double>(bh)});
+        if (bound > thr * (nc + nk - bound)) {
+          stamp_once();
+          int64_t inter = 0;
+          for (int32_t p : rk.pixels) inter += stamp[p] == c;
+          const double iou = static_cast<double>(inter) /
+                             (nc + nk - static_cast<double>(inter));
+          if (iou > thr) {
+            out.demoted[c] = Ranking::kOverlap;
+            out.demoted_by_iou[c] = iou;
+            out.demoted_by_rank[c] = kept_rank;
+            break;
+          }
+        }
+      }
+      if (o.demote_fragments == 0 || !planar[c] || !planar[k] ||
+          !coplanar(c, k))
+        continue;
+      stamp_once();
+      bool touches = false;
+      for (int32_t p : rk.pixels) {
+        const int x = p % width, y = p / width;
+        if (stamp[p] == c || (x > 0 && stamp[p - 1] == c) ||
+            (x + 1 < width && stamp[p + 1] == c) ||
+            (y > 0 && stamp[p - width] == c) ||
+            (y + 1 < height && stamp[p + width] == c)) {
+          touches = true;
+          break;
+        }
+      }
+      if (touches) {
+        out.demoted[c] = Ranking::kFragment;
+        out.demoted_by_rank[c] = kept_rank;
+        break;
+      }
+    }
+    if (!out.demoted[c] && out.covered_fraction[c] > o.max_covered_fraction)
+      out.demoted[c] = Ranking::kCovered;
+    if (out.demoted[c]) {
+      demoted.push_back(c);
+    } else {
+      kept.push_back(c);
+      for (int32_t p : rc.pixels) covered[p] = 1;
+    }
+  }
+  out.kept = static_cast<int>(kept.size());
+  out.order = std::move(kept);
+  out.order.insert(out.order.end(), demoted.begin(), demoted.end());
+  return out;
+}
+
+}  // namespace discern::structure
