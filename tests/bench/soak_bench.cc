@@ -24,7 +24,9 @@
 // Run: build-<you>/tests/bench/soak_bench [--benchmark_filter=Soak|Overload]
 //      [--soak_seconds=600] [--warmup_seconds=120] [--sample_seconds=5]
 //      [--soak_streams=2] [--soak_frames_per_call=200] [--overload_seconds=60]
-//      [--overload_fps=30] [--server=PATH]
+//      [--overload_fps=30] [--pipelines=structure,tabletop] [--server=PATH]
+//      (--pipelines: a comma list of structure, tabletop, hough; the default
+//      is structure,tabletop, recognition runs on the first's structures)
 
 #include <fcntl.h>
 #include <poll.h>
@@ -51,6 +53,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 #include "benchmark/benchmark.h"
 #include "core/synth/sequence_generator.h"
 #include "discern/v1/discern_service.grpc.pb.h"
@@ -72,6 +75,8 @@ struct Flags {
   double overload_seconds = 60;
   double overload_fps = 30;
   std::string server = DISCERN_SERVER_BINARY;
+  std::vector<v1::Pipeline> pipelines = {v1::PIPELINE_STRUCTURE_DISCOVERY,
+                                         v1::PIPELINE_TABLETOP};
 };
 Flags& GetFlags() {
   static Flags flags;
@@ -266,25 +271,31 @@ std::unique_ptr<v1::Discern::Stub> NewStub(const std::string& address) {
 
 v1::AnalyzeOptions AnalysisOptions(v1::StreamMode mode) {
   v1::AnalyzeOptions o;
-  o.add_pipelines(v1::PIPELINE_STRUCTURE_DISCOVERY);
-  o.add_pipelines(v1::PIPELINE_TABLETOP);
+  for (v1::Pipeline p : GetFlags().pipelines) o.add_pipelines(p);
   o.set_stream_mode(mode);
   return o;
 }
 
-// Registers the best structure of the first frame as a model, so that every
-// analysis also runs recognition. Returns the gRPC status message ("" = ok).
+// Registers a structure (structure discovery) of the first frame as a model,
+// so that every analysis also runs recognition: the best ranked one with
+// enough texture (ranks 0..9 tried). Returns the last gRPC error ("" = ok).
 std::string RegisterOneModel(const std::string& address) {
   auto stub = NewStub(address);
-  v1::RegisterObjectRequest request;
-  request.set_label("soak_structure");
-  *request.mutable_from_structure()->mutable_frame() = Frames()[0];
-  *request.mutable_from_structure()->mutable_options() =
-      AnalysisOptions(v1::STREAM_MODE_UNSPECIFIED);
-  v1::RegisterObjectResponse response;
-  grpc::ClientContext context;
-  const grpc::Status s = stub->RegisterObject(&context, request, &response);
-  return s.ok() ? "" : absl::StrCat(s.error_code(), " ", s.error_message());
+  std::string error;
+  for (uint32_t rank = 0; rank < 10; ++rank) {
+    v1::RegisterObjectRequest request;
+    request.set_label("soak_structure");
+    *request.mutable_from_structure()->mutable_frame() = Frames()[0];
+    request.mutable_from_structure()->mutable_options()->add_pipelines(
+        v1::PIPELINE_STRUCTURE_DISCOVERY);
+    request.mutable_from_structure()->set_structure_rank(rank);
+    v1::RegisterObjectResponse response;
+    grpc::ClientContext context;
+    const grpc::Status s = stub->RegisterObject(&context, request, &response);
+    if (s.ok()) return "";
+    error = absl::StrCat(s.error_code(), " ", s.error_message());
+  }
+  return error;
 }
 
 struct StreamStats {
@@ -518,10 +529,15 @@ void BM_Overload(benchmark::State& state) {
       });
     }
     double peak_rss = 0;
-    while (Clock::now() < until && server->Alive()) {
-      peak_rss = std::max(peak_rss, server->RssMb());
+    std::printf("overload: server rss (MB) every 10 s:");
+    for (int tick = 0; Clock::now() < until && server->Alive(); ++tick) {
+      const double rss = server->RssMb();
+      peak_rss = std::max(peak_rss, rss);
+      if (tick % 10 == 0) std::printf(" %.0f", rss);
+      std::fflush(stdout);
       std::this_thread::sleep_for(std::chrono::seconds(1));
     }
+    std::printf("\n");
     for (std::thread& t : streams) t.join();
     const double elapsed = Seconds(Clock::now() - start);
     if (!server->Alive()) {
@@ -616,6 +632,21 @@ bool ParseFlags(int argc, char** argv) {
       ok = absl::SimpleAtod(value, &f.overload_seconds);
     if (name == "--overload_fps")
       ok = absl::SimpleAtod(value, &f.overload_fps) && f.overload_fps > 0;
+    if (name == "--pipelines") {
+      f.pipelines.clear();
+      ok = true;
+      for (absl::string_view p : absl::StrSplit(value, ',')) {
+        if (p == "structure") {
+          f.pipelines.push_back(v1::PIPELINE_STRUCTURE_DISCOVERY);
+        } else if (p == "tabletop") {
+          f.pipelines.push_back(v1::PIPELINE_TABLETOP);
+        } else if (p == "hough") {
+          f.pipelines.push_back(v1::PIPELINE_HOUGH_MEAN_SHIFT);
+        } else {
+          ok = false;
+        }
+      }
+    }
     if (name == "--server") {
       f.server = value;
       ok = !value.empty();
