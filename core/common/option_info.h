@@ -1,7 +1,8 @@
 // File: core/common/option_info.h
 //
 // The description of one option that a stage accepts by name (the service's
-// parameter overrides): its name, default, closed range, whether only whole
+// parameter overrides): its name, default, range (closed unless
+// min_exclusive), whether only whole
 // numbers are accepted (booleans are 0 or 1), and a one-line doc with the unit.
 // Stages list theirs (structure::ListStructureOptions,
 // planes::ListTabletopOptions, ...) so that the server can publish them.
@@ -20,6 +21,7 @@ struct OptionInfo {
   double max_value = 0.0;  // inclusive
   bool integer = false;    // only whole numbers are accepted
   std::string doc;
+  bool min_exclusive = false;  // the range is (min_value, max_value]
 };
 
 }  // namespace discern

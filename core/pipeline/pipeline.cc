@@ -303,10 +303,10 @@ std::vector<ParameterInfo> Pipeline::Parameters() {
                                 o.max_value, "].")});
   }
 #endif
-  for (const recognition::RecognizeOptionInfo& o :
-       recognition::RecognizeOptionList()) {
+  for (const OptionInfo& o : recognition::ListRecognizeOptions()) {
     out.push_back({absl::StrCat(kRecognitionPrefix, o.name), o.default_value,
-                   o.description});
+                   absl::StrCat(o.doc, " Range: ", o.min_exclusive ? "(" : "[",
+                                o.min_value, ", ", o.max_value, "].")});
   }
   std::sort(out.begin(), out.end(),
             [](const ParameterInfo& a, const ParameterInfo& b) {

@@ -132,7 +132,7 @@ enum class Kind { kInt, kDouble, kBool };
 
 struct OptionEntry {
   const char* name;
-  const char* description;
+  const char* doc;  // with the unit; the range is in min/max
   Kind kind;
   double min;
   double max;
@@ -143,90 +143,83 @@ struct OptionEntry {
 const std::vector<OptionEntry>& OptionTable() {
   static const auto* table = new std::vector<OptionEntry>{
       {"ratio_threshold",
-       "Lowe's ratio test: keep a match when d1 < ratio * d2. Range: (0, 1].",
-       Kind::kDouble, 0, 1, true,
+       "Lowe's ratio test: keep a match when d1 < ratio * d2.", Kind::kDouble,
+       0, 1, true,
        [](RecognizeOptions& o) -> void* { return &o.ratio_threshold; }},
-      {"flann_checks", "leaves visited per kd-tree search. Range: [1, 10000].",
-       Kind::kInt, 1, 10000, false,
+      {"flann_checks", "leaves visited per kd-tree search.", Kind::kInt, 1,
+       10000, false,
        [](RecognizeOptions& o) -> void* { return &o.flann_checks; }},
-      {"knn", "neighbours retrieved per descriptor. Range: [2, 16].",
-       Kind::kInt, 2, 16, false,
+      {"knn", "neighbours retrieved per descriptor.", Kind::kInt, 2, 16, false,
        [](RecognizeOptions& o) -> void* { return &o.knn; }},
-      {"region_dilation_px",
-       "dilation of candidate-region masks, pixels. Range: [0, 200].",
+      {"region_dilation_px", "dilation of candidate-region masks, pixels.",
        Kind::kInt, 0, 200, false,
        [](RecognizeOptions& o) -> void* { return &o.region_dilation_px; }},
       {"use_candidate_regions",
        "restrict SIFT to the given structures (1) or use the whole image (0).",
        Kind::kBool, 0, 1, false,
        [](RecognizeOptions& o) -> void* { return &o.use_candidate_regions; }},
-      {"orientation_bin_deg",
-       "Hough orientation bin width, degrees. Range: [1, 180].", Kind::kDouble,
-       1, 180, false,
+      {"orientation_bin_deg", "Hough orientation bin width, degrees.",
+       Kind::kDouble, 1, 180, false,
        [](RecognizeOptions& o) -> void* { return &o.orientation_bin_deg; }},
-      {"scale_bin_factor", "Hough scale bin width as a factor. Range: (1, 8].",
-       Kind::kDouble, 1, 8, true,
+      {"scale_bin_factor", "Hough scale bin width as a factor.", Kind::kDouble,
+       1, 8, true,
        [](RecognizeOptions& o) -> void* { return &o.scale_bin_factor; }},
       {"position_bin_fraction",
-       "Hough position bin width, fraction of the model size. Range: (0, 2].",
-       Kind::kDouble, 0, 2, true,
+       "Hough position bin width, fraction of the model size.", Kind::kDouble,
+       0, 2, true,
        [](RecognizeOptions& o) -> void* { return &o.position_bin_fraction; }},
-      {"min_cluster_votes", "matches a pose cluster needs. Range: [3, 1000].",
-       Kind::kInt, 3, 1000, false,
+      {"min_cluster_votes", "matches a pose cluster needs.", Kind::kInt, 3,
+       1000, false,
        [](RecognizeOptions& o) -> void* { return &o.min_cluster_votes; }},
-      {"ransac_reprojection_px",
-       "RANSAC inlier distance, pixels. Range: (0, 100].", Kind::kDouble, 0,
-       100, true,
+      {"ransac_reprojection_px", "RANSAC inlier distance, pixels.",
+       Kind::kDouble, 0, 100, true,
        [](RecognizeOptions& o) -> void* { return &o.ransac_reprojection_px; }},
-      {"ransac_iterations", "RANSAC iterations. Range: [10, 100000].",
-       Kind::kInt, 10, 100000, false,
+      {"ransac_iterations", "RANSAC iterations.", Kind::kInt, 10, 100000, false,
        [](RecognizeOptions& o) -> void* { return &o.ransac_iterations; }},
-      {"min_inliers", "inliers a detection needs. Range: [4, 10000].",
-       Kind::kInt, 4, 10000, false,
+      {"min_inliers", "inliers a detection needs.", Kind::kInt, 4, 10000, false,
        [](RecognizeOptions& o) -> void* { return &o.min_inliers; }},
-      {"max_scale_change",
-       "the model may appear 1/x to x times its size. Range: [1, 100].",
+      {"max_scale_change", "the model may appear 1/x to x times its size.",
        Kind::kDouble, 1, 100, false,
        [](RecognizeOptions& o) -> void* { return &o.max_scale_change; }},
-      {"confidence_half_inliers",
-       "inliers at which confidence = 0.5. Range: (0, 10000].", Kind::kDouble,
-       0, 10000, true,
+      {"confidence_half_inliers", "inliers at which confidence = 0.5.",
+       Kind::kDouble, 0, 10000, true,
        [](RecognizeOptions& o) -> void* { return &o.confidence_half_inliers; }},
-      {"min_confidence", "detections below are dropped. Range: [0, 1].",
-       Kind::kDouble, 0, 1, false,
-       [](RecognizeOptions& o) -> void* { return &o.min_confidence; }},
-      {"max_detections", "detections returned at most. Range: [1, 1000].",
-       Kind::kInt, 1, 1000, false,
-       [](RecognizeOptions& o) -> void* { return &o.max_detections; }},
-      {"max_instances_per_model",
-       "instances of one model at most. Range: [1, 100].", Kind::kInt, 1, 100,
-       false,
+      {"min_confidence", "detections below are dropped.", Kind::kDouble, 0, 1,
+       false, [](RecognizeOptions& o) -> void* { return &o.min_confidence; }},
+      {"max_detections", "detections returned at most.", Kind::kInt, 1, 1000,
+       false, [](RecognizeOptions& o) -> void* { return &o.max_detections; }},
+      {"max_instances_per_model", "instances of one model at most.", Kind::kInt,
+       1, 100, false,
        [](RecognizeOptions& o) -> void* { return &o.max_instances_per_model; }},
-      {"min_depth_points",
-       "range points needed for the 3D centroid. Range: [1, 1000000].",
+      {"min_depth_points", "range points needed for the 3D centroid.",
        Kind::kInt, 1, 1e6, false,
        [](RecognizeOptions& o) -> void* { return &o.min_depth_points; }},
-      {"sift.max_features",
-       "strongest SIFT features kept, 0 = all. Range: [0, 100000].", Kind::kInt,
-       0, 100000, false,
+      {"double_max_region_px",
+       "search areas (small regions' crops, or the whole image) with a larger "
+       "side up to this are doubled before SIFT, pixels.",
+       Kind::kInt, 0, 100000, false,
+       [](RecognizeOptions& o) -> void* { return &o.double_max_region_px; }},
+      {"parallel_areas",
+       "run SIFT on several search areas in parallel (1) or in turn (0).",
+       Kind::kBool, 0, 1, false,
+       [](RecognizeOptions& o) -> void* { return &o.parallel_areas; }},
+      {"sift.max_features", "strongest SIFT features kept, 0 = all.",
+       Kind::kInt, 0, 100000, false,
        [](RecognizeOptions& o) -> void* { return &o.sift.max_features; }},
-      {"sift.octave_layers", "SIFT scales per octave. Range: [1, 8].",
-       Kind::kInt, 1, 8, false,
+      {"sift.octave_layers", "SIFT scales per octave.", Kind::kInt, 1, 8, false,
        [](RecognizeOptions& o) -> void* { return &o.sift.octave_layers; }},
-      {"sift.contrast_threshold", "SIFT DoG contrast threshold. Range: (0, 1].",
-       Kind::kDouble, 0, 1, true,
+      {"sift.contrast_threshold", "SIFT DoG contrast threshold.", Kind::kDouble,
+       0, 1, true,
        [](RecognizeOptions& o) -> void* { return &o.sift.contrast_threshold; }},
-      {"sift.edge_threshold",
-       "SIFT edge (curvature ratio) threshold. Range: [1, 100].", Kind::kDouble,
-       1, 100, false,
+      {"sift.edge_threshold", "SIFT edge (curvature ratio) threshold.",
+       Kind::kDouble, 1, 100, false,
        [](RecognizeOptions& o) -> void* { return &o.sift.edge_threshold; }},
       {"sift.double_image",
-       "double the image before SIFT's first octave (1, Lowe) or not (0, ~4x "
-       "faster).",
+       "allow Lowe's doubling before SIFT's first octave where "
+       "double_max_region_px says (1) or never double (0, the fast mode).",
        Kind::kBool, 0, 1, false,
        [](RecognizeOptions& o) -> void* { return &o.sift.double_image; }},
-      {"sift.sigma", "SIFT base blur, pixels. Range: [0.5, 5].", Kind::kDouble,
-       0.5, 5, false,
+      {"sift.sigma", "SIFT base blur, pixels.", Kind::kDouble, 0.5, 5, false,
        [](RecognizeOptions& o) -> void* { return &o.sift.sigma; }},
   };
   return *table;
@@ -356,6 +349,138 @@ absl::Status ValidateRegion(const Structure& s, size_t i, int w, int h) {
   return absl::OkStatus();
 }
 
+// One part of the frame that SIFT runs on: a crop, the mask of the pixels
+// whose keypoints are kept (crop-sized, empty = all) and whether the crop is
+// doubled before the first octave.
+struct SearchArea {
+  cv::Rect crop;
+  cv::Mat mask;
+  bool doubled = false;
+};
+
+// Lowe's doubling for an area whose larger side is `size` (after dilation).
+bool DoubleArea(const cv::Size& size, const RecognizeOptions& options) {
+  return options.sift.double_image &&
+         std::max(size.width, size.height) <= options.double_max_region_px;
+}
+
+// Margin around a crop's mask so that descriptors near the mask's border see
+// the same pixels as on the whole image.
+constexpr int kCropMarginPx = 16;
+
+cv::Rect WithMargin(const cv::Rect& r, int width, int height) {
+  return cv::Rect(r.x - kCropMarginPx, r.y - kCropMarginPx,
+                  r.width + 2 * kCropMarginPx, r.height + 2 * kCropMarginPx) &
+         cv::Rect(0, 0, width, height);
+}
+
+// The search areas of candidate regions. Each region's mask (or box) is
+// dilated by region_dilation_px. Small regions (DoubleArea) become one doubled
+// area each, on their own crop, owning their pixels in region order (a pixel is
+// searched once); the rest of the regions' pixels form one undoubled area on
+// the crop that holds them.
+std::vector<SearchArea> RegionAreas(const std::vector<Structure>& regions,
+                                    int width, int height,
+                                    const RecognizeOptions& options) {
+  const int d = options.region_dilation_px;
+  const cv::Rect image(0, 0, width, height);
+  const cv::Mat kernel =
+      d > 0 ? cv::getStructuringElement(cv::MORPH_ELLIPSE,
+                                        cv::Size(2 * d + 1, 2 * d + 1))
+            : cv::Mat();
+  cv::Mat claimed = cv::Mat::zeros(height, width, CV_8UC1);  // doubled areas
+  cv::Mat rest = cv::Mat::zeros(height, width, CV_8UC1);     // the others
+  std::vector<SearchArea> areas;
+  for (const Structure& s : regions) {
+    const cv::Rect box(s.box.x_min, s.box.y_min, s.box.width(), s.box.height());
+    const cv::Rect grown =
+        cv::Rect(box.x - d, box.y - d, box.width + 2 * d, box.height + 2 * d) &
+        image;
+    cv::Mat local = cv::Mat::zeros(grown.size(), CV_8UC1);
+    const cv::Rect inner = box - grown.tl();
+    if (s.mask.empty()) {
+      local(inner).setTo(255);
+    } else {
+      s.mask.copyTo(local(inner));
+    }
+    if (d > 0) cv::dilate(local, local, kernel);
+    const cv::Rect bound = cv::boundingRect(local);
+    if (bound.area() == 0) continue;
+    if (!DoubleArea(bound.size(), options)) {
+      cv::Mat dst = rest(grown);
+      cv::bitwise_or(dst, local, dst);
+      continue;
+    }
+    // Pixels an earlier doubled area searched are not searched again.
+    cv::Mat taken = claimed(grown);
+    local.setTo(0, taken);
+    const cv::Rect own = cv::boundingRect(local);
+    if (own.area() == 0) continue;
+    cv::bitwise_or(taken, local, taken);
+    SearchArea a;
+    a.crop = WithMargin(own + grown.tl(), width, height);
+    a.mask = cv::Mat::zeros(a.crop.size(), CV_8UC1);
+    const cv::Rect dst = grown & a.crop;
+    local(dst - grown.tl()).copyTo(a.mask(dst - a.crop.tl()));
+    a.doubled = true;
+    areas.push_back(std::move(a));
+  }
+  rest.setTo(0, claimed);
+  const cv::Rect bound = cv::boundingRect(rest);
+  if (bound.area() > 0) {
+    SearchArea a;
+    a.crop = WithMargin(bound, width, height);
+    a.mask = rest(a.crop).clone();
+    a.doubled = false;
+    areas.push_back(std::move(a));
+  }
+  return areas;
+}
+
+// SIFT on every area (in parallel when parallel_areas), keypoints in frame
+// pixels, concatenated in area order; sift.max_features then keeps the
+// strongest over all areas.
+absl::StatusOr<SiftFeatures> ExtractAreas(const cv::Mat& gray,
+                                          const std::vector<SearchArea>& areas,
+                                          const RecognizeOptions& options) {
+  std::vector<absl::StatusOr<SiftFeatures>> found(
+      areas.size(), absl::InternalError("not run"));
+  auto run = [&](size_t i) {
+    SiftOptions o = options.sift;
+    o.double_image = areas[i].doubled;
+    o.max_features = 0;
+    found[i] = ExtractSift(gray(areas[i].crop), areas[i].mask, o);
+  };
+  if (options.parallel_areas && areas.size() > 1) {
+    cv::parallel_for_(cv::Range(0, static_cast<int>(areas.size())),
+                      [&](const cv::Range& r) {
+                        for (int i = r.start; i < r.end; ++i) run(i);
+                      });
+  } else {
+    for (size_t i = 0; i < areas.size(); ++i) run(i);
+  }
+  SiftFeatures out;
+  std::vector<cv::Mat> descriptors;
+  for (size_t i = 0; i < areas.size(); ++i) {
+    if (!found[i].ok()) return found[i].status();
+    const cv::Point2f offset(static_cast<float>(areas[i].crop.x),
+                             static_cast<float>(areas[i].crop.y));
+    for (cv::KeyPoint k : found[i]->keypoints) {
+      k.pt += offset;
+      out.keypoints.push_back(k);
+    }
+    if (!found[i]->keypoints.empty())
+      descriptors.push_back(found[i]->descriptors);
+  }
+  if (descriptors.empty()) {
+    out.descriptors = cv::Mat(0, 128, CV_32F);
+  } else {
+    cv::vconcat(descriptors, out.descriptors);
+  }
+  KeepStrongest(out, options.sift.max_features);
+  return out;
+}
+
 }  // namespace
 
 struct Recognizer::State {
@@ -392,14 +517,16 @@ absl::Status SetRecognizeOption(RecognizeOptions& options,
   }
   return absl::InvalidArgumentError(
       absl::StrCat("unknown recognition option \"", std::string(name),
-                   "\" (see RecognizeOptionList())"));
+                   "\" (see ListRecognizeOptions())"));
 }
 
-std::vector<RecognizeOptionInfo> RecognizeOptionList() {
+std::vector<OptionInfo> ListRecognizeOptions() {
   RecognizeOptions defaults;
-  std::vector<RecognizeOptionInfo> out;
-  for (const OptionEntry& e : OptionTable())
-    out.push_back({e.name, e.description, ReadField(e, defaults)});
+  std::vector<OptionInfo> out;
+  for (const OptionEntry& e : OptionTable()) {
+    out.push_back({e.name, ReadField(e, defaults), e.min, e.max,
+                   e.kind != Kind::kDouble, e.doc, e.min_exclusive});
+  }
   return out;
 }
 
@@ -594,41 +721,17 @@ absl::StatusOr<std::vector<Detection>> Recognizer::Recognize(
   std::vector<Detection> detections;
   if (state->models.empty()) return detections;
 
-  // 1. SIFT on the whole image, or on the crop that holds the dilated candidate
-  // regions.
+  // 1. SIFT on the search areas (the whole image, or the candidate regions),
+  // each doubled when it is small enough.
   const cv::Mat gray = ColorAsGray(frame);
-  cv::Rect crop(0, 0, width, height);
-  cv::Mat mask;
-  if (use_regions) {
-    cv::Mat full = cv::Mat::zeros(height, width, CV_8UC1);
-    for (const Structure& s : *candidate_regions) {
-      const cv::Rect r(s.box.x_min, s.box.y_min, s.box.width(), s.box.height());
-      if (s.mask.empty()) {
-        full(r).setTo(255);
-      } else {
-        cv::Mat dst = full(r);
-        cv::bitwise_or(dst, s.mask, dst);
-      }
-    }
-    if (options.region_dilation_px > 0) {
-      const int d = options.region_dilation_px;
-      cv::dilate(full, full,
-                 cv::getStructuringElement(cv::MORPH_ELLIPSE,
-                                           cv::Size(2 * d + 1, 2 * d + 1)));
-    }
-    const cv::Rect bound = cv::boundingRect(full);
-    if (bound.area() == 0) return detections;
-    constexpr int kMargin = 16;  // keeps the descriptors near the crop border
-                                 // the same as on the whole image
-    crop = cv::Rect(bound.x - kMargin, bound.y - kMargin,
-                    bound.width + 2 * kMargin, bound.height + 2 * kMargin) &
-           cv::Rect(0, 0, width, height);
-    mask = full(crop).clone();
-  }
+  const std::vector<SearchArea> areas =
+      use_regions ? RegionAreas(*candidate_regions, width, height, options)
+                  : std::vector<SearchArea>{
+                        {cv::Rect(0, 0, width, height), cv::Mat(),
+                         DoubleArea(cv::Size(width, height), options)}};
+  if (areas.empty()) return detections;
   DISCERN_ASSIGN_OR_RETURN(SiftFeatures scene,
-                           ExtractSift(gray(crop), mask, options.sift));
-  for (cv::KeyPoint& k : scene.keypoints)
-    k.pt += cv::Point2f(static_cast<float>(crop.x), static_cast<float>(crop.y));
+                           ExtractAreas(gray, areas, options));
   const int n_query = static_cast<int>(scene.keypoints.size());
   if (n_query == 0) return detections;
 

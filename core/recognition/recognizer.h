@@ -31,6 +31,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
+#include "core/common/option_info.h"
 #include "core/common/rgbd_frame.h"
 #include "core/common/scene.h"
 #include "core/recognition/object_model.h"
@@ -39,11 +40,23 @@
 namespace discern::recognition {
 
 struct RecognizeOptions {
-  // The frame's SIFT settings. By default Lowe's doubling before the first
-  // octave, as for the models (whole mOSD learn set: 84.8 % of the registered
-  // objects located vs 56.2 % without it); sift.double_image = false is about
-  // 5x faster (docs/recognition.md has both modes' figures).
+  // The frame's SIFT settings. sift.double_image = true allows Lowe's
+  // doubling before the first octave (as for the models); where it applies is
+  // chosen by double_max_region_px. false never doubles (the fast mode).
   SiftOptions sift;
+  // A search area (each small candidate region's crop, or the whole image when
+  // no regions are given) is doubled when its larger side, after dilation, is
+  // at most this many pixels; larger regions are searched undoubled together.
+  // Doubling buys the finest keypoints, which small objects need (mOSD objects
+  // registered from their segments, their regions given: 84.8 % located with
+  // this default, as with everything doubled, 57.1 % with nothing doubled)
+  // and costs 4x the pixels; large areas have keypoints enough at the original
+  // resolution. The whole 640x480 image is not doubled by default; 100000
+  // doubles everything (Lowe's, ~5x slower on a whole frame).
+  // Range: [0, 100000].
+  int double_max_region_px = 240;
+  // SIFT runs on several search areas at once (cv::parallel_for_).
+  bool parallel_areas = true;
   // Lowe's ratio test: a match is kept when d1 < ratio * d2 (d2 = nearest
   // neighbour from another model, or the farthest of the k retrieved when all
   // come from the same model). Range: (0, 1].
@@ -93,14 +106,9 @@ absl::Status Validate(const RecognizeOptions& options);
 absl::Status SetRecognizeOption(RecognizeOptions& options,
                                 std::string_view name, double value);
 
-struct RecognizeOptionInfo {
-  std::string name;
-  std::string description;  // with the range
-  double default_value = 0.0;
-};
-
-// Every name SetRecognizeOption accepts, with its default and range.
-std::vector<RecognizeOptionInfo> RecognizeOptionList();
+// Every name SetRecognizeOption accepts, with its default, range (OptionInfo's
+// min_exclusive marks the (min, max] ranges), integer flag and doc.
+std::vector<OptionInfo> ListRecognizeOptions();
 
 struct RecognizerOptions {
   int kdtree_count =

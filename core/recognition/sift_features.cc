@@ -72,8 +72,8 @@ absl::StatusOr<SiftFeatures> ExtractSift(const cv::Mat& gray,
   }
   SiftFeatures out;
   try {
-    // max_features is applied here (not by OpenCV) so that ties are broken the
-    // same way on every run.
+    // max_features is applied below (not by OpenCV) so that ties are broken
+    // the same way on every run.
     cv::Ptr<cv::SIFT> sift =
         cv::SIFT::create(0, options.octave_layers, options.contrast_threshold,
                          options.edge_threshold, options.sigma);
@@ -97,25 +97,6 @@ absl::StatusOr<SiftFeatures> ExtractSift(const cv::Mat& gray,
         k.octave = (k.octave & ~255) | (octave & 255);
       }
     }
-    if (options.max_features > 0 &&
-        static_cast<int>(out.keypoints.size()) > options.max_features) {
-      std::vector<int> order(out.keypoints.size());
-      std::iota(order.begin(), order.end(), 0);
-      std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-        return out.keypoints[a].response > out.keypoints[b].response;
-      });
-      order.resize(options.max_features);
-      std::sort(order.begin(), order.end());
-      std::vector<cv::KeyPoint> kept;
-      cv::Mat kept_desc(static_cast<int>(order.size()), descriptors.cols,
-                        descriptors.type());
-      for (size_t i = 0; i < order.size(); ++i) {
-        kept.push_back(out.keypoints[order[i]]);
-        descriptors.row(order[i]).copyTo(kept_desc.row(static_cast<int>(i)));
-      }
-      out.keypoints = std::move(kept);
-      descriptors = kept_desc;
-    }
     if (out.keypoints.empty()) {
       out.descriptors = cv::Mat(0, 128, CV_32F);
     } else {
@@ -124,7 +105,34 @@ absl::StatusOr<SiftFeatures> ExtractSift(const cv::Mat& gray,
   } catch (const cv::Exception& e) {
     return absl::InternalError(absl::StrCat("SIFT failed: ", e.what()));
   }
+  KeepStrongest(out, options.max_features);
   return out;
+}
+
+void KeepStrongest(SiftFeatures& features, int max_features) {
+  if (max_features <= 0 ||
+      static_cast<int>(features.keypoints.size()) <= max_features) {
+    return;
+  }
+  // A stable sort by response, then the kept ones in their original order, so
+  // that ties are broken the same way on every run.
+  std::vector<int> order(features.keypoints.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    return features.keypoints[a].response > features.keypoints[b].response;
+  });
+  order.resize(max_features);
+  std::sort(order.begin(), order.end());
+  std::vector<cv::KeyPoint> kept;
+  cv::Mat kept_desc(static_cast<int>(order.size()), features.descriptors.cols,
+                    features.descriptors.type());
+  for (size_t i = 0; i < order.size(); ++i) {
+    kept.push_back(features.keypoints[order[i]]);
+    features.descriptors.row(order[i]).copyTo(
+        kept_desc.row(static_cast<int>(i)));
+  }
+  features.keypoints = std::move(kept);
+  features.descriptors = kept_desc;
 }
 
 }  // namespace discern::recognition

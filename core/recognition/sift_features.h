@@ -55,6 +55,11 @@ absl::StatusOr<SiftFeatures> ExtractSift(const cv::Mat& gray,
                                          const cv::Mat& mask,
                                          const SiftOptions& options = {});
 
+// Keeps the `max_features` strongest keypoints by response (all when
+// max_features <= 0 or there are no more), in their original order, with their
+// descriptor rows.
+void KeepStrongest(SiftFeatures& features, int max_features);
+
 // The image as CV_8UC1: CV_8UC1 as is, CV_8UC3 taken as RGB, CV_8UC4 as RGBA.
 // kInvalidArgument otherwise.
 absl::StatusOr<cv::Mat> ToGray(const cv::Mat& image);

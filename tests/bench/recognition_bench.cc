@@ -1,11 +1,15 @@
 // Recognition speed: one 640x480 frame (a registered object pasted into
-// clutter) against 10 and 100 registered models; SIFT extraction alone; adding
-// one model to an index of N; the store's Add (one fsync'ed transaction) and
-// loading every model.
+// clutter) against 10 and 100 registered models, with six candidate regions
+// (as the service passes the structures) or the whole frame, in three doubling
+// modes (mode 0 the defaults: small regions doubled; 1 every area doubled,
+// Lowe's; 2 none; 3 the defaults with the areas in turn, not in parallel); SIFT
+// extraction alone; adding one model to an index of N; the store's Add (one
+// fsync'ed transaction) and loading every model.
 //
 //   recognition_bench --benchmark_repetitions=5
 //   --benchmark_report_aggregates_only=true
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -40,22 +44,73 @@ const std::vector<ObjectModel>& Models() {
   return *models;
 }
 
-RgbdFrame SceneFrame() {
+// CPU seconds of the whole process (every thread: OpenCV's and TBB's workers
+// too), so that the work per call can be reported on a shared machine where
+// wall-clock time is inflated by other processes.
+double ProcessCpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_stime.tv_sec +
+         1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+testing::SyntheticScene Scene() {
   const cv::Mat background = testing::Texture({640, 480}, 424242, 120);
-  const testing::SyntheticScene scene = testing::PasteObject(
-      testing::Texture({240, 180}, 1000 + 3, 40), background, 99);
+  return testing::PasteObject(testing::Texture({240, 180}, 1000 + 3, 40),
+                              background, 99);
+}
+
+RgbdFrame SceneFrame() {
   RgbdFrame frame;
-  frame.color = scene.frame_rgb;
+  frame.color = Scene().frame_rgb;
   frame.color_format = ColorFormat::kRgb8;
   frame.color_intrinsics = KinectIntrinsics();
   return frame;
 }
 
-// range(0) models; range(1) = 1 for Lowe's doubled first octave (the default),
-// 0 for the undoubled pyramid.
+// Candidate regions as a segmentation of a tabletop gives them: the object's
+// box and five other structures of mOSD-like sizes (mOSD objects' larger box
+// side: median ~150 px), at fixed places that avoid the object.
+std::vector<Structure> SceneRegions() {
+  const testing::SyntheticScene scene = Scene();
+  const cv::Rect object =
+      cv::boundingRect(scene.true_corners) & cv::Rect(0, 0, 640, 480);
+  std::vector<Structure> regions;
+  auto add = [&](const cv::Rect& r) {
+    Structure s;
+    s.box = {r.x, r.y, r.x + r.width - 1, r.y + r.height - 1};
+    regions.push_back(std::move(s));
+  };
+  add(object);
+  const std::vector<cv::Size> sizes = {
+      {150, 120}, {120, 150}, {160, 140}, {100, 90}, {180, 110}};
+  size_t next = 0;
+  for (int y = 10; y + 150 <= 480 && next < sizes.size(); y += 160) {
+    for (int x = 10; x + 180 <= 640 && next < sizes.size(); x += 200) {
+      const cv::Rect r(cv::Point(x, y), sizes[next]);
+      if ((r & object).area() > 0) continue;
+      add(r);
+      ++next;
+    }
+  }
+  return regions;
+}
+
+// The frame-doubling modes the benchmarks compare.
+enum Mode { kDefault = 0, kAllDoubled = 1, kNeverDoubled = 2, kSequential = 3 };
+
+RecognizeOptions OptionsFor(int64_t mode) {
+  RecognizeOptions o;
+  if (mode == kAllDoubled) o.double_max_region_px = 100000;
+  if (mode == kNeverDoubled) o.sift.double_image = false;
+  if (mode == kSequential) o.parallel_areas = false;
+  return o;
+}
+
+// range(0) models; range(1) the mode; range(2) = 1 with the candidate regions,
+// 0 for the whole frame.
 void BM_Recognize(benchmark::State& state) {
-  RecognizeOptions options;
-  options.sift.double_image = state.range(1) != 0;
+  const RecognizeOptions options = OptionsFor(state.range(1));
   auto recognizer = *Recognizer::Create();
   int keypoints = 0;
   for (int i = 0; i < state.range(0); ++i) {
@@ -63,22 +118,30 @@ void BM_Recognize(benchmark::State& state) {
     keypoints += Models()[i].KeypointCount();
   }
   const RgbdFrame frame = SceneFrame();
+  const std::vector<Structure> regions = SceneRegions();
+  const std::vector<Structure>* given =
+      state.range(2) != 0 ? &regions : nullptr;
   size_t found = 0;
+  const double cpu0 = ProcessCpuSeconds();
   for (auto _ : state) {
     absl::StatusOr<std::vector<Detection>> d =
-        recognizer->Recognize(frame, options);
+        recognizer->Recognize(frame, options, given);
     if (!d.ok()) std::abort();
     found = d->size();
     benchmark::DoNotOptimize(d);
   }
+  state.counters["process_cpu_ms"] = 1e3 * (ProcessCpuSeconds() - cpu0) /
+                                     static_cast<double>(state.iterations());
   state.counters["models"] = static_cast<double>(state.range(0));
   state.counters["db_keypoints"] = keypoints;
   state.counters["segments"] = recognizer->SegmentCount();
   state.counters["detections"] = static_cast<double>(found);
 }
 BENCHMARK(BM_Recognize)
-    ->ArgsProduct({{10, 100}, {1, 0}})
-    ->ArgNames({"models", "double_image"})
+    ->ArgsProduct({{10, 100}, {kDefault, kAllDoubled, kNeverDoubled}, {1, 0}})
+    ->Args({10, kSequential, 1})
+    ->Args({100, kSequential, 1})
+    ->ArgNames({"models", "mode", "regions"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
@@ -88,11 +151,14 @@ void BM_SiftOnly(benchmark::State& state) {
   SiftOptions options;
   options.double_image = state.range(0) != 0;
   size_t n = 0;
+  const double cpu0 = ProcessCpuSeconds();
   for (auto _ : state) {
     absl::StatusOr<SiftFeatures> f = ExtractSift(gray, cv::Mat(), options);
     if (!f.ok()) std::abort();
     n = f->keypoints.size();
   }
+  state.counters["process_cpu_ms"] = 1e3 * (ProcessCpuSeconds() - cpu0) /
+                                     static_cast<double>(state.iterations());
   state.counters["keypoints"] = static_cast<double>(n);
 }
 BENCHMARK(BM_SiftOnly)

@@ -2,16 +2,20 @@
 // learn set (45 scenes) is registered from its segment
 // (BuildModelFromStructure), all in one recognizer; each scene's colour image
 // is then warped by a known homography (rotation 20 degrees, scale 0.85, mild
-// perspective) and recognised. A registered object counts as located when a
-// detection of its model maps its outline within 3 px (every vertex) of the
-// truth. Detections of other scenes' models are counted separately: mOSD scenes
-// share physical objects, so they are not necessarily wrong.
+// perspective) and recognised with the candidate regions a segmentation would
+// give (the ground-truth object masks, warped too). A registered object counts
+// as located when a detection of its model maps its outline within 3 px (every
+// vertex) of the truth. Detections of other scenes' models are counted
+// separately: mOSD scenes share physical objects, so they are not necessarily
+// wrong.
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "core/io/mosd.h"
 #include "core/recognition/object_model.h"
 #include "core/recognition/recognizer.h"
@@ -83,54 +87,123 @@ TEST(MosdRecognition,
   const cv::Matx33d perspective(1, 0, 0, 0, 1, 0, 1.5e-4, -1.0e-4, 1);
   const cv::Matx33d h = back * perspective * similarity * to_centre;
 
-  const RecognizeOptions options;  // the defaults
-  int located = 0, missed = 0, badly = 0, other_scene = 0;
-  for (size_t s = 0; s < frames.size(); ++s) {
-    RgbdFrame warped = frames[s];
-    cv::warpPerspective(frames[s].color, warped.color, cv::Mat(h),
+  // The candidate regions a segmentation would give: every ground-truth
+  // object's mask (textureless ones too), warped with the image.
+  std::vector<std::vector<Structure>> regions(files.size());
+  std::vector<RgbdFrame> warped(frames.size());
+  for (size_t s = 0; s < files.size(); ++s) {
+    warped[s] = frames[s];
+    warped[s].color = cv::Mat();  // the copy shares the pixels otherwise
+    cv::warpPerspective(frames[s].color, warped[s].color, cv::Mat(h),
                         frames[s].color.size());
-    ASSERT_OK_AND_ASSIGN(std::vector<Detection> found,
-                         recognizer->Recognize(warped, options));
-    for (const Detection& d : found) {
-      if (registered.at(d.model_id).scene != static_cast<int>(s)) ++other_scene;
-    }
-    for (const auto& [id, reg] : registered) {
-      if (reg.scene != static_cast<int>(s)) continue;
-      double best = 1e9;
-      for (const Detection& d : found) {
-        if (d.model_id != id || d.quad.size() != reg.outline.size()) continue;
-        double err = 0.0;
-        for (size_t i = 0; i < reg.outline.size(); ++i) {
-          const cv::Point2f p(reg.outline[i].x() + reg.box.x_min,
-                              reg.outline[i].y() + reg.box.y_min);
-          const double w = h(2, 0) * p.x + h(2, 1) * p.y + h(2, 2);
-          const double tx = (h(0, 0) * p.x + h(0, 1) * p.y + h(0, 2)) / w;
-          const double ty = (h(1, 0) * p.x + h(1, 1) * p.y + h(1, 2)) / w;
-          err =
-              std::max(err, std::hypot(d.quad[i].x() - tx, d.quad[i].y() - ty));
-        }
-        best = std::min(best, err);
-      }
-      if (best <= 3.0) {
-        ++located;
-      } else if (best < 1e9) {
-        ++badly;
-      } else {
-        ++missed;
-      }
+    ASSERT_OK_AND_ASSIGN(io::MosdScene scene, io::ReadMosdScene(files[s]));
+    cv::Mat labels;
+    cv::warpPerspective(scene.object_labels, labels, cv::Mat(h),
+                        scene.object_labels.size(), cv::INTER_NEAREST);
+    for (int k = io::kMosdFirstObjectLabel;
+         k < io::kMosdFirstObjectLabel + scene.num_objects; ++k) {
+      const cv::Mat mask = labels == k;
+      const cv::Rect r = cv::boundingRect(mask);
+      if (r.area() == 0) continue;
+      Structure st;
+      st.box = {r.x, r.y, r.x + r.width - 1, r.y + r.height - 1};
+      st.mask = mask(r).clone();
+      regions[s].push_back(std::move(st));
     }
   }
+
+  struct Outcome {
+    int located = 0, missed = 0, badly = 0, other_scene = 0;
+    std::vector<int> located_sizes, missed_sizes;  // larger box side, px
+  };
+  auto run = [&](const RecognizeOptions& options, bool with_regions) {
+    Outcome out;
+    for (size_t s = 0; s < frames.size(); ++s) {
+      absl::StatusOr<std::vector<Detection>> result = recognizer->Recognize(
+          warped[s], options, with_regions ? &regions[s] : nullptr);
+      EXPECT_OK(result.status());
+      if (!result.ok()) return out;
+      const std::vector<Detection>& found = *result;
+      for (const Detection& d : found) {
+        if (registered.at(d.model_id).scene != static_cast<int>(s))
+          ++out.other_scene;
+      }
+      for (const auto& [id, reg] : registered) {
+        if (reg.scene != static_cast<int>(s)) continue;
+        double best = 1e9;
+        for (const Detection& d : found) {
+          if (d.model_id != id || d.quad.size() != reg.outline.size()) continue;
+          double err = 0.0;
+          for (size_t i = 0; i < reg.outline.size(); ++i) {
+            const cv::Point2f p(reg.outline[i].x() + reg.box.x_min,
+                                reg.outline[i].y() + reg.box.y_min);
+            const double w = h(2, 0) * p.x + h(2, 1) * p.y + h(2, 2);
+            const double tx = (h(0, 0) * p.x + h(0, 1) * p.y + h(0, 2)) / w;
+            const double ty = (h(1, 0) * p.x + h(1, 1) * p.y + h(1, 2)) / w;
+            err = std::max(err,
+                           std::hypot(d.quad[i].x() - tx, d.quad[i].y() - ty));
+          }
+          best = std::min(best, err);
+        }
+        const int side = std::max(reg.box.width(), reg.box.height());
+        if (best <= 3.0) {
+          ++out.located;
+          out.located_sizes.push_back(side);
+        } else if (best < 1e9) {
+          ++out.badly;
+        } else {
+          ++out.missed;
+          out.missed_sizes.push_back(side);
+        }
+      }
+    }
+    return out;
+  };
   const int n = static_cast<int>(registered.size());
-  printf(
-      "mOSD learn (45 scenes): %d objects, %d registered (%d too plain), %zu "
-      "models in one index; "
-      "located within 3 px %d/%d (%.1f %%), located worse %d, missed %d; "
-      "detections of other scenes' models %d\n",
-      objects, n, too_plain, models.size(), located, n,
-      100.0 * located / std::max(1, n), badly, missed, other_scene);
+  auto report = [&](const char* mode, const Outcome& o) {
+    auto median = [](std::vector<int> v) {
+      if (v.empty()) return 0;
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      return v[v.size() / 2];
+    };
+    printf(
+        "mOSD learn (45 scenes), %s: %d objects, %d registered (%d too plain), "
+        "%zu models in one index; located within 3 px %d/%d (%.1f %%), "
+        "located worse %d, missed %d (median side %d px; located %d px); "
+        "detections of other scenes' models %d\n",
+        mode, objects, n, too_plain, models.size(), o.located, n,
+        100.0 * o.located / std::max(1, n), o.badly, o.missed,
+        median(o.missed_sizes), median(o.located_sizes), o.other_scene);
+  };
   EXPECT_GE(n, objects / 2);
-  // Measured 89/105 (84.8 %) with the defaults; 56.2 % without doubling.
-  EXPECT_GE(located, (3 * n) / 4);
+
+  // The defaults with the regions (as the service calls it): only the small
+  // regions are doubled. DISCERN_MOSD_ALL_MODES=1 also measures the other
+  // doubling modes (docs/recognition.md has the figures).
+  const Outcome defaults = run(RecognizeOptions{}, true);
+  report("defaults, regions given", defaults);
+  // Measured 89/105 (84.8 %) with the defaults (regions up to 240 px
+  // doubled), as with every region or the whole image doubled; 57.1 % with no
+  // region doubled, 80.0 % with regions up to 160 px doubled.
+  EXPECT_GE(defaults.located, (4 * n) / 5);
+
+  if (std::getenv("DISCERN_MOSD_ALL_MODES") != nullptr) {
+    RecognizeOptions everything;
+    everything.double_max_region_px = 100000;
+    RecognizeOptions never;
+    never.sift.double_image = false;
+    report("every region doubled", run(everything, true));
+    report("no region doubled", run(never, true));
+    report("whole image doubled", run(everything, false));
+    report("whole image undoubled (defaults, no regions)",
+           run(RecognizeOptions{}, false));
+    for (int px : {120, 160, 240, 320}) {
+      RecognizeOptions o;
+      o.double_max_region_px = px;
+      report(absl::StrCat("regions up to ", px, " px doubled").c_str(),
+             run(o, true));
+    }
+  }
 }
 
 }  // namespace

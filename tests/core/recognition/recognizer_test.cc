@@ -1,7 +1,9 @@
 #include "core/recognition/recognizer.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <thread>
 #include <vector>
@@ -96,15 +98,39 @@ TEST(RecognizeOptions, SetByNameCoversEveryListedOption) {
   EXPECT_THAT(SetRecognizeOption(o, "ratio_threshold", 1.5),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("ratio_threshold must be in (0, 1]")));
-  // Every listed option can be set to its own default, and the list names the
-  // defaults.
-  const std::vector<RecognizeOptionInfo> list = RecognizeOptionList();
+  // Every listed option can be set to its own default and to its range's
+  // bounds (the lower one only when closed), and nothing outside the range.
+  const std::vector<OptionInfo> list = ListRecognizeOptions();
   EXPECT_GE(list.size(), 20u);
-  for (const RecognizeOptionInfo& info : list) {
+  for (const OptionInfo& info : list) {
     RecognizeOptions fresh;
     EXPECT_OK(SetRecognizeOption(fresh, info.name, info.default_value))
         << info.name;
-    EXPECT_FALSE(info.description.empty()) << info.name;
+    EXPECT_FALSE(info.doc.empty()) << info.name;
+    EXPECT_LE(info.min_value, info.default_value) << info.name;
+    EXPECT_LE(info.default_value, info.max_value) << info.name;
+    EXPECT_OK(SetRecognizeOption(fresh, info.name, info.max_value))
+        << info.name;
+    EXPECT_FALSE(SetRecognizeOption(fresh, info.name, info.max_value + 1).ok())
+        << info.name;
+    EXPECT_EQ(SetRecognizeOption(fresh, info.name, info.min_value).ok(),
+              !info.min_exclusive)
+        << info.name;
+    if (info.integer) {
+      EXPECT_FALSE(
+          SetRecognizeOption(fresh, info.name, info.default_value + 0.5).ok())
+          << info.name;
+    }
+  }
+  // The open lower bounds are the ones the fields document as (min, max].
+  for (const OptionInfo& info : list) {
+    if (info.name == "ratio_threshold") EXPECT_TRUE(info.min_exclusive);
+    if (info.name == "flann_checks") {
+      EXPECT_FALSE(info.min_exclusive);
+      EXPECT_TRUE(info.integer);
+      EXPECT_EQ(info.min_value, 1);
+      EXPECT_EQ(info.max_value, 10000);
+    }
   }
 }
 
@@ -245,6 +271,74 @@ TEST(Recognizer, CandidateRegionsRestrictTheSearchAndNameTheStructure) {
   EXPECT_THAT(r->Recognize(RgbFrame(scene.frame_rgb), {}, &bad),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("candidate_regions[0].mask")));
+}
+
+// Doubling is applied per search area: a small region's crop is doubled (the
+// finest keypoints, which a small object needs), a large region is searched at
+// the original resolution, and double_max_region_px / sift.double_image move
+// the line.
+TEST(Recognizer, SmallRegionsAreDoubledAndLargeOnesAreNot) {
+  ASSERT_OK_AND_ASSIGN(auto r, Recognizer::Create());
+  const cv::Mat small = testing::Texture({160, 120}, 71, 40);
+  const cv::Mat large = testing::Texture({160, 120}, 72, 40);
+  ObjectModel ms = *BuildModel("small", {TrainingImage{.image = small}});
+  ms.id = 1;
+  ObjectModel ml = *BuildModel("large", {TrainingImage{.image = large}});
+  ml.id = 2;
+  ASSERT_OK(r->AddModels({ms, ml}));
+  // The small object at half its training size (80x60 px), the large one at
+  // 1.6x (256x192 px).
+  const auto first = testing::PasteWithHomography(
+      large, testing::Texture({640, 480}, 73, 100),
+      testing::Similarity(large, {420, 260}, -10, 1.6), 5);
+  const auto scene = testing::PasteWithHomography(
+      small, first.frame_rgb, testing::Similarity(small, {120, 120}, 20, 0.5),
+      6);
+  std::vector<Structure> regions(2);
+  regions[0].box = {60, 70, 179, 169};    // 120x100 around the small object
+  regions[1].box = {270, 130, 569, 389};  // 300x260 around the large one
+  auto inliers = [&](const RecognizeOptions& o, int64_t id) {
+    absl::StatusOr<std::vector<Detection>> found =
+        r->Recognize(RgbFrame(scene.frame_rgb), o, &regions);
+    EXPECT_OK(found.status());
+    int n = 0;
+    if (!found.ok()) return n;
+    for (const Detection& d : *found) {
+      if (d.model_id != id) continue;
+      EXPECT_LT(
+          MaxCornerError(d, id == 1 ? scene.true_corners : first.true_corners),
+          3.0);
+      n = std::max(n, d.inlier_count);
+    }
+    return n;
+  };
+  RecognizeOptions never;
+  never.sift.double_image = false;
+  RecognizeOptions all;
+  all.double_max_region_px = 100000;
+  const RecognizeOptions defaults;
+  const int small_default = inliers(defaults, 1),
+            small_never = inliers(never, 1), small_all = inliers(all, 1);
+  const int large_default = inliers(defaults, 2),
+            large_never = inliers(never, 2), large_all = inliers(all, 2);
+  printf(
+      "small object inliers: default %d, never doubled %d, all doubled %d; "
+      "large: %d, %d, %d\n",
+      small_default, small_never, small_all, large_default, large_never,
+      large_all);
+  // The small region is doubled by default, as when everything is.
+  EXPECT_GT(small_default, small_never + 5);
+  EXPECT_GE(small_default, (9 * small_all) / 10);
+  // A large object has keypoints enough at the original resolution (its
+  // region is searched undoubled by default; the crops differ from the other
+  // modes', hence a few inliers more or less).
+  EXPECT_GE(large_default, 30);
+  EXPECT_GE(large_never, 30);
+  EXPECT_NEAR(large_default, large_never, large_never / 10);
+  // A line below the small region's size doubles nothing.
+  RecognizeOptions tight;
+  tight.double_max_region_px = 50;
+  EXPECT_EQ(inliers(tight, 1), small_never);
 }
 
 TEST(Recognizer, CentroidAndExtentComeFromTheRangeData) {

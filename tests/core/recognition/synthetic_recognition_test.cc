@@ -23,13 +23,31 @@ RgbdFrame RgbFrame(const cv::Mat& rgb) {
   return frame;
 }
 
-// Run for both SIFT modes: Lowe's doubled first octave (the default) and the
-// ~4x faster undoubled pyramid.
-class SyntheticRecognition : public ::testing::TestWithParam<bool> {};
+// Three ways to search the frame: the defaults on the whole frame (not doubled:
+// 640 px is above double_max_region_px), the whole frame doubled (Lowe's), and
+// the defaults with the object's region given, as a segmentation would (its
+// box, doubled when its larger side is at most 240 px; the empty background is
+// searched in the same box).
+enum class Search { kWholeFrame, kWholeFrameDoubled, kObjectRegion };
+
+class SyntheticRecognition : public ::testing::TestWithParam<Search> {};
+
+const char* SearchName(Search s) {
+  switch (s) {
+    case Search::kWholeFrame:
+      return "WholeFrame";
+    case Search::kWholeFrameDoubled:
+      return "WholeFrameDoubled";
+    case Search::kObjectRegion:
+      return "ObjectRegion";
+  }
+  return "";
+}
 
 TEST_P(SyntheticRecognition, CornersWithin3PxIn95PercentAndNoFalseDetections) {
   RecognizeOptions options;
-  options.sift.double_image = GetParam();
+  if (GetParam() == Search::kWholeFrameDoubled)
+    options.double_max_region_px = 100000;
   constexpr int kCases = 40;
   const cv::Size object_size(240, 180);
   int located = 0, found = 0, empty_backgrounds_clean = 0;
@@ -57,9 +75,15 @@ TEST_P(SyntheticRecognition, CornersWithin3PxIn95PercentAndNoFalseDetections) {
     const testing::SyntheticScene scene =
         testing::PasteObject(object, background, 77 + seed);
 
+    std::vector<Structure> regions(1);
+    const cv::Rect r =
+        cv::boundingRect(scene.true_corners) & cv::Rect(0, 0, 640, 480);
+    regions[0].box = {r.x, r.y, r.x + r.width - 1, r.y + r.height - 1};
+    const std::vector<Structure>* given =
+        GetParam() == Search::kObjectRegion ? &regions : nullptr;
     ASSERT_OK_AND_ASSIGN(
         std::vector<Detection> with,
-        recognizer->Recognize(RgbFrame(scene.frame_rgb), options));
+        recognizer->Recognize(RgbFrame(scene.frame_rgb), options, given));
     double best_error = 1e9;
     for (const Detection& d : with) {
       if (d.model_id != 1 || d.quad.size() != 4) continue;
@@ -80,8 +104,9 @@ TEST_P(SyntheticRecognition, CornersWithin3PxIn95PercentAndNoFalseDetections) {
              best_error < 1e9 ? "located badly" : "not found", best_error,
              with.size());
     }
-    ASSERT_OK_AND_ASSIGN(std::vector<Detection> without,
-                         recognizer->Recognize(RgbFrame(background), options));
+    ASSERT_OK_AND_ASSIGN(
+        std::vector<Detection> without,
+        recognizer->Recognize(RgbFrame(background), options, given));
     if (without.empty()) {
       ++empty_backgrounds_clean;
     } else {
@@ -93,19 +118,22 @@ TEST_P(SyntheticRecognition, CornersWithin3PxIn95PercentAndNoFalseDetections) {
     }
   }
   printf(
-      "synthetic (double_image=%d): %d/%d located within 3 px (%.1f %%), %d/%d "
+      "synthetic (%s): %d/%d located within 3 px (%.1f %%), %d/%d "
       "found, worst "
       "located error %.2f px; "
       "%d/%d backgrounds without detections\n",
-      GetParam() ? 1 : 0, located, kCases, 100.0 * located / kCases, found,
+      SearchName(GetParam()), located, kCases, 100.0 * located / kCases, found,
       kCases, worst_located_error, empty_backgrounds_clean, kCases);
   EXPECT_GE(located, (95 * kCases + 99) / 100);
   EXPECT_EQ(empty_backgrounds_clean, kCases);
 }
 
-INSTANTIATE_TEST_SUITE_P(SiftModes, SyntheticRecognition, ::testing::Bool(),
-                         [](const ::testing::TestParamInfo<bool>& info) {
-                           return info.param ? "DoubledImage" : "Undoubled";
+INSTANTIATE_TEST_SUITE_P(Searches, SyntheticRecognition,
+                         ::testing::Values(Search::kWholeFrame,
+                                           Search::kWholeFrameDoubled,
+                                           Search::kObjectRegion),
+                         [](const ::testing::TestParamInfo<Search>& info) {
+                           return SearchName(info.param);
                          });
 
 }  // namespace
