@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -25,6 +26,7 @@
 #include "core/regionlets/frame_data.h"
 #include "core/segmentation/graph_segmentation.h"
 #include "core/segmentation/image_graph.h"
+#include "core/segmentation/parallel.h"
 #include "core/segmentation/range_graph.h"
 #include "core/structure/structure.h"
 #include "core/synth/scene_generator.h"
@@ -414,60 +416,147 @@ const std::vector<RgbdFrame>& FhFrames() {
   return MosdFrames().empty() ? SyntheticFrames() : MosdFrames();
 }
 
-double g_shared_ms = 0.0, g_opencv_ms = 0.0;
+// Per-iteration medians of the FH benchmarks (wall and process CPU, ms), by
+// benchmark name, for the ratios printed at the end.
+std::map<std::string, std::pair<double, double>> g_fh_ms;
 
-// Ten thresholds, one graph and one sorted edge list, one thread (like
-// OpenCV's).
+template <typename F>
+void TimeFh(benchmark::State& state, const std::string& name, F&& run) {
+  std::vector<double> wall, cpu;
+  size_t i = 0;
+  for (auto _ : state) {
+    const RgbdFrame& f = FhFrames()[i++ % FhFrames().size()];
+    const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = CpuMs();
+    run(f);
+    cpu.push_back(CpuMs() - c0);
+    wall.push_back(MsSince(t0));
+  }
+  state.counters["median_wall_ms"] = Median(wall);
+  state.counters["median_cpu_ms"] = Median(cpu);
+  g_fh_ms[name + "/" + std::to_string(state.range(0))] = {
+      state.counters["median_wall_ms"], state.counters["median_cpu_ms"]};
+}
+
+// OpenCV ximgproc's graph, built the way its GraphSegmentationImpl builds it:
+// the image as float, GaussianBlur with Size(0, 0) (a 5x5 kernel at sigma
+// 0.5, OpenCV's default border), then from every pixel an edge to each of its
+// 4-neighbours (so every 4-neighbour pair twice: 4 edges per pixel, as many as
+// our 8-neighbour graph has), weight the RGB distance. Quantised and sorted
+// like ours, for the same-graph comparison.
+segmentation::SortedGraph OpenCvStyleGraph(const cv::Mat& rgb) {
+  cv::Mat f, blurred;
+  rgb.convertTo(f, CV_32F);
+  cv::GaussianBlur(f, blurred, cv::Size(0, 0), 0.5, 0.5);
+  const int w = blurred.cols, h = blurred.rows;
+  const float inv_q = 8.0f;  // ImageGraphOptions' default quantum 1/8
+  std::vector<segmentation::GraphEdge> edges;
+  edges.reserve(static_cast<size_t>(w) * h * 4);
+  const int dy[4] = {-1, 0, 1, 0}, dx[4] = {0, -1, 0, 1};
+  for (int y = 0; y < h; ++y) {
+    const float* p = blurred.ptr<float>(y);
+    for (int x = 0; x < w; ++x) {
+      for (int d = 0; d < 4; ++d) {
+        const int y2 = y + dy[d], x2 = x + dx[d];
+        if (y2 < 0 || y2 >= h || x2 < 0 || x2 >= w) continue;
+        const float* q = blurred.ptr<float>(y2) + 3 * x2;
+        float sum = 0.0f;
+        for (int c = 0; c < 3; ++c) {
+          const float diff = p[3 * x + c] - q[c];
+          sum += diff * diff;
+        }
+        edges.push_back(
+            {static_cast<uint32_t>(y * w + x),
+             static_cast<uint32_t>(y2 * w + x2),
+             static_cast<uint32_t>(std::lround(std::sqrt(sum) * inv_q))});
+      }
+    }
+  }
+  return segmentation::SortEdges(w * h, std::move(edges), 1.0f / inv_q);
+}
+
+// Ten thresholds k = 50..500, one graph and one sorted edge list, full
+// resolution, sigma 0.5, min size 50; Arg = threads.
 void BM_Fh10_SharedEdgeList(benchmark::State& state) {
   const std::vector<double> ks = segmentation::ThresholdRange(50, 500, 50);
-  size_t i = 0;
-  double total = 0.0;
-  int64_t n = 0;
-  for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const RgbdFrame& f = FhFrames()[i++ % FhFrames().size()];
+  const int threads = static_cast<int>(state.range(0));
+  TimeFh(state, "BM_Fh10_SharedEdgeList", [&](const RgbdFrame& f) {
     absl::StatusOr<segmentation::SortedGraph> g =
         segmentation::BuildImageGraph(ColorAsRgb(f));
     absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
         segmentation::SegmentThresholds(
-            *g, ks, {.min_segment_size = 50, .num_threads = 1});
+            *g, ks, {.min_segment_size = 50, .num_threads = threads});
     benchmark::DoNotOptimize(segs->data());
-    total += std::chrono::duration<double, std::milli>(
-                 std::chrono::steady_clock::now() - t0)
-                 .count();
-    ++n;
-  }
-  g_shared_ms = total / std::max<int64_t>(1, n);
+  });
 }
-BENCHMARK(BM_Fh10_SharedEdgeList)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Fh10_SharedEdgeList)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
-// OpenCV's GraphSegmentation, once per threshold (it builds and sorts its graph
-// every time).
+// The same on OpenCV's own graph (4-neighbour pairs twice): same graph, same
+// blur, only the shared sort and our union-find pass differ.
+void BM_Fh10_SharedEdgeListOnOpenCvGraph(benchmark::State& state) {
+  const std::vector<double> ks = segmentation::ThresholdRange(50, 500, 50);
+  const int threads = static_cast<int>(state.range(0));
+  TimeFh(state, "BM_Fh10_SharedEdgeListOnOpenCvGraph", [&](const RgbdFrame& f) {
+    const segmentation::SortedGraph g = OpenCvStyleGraph(ColorAsRgb(f));
+    absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
+        segmentation::SegmentThresholds(
+            g, ks, {.min_segment_size = 50, .num_threads = threads});
+    benchmark::DoNotOptimize(segs->data());
+  });
+}
+BENCHMARK(BM_Fh10_SharedEdgeListOnOpenCvGraph)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// OpenCV's GraphSegmentation, once per threshold (it blurs, builds and sorts
+// its graph every time); with 2 threads the ten calls are shared out like our
+// ten passes.
 void BM_Fh10_OpenCvGraphSegmentation(benchmark::State& state) {
-  size_t i = 0;
-  double total = 0.0;
-  int64_t n = 0;
-  for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const cv::Mat img = ColorAsRgb(FhFrames()[i++ % FhFrames().size()]);
-    for (double k : segmentation::ThresholdRange(50, 500, 50)) {
+  const std::vector<double> ks = segmentation::ThresholdRange(50, 500, 50);
+  const int threads = static_cast<int>(state.range(0));
+  TimeFh(state, "BM_Fh10_OpenCvGraphSegmentation", [&](const RgbdFrame& f) {
+    const cv::Mat img = ColorAsRgb(f);
+    segmentation::ParallelFor(static_cast<int>(ks.size()), threads, [&](int t) {
       cv::Ptr<cv::ximgproc::segmentation::GraphSegmentation> gs =
           cv::ximgproc::segmentation::createGraphSegmentation(
-              0.5, static_cast<float>(k), 50);
+              0.5, static_cast<float>(ks[t]), 50);
       cv::Mat labels;
       gs->processImage(img, labels);
       benchmark::DoNotOptimize(labels.data);
-    }
-    total += std::chrono::duration<double, std::milli>(
-                 std::chrono::steady_clock::now() - t0)
-                 .count();
-    ++n;
-  }
-  g_opencv_ms = total / std::max<int64_t>(1, n);
+    });
+  });
 }
 BENCHMARK(BM_Fh10_OpenCvGraphSegmentation)
+    ->Arg(1)
+    ->Arg(2)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+
+void PrintFhRatios() {
+  for (const char* t : {"1", "2"}) {
+    const std::string ocv =
+        std::string("BM_Fh10_OpenCvGraphSegmentation/") + t + "/real_time";
+    if (!g_fh_ms.count(ocv)) continue;
+    for (const char* ours :
+         {"BM_Fh10_SharedEdgeList", "BM_Fh10_SharedEdgeListOnOpenCvGraph"}) {
+      const std::string name = std::string(ours) + "/" + t;
+      if (!g_fh_ms.count(name)) continue;
+      const auto [ow, oc] = g_fh_ms[ocv];
+      const auto [sw, sc] = g_fh_ms[name];
+      std::printf(
+          "FH, ten thresholds, full resolution, %s thread(s): %s %.1f ms "
+          "(CPU %.1f), OpenCV ximgproc %.1f ms (CPU %.1f): ratio %.1fx wall, "
+          "%.1fx CPU\n",
+          t, ours, sw, sc, ow, oc, ow / sw, oc / sc);
+    }
+  }
+}
 
 }  // namespace
 
@@ -477,13 +566,7 @@ int main(int argc, char** argv) {
   }
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
-  if (g_shared_ms > 0.0 && g_opencv_ms > 0.0) {
-    std::printf(
-        "FH, ten image thresholds, full resolution: shared edge list %.1f ms, "
-        "OpenCV ximgproc %.1f ms, "
-        "ratio %.1fx\n",
-        g_shared_ms, g_opencv_ms, g_opencv_ms / g_shared_ms);
-  }
+  PrintFhRatios();
   benchmark::Shutdown();
   return 0;
 }
