@@ -12,19 +12,19 @@ namespace {
 
 constexpr uint32_t kMaxWeightQ = 1u << 24;
 
-// Union-find with union by size and path halving. A node packs parent, size and
-// FH's threshold Int(C) + k/|C| of its root, so that one cache line serves all
-// three.
+// Union-find with union by size and path halving. A node packs the parent
+// and FH's threshold Int(C) + k/|C| of its root (8 bytes: Find and the
+// threshold test read one cache line per vertex); sizes are read and written
+// on joins only and live apart.
 struct Node {
   uint32_t parent;
-  int32_t size;
   float thr;
 };
 
 class Forest {
  public:
-  Forest(int n, float k) : nodes_(n) {
-    for (int i = 0; i < n; ++i) nodes_[i] = {static_cast<uint32_t>(i), 1, k};
+  Forest(int n, float k) : nodes_(n), size_(n, 1) {
+    for (int i = 0; i < n; ++i) nodes_[i] = {static_cast<uint32_t>(i), k};
   }
   uint32_t Find(uint32_t x) {
     while (nodes_[x].parent != x) {
@@ -35,17 +35,23 @@ class Forest {
     return x;
   }
   uint32_t Join(uint32_t a, uint32_t b) {
-    if (nodes_[a].size < nodes_[b].size) std::swap(a, b);
+    if (size_[a] < size_[b]) std::swap(a, b);
     nodes_[b].parent = a;
-    nodes_[a].size += nodes_[b].size;
+    size_[a] += size_[b];
     return a;
   }
-  int Size(uint32_t root) const { return nodes_[root].size; }
+  int Size(uint32_t root) const { return size_[root]; }
   float& Threshold(uint32_t root) { return nodes_[root].thr; }
+  // Edges come in weight order and hit vertices all over the image: the
+  // passes fetch the vertices of the edge kPrefetchAhead places on.
+  void Prefetch(uint32_t x) const { __builtin_prefetch(&nodes_[x]); }
 
  private:
   std::vector<Node> nodes_;
+  std::vector<int32_t> size_;
 };
+
+constexpr size_t kPrefetchAhead = 8;
 
 absl::Status CheckGraph(const SortedGraph& graph) {
   if (graph.num_vertices < 0)
@@ -84,6 +90,10 @@ Segmentation RunOne(const SortedGraph& graph, double k, int min_size) {
   const GraphEdge* edges = graph.edges.data();
   const size_t m = graph.edges.size();
   for (size_t i = 0; i < m; ++i) {
+    if (i + kPrefetchAhead < m) {
+      forest.Prefetch(edges[i + kPrefetchAhead].a);
+      forest.Prefetch(edges[i + kPrefetchAhead].b);
+    }
     const GraphEdge& e = edges[i];
     const uint32_t a = forest.Find(e.a), b = forest.Find(e.b);
     if (a == b) continue;
@@ -95,7 +105,13 @@ Segmentation RunOne(const SortedGraph& graph, double k, int min_size) {
       rejected.push_back(static_cast<uint32_t>(i));
     }
   }
-  for (uint32_t i : rejected) {
+  const size_t nr = rejected.size();
+  for (size_t r = 0; r < nr; ++r) {
+    if (r + kPrefetchAhead < nr) {
+      forest.Prefetch(edges[rejected[r + kPrefetchAhead]].a);
+      forest.Prefetch(edges[rejected[r + kPrefetchAhead]].b);
+    }
+    const uint32_t i = rejected[r];
     const uint32_t a = forest.Find(edges[i].a), b = forest.Find(edges[i].b);
     if (a != b && (forest.Size(a) < min_size || forest.Size(b) < min_size))
       forest.Join(a, b);

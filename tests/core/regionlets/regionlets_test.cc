@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <map>
+#include <set>
 
 #include "core/regionlets/build_regionlets.h"
 #include "core/regionlets/frame_data.h"
@@ -176,6 +177,162 @@ TEST(BuildRegionlets, MergesDuplicatesAcrossModalities) {
                       {.merge_iou = 1.0}));
   // IoU must exceed merge_iou, so 1.0 merges nothing.
   EXPECT_EQ(none.size(), 2 * alone.size());
+}
+
+// BuildRegionlets writes every segment's pixels, box, points and adjacency
+// in one pass over each label image; it must give exactly what the plain
+// per-segment definitions give, for image and range segmentations of
+// irregular shapes (merge_iou = 1 keeps every hypothesis apart).
+TEST(BuildRegionlets, OnePassConstructionEqualsPerSegmentDefinitions) {
+  const synth::SyntheticScene scene = Scene(synth::RegisteredKinectRig());
+  ASSERT_OK_AND_ASSIGN(FrameData data, PrepareFrame(scene.frame));
+  const int w = data.image_size.width, h = data.image_size.height;
+  const int32_t* truth = scene.instance_labels.ptr<int32_t>(0);
+  // Image labels: instances cut by a slanted grid; range labels: each point
+  // the cell of its grid position, shifted per instance of its pixel.
+  segmentation::Segmentation image;
+  image.labels.resize(static_cast<size_t>(w) * h);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const int i = y * w + x;
+      image.labels[i] = truth[i] * 24 + ((x + y / 3) / 90) * 4 + (y / 130);
+    }
+  }
+  image.num_segments =
+      *std::max_element(image.labels.begin(), image.labels.end()) + 1;
+  segmentation::Segmentation range;
+  range.labels.assign(data.cloud.size(), -1);
+  for (size_t p = 0; p < data.cloud.size(); ++p) {
+    const int x = static_cast<int>(p % data.cloud.width),
+              y = static_cast<int>(p / data.cloud.width);
+    const int inst =
+        data.pixel_of_point[p] >= 0 ? truth[data.pixel_of_point[p]] : 0;
+    if (IsValidPoint(data.cloud.points[p]))
+      range.labels[p] = inst * 16 + (x / 50) + 7 * (y / 60) % 16;
+  }
+  range.num_segments =
+      *std::max_element(range.labels.begin(), range.labels.end()) + 1;
+  const RegionletOptions options{
+      .min_pixels = 50, .min_points = 3, .merge_iou = 1.0};
+  ASSERT_OK_AND_ASSIGN(
+      std::vector<Regionlet> rs,
+      BuildRegionlets(data,
+                      {{Modality::kImage, &image}, {Modality::kRange, &range}},
+                      options));
+  const int32_t* owner = data.owner.ptr<int32_t>(0);
+  int checked = 0;
+  for (int s = 0; s < 2; ++s) {
+    const segmentation::Segmentation& seg = s == 0 ? image : range;
+    const int n = seg.num_segments;
+    auto pixel_label = [&](int i) -> int32_t {
+      if (s == 0) return seg.labels[i];
+      return owner[i] >= 0 ? seg.labels[owner[i]] : -1;
+    };
+    std::vector<std::vector<int32_t>> pixels(n), points(n);
+    for (int i = 0; i < w * h; ++i) {
+      if (pixel_label(i) >= 0) pixels[pixel_label(i)].push_back(i);
+    }
+    for (size_t p = 0; p < data.cloud.size(); ++p) {
+      const int32_t pix = data.pixel_of_point[p];
+      if (pix < 0) continue;
+      const int32_t l = s == 0 ? pixel_label(pix) : seg.labels[p];
+      if (l >= 0) points[l].push_back(static_cast<int32_t>(p));
+    }
+    auto kept = [&](int l) {
+      return l >= 0 &&
+             static_cast<int>(pixels[l].size()) >= options.min_pixels &&
+             static_cast<int>(points[l].size()) >= options.min_points;
+    };
+    std::vector<std::set<int>> adjacent(n);
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const int a = pixel_label(y * w + x);
+        for (const int j : {x + 1 < w ? y * w + x + 1 : -1,
+                            y + 1 < h ? (y + 1) * w + x : -1}) {
+          if (j < 0) continue;
+          const int b = pixel_label(j);
+          if (a != b && kept(a) && kept(b)) {
+            adjacent[a].insert(b);
+            adjacent[b].insert(a);
+          }
+        }
+      }
+    }
+    int expected = 0;
+    for (int l = 0; l < n; ++l) expected += kept(l);
+    int found = 0;
+    for (const Regionlet& r : rs) {
+      if (r.segmentation != s) continue;
+      ++found;
+      const int l = r.segment;
+      ASSERT_TRUE(kept(l)) << "segment " << l;
+      std::vector<int32_t> got_pixels = r.pixels, got_points = r.points;
+      std::sort(got_pixels.begin(), got_pixels.end());
+      std::sort(got_points.begin(), got_points.end());
+      EXPECT_EQ(got_pixels, pixels[l])
+          << "segmentation " << s << " segment " << l;
+      EXPECT_EQ(got_points, points[l])
+          << "segmentation " << s << " segment " << l;
+      PixelBox box{w, h, -1, -1};
+      for (int32_t i : pixels[l]) {
+        box.x_min = std::min(box.x_min, i % w);
+        box.x_max = std::max(box.x_max, i % w);
+        box.y_min = std::min(box.y_min, i / w);
+        box.y_max = std::max(box.y_max, i / w);
+      }
+      EXPECT_EQ(r.box.x_min, box.x_min);
+      EXPECT_EQ(r.box.x_max, box.x_max);
+      EXPECT_EQ(r.box.y_min, box.y_min);
+      EXPECT_EQ(r.box.y_max, box.y_max);
+      std::set<int> got_adjacent;
+      for (int nb : r.neighbors) {
+        EXPECT_EQ(rs[nb].segmentation, s);
+        got_adjacent.insert(rs[nb].segment);
+      }
+      EXPECT_EQ(got_adjacent, adjacent[l]) << "segment " << l;
+      ++checked;
+    }
+    EXPECT_EQ(found, expected) << "segmentation " << s;
+  }
+  EXPECT_GE(checked, 20);  // many irregular segments in both modalities
+}
+
+// Duplicates are merged exactly when their mask IoU exceeds merge_iou (the
+// early-exit test decides like the full count): a 1000 px block against
+// itself plus 111 px (IoU 0.90009) merges, plus 112 px (0.89286) does not,
+// and 900 px against 1000 px (IoU exactly 0.9) does not; in both orders.
+TEST(BuildRegionlets, MergesExactlyAboveTheIoU) {
+  const synth::SyntheticScene scene = Scene(synth::RegisteredKinectRig());
+  ASSERT_OK_AND_ASSIGN(FrameData data, PrepareFrame(scene.frame));
+  const int w = data.image_size.width, h = data.image_size.height;
+  // Label 1: the first `count` pixels of a 40-column block, column by column
+  // from (100, 100), 25 rows high; label 0 elsewhere.
+  auto block = [&](int count) {
+    segmentation::Segmentation seg;
+    seg.num_segments = 2;
+    seg.labels.assign(static_cast<size_t>(w) * h, 0);
+    for (int t = 0; t < count; ++t)
+      seg.labels[(100 + t % 25) * w + 100 + t / 25] = 1;
+    return seg;
+  };
+  const RegionletOptions options{.min_pixels = 50, .min_points = 0};
+  auto merged = [&](int first, int second) -> bool {
+    const segmentation::Segmentation a = block(first), b = block(second);
+    absl::StatusOr<std::vector<Regionlet>> rs = BuildRegionlets(
+        data, {{Modality::kImage, &a}, {Modality::kImage, &b}}, options);
+    EXPECT_TRUE(rs.ok()) << rs.status();
+    int blocks = 0;
+    for (const Regionlet& r : *rs) blocks += r.segment == 1;
+    EXPECT_TRUE(blocks == 1 || blocks == 2);
+    return blocks == 1;
+  };
+  EXPECT_TRUE(merged(1000, 1111));
+  EXPECT_TRUE(merged(1111, 1000));
+  EXPECT_FALSE(merged(1000, 1112));
+  EXPECT_FALSE(merged(1112, 1000));
+  EXPECT_FALSE(merged(900, 1000));
+  EXPECT_FALSE(merged(1000, 900));
+  EXPECT_TRUE(merged(1000, 1000));
 }
 
 TEST(BuildRegionlets, RejectsBadInputs) {

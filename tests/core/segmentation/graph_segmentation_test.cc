@@ -121,6 +121,46 @@ TEST(SortEdges, CountingSortIsStableAndAscending) {
   EXPECT_EQ(firsts, (std::vector<uint32_t>{1, 4, 3, 0, 2}));
 }
 
+// The shared list is sorted by a counting sort of quantised weights. It gives
+// exactly std::stable_sort's order (weight, then construction index) on a
+// large random list with many ties, and the quantisation is monotone (w1 <= w2
+// implies q(w1) <= q(w2)), so sorting quantised weights never inverts two
+// edges that the raw weights order.
+TEST(SortEdges, CountingSortEqualsStableSortAndQuantisationIsMonotone) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> weight(0.0f, 60.0f);
+  std::vector<float> raw(20000);
+  for (float& w : raw) w = weight(rng);
+  std::vector<GraphEdge> edges;
+  for (size_t i = 0; i < raw.size(); ++i) {
+    edges.push_back({static_cast<uint32_t>(i), static_cast<uint32_t>(i + 1),
+                     QuantiseWeight(raw[i], 0.125f)});
+  }
+  const SortedGraph g =
+      SortEdges(static_cast<int>(raw.size()) + 1, edges, 0.125f);
+  std::vector<GraphEdge> reference = edges;
+  std::stable_sort(reference.begin(), reference.end(),
+                   [](const GraphEdge& a, const GraphEdge& b) {
+                     return a.weight_q < b.weight_q;
+                   });
+  ASSERT_EQ(g.edges.size(), reference.size());
+  size_t ties = 0;
+  for (size_t i = 0; i < reference.size(); ++i) {
+    EXPECT_EQ(g.edges[i].a, reference[i].a) << "position " << i;
+    if (i > 0 && g.edges[i].weight_q == g.edges[i - 1].weight_q) {
+      ++ties;
+      EXPECT_LT(g.edges[i - 1].a, g.edges[i].a);  // ties by edge index
+    }
+  }
+  EXPECT_GT(ties, 10000u);  // 480 levels for 20000 edges: ties are the rule
+  std::vector<float> sorted_raw = raw;
+  std::sort(sorted_raw.begin(), sorted_raw.end());
+  for (size_t i = 1; i < sorted_raw.size(); ++i) {
+    EXPECT_LE(QuantiseWeight(sorted_raw[i - 1], 0.125f),
+              QuantiseWeight(sorted_raw[i], 0.125f));
+  }
+}
+
 TEST(SegmentThresholds, SharedSortedEdgeListEqualsSeparateRuns) {
   for (uint32_t seed : {1u, 2u, 3u}) {
     const cv::Mat img = TestImage(seed);
