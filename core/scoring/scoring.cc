@@ -401,6 +401,7 @@ RegionletScore Scorer::Score(const Regionlet& r) {
                                    std::abs(a.pca.normal.dot(dmu))),
                           z);
         surf = 1.0 - (a.pca.lps - b.pca.lps).norm() / std::sqrt(2.0);
+        if (convex && o_.convex_continuation == 1) proj = align = surf = 1.0;
       }
       double inter = 0.0;
       if (a.area > 0 && b.area > 0) {
@@ -552,6 +553,10 @@ absl::Status Validate(const ScoringOptions& o) {
   if (o.concavity_mode != 0 && o.concavity_mode != 1) {
     return absl::InvalidArgumentError(
         absl::StrCat("concavity_mode: must be 0 or 1, got ", o.concavity_mode));
+  }
+  if (o.convex_continuation != 0 && o.convex_continuation != 1) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "convex_continuation: must be 0 or 1, got ", o.convex_continuation));
   }
   if (o.feature_mean != 0 && o.feature_mean != 1) {
     return absl::InvalidArgumentError(absl::StrCat(

@@ -69,6 +69,12 @@ struct ScoringOptions {
   // Concavity (Eq. 7) to [0, 1]: 0 = (1 + Cv) / 2 (rewards convex, penalises
   // concave, flat = 0.5); 1 = flat and convex score 1, concave 1 - sin(alpha).
   int concavity_mode = 1;
+  // 1: a convex pair (LCCP's test) scores 1 on projection, alignment and
+  // surface compatibility, which measure whether two cells continue one
+  // surface: at an object's convex edge (a box's front and top) the surface is
+  // expected to change, and penalising it makes an object's faces outrank the
+  // whole object. 0: the paper's (every pair scored alike).
+  int convex_continuation = 0;
   int combine_mode = kCombineMean;  // CombineMode
   // Eq. 4 and 6 as a weighted arithmetic mean (0, the paper's) or a weighted
   // geometric mean (1: log phi is the weighted mean of the features' logs).

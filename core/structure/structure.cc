@@ -81,6 +81,7 @@ scoring::ScoringOptions ScoringOptionsOf(const StructureOptions& o) {
   s.noise_at_1m_m = o.noise_at_1m_m;
   s.noise_depth_exponent = o.noise_depth_exponent;
   s.concavity_mode = o.concavity_mode;
+  s.convex_continuation = o.convex_continuation;
   s.combine_mode = o.combine_mode;
   s.feature_mean = o.feature_mean;
   s.appearance_log_weight = o.appearance_log_weight;

@@ -98,6 +98,9 @@ struct StructureOptions {
   double noise_depth_exponent = 1.0;  // 1 RGB-D (relative), 2 stereo
   int concavity_mode =
       1;  // 0: (1 + sin a) / 2; 1: only concave pairs penalised
+  // 1: convex pairs score 1 on projection, alignment and surface
+  // compatibility (scoring.h); 0: the paper's.
+  int convex_continuation = 1;
   // How the terms combine in log space (tuned on the whole mOSD learn set and
   // the synthetic scenes; see docs/structure-discovery.md): the literal
   // product of Eq. 2-3 (combine_mode 0) with geometric means for Eq. 4 and 6

@@ -114,6 +114,9 @@ const std::vector<Entry>& Table() {
                   "noise growth with depth: 1 RGB-D (relative), 2 stereo"),
       DISCERN_OPT(concavity_mode, 0, 1,
                   "0: (1 + Cv) / 2; 1: flat/convex 1, concave 1 - sin(alpha)"),
+      DISCERN_OPT(convex_continuation, 0, 1,
+                  "1: convex pairs score 1 on projection, alignment and "
+                  "surface compatibility; 0: the paper's"),
       DISCERN_OPT(feature_mean, 0, 1,
                   "Eq. 4/6 weighted mean: 0 arithmetic (paper), 1 geometric"),
       DISCERN_OPT(combine_mode, 0, 1,

@@ -30,16 +30,18 @@ void Evaluate(const RgbdFrame& frame, const cv::Mat& labels,
 
 TEST(StructureQuality, SyntheticTabletopObjectsAreFoundInTheSceneSegmentation) {
   eval::DatasetEvaluation dataset;
-  for (uint64_t seed = 1; seed <= 12; ++seed) {
+  // Seeds 1-30 (all of them; 141 objects).
+  for (uint64_t seed = 1; seed <= 30; ++seed) {
     ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
                          synth::GenerateScene({.seed = seed}));
     Evaluate(scene.frame, scene.instance_labels, "synthetic", dataset);
   }
   const eval::EvalSummary summary = eval::Summarize(dataset);
   std::printf("%s", eval::FormatTable(dataset).c_str());
-  EXPECT_GE(summary.overall.objects, 40);
-  EXPECT_GE(summary.overall.found_mask_rate, 0.92);  // measured 94.6 %
-  EXPECT_GE(summary.overall.found_box_rate, 0.92);   // measured 94.6 %
+  EXPECT_EQ(summary.overall.objects, 141);
+  // The requirement: at least 95 % found by mask (measured 96.5 %).
+  EXPECT_GE(summary.overall.found_mask_rate, 0.95);
+  EXPECT_GE(summary.overall.found_box_rate, 0.95);  // measured 97.9 %
 }
 
 TEST(StructureQuality, MosdLearnSetWholeSet) {
@@ -63,8 +65,13 @@ TEST(StructureQuality, MosdLearnSetWholeSet) {
             : 100 * row.recall_at_k_mask.back().second);
   }
   EXPECT_EQ(summary.overall.objects, 112);
+  // The target is 90 % found in the scene segmentation.
   EXPECT_GE(summary.overall.found_mask_rate, 0.91);  // measured 92.9 %
   EXPECT_GE(summary.overall.found_box_rate, 0.91);   // measured 92.9 %
+  // Recall@10 of the (diversified) ranked list, mask IoU >= 0.5: measured
+  // 89.3 % (100 of 112); the plain ranking (diversify=0) gets 0 %.
+  ASSERT_EQ(summary.overall.recall_at_k_mask.back().first, 10);
+  EXPECT_GE(summary.overall.recall_at_k_mask.back().second, 0.87);
 }
 
 }  // namespace
