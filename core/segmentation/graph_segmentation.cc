@@ -23,7 +23,11 @@ struct Node {
 
 class Forest {
  public:
-  Forest(int n, float k) : nodes_(n), size_(n, 1) {
+  // Re-initialises the forest to n singletons with threshold k, reusing its
+  // memory (a worker's runs share one forest).
+  void Reset(int n, float k) {
+    nodes_.resize(n);
+    size_.assign(n, 1);
     for (int i = 0; i < n; ++i) nodes_[i] = {static_cast<uint32_t>(i), k};
   }
   uint32_t Find(uint32_t x) {
@@ -77,16 +81,26 @@ absl::Status CheckGraph(const SortedGraph& graph) {
   return absl::OkStatus();
 }
 
-Segmentation RunOne(const SortedGraph& graph, double k, int min_size) {
+// Memory one worker reuses across its threshold runs, so that 20 runs a frame
+// do not allocate (and fault in) fresh forests.
+struct RunScratch {
+  Forest forest;
+  std::vector<uint32_t> rejected;
+  std::vector<int32_t> root_label;
+};
+
+Segmentation RunOne(const SortedGraph& graph, double k, int min_size,
+                    RunScratch& scratch) {
   const int n = graph.num_vertices;
   const float kf = static_cast<float>(k);
-  Forest forest(n, kf);
+  Forest& forest = scratch.forest;
+  forest.Reset(n, kf);
   const float q = graph.weight_quantum;
   // Edges rejected by the threshold pass are the only ones that can join two
   // components in the min-size pass (every other edge ends inside one
   // component), so only they are kept for it, in sorted order.
-  std::vector<uint32_t> rejected;
-  if (min_size > 1) rejected.reserve(graph.edges.size() / 4);
+  std::vector<uint32_t>& rejected = scratch.rejected;
+  rejected.clear();
   const GraphEdge* edges = graph.edges.data();
   const size_t m = graph.edges.size();
   for (size_t i = 0; i < m; ++i) {
@@ -119,7 +133,8 @@ Segmentation RunOne(const SortedGraph& graph, double k, int min_size) {
   Segmentation seg;
   seg.k = k;
   seg.labels.assign(n, -1);
-  std::vector<int32_t> root_label(n, -1);
+  std::vector<int32_t>& root_label = scratch.root_label;
+  root_label.assign(n, -1);
   const bool all_active = graph.active.empty();
   for (int i = 0; i < n; ++i) {
     if (!all_active && !graph.active[i]) continue;
@@ -175,7 +190,8 @@ absl::StatusOr<Segmentation> SegmentGraph(
         absl::StrCat("k: threshold must be finite and > 0, got ", k));
   }
   if (absl::Status s = CheckGraph(graph); !s.ok()) return s;
-  return RunOne(graph, k, options.min_segment_size);
+  RunScratch scratch;
+  return RunOne(graph, k, options.min_segment_size, scratch);
 }
 
 absl::StatusOr<std::vector<Segmentation>> SegmentThresholds(
@@ -192,10 +208,12 @@ absl::StatusOr<std::vector<Segmentation>> SegmentThresholds(
   }
   if (absl::Status s = CheckGraph(graph); !s.ok()) return s;
   std::vector<Segmentation> out(k_values.size());
-  ParallelFor(static_cast<int>(k_values.size()), options.num_threads,
-              [&](int i) {
-                out[i] = RunOne(graph, k_values[i], options.min_segment_size);
-              });
+  std::vector<RunScratch> scratch(ResolveThreadCount(options.num_threads));
+  ParallelForWorkers(static_cast<int>(k_values.size()), options.num_threads,
+                     [&](int i, int w) {
+                       out[i] = RunOne(graph, k_values[i],
+                                       options.min_segment_size, scratch[w]);
+                     });
   return out;
 }
 
@@ -223,9 +241,12 @@ absl::StatusOr<std::vector<Segmentation>> SegmentJobs(
     }
   }
   std::vector<Segmentation> out(jobs.size());
-  ParallelFor(static_cast<int>(jobs.size()), num_threads, [&](int i) {
-    out[i] = RunOne(*jobs[i].graph, jobs[i].k, jobs[i].min_segment_size);
-  });
+  std::vector<RunScratch> scratch(ResolveThreadCount(num_threads));
+  ParallelForWorkers(static_cast<int>(jobs.size()), num_threads,
+                     [&](int i, int w) {
+                       out[i] = RunOne(*jobs[i].graph, jobs[i].k,
+                                       jobs[i].min_segment_size, scratch[w]);
+                     });
   return out;
 }
 
