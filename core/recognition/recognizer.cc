@@ -199,6 +199,13 @@ const std::vector<OptionEntry>& OptionTable() {
        "side up to this are doubled before SIFT, pixels.",
        Kind::kInt, 0, 100000, false,
        [](RecognizeOptions& o) -> void* { return &o.double_max_region_px; }},
+      {"max_doubled_area_fraction",
+       "the doubled crops' pixels at most, as a fraction of the frame's "
+       "(regions in their given order).",
+       Kind::kDouble, 0, 16, false,
+       [](RecognizeOptions& o) -> void* {
+         return &o.max_doubled_area_fraction;
+       }},
       {"parallel_areas",
        "run SIFT on several search areas in parallel (1) or in turn (0).",
        Kind::kBool, 0, 1, false,
@@ -377,8 +384,9 @@ cv::Rect WithMargin(const cv::Rect& r, int width, int height) {
 // The search areas of candidate regions. Each region's mask (or box) is
 // dilated by region_dilation_px. Small regions (DoubleArea) become one doubled
 // area each, on their own crop, owning their pixels in region order (a pixel is
-// searched once); the rest of the regions' pixels form one undoubled area on
-// the crop that holds them.
+// searched once), while their crops fit in max_doubled_area_fraction of the
+// frame; the rest of the regions' pixels form one undoubled area on the crop
+// that holds them.
 std::vector<SearchArea> RegionAreas(const std::vector<Structure>& regions,
                                     int width, int height,
                                     const RecognizeOptions& options) {
@@ -391,6 +399,10 @@ std::vector<SearchArea> RegionAreas(const std::vector<Structure>& regions,
   cv::Mat claimed = cv::Mat::zeros(height, width, CV_8UC1);  // doubled areas
   cv::Mat rest = cv::Mat::zeros(height, width, CV_8UC1);     // the others
   std::vector<SearchArea> areas;
+  // The doubled crops' pixels so far, against the budget.
+  const double budget_px =
+      options.max_doubled_area_fraction * static_cast<double>(width) * height;
+  double doubled_px = 0.0;
   for (const Structure& s : regions) {
     const cv::Rect box(s.box.x_min, s.box.y_min, s.box.width(), s.box.height());
     const cv::Rect grown =
@@ -406,7 +418,9 @@ std::vector<SearchArea> RegionAreas(const std::vector<Structure>& regions,
     if (d > 0) cv::dilate(local, local, kernel);
     const cv::Rect bound = cv::boundingRect(local);
     if (bound.area() == 0) continue;
-    if (!DoubleArea(bound.size(), options)) {
+    const cv::Rect bound_crop = WithMargin(bound + grown.tl(), width, height);
+    if (!DoubleArea(bound.size(), options) ||
+        doubled_px + bound_crop.area() > budget_px) {
       cv::Mat dst = rest(grown);
       cv::bitwise_or(dst, local, dst);
       continue;
@@ -423,6 +437,7 @@ std::vector<SearchArea> RegionAreas(const std::vector<Structure>& regions,
     const cv::Rect dst = grown & a.crop;
     local(dst - grown.tl()).copyTo(a.mask(dst - a.crop.tl()));
     a.doubled = true;
+    doubled_px += a.crop.area();
     areas.push_back(std::move(a));
   }
   rest.setTo(0, claimed);

@@ -55,6 +55,12 @@ struct RecognizeOptions {
   // doubles everything (Lowe's, ~5x slower on a whole frame).
   // Range: [0, 100000].
   int double_max_region_px = 240;
+  // The doubled crops (margins included) together cover at most this fraction
+  // of the frame's pixels; small regions beyond it, in their given order (the
+  // pipeline gives them best-ranked first), are searched undoubled. Bounds the
+  // cost when a segmentation returns many small structures (each doubled crop
+  // costs 4x its pixels). Range: [0, 16].
+  double max_doubled_area_fraction = 0.6;
   // SIFT runs on several search areas at once (cv::parallel_for_).
   bool parallel_areas = true;
   // Lowe's ratio test: a match is kept when d1 < ratio * d2 (d2 = nearest

@@ -101,7 +101,10 @@ enum Mode { kDefault = 0, kAllDoubled = 1, kNeverDoubled = 2, kSequential = 3 };
 
 RecognizeOptions OptionsFor(int64_t mode) {
   RecognizeOptions o;
-  if (mode == kAllDoubled) o.double_max_region_px = 100000;
+  if (mode == kAllDoubled) {
+    o.double_max_region_px = 100000;
+    o.max_doubled_area_fraction = 16;
+  }
   if (mode == kNeverDoubled) o.sift.double_image = false;
   if (mode == kSequential) o.parallel_areas = false;
   return o;

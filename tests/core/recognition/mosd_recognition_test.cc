@@ -190,6 +190,7 @@ TEST(MosdRecognition,
   if (std::getenv("DISCERN_MOSD_ALL_MODES") != nullptr) {
     RecognizeOptions everything;
     everything.double_max_region_px = 100000;
+    everything.max_doubled_area_fraction = 16;
     RecognizeOptions never;
     never.sift.double_image = false;
     report("every region doubled", run(everything, true));

@@ -316,6 +316,7 @@ TEST(Recognizer, SmallRegionsAreDoubledAndLargeOnesAreNot) {
   never.sift.double_image = false;
   RecognizeOptions all;
   all.double_max_region_px = 100000;
+  all.max_doubled_area_fraction = 16;
   const RecognizeOptions defaults;
   const int small_default = inliers(defaults, 1),
             small_never = inliers(never, 1), small_all = inliers(all, 1);
@@ -339,6 +340,13 @@ TEST(Recognizer, SmallRegionsAreDoubledAndLargeOnesAreNot) {
   RecognizeOptions tight;
   tight.double_max_region_px = 50;
   EXPECT_EQ(inliers(tight, 1), small_never);
+  // So does a doubling budget smaller than the small region's crop (120x100
+  // with dilation and margins: 168x148 px, 8 % of the frame).
+  RecognizeOptions poor;
+  poor.max_doubled_area_fraction = 0.05;
+  EXPECT_EQ(inliers(poor, 1), small_never);
+  poor.max_doubled_area_fraction = 0.1;
+  EXPECT_EQ(inliers(poor, 1), small_default);
 }
 
 TEST(Recognizer, CentroidAndExtentComeFromTheRangeData) {
