@@ -540,8 +540,7 @@ BENCHMARK(BM_Fh10_OpenCvGraphSegmentation)
 
 void PrintFhRatios() {
   for (const char* t : {"1", "2"}) {
-    const std::string ocv =
-        std::string("BM_Fh10_OpenCvGraphSegmentation/") + t + "/real_time";
+    const std::string ocv = std::string("BM_Fh10_OpenCvGraphSegmentation/") + t;
     if (!g_fh_ms.count(ocv)) continue;
     for (const char* ours :
          {"BM_Fh10_SharedEdgeList", "BM_Fh10_SharedEdgeListOnOpenCvGraph"}) {
