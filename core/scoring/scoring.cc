@@ -25,11 +25,25 @@ struct Moments {
   int n = 0;
   // Accumulated relative to an origin for numerical stability.
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  bool has_origin = false;
+  void SetOrigin(const Eigen::Vector3f& p) {
+    origin = p.cast<double>();
+    has_origin = true;
+  }
+  // Adds the sums of `m`, which must share this origin.
+  void Merge(const Moments& m) {
+    sum += m.sum;
+    sq += m.sq;
+    n += m.n;
+  }
   void Add(const Eigen::Vector3f& p) {
-    if (n == 0) origin = p.cast<double>();
+    if (!has_origin) SetOrigin(p);
     const Eigen::Vector3d d = p.cast<double>() - origin;
     sum += d;
-    sq += d * d.transpose();
+    // Upper triangle only; Full() mirrors it.
+    sq(0, 0) += d.x() * d.x(), sq(0, 1) += d.x() * d.y();
+    sq(0, 2) += d.x() * d.z(), sq(1, 1) += d.y() * d.y();
+    sq(1, 2) += d.y() * d.z(), sq(2, 2) += d.z() * d.z();
     ++n;
   }
 };
@@ -54,7 +68,9 @@ Pca PcaOf(const Moments& m) {
   }
   const Eigen::Vector3d mu = m.sum / m.n;
   p.mean = m.origin + mu;
-  p.cov = m.sq / m.n - mu * mu.transpose();
+  Eigen::Matrix3d sq = m.sq;
+  sq(1, 0) = sq(0, 1), sq(2, 0) = sq(0, 2), sq(2, 1) = sq(1, 2);
+  p.cov = sq / m.n - mu * mu.transpose();
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
   solver.computeDirect(p.cov);
   for (int i = 0; i < 3; ++i) {
@@ -78,6 +94,10 @@ struct PixelMoments {
     sx += x, sy += y, sxx += x * x, syy += y * y, sxy += x * y;
     ++n;
   }
+  void Merge(const PixelMoments& m) {
+    sx += m.sx, sy += m.sy, sxx += m.sxx, syy += m.syy, sxy += m.sxy;
+    n += m.n;
+  }
   // Product of the two standard deviations of the pixel positions (area of the
   // 1-sigma PCA box / 4).
   double SigmaProduct() const {
@@ -98,7 +118,7 @@ struct CellStats {
   std::vector<int>
       ctrl;  // cloud index per control bin (G x G, row-major), -1 none
   int centre_point = -1;  // the point nearest the cell's centre pixel
-  std::array<int, kHistBins> hist{};
+  std::array<float, kHistBins> hist{};  // pixel counts (exact in float)
   int area = 0;
   int perimeter = 0;
   double self_continuity = 1.0, verticality = 1.0, compactness = 1.0,
@@ -174,6 +194,7 @@ class Scorer {
   const std::vector<uint16_t>& bins_;
   const int width_, height_;
   cv::Mat mask_;
+  std::array<float, kHistBins> scratch_hist_;
 };
 
 void Scorer::ControlPoints(const Regionlet& r, const SubRegionlet& s,
@@ -250,8 +271,12 @@ RegionletScore Scorer::Score(const Regionlet& r) {
   std::vector<CellStats> cells(nsub);
   uint8_t* mask = mask_.ptr<uint8_t>(0);
   for (int32_t p : r.pixels) mask[p] = 1;
-  auto perimeter_of = [&](int32_t p) {
-    const int x = p % width_, y = p / width_;
+  // Pixel edges of p on the region's border (x and y without an integer
+  // division: (p + 0.5) / width is never within rounding of an integer).
+  const double inv_width = 1.0 / width_;
+  auto perimeter_of = [&](int32_t p) __attribute__((always_inline)) {
+    const int y = static_cast<int>((p + 0.5) * inv_width);
+    const int x = p - y * width_;
     int n = 0;
     n += (x == 0 || !mask[p - 1]);
     n += (x + 1 == width_ || !mask[p + 1]);
@@ -259,32 +284,46 @@ RegionletScore Scorer::Score(const Regionlet& r) {
     n += (y + 1 == height_ || !mask[p + width_]);
     return n;
   };
-  // Regionlet-level statistics over all its pixels and points.
+  // One pass over the pixels and points: each cell's perimeter edges, colour
+  // bins and moments, which (sharing the regionlet's origin) add up to the
+  // regionlet's; pixels and points of dropped cells come last.
   int perimeter = 0;
-  for (int32_t p : r.pixels) perimeter += perimeter_of(p);
   Moments all;
   PixelMoments all_pix;
-  for (int32_t q : r.points) {
-    all.Add(data_.cloud.points[q]);
-    all_pix.Add(data_.pixels[q].x(), data_.pixels[q].y());
-  }
-  const Pca pca = PcaOf(all);
-  const double mean_z = std::max(1e-3, pca.mean.z());
-
+  if (!r.points.empty()) all.SetOrigin(data_.cloud.points[r.points[0]]);
+  int pixel_tail = 0, point_tail = 0;
   for (int i = 0; i < nsub; ++i) {
     const SubRegionlet& s = r.subregionlets[i];
     CellStats& c = cells[i];
-    for (int t = s.pixel_begin; t < s.pixel_end; ++t) {
-      const int32_t p = r.pixels[t];
+    // Colour bins counted into two interleaved histograms (runs of equal
+    // bins would otherwise chain every increment on the previous store).
+    std::array<float, kHistBins>& odd = scratch_hist_;
+    odd.fill(0.0f);
+    int t = s.pixel_begin;
+    for (; t + 1 < s.pixel_end; t += 2) {
+      const int32_t p = r.pixels[t], q = r.pixels[t + 1];
       ++c.hist[bins_[p]];
-      c.perimeter += perimeter_of(p);
+      ++odd[bins_[q]];
+      c.perimeter += perimeter_of(p) + perimeter_of(q);
     }
+    if (t < s.pixel_end) {
+      ++c.hist[bins_[r.pixels[t]]];
+      c.perimeter += perimeter_of(r.pixels[t]);
+    }
+    for (int k = 0; k < kHistBins; ++k) c.hist[k] += odd[k];
+    perimeter += c.perimeter;
+    pixel_tail = std::max(pixel_tail, s.pixel_end);
+    point_tail = std::max(point_tail, s.point_end);
     c.area = s.pixel_count();
+    c.moments.origin = all.origin;  // shared, so that the cells' sums add up
+    c.moments.has_origin = true;
     for (int t = s.point_begin; t < s.point_end; ++t) {
       const int q = r.points[t];
       c.moments.Add(data_.cloud.points[q]);
       c.pix.Add(data_.pixels[q].x(), data_.pixels[q].y());
     }
+    all.Merge(c.moments);
+    all_pix.Merge(c.pix);
     c.pca = PcaOf(c.moments);
     c.mean_z = std::max(1e-3, c.pca.mean.z());
     ControlPoints(r, s, c);
@@ -309,7 +348,16 @@ RegionletScore Scorer::Score(const Regionlet& r) {
                          o_.w_compactness};
     c.log_phi = LogMean(v, w, 3);
   }
+  for (size_t t = pixel_tail; t < r.pixels.size(); ++t)
+    perimeter += perimeter_of(r.pixels[t]);
+  for (size_t t = point_tail; t < r.points.size(); ++t) {
+    const int q = r.points[t];
+    all.Add(data_.cloud.points[q]);
+    all_pix.Add(data_.pixels[q].x(), data_.pixels[q].y());
+  }
   for (int32_t p : r.pixels) mask[p] = 0;
+  const Pca pca = PcaOf(all);
+  const double mean_z = std::max(1e-3, pca.mean.z());
 
   // Regionlet-level self-continuity: the sub-regionlet centres, connected like
   // the sub-regionlets.
@@ -405,11 +453,12 @@ RegionletScore Scorer::Score(const Regionlet& r) {
       }
       double inter = 0.0;
       if (a.area > 0 && b.area > 0) {
-        const double ia = 1.0 / a.area, ib = 1.0 / b.area;
-        for (int k = 0; k < kHistBins; ++k) {
-          if (a.hist[k] && b.hist[k])
-            inter += std::min(a.hist[k] * ia, b.hist[k] * ib);
-        }
+        // Branch-free so that it vectorises.
+        const float ia = 1.0f / a.area, ib = 1.0f / b.area;
+        float acc = 0.0f;
+        for (int k = 0; k < kHistBins; ++k)
+          acc += std::min(a.hist[k] * ia, b.hist[k] * ib);
+        inter = acc;
       }
       const double values[6] = {pc, cv, proj, align, inter, surf};
       const double weights[6] = {o_.w_pair_continuity, o_.w_concavity,
@@ -476,15 +525,22 @@ RegionletScore Scorer::Score(const Regionlet& r) {
   if (!r.points.empty()) {
     Eigen::Matrix3d axes = pca.axes;
     if (axes.determinant() < 0.0) axes.col(2) = -axes.col(2);
-    Eigen::Vector3d lo = Eigen::Vector3d::Constant(
-                        std::numeric_limits<double>::infinity()),
-                    hi = -lo;
+    // In float, with scalar dot products (millimetre precision is plenty for
+    // a box, and the double matrix product cost a tenth of the scoring).
+    const Eigen::Vector3f a0 = axes.col(0).cast<float>(),
+                          a1 = axes.col(1).cast<float>(),
+                          a2 = axes.col(2).cast<float>();
+    const Eigen::Vector3f mean = pca.mean.cast<float>();
+    float lo0 = std::numeric_limits<float>::infinity(), lo1 = lo0, lo2 = lo0;
+    float hi0 = -lo0, hi1 = -lo0, hi2 = -lo0;
     for (int32_t q : r.points) {
-      const Eigen::Vector3d v =
-          axes.transpose() * (data_.cloud.points[q].cast<double>() - pca.mean);
-      lo = lo.cwiseMin(v);
-      hi = hi.cwiseMax(v);
+      const Eigen::Vector3f d = data_.cloud.points[q] - mean;
+      const float v0 = a0.dot(d), v1 = a1.dot(d), v2 = a2.dot(d);
+      lo0 = std::min(lo0, v0), hi0 = std::max(hi0, v0);
+      lo1 = std::min(lo1, v1), hi1 = std::max(hi1, v1);
+      lo2 = std::min(lo2, v2), hi2 = std::max(hi2, v2);
     }
+    const Eigen::Vector3d lo(lo0, lo1, lo2), hi(hi0, hi1, hi2);
     out.box3d.axes = axes.cast<float>();
     out.box3d.extent = (hi - lo).cast<float>();
     out.box3d.center = (pca.mean + axes * (0.5 * (lo + hi))).cast<float>();

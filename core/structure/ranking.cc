@@ -7,6 +7,33 @@
 #include "absl/strings/str_cat.h"
 
 namespace discern::structure {
+namespace {
+
+bool Intersects(const PixelBox& a, const PixelBox& b) {
+  return a.x_min <= b.x_max && b.x_min <= a.x_max && a.y_min <= b.y_max &&
+         b.y_min <= a.y_max;
+}
+
+// Calls f(pixel) for the pixels of `r` that may lie inside `box`: those of the
+// sub-regionlets whose square meets it, and every pixel not in a kept
+// sub-regionlet (they come last). Stops when f returns true; returns whether
+// it did.
+template <typename F>
+bool AnyPixelNear(const regionlets::Regionlet& r, const PixelBox& box, F f) {
+  const int32_t* px = r.pixels.data();
+  int tail = 0;
+  for (const regionlets::SubRegionlet& s : r.subregionlets) {
+    tail = std::max(tail, s.pixel_end);
+    if (!Intersects(s.cell, box)) continue;
+    for (int t = s.pixel_begin; t < s.pixel_end; ++t)
+      if (f(px[t])) return true;
+  }
+  for (size_t t = tail; t < r.pixels.size(); ++t)
+    if (f(px[t])) return true;
+  return false;
+}
+
+}  // namespace
 
 absl::Status Validate(const RankingOptions& o) {
   if (o.diversify != 0 && o.diversify != 1) {
@@ -151,7 +178,10 @@ absl::StatusOr<Ranking> RankRegionlets(
         if (bound > thr * (nc + nk - bound)) {
           stamp_once();
           int64_t inter = 0;
-          for (int32_t p : rk.pixels) inter += stamp[p] == c;
+          AnyPixelNear(rk, rc.box, [&](int32_t p) {
+            inter += stamp[p] == c;
+            return false;
+          });
           const double iou = static_cast<double>(inter) /
                              (nc + nk - static_cast<double>(inter));
           if (iou > thr) {
@@ -166,17 +196,15 @@ absl::StatusOr<Ranking> RankRegionlets(
           !coplanar(c, k))
         continue;
       stamp_once();
-      bool touches = false;
-      for (int32_t p : rk.pixels) {
+      PixelBox grown = rc.box;
+      grown.x_min -= 1, grown.y_min -= 1, grown.x_max += 1, grown.y_max += 1;
+      const bool touches = AnyPixelNear(rk, grown, [&](int32_t p) {
         const int x = p % width, y = p / width;
-        if (stamp[p] == c || (x > 0 && stamp[p - 1] == c) ||
-            (x + 1 < width && stamp[p + 1] == c) ||
-            (y > 0 && stamp[p - width] == c) ||
-            (y + 1 < height && stamp[p + width] == c)) {
-          touches = true;
-          break;
-        }
-      }
+        return stamp[p] == c || (x > 0 && stamp[p - 1] == c) ||
+               (x + 1 < width && stamp[p + 1] == c) ||
+               (y > 0 && stamp[p - width] == c) ||
+               (y + 1 < height && stamp[p + width] == c);
+      });
       if (touches) {
         out.demoted[c] = Ranking::kFragment;
         out.demoted_by_rank[c] = kept_rank;

@@ -270,9 +270,40 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
   // segmentation: each pixel to the highest-ranked regionlet containing it.
   t0 = Clock::now();
   const int n = static_cast<int>(regs->size());
-  absl::StatusOr<Ranking> ranking =
-      RankRegionlets(*regs, *scores, data.image_size, RankingOptionsOf(o));
+  // Two independent tasks (one per core): the ranking, and the pixel at which
+  // each point of the frame's own range data is seen (projection and
+  // visibility against the painted owner), for the point labels.
+  absl::StatusOr<Ranking> ranking = absl::InternalError("ranking not run");
+  absl::Status points_status = absl::OkStatus();
+  std::vector<int32_t> point_pixel;
+  segmentation::ParallelFor(2, o.num_threads, [&](int task) {
+    if (task == 0) {
+      ranking =
+          RankRegionlets(*regs, *scores, data.image_size, RankingOptionsOf(o));
+      return;
+    }
+    absl::StatusOr<PointCloud> full = geometry::RangeInColorFrame(frame);
+    if (!full.ok()) {
+      points_status = full.status();
+      return;
+    }
+    const std::vector<Eigen::Vector2f> uv =
+        geometry::ProjectPoints(*full, frame.color_intrinsics);
+    point_pixel.assign(full->size(), -1);
+    for (size_t i = 0; i < full->size(); ++i) {
+      if (!std::isfinite(uv[i].x())) continue;
+      const int x = static_cast<int>(std::lround(uv[i].x())),
+                y = static_cast<int>(std::lround(uv[i].y()));
+      if (x < 0 || y < 0 || x >= width || y >= height) continue;
+      const int owner = data.owner.at<int32_t>(y, x);
+      if (owner < 0) continue;
+      const float z = full->points[i].z(), zo = data.cloud.points[owner].z();
+      if (z - zo <= o.visibility_relative_jump * z)
+        point_pixel[i] = y * width + x;
+    }
+  });
   if (!ranking.ok()) return ranking.status();
+  if (!points_status.ok()) return points_status;
   const std::vector<int>& order = ranking->order;
   std::vector<int32_t> owner_rank(static_cast<size_t>(width) * height, -1);
   std::vector<int> owned(n, 0);
@@ -329,22 +360,9 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
     labels[p] = owner_rank[p] < 0 ? -1 : out_index[owner_rank[p]];
   // Points of the frame's own range data: the owner of the pixel each is seen
   // at (visible points only).
-  absl::StatusOr<PointCloud> full = geometry::RangeInColorFrame(frame);
-  if (!full.ok()) return full.status();
-  const std::vector<Eigen::Vector2f> uv =
-      geometry::ProjectPoints(*full, frame.color_intrinsics);
-  result.point_labels.assign(full->size(), -1);
-  for (size_t i = 0; i < full->size(); ++i) {
-    if (!std::isfinite(uv[i].x())) continue;
-    const int x = static_cast<int>(std::lround(uv[i].x())),
-              y = static_cast<int>(std::lround(uv[i].y()));
-    if (x < 0 || y < 0 || x >= width || y >= height) continue;
-    const int owner = data.owner.at<int32_t>(y, x);
-    if (owner < 0) continue;
-    const float z = full->points[i].z(), zo = data.cloud.points[owner].z();
-    if (z - zo <= o.visibility_relative_jump * z)
-      result.point_labels[i] = labels[y * width + x];
-  }
+  result.point_labels.assign(point_pixel.size(), -1);
+  for (size_t i = 0; i < point_pixel.size(); ++i)
+    if (point_pixel[i] >= 0) result.point_labels[i] = labels[point_pixel[i]];
   stage("ranking", MsSince(t0));
   stage("total", MsSince(t_total));
   return result;
