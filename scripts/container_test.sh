@@ -27,6 +27,9 @@
 # build, older build bases and dangling images are removed), DISCERN_CONTAINER_KEEP=1 keeps the test
 # container and volume afterwards.
 set -euo pipefail
+# The whole script is one compound command, so bash reads it completely before running it: a checkout that
+# changes the file while the test runs (a long build) cannot change what the running test executes.
+{
 cd "$(dirname "$0")/.."
 ROOT=$PWD
 
@@ -183,9 +186,9 @@ if [ "$context" != . ]; then rm -rf "$context"; fi
 if [ "${DISCERN_CONTAINER_PRUNE:-1}" = 1 ]; then
   step "prune stale images"
   for old in $(podman images --format '{{.Repository}}:{{.Tag}}' localhost/discern-build-base); do
-    if [ "$old" != "$BUILD_BASE" ]; then podman rmi "$old" >/dev/null && echo "removed $old"; fi
+    if [ "$old" != "$BUILD_BASE" ]; then podman rmi "$old" >/dev/null && echo "removed $old" || true; fi
   done
-  podman image prune -f | wc -l | xargs -I{} echo "removed {} dangling images"
+  echo "removed $(podman image prune -f | wc -l) dangling images"
   du -sh "$CCACHE_HOST_DIR" | awk '{print "ccache directory: " $1}'
 fi
 
@@ -338,3 +341,5 @@ printf '%s\n' "${step_times[@]}"
 echo "== container_test: image build ${build_s} s, whole test $(($(date +%s) - t_start)) s"
 echo "container_test: $pass passed, $fail failed"
 test "$fail" -eq 0
+exit
+}
