@@ -1,12 +1,16 @@
-// Structure discovery benchmarks (docs/structure-discovery.md has the figures):
-// end to end and per stage on synthetic 640x480 frames and on mOSD learn scenes
-// (DISCERN_DATA_DIR; skipped without it), and the ten image thresholds k
-// = 50..500 of Felzenszwalb-Huttenlocher with the shared sorted edge list
-// against OpenCV's ximgproc GraphSegmentation on the same frames (same sigma
-// 0.5, min size 50, full resolution).
+// Structure discovery benchmarks (figures in docs/structure-speed.md and
+// docs/structure-discovery.md): DiscoverStructures end to end with per-stage
+// medians (BM_Structure_*), the geometry/segmentation/regionlet stages alone
+// with wall and process-CPU medians (BM_Stages_*), on synthetic 640x480 frames
+// and on mOSD learn scenes (DISCERN_DATA_DIR; skipped without it), and the ten
+// image thresholds k = 50..500 of Felzenszwalb-Huttenlocher with the shared
+// sorted edge list against OpenCV's ximgproc GraphSegmentation on the same
+// frames (sigma 0.5, min size 50, full resolution, equal thread counts; also
+// on OpenCV's own graph), ratios printed at the end.
 //
 //   structure_bench --benchmark_repetitions=5
 //   --benchmark_report_aggregates_only=true
+//   structure_bench --digest   # output digest of the stages, 1 vs 2 threads
 
 #include <algorithm>
 #include <chrono>
