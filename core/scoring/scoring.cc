@@ -653,10 +653,13 @@ absl::StatusOr<std::vector<RegionletScore>> ScoreRegionlets(
   }
   for (size_t i = 0; i < regionlets.size(); ++i) {
     const Regionlet& r = regionlets[i];
-    for (int32_t p : r.pixels) {
-      if (p < 0 || p >= npix)
-        return absl::InvalidArgumentError(absl::StrCat(
-            "regionlets[", i, "]: pixel ", p, " outside the image"));
+    // Branch-free so that it vectorises (every pixel of every hypothesis).
+    const int32_t limit = static_cast<int32_t>(npix);
+    int bad = 0;
+    for (int32_t p : r.pixels) bad |= (p < 0) | (p >= limit);
+    if (bad) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("regionlets[", i, "]: a pixel is outside the image"));
     }
     for (int32_t q : r.points) {
       if (q < 0 || static_cast<size_t>(q) >= data.cloud.size() ||

@@ -90,8 +90,12 @@ absl::StatusOr<Ranking> RankRegionlets(
   for (int i = 0; i < n; ++i) {
     const std::vector<int32_t>& px = regionlets[i].pixels;
     if (px.empty()) continue;
-    const auto [lo, hi] = std::minmax_element(px.begin(), px.end());
-    if (*lo < 0 || *hi >= npix) {
+    // Branch-free so that it vectorises (it reads every pixel of the frame's
+    // hypotheses).
+    const int32_t limit = static_cast<int32_t>(npix);
+    int bad = 0;
+    for (int32_t p : px) bad |= (p < 0) | (p >= limit);
+    if (bad) {
       return absl::InvalidArgumentError(
           absl::StrCat("regionlets[", i, "]: pixel outside the ",
                        image_size.width, "x", image_size.height, " image"));
@@ -114,6 +118,13 @@ absl::StatusOr<Ranking> RankRegionlets(
     out.demoted_by_rank.assign(n, -1);
     out.order = std::move(by_score);
     out.kept = n;
+    out.owner.assign(static_cast<size_t>(npix), -1);
+    out.owned_pixels.assign(n, 0);
+    for (int rank = 0; rank < n; ++rank) {
+      for (int32_t p : regionlets[out.order[rank]].pixels) {
+        if (out.owner[p] < 0) out.owner[p] = rank, ++out.owned_pixels[rank];
+      }
+    }
     return out;
   }
 
@@ -144,7 +155,11 @@ absl::StatusOr<Ranking> RankRegionlets(
            std::abs(sa.plane_normal.dot(d)) <= tolerance[a];
   };
   std::vector<int32_t> stamp(static_cast<size_t>(npix), -1);
-  std::vector<uint8_t> covered(static_cast<size_t>(npix), 0);
+  // The scene segmentation is built along: a kept regionlet's rank is final
+  // when it is kept (kept ones come first), so it takes its unowned pixels at
+  // once; the owner map doubles as the union of the kept regionlets.
+  out.owner.assign(static_cast<size_t>(npix), -1);
+  std::vector<int32_t>& owner = out.owner;
   std::vector<int> kept, demoted;
   out.demoted_by_rank.assign(n, -1);
   kept.reserve(n);
@@ -152,7 +167,7 @@ absl::StatusOr<Ranking> RankRegionlets(
     const regionlets::Regionlet& rc = regionlets[c];
     const double nc = static_cast<double>(rc.pixels.size());
     int64_t covered_px = 0;
-    for (int32_t p : rc.pixels) covered_px += covered[p];
+    for (int32_t p : rc.pixels) covered_px += owner[p] >= 0;
     out.covered_fraction[c] =
         nc > 0 ? static_cast<double>(covered_px) / nc : 0.0;
     bool stamped = false;
@@ -216,13 +231,25 @@ absl::StatusOr<Ranking> RankRegionlets(
     if (out.demoted[c]) {
       demoted.push_back(c);
     } else {
+      const int rank = static_cast<int>(kept.size());
       kept.push_back(c);
-      for (int32_t p : rc.pixels) covered[p] = 1;
+      int owned = 0;
+      for (int32_t p : rc.pixels) {
+        if (owner[p] < 0) owner[p] = rank, ++owned;
+      }
+      out.owned_pixels.push_back(owned);
     }
   }
   out.kept = static_cast<int>(kept.size());
   out.order = std::move(kept);
   out.order.insert(out.order.end(), demoted.begin(), demoted.end());
+  for (int rank = out.kept; rank < n; ++rank) {
+    int owned = 0;
+    for (int32_t p : regionlets[out.order[rank]].pixels) {
+      if (owner[p] < 0) owner[p] = rank, ++owned;
+    }
+    out.owned_pixels.push_back(owned);
+  }
   return out;
 }
 

@@ -1,7 +1,9 @@
 // File: core/structure/ranking.h
 //
 // Ranking of scored regionlets (the first paper's Section V-C: sort by log
-// St(R)), with an optional diversification that the paper does not have.
+// St(R)), with an optional diversification that the paper does not have, and
+// the scene segmentation (each pixel to the highest-ranked regionlet holding
+// it).
 //
 // The plain ranking sorts by log score. On real scenes it fills the top ranks
 // with near-duplicates of the largest structures (table and wall from several
@@ -92,6 +94,11 @@ struct Ranking {
   // considered (0 for the plain ranking).
   std::vector<double> covered_fraction;
   int kept = 0;  // regionlets not demoted; they are order[0, kept)
+  // The scene segmentation: per pixel (y * width + x) the rank (index into
+  // `order`) of the highest-ranked regionlet containing it, -1 none; and per
+  // rank the number of pixels it owns.
+  std::vector<int32_t> owner;
+  std::vector<int> owned_pixels;
 };
 
 // kInvalidArgument for invalid options, `scores` not matching `regionlets` in

@@ -305,16 +305,8 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
   if (!ranking.ok()) return ranking.status();
   if (!points_status.ok()) return points_status;
   const std::vector<int>& order = ranking->order;
-  std::vector<int32_t> owner_rank(static_cast<size_t>(width) * height, -1);
-  std::vector<int> owned(n, 0);
-  for (int rank = 0; rank < n; ++rank) {
-    for (int32_t p : (*regs)[order[rank]].pixels) {
-      if (owner_rank[p] < 0) {
-        owner_rank[p] = rank;
-        ++owned[rank];
-      }
-    }
-  }
+  const std::vector<int32_t>& owner_rank = ranking->owner;
+  const std::vector<int>& owned = ranking->owned_pixels;
   std::vector<int> out_index(n, -1);
   const int top = o.max_structures == 0 ? n : std::min(n, o.max_structures);
   for (int rank = 0; rank < n; ++rank) {

@@ -71,6 +71,12 @@ TEST(Ranking, NearDuplicateIsDemotedBehindALowerScoringDistinctRegionlet) {
   EXPECT_EQ(r.demoted_by_rank[1], 0);
   EXPECT_DOUBLE_EQ(r.demoted_by_iou[1], 0.9);
   EXPECT_EQ(r.score_position[1], 1);
+  // Scene segmentation: each pixel to the highest-ranked regionlet holding
+  // it; the demoted duplicate lies inside 0 and owns nothing.
+  EXPECT_THAT(r.owned_pixels, ElementsAre(100, 100, 0));
+  EXPECT_EQ(r.owner[5 * kWidth + 5], 0);
+  EXPECT_EQ(r.owner[55 * kWidth + 55], 1);
+  EXPECT_EQ(r.owner[30 * kWidth + 30], -1);
   // Below the threshold (and with the coverage rule off: it lies inside 0)
   // the duplicate is kept.
   ASSERT_OK_AND_ASSIGN(
