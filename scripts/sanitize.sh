@@ -99,11 +99,20 @@ run_tsan() {
     -DCMAKE_CXX_FLAGS="-fsanitize=thread -fno-omit-frame-pointer" \
     -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread $wraps $dir/tsan_absl_mutex.o -labsl_synchronization" >/dev/null
   timed "tsan build" ninja -C "$dir" -j"$JOBS" "${TSAN_TARGETS[@]}"
+  # ignore_noninstrumented_modules: OpenCV's parallel_for runs on Debian's uninstrumented TBB, whose
+  # synchronisation TSan cannot see; without this its workers' new/delete (intercepted, called from OpenCV) are
+  # reported as races with the caller (seen: SIFT keypoint vectors in BuildView). Races in discern's own
+  # (instrumented) code are still reported.
+  # Set for the test listing too (gtest discovery runs the binaries).
+  export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1:suppressions=$ROOT/tests/hardening/tsan.supp"
   local names
   mapfile -t names < <(tests_of_binaries "$dir" "${TSAN_BINARIES[@]}")
   echo "tsan: ${#names[@]} tests from ${TSAN_BINARIES[*]}"
-  TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$ROOT/tests/hardening/tsan.supp" \
-    timed "tsan ctest" ctest --test-dir "$dir" --output-on-failure -j "$JOBS" --timeout 1800 \
+  if [ ${#names[@]} -eq 0 ]; then
+    echo "tsan: no tests found" >&2
+    return 1
+  fi
+  timed "tsan ctest" ctest --test-dir "$dir" --output-on-failure -j "$JOBS" --timeout 1800 \
     -R "$(exact_regex "${names[@]}")"
 }
 
