@@ -3,6 +3,7 @@
 #include "core/io/intrinsics_io.h"
 
 #include <cmath>
+#include <exception>
 #include <optional>
 #include <vector>
 
@@ -227,6 +228,11 @@ absl::StatusOr<CameraIntrinsics> ParseFileStorage(
   } catch (const cv::Exception& e) {
     return absl::InvalidArgumentError(
         absl::StrCat("OpenCV FileStorage parse error: ", e.what()));
+  } catch (const std::exception& e) {
+    // OpenCV's parser also lets std::length_error and the like escape on
+    // malformed text (found by fuzz_intrinsics).
+    return absl::InvalidArgumentError(
+        absl::StrCat("OpenCV FileStorage parse error: ", e.what()));
   }
   try {
     CameraIntrinsics k;
@@ -284,6 +290,9 @@ absl::StatusOr<CameraIntrinsics> ParseFileStorage(
     DISCERN_RETURN_IF_ERROR(ValidatePrefixed(k));
     return k;
   } catch (const cv::Exception& e) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("OpenCV FileStorage read error: ", e.what()));
+  } catch (const std::exception& e) {
     return absl::InvalidArgumentError(
         absl::StrCat("OpenCV FileStorage read error: ", e.what()));
   }
