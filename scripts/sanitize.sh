@@ -32,6 +32,14 @@ ASAN_EXCLUDE=(server_python_client_test deploy_k8s_manifests_agree_with_server d
 TSAN_BINARIES=(server_service_test server_binary_test server_proto_conversions_test hardening_bad_input_test
                store_test recognition_test client_e2e_test)
 TSAN_TARGETS=("${TSAN_BINARIES[@]}" hardening_vanishing_client discern-server discern-client)
+# Tests of those binaries left out of TSan (extended regex on the ctest name), with the reason: the recognition
+# quality tests over real data (the 45-scene mOSD learn set, the synthetic corner sweep) run on one thread of
+# discern's, take minutes in Release and 10x more under TSan; the ASan suite runs them. The recognizer's
+# concurrency test (ConcurrentRecognitionWhileModelsAreAddedAndRemoved) stays. The model store's kill -9 test
+# (ModelStoreDurability.AcknowledgedModelsSurviveSigkillAtRandomInstants) SIGKILLs a child writer at random
+# instants and insists that half the rounds committed something first; under TSan's slowdown the child commits in
+# 6 of 30 rounds and the test's own power check fails (no TSan report); it is single-threaded, ASan runs it.
+TSAN_EXCLUDE='^(MosdRecognition\.|SiftModes/SyntheticRecognition\.|ModelStoreDurability\.AcknowledgedModelsSurviveSigkillAtRandomInstants$)'
 
 # build-asan: clang (libFuzzer needs it) with ASan + UBSan, and the coverage instrumentation of libFuzzer
 # (fuzzer-no-link) everywhere, so that the same build runs the whole suite and the fuzz targets of
@@ -106,7 +114,7 @@ run_tsan() {
   # Set for the test listing too (gtest discovery runs the binaries).
   export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1:suppressions=$ROOT/tests/hardening/tsan.supp"
   local names
-  mapfile -t names < <(tests_of_binaries "$dir" "${TSAN_BINARIES[@]}")
+  mapfile -t names < <(tests_of_binaries "$dir" "${TSAN_BINARIES[@]}" | grep -v -E "$TSAN_EXCLUDE")
   echo "tsan: ${#names[@]} tests from ${TSAN_BINARIES[*]}"
   if [ ${#names[@]} -eq 0 ]; then
     echo "tsan: no tests found" >&2
