@@ -155,8 +155,11 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
   const regionlets::FrameData& data = *data_or;
   stage("prepare_frame", MsSince(t0));
 
-  // Both graphs at once (one per core), then every threshold of both modalities
-  // in one parallel pass over the two shared sorted edge lists.
+  // The image graph (a few ms), then the range graph with every thread (its
+  // per-point features are the larger part and split evenly; running the two
+  // side by side left one core idle for most of the range graph), then every
+  // threshold of both modalities in one parallel pass over the two shared
+  // sorted edge lists.
   absl::StatusOr<segmentation::SortedGraph> image_graph =
       absl::InternalError("image graph not built");
   absl::StatusOr<segmentation::RangeGraph> range_graph =
@@ -165,7 +168,6 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
   segmentation::ImageGraphOptions image_options;
   image_options.smoothing_sigma_px = o.image_smoothing_sigma_px;
   segmentation::RangeGraphOptions range_options = RangeGraphOptionsOf(o);
-  range_options.num_threads = 1;
   const int width = data.image_size.width, height = data.image_size.height;
   cv::Mat graph_image = data.rgb;
   const bool scaled = o.image_scale < 1.0;
@@ -177,18 +179,16 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
             std::max(1, static_cast<int>(std::lround(height * o.image_scale)))),
         0, 0, cv::INTER_AREA);
   }
-  segmentation::ParallelFor(2, o.num_threads, [&](int task) {
-    const Clock::time_point t = Clock::now();
-    if (task == 0) {
-      if (o.use_image)
-        image_graph = segmentation::BuildImageGraph(graph_image, image_options);
-      image_graph_ms = MsSince(t);
-    } else {
-      if (o.use_range)
-        range_graph = segmentation::BuildRangeGraph(data.cloud, range_options);
-      range_graph_ms = MsSince(t);
-    }
-  });
+  {
+    Clock::time_point t = Clock::now();
+    if (o.use_image)
+      image_graph = segmentation::BuildImageGraph(graph_image, image_options);
+    image_graph_ms = MsSince(t);
+    t = Clock::now();
+    if (o.use_range)
+      range_graph = segmentation::BuildRangeGraph(data.cloud, range_options);
+    range_graph_ms = MsSince(t);
+  }
   if (o.use_image && !image_graph.ok()) return image_graph.status();
   if (o.use_range && !range_graph.ok()) return range_graph.status();
   stage("image_graph", image_graph_ms);
