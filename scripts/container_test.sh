@@ -136,7 +136,20 @@ EOF
 fi
 
 # ---- the build base: the compilers and -dev packages, built once per package list ----
-BUILD_BASE_HASH=$(cat deploy/Containerfile.build-base scripts/install_deps.sh | sha256sum | cut -c1-12)
+# The build context, and the Containerfiles and package list with it: the committed tree (git archive HEAD),
+# so that files others have half-edited in a shared checkout do not break the build;
+# DISCERN_CONTAINER_CONTEXT=worktree sends the working tree instead.
+context=.
+if [ "${DISCERN_CONTAINER_CONTEXT:-head}" = head ] && git rev-parse --verify -q HEAD >/dev/null; then
+  context=$WORK/context
+  rm -rf "$context"
+  mkdir -p "$context"
+  git archive HEAD | tar -x -C "$context"
+  echo "context: HEAD $(git rev-parse --short HEAD)"
+fi
+
+BUILD_BASE_HASH=$(cat "$context/deploy/Containerfile.build-base" "$context/scripts/install_deps.sh" | sha256sum |
+  cut -c1-12)
 BUILD_BASE=localhost/discern-build-base:$BUILD_BASE_HASH
 step "build base $BUILD_BASE"
 if podman image exists "$BUILD_BASE"; then
@@ -146,9 +159,9 @@ else
   base_context=$WORK/build-base-context
   rm -rf "$base_context"
   mkdir -p "$base_context/scripts"
-  cp scripts/install_deps.sh "$base_context/scripts/"
+  cp "$context/scripts/install_deps.sh" "$base_context/scripts/"
   buildah bud "${BUILDAH_FLAGS[@]}" --format docker --layers --pull=never \
-    -f deploy/Containerfile.build-base -t "$BUILD_BASE" "$base_context" 2>&1 |
+    -f "$context/deploy/Containerfile.build-base" -t "$BUILD_BASE" "$base_context" 2>&1 |
     while IFS= read -r line; do printf '%(%T)T %s\n' -1 "$line"; done >"$WORK/build-base.log" ||
     { tail -40 "$WORK/build-base.log"; exit 1; }
   grep -E 'STEP|COMMIT|install_deps:' "$WORK/build-base.log" | cut -c1-160 || true
@@ -158,20 +171,11 @@ fi
 # ---- the image ----
 step "build $IMAGE"
 t0=$(date +%s)
-# The build context: the committed tree (git archive HEAD), so that files others have half-edited in a shared
-# checkout do not break the build; DISCERN_CONTAINER_CONTEXT=worktree sends the working tree instead.
-context=.
-if [ "${DISCERN_CONTAINER_CONTEXT:-head}" = head ] && git rev-parse --verify -q HEAD >/dev/null; then
-  context=$WORK/context
-  rm -rf "$context"
-  mkdir -p "$context"
-  git archive HEAD | tar -x -C "$context"
-  echo "context: HEAD $(git rev-parse --short HEAD)"
-fi
 # Each line of the log gets its time (bash's printf, no fork per line), so that the stages can be timed.
 buildah bud "${BUILDAH_FLAGS[@]}" --format docker --layers --pull=never \
   --build-arg "BUILD_BASE_IMAGE=$BUILD_BASE" --build-arg "BUILD_JOBS=$JOBS" --volume "$CCACHE_HOST_DIR:/ccache" \
-  --ignorefile deploy/Containerfile.dockerignore -f deploy/Containerfile -t "$IMAGE" "$context" 2>&1 |
+  --ignorefile "$context/deploy/Containerfile.dockerignore" -f "$context/deploy/Containerfile" -t "$IMAGE" \
+  "$context" 2>&1 |
   while IFS= read -r line; do printf '%(%T)T %s\n' -1 "$line"; done >"$WORK/build.log" ||
   { tail -60 "$WORK/build.log"; exit 1; }
 build_s=$(($(date +%s) - t0))
