@@ -26,12 +26,20 @@ export CCACHE_NOHASHDIR=1
 #    files, not the C++ (the servers they start are covered by server_binary_test and client_e2e_test).
 ASAN_EXCLUDE=(server_python_client_test deploy_k8s_manifests_agree_with_server deploy_k8s_check_catches_mismatches
               deploy_multi_replica_recipe)
-# The binaries whose tests run under TSan: the ones with threads. The service end to end (streams, the worker
-# pool, shutdown), the server binary, the bad-input catalogue (a client killed mid-stream), the model store and
-# the recognizer (concurrent use), the client (streams and load).
-TSAN_BINARIES=(server_service_test server_binary_test server_proto_conversions_test hardening_bad_input_test
-               store_test recognition_test client_e2e_test)
-TSAN_TARGETS=("${TSAN_BINARIES[@]}" hardening_vanishing_client discern-server discern-client)
+# The binaries whose tests run under TSan: the model store and the recognizer (concurrent use) and the proto
+# conversions. The gRPC ones (server_service_test, server_binary_test, hardening_bad_input_test,
+# client_e2e_test) run only with TSAN_WITH_GRPC=1: Debian's gRPC is not instrumented, so the hand-over of calls,
+# messages and reactors between gRPC's threads (synchronised inside libgrpc) is invisible to TSan. Measured: 3
+# ServiceTest tests gave 142 reports, every one with gRPC's own header code (grpcpp/impl/call_op_set.h,
+# interceptor_common.h, callback_common.h, server_callback_handlers.h) or a reactor's OnDone / destructor after
+# gRPC's last callback on one side (docs/hardening.md). They need a TSan-built gRPC to mean anything.
+TSAN_BINARIES=(store_test recognition_test server_proto_conversions_test)
+TSAN_TARGETS=("${TSAN_BINARIES[@]}")
+if [ "${TSAN_WITH_GRPC:-0}" = 1 ]; then
+  TSAN_BINARIES+=(server_service_test server_binary_test hardening_bad_input_test client_e2e_test)
+  TSAN_TARGETS+=(server_service_test server_binary_test hardening_bad_input_test client_e2e_test
+                 hardening_vanishing_client discern-server discern-client)
+fi
 # Tests of those binaries left out of TSan (extended regex on the ctest name), with the reason: the recognition
 # quality tests over real data (the 45-scene mOSD learn set, the synthetic corner sweep) run on one thread of
 # discern's, take minutes in Release and 10x more under TSan; the ASan suite runs them. The recognizer's
@@ -99,7 +107,13 @@ run_tsan() {
   # Debian's Abseil is not instrumented, so TSan cannot see absl::Mutex; tests/hardening/tsan_absl_mutex.cc wraps
   # its lock/unlock/wait entry points (-Wl,--wrap) to tell TSan (see that file).
   mkdir -p "$dir"
-  "$CXX" -std=c++20 -O2 -fsanitize=thread -c "$ROOT/tests/hardening/tsan_absl_mutex.cc" -o "$dir/tsan_absl_mutex.o"
+  "$CXX" -std=c++20 -O2 -fsanitize=thread -c "$ROOT/tests/hardening/tsan_absl_mutex.cc" -o "$dir/tsan_absl_mutex.o.new"
+  if ! cmp -s "$dir/tsan_absl_mutex.o.new" "$dir/tsan_absl_mutex.o"; then
+    # The object is a link flag, not a ninja dependency: a changed wrapper relinks the TSan executables.
+    mv "$dir/tsan_absl_mutex.o.new" "$dir/tsan_absl_mutex.o"
+    find "$dir" -type f -perm -u+x \( -false $(printf -- '-o -name %s ' "${TSAN_TARGETS[@]}") \) -delete
+  fi
+  rm -f "$dir/tsan_absl_mutex.o.new"
   local wraps
   wraps=$(nm "$dir/tsan_absl_mutex.o" | awk '$2 == "T" && $3 ~ /^__wrap_/ {sub("__wrap_", "", $3); printf "-Wl,--wrap=%s ", $3}')
   cmake -S "$ROOT" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \

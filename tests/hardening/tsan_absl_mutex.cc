@@ -23,26 +23,41 @@ using absl::Duration;
 using absl::Mutex;
 using absl::Time;
 
+// A Condition is evaluated inside the Lock/Await call, with the mutex taken
+// internally, and a false one is followed by an internal unlock: the wrapped
+// condition tells TSan of both (acquire before, release after evaluating).
+struct AcquiringCondition {
+  Mutex* mu;
+  const Condition* condition;
+};
+static bool EvalAcquired(void* arg) {
+  const auto* c = static_cast<const AcquiringCondition*>(arg);
+  __tsan_acquire(c->mu);
+  const bool result = c->condition->Eval();
+  __tsan_release(c->mu);
+  return result;
+}
+
 extern "C" {
 
-#define LOCK_VOID(sym)                 \
-  void __real_##sym(Mutex* mu);        \
-  void __wrap_##sym(Mutex* mu) {       \
-    __real_##sym(mu);                  \
-    __tsan_acquire(mu);                \
+#define LOCK_VOID(sym)           \
+  void __real_##sym(Mutex* mu);  \
+  void __wrap_##sym(Mutex* mu) { \
+    __real_##sym(mu);            \
+    __tsan_acquire(mu);          \
   }
-#define UNLOCK_VOID(sym)               \
-  void __real_##sym(Mutex* mu);        \
-  void __wrap_##sym(Mutex* mu) {       \
-    __tsan_release(mu);                \
-    __real_##sym(mu);                  \
+#define UNLOCK_VOID(sym)         \
+  void __real_##sym(Mutex* mu);  \
+  void __wrap_##sym(Mutex* mu) { \
+    __tsan_release(mu);          \
+    __real_##sym(mu);            \
   }
-#define TRYLOCK(sym)                   \
-  bool __real_##sym(Mutex* mu);        \
-  bool __wrap_##sym(Mutex* mu) {       \
-    const bool ok = __real_##sym(mu);  \
-    if (ok) __tsan_acquire(mu);        \
-    return ok;                         \
+#define TRYLOCK(sym)                  \
+  bool __real_##sym(Mutex* mu);       \
+  bool __wrap_##sym(Mutex* mu) {      \
+    const bool ok = __real_##sym(mu); \
+    if (ok) __tsan_acquire(mu);       \
+    return ok;                        \
   }
 LOCK_VOID(_ZN4absl7debian35Mutex4LockEv)
 LOCK_VOID(_ZN4absl7debian35Mutex10ReaderLockEv)
@@ -51,53 +66,82 @@ UNLOCK_VOID(_ZN4absl7debian35Mutex12ReaderUnlockEv)
 TRYLOCK(_ZN4absl7debian35Mutex7TryLockEv)
 TRYLOCK(_ZN4absl7debian35Mutex13ReaderTryLockEv)
 
-void __real__ZN4absl7debian35Mutex8LockWhenERKNS0_9ConditionE(Mutex*, const Condition&);
-void __wrap__ZN4absl7debian35Mutex8LockWhenERKNS0_9ConditionE(Mutex* mu, const Condition& c) {
-  __real__ZN4absl7debian35Mutex8LockWhenERKNS0_9ConditionE(mu, c);
+void __real__ZN4absl7debian35Mutex8LockWhenERKNS0_9ConditionE(Mutex*,
+                                                              const Condition&);
+void __wrap__ZN4absl7debian35Mutex8LockWhenERKNS0_9ConditionE(
+    Mutex* mu, const Condition& c) {
+  AcquiringCondition ac{mu, &c};
+  const Condition wrapped(&EvalAcquired, &ac);
+  __real__ZN4absl7debian35Mutex8LockWhenERKNS0_9ConditionE(mu, wrapped);
   __tsan_acquire(mu);
 }
-void __real__ZN4absl7debian35Mutex14ReaderLockWhenERKNS0_9ConditionE(Mutex*, const Condition&);
-void __wrap__ZN4absl7debian35Mutex14ReaderLockWhenERKNS0_9ConditionE(Mutex* mu, const Condition& c) {
-  __real__ZN4absl7debian35Mutex14ReaderLockWhenERKNS0_9ConditionE(mu, c);
+void __real__ZN4absl7debian35Mutex14ReaderLockWhenERKNS0_9ConditionE(
+    Mutex*, const Condition&);
+void __wrap__ZN4absl7debian35Mutex14ReaderLockWhenERKNS0_9ConditionE(
+    Mutex* mu, const Condition& c) {
+  AcquiringCondition ac{mu, &c};
+  const Condition wrapped(&EvalAcquired, &ac);
+  __real__ZN4absl7debian35Mutex14ReaderLockWhenERKNS0_9ConditionE(mu, wrapped);
   __tsan_acquire(mu);
 }
-bool __real__ZN4absl7debian35Mutex19LockWhenWithTimeoutERKNS0_9ConditionENS0_8DurationE(Mutex*, const Condition&,
-                                                                                    Duration);
-bool __wrap__ZN4absl7debian35Mutex19LockWhenWithTimeoutERKNS0_9ConditionENS0_8DurationE(Mutex* mu,
-                                                                                    const Condition& c,
-                                                                                    Duration d) {
-  const bool r = __real__ZN4absl7debian35Mutex19LockWhenWithTimeoutERKNS0_9ConditionENS0_8DurationE(mu, c, d);
+bool __real__ZN4absl7debian35Mutex19LockWhenWithTimeoutERKNS0_9ConditionENS0_8DurationE(
+    Mutex*, const Condition&, Duration);
+bool __wrap__ZN4absl7debian35Mutex19LockWhenWithTimeoutERKNS0_9ConditionENS0_8DurationE(
+    Mutex* mu, const Condition& c, Duration d) {
+  AcquiringCondition ac{mu, &c};
+  const Condition wrapped(&EvalAcquired, &ac);
+  const bool r =
+      __real__ZN4absl7debian35Mutex19LockWhenWithTimeoutERKNS0_9ConditionENS0_8DurationE(
+          mu, wrapped, d);
   __tsan_acquire(mu);
   return r;
 }
-bool __real__ZN4absl7debian35Mutex20LockWhenWithDeadlineERKNS0_9ConditionENS0_4TimeE(Mutex*, const Condition&, Time);
-bool __wrap__ZN4absl7debian35Mutex20LockWhenWithDeadlineERKNS0_9ConditionENS0_4TimeE(Mutex* mu, const Condition& c,
-                                                                                 Time t) {
-  const bool r = __real__ZN4absl7debian35Mutex20LockWhenWithDeadlineERKNS0_9ConditionENS0_4TimeE(mu, c, t);
+bool __real__ZN4absl7debian35Mutex20LockWhenWithDeadlineERKNS0_9ConditionENS0_4TimeE(
+    Mutex*, const Condition&, Time);
+bool __wrap__ZN4absl7debian35Mutex20LockWhenWithDeadlineERKNS0_9ConditionENS0_4TimeE(
+    Mutex* mu, const Condition& c, Time t) {
+  AcquiringCondition ac{mu, &c};
+  const Condition wrapped(&EvalAcquired, &ac);
+  const bool r =
+      __real__ZN4absl7debian35Mutex20LockWhenWithDeadlineERKNS0_9ConditionENS0_4TimeE(
+          mu, wrapped, t);
   __tsan_acquire(mu);
   return r;
 }
 
-void __real__ZN4absl7debian35Mutex5AwaitERKNS0_9ConditionE(Mutex*, const Condition&);
-void __wrap__ZN4absl7debian35Mutex5AwaitERKNS0_9ConditionE(Mutex* mu, const Condition& c) {
+void __real__ZN4absl7debian35Mutex5AwaitERKNS0_9ConditionE(Mutex*,
+                                                           const Condition&);
+void __wrap__ZN4absl7debian35Mutex5AwaitERKNS0_9ConditionE(Mutex* mu,
+                                                           const Condition& c) {
+  AcquiringCondition ac{mu, &c};
+  const Condition wrapped(&EvalAcquired, &ac);
   __tsan_release(mu);
-  __real__ZN4absl7debian35Mutex5AwaitERKNS0_9ConditionE(mu, c);
+  __real__ZN4absl7debian35Mutex5AwaitERKNS0_9ConditionE(mu, wrapped);
   __tsan_acquire(mu);
 }
-bool __real__ZN4absl7debian35Mutex16AwaitWithTimeoutERKNS0_9ConditionENS0_8DurationE(Mutex*, const Condition&,
-                                                                                 Duration);
-bool __wrap__ZN4absl7debian35Mutex16AwaitWithTimeoutERKNS0_9ConditionENS0_8DurationE(Mutex* mu, const Condition& c,
-                                                                                 Duration d) {
+bool __real__ZN4absl7debian35Mutex16AwaitWithTimeoutERKNS0_9ConditionENS0_8DurationE(
+    Mutex*, const Condition&, Duration);
+bool __wrap__ZN4absl7debian35Mutex16AwaitWithTimeoutERKNS0_9ConditionENS0_8DurationE(
+    Mutex* mu, const Condition& c, Duration d) {
+  AcquiringCondition ac{mu, &c};
+  const Condition wrapped(&EvalAcquired, &ac);
   __tsan_release(mu);
-  const bool r = __real__ZN4absl7debian35Mutex16AwaitWithTimeoutERKNS0_9ConditionENS0_8DurationE(mu, c, d);
+  const bool r =
+      __real__ZN4absl7debian35Mutex16AwaitWithTimeoutERKNS0_9ConditionENS0_8DurationE(
+          mu, wrapped, d);
   __tsan_acquire(mu);
   return r;
 }
-bool __real__ZN4absl7debian35Mutex17AwaitWithDeadlineERKNS0_9ConditionENS0_4TimeE(Mutex*, const Condition&, Time);
-bool __wrap__ZN4absl7debian35Mutex17AwaitWithDeadlineERKNS0_9ConditionENS0_4TimeE(Mutex* mu, const Condition& c,
-                                                                              Time t) {
+bool __real__ZN4absl7debian35Mutex17AwaitWithDeadlineERKNS0_9ConditionENS0_4TimeE(
+    Mutex*, const Condition&, Time);
+bool __wrap__ZN4absl7debian35Mutex17AwaitWithDeadlineERKNS0_9ConditionENS0_4TimeE(
+    Mutex* mu, const Condition& c, Time t) {
+  AcquiringCondition ac{mu, &c};
+  const Condition wrapped(&EvalAcquired, &ac);
   __tsan_release(mu);
-  const bool r = __real__ZN4absl7debian35Mutex17AwaitWithDeadlineERKNS0_9ConditionENS0_4TimeE(mu, c, t);
+  const bool r =
+      __real__ZN4absl7debian35Mutex17AwaitWithDeadlineERKNS0_9ConditionENS0_4TimeE(
+          mu, wrapped, t);
   __tsan_acquire(mu);
   return r;
 }
@@ -108,18 +152,25 @@ void __wrap__ZN4absl7debian37CondVar4WaitEPNS0_5MutexE(CondVar* cv, Mutex* mu) {
   __real__ZN4absl7debian37CondVar4WaitEPNS0_5MutexE(cv, mu);
   __tsan_acquire(mu);
 }
-bool __real__ZN4absl7debian37CondVar15WaitWithTimeoutEPNS0_5MutexENS0_8DurationE(CondVar*, Mutex*, Duration);
-bool __wrap__ZN4absl7debian37CondVar15WaitWithTimeoutEPNS0_5MutexENS0_8DurationE(CondVar* cv, Mutex* mu,
-                                                                              Duration d) {
+bool __real__ZN4absl7debian37CondVar15WaitWithTimeoutEPNS0_5MutexENS0_8DurationE(
+    CondVar*, Mutex*, Duration);
+bool __wrap__ZN4absl7debian37CondVar15WaitWithTimeoutEPNS0_5MutexENS0_8DurationE(
+    CondVar* cv, Mutex* mu, Duration d) {
   __tsan_release(mu);
-  const bool r = __real__ZN4absl7debian37CondVar15WaitWithTimeoutEPNS0_5MutexENS0_8DurationE(cv, mu, d);
+  const bool r =
+      __real__ZN4absl7debian37CondVar15WaitWithTimeoutEPNS0_5MutexENS0_8DurationE(
+          cv, mu, d);
   __tsan_acquire(mu);
   return r;
 }
-bool __real__ZN4absl7debian37CondVar16WaitWithDeadlineEPNS0_5MutexENS0_4TimeE(CondVar*, Mutex*, Time);
-bool __wrap__ZN4absl7debian37CondVar16WaitWithDeadlineEPNS0_5MutexENS0_4TimeE(CondVar* cv, Mutex* mu, Time t) {
+bool __real__ZN4absl7debian37CondVar16WaitWithDeadlineEPNS0_5MutexENS0_4TimeE(
+    CondVar*, Mutex*, Time);
+bool __wrap__ZN4absl7debian37CondVar16WaitWithDeadlineEPNS0_5MutexENS0_4TimeE(
+    CondVar* cv, Mutex* mu, Time t) {
   __tsan_release(mu);
-  const bool r = __real__ZN4absl7debian37CondVar16WaitWithDeadlineEPNS0_5MutexENS0_4TimeE(cv, mu, t);
+  const bool r =
+      __real__ZN4absl7debian37CondVar16WaitWithDeadlineEPNS0_5MutexENS0_4TimeE(
+          cv, mu, t);
   __tsan_acquire(mu);
   return r;
 }
