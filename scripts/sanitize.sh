@@ -96,10 +96,22 @@ run_asan() {
   mapfile -t targets < <(ninja -C "$dir" -t targets | awk -F: '$2 == " phony" {print $1}' |
     grep -v -E '(/|^(all|test|edit_cache|rebuild_cache|install.*|list_install_components|structure_eval)$|_bench$)')
   timed "asan build" ninja -C "$dir" -j"$JOBS" "${targets[@]}"
+  # ASAN_MAX_RELEASE_SECONDS=N (CI sets it): leave out the tests that took more than N s in the Release run of
+  # the same checkout (build/Testing/Temporary/CTestCostData.txt, written by scripts/test.sh's ctest). Those are
+  # the whole-data-set quality sweeps (mOSD learn set, synthetic seed sets, recognition sweeps); they run tens
+  # of minutes under ASan, which the CI budget does not have, and step 1 runs them in Release. Listed by name.
+  local exclude=("${ASAN_EXCLUDE[@]}")
+  local cost="$ROOT/build/Testing/Temporary/CTestCostData.txt"
+  if [ -n "${ASAN_MAX_RELEASE_SECONDS:-}" ] && [ -f "$cost" ]; then
+    local slow
+    mapfile -t slow < <(awk -v max="$ASAN_MAX_RELEASE_SECONDS" '$0 == "---" {exit} NF == 3 && $3 > max {print $1}' "$cost")
+    echo "== asan: ${#slow[@]} tests over ${ASAN_MAX_RELEASE_SECONDS} s in Release left out: ${slow[*]}"
+    exclude+=("${slow[@]}")
+  fi
   ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:detect_leaks=1:detect_stack_use_after_return=1" \
   UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1" \
     timed "asan ctest" ctest --test-dir "$dir" --output-on-failure -j "$JOBS" --timeout 1800 \
-    -E "$(exact_regex "${ASAN_EXCLUDE[@]}")"
+    -E "$(exact_regex "${exclude[@]}")"
 }
 
 run_tsan() {
