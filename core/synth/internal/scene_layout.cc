@@ -610,11 +610,17 @@ bool PlaceObjects(World& w, const Eigen::Isometry3d& world_to_color,
                                 : ShapeKind::kSphere;
       p.yaw_rad = rng.Uniform(0.0, kPi);
       switch (p.shape) {
-        case ShapeKind::kBox:
-          p.half = 0.5 * Eigen::Vector3d(rng.Uniform(0.07, 0.22),
-                                         rng.Uniform(0.06, 0.18),
-                                         rng.Uniform(0.05, 0.25));
+        case ShapeKind::kBox: {
+          // One draw per statement: the evaluation order of a call's
+          // arguments is unspecified, so draws inside one call gave other
+          // scenes with clang than with g++. z, y, x is the order g++ used,
+          // which keeps every scene measured so far.
+          const double height_m = rng.Uniform(0.05, 0.25);
+          const double depth_m = rng.Uniform(0.06, 0.18);
+          const double width_m = rng.Uniform(0.07, 0.22);
+          p.half = 0.5 * Eigen::Vector3d(width_m, depth_m, height_m);
           break;
+        }
         case ShapeKind::kCylinder: {
           const double r = rng.Uniform(0.035, 0.07);
           p.half = Eigen::Vector3d(r, r, 0.5 * rng.Uniform(0.07, 0.24));
@@ -851,9 +857,10 @@ absl::StatusOr<Layout> LayoutSampler::Next(bool full_check) {
     w.floor = RandomSurface(
         kFloorPalette[rng.UniformInt(0, 2)], rng, options.textures, 0.15, 0.3,
         {TextureKind::kPlain, TextureKind::kChecker, TextureKind::kNoise});
-    w.light_dir =
-        Eigen::Vector3d(rng.Uniform(-0.6, 0.6), rng.Uniform(-0.8, -0.2), 1.0)
-            .normalized();
+    // One draw per statement, in the order g++ evaluated them (see above).
+    const double light_y = rng.Uniform(-0.8, -0.2);
+    const double light_x = rng.Uniform(-0.6, 0.6);
+    w.light_dir = Eigen::Vector3d(light_x, light_y, 1.0).normalized();
     w.ambient = rng.Uniform(0.3, 0.4);
     CameraPose& pose = layout.pose;
     pose.distance_m = rng.Uniform(cam.min_distance_m, cam.max_distance_m);
@@ -861,9 +868,10 @@ absl::StatusOr<Layout> LayoutSampler::Next(bool full_check) {
     pose.azimuth_rad =
         Rad(rng.Uniform(-cam.max_azimuth_deg, cam.max_azimuth_deg));
     pose.roll_rad = Rad(rng.Uniform(-cam.max_roll_deg, cam.max_roll_deg));
+    const double target_y = rng.Uniform(-1.0, 1.0);
+    const double target_x = rng.Uniform(-1.0, 1.0);
     pose.target_xy =
-        Eigen::Vector2d(rng.Uniform(-1.0, 1.0), rng.Uniform(-1.0, 1.0)) *
-        cam.max_target_offset_m;
+        Eigen::Vector2d(target_x, target_y) * cam.max_target_offset_m;
     const Eigen::Isometry3d world_to_color = WorldToCamera(w, pose);
     if (!PlaceObjects(w, world_to_color, options, count, rng)) continue;
     if (!MeetsConstraints(w, world_to_color, k_check, options)) continue;
