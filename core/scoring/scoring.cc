@@ -550,6 +550,19 @@ RegionletScore Scorer::Score(const Regionlet& r) {
 
 }  // namespace
 
+absl::Status ValidateNoiseModel(double noise_at_1m_m,
+                                double noise_depth_exponent) {
+  if (!(noise_at_1m_m > 0.0) || !std::isfinite(noise_at_1m_m)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "noise_at_1m_m: must be finite and > 0, got ", noise_at_1m_m));
+  }
+  if (!(noise_depth_exponent >= 0.0 && noise_depth_exponent <= 3.0)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "noise_depth_exponent: must be in [0, 3], got ", noise_depth_exponent));
+  }
+  return absl::OkStatus();
+}
+
 absl::Status Validate(const ScoringOptions& o) {
   const std::pair<const char*, double> weights[] = {
       {"w_appearance", o.w_appearance},
@@ -597,15 +610,10 @@ absl::Status Validate(const ScoringOptions& o) {
     return absl::InvalidArgumentError(
         "scale_extent_per_depth: must be finite and > 0");
   }
-  if (!(o.noise_at_1m_m > 0.0) || !std::isfinite(o.noise_at_1m_m)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "noise_at_1m_m: must be finite and > 0, got ", o.noise_at_1m_m));
-  }
-  if (!(o.noise_depth_exponent >= 0.0 && o.noise_depth_exponent <= 3.0)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("noise_depth_exponent: must be in [0, 3], got ",
-                     o.noise_depth_exponent));
-  }
+  if (absl::Status s =
+          ValidateNoiseModel(o.noise_at_1m_m, o.noise_depth_exponent);
+      !s.ok())
+    return s;
   if (o.concavity_mode != 0 && o.concavity_mode != 1) {
     return absl::InvalidArgumentError(
         absl::StrCat("concavity_mode: must be 0 or 1, got ", o.concavity_mode));

@@ -90,6 +90,10 @@ struct ScoringOptions {
 };
 
 absl::Status Validate(const ScoringOptions& options);
+// The noise model's two parameters (shared by scoring and the ranking's
+// fragment test): kInvalidArgument naming the field when out of range.
+absl::Status ValidateNoiseModel(double noise_at_1m_m,
+                                double noise_depth_exponent);
 
 struct RegionletScore {
   double log_score = 0.0;  // log St(R); higher is more structured

@@ -63,15 +63,10 @@ absl::Status Validate(const RankingOptions& o) {
         absl::StrCat("max_covered_fraction: must be in (0, 1], got ",
                      o.max_covered_fraction));
   }
-  if (!(o.noise_at_1m_m > 0.0) || !std::isfinite(o.noise_at_1m_m)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "noise_at_1m_m: must be finite and > 0, got ", o.noise_at_1m_m));
-  }
-  if (!(o.noise_depth_exponent >= 0.0 && o.noise_depth_exponent <= 3.0)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("noise_depth_exponent: must be in [0, 3], got ",
-                     o.noise_depth_exponent));
-  }
+  if (absl::Status s =
+          scoring::ValidateNoiseModel(o.noise_at_1m_m, o.noise_depth_exponent);
+      !s.ok())
+    return s;
   return absl::OkStatus();
 }
 
