@@ -1,0 +1,238 @@
+// File: tests/bench/bench_frames.h
+//
+// Frames and structure-discovery inputs shared by the benchmarks: the three
+// synthetic bench frames (seeds 1-3, 640x480), the mOSD learn scenes
+// (DISCERN_DATA_DIR; none without it), the stages of DiscoverStructures up to
+// the regionlets (BuildStructureInputs, the way core/structure runs them), the
+// scoring and ranking options DiscoverStructures derives from
+// StructureOptions, and an FNV-1a digest.
+//
+//   const std::vector<RgbdFrame>& frames = bench::MosdLearnFrames(1);
+//   absl::StatusOr<bench::StructureInputs> in =
+//       bench::BuildStructureInputs(frames[0], {});
+
+#ifndef DISCERN_TESTS_BENCH_BENCH_FRAMES_H_
+#define DISCERN_TESTS_BENCH_BENCH_FRAMES_H_
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/io/mosd.h"
+#include "core/regionlets/build_regionlets.h"
+#include "core/regionlets/frame_data.h"
+#include "core/scoring/scoring.h"
+#include "core/segmentation/graph_segmentation.h"
+#include "core/segmentation/image_graph.h"
+#include "core/segmentation/range_graph.h"
+#include "core/structure/ranking.h"
+#include "core/structure/structure.h"
+#include "core/synth/scene_generator.h"
+#include "opencv2/imgproc.hpp"
+
+namespace discern::bench {
+
+// Synthetic scenes of seeds 1, 2, 3.
+inline const std::vector<RgbdFrame>& SyntheticBenchFrames() {
+  static const std::vector<RgbdFrame>* frames = [] {
+    auto* v = new std::vector<RgbdFrame>;
+    for (uint64_t seed : {1, 2, 3})
+      v->push_back(synth::GenerateScene({.seed = seed})->frame);
+    return v;
+  }();
+  return *frames;
+}
+
+// Every `step`-th mOSD learn scene (step 1: all 45), in ListMosdScenes order;
+// empty without DISCERN_DATA_DIR.
+inline std::vector<RgbdFrame> MosdLearnFrames(int step) {
+  std::vector<RgbdFrame> v;
+  const char* dir = std::getenv("DISCERN_DATA_DIR");
+  if (dir == nullptr) return v;
+  const std::vector<std::string> paths =
+      io::ListMosdScenes(std::string(dir) + "/mosd/learn");
+  for (size_t i = 0; i < paths.size(); i += std::max(1, step)) {
+    absl::StatusOr<io::MosdScene> s = io::ReadMosdScene(paths[i]);
+    if (s.ok()) v.push_back(std::move(s->frame));
+  }
+  return v;
+}
+
+// The scoring and ranking options DiscoverStructures uses for `o`.
+inline scoring::ScoringOptions ScoringOptionsFor(
+    const structure::StructureOptions& o) {
+  scoring::ScoringOptions s;
+  s.w_appearance = o.w_appearance;
+  s.w_shape = o.w_shape;
+  s.w_self_continuity = o.w_self_continuity;
+  s.w_verticality = o.w_verticality;
+  s.w_compactness = o.w_compactness;
+  s.w_pair_continuity = o.w_pair_continuity;
+  s.w_concavity = o.w_concavity;
+  s.w_projection = o.w_projection;
+  s.w_alignment = o.w_alignment;
+  s.w_color = o.w_color;
+  s.w_surface = o.w_surface;
+  s.shape_model = o.shape_model;
+  s.size_min_m = o.size_min_m;
+  s.size_max_m = o.size_max_m;
+  s.scale_extent_per_depth = o.scale_extent_per_depth;
+  s.noise_at_1m_m = o.noise_at_1m_m;
+  s.noise_depth_exponent = o.noise_depth_exponent;
+  s.concavity_mode = o.concavity_mode;
+  s.convex_continuation = o.convex_continuation;
+  s.combine_mode = o.combine_mode;
+  s.feature_mean = o.feature_mean;
+  s.appearance_log_weight = o.appearance_log_weight;
+  s.control_grid = o.control_grid;
+  s.num_threads = o.num_threads;
+  return s;
+}
+
+inline structure::RankingOptions RankingOptionsFor(
+    const structure::StructureOptions& o) {
+  structure::RankingOptions r;
+  r.diversify = o.diversify;
+  r.diversity_iou = o.diversity_iou;
+  r.demote_fragments = o.demote_fragments;
+  r.fragment_max_angle_deg = o.fragment_max_angle_deg;
+  r.fragment_tolerance = o.fragment_tolerance;
+  r.noise_at_1m_m = o.noise_at_1m_m;
+  r.noise_depth_exponent = o.noise_depth_exponent;
+  r.max_covered_fraction = o.max_covered_fraction;
+  return r;
+}
+
+// What scoring and ranking take: the frame data and the regionlets.
+struct StructureInputs {
+  regionlets::FrameData data;
+  std::vector<regionlets::Regionlet> regionlets;
+};
+
+// PrepareFrame, image graph at image_scale, range graph, every threshold of
+// both modalities, image labels back to full resolution, BuildRegionlets:
+// DiscoverStructures' stages before scoring (both modalities on).
+inline absl::StatusOr<StructureInputs> BuildStructureInputs(
+    const RgbdFrame& frame, const structure::StructureOptions& o) {
+  regionlets::FrameDataOptions fo;
+  fo.range_target_width = o.range_target_width;
+  fo.visibility_relative_jump = static_cast<float>(o.visibility_relative_jump);
+  fo.paint.spacing_factor = static_cast<float>(o.paint_spacing_factor);
+  fo.paint.max_radius_px = static_cast<float>(o.paint_max_radius_px);
+  fo.paint.max_relative_jump = static_cast<float>(o.range_max_relative_jump);
+  absl::StatusOr<regionlets::FrameData> data =
+      regionlets::PrepareFrame(frame, fo);
+  if (!data.ok()) return data.status();
+  StructureInputs in;
+  in.data = std::move(*data);
+  const int width = in.data.image_size.width,
+            height = in.data.image_size.height;
+  cv::Mat small = in.data.rgb;
+  if (o.image_scale < 1.0) {
+    cv::resize(
+        in.data.rgb, small,
+        cv::Size(
+            std::max(1, static_cast<int>(std::lround(width * o.image_scale))),
+            std::max(1, static_cast<int>(std::lround(height * o.image_scale)))),
+        0, 0, cv::INTER_AREA);
+  }
+  absl::StatusOr<segmentation::SortedGraph> ig = segmentation::BuildImageGraph(
+      small, {.smoothing_sigma_px = o.image_smoothing_sigma_px});
+  if (!ig.ok()) return ig.status();
+  segmentation::RangeGraphOptions ro;
+  ro.max_neighbors = o.range_max_neighbors;
+  ro.window_radius_cells = o.range_window_radius_cells;
+  ro.max_relative_jump = static_cast<float>(o.range_max_relative_jump);
+  ro.normal_weight = static_cast<float>(o.range_normal_weight);
+  ro.feature_scale = static_cast<float>(o.range_feature_scale);
+  ro.concavity_weight = static_cast<float>(o.range_concavity_weight);
+  ro.num_threads = o.num_threads;
+  absl::StatusOr<segmentation::RangeGraph> rg =
+      segmentation::BuildRangeGraph(in.data.cloud, ro);
+  if (!rg.ok()) return rg.status();
+  const double area_scale = static_cast<double>(small.total()) /
+                            (static_cast<double>(width) * height);
+  std::vector<segmentation::ThresholdJob> jobs;
+  std::vector<double> job_k;
+  for (double k : segmentation::ThresholdRange(o.image_k_min, o.image_k_max,
+                                               o.image_k_step)) {
+    jobs.push_back({&*ig, k * area_scale,
+                    std::max(1, static_cast<int>(std::lround(
+                                    o.image_min_segment_px * area_scale)))});
+    job_k.push_back(k);
+  }
+  const size_t num_image = jobs.size();
+  for (double k : segmentation::ThresholdRange(o.range_k_min, o.range_k_max,
+                                               o.range_k_step)) {
+    jobs.push_back({&rg->graph, k, o.range_min_segment_points});
+    job_k.push_back(k);
+  }
+  absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
+      segmentation::SegmentJobs(jobs, o.num_threads);
+  if (!segs.ok()) return segs.status();
+  const int gw = small.cols, gh = small.rows;
+  std::vector<regionlets::SegmentationInput> inputs;
+  for (size_t j = 0; j < segs->size(); ++j) {
+    segmentation::Segmentation& seg = (*segs)[j];
+    seg.k = job_k[j];
+    if (j < num_image && (gw != width || gh != height)) {
+      std::vector<int32_t> full(static_cast<size_t>(width) * height);
+      for (int y = 0; y < height; ++y) {
+        const int sy =
+            std::min(gh - 1, static_cast<int>((y + 0.5) * gh / height));
+        for (int x = 0; x < width; ++x) {
+          const int sx =
+              std::min(gw - 1, static_cast<int>((x + 0.5) * gw / width));
+          full[static_cast<size_t>(y) * width + x] =
+              seg.labels[static_cast<size_t>(sy) * gw + sx];
+        }
+      }
+      seg.labels = std::move(full);
+    }
+    inputs.push_back(
+        {j < num_image ? Modality::kImage : Modality::kRange, &seg});
+  }
+  regionlets::RegionletOptions reg;
+  reg.min_pixels = o.min_regionlet_pixels;
+  reg.min_points = o.min_regionlet_points;
+  reg.subregionlet_divisor = o.subregionlet_divisor;
+  reg.min_cell_fill = static_cast<float>(o.min_cell_fill);
+  reg.min_cell_points = o.min_cell_points;
+  reg.merge_iou = o.merge_iou;
+  reg.num_threads = o.num_threads;
+  absl::StatusOr<std::vector<regionlets::Regionlet>> regs =
+      regionlets::BuildRegionlets(in.data, inputs, reg);
+  if (!regs.ok()) return regs.status();
+  in.regionlets = std::move(*regs);
+  return in;
+}
+
+// FNV-1a, 64 bit.
+struct Fnv1a {
+  uint64_t h = 1469598103934665603ull;
+  void Bytes(const void* p, size_t n) {
+    const auto* b = static_cast<const unsigned char*>(p);
+    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+  }
+  template <typename T>
+  void Pod(const T& v) {
+    Bytes(&v, sizeof(v));
+  }
+  template <typename T>
+  void Vec(const std::vector<T>& v) {
+    Pod(static_cast<uint64_t>(v.size()));
+    if (!v.empty()) Bytes(v.data(), v.size() * sizeof(T));
+  }
+  void Str(const std::string& s) {
+    Pod(static_cast<uint64_t>(s.size()));
+    Bytes(s.data(), s.size());
+  }
+};
+
+}  // namespace discern::bench
+
+#endif  // DISCERN_TESTS_BENCH_BENCH_FRAMES_H_
