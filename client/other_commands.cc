@@ -361,11 +361,19 @@ absl::Status RunInfo(const CommandContext& context, bool json) {
       << (info->token_auth() ? "on" : "off") << "\n"
       << absl::StrFormat(
              "limits: receive %d bytes, send %d bytes, %d concurrent analyses, "
-             "%d streams, queue %d (max %d)\n",
+             "%d streams, queue %d (max %d), connection age %s\n",
              l.max_receive_message_bytes(), l.max_send_message_bytes(),
              l.max_concurrent_analyses(), l.max_streams(),
              l.default_queued_frames_per_stream(),
-             l.max_queued_frames_per_stream());
+             l.max_queued_frames_per_stream(),
+             l.max_connection_age_s() <= 0.0
+                 ? std::string("unlimited")
+                 : absl::StrFormat(
+                       "%g s (grace %s)", l.max_connection_age_s(),
+                       l.max_connection_age_grace_s() < 0.0
+                           ? std::string("until calls end")
+                           : absl::StrFormat("%g s",
+                                             l.max_connection_age_grace_s())));
   Table t{.header = {"parameter", "default", "description"}, .rows = {}};
   for (const v1::ParameterInfo& p : info->parameters()) {
     t.rows.push_back(

@@ -636,6 +636,9 @@ grpc::ServerUnaryReactor* DiscernService::GetServerInfo(
         limits->set_default_queued_frames_per_stream(
             options_.default_queued_frames);
         limits->set_max_streams(options_.max_streams);
+        limits->set_max_connection_age_s(options_.max_connection_age_s);
+        limits->set_max_connection_age_grace_s(
+            options_.max_connection_age_grace_s);
         response->set_model_count(p.ModelCount());
         response->set_tls(options_.tls);
         response->set_token_auth(!options_.tokens.empty());

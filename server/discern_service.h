@@ -59,6 +59,8 @@ struct ServiceOptions {
   uint64_t max_receive_message_bytes = 16u << 20;
   uint64_t max_send_message_bytes = 16u << 20;
   bool tls = false;
+  double max_connection_age_s = 0.0;         // 0 = connections are not aged
+  double max_connection_age_grace_s = -1.0;  // -1 = no limit
 };
 
 // OK, or kInvalidArgument naming the field.

@@ -2,6 +2,7 @@
 
 #include "server/server_config.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -172,6 +173,13 @@ absl::StatusOr<ServiceOptions> ServiceOptionsFor(const ServerConfig& c) {
       static_cast<uint64_t>(c.max_receive_message_bytes);
   o.max_send_message_bytes = static_cast<uint64_t>(c.max_send_message_bytes);
   o.tls = !c.tls_cert_file.empty();
+  // The builder only ages connections for a positive age (server.cc), and
+  // only bounds the grace for a non-negative one.
+  o.max_connection_age_s = std::max(c.max_connection_age_s, 0.0);
+  o.max_connection_age_grace_s =
+      o.max_connection_age_s > 0.0 && c.max_connection_age_grace_s >= 0.0
+          ? c.max_connection_age_grace_s
+          : -1.0;
   return o;
 }
 

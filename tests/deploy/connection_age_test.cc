@@ -62,6 +62,28 @@ TEST(ConnectionAge, DefaultsSuitKubernetes) {
   EXPECT_TRUE(Validate(config).ok());
 }
 
+// Clients and operators read the ageing in effect from GetServerInfo's
+// limits; an age of 0 reports no ageing, and then no grace either.
+TEST(ConnectionAge, GetServerInfoReportsTheAgeInEffect) {
+  struct Case {
+    double age_s, grace_s, reported_age_s, reported_grace_s;
+  };
+  for (const Case& c :
+       {Case{120.0, 5.0, 120.0, 5.0}, Case{120.0, -1.0, 120.0, -1.0},
+        Case{0.0, 5.0, 0.0, -1.0}}) {
+    std::unique_ptr<DiscernServer> server = StartServer(c.age_s, c.grace_s);
+    ASSERT_NE(server, nullptr);
+    auto stub = v1::Discern::NewStub(Channel(*server));
+    grpc::ClientContext context;
+    v1::GetServerInfoResponse info;
+    ASSERT_TRUE(stub->GetServerInfo(&context, {}, &info).ok());
+    EXPECT_EQ(info.limits().max_connection_age_s(), c.reported_age_s)
+        << "age " << c.age_s;
+    EXPECT_EQ(info.limits().max_connection_age_grace_s(), c.reported_grace_s)
+        << "age " << c.age_s << ", grace " << c.grace_s;
+  }
+}
+
 TEST(ConnectionAge,
      ServerClosesTheConnectionAfterTheAgeAndTheClientReconnects) {
   std::unique_ptr<DiscernServer> server = StartServer(0.5, -1.0);
