@@ -193,8 +193,10 @@ inline absl::StatusOr<StructureInputs> BuildStructureInputs(
       }
       seg.labels = std::move(full);
     }
-    inputs.push_back(
-        {j < num_image ? Modality::kImage : Modality::kRange, &seg});
+    regionlets::SegmentationInput input;
+    input.modality = j < num_image ? Modality::kImage : Modality::kRange;
+    input.segmentation = &seg;
+    inputs.push_back(input);
   }
   regionlets::RegionletOptions reg;
   reg.min_pixels = o.min_regionlet_pixels;
