@@ -1,7 +1,8 @@
 // File: server/main.cc
 //
 // discern-server: flags (the only ABSL_FLAGs of the server), an optional YAML
-// config file (--config; flags given on the command line override it), then
+// config file (--config; flags given on the command line, or by FLAGS_<name>
+// environment variables read with --tryfromenv, override it), then
 // DiscernServer until SIGTERM or SIGINT, which shut down gracefully within
 // --shutdown_grace_s. Prints "discern-server listening on HOST:PORT" (and
 // "discern-server metrics on HOST:PORT") on stdout once serving, so that --port
@@ -11,13 +12,18 @@
 #include <signal.h>
 
 #include <cstdio>
+#include <cstdlib>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
 #include "absl/time/time.h"
 #include "server/logging.h"
 #include "server/server.h"
@@ -70,19 +76,47 @@ namespace {
 std::vector<std::string>
     g_args;  // argv as given, to tell which flags were on the command line
 
-bool Given(const char* name) {
-  for (const std::string& arg : g_args) {
-    for (const char* dashes : {"--", "-"}) {
-      const std::string flag = std::string(dashes) + name;
-      if (arg == flag || arg.rfind(flag + "=", 0) == 0) return true;
-    }
+// The command-line value of `name` (`--name=v`, `-name=v`, `--name v`), or
+// nullopt. Boolean flags may stand alone: then the value is "".
+std::optional<std::string> CommandLineValue(absl::string_view name) {
+  for (size_t i = 0; i < g_args.size(); ++i) {
+    const std::string& arg = g_args[i];
     if (arg == "--") break;
+    for (const char* dashes : {"--", "-"}) {
+      const std::string flag = absl::StrCat(dashes, name);
+      if (arg == flag) {
+        return i + 1 < g_args.size() && g_args[i + 1].rfind("-", 0) != 0
+                   ? g_args[i + 1]
+                   : std::string();
+      }
+      if (absl::StartsWith(arg, flag + "=")) return arg.substr(flag.size() + 1);
+    }
+  }
+  return std::nullopt;
+}
+
+// True when the flag was set by the command line, or by its FLAGS_<name>
+// environment variable through --fromenv / --tryfromenv (abseil's names for
+// "read these flags from the environment"; the container image uses them).
+bool Given(const char* name) {
+  if (CommandLineValue(name).has_value()) return true;
+  if (std::getenv(absl::StrCat("FLAGS_", name).c_str()) == nullptr) {
+    return false;
+  }
+  for (const char* list : {"fromenv", "tryfromenv"}) {
+    const std::optional<std::string> names = CommandLineValue(list);
+    if (!names.has_value()) continue;
+    for (absl::string_view n : absl::StrSplit(*names, ',')) {
+      if (absl::StripAsciiWhitespace(n) == name) return true;
+    }
   }
   return false;
 }
 
-// Flags override the config file only when given, so that a file's values are
-// not reset to flag defaults.
+// Precedence: command line > FLAGS_<name> environment variables read with
+// --fromenv / --tryfromenv > the --config file > the flag defaults. Flags
+// override the config file only when given, so that a file's values are not
+// reset to flag defaults.
 void ApplyFlags(discern::server::ServerConfig& c, bool from_file) {
 #define DISCERN_APPLY(field) \
   if (!from_file || Given(#field)) c.field = absl::GetFlag(FLAGS_##field)

@@ -30,11 +30,17 @@ namespace {
 // A discern-server child process with its stdout on a pipe.
 class ServerProcess {
  public:
-  explicit ServerProcess(const std::vector<std::string>& args) {
+  // `env` entries ("NAME", "value") are set in the child only.
+  explicit ServerProcess(
+      const std::vector<std::string>& args,
+      const std::vector<std::pair<std::string, std::string>>& env = {}) {
     int out[2];
     if (pipe(out) != 0) return;
     pid_ = fork();
     if (pid_ == 0) {
+      for (const auto& [name, value] : env) {
+        setenv(name.c_str(), value.c_str(), 1);
+      }
       dup2(out[1], STDOUT_FILENO);
       close(out[0]);
       close(out[1]);
@@ -137,6 +143,35 @@ TEST(ServerBinary, ConfigFileIsReadAndFlagsOverrideIt) {
   ASSERT_TRUE(stub->GetServerInfo(&context, {}, &info).ok());
   EXPECT_EQ(info.limits().max_streams(), 3u);  // from the file
   server.Signal(SIGINT);
+  EXPECT_EQ(server.Wait(absl::Seconds(20)), 0);
+}
+
+// In a container the image and the Deployment configure the server through
+// FLAGS_<name> variables (--tryfromenv); they must win over a mounted config
+// file, as the command line does, and a variable the entry point does not
+// list must not.
+TEST(ServerBinary, EnvironmentFlagsOverrideTheConfigFile) {
+  const std::string dir = testing::TempDir("envconfig");
+  const std::string config = dir + "/server.yaml";
+  FILE* f = fopen(config.c_str(), "w");
+  ASSERT_NE(f, nullptr);
+  fprintf(f,
+          "max_streams: 3\nmax_queued_frames: 9\nmodel_store: %s/models.db\n",
+          dir.c_str());
+  fclose(f);
+  ServerProcess server(
+      {"--config=" + config, "--port=0", "--tryfromenv=max_streams"},
+      {{"FLAGS_max_streams", "5"}, {"FLAGS_max_queued_frames", "11"}});
+  const std::string address = server.WaitForAddress();
+  ASSERT_FALSE(address.empty());
+  auto stub = Connect(address);
+  v1::GetServerInfoResponse info;
+  grpc::ClientContext context;
+  ASSERT_TRUE(stub->GetServerInfo(&context, {}, &info).ok());
+  EXPECT_EQ(info.limits().max_streams(), 5u);  // the listed variable wins
+  // Not in --tryfromenv: abseil does not read it, the file's value stays.
+  EXPECT_EQ(info.limits().max_queued_frames_per_stream(), 9u);
+  server.Signal(SIGTERM);
   EXPECT_EQ(server.Wait(absl::Seconds(20)), 0);
 }
 
