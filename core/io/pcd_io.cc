@@ -3,11 +3,21 @@
 // The header is parsed and checked here first, so that every malformed or
 // truncated file gets a precise absl::Status before PCL touches it (PCL reports
 // its own errors only on the console and, for a file shorter than its header
-// promises, may read past the end of the mapping). PCL then decodes the body.
+// promises, may read past the end of the mapping). PCL then parses the header
+// itself, and its reading (data format, body offset, size, every field's
+// offset, type and count, point step) must equal this file's before PCL
+// decodes the body: PCL copies as many bytes as *its* reading promises, so a
+// header the two read differently (PCL matches keys and the DATA format by
+// prefix and case-sensitively, stops the header at a blank line, replaces a
+// repeated FIELDS line) would make it copy past the bytes checked here. A
+// fuzzer found one: "DATA binary_compressEd" (kept in
+// tests/fuzz/regressions/pcd/) was checked as binary_compressed here and copied
+// as 768 plain binary bytes by PCL from a 520-byte body.
 
 #include "core/io/pcd_io.h"
 
 #include <pcl/PCLPointCloud2.h>
+#include <pcl/common/io.h>
 #include <pcl/console/print.h>
 #include <pcl/exceptions.h>
 #include <pcl/io/pcd_io.h>
@@ -18,6 +28,7 @@
 #include <filesystem>
 #include <limits>
 #include <mutex>
+#include <set>
 #include <sstream>
 
 #include "absl/strings/ascii.h"
@@ -60,6 +71,11 @@ struct PcdHeader {
   }
 };
 
+// Limits of a point's size and a grid's side. PCL keeps offsets and the point
+// step in 32-bit integers; real files have points of a few hundred bytes.
+constexpr int64_t kMaxPointBytes = int64_t{1} << 20;
+constexpr int64_t kMaxSide = int64_t{1} << 31;
+
 absl::Status HeaderError(absl::string_view entry, absl::string_view reason) {
   return absl::InvalidArgumentError(
       absl::StrCat("PCD header ", entry, ": ", reason));
@@ -69,15 +85,24 @@ absl::StatusOr<PcdHeader> ParseHeader(absl::string_view bytes) {
   PcdHeader h;
   std::vector<std::string> sizes, types, counts;
   bool have_fields = false, have_data = false;
+  std::set<std::string> seen;  // the keys given so far
   size_t pos = 0;
+  int line_no = 0;
   while (pos < bytes.size() && !have_data) {
     size_t end = bytes.find('\n', pos);
     const size_t next = end == absl::string_view::npos ? bytes.size() : end + 1;
     if (end == absl::string_view::npos) end = bytes.size();
-    const std::string line(
-        absl::StripAsciiWhitespace(bytes.substr(pos, end - pos)));
+    const absl::string_view raw = bytes.substr(pos, end - pos);
+    const std::string line(absl::StripAsciiWhitespace(raw));
     pos = next;
-    if (line.empty() || line[0] == '#') continue;
+    ++line_no;
+    if (raw.empty() || (!line.empty() && line[0] == '#')) continue;
+    if (line.empty()) {
+      // PCL ends the header at a line of only blanks; it skips empty lines.
+      return HeaderError(
+          absl::StrCat("line ", line_no),
+          "holds only blanks (PCL ends the header there); remove it");
+    }
     std::vector<std::string> tok =
         absl::StrSplit(line, absl::ByAnyChar(" \t\r"), absl::SkipEmpty());
     const std::string key = tok[0];
@@ -90,6 +115,37 @@ absl::StatusOr<PcdHeader> ParseHeader(absl::string_view bytes) {
       }
       return absl::OkStatus();
     };
+    // PCL reads the field lines in this order only: it sizes the fields by
+    // SIZE, types them by TYPE with those sizes, and allocates POINTS x the
+    // point step known at that line; a repeated line replaces the earlier one.
+    static constexpr const char* kOrder[] = {"FIELDS", "SIZE", "TYPE", "COUNT",
+                                             "POINTS"};
+    const std::string canonical = key == "COLUMNS" ? "FIELDS" : key;
+    if (canonical != "VERSION" && !seen.insert(canonical).second) {
+      return HeaderError(key, "is given twice");
+    }
+    const auto rank =
+        std::find(std::begin(kOrder), std::end(kOrder), canonical);
+    if (rank != std::end(kOrder)) {
+      for (auto later = rank + 1; later != std::end(kOrder); ++later) {
+        if (seen.count(*later) != 0) {
+          return HeaderError(
+              key, absl::StrCat("comes after ", *later,
+                                " (the order is FIELDS, SIZE, TYPE, COUNT, "
+                                "POINTS, DATA)"));
+        }
+      }
+      // COUNT is optional; the others need every line before them.
+      for (auto earlier = std::begin(kOrder); earlier != rank; ++earlier) {
+        if (std::string_view(*earlier) != "COUNT" &&
+            seen.count(*earlier) == 0) {
+          return HeaderError(
+              key, absl::StrCat("comes before ", *earlier,
+                                " (the order is FIELDS, SIZE, TYPE, COUNT, "
+                                "POINTS, DATA)"));
+        }
+      }
+    }
     if (key == "VERSION") {
       continue;
     } else if (key == "FIELDS" || key == "COLUMNS") {
@@ -121,7 +177,9 @@ absl::StatusOr<PcdHeader> ParseHeader(absl::string_view bytes) {
     } else if (key == "DATA") {
       if (tok.size() != 1)
         return HeaderError(key, "expected ascii, binary or binary_compressed");
-      const std::string format = absl::AsciiStrToLower(tok[0]);
+      // Exactly as PCL writes them: PCL reads the format case-sensitively and
+      // by prefix ("binary_compressEd" is plain binary to it).
+      const std::string& format = tok[0];
       if (format == "ascii") {
         h.data_format = PcdDataFormat::kAscii;
       } else if (format == "binary") {
@@ -129,7 +187,10 @@ absl::StatusOr<PcdHeader> ParseHeader(absl::string_view bytes) {
       } else if (format == "binary_compressed") {
         h.data_format = PcdDataFormat::kBinaryCompressed;
       } else {
-        return HeaderError(key, absl::StrCat("unknown format '", tok[0], "'"));
+        return HeaderError(
+            key, absl::StrCat("unknown format '", tok[0],
+                              "' (ascii, binary or binary_compressed, in "
+                              "lower case)"));
       }
       h.body_offset = pos;
       have_data = true;
@@ -152,7 +213,7 @@ absl::StatusOr<PcdHeader> ParseHeader(absl::string_view bytes) {
     return HeaderError("TYPE", absl::StrCat("has ", types.size(),
                                             " entries for ", n, " FIELDS"));
   }
-  if (!counts.empty() && counts.size() != n) {
+  if (seen.count("COUNT") != 0 && counts.size() != n) {
     return HeaderError("COUNT", absl::StrCat("has ", counts.size(),
                                              " entries for ", n, " FIELDS"));
   }
@@ -187,9 +248,27 @@ absl::StatusOr<PcdHeader> ParseHeader(absl::string_view bytes) {
       f.count = static_cast<int>(v);
     }
   }
+  if (h.PointSize() > static_cast<size_t>(kMaxPointBytes)) {
+    return HeaderError(
+        "SIZE", absl::StrCat("a point of ", h.PointSize(),
+                             " bytes (SIZE x COUNT over the fields) is over ",
+                             kMaxPointBytes));
+  }
   if (h.width < 0) return HeaderError("WIDTH", "missing");
+  if (h.width > kMaxSide)
+    return HeaderError("WIDTH", absl::StrCat(h.width, " is too large"));
   if (h.height < 0) h.height = 1;
-  if (h.points < 0) h.points = h.width * h.height;
+  if (h.height > kMaxSide)
+    return HeaderError("HEIGHT", absl::StrCat(h.height, " is too large"));
+  if (h.points < 0) {
+    // PCL reads no points without a POINTS line.
+    if (h.width * h.height != 0) {
+      return HeaderError(
+          "POINTS",
+          absl::StrCat("missing (WIDTH x HEIGHT = ", h.width * h.height, ")"));
+    }
+    h.points = 0;
+  }
   if (h.width * h.height != h.points) {
     return HeaderError(
         "POINTS",
@@ -290,8 +369,10 @@ absl::Status CheckBody(const PcdHeader& h, absl::string_view bytes) {
       for (const PcdField& f : h.fields) values += f.count;
       int64_t line_no = 0;
       for (absl::string_view line : absl::StrSplit(body, '\n')) {
+        // As PCL reads the body: only empty lines are skipped, every other
+        // line is a point (PCL zero-fills one of the wrong length).
+        if (line.empty()) continue;
         line = absl::StripAsciiWhitespace(line);
-        if (line.empty() || line[0] == '#') continue;
         if (line_no >= h.points) break;
         std::vector<absl::string_view> tok =
             absl::StrSplit(line, absl::ByAnyChar(" \t\r"), absl::SkipEmpty());
@@ -415,6 +496,75 @@ double ReadScalar(const uint8_t* p, uint8_t datatype) {
   }
 }
 
+const char* FormatName(PcdDataFormat f) {
+  switch (f) {
+    case PcdDataFormat::kAscii:
+      return "ascii";
+    case PcdDataFormat::kBinary:
+      return "binary";
+    case PcdDataFormat::kBinaryCompressed:
+      return "binary_compressed";
+  }
+  return "?";
+}
+
+// PCL's reading of the header (readHeader) must be this file's, field for
+// field, before PCL decodes the body: PCL copies and indexes by its own
+// reading, and only this file's was checked against the bytes.
+absl::Status CheckPclReadsTheSameHeader(const PcdHeader& h,
+                                        const pcl::PCLPointCloud2& c,
+                                        int data_type, unsigned int data_idx) {
+  auto differ = [](absl::string_view what, const auto& pcl_value,
+                   const auto& ours) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "PCD header: PCL reads ", what, " as ", pcl_value, ", this reader as ",
+        ours, " (a malformed header the two read differently)"));
+  };
+  const int ours_type = h.data_format == PcdDataFormat::kAscii    ? 0
+                        : h.data_format == PcdDataFormat::kBinary ? 1
+                                                                  : 2;
+  // PCL's data_type: 0 ascii, 1 binary, 2 binary_compressed.
+  if (data_type != ours_type) {
+    return differ("DATA",
+                  data_type == 0   ? "ascii"
+                  : data_type == 1 ? "binary"
+                                   : "binary_compressed",
+                  FormatName(h.data_format));
+  }
+  if (data_idx != h.body_offset)
+    return differ("the body's offset", data_idx, h.body_offset);
+  if (c.width != h.width) return differ("WIDTH", c.width, h.width);
+  if (c.height != h.height) return differ("HEIGHT", c.height, h.height);
+  if (c.fields.size() != h.fields.size())
+    return differ("the number of FIELDS", c.fields.size(), h.fields.size());
+  size_t offset = 0;
+  for (size_t i = 0; i < h.fields.size(); ++i) {
+    const PcdField& f = h.fields[i];
+    const pcl::PCLPointField& g = c.fields[i];
+    if (g.name != f.name)
+      return differ(absl::StrCat("field ", i, "'s name"), g.name, f.name);
+    const std::string field = absl::StrCat("field '", f.name, "'");
+    if (g.offset != offset)
+      return differ(absl::StrCat(field, "'s offset"), g.offset, offset);
+    if (static_cast<int>(g.datatype) != pcl::getFieldType(f.size, f.type) ||
+        pcl::getFieldSize(g.datatype) != f.size) {
+      return differ(absl::StrCat(field, "'s type"),
+                    absl::StrCat(std::string(1, pcl::getFieldType(g.datatype)),
+                                 pcl::getFieldSize(g.datatype)),
+                    absl::StrCat(std::string(1, f.type), f.size));
+    }
+    if (g.count != static_cast<uint32_t>(f.count))
+      return differ(absl::StrCat(field, "'s COUNT"), g.count, f.count);
+    offset += static_cast<size_t>(f.size) * f.count;
+  }
+  if (c.point_step != h.PointSize())
+    return differ("the point step", c.point_step, h.PointSize());
+  const size_t bytes = static_cast<size_t>(h.points) * h.PointSize();
+  if (c.data.size() != bytes)
+    return differ("the size of the points", c.data.size(), bytes);
+  return absl::OkStatus();
+}
+
 absl::StatusOr<PcdContents> Convert(const pcl::PCLPointCloud2& c,
                                     const PcdHeader& h) {
   const pcl::PCLPointField* fx = FindField(c, "x");
@@ -442,8 +592,8 @@ absl::StatusOr<PcdContents> Convert(const pcl::PCLPointCloud2& c,
   if (fl != nullptr) out.labels.resize(n);
   const size_t row_points = c.width;
   for (size_t i = 0; i < n; ++i) {
-    const uint8_t* p = c.data.data() + (i / row_points) * c.row_step +
-                       (i % row_points) * c.point_step;
+    // Points are contiguous (PCL's row_step depends on where WIDTH stood).
+    const uint8_t* p = c.data.data() + i * c.point_step;
     const double x = ReadScalar(p + fx->offset, fx->datatype);
     const double y = ReadScalar(p + fy->offset, fy->datatype);
     const double z = ReadScalar(p + fz->offset, fz->datatype);
@@ -489,11 +639,19 @@ absl::StatusOr<PcdContents> DecodePcd(std::string_view data) {
   DISCERN_ASSIGN_OR_RETURN(PcdHeader header, ParseHeader(bytes));
   DISCERN_RETURN_IF_ERROR(CheckFields(header));
   DISCERN_RETURN_IF_ERROR(CheckBody(header, bytes));
+  if (header.points == 0) {
+    // Nothing to decode (PCL would still read a binary_compressed size header
+    // from the empty body).
+    PcdContents empty;
+    empty.data_format = header.data_format;
+    return empty;
+  }
 
   // PCL decodes from memory what PCDReader::read would decode from its file
   // mapping.
   pcl::PCLPointCloud2 cloud2;
   int result = -1;
+  absl::Status mismatch;
   std::string exception;
   {
     QuietPclConsole quiet;
@@ -508,6 +666,10 @@ absl::StatusOr<PcdContents> DecodePcd(std::string_view data) {
       result = reader.readHeader(stream, cloud2, origin, orientation, version,
                                  data_type, data_idx);
       if (result >= 0) {
+        mismatch =
+            CheckPclReadsTheSameHeader(header, cloud2, data_type, data_idx);
+      }
+      if (result >= 0 && mismatch.ok()) {
         if (data_type == 0) {
           std::istringstream body{std::string(bytes)};
           body.seekg(data_idx);
@@ -528,6 +690,7 @@ absl::StatusOr<PcdContents> DecodePcd(std::string_view data) {
     return absl::InvalidArgumentError(
         absl::StrCat("corrupt PCD: PCL failed: ", exception));
   }
+  DISCERN_RETURN_IF_ERROR(mismatch);
   if (result < 0) {
     return absl::InvalidArgumentError(absl::StrCat(
         "corrupt PCD: PCL could not decode the ",

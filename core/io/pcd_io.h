@@ -42,7 +42,10 @@ struct PcdContents {
 
 // Reads a PCD file. Errors: kNotFound for a missing file; kInvalidArgument
 // naming the header entry or field for a malformed header
-// (FIELDS/SIZE/TYPE/COUNT disagree, WIDTH x HEIGHT != POINTS), a missing x, y
+// (FIELDS/SIZE/TYPE/COUNT disagree, WIDTH x HEIGHT != POINTS, a DATA format not
+// spelled exactly ascii / binary / binary_compressed, a line of blanks, a
+// repeated line, FIELDS SIZE TYPE COUNT POINTS out of this order, no POINTS, a
+// point over 1 MiB, or any header PCL would read differently), a missing x, y
 // or z field, a field of the wrong size or type (x/y/z must be F4 or F8,
 // rgb/rgba 4 bytes), a file shorter than its header promises (truncated) or
 // whose compressed body does not decompress (corrupt), and a point with an

@@ -401,18 +401,101 @@ TEST(PcdIoTest, NonNumericAsciiValueIsNamed) {
                HasSubstr("ascii point 1 field 'y' has 'abc', not a number")));
 }
 
+// A header without points decodes to an empty cloud in every format, without
+// PCL (which would read a binary_compressed size header from the empty body).
 TEST(PcdIoTest, EmptyCloudLoads) {
-  TempDir tmp;
-  WriteText(tmp.File("e.pcd"),
-            "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH "
-            "0\nHEIGHT 1\nPOINTS 0\nDATA binary\n");
-  absl::StatusOr<PointCloud> cloud = ReadPcd(tmp.File("e.pcd"));
-  // PCL may accept or refuse an empty body; either way the answer is a value or
-  // a status, and an accepted cloud is empty.
-  if (cloud.ok())
-    EXPECT_TRUE(cloud->empty());
-  else
-    EXPECT_EQ(cloud.status().code(), absl::StatusCode::kInvalidArgument);
+  for (const char* format : {"ascii", "binary", "binary_compressed"}) {
+    SCOPED_TRACE(format);
+    ASSERT_OK_AND_ASSIGN(
+        PcdContents contents,
+        DecodePcd(absl::StrCat("VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 "
+                               "4\nTYPE F F F U\nWIDTH 0\nHEIGHT 1\nPOINTS "
+                               "0\nDATA ",
+                               format)));
+    EXPECT_TRUE(contents.cloud.empty());
+    EXPECT_FALSE(contents.cloud.HasColors());
+    EXPECT_TRUE(contents.labels.empty());
+    EXPECT_OK(Validate(contents.cloud));
+  }
+}
+
+// PCL reads the DATA format case-sensitively and by prefix, so a format this
+// reader took for another (the fuzzer's "binary_compressEd", checked as
+// binary_compressed, copied by PCL as 768 plain binary bytes from a 520-byte
+// body) must be refused, naming DATA, before PCL sees it.
+TEST(PcdIoTest, DataFormatMustBeSpelledAsPclWritesIt) {
+  for (const char* format : {"binary_compressEd", "BINARY", "Ascii",
+                             "binary_compressed2", "binaryx"}) {
+    SCOPED_TRACE(format);
+    std::string bytes = absl::StrCat(kHeader3, "DATA ", format, "\n");
+    // A binary_compressed size header for the 24 bytes of 2 points, then 16
+    // bytes: too short for the plain binary body PCL would copy.
+    const uint32_t sizes[2] = {16, 24};
+    bytes.append(reinterpret_cast<const char*>(sizes), 8);
+    bytes.append(16, '\x01');
+    EXPECT_THAT(DecodePcd(bytes),
+                StatusIs(absl::StatusCode::kInvalidArgument,
+                         HasSubstr(absl::StrCat("PCD header DATA: unknown "
+                                                "format '",
+                                                format, "'"))));
+  }
+}
+
+// Header lines that PCL reads differently from this reader (or not at all) are
+// refused with the line named: PCL ends the header at a line of blanks,
+// replaces a repeated line, needs FIELDS, SIZE, TYPE, COUNT, POINTS in this
+// order (TYPE is typed with SIZE's sizes, POINTS allocates with the point step
+// known so far) and reads no points without POINTS.
+TEST(PcdIoTest, HeaderLinesPclReadsDifferentlyAreNamed) {
+  const std::string fields = "VERSION 0.7\nFIELDS x y z\n";
+  const std::string sizes = "SIZE 4 4 4\nTYPE F F F\n";
+  const std::string rest = "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n";
+  ASSERT_OK(DecodePcd(fields + sizes + "COUNT 1 1 1\n" + rest));
+  EXPECT_THAT(DecodePcd(fields + " \t\n" + sizes + rest),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("PCD header line 3: holds only blanks")));
+  EXPECT_THAT(DecodePcd(fields + "\r\n" + sizes + rest),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("PCD header line 3: holds only blanks")));
+  EXPECT_THAT(DecodePcd(fields + "FIELDS x y z\n" + sizes + rest),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("PCD header FIELDS: is given twice")));
+  EXPECT_THAT(DecodePcd(fields + "COLUMNS x y z\n" + sizes + rest),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("PCD header COLUMNS: is given twice")));
+  EXPECT_THAT(
+      DecodePcd(fields + "TYPE F F F\nSIZE 4 4 4\n" + rest),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("PCD header TYPE: comes before SIZE (the order is")));
+  EXPECT_THAT(DecodePcd(fields + sizes + "WIDTH 1\nPOINTS 1\nCOUNT 1 1 1\n" +
+                        "DATA ascii\n1 2 3\n"),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("PCD header COUNT: comes after POINTS")));
+  EXPECT_THAT(DecodePcd(fields + sizes + "COUNT\n" + rest),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("COUNT: has 0 entries for 3 FIELDS")));
+  EXPECT_THAT(DecodePcd(fields + sizes +
+                        "WIDTH 2\nHEIGHT 1\nDATA ascii\n"
+                        "1 2 3\n4 5 6\n"),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("PCD header POINTS: missing (WIDTH x HEIGHT "
+                                 "= 2)")));
+}
+
+// Sizes PCL would hold in 32-bit integers, or multiply past 64 bits, are
+// refused before anything is allocated.
+TEST(PcdIoTest, OversizedPointsAndGridsAreRefused) {
+  EXPECT_THAT(
+      DecodePcd("VERSION 0.7\nFIELDS x y z d\nSIZE 4 4 4 8\nTYPE F F F "
+                "F\nCOUNT 1 1 1 200000\nWIDTH 1\nPOINTS 1\nDATA binary\n"),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("a point of 1600012 bytes (SIZE x COUNT over the "
+                         "fields) is over 1048576")));
+  EXPECT_THAT(
+      DecodePcd("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH "
+                "4294967296\nHEIGHT 4294967296\nPOINTS 0\nDATA binary\n"),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("PCD header WIDTH: 4294967296 is too large")));
 }
 
 // Single-byte corruptions (every third byte) and cuts (every fifth) of a small
