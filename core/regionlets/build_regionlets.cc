@@ -20,28 +20,97 @@ struct Scratch {
   std::vector<int32_t> point_label;  // label of each cloud point, -1 none
   std::vector<int> pix_count, pt_count, local, cursor_pix, cursor_pt;
   std::vector<uint64_t> pairs;
+  struct Run {
+    int k, x_begin, x_end;  // kept segment, colour columns [x_begin, x_end)
+  };
+  std::vector<Run> runs;
   // Sub-regionlets.
   std::vector<int> cell_of_pixel, cell_of_point, npix, npts, kept, col_cell;
   std::vector<int32_t> grouped;
 };
 
+// How colour pixels read a label image of size gw x gh (gw <= W, gh <= H):
+// colour column x reads label column min(gw - 1, floor((x + 0.5) * gw / W)),
+// likewise rows. The map is monotone and onto, so each label column covers
+// the colour columns [col_begin[sx], col_begin[sx + 1]) and each label row
+// the colour rows [row_begin[sy], row_begin[sy + 1]). The identity for a
+// full-resolution label image.
+struct LabelGrid {
+  cv::Size size;
+  std::vector<int> col_begin, row_begin;  // gw + 1 and gh + 1 entries
+  // Label-image index of each cloud point's visible pixel, -1 none.
+  std::vector<int32_t> label_of_point;
+};
+
+LabelGrid MakeLabelGrid(const FrameData& data, cv::Size size) {
+  const int width = data.image_size.width, height = data.image_size.height;
+  const int gw = size.width, gh = size.height;
+  LabelGrid g;
+  g.size = size;
+  std::vector<int> map_x(width), map_y(height);
+  for (int x = 0; x < width; ++x)
+    map_x[x] = std::min(gw - 1, static_cast<int>((x + 0.5) * gw / width));
+  for (int y = 0; y < height; ++y)
+    map_y[y] = std::min(gh - 1, static_cast<int>((y + 0.5) * gh / height));
+  g.col_begin.assign(gw + 1, width);
+  g.row_begin.assign(gh + 1, height);
+  for (int x = width - 1; x >= 0; --x) g.col_begin[map_x[x]] = x;
+  for (int y = height - 1; y >= 0; --y) g.row_begin[map_y[y]] = y;
+  g.label_of_point.resize(data.pixel_of_point.size());
+  for (size_t p = 0; p < data.pixel_of_point.size(); ++p) {
+    const int32_t pix = data.pixel_of_point[p];
+    if (pix < 0) {
+      g.label_of_point[p] = -1;
+      continue;
+    }
+    const int y = pix / width, x = pix - y * width;
+    g.label_of_point[p] = map_y[y] * gw + map_x[x];
+  }
+  return g;
+}
+
+// kInvalidArgument when a label is outside -1 .. num_segments - 1.
+absl::Status CheckLabels(const segmentation::Segmentation& seg, size_t index) {
+  const int32_t* l = seg.labels.data();
+  const size_t n = seg.labels.size();
+  const int32_t hi = seg.num_segments;
+  bool bad = false;
+  for (size_t i = 0; i < n; ++i) bad |= (l[i] < -1) | (l[i] >= hi);
+  if (!bad) return absl::OkStatus();
+  for (size_t i = 0; i < n; ++i) {
+    if (l[i] < -1 || l[i] >= hi) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "inputs[", index, "]: label ", l[i], " outside -1..", hi - 1));
+    }
+  }
+  return absl::OkStatus();
+}
+
 // The regionlets of one segmentation; neighbours index this segmentation's
-// output. Two passes over the label image: a histogram (by runs of equal
-// labels), then one pass that writes every kept segment's pixels straight into
-// its pre-sized pixel list (ascending), grows the boxes run by run and
-// collects the adjacent label pairs at run ends and between rows.
+// output. Passes over the label image (at its own resolution): a histogram
+// by runs of equal labels and the adjacent label pairs (at run ends and
+// between label rows); then one pass over the colour rows that writes every
+// kept segment's pixels straight into its pre-sized pixel list (ascending),
+// from the runs of the label row each colour row reads. Range segmentations
+// are first turned into a full-resolution label image through the Z-buffer
+// (FrameData::owner).
 std::vector<Regionlet> FromSegmentation(const FrameData& data,
                                         const SegmentationInput& in,
-                                        int seg_index,
+                                        int seg_index, const LabelGrid& grid,
                                         const RegionletOptions& o, Scratch& s) {
   const segmentation::Segmentation& seg = *in.segmentation;
-  const int width = data.image_size.width, height = data.image_size.height;
-  const int npix = width * height, nseg = seg.num_segments;
+  const int width = data.image_size.width;
+  const int nseg = seg.num_segments;
   const bool image = in.modality == Modality::kImage;
   const int32_t* labels = seg.labels.data();
-  // Label of each pixel in this segmentation.
+  const int gw = grid.size.width, gh = grid.size.height;
+  const int* col_begin = grid.col_begin.data();
+  const int* row_begin = grid.row_begin.data();
+  // The label image: the segmentation's own (image) or each pixel's painted
+  // point's label (range, at the colour resolution).
   const int32_t* pl = labels;
   if (!image) {
+    const int npix = gw * gh;
     s.pixel_label.resize(npix);
     const int32_t* owner = data.owner.ptr<int32_t>(0);
     for (int i = 0; i < npix; ++i)
@@ -50,20 +119,24 @@ std::vector<Regionlet> FromSegmentation(const FrameData& data,
   }
   s.pix_count.assign(nseg, 0);
   s.pt_count.assign(nseg, 0);
-  for (int i = 0; i < npix;) {
-    const int32_t l = pl[i];
-    int e = i + 1;
-    while (e < npix && pl[e] == l) ++e;
-    if (l >= 0) s.pix_count[l] += e - i;
-    i = e;
+  for (int sy = 0; sy < gh; ++sy) {
+    const int32_t* row = pl + static_cast<size_t>(sy) * gw;
+    const int rows = row_begin[sy + 1] - row_begin[sy];
+    for (int sx = 0; sx < gw;) {
+      const int32_t l = row[sx];
+      int e = sx + 1;
+      while (e < gw && row[e] == l) ++e;
+      if (l >= 0) s.pix_count[l] += (col_begin[e] - col_begin[sx]) * rows;
+      sx = e;
+    }
   }
   // A point's label: its visible pixel's (image) or its own (range).
   const size_t npts = data.cloud.size();
   s.point_label.resize(npts);
   const int32_t* pop = data.pixel_of_point.data();
+  const int32_t* lop = grid.label_of_point.data();
   for (size_t p = 0; p < npts; ++p) {
-    const int32_t pix = pop[p];
-    const int32_t l = pix < 0 ? -1 : (image ? pl[pix] : labels[p]);
+    const int32_t l = pop[p] < 0 ? -1 : (image ? labels[lop[p]] : labels[p]);
     s.point_label[p] = l;
     if (l >= 0) ++s.pt_count[l];
   }
@@ -83,13 +156,15 @@ std::vector<Regionlet> FromSegmentation(const FrameData& data,
     r.segment = l;
     r.pixels.resize(s.pix_count[l]);
     r.points.resize(s.pt_count[l]);
-    r.box = {width, height, -1, -1};
+    r.box = {width, data.image_size.height, -1, -1};
   }
   s.cursor_pix.assign(nkept, 0);
   s.cursor_pt.assign(nkept, 0);
-  // Adjacency: kept segments meeting across a 4-neighbour pixel edge. Runs of
-  // boundary pixels repeat the same pair, so a pair equal to the last one
-  // pushed is skipped before the sort.
+  // Adjacency: kept segments meeting across a 4-neighbour pixel edge. Each
+  // label pixel covers at least one colour pixel, so the colour image's
+  // adjacent label pairs are the label image's. Runs of boundary pixels repeat
+  // the same pair, so a pair equal to the last one pushed is skipped before
+  // the sort.
   s.pairs.clear();
   uint64_t last = ~uint64_t{0};
   const int* local = s.local.data();
@@ -103,31 +178,39 @@ std::vector<Regionlet> FromSegmentation(const FrameData& data,
     last = key;
     s.pairs.push_back(key);
   };
-  for (int y = 0; y < height; ++y) {
-    const int32_t* row = pl + static_cast<size_t>(y) * width;
-    const int32_t base = y * width;
-    for (int x = 0; x < width;) {
-      const int32_t l = row[x];
-      int e = x + 1;
-      while (e < width && row[e] == l) ++e;
+  for (int sy = 0; sy < gh; ++sy) {
+    const int32_t* row = pl + static_cast<size_t>(sy) * gw;
+    // The kept runs of this label row, in colour columns.
+    s.runs.clear();
+    for (int sx = 0; sx < gw;) {
+      const int32_t l = row[sx];
+      int e = sx + 1;
+      while (e < gw && row[e] == l) ++e;
       const int k = l >= 0 ? local[l] : -1;
-      if (k >= 0) {
-        Regionlet& r = out[k];
-        int32_t* dst = r.pixels.data() + s.cursor_pix[k];
-        for (int t = x; t < e; ++t) *dst++ = base + t;
-        s.cursor_pix[k] += e - x;
-        r.box.x_min = std::min(r.box.x_min, x);
-        r.box.x_max = std::max(r.box.x_max, e - 1);
-        r.box.y_min = std::min(r.box.y_min, y);
-        r.box.y_max = std::max(r.box.y_max, y);
-      }
-      if (e < width) add_pair(l, row[e]);
-      x = e;
+      if (k >= 0) s.runs.push_back({k, col_begin[sx], col_begin[e]});
+      if (e < gw) add_pair(l, row[e]);
+      sx = e;
     }
-    if (y + 1 < height) {
-      const int32_t* next = row + width;
-      for (int x = 0; x < width; ++x) {
-        if (row[x] != next[x]) add_pair(row[x], next[x]);
+    if (sy + 1 < gh) {
+      const int32_t* next = row + gw;
+      for (int sx = 0; sx < gw; ++sx) {
+        if (row[sx] != next[sx]) add_pair(row[sx], next[sx]);
+      }
+    }
+    const int y0 = row_begin[sy], y1 = row_begin[sy + 1];
+    for (const Scratch::Run& run : s.runs) {
+      Regionlet& r = out[run.k];
+      r.box.x_min = std::min(r.box.x_min, run.x_begin);
+      r.box.x_max = std::max(r.box.x_max, run.x_end - 1);
+      r.box.y_min = std::min(r.box.y_min, y0);
+      r.box.y_max = std::max(r.box.y_max, y1 - 1);
+    }
+    for (int y = y0; y < y1; ++y) {
+      const int32_t base = y * width;
+      for (const Scratch::Run& run : s.runs) {
+        int32_t* dst = out[run.k].pixels.data() + s.cursor_pix[run.k];
+        for (int t = run.x_begin; t < run.x_end; ++t) *dst++ = base + t;
+        s.cursor_pix[run.k] += run.x_end - run.x_begin;
       }
     }
   }
@@ -359,39 +442,67 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
     return absl::InvalidArgumentError(
         "data: frame data is inconsistent; build it with PrepareFrame");
   }
+  const cv::Size image_size = data.image_size;
+  // One label grid per distinct label image size (the colour size first).
+  std::vector<LabelGrid> grids;
+  std::vector<int> grid_of(inputs.size(), 0);
+  grids.push_back(MakeLabelGrid(data, image_size));
   for (size_t i = 0; i < inputs.size(); ++i) {
     const SegmentationInput& in = inputs[i];
     if (in.segmentation == nullptr) {
       return absl::InvalidArgumentError(
           absl::StrCat("inputs[", i, "]: segmentation is null"));
     }
-    const size_t want =
-        in.modality == Modality::kImage ? npix : data.cloud.size();
     if (in.modality != Modality::kImage && in.modality != Modality::kRange) {
       return absl::InvalidArgumentError(
           absl::StrCat("inputs[", i, "]: modality must be kImage or kRange"));
     }
-    if (in.segmentation->labels.size() != want) {
+    const bool image = in.modality == Modality::kImage;
+    if (!image && !in.label_size.empty()) {
       return absl::InvalidArgumentError(absl::StrCat(
-          "inputs[", i, "]: ", in.segmentation->labels.size(),
-          " labels, expected ", want,
-          in.modality == Modality::kImage ? " (pixels)" : " (points)"));
+          "inputs[", i, "]: label_size is for image segmentations only"));
     }
-    for (int32_t l : in.segmentation->labels) {
-      if (l < -1 || l >= in.segmentation->num_segments) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("inputs[", i, "]: label ", l, " outside -1..",
-                         in.segmentation->num_segments - 1));
-      }
+    const cv::Size size = in.label_size.empty() ? image_size : in.label_size;
+    if (image &&
+        (size.width < 1 || size.height < 1 || size.width > image_size.width ||
+         size.height > image_size.height)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("inputs[", i, "]: label_size ", size.width, "x",
+                       size.height, " must be within 1x1 .. the colour size ",
+                       image_size.width, "x", image_size.height));
+    }
+    const size_t want =
+        image ? static_cast<size_t>(size.area()) : data.cloud.size();
+    if (in.segmentation->labels.size() != want) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("inputs[", i, "]: ", in.segmentation->labels.size(),
+                       " labels, expected ", want,
+                       image ? " (label image pixels)" : " (points)"));
+    }
+    if (image && size != image_size) {
+      const auto it =
+          std::find_if(grids.begin(), grids.end(),
+                       [&](const LabelGrid& g) { return g.size == size; });
+      grid_of[i] = static_cast<int>(it - grids.begin());
+      if (it == grids.end()) grids.push_back(MakeLabelGrid(data, size));
     }
   }
   // One scratch per worker thread (worker ids are below the thread count).
+  // Each task checks its labels before reading through them; the first bad
+  // input (in input order) is reported.
   std::vector<Scratch> scratch(segmentation::ResolveThreadCount(o.num_threads));
   std::vector<std::vector<Regionlet>> per(inputs.size());
+  std::vector<absl::Status> label_status(inputs.size());
   ParallelForWorkers(
       static_cast<int>(inputs.size()), o.num_threads, [&](int i, int w) {
-        per[i] = FromSegmentation(data, inputs[i], i, o, scratch[w]);
+        label_status[i] = CheckLabels(*inputs[i].segmentation, i);
+        if (!label_status[i].ok()) return;
+        per[i] = FromSegmentation(data, inputs[i], i, grids[grid_of[i]], o,
+                                  scratch[w]);
       });
+  for (const absl::Status& st : label_status) {
+    if (!st.ok()) return st;
+  }
   std::vector<Regionlet> all;
   for (auto& v : per) {
     const int base = static_cast<int>(all.size());

@@ -26,11 +26,18 @@
 namespace discern::regionlets {
 
 struct SegmentationInput {
-  // kImage: segmentation->labels has one label per colour pixel; kRange: one
-  // per FrameData::cloud point.
+  // kImage: segmentation->labels has one label per pixel of a label image of
+  // `label_size`; kRange: one per FrameData::cloud point.
   Modality modality = Modality::kImage;
   const segmentation::Segmentation* segmentation =
       nullptr;  // not owned, must outlive the call
+  // kImage only: the size (w, h) of the image the labels were computed on, at
+  // most the colour size W x H in each direction; empty (the default) = the
+  // colour size. Colour pixel (x, y) takes the label of label pixel
+  // (min(w - 1, floor((x + 0.5) * w / W)), min(h - 1, floor((y + 0.5) * h /
+  // H))), so a half-resolution segmentation is read without copying it to
+  // full resolution. Must stay empty for kRange.
+  cv::Size label_size;
 };
 
 struct RegionletOptions {
@@ -53,8 +60,10 @@ struct RegionletOptions {
 absl::Status Validate(const RegionletOptions& options);
 
 // Regionlets of all segmentations, duplicates merged, sub-regionlets built.
-// kInvalidArgument for invalid options, a null segmentation or one whose label
-// count does not match the frame (pixels or points).
+// kInvalidArgument for invalid options, a null segmentation, a label_size
+// larger than the colour image (or set on a range segmentation), or labels
+// whose count does not match (label image pixels or points) or outside
+// -1 .. num_segments - 1.
 absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
     const FrameData& data, const std::vector<SegmentationInput>& inputs,
     const RegionletOptions& options = {});

@@ -190,9 +190,13 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
         }
       }
     });
-    edges.reserve(static_cast<size_t>(n) * 4);
+    // Edges of each row in parallel (features are final now), joined in row
+    // order: the same edge sequence as one raster-order loop.
     const int dx[4] = {1, 0, 1, -1}, dy[4] = {0, 1, 1, 1};
-    for (int y = 0; y < h; ++y) {
+    std::vector<std::vector<GraphEdge>> row_edges(h);
+    ParallelFor(h, o.num_threads, [&](int y) {
+      std::vector<GraphEdge>& re = row_edges[y];
+      re.reserve(static_cast<size_t>(w) * 4);
       for (int x = 0; x < w; ++x) {
         const int i = y * w + x;
         if (!active[i]) continue;
@@ -202,10 +206,17 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
           const int j = ny * w + nx;
           if (!active[j] || !jump_ok(cloud.points[i], cloud.points[j]))
             continue;
-          edges.push_back({static_cast<uint32_t>(i), static_cast<uint32_t>(j),
-                           weight(i, j)});
+          re.push_back({static_cast<uint32_t>(i), static_cast<uint32_t>(j),
+                        weight(i, j)});
         }
       }
+    });
+    size_t total = 0;
+    for (const auto& re : row_edges) total += re.size();
+    edges.reserve(total);
+    for (auto& re : row_edges) {
+      edges.insert(edges.end(), re.begin(), re.end());
+      std::vector<GraphEdge>().swap(re);
     }
   } else {
     pcl::PointCloud<pcl::PointXYZ>::Ptr pc(new pcl::PointCloud<pcl::PointXYZ>);

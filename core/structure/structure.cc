@@ -148,43 +148,55 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
     result.timings.push_back({name, ms});
   };
 
-  Clock::time_point t0 = Clock::now();
-  absl::StatusOr<regionlets::FrameData> data_or =
-      regionlets::PrepareFrame(frame, FrameDataOptionsOf(o));
-  if (!data_or.ok()) return data_or.status();
-  const regionlets::FrameData& data = *data_or;
-  stage("prepare_frame", MsSince(t0));
-
-  // The image graph (a few ms), then the range graph with every thread (its
-  // per-point features are the larger part and split evenly; running the two
-  // side by side left one core idle for most of the range graph), then every
+  // The frame data (range points, projection, Z-buffer) and the image graph
+  // (from the colour image alone) side by side, then the range graph with
+  // every thread (its per-point features and edges split by rows), then every
   // threshold of both modalities in one parallel pass over the two shared
-  // sorted edge lists.
+  // sorted edge lists. The frame is checked first: the image task reads its
+  // colour image before PrepareFrame has validated it.
+  if (absl::Status s = Validate(frame); !s.ok()) return s;
+  absl::StatusOr<regionlets::FrameData> data_or =
+      absl::InternalError("frame data not built");
   absl::StatusOr<segmentation::SortedGraph> image_graph =
       absl::InternalError("image graph not built");
   absl::StatusOr<segmentation::RangeGraph> range_graph =
       absl::InternalError("range graph not built");
-  double image_graph_ms = 0.0, range_graph_ms = 0.0;
+  double prepare_ms = 0.0, image_graph_ms = 0.0, range_graph_ms = 0.0;
   segmentation::ImageGraphOptions image_options;
   image_options.smoothing_sigma_px = o.image_smoothing_sigma_px;
   segmentation::RangeGraphOptions range_options = RangeGraphOptionsOf(o);
-  const int width = data.image_size.width, height = data.image_size.height;
-  cv::Mat graph_image = data.rgb;
+  const int width = frame.color.cols, height = frame.color.rows;
   const bool scaled = o.image_scale < 1.0;
-  if (scaled) {
-    cv::resize(
-        data.rgb, graph_image,
-        cv::Size(
-            std::max(1, static_cast<int>(std::lround(width * o.image_scale))),
-            std::max(1, static_cast<int>(std::lround(height * o.image_scale)))),
-        0, 0, cv::INTER_AREA);
-  }
-  {
-    Clock::time_point t = Clock::now();
+  cv::Mat graph_image;
+  segmentation::ParallelFor(2, o.num_threads, [&](int task) {
+    const Clock::time_point t = Clock::now();
+    if (task == 0) {
+      data_or = regionlets::PrepareFrame(frame, FrameDataOptionsOf(o));
+      prepare_ms = MsSince(t);
+      return;
+    }
+    // FrameData::rgb is the same ColorAsRgb(frame).
+    graph_image = ColorAsRgb(frame);
+    if (scaled) {
+      cv::Mat small;
+      cv::resize(
+          graph_image, small,
+          cv::Size(
+              std::max(1, static_cast<int>(std::lround(width * o.image_scale))),
+              std::max(1,
+                       static_cast<int>(std::lround(height * o.image_scale)))),
+          0, 0, cv::INTER_AREA);
+      graph_image = small;
+    }
     if (o.use_image)
       image_graph = segmentation::BuildImageGraph(graph_image, image_options);
     image_graph_ms = MsSince(t);
-    t = Clock::now();
+  });
+  if (!data_or.ok()) return data_or.status();
+  const regionlets::FrameData& data = *data_or;
+  stage("prepare_frame", prepare_ms);
+  {
+    const Clock::time_point t = Clock::now();
     if (o.use_range)
       range_graph = segmentation::BuildRangeGraph(data.cloud, range_options);
     range_graph_ms = MsSince(t);
@@ -196,7 +208,7 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
 
   // Every threshold of both modalities in one parallel pass over the two shared
   // sorted edge lists.
-  t0 = Clock::now();
+  Clock::time_point t0 = Clock::now();
   std::vector<segmentation::ThresholdJob> jobs;
   std::vector<Modality> job_modality;
   std::vector<double> job_k;  // in full-resolution units
@@ -224,33 +236,14 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
   absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
       segmentation::SegmentJobs(jobs, o.num_threads);
   if (!segs.ok()) return segs.status();
-  if (scaled) {
-    // Each full-resolution pixel takes the label of the graph pixel it falls
-    // in.
-    const int gw = graph_image.cols, gh = graph_image.rows;
-    std::vector<int> map_x(width), map_y(height);
-    for (int x = 0; x < width; ++x)
-      map_x[x] = std::min(gw - 1, static_cast<int>((x + 0.5) * gw / width));
-    for (int y = 0; y < height; ++y)
-      map_y[y] = std::min(gh - 1, static_cast<int>((y + 0.5) * gh / height));
-    segmentation::ParallelFor(
-        static_cast<int>(jobs.size()), o.num_threads, [&](int i) {
-          if (job_modality[i] != Modality::kImage) return;
-          segmentation::Segmentation& seg = (*segs)[i];
-          std::vector<int32_t> full(static_cast<size_t>(width) * height);
-          for (int y = 0; y < height; ++y) {
-            const int32_t* row =
-                seg.labels.data() + static_cast<size_t>(map_y[y]) * gw;
-            int32_t* out = full.data() + static_cast<size_t>(y) * width;
-            for (int x = 0; x < width; ++x) out[x] = row[map_x[x]];
-          }
-          seg.labels = std::move(full);
-        });
-  }
+  // Image labels stay at the graph's resolution: BuildRegionlets reads them
+  // through its nearest-centre pixel map (no full-resolution copies).
   std::vector<regionlets::SegmentationInput> inputs;
   for (size_t i = 0; i < jobs.size(); ++i) {
     (*segs)[i].k = job_k[i];  // reported in full-resolution units
-    inputs.push_back({job_modality[i], &(*segs)[i]});
+    const bool image = job_modality[i] == Modality::kImage;
+    inputs.push_back({job_modality[i], &(*segs)[i],
+                      image ? graph_image.size() : cv::Size()});
   }
   stage("segmentation", MsSince(t0));
 
@@ -282,13 +275,23 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
           RankRegionlets(*regs, *scores, data.image_size, RankingOptionsOf(o));
       return;
     }
-    absl::StatusOr<PointCloud> full = geometry::RangeInColorFrame(frame);
-    if (!full.ok()) {
-      points_status = full.status();
-      return;
+    // Without grid subsampling FrameData's cloud is the frame's own range
+    // data in the colour frame and its pixels their projection: reused.
+    const PointCloud* full = &data.cloud;
+    const std::vector<Eigen::Vector2f>* uv_of = &data.pixels;
+    absl::StatusOr<PointCloud> own = absl::InternalError("not needed");
+    std::vector<Eigen::Vector2f> own_uv;
+    if (data.range_stride != 1) {
+      own = geometry::RangeInColorFrame(frame);
+      if (!own.ok()) {
+        points_status = own.status();
+        return;
+      }
+      own_uv = geometry::ProjectPoints(*own, frame.color_intrinsics);
+      full = &*own;
+      uv_of = &own_uv;
     }
-    const std::vector<Eigen::Vector2f> uv =
-        geometry::ProjectPoints(*full, frame.color_intrinsics);
+    const std::vector<Eigen::Vector2f>& uv = *uv_of;
     point_pixel.assign(full->size(), -1);
     for (size_t i = 0; i < full->size(); ++i) {
       if (!std::isfinite(uv[i].x())) continue;

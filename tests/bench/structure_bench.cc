@@ -11,6 +11,7 @@
 //   structure_bench --benchmark_repetitions=5
 //   --benchmark_report_aggregates_only=true
 //   structure_bench --digest   # output digest of the stages, 1 vs 2 threads
+//   structure_bench --result-digest   # digest of DiscoverStructures' results
 
 #include <algorithm>
 #include <chrono>
@@ -121,11 +122,14 @@ BENCHMARK(BM_Structure_Mosd)
 
 // The stages of core/geometry, core/segmentation and core/regionlets, run the
 // way DiscoverStructures runs them with default options (half-resolution image
-// graph, both graphs, 20 thresholds in one parallel pass, labels back to full
-// resolution, regionlets), with their own timings.
+// graph, both graphs, 20 thresholds in one parallel pass, regionlets reading
+// the half-resolution image labels directly), with their own timings.
 struct StageRun {
   regionlets::FrameData data;
   std::vector<segmentation::Segmentation> segs;
+  // Per segmentation: the image segmentations' label image size (half
+  // resolution), empty for range segmentations.
+  std::vector<cv::Size> label_sizes;
   std::vector<regionlets::Regionlet> regionlets;
   segmentation::RangeGraph range_graph;
   double prepare_ms = 0, image_graph_ms = 0, range_graph_ms = 0,
@@ -218,24 +222,11 @@ absl::StatusOr<StageRun> RunStages(const RgbdFrame& frame, int threads) {
       segmentation::SegmentJobs(jobs, threads);
   if (!segs.ok()) return segs.status();
   run.segs = std::move(*segs);
-  const int gw = small.cols, gh = small.rows;
-  for (size_t j = 0; j < num_image; ++j) {
-    std::vector<int32_t> full(static_cast<size_t>(width) * height);
-    for (int y = 0; y < height; ++y) {
-      const int sy =
-          std::min(gh - 1, static_cast<int>((y + 0.5) * gh / height));
-      for (int x = 0; x < width; ++x) {
-        const int sx =
-            std::min(gw - 1, static_cast<int>((x + 0.5) * gw / width));
-        full[static_cast<size_t>(y) * width + x] =
-            run.segs[j].labels[static_cast<size_t>(sy) * gw + sx];
-      }
-    }
-    run.segs[j].labels = std::move(full);
-  }
+  // Image labels stay at the graph's resolution, as in DiscoverStructures.
   for (size_t j = 0; j < run.segs.size(); ++j) {
-    inputs.push_back(
-        {j < num_image ? Modality::kImage : Modality::kRange, &run.segs[j]});
+    run.label_sizes.push_back(j < num_image ? small.size() : cv::Size());
+    inputs.push_back({j < num_image ? Modality::kImage : Modality::kRange,
+                      &run.segs[j], run.label_sizes[j]});
   }
   run.segmentation_ms = MsSince(t0);
   run.segmentation_cpu_ms = CpuMs() - c0;
@@ -345,9 +336,31 @@ uint64_t DigestOf(const StageRun& r) {
     d.Int(e.b);
     d.Int(e.weight_q);
   }
-  for (const segmentation::Segmentation& s : r.segs) {
+  // Image labels are hashed as the full-resolution label images they stand
+  // for (each colour pixel reads its label pixel through BuildRegionlets'
+  // nearest-centre map), so the digest is the one of the tree that copied
+  // them to full resolution before BuildRegionlets.
+  const int width = r.data.image_size.width, height = r.data.image_size.height;
+  for (size_t j = 0; j < r.segs.size(); ++j) {
+    const segmentation::Segmentation& s = r.segs[j];
     d.Int(s.num_segments);
-    d.Vec(s.labels);
+    const cv::Size ls = r.label_sizes[j];
+    if (ls.empty() || ls == r.data.image_size) {
+      d.Vec(s.labels);
+      continue;
+    }
+    std::vector<int32_t> full(static_cast<size_t>(width) * height);
+    for (int y = 0; y < height; ++y) {
+      const int sy = std::min(ls.height - 1,
+                              static_cast<int>((y + 0.5) * ls.height / height));
+      for (int x = 0; x < width; ++x) {
+        const int sx = std::min(ls.width - 1,
+                                static_cast<int>((x + 0.5) * ls.width / width));
+        full[static_cast<size_t>(y) * width + x] =
+            s.labels[static_cast<size_t>(sy) * ls.width + sx];
+      }
+    }
+    d.Vec(full);
   }
   for (const regionlets::Regionlet& g : r.regionlets) {
     d.Int(static_cast<int>(g.modality));
@@ -403,6 +416,81 @@ int PrintDigests() {
         return 1;
       }
       h[t - 1] = DigestOf(*r);
+    }
+    std::printf("frame %zu: %016llx%s\n", i,
+                static_cast<unsigned long long>(h[0]),
+                h[0] == h[1] ? "" : " (2 threads differ)");
+    if (h[0] != h[1]) status = 1;
+    all.Int(static_cast<int64_t>(h[0]));
+  }
+  std::printf("all %zu frames: %016llx\n", frames.size(),
+              static_cast<unsigned long long>(all.h));
+  return status;
+}
+
+// FNV-1a over everything DiscoverStructures returns except the timings: every
+// structure's rank, score, modality, k, feature names and values, boxes, mask,
+// counts, centroid and oriented box, the scene labels and the point labels.
+uint64_t ResultDigestOf(const structure::StructureResult& r) {
+  Digest d;
+  d.Int(static_cast<int64_t>(r.structures.size()));
+  for (const Structure& s : r.structures) {
+    d.Int(s.rank);
+    d.Bytes(&s.score, sizeof(s.score));
+    d.Int(static_cast<int>(s.modality));
+    d.Bytes(&s.threshold_k, sizeof(s.threshold_k));
+    for (const auto& [name, value] : s.features) {
+      d.Bytes(name.data(), name.size());
+      d.Bytes(&value, sizeof(value));
+    }
+    d.Int(s.box.x_min);
+    d.Int(s.box.y_min);
+    d.Int(s.box.x_max);
+    d.Int(s.box.y_max);
+    for (int y = 0; y < s.mask.rows; ++y)
+      d.Bytes(s.mask.ptr<uint8_t>(y), s.mask.cols);
+    d.Int(s.pixel_count);
+    d.Int(s.point_count);
+    d.Bytes(s.centroid.data(), sizeof(float) * 3);
+    d.Bytes(s.box3d.center.data(), sizeof(float) * 3);
+    d.Bytes(s.box3d.axes.data(), sizeof(float) * 9);
+    d.Bytes(s.box3d.extent.data(), sizeof(float) * 3);
+    d.Int(s.detection);
+  }
+  for (int y = 0; y < r.scene_labels.rows; ++y)
+    d.Bytes(r.scene_labels.ptr<int32_t>(y),
+            sizeof(int32_t) * r.scene_labels.cols);
+  d.Vec(r.point_labels);
+  return d.h;
+}
+
+// structure_bench --result-digest: the digest of DiscoverStructures' results
+// (default options) on every frame of --digest, with 1 and 2 threads; returns
+// 1 when the thread counts disagree.
+int PrintResultDigests() {
+  std::vector<RgbdFrame> frames = SyntheticFrames();
+  if (const char* dir = std::getenv("DISCERN_DATA_DIR"); dir != nullptr) {
+    for (const std::string& p :
+         io::ListMosdScenes(std::string(dir) + "/mosd/learn")) {
+      absl::StatusOr<io::MosdScene> s = io::ReadMosdScene(p);
+      if (s.ok()) frames.push_back(s->frame);
+    }
+  }
+  Digest all;
+  int status = 0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    uint64_t h[2] = {0, 0};
+    for (int t = 1; t <= 2; ++t) {
+      structure::StructureOptions options;
+      options.num_threads = t;
+      absl::StatusOr<structure::StructureResult> r =
+          structure::DiscoverStructures(frames[i], options);
+      if (!r.ok()) {
+        std::printf("frame %zu: %s\n", i,
+                    std::string(r.status().message()).c_str());
+        return 1;
+      }
+      h[t - 1] = ResultDigestOf(*r);
     }
     std::printf("frame %zu: %016llx%s\n", i,
                 static_cast<unsigned long long>(h[0]),
@@ -566,6 +654,8 @@ void PrintFhRatios() {
 int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--digest") == 0) return PrintDigests();
+    if (std::strcmp(argv[i], "--result-digest") == 0)
+      return PrintResultDigests();
   }
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();

@@ -335,6 +335,101 @@ TEST(BuildRegionlets, MergesExactlyAboveTheIoU) {
   EXPECT_TRUE(merged(1000, 1000));
 }
 
+std::vector<int> Corners(const PixelBox& b) {
+  return {b.x_min, b.y_min, b.x_max, b.y_max};
+}
+
+// Every field of two regionlet lists is equal.
+void ExpectSameRegionlets(const std::vector<Regionlet>& a,
+                          const std::vector<Regionlet>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    SCOPED_TRACE(i);
+    EXPECT_EQ(a[i].modality, b[i].modality);
+    EXPECT_EQ(a[i].threshold_k, b[i].threshold_k);
+    EXPECT_EQ(a[i].segmentation, b[i].segmentation);
+    EXPECT_EQ(a[i].segment, b[i].segment);
+    EXPECT_EQ(a[i].merged_count, b[i].merged_count);
+    EXPECT_EQ(a[i].pixels, b[i].pixels);
+    EXPECT_EQ(a[i].points, b[i].points);
+    EXPECT_EQ(Corners(a[i].box), Corners(b[i].box));
+    EXPECT_EQ(a[i].neighbors, b[i].neighbors);
+    EXPECT_EQ(a[i].cell_size_px, b[i].cell_size_px);
+    ASSERT_EQ(a[i].subregionlets.size(), b[i].subregionlets.size());
+    for (size_t c = 0; c < a[i].subregionlets.size(); ++c) {
+      const SubRegionlet &p = a[i].subregionlets[c], &q = b[i].subregionlets[c];
+      EXPECT_EQ(p.grid_x, q.grid_x);
+      EXPECT_EQ(p.grid_y, q.grid_y);
+      EXPECT_EQ(Corners(p.cell), Corners(q.cell));
+      EXPECT_EQ(p.pixel_begin, q.pixel_begin);
+      EXPECT_EQ(p.pixel_end, q.pixel_end);
+      EXPECT_EQ(p.point_begin, q.point_begin);
+      EXPECT_EQ(p.point_end, q.point_end);
+      EXPECT_EQ(p.neighbors, q.neighbors);
+    }
+  }
+}
+
+// Image labels at a lower resolution, read through label_size, give exactly
+// the regionlets of their full-resolution copy by the documented
+// nearest-centre map (an exact half, an uneven 213x160, and the colour size),
+// together with a range segmentation and with duplicate merging on.
+TEST(BuildRegionlets, LowResolutionLabelsEqualTheirFullResolutionCopy) {
+  const synth::SyntheticScene scene = Scene(synth::RegisteredKinectRig());
+  ASSERT_OK_AND_ASSIGN(FrameData data, PrepareFrame(scene.frame));
+  const int w = data.image_size.width, h = data.image_size.height;
+  const segmentation::Segmentation range =
+      RangeTruth(data, scene.instance_labels);
+  for (const cv::Size size :
+       {cv::Size(320, 240), cv::Size(213, 160), cv::Size(640, 480)}) {
+    SCOPED_TRACE(size);
+    const int gw = size.width, gh = size.height;
+    // Instances (sampled at the label pixel's centre) cut by a slanted grid,
+    // and a border of unlabelled pixels.
+    segmentation::Segmentation small;
+    small.k = 2.0;
+    small.labels.resize(static_cast<size_t>(gw) * gh);
+    for (int y = 0; y < gh; ++y) {
+      for (int x = 0; x < gw; ++x) {
+        const int fx = std::min(w - 1, (2 * x + 1) * w / (2 * gw)),
+                  fy = std::min(h - 1, (2 * y + 1) * h / (2 * gh));
+        const int inst = scene.instance_labels.at<int32_t>(fy, fx);
+        small.labels[y * gw + x] =
+            (x < 3 || y < 2)
+                ? -1
+                : inst * 12 + ((x * 640 / gw + y * 480 / gh / 2) / 100) % 6 +
+                      6 * ((y * 480 / gh) / 200);
+      }
+    }
+    small.num_segments =
+        *std::max_element(small.labels.begin(), small.labels.end()) + 1;
+    segmentation::Segmentation full = small;
+    full.labels.resize(static_cast<size_t>(w) * h);
+    for (int y = 0; y < h; ++y) {
+      const int sy = std::min(gh - 1, static_cast<int>((y + 0.5) * gh / h));
+      for (int x = 0; x < w; ++x) {
+        const int sx = std::min(gw - 1, static_cast<int>((x + 0.5) * gw / w));
+        full.labels[y * w + x] = small.labels[sy * gw + sx];
+      }
+    }
+    const RegionletOptions options{.min_pixels = 100, .min_points = 5};
+    ASSERT_OK_AND_ASSIGN(std::vector<Regionlet> direct,
+                         BuildRegionlets(data,
+                                         {{Modality::kImage, &small, size},
+                                          {Modality::kRange, &range},
+                                          {Modality::kImage, &small, size}},
+                                         options));
+    ASSERT_OK_AND_ASSIGN(std::vector<Regionlet> copied,
+                         BuildRegionlets(data,
+                                         {{Modality::kImage, &full},
+                                          {Modality::kRange, &range},
+                                          {Modality::kImage, &full}},
+                                         options));
+    EXPECT_GE(direct.size(), 10u);
+    ExpectSameRegionlets(direct, copied);
+  }
+}
+
 TEST(BuildRegionlets, RejectsBadInputs) {
   const synth::SyntheticScene scene = Scene(synth::RegisteredKinectRig());
   ASSERT_OK_AND_ASSIGN(FrameData data, PrepareFrame(scene.frame));
@@ -347,6 +442,24 @@ TEST(BuildRegionlets, RejectsBadInputs) {
       BuildRegionlets(data, {{Modality::kRange, &small}}),
       StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("points")));
   const segmentation::Segmentation image = ImageTruth(scene.instance_labels);
+  // label_size: larger than the colour image, on a range segmentation, or
+  // not matching the label count.
+  EXPECT_THAT(
+      BuildRegionlets(data, {{Modality::kImage, &image, cv::Size(641, 480)}}),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("label_size")));
+  EXPECT_THAT(
+      BuildRegionlets(data, {{Modality::kRange, &small, cv::Size(5, 2)}}),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("label_size")));
+  EXPECT_THAT(
+      BuildRegionlets(data, {{Modality::kImage, &image, cv::Size(320, 240)}}),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("label image pixels")));
+  segmentation::Segmentation out_of_range = small;
+  out_of_range.labels[7] = 1;
+  EXPECT_THAT(BuildRegionlets(
+                  data, {{Modality::kImage, &out_of_range, cv::Size(5, 2)}}),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("label 1 outside")));
   EXPECT_THAT(BuildRegionlets(data, {{Modality::kImage, &image}},
                               {.subregionlet_divisor = 0}),
               StatusIs(absl::StatusCode::kInvalidArgument,
