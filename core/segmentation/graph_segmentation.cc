@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numeric>
 
 #include "absl/strings/str_cat.h"
@@ -11,33 +12,34 @@ namespace discern::segmentation {
 namespace {
 
 constexpr uint32_t kMaxWeightQ = 1u << 24;
-
 // Union-find with union by size and path halving. A node packs the parent
 // and FH's threshold Int(C) + k/|C| of its root (8 bytes: Find and the
 // threshold test read one cache line per vertex); sizes are read and written
 // on joins only and live apart.
-struct Node {
-  uint32_t parent;
-  float thr;
-};
-
 class Forest {
  public:
   // Re-initialises the forest to n singletons with threshold k, reusing its
   // memory (a worker's runs share one forest).
-  void Reset(int n, float k) {
+  void Reset(size_t n, float k) {
     nodes_.resize(n);
     size_.assign(n, 1);
-    for (int i = 0; i < n; ++i) nodes_[i] = {static_cast<uint32_t>(i), k};
+    for (size_t i = 0; i < n; ++i) nodes_[i] = {static_cast<uint32_t>(i), k};
   }
-  uint32_t Find(uint32_t x) {
+  // The root of x; `thr` receives the root's threshold.
+  uint32_t Find(uint32_t x, float& thr) {
     while (nodes_[x].parent != x) {
       const uint32_t gp = nodes_[nodes_[x].parent].parent;
       nodes_[x].parent = gp;
       x = gp;
     }
+    thr = nodes_[x].thr;
     return x;
   }
+  uint32_t Find(uint32_t x) {
+    float t;
+    return Find(x, t);
+  }
+  // Joins roots a and b; the larger (a on ties) stays root.
   uint32_t Join(uint32_t a, uint32_t b) {
     if (size_[a] < size_[b]) std::swap(a, b);
     nodes_[b].parent = a;
@@ -45,17 +47,55 @@ class Forest {
     return a;
   }
   int Size(uint32_t root) const { return size_[root]; }
-  float& Threshold(uint32_t root) { return nodes_[root].thr; }
+  void SetThreshold(uint32_t root, float thr) { nodes_[root].thr = thr; }
   // Edges come in weight order and hit vertices all over the image: the
   // passes fetch the vertices of the edge kPrefetchAhead places on.
   void Prefetch(uint32_t x) const { __builtin_prefetch(&nodes_[x]); }
 
  private:
+  struct Node {
+    uint32_t parent;
+    float thr;
+  };
   std::vector<Node> nodes_;
   std::vector<int32_t> size_;
 };
 
 constexpr size_t kPrefetchAhead = 8;
+
+// The vertex numbering of a grid graph (GridTileIndex) and the offset from an
+// entry's first end to its second, by the entry's low 6 bits (direction and
+// the first end's place in its tile).
+struct GridLayout {
+  explicit GridLayout(int width, int height)
+      : tiles_x(GridTilesX(width)),
+        tiles_y((static_cast<uint32_t>(height) + (1u << kGridTileBitsY) - 1) >>
+                kGridTileBitsY),
+        size(static_cast<size_t>(tiles_x) * tiles_y * 16) {
+    // The numbering is X(x) + Y(y), so an offset depends only on the first
+    // end's place in its tile and the direction.
+    const int row_step = static_cast<int>(tiles_x) * 16;
+    constexpr int kW = 1 << kGridTileBitsX, kH = 1 << kGridTileBitsY;
+    // Arithmetic shifts: x = -1 is the last column of the tile to the left.
+    auto X = [](int x) { return (x >> kGridTileBitsX) * 16 + (x & (kW - 1)); };
+    auto Y = [&](int y) {
+      return (y >> kGridTileBitsY) * row_step + (y & (kH - 1)) * kW;
+    };
+    for (int low = 0; low < 64; ++low) {
+      const int dir = low & 3, x = (low >> 2) & (kW - 1),
+                y = (low >> (2 + kGridTileBitsX)) & (kH - 1);
+      const int dx = dir == 0 || dir == 2 ? 1 : (dir == 3 ? -1 : 0);
+      const int dy = dir == 0 ? 0 : 1;
+      delta[low] = static_cast<uint32_t>(X(x + dx) - X(x) + Y(y + dy) - Y(y));
+    }
+  }
+  uint32_t Second(uint32_t entry) const {
+    return (entry >> 2) + delta[entry & 63];
+  }
+  uint32_t tiles_x, tiles_y;
+  size_t size;  // vertices including the padding of partial tiles
+  uint32_t delta[64];
+};
 
 absl::Status CheckGraph(const SortedGraph& graph) {
   if (graph.num_vertices < 0)
@@ -69,6 +109,66 @@ absl::Status CheckGraph(const SortedGraph& graph) {
   if (!(graph.weight_quantum > 0.0f) || !std::isfinite(graph.weight_quantum)) {
     return absl::InvalidArgumentError(
         "graph: weight_quantum must be finite and > 0");
+  }
+  const GridEdges& grid = graph.grid;
+  if (grid.width > 0) {
+    if (grid.height <= 0 ||
+        static_cast<int64_t>(grid.width) * grid.height != graph.num_vertices ||
+        !graph.edges.empty()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("graph: grid of ", grid.width, "x", grid.height, " for ",
+                       graph.num_vertices, " vertices (and ",
+                       graph.edges.size(), " explicit edges)"));
+    }
+    const GridLayout layout(grid.width, grid.height);
+    if (layout.size >= (size_t{1} << 30)) {
+      return absl::InvalidArgumentError("graph: grid too large");
+    }
+    const std::vector<uint32_t>& start = grid.weight_start;
+    if (start.empty() || start.front() != 0 ||
+        start.back() != grid.entries.size() ||
+        !std::is_sorted(start.begin(), start.end())) {
+      return absl::InvalidArgumentError(
+          "graph: grid weight_start must rise from 0 to the entry count");
+    }
+    // Which of the 64 (place in tile, direction) combinations name an edge
+    // inside the image, per kind of tile: interior tiles allow all, border
+    // tiles (a handful of kinds) fewer. Every entry is then one table lookup.
+    constexpr int kW = 1 << kGridTileBitsX, kH = 1 << kGridTileBitsY;
+    std::vector<uint64_t> kind_mask;
+    std::vector<uint8_t> tile_kind(layout.size / 16);
+    for (uint32_t ty = 0; ty < layout.tiles_y; ++ty) {
+      for (uint32_t tx = 0; tx < layout.tiles_x; ++tx) {
+        uint64_t mask = 0;
+        for (int low = 0; low < 64; ++low) {
+          const int dir = low & 3, lx = (low >> 2) & (kW - 1),
+                    ly = (low >> (2 + kGridTileBitsX)) & (kH - 1);
+          const int x = static_cast<int>(tx) * kW + lx,
+                    y = static_cast<int>(ty) * kH + ly;
+          const int x2 = x + (dir == 0 || dir == 2 ? 1 : (dir == 3 ? -1 : 0));
+          const int y2 = y + (dir == 0 ? 0 : 1);
+          if (x < grid.width && y < grid.height && x2 >= 0 && x2 < grid.width &&
+              y2 < grid.height) {
+            mask |= uint64_t{1} << low;
+          }
+        }
+        size_t kind = std::find(kind_mask.begin(), kind_mask.end(), mask) -
+                      kind_mask.begin();
+        if (kind == kind_mask.size()) kind_mask.push_back(mask);
+        tile_kind[ty * layout.tiles_x + tx] = static_cast<uint8_t>(kind);
+      }
+    }
+    const size_t num_tiles = tile_kind.size();
+    for (uint32_t e : grid.entries) {
+      const uint32_t tile = e >> 6;
+      if (tile >= num_tiles ||
+          !((kind_mask[tile_kind[tile]] >> (e & 63)) & 1)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("graph: grid entry ", e, " names a pixel outside the ",
+                         grid.width, "x", grid.height, " image"));
+      }
+    }
+    return absl::OkStatus();
   }
   const uint32_t n = static_cast<uint32_t>(graph.num_vertices);
   for (const GraphEdge& e : graph.edges) {
@@ -89,8 +189,30 @@ struct RunScratch {
   std::vector<int32_t> root_label;
 };
 
-Segmentation RunOne(const SortedGraph& graph, double k, int min_size,
-                    RunScratch& scratch) {
+// FH's threshold pass for one edge (first ends u, v, weight w): joins the
+// components when w is within both thresholds; returns false when the
+// components differ and were not joined.
+inline bool ThresholdStep(Forest& forest, uint32_t u, uint32_t v, float w,
+                          float kf) {
+  float ta, tb;
+  const uint32_t a = forest.Find(u, ta), b = forest.Find(v, tb);
+  if (a == b) return true;
+  if (w <= ta && w <= tb) {
+    const uint32_t root = forest.Join(a, b);
+    forest.SetThreshold(root, w + kf / static_cast<float>(forest.Size(root)));
+    return true;
+  }
+  return false;
+}
+
+inline void MinSizeStep(Forest& forest, uint32_t u, uint32_t v, int min_size) {
+  const uint32_t a = forest.Find(u), b = forest.Find(v);
+  if (a != b && (forest.Size(a) < min_size || forest.Size(b) < min_size))
+    forest.Join(a, b);
+}
+
+Segmentation RunEdgeList(const SortedGraph& graph, double k, int min_size,
+                         RunScratch& scratch) {
   const int n = graph.num_vertices;
   const float kf = static_cast<float>(k);
   Forest& forest = scratch.forest;
@@ -109,15 +231,9 @@ Segmentation RunOne(const SortedGraph& graph, double k, int min_size,
       forest.Prefetch(edges[i + kPrefetchAhead].b);
     }
     const GraphEdge& e = edges[i];
-    const uint32_t a = forest.Find(e.a), b = forest.Find(e.b);
-    if (a == b) continue;
     const float w = static_cast<float>(e.weight_q) * q;
-    if (w <= forest.Threshold(a) && w <= forest.Threshold(b)) {
-      const uint32_t root = forest.Join(a, b);
-      forest.Threshold(root) = w + kf / static_cast<float>(forest.Size(root));
-    } else if (min_size > 1) {
+    if (!ThresholdStep(forest, e.a, e.b, w, kf) && min_size > 1)
       rejected.push_back(static_cast<uint32_t>(i));
-    }
   }
   const size_t nr = rejected.size();
   for (size_t r = 0; r < nr; ++r) {
@@ -125,10 +241,8 @@ Segmentation RunOne(const SortedGraph& graph, double k, int min_size,
       forest.Prefetch(edges[rejected[r + kPrefetchAhead]].a);
       forest.Prefetch(edges[rejected[r + kPrefetchAhead]].b);
     }
-    const uint32_t i = rejected[r];
-    const uint32_t a = forest.Find(edges[i].a), b = forest.Find(edges[i].b);
-    if (a != b && (forest.Size(a) < min_size || forest.Size(b) < min_size))
-      forest.Join(a, b);
+    const GraphEdge& e = edges[rejected[r]];
+    MinSizeStep(forest, e.a, e.b, min_size);
   }
   Segmentation seg;
   seg.k = k;
@@ -145,7 +259,105 @@ Segmentation RunOne(const SortedGraph& graph, double k, int min_size,
   return seg;
 }
 
+// The same on a grid graph: the same edges in the same order, the vertices in
+// tile order; labels in pixel order, numbered by each segment's first pixel.
+Segmentation RunGrid(const SortedGraph& graph, double k, int min_size,
+                     RunScratch& scratch) {
+  const GridEdges& grid = graph.grid;
+  const GridLayout layout(grid.width, grid.height);
+  const float kf = static_cast<float>(k);
+  Forest& forest = scratch.forest;
+  forest.Reset(layout.size, kf);
+  const float q = graph.weight_quantum;
+  std::vector<uint32_t>& rejected = scratch.rejected;
+  rejected.clear();
+  const uint32_t* entries = grid.entries.data();
+  const size_t m = grid.entries.size();
+  const size_t num_weights = grid.weight_start.size() - 1;
+  size_t i = 0;
+  for (size_t wq = 0; wq < num_weights; ++wq) {
+    // Every entry of this run has weight_q == wq.
+    const float w = static_cast<float>(static_cast<uint32_t>(wq)) * q;
+    for (const size_t end = grid.weight_start[wq + 1]; i < end; ++i) {
+      if (i + kPrefetchAhead < m) {
+        const uint32_t ahead = entries[i + kPrefetchAhead];
+        forest.Prefetch(ahead >> 2);
+        forest.Prefetch(layout.Second(ahead));
+      }
+      const uint32_t e = entries[i];
+      if (!ThresholdStep(forest, e >> 2, layout.Second(e), w, kf) &&
+          min_size > 1)
+        rejected.push_back(e);
+    }
+  }
+  const size_t nr = rejected.size();
+  for (size_t r = 0; r < nr; ++r) {
+    if (r + kPrefetchAhead < nr) {
+      const uint32_t ahead = rejected[r + kPrefetchAhead];
+      forest.Prefetch(ahead >> 2);
+      forest.Prefetch(layout.Second(ahead));
+    }
+    const uint32_t e = rejected[r];
+    MinSizeStep(forest, e >> 2, layout.Second(e), min_size);
+  }
+  Segmentation seg;
+  seg.k = k;
+  seg.labels.resize(graph.num_vertices);
+  std::vector<int32_t>& root_label = scratch.root_label;
+  root_label.assign(layout.size, -1);
+  const bool all_active = graph.active.empty();
+  int32_t* out = seg.labels.data();
+  for (int y = 0; y < grid.height; ++y) {
+    const uint32_t row = GridRowIndex(grid.width, y);
+    for (int x = 0; x < grid.width; ++x, ++out) {
+      if (!all_active && !graph.active[out - seg.labels.data()]) {
+        *out = -1;
+        continue;
+      }
+      const uint32_t r = forest.Find(row + GridColumnIndex(x));
+      if (root_label[r] < 0) root_label[r] = seg.num_segments++;
+      *out = root_label[r];
+    }
+  }
+  return seg;
+}
+
+Segmentation RunOne(const SortedGraph& graph, double k, int min_size,
+                    RunScratch& scratch) {
+  return graph.grid.width > 0 ? RunGrid(graph, k, min_size, scratch)
+                              : RunEdgeList(graph, k, min_size, scratch);
+}
+
 }  // namespace
+
+size_t NumEdges(const SortedGraph& graph) {
+  return graph.grid.width > 0 ? graph.grid.entries.size() : graph.edges.size();
+}
+
+std::vector<GraphEdge> ExpandEdges(const SortedGraph& graph) {
+  const GridEdges& grid = graph.grid;
+  if (grid.width <= 0) return graph.edges;
+  const GridLayout layout(grid.width, grid.height);
+  auto pixel = [&](uint32_t t) {
+    const uint32_t tile = t >> 4;
+    const uint32_t x = ((tile % layout.tiles_x) << kGridTileBitsX) +
+                       (t & ((1u << kGridTileBitsX) - 1));
+    const uint32_t y = ((tile / layout.tiles_x) << kGridTileBitsY) +
+                       ((t >> kGridTileBitsX) & ((1u << kGridTileBitsY) - 1));
+    return y * static_cast<uint32_t>(grid.width) + x;
+  };
+  std::vector<GraphEdge> edges;
+  edges.reserve(grid.entries.size());
+  for (size_t wq = 0; wq + 1 < grid.weight_start.size(); ++wq) {
+    for (uint32_t i = grid.weight_start[wq]; i < grid.weight_start[wq + 1];
+         ++i) {
+      const uint32_t e = grid.entries[i];
+      edges.push_back(
+          {pixel(e >> 2), pixel(layout.Second(e)), static_cast<uint32_t>(wq)});
+    }
+  }
+  return edges;
+}
 
 uint32_t QuantiseWeight(float weight, float quantum) {
   const float q = std::round(std::max(0.0f, weight) / quantum);

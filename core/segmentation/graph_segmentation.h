@@ -8,6 +8,14 @@
 // quantised value is the weight FH sees, so the shared run equals a separate
 // sort-and-segment run per threshold exactly.
 //
+// Image graphs (BuildImageGraph) come in a compact grid form: 4 bytes per edge
+// (the first end and a direction), the weight given by the edge's position in
+// the sorted list, and the vertices numbered in 4x4 tiles, so that an edge's
+// two ends and the vertices of a compact segment share cache lines. FH's
+// decisions depend only on the components, never on which vertex is a root,
+// so the numbering changes nothing in the result; labels are indexed and
+// numbered in the caller's pixel order as before.
+//
 //   SortedGraph graph = SortEdges(num_pixels, std::move(edges),
 //   /*weight_quantum=*/0.125f);
 //   DISCERN_ASSIGN_OR_RETURN(std::vector<Segmentation> segs,
@@ -32,15 +40,66 @@ struct GraphEdge {
       0;  // quantised weight, in units of SortedGraph::weight_quantum
 };
 
+// The 8-neighbour grid of a width x height image, vertex y * width + x, in
+// sorted order. Entry = (GridTileIndex(width, x, y) << 2) | direction, where
+// direction 0 is the edge to (x + 1, y), 1 to (x, y + 1), 2 to (x + 1, y + 1)
+// and 3 to (x - 1, y + 1); the entries with weight_q == q are
+// entries[weight_start[q], weight_start[q + 1]).
+struct GridEdges {
+  int width = 0;  // > 0 when the graph is a grid
+  int height = 0;
+  std::vector<uint32_t> entries;       // ascending weight; ties in pixel order
+  std::vector<uint32_t> weight_start;  // max weight_q + 2 offsets
+};
+
 struct SortedGraph {
   int num_vertices = 0;
   float weight_quantum = 1.0f;  // weight units per quantisation step, > 0
-  std::vector<GraphEdge>
-      edges;  // ascending weight_q; equal weights keep construction order
+  // Ascending weight_q; equal weights keep construction order. Empty for grid
+  // graphs (see `grid`; ExpandEdges gives their edges in this form).
+  std::vector<GraphEdge> edges;
   // Empty (all vertices take part) or one flag per vertex; vertices with 0 get
   // label -1 (no data).
   std::vector<uint8_t> active;
+  GridEdges grid;  // used instead of `edges` when grid.width > 0
 };
+
+// Grid graphs number their vertices in tiles of 2^kGridTileBitsX x
+// 2^kGridTileBitsY pixels (16 vertices, one 64-byte cache line of the
+// forest), tiles in row order.
+inline constexpr int kGridTileBitsX = 2;
+inline constexpr int kGridTileBitsY = 4 - kGridTileBitsX;
+
+// The tiles per row of a grid of this width.
+inline uint32_t GridTilesX(int width) {
+  return (static_cast<uint32_t>(width) + (1u << kGridTileBitsX) - 1) >>
+         kGridTileBitsX;
+}
+
+// The part of GridTileIndex that depends on x only.
+inline uint32_t GridColumnIndex(int x) {
+  const uint32_t ux = static_cast<uint32_t>(x);
+  return ((ux >> kGridTileBitsX) << 4) + (ux & ((1u << kGridTileBitsX) - 1));
+}
+
+// The part of GridTileIndex that depends on y only.
+inline uint32_t GridRowIndex(int width, int y) {
+  const uint32_t uy = static_cast<uint32_t>(y);
+  return (uy >> kGridTileBitsY) * GridTilesX(width) * 16 +
+         ((uy & ((1u << kGridTileBitsY) - 1)) << kGridTileBitsX);
+}
+
+// The number of pixel (x, y) in a grid graph's vertex numbering.
+inline uint32_t GridTileIndex(int width, int x, int y) {
+  return GridRowIndex(width, y) + GridColumnIndex(x);
+}
+
+// The number of edges of either form.
+size_t NumEdges(const SortedGraph& graph);
+
+// The sorted edges as vertex pairs (vertex = y * width + x for grids), in the
+// order FH visits them.
+std::vector<GraphEdge> ExpandEdges(const SortedGraph& graph);
 
 // Quantises a non-negative weight: round(weight / quantum), saturated at 2^24.
 uint32_t QuantiseWeight(float weight, float quantum);

@@ -1,6 +1,9 @@
 #include "core/segmentation/image_graph.h"
 
 #include <cmath>
+#include <memory>
+#include <mutex>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "opencv2/imgproc.hpp"
@@ -21,6 +24,89 @@ absl::Status Validate(const ImageGraphOptions& options) {
   return absl::OkStatus();
 }
 
+namespace {
+
+constexpr uint32_t kNoEdge = 0xffffffffu;
+constexpr uint32_t kMaxWeightQ = 1u << 24;  // as QuantiseWeight
+
+// The per-call temporaries (the float image and one weight per edge slot),
+// kept for the next call: fresh memory costs a page fault per 4 KiB, which on
+// a 640x480 image was most of the graph's cost. Up to kMaxPooled sets are
+// kept, one per concurrent caller.
+struct Scratch {
+  cv::Mat smoothed;
+  std::vector<uint32_t> weight_q;  // 4 slots per pixel, kNoEdge where none
+  std::vector<uint32_t> count;
+};
+
+class ScratchPool {
+ public:
+  std::unique_ptr<Scratch> Take() {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (free_.empty()) return std::make_unique<Scratch>();
+    std::unique_ptr<Scratch> s = std::move(free_.back());
+    free_.pop_back();
+    return s;
+  }
+  void Give(std::unique_ptr<Scratch> s) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (free_.size() < kMaxPooled) free_.push_back(std::move(s));
+  }
+
+ private:
+  static constexpr size_t kMaxPooled = 4;
+  std::mutex mu_;
+  std::vector<std::unique_ptr<Scratch>> free_;
+};
+
+ScratchPool& Pool() {
+  static ScratchPool* pool = new ScratchPool;
+  return *pool;
+}
+
+// std::lround(v) for 0 <= v < 2^31, inline: v + 0.5 is exact in double.
+inline uint32_t RoundQ(float v) {
+  const double r = static_cast<double>(v) + 0.5;
+  return r < kMaxWeightQ ? static_cast<uint32_t>(r) : kMaxWeightQ;
+}
+
+template <int kChannels>
+void ComputeWeights(const cv::Mat& f, float inv_q, uint32_t* out,
+                    std::vector<uint32_t>& count) {
+  const int w = f.cols, h = f.rows;
+  auto dist = [](const float* p, const float* q) {
+    float s = 0.0f;
+    for (int c = 0; c < kChannels; ++c) {
+      const float d = p[c] - q[c];
+      s += d * d;
+    }
+    return std::sqrt(s);
+  };
+  auto put = [&](uint32_t* slot, float weight) {
+    const uint32_t wq = RoundQ(weight * inv_q);
+    *slot = wq;
+    if (wq >= count.size()) count.resize(static_cast<size_t>(wq) + 1, 0);
+    ++count[wq];
+  };
+  for (int y = 0; y < h; ++y) {
+    const float* row = f.ptr<float>(y);
+    const float* next = y + 1 < h ? f.ptr<float>(y + 1) : nullptr;
+    for (int x = 0; x < w; ++x, out += 4) {
+      const float* p = row + x * kChannels;
+      out[0] = out[1] = out[2] = out[3] = kNoEdge;
+      if (x + 1 < w) put(out, dist(p, p + kChannels));
+      if (next != nullptr) {
+        const float* below = next + x * kChannels;
+        put(out + 1, dist(p, below));
+        if (x + 1 < w) put(out + 2, dist(p, below + kChannels));
+        if (x > 0) put(out + 3, dist(p, below - kChannels));
+      }
+    }
+  }
+}
+
+}  // namespace
+
 absl::StatusOr<SortedGraph> BuildImageGraph(const cv::Mat& image,
                                             const ImageGraphOptions& options) {
   if (absl::Status s = Validate(options); !s.ok()) return s;
@@ -28,8 +114,16 @@ absl::StatusOr<SortedGraph> BuildImageGraph(const cv::Mat& image,
   if (image.type() != CV_8UC3 && image.type() != CV_8UC1) {
     return absl::InvalidArgumentError("image: must be CV_8UC3 or CV_8UC1");
   }
-  cv::Mat f;
-  image.convertTo(f, CV_MAKETYPE(CV_32F, image.channels()));
+  const int w = image.cols, h = image.rows, ch = image.channels();
+  // Grid entries hold a vertex number (4x4 tiles, partial tiles padded) in
+  // 30 bits.
+  if ((static_cast<int64_t>(w) + 15) * (h + 15) >= (int64_t{1} << 30)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("image: ", w, "x", h, " is too large (2^30 pixels)"));
+  }
+  std::unique_ptr<Scratch> scratch = Pool().Take();
+  cv::Mat& f = scratch->smoothed;
+  image.convertTo(f, CV_MAKETYPE(CV_32F, ch));
   if (options.smoothing_sigma_px > 0.0) {
     // FH's reference code uses a kernel of half-width ceil(4 sigma).
     const int half =
@@ -38,37 +132,53 @@ absl::StatusOr<SortedGraph> BuildImageGraph(const cv::Mat& image,
                      options.smoothing_sigma_px, options.smoothing_sigma_px,
                      cv::BORDER_REPLICATE);
   }
-  const int w = image.cols, h = image.rows, ch = image.channels();
-  std::vector<GraphEdge> edges;
-  edges.reserve(static_cast<size_t>(w) * h * 4);
+  // Weights first (one slot per pixel and direction, with a histogram), then
+  // a stable counting sort that writes each edge's entry straight to its
+  // place: pixels in order, directions right, down, down-right, down-left,
+  // the construction order of FH's reference code.
   const float inv_q = 1.0f / options.weight_quantum;
-  auto dist = [&](const float* p, const float* q) {
-    float s = 0.0f;
-    for (int c = 0; c < ch; ++c) {
-      const float d = p[c] - q[c];
-      s += d * d;
-    }
-    return std::sqrt(s);
-  };
-  auto add = [&](int a, int b, float weight) {
-    edges.push_back({static_cast<uint32_t>(a), static_cast<uint32_t>(b),
-                     static_cast<uint32_t>(std::lround(weight * inv_q))});
-  };
+  std::vector<uint32_t>& weight_q = scratch->weight_q;
+  weight_q.resize(static_cast<size_t>(w) * h * 4);
+  std::vector<uint32_t>& count = scratch->count;
+  count.assign(
+      static_cast<size_t>(std::sqrt(static_cast<float>(ch)) * 256.0f * inv_q) +
+          2,
+      0);
+  if (ch == 3) {
+    ComputeWeights<3>(f, inv_q, weight_q.data(), count);
+  } else {
+    ComputeWeights<1>(f, inv_q, weight_q.data(), count);
+  }
+  size_t num_weights = count.size();
+  while (num_weights > 1 && count[num_weights - 1] == 0) --num_weights;
+  SortedGraph graph;
+  graph.num_vertices = w * h;
+  graph.weight_quantum = options.weight_quantum;
+  GridEdges& grid = graph.grid;
+  grid.width = w;
+  grid.height = h;
+  grid.weight_start.resize(num_weights + 1);
+  uint32_t total = 0;
+  for (size_t q = 0; q < num_weights; ++q) {
+    grid.weight_start[q] = total;
+    total += count[q];
+    count[q] = grid.weight_start[q];  // the next free place of weight q
+  }
+  grid.weight_start[num_weights] = total;
+  grid.entries.resize(total);
+  uint32_t* entries = grid.entries.data();
+  const uint32_t* slot = weight_q.data();
   for (int y = 0; y < h; ++y) {
-    const float* row = f.ptr<float>(y);
-    const float* next = y + 1 < h ? f.ptr<float>(y + 1) : nullptr;
-    for (int x = 0; x < w; ++x) {
-      const int i = y * w + x;
-      const float* p = row + x * ch;
-      if (x + 1 < w) add(i, i + 1, dist(p, p + ch));
-      if (next != nullptr) {
-        add(i, i + w, dist(p, next + x * ch));
-        if (x + 1 < w) add(i, i + w + 1, dist(p, next + (x + 1) * ch));
-        if (x > 0) add(i, i + w - 1, dist(p, next + (x - 1) * ch));
+    const uint32_t row = GridRowIndex(w, y);
+    for (int x = 0; x < w; ++x, slot += 4) {
+      const uint32_t base = (row + GridColumnIndex(x)) << 2;
+      for (uint32_t d = 0; d < 4; ++d) {
+        if (slot[d] != kNoEdge) entries[count[slot[d]]++] = base | d;
       }
     }
   }
-  return SortEdges(w * h, std::move(edges), options.weight_quantum);
+  Pool().Give(std::move(scratch));
+  return graph;
 }
 
 }  // namespace discern::segmentation

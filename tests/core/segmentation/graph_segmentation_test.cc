@@ -282,8 +282,66 @@ TEST(BuildImageGraph, HasEightNeighbourEdges) {
   ASSERT_OK_AND_ASSIGN(SortedGraph g, BuildImageGraph(cv::Mat(
                                           5, 7, CV_8UC3, cv::Scalar(1, 2, 3))));
   // Right (6*5) + down (7*4) + two diagonals (6*4 each).
-  EXPECT_EQ(g.edges.size(), static_cast<size_t>(30 + 28 + 24 + 24));
+  EXPECT_EQ(NumEdges(g), static_cast<size_t>(30 + 28 + 24 + 24));
   EXPECT_EQ(g.num_vertices, 35);
+}
+
+// The grid form of an image graph holds exactly the edges, weights and order
+// of the explicit 8-neighbour list sorted by the stable counting sort, and FH
+// on it gives exactly the labels of FH on that list (the vertex numbering in
+// tiles changes nothing). Odd sizes leave partial tiles on the right and
+// bottom.
+TEST(BuildImageGraph, GridFormEqualsSortedExplicitEdges) {
+  for (const cv::Size size : {cv::Size(96, 72), cv::Size(37, 23)}) {
+    cv::Mat img;
+    cv::resize(TestImage(5), img, size, 0, 0, cv::INTER_AREA);
+    ASSERT_OK_AND_ASSIGN(SortedGraph grid,
+                         BuildImageGraph(img, {.smoothing_sigma_px = 0.0}));
+    ASSERT_GT(grid.grid.width, 0);
+    const SortedGraph list =
+        SortEdges(img.rows * img.cols, GridEdges(img), 0.125f);
+    const std::vector<GraphEdge> expanded = ExpandEdges(grid);
+    ASSERT_EQ(expanded.size(), list.edges.size());
+    for (size_t i = 0; i < expanded.size(); ++i) {
+      ASSERT_EQ(expanded[i].a, list.edges[i].a) << i;
+      ASSERT_EQ(expanded[i].b, list.edges[i].b) << i;
+      ASSERT_EQ(expanded[i].weight_q, list.edges[i].weight_q) << i;
+    }
+    const std::vector<double> ks = ThresholdRange(50, 500, 150);
+    ASSERT_OK_AND_ASSIGN(std::vector<Segmentation> a,
+                         SegmentThresholds(grid, ks, {.min_segment_size = 20}));
+    ASSERT_OK_AND_ASSIGN(std::vector<Segmentation> b,
+                         SegmentThresholds(list, ks, {.min_segment_size = 20}));
+    std::set<int> counts;
+    for (size_t i = 0; i < ks.size(); ++i) {
+      EXPECT_EQ(a[i].labels, b[i].labels) << "k = " << ks[i];
+      EXPECT_EQ(a[i].num_segments, b[i].num_segments);
+      counts.insert(a[i].num_segments);
+    }
+    EXPECT_GE(counts.size(), 2u);
+  }
+}
+
+TEST(SegmentGraph, RejectsGridEntriesOutsideTheImage) {
+  ASSERT_OK_AND_ASSIGN(SortedGraph g, BuildImageGraph(cv::Mat(
+                                          5, 7, CV_8UC3, cv::Scalar(1, 2, 3))));
+  ASSERT_OK(SegmentGraph(g, 10.0).status());
+  // Pixel (6, 0) has no right neighbour.
+  g.grid.entries[0] = (GridTileIndex(7, 6, 0) << 2) | 0;
+  EXPECT_THAT(
+      SegmentGraph(g, 10.0),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("outside")));
+  // Pixel (0, 2) has no down-left neighbour.
+  g.grid.entries[0] = (GridTileIndex(7, 0, 2) << 2) | 3;
+  EXPECT_THAT(
+      SegmentGraph(g, 10.0),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("outside")));
+  g.grid.entries[0] = (GridTileIndex(7, 1, 2) << 2) | 3;
+  EXPECT_OK(SegmentGraph(g, 10.0).status());
+  g.grid.weight_start.back() += 1;
+  EXPECT_THAT(
+      SegmentGraph(g, 10.0),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("weight_start")));
 }
 
 TEST(ThresholdRange, IncludesBothEnds) {
