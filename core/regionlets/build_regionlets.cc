@@ -25,7 +25,11 @@ struct Scratch {
   };
   std::vector<Run> runs;
   // Sub-regionlets.
-  std::vector<int> cell_of_pixel, cell_of_point, npix, npts, kept, col_cell;
+  struct Chunk {
+    int begin, len, cell;  // pixels [begin, begin + len) lie in one cell
+  };
+  std::vector<Chunk> chunks;
+  std::vector<int> cell_of_point, npix, npts, kept;
   std::vector<int32_t> grouped;
 };
 
@@ -243,26 +247,37 @@ void BuildSubRegionlets(const FrameData& data, const RegionletOptions& o,
   const int gx = (r.box.width() + side - 1) / side,
             gy = (r.box.height() + side - 1) / side;
   const int ncell = gx * gy;
-  s.col_cell.resize(std::max(0, r.box.width()));
-  for (int x = 0; x < r.box.width(); ++x) s.col_cell[x] = x / side;
   s.npix.assign(ncell, 0);
   s.npts.assign(ncell, 0);
   const size_t np = r.pixels.size(), nq = r.points.size();
-  s.cell_of_pixel.resize(np);
+  // The pixels (ascending) as runs of consecutive columns of one row, cut at
+  // cell borders: one division per run, not per pixel.
+  s.chunks.clear();
   {
-    int row_start = 0, row_cell = 0;
-    bool have_row = false;
-    for (size_t t = 0; t < np; ++t) {
-      const int32_t pix = r.pixels[t];
-      if (!have_row || pix < row_start || pix >= row_start + width) {
-        const int y = pix / width;
-        row_start = y * width;
-        row_cell = ((y - r.box.y_min) / side) * gx;
-        have_row = true;
+    const int32_t* px = r.pixels.data();
+    size_t t = 0;
+    while (t < np) {
+      const int32_t start = px[t];
+      const int y = start / width, x = start - y * width;
+      const size_t max_len = std::min(np - t, static_cast<size_t>(width - x));
+      size_t len = 1;
+      while (len < max_len && px[t + len] == start + static_cast<int32_t>(len))
+        ++len;
+      const int row_cell = ((y - r.box.y_min) / side) * gx;
+      int rel = x - r.box.x_min;  // column in the box
+      size_t done = 0;
+      while (done < len) {
+        const int col = rel / side;
+        const size_t clen =
+            std::min(len - done, static_cast<size_t>((col + 1) * side - rel));
+        const int c = row_cell + col;
+        s.chunks.push_back(
+            {static_cast<int>(t + done), static_cast<int>(clen), c});
+        s.npix[c] += static_cast<int>(clen);
+        done += clen;
+        rel += static_cast<int>(clen);
       }
-      const int c = row_cell + s.col_cell[pix - row_start - r.box.x_min];
-      s.cell_of_pixel[t] = c;
-      ++s.npix[c];
+      t += len;
     }
   }
   // A point belongs to the cell its visible pixel falls in; points projecting
@@ -317,9 +332,11 @@ void BuildSubRegionlets(const FrameData& data, const RegionletOptions& o,
   // Scatter into the scratch buffer, then copy back (no new allocation).
   int rest = pix_off[nk];
   s.grouped.resize(np);
-  for (size_t t = 0; t < np; ++t) {
-    const int k = s.kept[s.cell_of_pixel[t]];
-    s.grouped[k >= 0 ? pix_off[k]++ : rest++] = r.pixels[t];
+  for (const Scratch::Chunk& ch : s.chunks) {
+    const int k = s.kept[ch.cell];
+    int& at = k >= 0 ? pix_off[k] : rest;
+    std::copy_n(r.pixels.data() + ch.begin, ch.len, s.grouped.data() + at);
+    at += ch.len;
   }
   std::copy(s.grouped.begin(), s.grouped.begin() + np, r.pixels.begin());
   rest = pt_off[nk];
@@ -346,8 +363,10 @@ void BuildSubRegionlets(const FrameData& data, const RegionletOptions& o,
 // exactly as MaskIoU(a, b) > t (the same double division) but by a merge of
 // the two sorted lists that stops as soon as the pixels one list has and the
 // other lacks rule out the smallest intersection that would pass.
+// `max_inter` bounds the intersection from above (e.g. the area common to the
+// two boxes): no intersection passing means no merge pass at all.
 bool IouAbove(const std::vector<int32_t>& a, const std::vector<int32_t>& b,
-              double t) {
+              double t, size_t max_inter) {
   const size_t na = a.size(), nb = b.size(), sum = na + nb;
   if (sum == 0) return 0.0 > t;
   auto iou = [&](size_t inter) {
@@ -366,6 +385,7 @@ bool IouAbove(const std::vector<int32_t>& a, const std::vector<int32_t>& b,
     i_min = 0;
     while (!(iou(i_min) > t)) ++i_min;
   }
+  if (i_min > max_inter) return false;
   const size_t max_miss_a = na - i_min, max_miss_b = nb - i_min;
   size_t i = 0, j = 0, inter = 0, miss_a = 0, miss_b = 0;
   while (i < na && j < nb) {
@@ -523,15 +543,48 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
       n);  // earlier hypotheses j < i with IoU(i, j) > merge_iou
   // Pixel lists are ascending here (FromSegmentation writes them in raster
   // order), which IouAbove needs.
+  // The pairs that can pass are those whose pixel counts pass the ratio test
+  // below; for a given count that is one interval of the other count (the
+  // test is monotone in it), found by binary search in the counts sorted
+  // ascending. The candidates' boxes are kept apart, compactly.
+  const double t = o.merge_iou;
+  std::vector<double> size(n), sorted_size(n);
+  std::vector<int> by_size(n);
+  std::vector<PixelBox> boxes(n);
+  for (int i = 0; i < n; ++i) {
+    size[i] = static_cast<double>(all[i].pixels.size());
+    boxes[i] = all[i].box;
+    by_size[i] = i;
+  }
+  std::sort(by_size.begin(), by_size.end(), [&](int a, int b) {
+    return size[a] < size[b] || (size[a] == size[b] && a < b);
+  });
+  for (int i = 0; i < n; ++i) sorted_size[i] = size[by_size[i]];
   ParallelFor(n, o.num_threads, [&](int i) {
-    const double si = static_cast<double>(all[i].pixels.size());
-    for (int j = 0; j < i; ++j) {
-      const double sj = static_cast<double>(all[j].pixels.size());
-      if (std::min(si, sj) < o.merge_iou * std::max(si, sj)) continue;
-      if (!BoxesOverlap(all[i].box, all[j].box)) continue;
-      if (IouAbove(all[i].pixels, all[j].pixels, o.merge_iou))
-        dup_of[i].push_back(j);
+    const double si = size[i];
+    const auto lo =
+        std::partition_point(sorted_size.begin(), sorted_size.end(),
+                             [&](double sj) { return sj < t * si; });
+    const auto hi = std::partition_point(
+        lo, sorted_size.end(), [&](double sj) { return !(si < t * sj); });
+    std::vector<int>& dups = dup_of[i];
+    for (auto it = lo; it != hi; ++it) {
+      const int j = by_size[it - sorted_size.begin()];
+      if (j >= i) continue;
+      const double sj = size[j];
+      if (std::min(si, sj) < t * std::max(si, sj)) continue;
+      const PixelBox &a = boxes[i], &b = boxes[j];
+      if (!BoxesOverlap(a, b)) continue;
+      // Their common pixels lie in the boxes' intersection.
+      const size_t common_area =
+          static_cast<size_t>(std::min(a.x_max, b.x_max) -
+                              std::max(a.x_min, b.x_min) + 1) *
+          static_cast<size_t>(std::min(a.y_max, b.y_max) -
+                              std::max(a.y_min, b.y_min) + 1);
+      if (IouAbove(all[i].pixels, all[j].pixels, t, common_area))
+        dups.push_back(j);
     }
+    std::sort(dups.begin(), dups.end());
   });
   std::vector<int> rep(n, -1);
   for (int i = 0; i < n; ++i) {
