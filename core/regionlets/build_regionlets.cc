@@ -16,14 +16,16 @@ using segmentation::ParallelForWorkers;
 // that the per-frame work does not allocate and fault in fresh pages for every
 // segmentation (results never depend on it).
 struct Scratch {
-  std::vector<int32_t> pixel_label;  // range modality: label of each pixel
+  std::vector<int32_t> row_label;    // range modality: one row's labels
   std::vector<int32_t> point_label;  // label of each cloud point, -1 none
   std::vector<int> pix_count, pt_count, local, cursor_pix, cursor_pt;
   std::vector<uint64_t> pairs;
   struct Run {
-    int k, x_begin, x_end;  // kept segment, colour columns [x_begin, x_end)
+    int label, x_begin, x_end;  // label (-1 none), colour columns [begin, end)
   };
-  std::vector<Run> runs;
+  std::vector<Run> runs;  // the label image's rows as maximal runs
+  std::vector<int>
+      row_runs;  // label row sy: runs[row_runs[sy], row_runs[sy + 1])
   // Sub-regionlets.
   struct Chunk {
     int begin, len, cell;  // pixels [begin, begin + len) lie in one cell
@@ -91,13 +93,14 @@ absl::Status CheckLabels(const segmentation::Segmentation& seg, size_t index) {
 }
 
 // The regionlets of one segmentation; neighbours index this segmentation's
-// output. Passes over the label image (at its own resolution): a histogram
-// by runs of equal labels and the adjacent label pairs (at run ends and
-// between label rows); then one pass over the colour rows that writes every
-// kept segment's pixels straight into its pre-sized pixel list (ascending),
-// from the runs of the label row each colour row reads. Range segmentations
-// are first turned into a full-resolution label image through the Z-buffer
-// (FrameData::owner).
+// output. One pass over the label image (at its own resolution; a range
+// segmentation's is read through the Z-buffer, FrameData::owner, as it goes)
+// cuts every row into maximal runs of equal labels, in colour columns, and
+// counts pixels per label. Everything else works on the runs: the adjacent
+// label pairs (between neighbouring runs of a row, and where the runs of two
+// consecutive label rows overlap with different labels), the boxes, and the
+// pixel lists, written straight into their pre-sized vectors (ascending)
+// for every colour row that reads the label row.
 std::vector<Regionlet> FromSegmentation(const FrameData& data,
                                         const SegmentationInput& in,
                                         int seg_index, const LabelGrid& grid,
@@ -110,30 +113,33 @@ std::vector<Regionlet> FromSegmentation(const FrameData& data,
   const int gw = grid.size.width, gh = grid.size.height;
   const int* col_begin = grid.col_begin.data();
   const int* row_begin = grid.row_begin.data();
-  // The label image: the segmentation's own (image) or each pixel's painted
-  // point's label (range, at the colour resolution).
-  const int32_t* pl = labels;
-  if (!image) {
-    const int npix = gw * gh;
-    s.pixel_label.resize(npix);
-    const int32_t* owner = data.owner.ptr<int32_t>(0);
-    for (int i = 0; i < npix; ++i)
-      s.pixel_label[i] = owner[i] >= 0 ? labels[owner[i]] : -1;
-    pl = s.pixel_label.data();
-  }
+  const int32_t* owner = data.owner.ptr<int32_t>(0);
   s.pix_count.assign(nseg, 0);
   s.pt_count.assign(nseg, 0);
+  s.runs.clear();
+  s.row_runs.resize(gh + 1);
+  s.row_label.resize(gw);
   for (int sy = 0; sy < gh; ++sy) {
-    const int32_t* row = pl + static_cast<size_t>(sy) * gw;
+    const int32_t* row = labels + static_cast<size_t>(sy) * gw;
+    if (!image) {
+      const int32_t* ow = owner + static_cast<size_t>(sy) * gw;
+      int32_t* rl = s.row_label.data();
+      for (int sx = 0; sx < gw; ++sx)
+        rl[sx] = ow[sx] >= 0 ? labels[ow[sx]] : -1;
+      row = rl;
+    }
     const int rows = row_begin[sy + 1] - row_begin[sy];
+    s.row_runs[sy] = static_cast<int>(s.runs.size());
     for (int sx = 0; sx < gw;) {
       const int32_t l = row[sx];
       int e = sx + 1;
       while (e < gw && row[e] == l) ++e;
       if (l >= 0) s.pix_count[l] += (col_begin[e] - col_begin[sx]) * rows;
+      s.runs.push_back({l, col_begin[sx], col_begin[e]});
       sx = e;
     }
   }
+  s.row_runs[gh] = static_cast<int>(s.runs.size());
   // A point's label: its visible pixel's (image) or its own (range).
   const size_t npts = data.cloud.size();
   s.point_label.resize(npts);
@@ -166,9 +172,8 @@ std::vector<Regionlet> FromSegmentation(const FrameData& data,
   s.cursor_pt.assign(nkept, 0);
   // Adjacency: kept segments meeting across a 4-neighbour pixel edge. Each
   // label pixel covers at least one colour pixel, so the colour image's
-  // adjacent label pairs are the label image's. Runs of boundary pixels repeat
-  // the same pair, so a pair equal to the last one pushed is skipped before
-  // the sort.
+  // adjacent label pairs are the label image's. Boundaries repeat the same
+  // pair, so a pair equal to the last one pushed is skipped before the sort.
   s.pairs.clear();
   uint64_t last = ~uint64_t{0};
   const int* local = s.local.data();
@@ -182,39 +187,46 @@ std::vector<Regionlet> FromSegmentation(const FrameData& data,
     last = key;
     s.pairs.push_back(key);
   };
+  const Scratch::Run* runs = s.runs.data();
   for (int sy = 0; sy < gh; ++sy) {
-    const int32_t* row = pl + static_cast<size_t>(sy) * gw;
-    // The kept runs of this label row, in colour columns.
-    s.runs.clear();
-    for (int sx = 0; sx < gw;) {
-      const int32_t l = row[sx];
-      int e = sx + 1;
-      while (e < gw && row[e] == l) ++e;
-      const int k = l >= 0 ? local[l] : -1;
-      if (k >= 0) s.runs.push_back({k, col_begin[sx], col_begin[e]});
-      if (e < gw) add_pair(l, row[e]);
-      sx = e;
-    }
+    const int r0 = s.row_runs[sy], r1 = s.row_runs[sy + 1];
+    for (int i = r0; i + 1 < r1; ++i)
+      add_pair(runs[i].label, runs[i + 1].label);
     if (sy + 1 < gh) {
-      const int32_t* next = row + gw;
-      for (int sx = 0; sx < gw; ++sx) {
-        if (row[sx] != next[sx]) add_pair(row[sx], next[sx]);
+      // The runs of this row and the next overlap in turn along the row.
+      int i = r0, j = r1;
+      const int j1 = s.row_runs[sy + 2];
+      while (i < r1 && j < j1) {
+        if (runs[i].label != runs[j].label)
+          add_pair(runs[i].label, runs[j].label);
+        if (runs[i].x_end < runs[j].x_end) {
+          ++i;
+        } else if (runs[j].x_end < runs[i].x_end) {
+          ++j;
+        } else {
+          ++i;
+          ++j;
+        }
       }
     }
     const int y0 = row_begin[sy], y1 = row_begin[sy + 1];
-    for (const Scratch::Run& run : s.runs) {
-      Regionlet& r = out[run.k];
-      r.box.x_min = std::min(r.box.x_min, run.x_begin);
-      r.box.x_max = std::max(r.box.x_max, run.x_end - 1);
+    for (int i = r0; i < r1; ++i) {
+      const int k = runs[i].label >= 0 ? local[runs[i].label] : -1;
+      if (k < 0) continue;
+      Regionlet& r = out[k];
+      r.box.x_min = std::min(r.box.x_min, runs[i].x_begin);
+      r.box.x_max = std::max(r.box.x_max, runs[i].x_end - 1);
       r.box.y_min = std::min(r.box.y_min, y0);
       r.box.y_max = std::max(r.box.y_max, y1 - 1);
     }
     for (int y = y0; y < y1; ++y) {
       const int32_t base = y * width;
-      for (const Scratch::Run& run : s.runs) {
-        int32_t* dst = out[run.k].pixels.data() + s.cursor_pix[run.k];
-        for (int t = run.x_begin; t < run.x_end; ++t) *dst++ = base + t;
-        s.cursor_pix[run.k] += run.x_end - run.x_begin;
+      for (int i = r0; i < r1; ++i) {
+        const int k = runs[i].label >= 0 ? local[runs[i].label] : -1;
+        if (k < 0) continue;
+        int32_t* dst = out[k].pixels.data() + s.cursor_pix[k];
+        for (int t = runs[i].x_begin; t < runs[i].x_end; ++t) *dst++ = base + t;
+        s.cursor_pix[k] += runs[i].x_end - runs[i].x_begin;
       }
     }
   }
