@@ -3,6 +3,13 @@
 // Seeded synthetic recognition scenes: a textured planar object (gradients,
 // random shapes, printed text) warped by a known homography (rotation, scale,
 // perspective) and pasted into a cluttered background made the same way.
+//
+// Every random draw is a statement of its own: the arguments of one call are
+// evaluated in an order C++ leaves unspecified (g++ on x86-64 goes right to
+// left, clang left to right), so draws inside one call's arguments built other
+// scenes from the same seed under clang. The draws are made in the order g++
+// evaluated the former one-call forms, so the scenes (and every figure
+// measured on them with g++) are unchanged, and clang builds the same ones.
 
 #ifndef DISCERN_TESTS_CORE_RECOGNITION_SYNTHETIC_SCENES_H_
 #define DISCERN_TESTS_CORE_RECOGNITION_SYNTHETIC_SCENES_H_
@@ -21,10 +28,15 @@ namespace discern::recognition::testing {
 inline cv::Mat Texture(cv::Size size, uint64_t seed, int shapes) {
   cv::RNG rng(seed);
   cv::Mat img(size, CV_8UC3);
-  const cv::Vec3f a(rng.uniform(0, 255), rng.uniform(0, 255),
-                    rng.uniform(0, 255));
-  const cv::Vec3f b(rng.uniform(0, 255), rng.uniform(0, 255),
-                    rng.uniform(0, 255));
+  // Three channels, the last drawn first.
+  auto gradient_end = [&] {
+    const int c2 = rng.uniform(0, 255);
+    const int c1 = rng.uniform(0, 255);
+    const int c0 = rng.uniform(0, 255);
+    return cv::Vec3f(c0, c1, c2);
+  };
+  const cv::Vec3f a = gradient_end();
+  const cv::Vec3f b = gradient_end();
   const double dir = rng.uniform(0.0, 2 * CV_PI);
   const double span = std::abs(std::cos(dir)) * size.width +
                       std::abs(std::sin(dir)) * size.height;
@@ -38,40 +50,62 @@ inline cv::Mat Texture(cv::Size size, uint64_t seed, int shapes) {
                                           cv::saturate_cast<uchar>(c[2]));
     }
   }
+  // A colour: the last channel drawn first.
   auto colour = [&] {
-    return cv::Scalar(rng.uniform(0, 256), rng.uniform(0, 256),
-                      rng.uniform(0, 256));
+    const int c2 = rng.uniform(0, 256);
+    const int c1 = rng.uniform(0, 256);
+    const int c0 = rng.uniform(0, 256);
+    return cv::Scalar(c0, c1, c2);
   };
+  // A point: y drawn first.
   auto point = [&] {
-    return cv::Point(rng.uniform(0, size.width), rng.uniform(0, size.height));
+    const int y = rng.uniform(0, size.height);
+    const int x = rng.uniform(0, size.width);
+    return cv::Point(x, y);
   };
   const int scale = std::max(size.width, size.height);
   for (int i = 0; i < shapes; ++i) {
     switch (rng.uniform(0, 5)) {
-      case 0:
-        cv::circle(img, point(), rng.uniform(scale / 60 + 2, scale / 10 + 3),
-                   colour(), cv::FILLED, cv::LINE_AA);
+      case 0: {
+        const cv::Scalar c = colour();
+        const int radius = rng.uniform(scale / 60 + 2, scale / 10 + 3);
+        const cv::Point centre = point();
+        cv::circle(img, centre, radius, c, cv::FILLED, cv::LINE_AA);
         break;
-      case 1:
-        cv::rectangle(img, point(), point(), colour(),
-                      rng.uniform(0, 2) ? cv::FILLED : 2, cv::LINE_AA);
+      }
+      case 1: {
+        const int thickness = rng.uniform(0, 2) ? cv::FILLED : 2;
+        const cv::Scalar c = colour();
+        const cv::Point p2 = point();
+        const cv::Point p1 = point();
+        cv::rectangle(img, p1, p2, c, thickness, cv::LINE_AA);
         break;
-      case 2:
-        cv::ellipse(img, point(),
-                    cv::Size(rng.uniform(3, scale / 8 + 4),
-                             rng.uniform(3, scale / 12 + 4)),
-                    rng.uniform(0, 180), 0, 360, colour(), cv::FILLED,
-                    cv::LINE_AA);
+      }
+      case 2: {
+        const cv::Scalar c = colour();
+        const int angle = rng.uniform(0, 180);
+        const int half_height = rng.uniform(3, scale / 12 + 4);
+        const int half_width = rng.uniform(3, scale / 8 + 4);
+        const cv::Point centre = point();
+        cv::ellipse(img, centre, cv::Size(half_width, half_height), angle, 0,
+                    360, c, cv::FILLED, cv::LINE_AA);
         break;
+      }
       case 3: {
+        // A braced list is evaluated left to right by every compiler.
         std::vector<cv::Point> tri = {point(), point(), point()};
-        cv::fillPoly(img, std::vector<std::vector<cv::Point>>{tri}, colour(),
+        const cv::Scalar c = colour();
+        cv::fillPoly(img, std::vector<std::vector<cv::Point>>{tri}, c,
                      cv::LINE_AA);
         break;
       }
-      default:
-        cv::line(img, point(), point(), colour(), rng.uniform(1, 4),
-                 cv::LINE_AA);
+      default: {
+        const int thickness = rng.uniform(1, 4);
+        const cv::Scalar c = colour();
+        const cv::Point p2 = point();
+        const cv::Point p1 = point();
+        cv::line(img, p1, p2, c, thickness, cv::LINE_AA);
+      }
     }
   }
   // Random words (no fixed vocabulary, so that a background never prints the
@@ -83,8 +117,12 @@ inline cv::Mat Texture(cv::Size size, uint64_t seed, int shapes) {
       word += static_cast<char>(rng.uniform(0, 2) ? 'A' + rng.uniform(0, 26)
                                                   : 'a' + rng.uniform(0, 26));
     }
-    cv::putText(img, word, point(), rng.uniform(0, 8), rng.uniform(0.4, 1.4),
-                colour(), rng.uniform(1, 3), cv::LINE_AA);
+    const int thickness = rng.uniform(1, 3);
+    const cv::Scalar c = colour();
+    const double font_scale = rng.uniform(0.4, 1.4);
+    const int font = rng.uniform(0, 8);
+    const cv::Point origin = point();
+    cv::putText(img, word, origin, font, font_scale, c, thickness, cv::LINE_AA);
   }
   cv::GaussianBlur(img, img, cv::Size(0, 0), 0.7);
   return img;
@@ -168,8 +206,9 @@ inline SyntheticScene PasteObject(const cv::Mat& object,
   std::vector<cv::Point2f> moved;
   const float jitter = 0.10f * std::max(object.cols, object.rows);
   for (const cv::Point2f& p : corners) {
-    const cv::Point2f d(rng.uniform(-jitter, jitter),
-                        rng.uniform(-jitter, jitter));
+    const float dy = rng.uniform(-jitter, jitter);  // y first, as g++ drew
+    const float dx = rng.uniform(-jitter, jitter);
+    const cv::Point2f d(dx, dy);
     const cv::Point2f q = p - c + d;
     moved.emplace_back(static_cast<float>(scale * (std::cos(theta) * q.x -
                                                    std::sin(theta) * q.y)),
