@@ -9,6 +9,7 @@
 
 #include <atomic>
 #include <cstdio>
+#include <fstream>
 #include <regex>
 #include <set>
 #include <thread>
@@ -107,6 +108,23 @@ std::unique_ptr<v1::Discern::Stub> Connect(const std::string& address) {
       address, grpc::InsecureChannelCredentials(), args));
 }
 
+// Writes `text` to the file `path`.
+void WriteFile(const std::string& path, const std::string& text) {
+  std::ofstream out(path);
+  out << text;
+  ASSERT_TRUE(out.good()) << "cannot write " << path;
+}
+
+// GetServerInfo of the server at `address`; fails the test when the call does.
+v1::GetServerInfoResponse ServerInfo(const std::string& address) {
+  v1::GetServerInfoResponse info;
+  grpc::ClientContext context;
+  const grpc::Status status =
+      Connect(address)->GetServerInfo(&context, {}, &info);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  return info;
+}
+
 TEST(ServerBinary, PortZeroPrintsAParseableLineAndSigtermExitsCleanly) {
   const std::string dir = testing::TempDir("port0");
   ServerProcess server({"--port=0",
@@ -114,11 +132,7 @@ TEST(ServerBinary, PortZeroPrintsAParseableLineAndSigtermExitsCleanly) {
                         "--log_level=warning"});
   const std::string address = server.WaitForAddress();
   ASSERT_FALSE(address.empty());
-  auto stub = Connect(address);
-  v1::GetServerInfoResponse info;
-  grpc::ClientContext context;
-  ASSERT_TRUE(stub->GetServerInfo(&context, {}, &info).ok());
-  EXPECT_EQ(info.model_count(), 0u);
+  EXPECT_EQ(ServerInfo(address).model_count(), 0u);
   server.Signal(SIGTERM);
   EXPECT_EQ(server.Wait(absl::Seconds(20)), 0);
 }
@@ -126,22 +140,13 @@ TEST(ServerBinary, PortZeroPrintsAParseableLineAndSigtermExitsCleanly) {
 TEST(ServerBinary, ConfigFileIsReadAndFlagsOverrideIt) {
   const std::string dir = testing::TempDir("config");
   const std::string config = dir + "/server.yaml";
-  FILE* f = fopen(config.c_str(), "w");
-  ASSERT_NE(f, nullptr);
-  fprintf(f,
-          "port: 1\nmax_streams: 3\nmodel_store: %s/models.db\nlog_level: "
-          "warning\n",
-          dir.c_str());
-  fclose(f);
+  WriteFile(config, absl::StrCat("port: 1\nmax_streams: 3\nmodel_store: ", dir,
+                                 "/models.db\nlog_level: warning\n"));
   ServerProcess server(
       {"--config=" + config, "--port=0"});  // the flag wins over port: 1
   const std::string address = server.WaitForAddress();
   ASSERT_FALSE(address.empty());
-  auto stub = Connect(address);
-  v1::GetServerInfoResponse info;
-  grpc::ClientContext context;
-  ASSERT_TRUE(stub->GetServerInfo(&context, {}, &info).ok());
-  EXPECT_EQ(info.limits().max_streams(), 3u);  // from the file
+  EXPECT_EQ(ServerInfo(address).limits().max_streams(), 3u);  // from the file
   server.Signal(SIGINT);
   EXPECT_EQ(server.Wait(absl::Seconds(20)), 0);
 }
@@ -153,21 +158,14 @@ TEST(ServerBinary, ConfigFileIsReadAndFlagsOverrideIt) {
 TEST(ServerBinary, EnvironmentFlagsOverrideTheConfigFile) {
   const std::string dir = testing::TempDir("envconfig");
   const std::string config = dir + "/server.yaml";
-  FILE* f = fopen(config.c_str(), "w");
-  ASSERT_NE(f, nullptr);
-  fprintf(f,
-          "max_streams: 3\nmax_queued_frames: 9\nmodel_store: %s/models.db\n",
-          dir.c_str());
-  fclose(f);
+  WriteFile(config, absl::StrCat("max_streams: 3\nmax_queued_frames: 9\n",
+                                 "model_store: ", dir, "/models.db\n"));
   ServerProcess server(
       {"--config=" + config, "--port=0", "--tryfromenv=max_streams"},
       {{"FLAGS_max_streams", "5"}, {"FLAGS_max_queued_frames", "11"}});
   const std::string address = server.WaitForAddress();
   ASSERT_FALSE(address.empty());
-  auto stub = Connect(address);
-  v1::GetServerInfoResponse info;
-  grpc::ClientContext context;
-  ASSERT_TRUE(stub->GetServerInfo(&context, {}, &info).ok());
+  const v1::GetServerInfoResponse info = ServerInfo(address);
   EXPECT_EQ(info.limits().max_streams(), 5u);  // the listed variable wins
   // Not in --tryfromenv: abseil does not read it, the file's value stays.
   EXPECT_EQ(info.limits().max_queued_frames_per_stream(), 9u);
@@ -178,10 +176,7 @@ TEST(ServerBinary, EnvironmentFlagsOverrideTheConfigFile) {
 TEST(ServerBinary, BadConfigFailsToStartNamingTheKey) {
   const std::string dir = testing::TempDir("badconfig");
   const std::string config = dir + "/server.yaml";
-  FILE* f = fopen(config.c_str(), "w");
-  ASSERT_NE(f, nullptr);
-  fprintf(f, "prot: 5\n");
-  fclose(f);
+  WriteFile(config, "prot: 5\n");
   ServerProcess server({"--config=" + config});
   EXPECT_EQ(server.WaitForAddress(), "");
   EXPECT_EQ(server.Wait(absl::Seconds(20)), 2);
