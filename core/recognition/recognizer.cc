@@ -38,6 +38,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/parallel.h"
 #include "core/common/status_macros.h"
 #include "core/geometry/range_projection.h"
 #include "opencv2/calib3d.hpp"
@@ -467,10 +468,12 @@ absl::StatusOr<SiftFeatures> ExtractAreas(const cv::Mat& gray,
     found[i] = ExtractSift(gray(areas[i].crop), areas[i].mask, o);
   };
   if (options.parallel_areas && areas.size() > 1) {
-    cv::parallel_for_(cv::Range(0, static_cast<int>(areas.size())),
-                      [&](const cv::Range& r) {
-                        for (int i = r.start; i < r.end; ++i) run(i);
-                      });
+    // On std::thread (core/common/parallel.h), not cv::parallel_for_: the
+    // hand-over of `areas` and `found` is then visible to ThreadSanitizer
+    // (OpenCV's pool is an uninstrumented library). As many threads as
+    // OpenCV's parallel_for_ would use (cv::getNumThreads()).
+    ParallelFor(static_cast<int>(areas.size()), cv::getNumThreads(),
+                [&](int i) { run(static_cast<size_t>(i)); });
   } else {
     for (size_t i = 0; i < areas.size(); ++i) run(i);
   }
