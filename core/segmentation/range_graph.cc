@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 #include "Eigen/Eigenvalues"
 #include "absl/strings/str_cat.h"
@@ -39,10 +41,6 @@ bool FeaturesFromMoments(const Eigen::Vector3d& sum,
   *normal = nrm;
   return true;
 }
-
-struct NeighborScratch {
-  std::vector<std::pair<float, int>> candidates;
-};
 
 }  // namespace
 
@@ -139,25 +137,36 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
     // the same order with the six distinct products only (the second-moment
     // matrix is symmetric), so the features are exactly those of the plain
     // formulation.
+    // A candidate is the key (bits of its squared distance << 32) | index:
+    // squared distances are finite and >= +0, whose IEEE bits order like the
+    // values, so these keys compare exactly as the (distance, index) pairs
+    // did and nth_element makes the same moves, on 8-byte integers.
     constexpr int kMaxWindow = 11 * 11;  // window_radius_cells <= 5
+    std::vector<uint8_t> valid(n);
+    for (int i = 0; i < n; ++i) valid[i] = IsValidPoint(cloud.points[i]);
     ParallelFor(h, o.num_threads, [&](int y) {
-      std::pair<float, int> cand[kMaxWindow];
+      uint64_t cand[kMaxWindow];
       const int y0 = std::max(0, y - r), y1 = std::min(h - 1, y + r);
       for (int x = 0; x < w; ++x) {
         const int i = y * w + x;
         const Eigen::Vector3f p = cloud.points[i];
-        if (!IsValidPoint(p) || p.z() <= 0.0f) continue;
+        if (!valid[i] || p.z() <= 0.0f) continue;
         const int x0 = std::max(0, x - r), x1 = std::min(w - 1, x + r);
         const float jump = o.max_relative_jump;
         int nc = 0;
         for (int ny = y0; ny <= y1; ++ny) {
           const Eigen::Vector3f* row = cloud.points.data() + ny * w;
+          const uint8_t* row_valid = valid.data() + ny * w;
           for (int nx = x0; nx <= x1; ++nx) {
             const Eigen::Vector3f& q = row[nx];
-            if (!IsValidPoint(q)) continue;
+            if (!row_valid[nx]) continue;
             if (!(std::abs(p.z() - q.z()) <= jump * std::min(p.z(), q.z())))
               continue;
-            cand[nc++] = {(q - p).squaredNorm(), ny * w + nx};
+            const float d2 = (q - p).squaredNorm();
+            uint32_t bits;
+            std::memcpy(&bits, &d2, sizeof(bits));
+            cand[nc++] = (static_cast<uint64_t>(bits) << 32) |
+                         static_cast<uint32_t>(ny * w + nx);
           }
         }
         if (nc > o.max_neighbors) {
@@ -169,7 +178,8 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
         for (int c = 0; c < nc; ++c) {
           // Centre on p for numerical stability; features are translation
           // invariant.
-          const Eigen::Vector3f df = cloud.points[cand[c].second] - p;
+          const Eigen::Vector3f df =
+              cloud.points[static_cast<uint32_t>(cand[c])] - p;
           const double d0 = df.x(), d1 = df.y(), d2 = df.z();
           s0 += d0;
           s1 += d1;
