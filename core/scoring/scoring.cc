@@ -115,10 +115,13 @@ struct CellStats {
   Pca pca;
   PixelMoments pix;
   double mean_z = 0.0;
-  std::vector<int>
-      ctrl;  // cloud index per control bin (G x G, row-major), -1 none
+  // Cloud index per control bin (G x G, row-major), -1 none: G * G entries
+  // of Scorer::ctrl_ from ctrl.
+  int ctrl = 0;
   int centre_point = -1;  // the point nearest the cell's centre pixel
-  std::array<float, kHistBins> hist{};  // pixel counts (exact in float)
+  // The non-empty colour bins, ascending, and their pixel counts (exact in
+  // float): Scorer::hist_bins_ / hist_counts_ [hist_begin, hist_end).
+  int hist_begin = 0, hist_end = 0;
   int area = 0;
   int perimeter = 0;
   double self_continuity = 1.0, verticality = 1.0, compactness = 1.0,
@@ -135,14 +138,17 @@ class Scorer {
         width_(data.image_size.width),
         height_(data.image_size.height) {
     mask_ = cv::Mat::zeros(data.image_size, CV_8UC1);
+    even_.fill(0);
+    odd_.fill(0);
   }
 
   RegionletScore Score(const Regionlet& r);
 
  private:
   double Normalise(double error_m, double depth_m) const {
-    const double scale = o_.noise_at_1m_m * std::pow(std::max(depth_m, 1e-3),
-                                                     o_.noise_depth_exponent);
+    const double scale =
+        o_.noise.noise_at_1m_m *
+        std::pow(std::max(depth_m, 1e-3), o_.noise.noise_depth_exponent);
     return std::exp2(-std::max(0.0, error_m) / scale);
   }
   double Clamp(double f) const { return std::clamp(f, o_.min_feature, 1.0); }
@@ -184,8 +190,13 @@ class Scorer {
                      (pa.z() + pb.z()) / data_.focal_px;
     return std::max(0.0, d - s);
   }
-  void ControlPoints(const Regionlet& r, const SubRegionlet& s,
-                     CellStats& c) const;
+  void ControlPoints(const Regionlet& r, const SubRegionlet& s, CellStats& c);
+  // Moves the counts of even_ and odd_ (then cleared) into c's histogram.
+  void TakeHistogram(CellStats& c);
+  // The colour-histogram intersection of two cells: the sum over the bins, in
+  // bin order, of min(count_a / area_a, count_b / area_b) in float. Bins empty
+  // in either cell add exactly 0, so only the common bins are visited.
+  float HistogramIntersection(const CellStats& a, const CellStats& b) const;
   double PairContinuity(const SubRegionlet& a, const CellStats& ca,
                         const SubRegionlet& b, const CellStats& cb) const;
 
@@ -194,15 +205,66 @@ class Scorer {
   const std::vector<uint16_t>& bins_;
   const int width_, height_;
   cv::Mat mask_;
-  std::array<float, kHistBins> scratch_hist_;
+  // Per-regionlet scratch, reused (no allocation once grown).
+  std::vector<CellStats> cells_;
+  std::vector<int> ctrl_;
+  std::vector<float> best_;
+  std::vector<uint16_t> hist_bins_;
+  std::vector<float> hist_counts_;
+  std::vector<double> pair_log_sum_;
+  std::vector<int> pair_count_;
+  // Colour bin counts of the cell being scored, in two interleaved halves
+  // (runs of equal bins would otherwise chain every increment on the previous
+  // store); all zero between cells.
+  std::array<int32_t, kHistBins> even_, odd_;
 };
 
+void Scorer::TakeHistogram(CellStats& c) {
+  c.hist_begin = static_cast<int>(hist_bins_.size());
+  for (int k0 = 0; k0 < kHistBins; k0 += 16) {
+    int32_t any = 0;
+    for (int k = k0; k < k0 + 16; ++k) any |= even_[k] | odd_[k];
+    if (any == 0) continue;
+    for (int k = k0; k < k0 + 16; ++k) {
+      const int32_t n = even_[k] + odd_[k];
+      if (n == 0) continue;
+      hist_bins_.push_back(static_cast<uint16_t>(k));
+      hist_counts_.push_back(static_cast<float>(n));
+      even_[k] = odd_[k] = 0;
+    }
+  }
+  c.hist_end = static_cast<int>(hist_bins_.size());
+}
+
+float Scorer::HistogramIntersection(const CellStats& a,
+                                    const CellStats& b) const {
+  const float ia = 1.0f / a.area, ib = 1.0f / b.area;
+  const uint16_t* bins = hist_bins_.data();
+  const float* counts = hist_counts_.data();
+  int i = a.hist_begin, j = b.hist_begin;
+  float acc = 0.0f;
+  while (i < a.hist_end && j < b.hist_end) {
+    if (bins[i] < bins[j]) {
+      ++i;
+    } else if (bins[j] < bins[i]) {
+      ++j;
+    } else {
+      acc += std::min(counts[i] * ia, counts[j] * ib);
+      ++i, ++j;
+    }
+  }
+  return acc;
+}
+
 void Scorer::ControlPoints(const Regionlet& r, const SubRegionlet& s,
-                           CellStats& c) const {
+                           CellStats& c) {
   const int g = o_.control_grid;
   const double side = r.cell_size_px;
-  c.ctrl.assign(g * g, -1);
-  std::vector<float> best(g * g, std::numeric_limits<float>::infinity());
+  c.ctrl = static_cast<int>(ctrl_.size());
+  ctrl_.resize(ctrl_.size() + g * g, -1);
+  int* ctrl = ctrl_.data() + c.ctrl;
+  best_.assign(g * g, std::numeric_limits<float>::infinity());
+  float* best = best_.data();
   float best_centre = std::numeric_limits<float>::infinity();
   const float x0 = static_cast<float>(s.cell.x_min) - 0.5f,
               y0 = static_cast<float>(s.cell.y_min) - 0.5f;
@@ -219,7 +281,7 @@ void Scorer::ControlPoints(const Regionlet& r, const SubRegionlet& s,
     const int k = by * g + bx;
     if (d2 < best[k]) {
       best[k] = d2;
-      c.ctrl[k] = p;
+      ctrl[k] = p;
     }
     const float dc = (uv - centre).squaredNorm();
     if (dc < best_centre) {
@@ -237,38 +299,49 @@ double Scorer::PairContinuity(const SubRegionlet& a, const CellStats& ca,
   const bool a_first = horizontal ? a.grid_x < b.grid_x : a.grid_y < b.grid_y;
   // The line of control points (column or row) of `c` nearest the other cell
   // that holds any.
-  auto facing = [&](const CellStats& c, bool towards_high) {
-    std::vector<int> pts;
-    for (int step = 0; step < g && pts.empty(); ++step) {
+  auto facing = [&](const CellStats& c, bool towards_high, int* pts) {
+    const int* ctrl = ctrl_.data() + c.ctrl;
+    int n = 0;
+    for (int step = 0; step < g && n == 0; ++step) {
       const int line = towards_high ? g - 1 - step : step;
       for (int t = 0; t < g; ++t) {
         const int k = horizontal ? t * g + line : line * g + t;
-        if (c.ctrl[k] >= 0) pts.push_back(c.ctrl[k]);
+        if (ctrl[k] >= 0) pts[n++] = ctrl[k];
       }
     }
-    return pts;
+    return n;
   };
-  const std::vector<int> fa = facing(ca, a_first), fb = facing(cb, !a_first);
-  if (fa.empty() || fb.empty()) return 1.0;
+  int fa[16], fb[16];
+  const int na = facing(ca, a_first, fa), nb = facing(cb, !a_first, fb);
+  if (na == 0 || nb == 0) return 1.0;
+  // Each facing point's gap to the nearest point of the other line, summed
+  // over both lines (a's points first). Gap is symmetric, so each gap is
+  // computed once: row minima are a's nearest gaps, column minima b's.
+  double col_best[16];
+  std::fill(col_best, col_best + nb, std::numeric_limits<double>::infinity());
   double total = 0.0;
-  int m = 0;
-  auto nearest = [&](const std::vector<int>& from, const std::vector<int>& to) {
-    for (int p : from) {
-      double best = std::numeric_limits<double>::infinity();
-      for (int q : to) best = std::min(best, Gap(p, q));
-      total += best;
-      ++m;
+  for (int i = 0; i < na; ++i) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int j = 0; j < nb; ++j) {
+      const double gap = Gap(fa[i], fb[j]);
+      best = std::min(best, gap);
+      col_best[j] = std::min(col_best[j], gap);
     }
-  };
-  nearest(fa, fb);
-  nearest(fb, fa);
+    total += best;
+  }
+  for (int j = 0; j < nb; ++j) total += col_best[j];
+  const int m = na + nb;
   return Normalise(total / m, 0.5 * (ca.mean_z + cb.mean_z));
 }
 
 RegionletScore Scorer::Score(const Regionlet& r) {
   RegionletScore out;
   const int nsub = static_cast<int>(r.subregionlets.size());
-  std::vector<CellStats> cells(nsub);
+  cells_.assign(nsub, CellStats{});
+  std::vector<CellStats>& cells = cells_;
+  ctrl_.clear();
+  hist_bins_.clear();
+  hist_counts_.clear();
   uint8_t* mask = mask_.ptr<uint8_t>(0);
   for (int32_t p : r.pixels) mask[p] = 1;
   // Pixel edges of p on the region's border (x and y without an integer
@@ -297,20 +370,18 @@ RegionletScore Scorer::Score(const Regionlet& r) {
     CellStats& c = cells[i];
     // Colour bins counted into two interleaved histograms (runs of equal
     // bins would otherwise chain every increment on the previous store).
-    std::array<float, kHistBins>& odd = scratch_hist_;
-    odd.fill(0.0f);
     int t = s.pixel_begin;
     for (; t + 1 < s.pixel_end; t += 2) {
       const int32_t p = r.pixels[t], q = r.pixels[t + 1];
-      ++c.hist[bins_[p]];
-      ++odd[bins_[q]];
+      ++even_[bins_[p]];
+      ++odd_[bins_[q]];
       c.perimeter += perimeter_of(p) + perimeter_of(q);
     }
     if (t < s.pixel_end) {
-      ++c.hist[bins_[r.pixels[t]]];
+      ++even_[bins_[r.pixels[t]]];
       c.perimeter += perimeter_of(r.pixels[t]);
     }
-    for (int k = 0; k < kHistBins; ++k) c.hist[k] += odd[k];
+    TakeHistogram(c);
     perimeter += c.perimeter;
     pixel_tail = std::max(pixel_tail, s.pixel_end);
     point_tail = std::max(point_tail, s.point_end);
@@ -329,15 +400,16 @@ RegionletScore Scorer::Score(const Regionlet& r) {
     ControlPoints(r, s, c);
     // Self-continuity (Eq. 5) over the 4-connected control grid.
     const int g = o_.control_grid;
+    const int* ctrl = ctrl_.data() + c.ctrl;
     double worst = 0.0;
     for (int by = 0; by < g; ++by) {
       for (int bx = 0; bx < g; ++bx) {
-        const int a = c.ctrl[by * g + bx];
+        const int a = ctrl[by * g + bx];
         if (a < 0) continue;
-        if (bx + 1 < g && c.ctrl[by * g + bx + 1] >= 0)
-          worst = std::max(worst, Gap(a, c.ctrl[by * g + bx + 1]));
-        if (by + 1 < g && c.ctrl[(by + 1) * g + bx] >= 0)
-          worst = std::max(worst, Gap(a, c.ctrl[(by + 1) * g + bx]));
+        if (bx + 1 < g && ctrl[by * g + bx + 1] >= 0)
+          worst = std::max(worst, Gap(a, ctrl[by * g + bx + 1]));
+        if (by + 1 < g && ctrl[(by + 1) * g + bx] >= 0)
+          worst = std::max(worst, Gap(a, ctrl[(by + 1) * g + bx]));
       }
     }
     c.self_continuity = Normalise(worst, c.mean_z);
@@ -410,8 +482,10 @@ RegionletScore Scorer::Score(const Regionlet& r) {
 
   // Pairwise terms (Eq. 6) on neighbouring sub-regionlets, each unordered pair
   // evaluated once.
-  std::vector<double> pair_log_sum(nsub, 0.0);
-  std::vector<int> pair_count(nsub, 0);
+  pair_log_sum_.assign(nsub, 0.0);
+  pair_count_.assign(nsub, 0);
+  std::vector<double>& pair_log_sum = pair_log_sum_;
+  std::vector<int>& pair_count = pair_count_;
   double sums[6] = {0, 0, 0, 0, 0, 0};
   int npairs = 0;
   for (int i = 0; i < nsub; ++i) {
@@ -452,14 +526,7 @@ RegionletScore Scorer::Score(const Regionlet& r) {
         if (convex && o_.convex_continuation == 1) proj = align = surf = 1.0;
       }
       double inter = 0.0;
-      if (a.area > 0 && b.area > 0) {
-        // Branch-free so that it vectorises.
-        const float ia = 1.0f / a.area, ib = 1.0f / b.area;
-        float acc = 0.0f;
-        for (int k = 0; k < kHistBins; ++k)
-          acc += std::min(a.hist[k] * ia, b.hist[k] * ib);
-        inter = acc;
-      }
+      if (a.area > 0 && b.area > 0) inter = HistogramIntersection(a, b);
       const double values[6] = {pc, cv, proj, align, inter, surf};
       const double weights[6] = {o_.w_pair_continuity, o_.w_concavity,
                                  o_.w_projection,      o_.w_alignment,
@@ -550,15 +617,16 @@ RegionletScore Scorer::Score(const Regionlet& r) {
 
 }  // namespace
 
-absl::Status ValidateNoiseModel(double noise_at_1m_m,
-                                double noise_depth_exponent) {
-  if (!(noise_at_1m_m > 0.0) || !std::isfinite(noise_at_1m_m)) {
+absl::Status Validate(const NoiseModel& noise) {
+  if (!(noise.noise_at_1m_m > 0.0) || !std::isfinite(noise.noise_at_1m_m)) {
     return absl::InvalidArgumentError(absl::StrCat(
-        "noise_at_1m_m: must be finite and > 0, got ", noise_at_1m_m));
+        "noise_at_1m_m: must be finite and > 0, got ", noise.noise_at_1m_m));
   }
-  if (!(noise_depth_exponent >= 0.0 && noise_depth_exponent <= 3.0)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "noise_depth_exponent: must be in [0, 3], got ", noise_depth_exponent));
+  if (!(noise.noise_depth_exponent >= 0.0 &&
+        noise.noise_depth_exponent <= 3.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("noise_depth_exponent: must be in [0, 3], got ",
+                     noise.noise_depth_exponent));
   }
   return absl::OkStatus();
 }
@@ -610,10 +678,7 @@ absl::Status Validate(const ScoringOptions& o) {
     return absl::InvalidArgumentError(
         "scale_extent_per_depth: must be finite and > 0");
   }
-  if (absl::Status s =
-          ValidateNoiseModel(o.noise_at_1m_m, o.noise_depth_exponent);
-      !s.ok())
-    return s;
+  if (absl::Status s = Validate(o.noise); !s.ok()) return s;
   if (o.concavity_mode != 0 && o.concavity_mode != 1) {
     return absl::InvalidArgumentError(
         absl::StrCat("concavity_mode: must be 0 or 1, got ", o.concavity_mode));

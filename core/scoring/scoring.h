@@ -39,6 +39,18 @@ enum ShapeModel : int {
 // How Eq. 2-3 combine in log space (see ScoringOptions::combine_mode).
 enum CombineMode : int { kCombineProduct = 0, kCombineMean = 1 };
 
+// The sensor-noise model of the paper's normalisation: a depth-type error of
+// noise_at_1m_m * z^noise_depth_exponent metres (z the depth) scores 0.5.
+// Shared by the scoring and the ranking's fragment test (RankingOptions).
+struct NoiseModel {
+  double noise_at_1m_m = 0.03;        // RGB-D 0.03 (3 %), stereo 0.015
+  double noise_depth_exponent = 1.0;  // 1 for RGB-D (relative error), 2 stereo
+};
+
+// kInvalidArgument naming the field: noise_at_1m_m finite and > 0,
+// noise_depth_exponent in [0, 3].
+absl::Status Validate(const NoiseModel& noise);
+
 struct ScoringOptions {
   // Feature weights w_i of Eq. 4 (unary) and Eq. 6 (pairwise); >= 0, and each
   // term needs one > 0.
@@ -61,11 +73,8 @@ struct ScoringOptions {
   // Scale model: preferred largest extent = scale_extent_per_depth * mean
   // depth; halves per factor 2 off it.
   double scale_extent_per_depth = 0.2;
-  // Noise normalisation: a depth-type error of noise_at_1m_m *
-  // z^noise_depth_exponent metres scores 0.5.
-  double noise_at_1m_m = 0.03;
-  double noise_depth_exponent =
-      1.0;  // 1 for RGB-D (relative error), 2 for stereo
+  // Noise normalisation of the depth-type errors (NoiseModel).
+  NoiseModel noise;
   // Concavity (Eq. 7) to [0, 1]: 0 = (1 + Cv) / 2 (rewards convex, penalises
   // concave, flat = 0.5); 1 = flat and convex score 1, concave 1 - sin(alpha).
   int concavity_mode = 1;
@@ -90,10 +99,6 @@ struct ScoringOptions {
 };
 
 absl::Status Validate(const ScoringOptions& options);
-// The noise model's two parameters (shared by scoring and the ranking's
-// fragment test): kInvalidArgument naming the field when out of range.
-absl::Status ValidateNoiseModel(double noise_at_1m_m,
-                                double noise_depth_exponent);
 
 struct RegionletScore {
   double log_score = 0.0;  // log St(R); higher is more structured

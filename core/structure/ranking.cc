@@ -33,6 +33,47 @@ bool AnyPixelNear(const regionlets::Regionlet& r, const PixelBox& box, F f) {
   return false;
 }
 
+// Whether every pixel index is in [0, limit). Branch-free so that it
+// vectorises.
+bool PixelsInside(const std::vector<int32_t>& px, int32_t limit) {
+  int bad = 0;
+  for (int32_t p : px) bad |= (p < 0) | (p >= limit);
+  return bad == 0;
+}
+
+// The error for the first (lowest-index) regionlet with a pixel outside the
+// image. Regionlets are checked when they are first used; the error names the
+// lowest bad index whichever is found first.
+absl::Status PixelOutsideError(
+    const std::vector<regionlets::Regionlet>& regionlets, cv::Size image_size) {
+  const int32_t limit = static_cast<int32_t>(image_size.area());
+  for (size_t i = 0; i < regionlets.size(); ++i) {
+    if (!PixelsInside(regionlets[i].pixels, limit)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("regionlets[", i, "]: pixel outside the ",
+                       image_size.width, "x", image_size.height, " image"));
+    }
+  }
+  return absl::InternalError("no regionlet pixel outside the image");
+}
+
+// The smallest intersection `inter` for which the IoU test
+// inter / (na + nb - inter) > thr passes, computed with that same double
+// expression (monotone in inter); max_inter + 1 when none up to max_inter
+// does.
+int64_t MinPassingIntersection(double na, double nb, double thr,
+                               int64_t max_inter) {
+  auto passes = [&](int64_t inter) {
+    const double i = static_cast<double>(inter);
+    return i / (na + nb - i) > thr;
+  };
+  int64_t lo = std::clamp<int64_t>(
+      static_cast<int64_t>(thr * (na + nb) / (1.0 + thr)) - 2, 0, max_inter);
+  while (lo > 0 && passes(lo)) lo = std::max<int64_t>(0, lo - 16);
+  while (lo <= max_inter && !passes(lo)) ++lo;
+  return lo;
+}
+
 }  // namespace
 
 absl::Status Validate(const RankingOptions& o) {
@@ -63,10 +104,7 @@ absl::Status Validate(const RankingOptions& o) {
         absl::StrCat("max_covered_fraction: must be in (0, 1], got ",
                      o.max_covered_fraction));
   }
-  if (absl::Status s =
-          scoring::ValidateNoiseModel(o.noise_at_1m_m, o.noise_depth_exponent);
-      !s.ok())
-    return s;
+  if (absl::Status s = scoring::Validate(o.noise); !s.ok()) return s;
   return absl::OkStatus();
 }
 
@@ -82,21 +120,9 @@ absl::StatusOr<Ranking> RankRegionlets(
   }
   const int64_t npix = static_cast<int64_t>(image_size.area());
   const int n = static_cast<int>(regionlets.size());
-  for (int i = 0; i < n; ++i) {
-    const std::vector<int32_t>& px = regionlets[i].pixels;
-    if (px.empty()) continue;
-    // Branch-free so that it vectorises (it reads every pixel of the frame's
-    // hypotheses).
-    const int32_t limit = static_cast<int32_t>(npix);
-    int bad = 0;
-    for (int32_t p : px) bad |= (p < 0) | (p >= limit);
-    if (bad) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("regionlets[", i, "]: pixel outside the ",
-                       image_size.width, "x", image_size.height, " image"));
-    }
-  }
-
+  // Pixels are checked where each regionlet is first used (its pixel list is
+  // then in cache for the work on it).
+  const int32_t limit = static_cast<int32_t>(npix);
   Ranking out;
   std::vector<int> by_score(n);
   std::iota(by_score.begin(), by_score.end(), 0);
@@ -116,7 +142,10 @@ absl::StatusOr<Ranking> RankRegionlets(
     out.owner.assign(static_cast<size_t>(npix), -1);
     out.owned_pixels.assign(n, 0);
     for (int rank = 0; rank < n; ++rank) {
-      for (int32_t p : regionlets[out.order[rank]].pixels) {
+      const std::vector<int32_t>& px = regionlets[out.order[rank]].pixels;
+      if (!PixelsInside(px, limit))
+        return PixelOutsideError(regionlets, image_size);
+      for (int32_t p : px) {
         if (out.owner[p] < 0) out.owner[p] = rank, ++out.owned_pixels[rank];
       }
     }
@@ -136,8 +165,8 @@ absl::StatusOr<Ranking> RankRegionlets(
   std::vector<uint8_t> planar(n, 0);
   for (int i = 0; i < n; ++i) {
     const double z = std::max(1e-3f, scores[i].centroid.z());
-    tolerance[i] = o.fragment_tolerance * o.noise_at_1m_m *
-                   std::pow(z, o.noise_depth_exponent);
+    tolerance[i] = o.fragment_tolerance * o.noise.noise_at_1m_m *
+                   std::pow(z, o.noise.noise_depth_exponent);
     planar[i] = regionlets[i].points.size() >= 3 &&
                 scores[i].plane_rms_m <= 0.5 * tolerance[i];
   }
@@ -153,24 +182,30 @@ absl::StatusOr<Ranking> RankRegionlets(
   // The scene segmentation is built along: a kept regionlet's rank is final
   // when it is kept (kept ones come first), so it takes its unowned pixels at
   // once; the owner map doubles as the union of the kept regionlets.
+  // `owned` is the owner map as one byte per pixel (owned or not), which
+  // stays in cache where the 4-byte owner map does not.
   out.owner.assign(static_cast<size_t>(npix), -1);
   std::vector<int32_t>& owner = out.owner;
+  std::vector<uint8_t> owned_map(static_cast<size_t>(npix), 0);
+  uint8_t* owned = owned_map.data();
+  const double inv_width = 1.0 / width;
   std::vector<int> kept, demoted;
   out.demoted_by_rank.assign(n, -1);
   kept.reserve(n);
   for (int c : by_score) {
     const regionlets::Regionlet& rc = regionlets[c];
     const double nc = static_cast<double>(rc.pixels.size());
+    if (!PixelsInside(rc.pixels, limit))
+      return PixelOutsideError(regionlets, image_size);
+    // Covered pixels counted and the candidate stamped in one pass.
     int64_t covered_px = 0;
-    for (int32_t p : rc.pixels) covered_px += owner[p] >= 0;
+    int32_t* stamp_data = stamp.data();
+    for (int32_t p : rc.pixels) {
+      covered_px += owned[p];
+      stamp_data[p] = c;
+    }
     out.covered_fraction[c] =
         nc > 0 ? static_cast<double>(covered_px) / nc : 0.0;
-    bool stamped = false;
-    auto stamp_once = [&]() {
-      if (stamped) return;
-      for (int32_t p : rc.pixels) stamp[p] = c;
-      stamped = true;
-    };
     for (int kept_rank = 0; kept_rank < static_cast<int>(kept.size());
          ++kept_rank) {
       const int k = kept[kept_rank];
@@ -186,12 +221,33 @@ absl::StatusOr<Ranking> RankRegionlets(
         const double bound = std::min(
             {nc, nk, static_cast<double>(bw) * static_cast<double>(bh)});
         if (bound > thr * (nc + nk - bound)) {
-          stamp_once();
+          // Only rk's pixels in cells meeting rc's box (and its tail) can be
+          // in rc; the count stops once the pixels left cannot reach the
+          // smallest passing intersection (then the IoU is not above thr).
+          const int64_t needed = MinPassingIntersection(
+              nc, nk, thr, static_cast<int64_t>(std::min(nc, nk)));
+          int64_t left = 0;
+          int tail = 0;
+          for (const regionlets::SubRegionlet& s : rk.subregionlets) {
+            tail = std::max(tail, s.pixel_end);
+            if (Intersects(s.cell, rc.box)) left += s.pixel_count();
+          }
+          left += static_cast<int64_t>(rk.pixels.size()) - tail;
           int64_t inter = 0;
-          AnyPixelNear(rk, rc.box, [&](int32_t p) {
-            inter += stamp[p] == c;
-            return false;
-          });
+          auto count = [&](int begin, int end) {
+            for (int t = begin; t < end; ++t)
+              inter += stamp_data[rk.pixels[t]] == c;
+            left -= end - begin;
+            return inter + left < needed;
+          };
+          bool below = inter + left < needed;
+          for (const regionlets::SubRegionlet& s : rk.subregionlets) {
+            if (below) break;
+            if (Intersects(s.cell, rc.box))
+              below = count(s.pixel_begin, s.pixel_end);
+          }
+          if (!below) below = count(tail, static_cast<int>(rk.pixels.size()));
+          if (below) inter = 0;  // not above thr; not reported
           const double iou = static_cast<double>(inter) /
                              (nc + nk - static_cast<double>(inter));
           if (iou > thr) {
@@ -205,15 +261,17 @@ absl::StatusOr<Ranking> RankRegionlets(
       if (o.demote_fragments == 0 || !planar[c] || !planar[k] ||
           !coplanar(c, k))
         continue;
-      stamp_once();
       PixelBox grown = rc.box;
       grown.x_min -= 1, grown.y_min -= 1, grown.x_max += 1, grown.y_max += 1;
       const bool touches = AnyPixelNear(rk, grown, [&](int32_t p) {
-        const int x = p % width, y = p / width;
-        return stamp[p] == c || (x > 0 && stamp[p - 1] == c) ||
-               (x + 1 < width && stamp[p + 1] == c) ||
-               (y > 0 && stamp[p - width] == c) ||
-               (y + 1 < height && stamp[p + width] == c);
+        // x and y without an integer division: (p + 0.5) / width is never
+        // within rounding of an integer.
+        const int y = static_cast<int>((p + 0.5) * inv_width);
+        const int x = p - y * width;
+        return stamp_data[p] == c || (x > 0 && stamp_data[p - 1] == c) ||
+               (x + 1 < width && stamp_data[p + 1] == c) ||
+               (y > 0 && stamp_data[p - width] == c) ||
+               (y + 1 < height && stamp_data[p + width] == c);
       });
       if (touches) {
         out.demoted[c] = Ranking::kFragment;
@@ -228,22 +286,22 @@ absl::StatusOr<Ranking> RankRegionlets(
     } else {
       const int rank = static_cast<int>(kept.size());
       kept.push_back(c);
-      int owned = 0;
+      int owned_px = 0;
       for (int32_t p : rc.pixels) {
-        if (owner[p] < 0) owner[p] = rank, ++owned;
+        if (!owned[p]) owner[p] = rank, owned[p] = 1, ++owned_px;
       }
-      out.owned_pixels.push_back(owned);
+      out.owned_pixels.push_back(owned_px);
     }
   }
   out.kept = static_cast<int>(kept.size());
   out.order = std::move(kept);
   out.order.insert(out.order.end(), demoted.begin(), demoted.end());
   for (int rank = out.kept; rank < n; ++rank) {
-    int owned = 0;
+    int owned_px = 0;
     for (int32_t p : regionlets[out.order[rank]].pixels) {
-      if (owner[p] < 0) owner[p] = rank, ++owned;
+      if (!owned[p]) owner[p] = rank, owned[p] = 1, ++owned_px;
     }
-    out.owned_pixels.push_back(owned);
+    out.owned_pixels.push_back(owned_px);
   }
   return out;
 }

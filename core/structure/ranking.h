@@ -56,12 +56,11 @@ struct RankingOptions {
   // Coplanar: normals within this angle, and each centroid within the
   // tolerance of the other's plane. Planar: RMS point-to-plane distance within
   // half the tolerance. Tolerance = fragment_tolerance x the depth noise
-  // noise_at_1m_m x z^noise_depth_exponent at the centroid's depth (the
-  // scoring's sensor-noise rule).
+  // noise.noise_at_1m_m x z^noise.noise_depth_exponent at the centroid's depth
+  // (the scoring's sensor-noise model, scoring::NoiseModel).
   double fragment_max_angle_deg = 15.0;
   double fragment_tolerance = 2.0;
-  double noise_at_1m_m = 0.03;
-  double noise_depth_exponent = 1.0;
+  scoring::NoiseModel noise;
   // Covered (diversify 1 only): a regionlet of which more than this fraction
   // of pixels is already covered by the union of the kept regionlets is
   // demoted (a part of a kept structure, or something made of kept pieces,

@@ -81,8 +81,7 @@ inline scoring::ScoringOptions ScoringOptionsFor(
   s.size_min_m = o.size_min_m;
   s.size_max_m = o.size_max_m;
   s.scale_extent_per_depth = o.scale_extent_per_depth;
-  s.noise_at_1m_m = o.noise_at_1m_m;
-  s.noise_depth_exponent = o.noise_depth_exponent;
+  s.noise = {o.noise_at_1m_m, o.noise_depth_exponent};
   s.concavity_mode = o.concavity_mode;
   s.convex_continuation = o.convex_continuation;
   s.combine_mode = o.combine_mode;
@@ -101,8 +100,7 @@ inline structure::RankingOptions RankingOptionsFor(
   r.demote_fragments = o.demote_fragments;
   r.fragment_max_angle_deg = o.fragment_max_angle_deg;
   r.fragment_tolerance = o.fragment_tolerance;
-  r.noise_at_1m_m = o.noise_at_1m_m;
-  r.noise_depth_exponent = o.noise_depth_exponent;
+  r.noise = {o.noise_at_1m_m, o.noise_depth_exponent};
   r.max_covered_fraction = o.max_covered_fraction;
   return r;
 }

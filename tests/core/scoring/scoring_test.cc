@@ -85,7 +85,7 @@ TEST(ScoreRegionlets, RejectsBadOptionsAndForeignRegionlets) {
       ScoreRegionlets(data, {}, {.w_appearance = -1.0}),
       StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("w_appearance")));
   EXPECT_THAT(
-      ScoreRegionlets(data, {}, {.noise_at_1m_m = 0.0}),
+      ScoreRegionlets(data, {}, {.noise = {.noise_at_1m_m = 0.0}}),
       StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("noise_at_1m_m")));
   regionlets::Regionlet bad;
   bad.pixels = {640 * 480 + 5};

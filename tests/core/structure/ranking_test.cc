@@ -5,6 +5,8 @@
 
 #include "core/structure/ranking.h"
 
+#include <algorithm>
+
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/testing/status_matchers.h"
@@ -26,6 +28,53 @@ regionlets::Regionlet Rect(int x0, int y0, int x1, int y1) {
     for (int x = x0; x <= x1; ++x) r.pixels.push_back(y * kWidth + x);
   r.points = {0, 1, 2};
   r.box = PixelBox{x0, y0, x1, y1};
+  return r;
+}
+
+// `r` with its pixels regrouped into sub-regionlets: squares of `side` over its
+// box, row by row, each cell's pixels ascending (as BuildRegionlets groups
+// them).
+regionlets::Regionlet Gridded(regionlets::Regionlet r, int side) {
+  std::vector<int32_t> grouped;
+  r.cell_size_px = side;
+  for (int gy = 0; r.box.y_min + gy * side <= r.box.y_max; ++gy) {
+    for (int gx = 0; r.box.x_min + gx * side <= r.box.x_max; ++gx) {
+      regionlets::SubRegionlet s;
+      s.grid_x = gx, s.grid_y = gy;
+      s.cell = PixelBox{r.box.x_min + gx * side, r.box.y_min + gy * side,
+                        r.box.x_min + (gx + 1) * side - 1,
+                        r.box.y_min + (gy + 1) * side - 1};
+      s.pixel_begin = static_cast<int>(grouped.size());
+      for (int32_t p : r.pixels) {
+        const int x = p % kWidth, y = p / kWidth;
+        if (x >= s.cell.x_min && x <= s.cell.x_max && y >= s.cell.y_min &&
+            y <= s.cell.y_max)
+          grouped.push_back(p);
+      }
+      s.pixel_end = static_cast<int>(grouped.size());
+      if (s.pixel_end > s.pixel_begin) r.subregionlets.push_back(s);
+    }
+  }
+  r.pixels = std::move(grouped);
+  return r;
+}
+
+// The pixels (x, y) of [x0, x1] x [y0, y1] with `keep(x, y)`, ascending.
+template <typename F>
+regionlets::Regionlet Pixels(int x0, int y0, int x1, int y1, F keep) {
+  regionlets::Regionlet r;
+  r.box = PixelBox{kWidth, kHeight, -1, -1};
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      if (!keep(x, y)) continue;
+      r.pixels.push_back(y * kWidth + x);
+      r.box.x_min = std::min(r.box.x_min, x),
+      r.box.x_max = std::max(r.box.x_max, x);
+      r.box.y_min = std::min(r.box.y_min, y),
+      r.box.y_max = std::max(r.box.y_max, y);
+    }
+  }
+  r.points = {0, 1, 2};
   return r;
 }
 
@@ -139,6 +188,51 @@ TEST(Ranking, RegionletCoveredByKeptOnesIsDemoted) {
   EXPECT_EQ(on.kept, 2);
 }
 
+TEST(Ranking, OverlapDemotionIsDecidedByTheExactMaskIoU) {
+  // A kept 20x20 square in 5x5 sub-regionlets, and candidates of which the
+  // boxes overlap it almost wholly (so the box bound does not decide): the
+  // pixels of one checkerboard colour (200 of its 400 pixels) plus 40 more,
+  // inside it (IoU 240 / 400 = 0.6) or beside it (200 / 440 = 0.4545).
+  const auto even = [](int x, int y) { return (x + y) % 2 == 0; };
+  const regionlets::Regionlet square = Gridded(Rect(0, 0, 19, 19), 5);
+  const regionlets::Regionlet inside = Gridded(
+      Pixels(0, 0, 19, 19, [&](int x, int y) { return even(x, y) || y < 4; }),
+      5);
+  const regionlets::Regionlet beside =
+      Pixels(0, 0, 21, 19, [&](int x, int y) { return x >= 20 || even(x, y); });
+  ASSERT_EQ(inside.pixels.size(), 240u);
+  ASSERT_EQ(beside.pixels.size(), 240u);
+  const scoring::RegionletScore big = Score(-1, kFacing, kAt1m, 0.1f),
+                                small = Score(-2, kFacing, kAt1m, 0.1f);
+  ASSERT_OK_AND_ASSIGN(
+      Ranking in,
+      RankRegionlets({square, inside}, {big, small}, {kWidth, kHeight}));
+  EXPECT_EQ(in.demoted[1], Ranking::kOverlap);
+  EXPECT_EQ(in.demoted_by_iou[1], 240.0 / 400.0);
+  EXPECT_EQ(in.covered_fraction[1], 1.0);
+  // Demotion needs the IoU strictly above the threshold.
+  ASSERT_OK_AND_ASSIGN(
+      Ranking at,
+      RankRegionlets(
+          {square, inside}, {big, small}, {kWidth, kHeight},
+          {.diversity_iou = 240.0 / 400.0, .max_covered_fraction = 1}));
+  EXPECT_EQ(at.demoted[1], Ranking::kKept);
+  EXPECT_EQ(at.demoted_by_iou[1], 0.0);
+  // IoU 0.4545 stays below 0.5 and 0.4: kept, 200 of its 240 pixels covered.
+  ASSERT_OK_AND_ASSIGN(
+      Ranking out,
+      RankRegionlets({square, beside}, {big, small}, {kWidth, kHeight}));
+  EXPECT_EQ(out.demoted[1], Ranking::kKept);
+  EXPECT_EQ(out.covered_fraction[1], 200.0 / 240.0);
+  EXPECT_THAT(out.owned_pixels, ElementsAre(400, 40));
+  ASSERT_OK_AND_ASSIGN(
+      Ranking loose,
+      RankRegionlets({square, beside}, {big, small}, {kWidth, kHeight},
+                     {.diversity_iou = 0.45}));
+  EXPECT_EQ(loose.demoted[1], Ranking::kOverlap);
+  EXPECT_EQ(loose.demoted_by_iou[1], 200.0 / 440.0);
+}
+
 TEST(Ranking, InvalidInputIsNamed) {
   const std::vector<regionlets::Regionlet> rs = {Rect(0, 0, 9, 9)};
   const std::vector<scoring::RegionletScore> sc = {
@@ -155,6 +249,28 @@ TEST(Ranking, InvalidInputIsNamed) {
   EXPECT_THAT(
       RankRegionlets(rs, sc, {5, 5}).status(),
       StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("regionlets[0]")));
+  EXPECT_THAT(RankRegionlets(rs, sc, {kWidth, kHeight},
+                             {.noise = {.noise_depth_exponent = 4}})
+                  .status(),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("noise_depth_exponent")));
+  // The error names the lowest-index bad regionlet, also when a higher one
+  // outranks it, in both rankings.
+  const std::vector<regionlets::Regionlet> two_bad = {
+      Rect(0, 0, 9, 9), Rect(0, 0, 9, 9), Rect(0, 0, 9, 9)};
+  std::vector<regionlets::Regionlet> bad = two_bad;
+  bad[1].pixels.push_back(kWidth * kHeight);
+  bad[2].pixels.push_back(-1);
+  const std::vector<scoring::RegionletScore> three = {
+      Score(-1, kFacing, kAt1m, 0.1f), Score(-3, kFacing, kAt1m, 0.1f),
+      Score(-2, kFacing, kAt1m, 0.1f)};
+  for (int diversify : {0, 1}) {
+    EXPECT_THAT(
+        RankRegionlets(bad, three, {kWidth, kHeight}, {.diversify = diversify})
+            .status(),
+        StatusIs(absl::StatusCode::kInvalidArgument,
+                 HasSubstr("regionlets[1]: pixel outside")));
+  }
 }
 
 }  // namespace
