@@ -19,28 +19,15 @@
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "benchmark/benchmark.h"
-#include "core/synth/sequence_generator.h"
 #include "grpcpp/create_channel.h"
 #include "server/proto_conversions.h"
 #include "server/server.h"
+#include "tests/bench/synthetic_proto_frames.h"
 
 namespace discern::server {
 namespace {
 
-const std::vector<v1::Frame>& Frames() {
-  static const auto* frames = [] {
-    auto* out = new std::vector<v1::Frame>();
-    absl::StatusOr<synth::SyntheticSequence> seq =
-        synth::GenerateSequence({.scene = {.seed = 9}, .frame_count = 8});
-    if (!seq.ok()) return out;
-    for (const synth::SyntheticScene& s : seq->frames) {
-      v1::Frame f;
-      if (FrameToProto(s.frame, &f).ok()) out->push_back(std::move(f));
-    }
-    return out;
-  }();
-  return *frames;
-}
+const std::vector<v1::Frame>& Frames() { return bench::SyntheticProtoFrames(); }
 
 DiscernServer& Server() {
   static DiscernServer* server = [] {

@@ -55,11 +55,14 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "benchmark/benchmark.h"
+// Eigen (through the frames) before httplib.h: httplib pulls <resolv.h>, whose
+// _res macro breaks Eigen's parameter names.
 #include "core/synth/sequence_generator.h"
 #include "discern/v1/discern_service.grpc.pb.h"
 #include "grpcpp/create_channel.h"
 #include "httplib.h"
 #include "server/proto_conversions.h"
+#include "tests/bench/synthetic_proto_frames.h"
 
 namespace discern::server {
 namespace {
@@ -245,20 +248,7 @@ class ServerChild {
   int metrics_port_ = 0;
 };
 
-const std::vector<v1::Frame>& Frames() {
-  static const auto* frames = [] {
-    auto* out = new std::vector<v1::Frame>();
-    absl::StatusOr<synth::SyntheticSequence> seq =
-        synth::GenerateSequence({.scene = {.seed = 9}, .frame_count = 8});
-    if (!seq.ok()) return out;
-    for (const synth::SyntheticScene& s : seq->frames) {
-      v1::Frame f;
-      if (FrameToProto(s.frame, &f).ok()) out->push_back(std::move(f));
-    }
-    return out;
-  }();
-  return *frames;
-}
+const std::vector<v1::Frame>& Frames() { return bench::SyntheticProtoFrames(); }
 
 std::unique_ptr<v1::Discern::Stub> NewStub(const std::string& address) {
   static std::atomic<int> unique{0};
