@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <memory>
+#include <mutex>
 #include <numeric>
 
 #include "absl/strings/str_cat.h"
@@ -47,7 +49,20 @@ class Forest {
     return a;
   }
   int Size(uint32_t root) const { return size_[root]; }
-  void SetThreshold(uint32_t root, float thr) { nodes_[root].thr = thr; }
+  // FH's threshold step without branches on the outcome (both outcomes are
+  // about equally likely, so branches on them mispredict): roots a, b (may be
+  // equal), thresholds ta, tb. Returns whether a != b and they stay apart.
+  bool Step(uint32_t a, uint32_t b, float ta, float tb, float w, float kf) {
+    const bool join = (a != b) & (w <= ta) & (w <= tb);
+    const int32_t sa = size_[a], sb = size_[b];
+    const uint32_t big = sa < sb ? b : a, small = sa < sb ? a : b;
+    const int32_t joined = sa + sb;
+    nodes_[small].parent = join ? big : nodes_[small].parent;
+    size_[big] = join ? joined : size_[big];
+    const float t = w + kf / static_cast<float>(joined);
+    nodes_[big].thr = join ? t : nodes_[big].thr;
+    return (a != b) & !join;
+  }
   // Edges come in weight order and hit vertices all over the image: the
   // passes fetch the vertices of the edge kPrefetchAhead places on.
   void Prefetch(uint32_t x) const { __builtin_prefetch(&nodes_[x]); }
@@ -189,6 +204,42 @@ struct RunScratch {
   std::vector<int32_t> root_label;
 };
 
+// Scratch sets kept between calls (up to kMaxPooled, one per concurrent
+// worker): fresh memory costs a page fault per 4 KiB, several milliseconds
+// per 640x480 forest.
+class ScratchPool {
+ public:
+  std::vector<std::unique_ptr<RunScratch>> Take(int count) {
+    std::vector<std::unique_ptr<RunScratch>> out;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      while (static_cast<int>(out.size()) < count && !free_.empty()) {
+        out.push_back(std::move(free_.back()));
+        free_.pop_back();
+      }
+    }
+    while (static_cast<int>(out.size()) < count)
+      out.push_back(std::make_unique<RunScratch>());
+    return out;
+  }
+  void Give(std::vector<std::unique_ptr<RunScratch>> scratch) {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (std::unique_ptr<RunScratch>& s : scratch) {
+      if (free_.size() < kMaxPooled) free_.push_back(std::move(s));
+    }
+  }
+
+ private:
+  static constexpr size_t kMaxPooled = 4;
+  std::mutex mu_;
+  std::vector<std::unique_ptr<RunScratch>> free_;
+};
+
+ScratchPool& Pool() {
+  static ScratchPool* pool = new ScratchPool;
+  return *pool;
+}
+
 // FH's threshold pass for one edge (first ends u, v, weight w): joins the
 // components when w is within both thresholds; returns false when the
 // components differ and were not joined.
@@ -196,13 +247,7 @@ inline bool ThresholdStep(Forest& forest, uint32_t u, uint32_t v, float w,
                           float kf) {
   float ta, tb;
   const uint32_t a = forest.Find(u, ta), b = forest.Find(v, tb);
-  if (a == b) return true;
-  if (w <= ta && w <= tb) {
-    const uint32_t root = forest.Join(a, b);
-    forest.SetThreshold(root, w + kf / static_cast<float>(forest.Size(root)));
-    return true;
-  }
-  return false;
+  return !forest.Step(a, b, ta, tb, w, kf);
 }
 
 inline void MinSizeStep(Forest& forest, uint32_t u, uint32_t v, int min_size) {
@@ -274,6 +319,11 @@ Segmentation RunGrid(const SortedGraph& graph, double k, int min_size,
   const uint32_t* entries = grid.entries.data();
   const size_t m = grid.entries.size();
   const size_t num_weights = grid.weight_start.size() - 1;
+  // Rejected entries are appended without a branch (a slot is written for
+  // every edge, kept only when rejected).
+  rejected.resize(m + 1);
+  uint32_t* rejected_data = rejected.data();
+  size_t num_rejected = 0;
   size_t i = 0;
   for (size_t wq = 0; wq < num_weights; ++wq) {
     // Every entry of this run has weight_q == wq.
@@ -285,11 +335,11 @@ Segmentation RunGrid(const SortedGraph& graph, double k, int min_size,
         forest.Prefetch(layout.Second(ahead));
       }
       const uint32_t e = entries[i];
-      if (!ThresholdStep(forest, e >> 2, layout.Second(e), w, kf) &&
-          min_size > 1)
-        rejected.push_back(e);
+      rejected_data[num_rejected] = e;
+      num_rejected += !ThresholdStep(forest, e >> 2, layout.Second(e), w, kf);
     }
   }
+  rejected.resize(min_size > 1 ? num_rejected : 0);
   const size_t nr = rejected.size();
   for (size_t r = 0; r < nr; ++r) {
     if (r + kPrefetchAhead < nr) {
@@ -402,8 +452,10 @@ absl::StatusOr<Segmentation> SegmentGraph(
         absl::StrCat("k: threshold must be finite and > 0, got ", k));
   }
   if (absl::Status s = CheckGraph(graph); !s.ok()) return s;
-  RunScratch scratch;
-  return RunOne(graph, k, options.min_segment_size, scratch);
+  std::vector<std::unique_ptr<RunScratch>> scratch = Pool().Take(1);
+  Segmentation seg = RunOne(graph, k, options.min_segment_size, *scratch[0]);
+  Pool().Give(std::move(scratch));
+  return seg;
 }
 
 absl::StatusOr<std::vector<Segmentation>> SegmentThresholds(
@@ -420,12 +472,13 @@ absl::StatusOr<std::vector<Segmentation>> SegmentThresholds(
   }
   if (absl::Status s = CheckGraph(graph); !s.ok()) return s;
   std::vector<Segmentation> out(k_values.size());
-  std::vector<RunScratch> scratch(ResolveThreadCount(options.num_threads));
-  ParallelForWorkers(static_cast<int>(k_values.size()), options.num_threads,
-                     [&](int i, int w) {
-                       out[i] = RunOne(graph, k_values[i],
-                                       options.min_segment_size, scratch[w]);
-                     });
+  const int n = static_cast<int>(k_values.size());
+  std::vector<std::unique_ptr<RunScratch>> scratch =
+      Pool().Take(WorkerCount(n, options.num_threads));
+  ParallelForWorkers(n, options.num_threads, [&](int i, int w) {
+    out[i] = RunOne(graph, k_values[i], options.min_segment_size, *scratch[w]);
+  });
+  Pool().Give(std::move(scratch));
   return out;
 }
 
@@ -453,12 +506,14 @@ absl::StatusOr<std::vector<Segmentation>> SegmentJobs(
     }
   }
   std::vector<Segmentation> out(jobs.size());
-  std::vector<RunScratch> scratch(ResolveThreadCount(num_threads));
-  ParallelForWorkers(static_cast<int>(jobs.size()), num_threads,
-                     [&](int i, int w) {
-                       out[i] = RunOne(*jobs[i].graph, jobs[i].k,
-                                       jobs[i].min_segment_size, scratch[w]);
-                     });
+  const int n = static_cast<int>(jobs.size());
+  std::vector<std::unique_ptr<RunScratch>> scratch =
+      Pool().Take(WorkerCount(n, num_threads));
+  ParallelForWorkers(n, num_threads, [&](int i, int w) {
+    out[i] = RunOne(*jobs[i].graph, jobs[i].k, jobs[i].min_segment_size,
+                    *scratch[w]);
+  });
+  Pool().Give(std::move(scratch));
   return out;
 }
 
