@@ -26,8 +26,14 @@ std::vector<Eigen::Vector3f> PlanePoints(const Eigen::Vector3f& n, float rho,
   std::uniform_real_distribution<float> u(-0.5f, 0.5f), e(-noise, noise);
   const Eigen::Vector3f a = n.unitOrthogonal(), b = n.cross(a);
   std::vector<Eigen::Vector3f> out;
-  for (int i = 0; i < count; ++i)
-    out.push_back(rho * n + u(rng) * a + u(rng) * b + e(rng) * n);
+  // One draw per statement (the operands' order is unspecified), in the order
+  // g++ evaluated the former one-expression form, so the points are unchanged.
+  for (int i = 0; i < count; ++i) {
+    const float off = e(rng);
+    const float along_b = u(rng);
+    const float along_a = u(rng);
+    out.push_back(rho * n + along_a * a + along_b * b + off * n);
+  }
   return out;
 }
 
@@ -36,7 +42,12 @@ TEST(StrongestHoughPlane, FindsTheMajorPlaneWithinABinDespiteClutter) {
   std::vector<Eigen::Vector3f> pts = PlanePoints(n, -1.0f, 800, 0.005f, 1);
   std::mt19937_64 rng(2);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f);
-  for (int i = 0; i < 400; ++i) pts.emplace_back(u(rng), u(rng), 1.5f + u(rng));
+  for (int i = 0; i < 400; ++i) {
+    const float z = u(rng);  // drawn z, y, x: g++'s order of the former call
+    const float y = u(rng);
+    const float x = u(rng);
+    pts.emplace_back(x, y, 1.5f + z);
+  }
   std::vector<int> all(pts.size());
   for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
   const auto peak = StrongestHoughPlane(pts, all, 3 * kDeg, 3 * kDeg, 0.02);

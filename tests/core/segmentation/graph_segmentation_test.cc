@@ -75,8 +75,12 @@ cv::Mat TestImage(uint32_t seed) {
   std::uniform_int_distribution<int> pos(0, 80), col(0, 255);
   for (int i = 0; i < 6; ++i) {
     const int x = pos(rng), y = pos(rng) % 60;
-    cv::rectangle(img, {x, y, 20, 14}, cv::Scalar(col(rng), col(rng), col(rng)),
-                  cv::FILLED);
+    // One draw per statement, last channel first (g++'s order of the former
+    // one-call form: a call's arguments are evaluated in unspecified order).
+    const int c2 = col(rng);
+    const int c1 = col(rng);
+    const int c0 = col(rng);
+    cv::rectangle(img, {x, y, 20, 14}, cv::Scalar(c0, c1, c2), cv::FILLED);
   }
   cv::Mat noise(img.size(), CV_8UC3);
   cv::randn(noise, 0, 12);

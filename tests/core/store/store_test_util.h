@@ -33,17 +33,27 @@ inline recognition::ObjectModel SyntheticModel(const std::string& label,
     recognition::TrainingView view;
     view.image_size = cv::Size(320 + v, 240);
     for (int i = 0; i < keypoints; ++i) {
-      cv::KeyPoint k(rng.uniform(0.f, 320.f), rng.uniform(0.f, 240.f),
-                     rng.uniform(2.f, 40.f), rng.uniform(0.f, 360.f),
-                     rng.uniform(0.f, 0.1f), rng.uniform(0, 1 << 20));
-      view.keypoints.push_back(k);
+      // One draw per statement (a call's arguments are evaluated in
+      // unspecified order), last argument first as g++ evaluated the former
+      // one-call forms, so every compiler builds the same models.
+      const int octave = rng.uniform(0, 1 << 20);
+      const float response = rng.uniform(0.f, 0.1f);
+      const float angle = rng.uniform(0.f, 360.f);
+      const float size = rng.uniform(2.f, 40.f);
+      const float y = rng.uniform(0.f, 240.f);
+      const float x = rng.uniform(0.f, 320.f);
+      view.keypoints.push_back(
+          cv::KeyPoint(x, y, size, angle, response, octave));
       if (with_points) {
-        view.points_3d.push_back(
-            i % 5 == 4 ? Eigen::Vector3f::Constant(
-                             std::numeric_limits<float>::quiet_NaN())
-                       : Eigen::Vector3f(rng.uniform(-1.f, 1.f),
-                                         rng.uniform(-1.f, 1.f),
-                                         rng.uniform(0.3f, 4.f)));
+        if (i % 5 == 4) {
+          view.points_3d.push_back(Eigen::Vector3f::Constant(
+              std::numeric_limits<float>::quiet_NaN()));
+        } else {
+          const float pz = rng.uniform(0.3f, 4.f);
+          const float py = rng.uniform(-1.f, 1.f);
+          const float px = rng.uniform(-1.f, 1.f);
+          view.points_3d.push_back(Eigen::Vector3f(px, py, pz));
+        }
       }
     }
     view.descriptors.create(keypoints, 128, CV_32F);
