@@ -137,7 +137,9 @@ class Scorer {
         bins_(bins),
         width_(data.image_size.width),
         height_(data.image_size.height) {
-    mask_ = cv::Mat::zeros(data.image_size, CV_8UC1);
+    // One padding row (plus a pixel) on each side: the 4-neighbours of any
+    // pixel are addressable, and read 0 outside the image rows.
+    mask_.assign(static_cast<size_t>(width_) * height_ + 2 * (width_ + 1), 0);
     even_.fill(0);
     odd_.fill(0);
   }
@@ -204,7 +206,8 @@ class Scorer {
   const ScoringOptions& o_;
   const std::vector<uint16_t>& bins_;
   const int width_, height_;
-  cv::Mat mask_;
+  std::vector<uint8_t>
+      mask_;  // the regionlet's pixels, at mask_[width_ + 1 + p]
   // Per-regionlet scratch, reused (no allocation once grown).
   std::vector<CellStats> cells_;
   std::vector<int> ctrl_;
@@ -342,7 +345,7 @@ RegionletScore Scorer::Score(const Regionlet& r) {
   ctrl_.clear();
   hist_bins_.clear();
   hist_counts_.clear();
-  uint8_t* mask = mask_.ptr<uint8_t>(0);
+  uint8_t* mask = mask_.data() + width_ + 1;
   for (int32_t p : r.pixels) mask[p] = 1;
   // Pixel edges of p on the region's border (x and y without an integer
   // division: (p + 0.5) / width is never within rounding of an integer).
@@ -357,6 +360,11 @@ RegionletScore Scorer::Score(const Regionlet& r) {
     n += (y + 1 == height_ || !mask[p + width_]);
     return n;
   };
+  // The same for a pixel not on the image border (no bounds to test).
+  auto inner_perimeter_of = [&](int32_t p) __attribute__((always_inline)) {
+    return 4 -
+           (mask[p - 1] + mask[p + 1] + mask[p - width_] + mask[p + width_]);
+  };
   // One pass over the pixels and points: each cell's perimeter edges, colour
   // bins and moments, which (sharing the regionlet's origin) add up to the
   // regionlet's; pixels and points of dropped cells come last.
@@ -370,12 +378,25 @@ RegionletScore Scorer::Score(const Regionlet& r) {
     CellStats& c = cells[i];
     // Colour bins counted into two interleaved histograms (runs of equal
     // bins would otherwise chain every increment on the previous store).
+    // Cells off the image border (their pixels lie in their square) skip the
+    // border tests.
+    const bool inner = s.cell.x_min >= 1 && s.cell.x_max <= width_ - 2 &&
+                       s.cell.y_min >= 1 && s.cell.y_max <= height_ - 2;
     int t = s.pixel_begin;
-    for (; t + 1 < s.pixel_end; t += 2) {
-      const int32_t p = r.pixels[t], q = r.pixels[t + 1];
-      ++even_[bins_[p]];
-      ++odd_[bins_[q]];
-      c.perimeter += perimeter_of(p) + perimeter_of(q);
+    if (inner) {
+      for (; t + 1 < s.pixel_end; t += 2) {
+        const int32_t p = r.pixels[t], q = r.pixels[t + 1];
+        ++even_[bins_[p]];
+        ++odd_[bins_[q]];
+        c.perimeter += inner_perimeter_of(p) + inner_perimeter_of(q);
+      }
+    } else {
+      for (; t + 1 < s.pixel_end; t += 2) {
+        const int32_t p = r.pixels[t], q = r.pixels[t + 1];
+        ++even_[bins_[p]];
+        ++odd_[bins_[q]];
+        c.perimeter += perimeter_of(p) + perimeter_of(q);
+      }
     }
     if (t < s.pixel_end) {
       ++even_[bins_[r.pixels[t]]];
@@ -615,6 +636,36 @@ RegionletScore Scorer::Score(const Regionlet& r) {
   return out;
 }
 
+// kInvalidArgument when regionlet `i` does not belong to `data` (a pixel or
+// point index out of range, sub-regionlet ranges out of bounds).
+absl::Status CheckRegionlet(const FrameData& data, const Regionlet& r,
+                            size_t i) {
+  const int32_t limit = static_cast<int32_t>(data.image_size.area());
+  // Branch-free so that it vectorises (every pixel of every hypothesis).
+  int bad = 0;
+  for (int32_t p : r.pixels) bad |= (p < 0) | (p >= limit);
+  if (bad) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("regionlets[", i, "]: a pixel is outside the image"));
+  }
+  for (int32_t q : r.points) {
+    if (q < 0 || static_cast<size_t>(q) >= data.cloud.size() ||
+        data.pixel_of_point[q] < 0) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "regionlets[", i, "]: point ", q, " is not a visible point"));
+    }
+  }
+  for (const SubRegionlet& s : r.subregionlets) {
+    if (s.pixel_begin < 0 || s.pixel_end > static_cast<int>(r.pixels.size()) ||
+        s.point_begin < 0 || s.point_end > static_cast<int>(r.points.size()) ||
+        r.cell_size_px <= 0) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "regionlets[", i, "]: sub-regionlet ranges out of bounds"));
+    }
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::Status Validate(const NoiseModel& noise) {
@@ -724,57 +775,44 @@ absl::StatusOr<std::vector<RegionletScore>> ScoreRegionlets(
     return absl::InvalidArgumentError(
         "data: frame data is inconsistent; build it with PrepareFrame");
   }
-  for (size_t i = 0; i < regionlets.size(); ++i) {
-    const Regionlet& r = regionlets[i];
-    // Branch-free so that it vectorises (every pixel of every hypothesis).
-    const int32_t limit = static_cast<int32_t>(npix);
-    int bad = 0;
-    for (int32_t p : r.pixels) bad |= (p < 0) | (p >= limit);
-    if (bad) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("regionlets[", i, "]: a pixel is outside the image"));
-    }
-    for (int32_t q : r.points) {
-      if (q < 0 || static_cast<size_t>(q) >= data.cloud.size() ||
-          data.pixel_of_point[q] < 0) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "regionlets[", i, "]: point ", q, " is not a visible point"));
-      }
-    }
-    for (const SubRegionlet& s : r.subregionlets) {
-      if (s.pixel_begin < 0 ||
-          s.pixel_end > static_cast<int>(r.pixels.size()) ||
-          s.point_begin < 0 ||
-          s.point_end > static_cast<int>(r.points.size()) ||
-          r.cell_size_px <= 0) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "regionlets[", i, "]: sub-regionlet ranges out of bounds"));
-      }
-    }
-  }
   std::vector<uint16_t> bins(npix);
-  for (int y = 0; y < data.rgb.rows; ++y) {
-    const uint8_t* row = data.rgb.ptr<uint8_t>(y);
-    for (int x = 0; x < data.rgb.cols; ++x) {
-      bins[y * data.rgb.cols + x] = static_cast<uint16_t>(
-          ((row[3 * x] >> 5) << 6) | ((row[3 * x + 1] >> 5) << 3) |
-          (row[3 * x + 2] >> 5));
-    }
-  }
+  const int rows = data.rgb.rows, cols = data.rgb.cols;
+  constexpr int kRowBlock = 60;
+  segmentation::ParallelFor(
+      (rows + kRowBlock - 1) / kRowBlock, o.num_threads, [&](int b) {
+        for (int y = b * kRowBlock; y < std::min(rows, (b + 1) * kRowBlock);
+             ++y) {
+          const uint8_t* row = data.rgb.ptr<uint8_t>(y);
+          uint16_t* out = bins.data() + static_cast<size_t>(y) * cols;
+          for (int x = 0; x < cols; ++x) {
+            out[x] = static_cast<uint16_t>(((row[3 * x] >> 5) << 6) |
+                                           ((row[3 * x + 1] >> 5) << 3) |
+                                           (row[3 * x + 2] >> 5));
+          }
+        }
+      });
+  // Each regionlet is checked by the worker that scores it (its lists are
+  // then in cache); the error reported is the lowest-index one, as a check of
+  // all regionlets first would give.
   std::vector<RegionletScore> out(regionlets.size());
+  std::vector<absl::Status> checks(regionlets.size());
   const int n = static_cast<int>(regionlets.size());
   const int threads =
       std::min(segmentation::ResolveThreadCount(o.num_threads), std::max(1, n));
   std::atomic<int> next{0};
   auto worker = [&]() {
     Scorer scorer(data, o, bins);
-    for (int i = next.fetch_add(1); i < n; i = next.fetch_add(1))
-      out[i] = scorer.Score(regionlets[i]);
+    for (int i = next.fetch_add(1); i < n; i = next.fetch_add(1)) {
+      checks[i] = CheckRegionlet(data, regionlets[i], i);
+      if (checks[i].ok()) out[i] = scorer.Score(regionlets[i]);
+    }
   };
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
   worker();
   for (auto& th : pool) th.join();
+  for (const absl::Status& st : checks)
+    if (!st.ok()) return st;
   return out;
 }
 

@@ -92,6 +92,16 @@ TEST(ScoreRegionlets, RejectsBadOptionsAndForeignRegionlets) {
   EXPECT_THAT(ScoreRegionlets(data, {bad}),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("outside the image")));
+  // Regionlets are checked by the scoring workers; the error still names the
+  // lowest bad index, for any thread count.
+  regionlets::Regionlet bad_point;
+  bad_point.points = {-1};
+  for (int threads : {1, 2}) {
+    EXPECT_THAT(ScoreRegionlets(data, {regionlets::Regionlet{}, bad_point, bad},
+                                {.num_threads = threads}),
+                StatusIs(absl::StatusCode::kInvalidArgument,
+                         HasSubstr("regionlets[1]: point -1")));
+  }
 }
 
 }  // namespace
