@@ -138,11 +138,22 @@ struct StageRun {
   // machine, where wall times are inflated.
   double prepare_cpu_ms = 0, image_graph_cpu_ms = 0, range_graph_cpu_ms = 0,
          segmentation_cpu_ms = 0, regionlets_cpu_ms = 0;
+  // CPU time of the calling thread alone in each stage (same order): the
+  // main thread is one of the workers of every parallel pass, so main / all
+  // near 1 / threads means the stage kept every thread busy, near 1 that it
+  // ran serially; like CPU time, robust to a loaded machine.
+  double main_cpu_ms[5] = {0, 0, 0, 0, 0};
 };
 
 double CpuMs() {
   timespec ts;
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+double MainCpuMs() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
@@ -156,7 +167,7 @@ absl::StatusOr<StageRun> RunStages(const RgbdFrame& frame, int threads) {
   const structure::StructureOptions o;
   StageRun run;
   auto t0 = std::chrono::steady_clock::now();
-  double c0 = CpuMs();
+  double c0 = CpuMs(), m0 = MainCpuMs();
   regionlets::FrameDataOptions fo;
   fo.range_target_width = o.range_target_width;
   fo.visibility_relative_jump = static_cast<float>(o.visibility_relative_jump);
@@ -169,9 +180,11 @@ absl::StatusOr<StageRun> RunStages(const RgbdFrame& frame, int threads) {
   run.data = std::move(*data);
   run.prepare_ms = MsSince(t0);
   run.prepare_cpu_ms = CpuMs() - c0;
+  run.main_cpu_ms[0] = MainCpuMs() - m0;
 
   t0 = std::chrono::steady_clock::now();
   c0 = CpuMs();
+  m0 = MainCpuMs();
   const int width = run.data.image_size.width,
             height = run.data.image_size.height;
   cv::Mat small;
@@ -184,8 +197,10 @@ absl::StatusOr<StageRun> RunStages(const RgbdFrame& frame, int threads) {
   if (!ig.ok()) return ig.status();
   run.image_graph_ms = MsSince(t0);
   run.image_graph_cpu_ms = CpuMs() - c0;
+  run.main_cpu_ms[1] = MainCpuMs() - m0;
   t0 = std::chrono::steady_clock::now();
   c0 = CpuMs();
+  m0 = MainCpuMs();
   segmentation::RangeGraphOptions ro;
   ro.max_neighbors = o.range_max_neighbors;
   ro.window_radius_cells = o.range_window_radius_cells;
@@ -200,9 +215,11 @@ absl::StatusOr<StageRun> RunStages(const RgbdFrame& frame, int threads) {
   run.range_graph = std::move(*rg);
   run.range_graph_ms = MsSince(t0);
   run.range_graph_cpu_ms = CpuMs() - c0;
+  run.main_cpu_ms[2] = MainCpuMs() - m0;
 
   t0 = std::chrono::steady_clock::now();
   c0 = CpuMs();
+  m0 = MainCpuMs();
   const double area_scale = static_cast<double>(small.total()) /
                             (static_cast<double>(width) * height);
   std::vector<segmentation::ThresholdJob> jobs;
@@ -230,9 +247,11 @@ absl::StatusOr<StageRun> RunStages(const RgbdFrame& frame, int threads) {
   }
   run.segmentation_ms = MsSince(t0);
   run.segmentation_cpu_ms = CpuMs() - c0;
+  run.main_cpu_ms[3] = MainCpuMs() - m0;
 
   t0 = std::chrono::steady_clock::now();
   c0 = CpuMs();
+  m0 = MainCpuMs();
   regionlets::RegionletOptions reg;
   reg.min_pixels = o.min_regionlet_pixels;
   reg.min_points = o.min_regionlet_points;
@@ -247,6 +266,7 @@ absl::StatusOr<StageRun> RunStages(const RgbdFrame& frame, int threads) {
   run.regionlets = std::move(*regs);
   run.regionlets_ms = MsSince(t0);
   run.regionlets_cpu_ms = CpuMs() - c0;
+  run.main_cpu_ms[4] = MainCpuMs() - m0;
   return run;
 }
 
@@ -257,7 +277,7 @@ void RunStageBench(benchmark::State& state,
     state.SkipWithError("no frames (set DISCERN_DATA_DIR for mOSD)");
     return;
   }
-  std::vector<double> prep, ig, rg, seg, reg, cpu[5];
+  std::vector<double> prep, ig, rg, seg, reg, cpu[5], main_cpu[5];
   size_t i = 0;
   for (auto _ : state) {
     absl::StatusOr<StageRun> r = RunStages(frames[i++ % frames.size()],
@@ -276,6 +296,7 @@ void RunStageBench(benchmark::State& state,
     cpu[2].push_back(r->range_graph_cpu_ms);
     cpu[3].push_back(r->segmentation_cpu_ms);
     cpu[4].push_back(r->regionlets_cpu_ms);
+    for (int k = 0; k < 5; ++k) main_cpu[k].push_back(r->main_cpu_ms[k]);
     benchmark::DoNotOptimize(r->regionlets.data());
   }
   state.counters["prepare_frame_ms"] = Median(prep);
@@ -288,6 +309,11 @@ void RunStageBench(benchmark::State& state,
   state.counters["range_graph_cpu"] = Median(cpu[2]);
   state.counters["segmentation_cpu"] = Median(cpu[3]);
   state.counters["regionlets_cpu"] = Median(cpu[4]);
+  state.counters["prepare_frame_main"] = Median(main_cpu[0]);
+  state.counters["image_graph_main"] = Median(main_cpu[1]);
+  state.counters["range_graph_main"] = Median(main_cpu[2]);
+  state.counters["segmentation_main"] = Median(main_cpu[3]);
+  state.counters["regionlets_main"] = Median(main_cpu[4]);
 }
 
 void BM_Stages_Synthetic(benchmark::State& state) {
