@@ -26,13 +26,15 @@ export CCACHE_NOHASHDIR=1
 #    files, not the C++ (the servers they start are covered by server_binary_test and client_e2e_test).
 ASAN_EXCLUDE=(server_python_client_test deploy_k8s_manifests_agree_with_server deploy_k8s_check_catches_mismatches
               deploy_multi_replica_recipe)
-# The binaries whose tests run under TSan: the model store and the recognizer (concurrent use) and the proto
-# conversions. The gRPC ones (server_service_test, server_binary_test, hardening_bad_input_test,
-# client_e2e_test) run only with TSAN_WITH_GRPC=1: Debian's gRPC is not instrumented, so the hand-over of calls,
-# messages and reactors between gRPC's threads (synchronised inside libgrpc) is invisible to TSan. Measured: 3
-# ServiceTest tests gave 142 reports, every one with gRPC's own header code (grpcpp/impl/call_op_set.h,
-# interceptor_common.h, callback_common.h, server_callback_handlers.h) or a reactor's OnDone / destructor after
-# gRPC's last callback on one side (docs/hardening.md). They need a TSan-built gRPC to mean anything.
+# The binaries whose tests run under TSan: the model store and the recognizer (concurrent use; the recognizer's
+# parallel area search runs on std::thread, which TSan sees) and the proto conversions. The gRPC-threaded ones
+# (server_service_test, server_binary_test, hardening_bad_input_test, client_e2e_test) run with TSAN_WITH_GRPC=1.
+# Debian's gRPC is not instrumented; tests/hardening/tsan_grpc.cc gives TSan gRPC's per-operation
+# happens-before edges, and with it the first server tests ran without a report where there were 142, but not
+# yet clean: a std::function in a server call's arena (written by the client thread that polled the request in,
+# destroyed by gRPC's executor thread) is still reported, and the 100-frame stream test runs past its own 120 s
+# deadline under TSan (docs/hardening.md). Every TSan run builds and runs the canary
+# tests/hardening/tsan_grpc_race.cc: a deliberate race through a gRPC callback, which must be reported.
 TSAN_BINARIES=(store_test recognition_test server_proto_conversions_test)
 TSAN_TARGETS=("${TSAN_BINARIES[@]}")
 if [ "${TSAN_WITH_GRPC:-0}" = 1 ]; then
@@ -41,13 +43,17 @@ if [ "${TSAN_WITH_GRPC:-0}" = 1 ]; then
                  hardening_vanishing_client discern-server discern-client)
 fi
 # Tests of those binaries left out of TSan (extended regex on the ctest name), with the reason: the recognition
-# quality tests over real data (the 45-scene mOSD learn set, the synthetic corner sweep) run on one thread of
-# discern's, take minutes in Release and 10x more under TSan; the ASan suite runs them. The recognizer's
+# quality tests over real data and synthetic sweeps (MosdRecognition: the 45-scene mOSD learn set;
+# SyntheticRecognition: the corner sweeps, under any instantiation prefix, 30-150 s each in Release) run on one
+# thread of discern's, take minutes in Release and 10x more under TSan; the ASan suite runs them. The recognizer's
 # concurrency test (ConcurrentRecognitionWhileModelsAreAddedAndRemoved) stays. The model store's kill -9 test
 # (ModelStoreDurability.AcknowledgedModelsSurviveSigkillAtRandomInstants) SIGKILLs a child writer at random
 # instants and insists that half the rounds committed something first; under TSan's slowdown the child commits in
 # 6 of 30 rounds and the test's own power check fails (no TSan report); it is single-threaded, ASan runs it.
-TSAN_EXCLUDE='^(MosdRecognition\.|SiftModes/SyntheticRecognition\.|ModelStoreDurability\.AcknowledgedModelsSurviveSigkillAtRandomInstants$)'
+# With TSAN_WITH_GRPC=1: ServiceTest.HundredStreamedFramesAllArriveInOrderWithTheirIds streams 100 full analyses
+# under its own 120 s deadline, which TSan's slowdown exceeds (DEADLINE_EXCEEDED at 121-127 s, no report);
+# EightConcurrentStreamsStayIsolated covers the streaming concurrency.
+TSAN_EXCLUDE='^(MosdRecognition\.|([A-Za-z]+/)?SyntheticRecognition\.|ModelStoreDurability\.AcknowledgedModelsSurviveSigkillAtRandomInstants$|ServiceTest\.HundredStreamedFramesAllArriveInOrderWithTheirIds$)'
 
 # build-asan: clang (libFuzzer needs it) with ASan + UBSan, and the coverage instrumentation of libFuzzer
 # (fuzzer-no-link) everywhere, so that the same build runs the whole suite and the fuzz targets of
@@ -77,9 +83,17 @@ print("^(" + "|".join("".join("\\" + c if c in special else c for c in n) for n 
 
 # The ctest names of every test whose command runs one of the given binaries (gtest discovery names each TEST).
 tests_of_binaries() {  # dir binary...
-  local dir="$1"
+  local dir="$1" json try
   shift
-  ctest --test-dir "$dir" --show-only=json-v1 | python3 -c '
+  # gtest discovery (PRE_TEST) lists each binary's tests with a 5 s timeout, which a TSan binary (start-up with
+  # every shared library mapped under TSan) can miss on a loaded machine; a listing that succeeded is cached,
+  # so a retry only redoes the ones that timed out.
+  for try in 1 2 3 4 5; do
+    json=$(ctest --test-dir "$dir" --show-only=json-v1 2>/dev/null) || true
+    if printf '%s' "$json" | python3 -c 'import json, sys; json.load(sys.stdin)' 2>/dev/null; then break; fi
+    echo "tsan: test discovery timed out (try $try), again" >&2
+  done
+  printf '%s' "$json" | python3 -c '
 import json, os, sys
 want = set(sys.argv[1:])
 for t in json.load(sys.stdin)["tests"]:
@@ -116,29 +130,61 @@ run_asan() {
 
 run_tsan() {
   local dir="$ROOT/build-tsan"
-  # Debian's Abseil is not instrumented, so TSan cannot see absl::Mutex; tests/hardening/tsan_absl_mutex.cc wraps
-  # its lock/unlock/wait entry points (-Wl,--wrap) to tell TSan (see that file).
+  # The TSan shims for Debian's uninstrumented libraries, linked into every TSan executable (docs/hardening.md):
+  #  - tests/hardening/tsan_absl_mutex.cc: absl::Mutex / CondVar lock, unlock and wait, wrapped (-Wl,--wrap) to
+  #    tell TSan;
+  #  - tests/hardening/tsan_grpc.cc: gRPC's per-operation happens-before (batch start -> its completion, OnDone
+  #    after the last reaction), defined under gRPC's own names and exported (-Wl,--export-dynamic-symbol) so
+  #    libgrpc++'s calls into libgrpc reach them.
   mkdir -p "$dir"
-  "$CXX" -std=c++20 -O2 -fsanitize=thread -c "$ROOT/tests/hardening/tsan_absl_mutex.cc" -o "$dir/tsan_absl_mutex.o.new"
-  if ! cmp -s "$dir/tsan_absl_mutex.o.new" "$dir/tsan_absl_mutex.o"; then
-    # The object is a link flag, not a ninja dependency: a changed wrapper relinks the TSan executables.
-    mv "$dir/tsan_absl_mutex.o.new" "$dir/tsan_absl_mutex.o"
+  local shim changed=0
+  for shim in tsan_absl_mutex tsan_grpc; do
+    "$CXX" -std=c++20 -O2 -g1 -fsanitize=thread -fno-omit-frame-pointer -c "$ROOT/tests/hardening/$shim.cc" \
+      -o "$dir/$shim.o.new"
+    if ! cmp -s "$dir/$shim.o.new" "$dir/$shim.o"; then
+      mv "$dir/$shim.o.new" "$dir/$shim.o"
+      changed=1
+    fi
+    rm -f "$dir/$shim.o.new"
+  done
+  if [ $changed = 1 ]; then
+    # The objects are link flags, not ninja dependencies: a changed shim relinks the TSan executables.
     find "$dir" -type f -perm -u+x \( -false $(printf -- '-o -name %s ' "${TSAN_TARGETS[@]}") \) -delete
   fi
-  rm -f "$dir/tsan_absl_mutex.o.new"
-  local wraps
-  wraps=$(nm "$dir/tsan_absl_mutex.o" | awk '$2 == "T" && $3 ~ /^__wrap_/ {sub("__wrap_", "", $3); printf "-Wl,--wrap=%s ", $3}')
+  local link
+  link="$(nm "$dir/tsan_absl_mutex.o" | awk '$2 == "T" && $3 ~ /^__wrap_/ {sub("__wrap_", "", $3); printf "-Wl,--wrap=%s ", $3}')"
+  link+="$(nm "$dir/tsan_grpc.o" | awk '$2 == "T" {printf "-Wl,--export-dynamic-symbol=%s ", $3}')"
+  link+="$dir/tsan_absl_mutex.o $dir/tsan_grpc.o -labsl_synchronization"
   cmake -S "$ROOT" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_CXX_COMPILER="$CXX" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
     -DCMAKE_CXX_FLAGS="-fsanitize=thread -fno-omit-frame-pointer" \
-    -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread $wraps $dir/tsan_absl_mutex.o -labsl_synchronization" >/dev/null
+    -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread $link" >/dev/null
   timed "tsan build" ninja -C "$dir" -j"$JOBS" "${TSAN_TARGETS[@]}"
-  # ignore_noninstrumented_modules: OpenCV's parallel_for runs on Debian's uninstrumented TBB, whose
-  # synchronisation TSan cannot see; without this its workers' new/delete (intercepted, called from OpenCV) are
-  # reported as races with the caller (seen: SIFT keypoint vectors in BuildView). Races in discern's own
-  # (instrumented) code are still reported.
-  # Set for the test listing too (gtest discovery runs the binaries).
+  # ignore_noninstrumented_modules: the interceptors (new/delete, memcpy, pthread) called from uninstrumented
+  # libraries (OpenCV on Debian's TBB, gRPC, protobuf, Abseil) are not reported: their synchronisation is
+  # invisible, so e.g. OpenCV's TBB workers' new/delete were reported as races with the caller (seen: SIFT keypoint
+  # vectors in BuildView). Races in discern's own (instrumented) code are still reported. tsan.supp names the
+  # remaining suppressions, each with its report. Set for the test listing too (gtest discovery runs the binaries).
   export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1:suppressions=$ROOT/tests/hardening/tsan.supp"
+  # The canary: the same shims, options and suppressions must still report a deliberate race through a gRPC
+  # callback (tests/hardening/tsan_grpc_race.cc); the step fails if TSan stays silent.
+  local cc=("$CXX")
+  if command -v ccache >/dev/null; then cc=(ccache "$CXX"); fi
+  timed "tsan canary build" "${cc[@]}" -std=c++20 -O2 -g1 -fsanitize=thread -fno-omit-frame-pointer \
+    $(pkg-config --cflags grpc++) -c "$ROOT/tests/hardening/tsan_grpc_race.cc" -o "$dir/tsan_grpc_race.o"
+  # shellcheck disable=SC2086  # $link is a list of flags
+  "$CXX" -fsanitize=thread "$dir/tsan_grpc_race.o" -o "$dir/tsan_grpc_race" $link $(pkg-config --libs grpc++)
+  local canary_rc=0
+  "$dir/tsan_grpc_race" >"$dir/tsan_grpc_race.log" 2>&1 || canary_rc=$?
+  if [ $canary_rc -ne 0 ] && grep -q 'WARNING: ThreadSanitizer: data race' "$dir/tsan_grpc_race.log" &&
+     grep -q 'OnReadDone .*tsan_grpc_race.cc' "$dir/tsan_grpc_race.log"; then
+    echo "tsan canary: the deliberate race through a gRPC callback was reported (exit $canary_rc), as it must be"
+  else
+    echo "tsan canary: the deliberate race in tests/hardening/tsan_grpc_race.cc was NOT reported (exit $canary_rc):" \
+         "the TSan setup hides races through gRPC" >&2
+    cat "$dir/tsan_grpc_race.log" >&2
+    return 1
+  fi
   local names
   mapfile -t names < <(tests_of_binaries "$dir" "${TSAN_BINARIES[@]}" | grep -v -E "$TSAN_EXCLUDE")
   echo "tsan: ${#names[@]} tests from ${TSAN_BINARIES[*]}"

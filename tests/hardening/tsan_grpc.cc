@@ -1,0 +1,232 @@
+// ThreadSanitizer support for scripts/sanitize.sh tsan (docs/hardening.md):
+// the happens-before edges that Debian's uninstrumented gRPC makes but TSan
+// cannot see.
+//
+// gRPC hands a batch of operations (a message to write, a buffer to read into,
+// the status of Finish) from the thread that starts it to the thread that runs
+// its completion; the hand-over is synchronised inside libgrpc (atomics and
+// absl::Mutex of an uninstrumented library), so TSan reports every access of
+// gRPC's inline header code (CallOpSet::FinalizeResult, the interceptor
+// batch methods) and of the messages and reactors on both sides as a race.
+// This file models exactly gRPC's documented ordering, per operation, and
+// nothing more:
+//
+//  1. grpc_call_start_batch / grpc_server_request_(registered_)call(tag):
+//     __tsan_release(tag) before the real call: what the starting thread did
+//     happens before the completion of that batch.
+//  2. The completion: for a completion queue, grpc_completion_queue_next /
+//     _pluck acquire the returned tag. For the callback API the tag is a
+//     grpc_completion_queue_functor that libgrpc runs through its functor_run
+//     pointer; the first start of a functor replaces that pointer by a
+//     trampoline that does __tsan_acquire(functor) and calls the original.
+//  3. ServerCallbackCall::ScheduleOnDone(inline_ondone): gRPC runs the
+//     reactor's OnDone after every other reaction has returned; the last of
+//     them (an instrumented acq_rel counter in the header code) either calls
+//     OnDone itself or posts it to gRPC's executor thread, a hand-over TSan
+//     cannot see. Here it is always run inline, on the thread that made the
+//     last reaction (the path gRPC takes for its own inlineable reactors), so
+//     TSan sees OnDone ordered after every reaction.
+//
+// Not modelled yet (so the gRPC-threaded tests are opt-in, TSAN_WITH_GRPC=1):
+// ServerCallbackCall::CallOnCancel posts a non-inlineable reactor's OnCancel
+// to gRPC's executor (seen: StreamReactor::OnCancel vs the reactor's
+// constructor), and a std::function in a server call's arena, written by the
+// thread that polled the request in and destroyed on another, is reported.
+//
+// Every edge is keyed by one operation's tag, never by a global object, so
+// discern's own unsynchronised accesses in reactors, workers and callbacks are
+// still reported (tests/hardening/tsan_grpc_race_test.cc proves it).
+//
+// The functions are defined in the executable under libgrpc's / libgrpc++'s
+// own names and exported (-Wl,--export-dynamic-symbol, scripts/sanitize.sh),
+// so the calls libgrpc++ makes into libgrpc (the header code reaches
+// grpc_call_start_batch through grpc::CoreCodegen in libgrpc++) resolve here
+// first; each finds the real function with dlsym(RTLD_NEXT). Executables
+// without gRPC carry the definitions unused.
+
+#include <dlfcn.h>
+#include <grpc/grpc.h>
+#include <sanitizer/tsan_interface.h>
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <utility>
+#include <vector>
+
+namespace {
+
+template <typename Fn>
+Fn Real(const char* name) {
+  void* f = dlsym(RTLD_NEXT, name);
+  if (f == nullptr) {
+    std::fprintf(stderr, "tsan_grpc: %s not found after the executable\n",
+                 name);
+    std::abort();
+  }
+  return reinterpret_cast<Fn>(f);
+}
+
+// The executable mappings (r-xp) of the process, read once. A functor tag's
+// first word is its functor_run, a function of the executable or of libgrpc++
+// (code); a completion-queue tag of the C++ API is a CallOpSet whose first word
+// is its vtable pointer (read-only data), so the two are told apart by where
+// the first word points.
+struct CodeRanges {
+  std::vector<std::pair<uintptr_t, uintptr_t>> ranges;
+  CodeRanges() {
+    FILE* maps = std::fopen("/proc/self/maps", "r");
+    if (maps == nullptr) return;
+    char line[4096];
+    while (std::fgets(line, sizeof line, maps) != nullptr) {
+      unsigned long lo = 0, hi = 0;
+      char perms[8] = {};
+      if (std::sscanf(line, "%lx-%lx %7s", &lo, &hi, perms) == 3 &&
+          perms[2] == 'x')
+        ranges.emplace_back(lo, hi);
+    }
+    std::fclose(maps);
+  }
+  bool Contains(uintptr_t p) const {
+    for (const auto& [lo, hi] : ranges)
+      if (p >= lo && p < hi) return true;
+    return false;
+  }
+};
+const CodeRanges& Code() {
+  static const CodeRanges* code = new CodeRanges;
+  return *code;
+}
+
+using FunctorRun = void (*)(grpc_completion_queue_functor*, int);
+
+// The original functor_run functions seen so far, one trampoline per slot
+// (there are a handful: CallbackWithSuccessTag / CallbackWithStatusTag /
+// CallbackCallTag::StaticRun of the executable and of libgrpc++). Slots are
+// written once; relaxed atomics, so the table makes no happens-before edge of
+// its own.
+constexpr int kSlots = 16;
+std::atomic<FunctorRun> g_original[kSlots];
+
+template <int k>
+void Trampoline(grpc_completion_queue_functor* functor, int ok) {
+  __tsan_acquire(functor);
+  g_original[k].load(std::memory_order_relaxed)(functor, ok);
+}
+template <int... k>
+constexpr std::array<FunctorRun, sizeof...(k)> MakeTrampolines(
+    std::integer_sequence<int, k...>) {
+  return {&Trampoline<k>...};
+}
+constexpr auto kTrampolines =
+    MakeTrampolines(std::make_integer_sequence<int, kSlots>());
+
+// The slot of `run` (a trampoline's own slot if it is one), or -1 when full.
+int SlotOf(FunctorRun run) {
+  for (int k = 0; k < kSlots; ++k)
+    if (kTrampolines[k] == run) return k;
+  for (int k = 0; k < kSlots; ++k) {
+    FunctorRun seen = g_original[k].load(std::memory_order_relaxed);
+    if (seen == run) return k;
+    if (seen == nullptr && (g_original[k].compare_exchange_strong(
+                                seen, run, std::memory_order_relaxed) ||
+                            seen == run))
+      return k;
+  }
+  return -1;
+}
+
+// Releases `tag` and, if it is a callback functor, routes its completion
+// through the acquiring trampoline.
+void StartOf(void* tag) {
+  if (tag == nullptr) return;
+  __tsan_release(tag);
+  const auto address = reinterpret_cast<uintptr_t>(tag);
+  if (address < 4096 || address % alignof(void*) != 0) return;  // a value tag
+  auto* functor = static_cast<grpc_completion_queue_functor*>(tag);
+  auto* slot =
+      reinterpret_cast<std::atomic<FunctorRun>*>(&functor->functor_run);
+  const FunctorRun run = slot->load(std::memory_order_relaxed);
+  if (!Code().Contains(reinterpret_cast<uintptr_t>(run))) return;
+  const int k = SlotOf(run);
+  if (k < 0) {
+    std::fprintf(stderr, "tsan_grpc: more than %d functor kinds\n", kSlots);
+    std::abort();
+  }
+  if (run != kTrampolines[k])
+    slot->store(kTrampolines[k], std::memory_order_relaxed);
+}
+
+}  // namespace
+
+extern "C" {
+
+grpc_call_error grpc_call_start_batch(grpc_call* call, const grpc_op* ops,
+                                      size_t nops, void* tag, void* reserved) {
+  static const auto real =
+      Real<grpc_call_error (*)(grpc_call*, const grpc_op*, size_t, void*,
+                               void*)>("grpc_call_start_batch");
+  StartOf(tag);
+  return real(call, ops, nops, tag, reserved);
+}
+
+grpc_call_error grpc_server_request_call(
+    grpc_server* server, grpc_call** call, grpc_call_details* details,
+    grpc_metadata_array* request_metadata,
+    grpc_completion_queue* cq_bound_to_call,
+    grpc_completion_queue* cq_for_notification, void* tag) {
+  static const auto real = Real<grpc_call_error (*)(
+      grpc_server*, grpc_call**, grpc_call_details*, grpc_metadata_array*,
+      grpc_completion_queue*, grpc_completion_queue*, void*)>(
+      "grpc_server_request_call");
+  StartOf(tag);
+  return real(server, call, details, request_metadata, cq_bound_to_call,
+              cq_for_notification, tag);
+}
+
+grpc_call_error grpc_server_request_registered_call(
+    grpc_server* server, void* registered_method, grpc_call** call,
+    gpr_timespec* deadline, grpc_metadata_array* request_metadata,
+    grpc_byte_buffer** optional_payload,
+    grpc_completion_queue* cq_bound_to_call,
+    grpc_completion_queue* cq_for_notification, void* tag) {
+  static const auto real = Real<grpc_call_error (*)(
+      grpc_server*, void*, grpc_call**, gpr_timespec*, grpc_metadata_array*,
+      grpc_byte_buffer**, grpc_completion_queue*, grpc_completion_queue*,
+      void*)>("grpc_server_request_registered_call");
+  StartOf(tag);
+  return real(server, registered_method, call, deadline, request_metadata,
+              optional_payload, cq_bound_to_call, cq_for_notification, tag);
+}
+
+grpc_event grpc_completion_queue_next(grpc_completion_queue* cq,
+                                      gpr_timespec deadline, void* reserved) {
+  static const auto real =
+      Real<grpc_event (*)(grpc_completion_queue*, gpr_timespec, void*)>(
+          "grpc_completion_queue_next");
+  const grpc_event event = real(cq, deadline, reserved);
+  if (event.type == GRPC_OP_COMPLETE) __tsan_acquire(event.tag);
+  return event;
+}
+
+grpc_event grpc_completion_queue_pluck(grpc_completion_queue* cq, void* tag,
+                                       gpr_timespec deadline, void* reserved) {
+  static const auto real =
+      Real<grpc_event (*)(grpc_completion_queue*, void*, gpr_timespec, void*)>(
+          "grpc_completion_queue_pluck");
+  const grpc_event event = real(cq, tag, deadline, reserved);
+  if (event.type == GRPC_OP_COMPLETE) __tsan_acquire(event.tag);
+  return event;
+}
+
+// grpc::internal::ServerCallbackCall::ScheduleOnDone(bool) (libgrpc++): always
+// inline (see the top of the file).
+void _ZN4grpc8internal18ServerCallbackCall14ScheduleOnDoneEb(void* self, bool) {
+  static const auto real = Real<void (*)(void*, bool)>(
+      "_ZN4grpc8internal18ServerCallbackCall14ScheduleOnDoneEb");
+  real(self, true);
+}
+
+}  // extern "C"
