@@ -142,6 +142,7 @@ class Scorer {
     mask_.assign(static_cast<size_t>(width_) * height_ + 2 * (width_ + 1), 0);
     even_.fill(0);
     odd_.fill(0);
+    dense_.fill(0.0f);
   }
 
   RegionletScore Score(const Regionlet& r);
@@ -197,8 +198,14 @@ class Scorer {
   void TakeHistogram(CellStats& c);
   // The colour-histogram intersection of two cells: the sum over the bins, in
   // bin order, of min(count_a / area_a, count_b / area_b) in float. Bins empty
-  // in either cell add exactly 0, so only the common bins are visited.
+  // in b add exactly 0, so only b's bins are visited; a's counts are read
+  // from dense_ (ScatterHistogram(a)).
   float HistogramIntersection(const CellStats& a, const CellStats& b) const;
+  // Writes c's counts into dense_ (all zero before) or clears them again.
+  void ScatterHistogram(const CellStats& c, bool clear) {
+    for (int t = c.hist_begin; t < c.hist_end; ++t)
+      dense_[hist_bins_[t]] = clear ? 0.0f : hist_counts_[t];
+  }
   double PairContinuity(const SubRegionlet& a, const CellStats& ca,
                         const SubRegionlet& b, const CellStats& cb) const;
 
@@ -220,6 +227,7 @@ class Scorer {
   // (runs of equal bins would otherwise chain every increment on the previous
   // store); all zero between cells.
   std::array<int32_t, kHistBins> even_, odd_;
+  std::array<float, kHistBins> dense_;  // one cell's counts, else all zero
 };
 
 void Scorer::TakeHistogram(CellStats& c) {
@@ -244,18 +252,10 @@ float Scorer::HistogramIntersection(const CellStats& a,
   const float ia = 1.0f / a.area, ib = 1.0f / b.area;
   const uint16_t* bins = hist_bins_.data();
   const float* counts = hist_counts_.data();
-  int i = a.hist_begin, j = b.hist_begin;
+  const float* dense_a = dense_.data();
   float acc = 0.0f;
-  while (i < a.hist_end && j < b.hist_end) {
-    if (bins[i] < bins[j]) {
-      ++i;
-    } else if (bins[j] < bins[i]) {
-      ++j;
-    } else {
-      acc += std::min(counts[i] * ia, counts[j] * ib);
-      ++i, ++j;
-    }
-  }
+  for (int t = b.hist_begin; t < b.hist_end; ++t)
+    acc += std::min(dense_a[bins[t]] * ia, counts[t] * ib);
   return acc;
 }
 
@@ -510,6 +510,7 @@ RegionletScore Scorer::Score(const Regionlet& r) {
   double sums[6] = {0, 0, 0, 0, 0, 0};
   int npairs = 0;
   for (int i = 0; i < nsub; ++i) {
+    ScatterHistogram(cells[i], false);
     for (int j : r.subregionlets[i].neighbors) {
       if (j <= i) continue;
       const CellStats& a = cells[i];
@@ -560,6 +561,7 @@ RegionletScore Scorer::Score(const Regionlet& r) {
       ++pair_count[i];
       ++pair_count[j];
     }
+    ScatterHistogram(cells[i], true);
   }
   // Eq. 2-3 in log space.
   double children = 0.0;
