@@ -30,10 +30,10 @@ ASAN_EXCLUDE=(server_python_client_test deploy_k8s_manifests_agree_with_server d
 # parallel area search runs on std::thread, which TSan sees) and the proto conversions. The gRPC-threaded ones
 # (server_service_test, server_binary_test, hardening_bad_input_test, client_e2e_test) run with TSAN_WITH_GRPC=1.
 # Debian's gRPC is not instrumented; tests/hardening/tsan_grpc.cc gives TSan gRPC's per-operation
-# happens-before edges, and with it the first server tests ran without a report where there were 142, but not
-# yet clean: a std::function in a server call's arena (written by the client thread that polled the request in,
-# destroyed by gRPC's executor thread) is still reported, and the 100-frame stream test runs past its own 120 s
-# deadline under TSan (docs/hardening.md). Every TSan run builds and runs the canary
+# happens-before edges; with it 11 of the 17 ServiceTest tests run without a report (three gave 142 before),
+# but two kinds of report remain, both hand-overs inside libgrpc++ the shim does not model yet: OnCancel posted
+# to gRPC's executor (StreamReactor::OnCancel vs its constructor) and a std::function in a server call's arena
+# (written by the thread that polled the request in, destroyed on another); docs/hardening.md. Every TSan run builds and runs the canary
 # tests/hardening/tsan_grpc_race.cc: a deliberate race through a gRPC callback, which must be reported.
 TSAN_BINARIES=(store_test recognition_test server_proto_conversions_test)
 TSAN_TARGETS=("${TSAN_BINARIES[@]}")
