@@ -30,7 +30,7 @@ ASAN_EXCLUDE=(server_python_client_test deploy_k8s_manifests_agree_with_server d
 # parallel area search runs on std::thread, which TSan sees) and the proto conversions. The gRPC-threaded ones
 # (server_service_test, server_binary_test, hardening_bad_input_test, client_e2e_test) run with TSAN_WITH_GRPC=1.
 # Debian's gRPC is not instrumented; tests/hardening/tsan_grpc.cc gives TSan gRPC's per-operation
-# happens-before edges; with it 11 of the 17 ServiceTest tests run without a report (three gave 142 before),
+# happens-before edges; with it 11 of the 17 ServiceTest tests pass, 5 give a report (three gave 142 before),
 # but two kinds of report remain, both hand-overs inside libgrpc++ the shim does not model yet: OnCancel posted
 # to gRPC's executor (StreamReactor::OnCancel vs its constructor) and a std::function in a server call's arena
 # (written by the thread that polled the request in, destroyed on another); docs/hardening.md. Every TSan run builds and runs the canary
