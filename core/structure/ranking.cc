@@ -190,6 +190,9 @@ absl::StatusOr<Ranking> RankRegionlets(
   uint8_t* owned = owned_map.data();
   const double inv_width = 1.0 / width;
   std::vector<int> kept, demoted;
+  // Per regionlet: whether all its pixels were covered when it was considered
+  // (then, the owned map only growing, it owns none).
+  std::vector<uint8_t> fully_covered(n, 0);
   out.demoted_by_rank.assign(n, -1);
   kept.reserve(n);
   for (int c : by_score) {
@@ -206,6 +209,7 @@ absl::StatusOr<Ranking> RankRegionlets(
     }
     out.covered_fraction[c] =
         nc > 0 ? static_cast<double>(covered_px) / nc : 0.0;
+    fully_covered[c] = covered_px == static_cast<int64_t>(rc.pixels.size());
     for (int kept_rank = 0; kept_rank < static_cast<int>(kept.size());
          ++kept_rank) {
       const int k = kept[kept_rank];
@@ -298,6 +302,10 @@ absl::StatusOr<Ranking> RankRegionlets(
   out.order.insert(out.order.end(), demoted.begin(), demoted.end());
   for (int rank = out.kept; rank < n; ++rank) {
     int owned_px = 0;
+    if (fully_covered[out.order[rank]]) {
+      out.owned_pixels.push_back(0);
+      continue;
+    }
     for (int32_t p : regionlets[out.order[rank]].pixels) {
       if (!owned[p]) owner[p] = rank, owned[p] = 1, ++owned_px;
     }
