@@ -218,6 +218,13 @@ absl::StatusOr<std::vector<double>> Numbers(const cv::FileNode& node,
 
 absl::StatusOr<CameraIntrinsics> ParseFileStorage(
     absl::string_view text, const ReadIntrinsicsOptions& options) {
+  // OpenCV's FileStorage parsers scan the text as a C string: a NUL byte inside
+  // it made the XML parser dereference a null pointer (fuzzing, kept in
+  // tests/fuzz/regressions/intrinsics/). No text format holds one.
+  if (const size_t nul = text.find('\0'); nul != absl::string_view::npos) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "a NUL byte at offset ", nul, " (not a text YAML/XML/JSON file)"));
+  }
   cv::FileStorage fs;
   try {
     if (!fs.open(std::string(text),
