@@ -197,5 +197,15 @@ TEST_F(IntrinsicsIoTest, BadValuesAreRejected) {
       StatusIs(absl::StatusCode::kInvalidArgument, ::testing::_));
 }
 
+// OpenCV's FileStorage XML parser dereferenced a null pointer on an XML
+// declaration full of NUL bytes (fuzzing): text with a NUL is refused first.
+TEST(ParseIntrinsicsTest, NulByteIsRefusedBeforeOpenCvParsesIt) {
+  const std::string text =
+      std::string("<?xml version=") + std::string(8, '\0') + "\"1.0\"?>\n";
+  EXPECT_THAT(ParseIntrinsics(text),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("a NUL byte at offset 14")));
+}
+
 }  // namespace
 }  // namespace discern::io
