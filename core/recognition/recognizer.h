@@ -61,7 +61,8 @@ struct RecognizeOptions {
   // cost when a segmentation returns many small structures (each doubled crop
   // costs 4x its pixels). Range: [0, 16].
   double max_doubled_area_fraction = 0.6;
-  // SIFT runs on several search areas at once (cv::parallel_for_).
+  // SIFT runs on several search areas at once (std::thread, ParallelFor of
+  // core/common/parallel.h, cv::getNumThreads() threads).
   bool parallel_areas = true;
   // Lowe's ratio test: a match is kept when d1 < ratio * d2 (d2 = nearest
   // neighbour from another model, or the farthest of the k retrieved when all
