@@ -9,7 +9,10 @@
 # Targets: frame_proto image pcd rle config intrinsics. A crash input is kept in tests/fuzz/regressions/<target>/
 # (commit it: the normal and the ASan build replay it as the ctest test fuzz_replay_<target>); the script then
 # exits 1.
-# Environment: DISCERN_FUZZ_BUILD (default build-asan), JOBS (ninja -j, default 2).
+# Environment: DISCERN_FUZZ_BUILD (default build-asan), JOBS (ninja -j, default 2), DISCERN_FUZZ_SEED (libFuzzer's
+# -seed, default 1: a fresh build from the same commit then mutates the same inputs in the same order, so CI's run
+# repeats a developer's run of that commit instead of drawing new inputs each time; 0 = a random seed, for longer
+# exploratory runs by hand).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 # ccache keyed relative to the checkout, so a clone in another folder reuses the cache.
@@ -46,7 +49,7 @@ for t in "${targets[@]}"; do
   mkdir -p "$work" "$keep"
   echo "=== fuzz_$t: ${seconds}s"
   start=$(date +%s)
-  if ! "$build/tests/fuzz/fuzz_$t" -max_total_time="$seconds" -timeout=25 -rss_limit_mb=2560 \
+  if ! "$build/tests/fuzz/fuzz_$t" -max_total_time="$seconds" -seed="${DISCERN_FUZZ_SEED:-1}" -timeout=25 -rss_limit_mb=2560 \
       -max_len=65536 -print_final_stats=1 -artifact_prefix="$keep/" "$work" "$ROOT/tests/fuzz/corpus/$t" \
       2>"$build/fuzz-work/$t.log"; then
     failed+=("$t")

@@ -225,6 +225,16 @@ absl::StatusOr<CameraIntrinsics> ParseFileStorage(
     return absl::InvalidArgumentError(absl::StrCat(
         "a NUL byte at offset ", nul, " (not a text YAML/XML/JSON file)"));
   }
+  // OpenCV 4.6's XML parser also dereferences a null pointer when the text
+  // ends right after an attribute's '=' (`<a b=`, fuzzing, kept in
+  // tests/fuzz/regressions/intrinsics/). A well-formed XML document ends with
+  // '>' (its root's closing tag), so anything else is refused before OpenCV.
+  if (absl::StartsWith(text, "<") &&
+      !absl::EndsWith(absl::StripTrailingAsciiWhitespace(text), ">")) {
+    return absl::InvalidArgumentError(
+        "XML ends inside a tag or before its root element is closed (a "
+        "well-formed XML file ends with '>')");
+  }
   cv::FileStorage fs;
   try {
     if (!fs.open(std::string(text),

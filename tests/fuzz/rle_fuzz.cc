@@ -31,8 +31,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
   }
   discern::v1::RunLengthMask mask;
+  // Both sides are uint32: their product as uint64 cannot overflow (as int64
+  // it could: found by the fuzzer's UBSan, kept in regressions/rle/).
   if (mask.ParseFromArray(data, static_cast<int>(size)) &&
-      int64_t{mask.height()} * int64_t{mask.width()} <= kMaxFuzzPixels) {
+      uint64_t{mask.height()} * uint64_t{mask.width()} <=
+          static_cast<uint64_t>(kMaxFuzzPixels)) {
     (void)discern::server::RleToMask(mask, "mask");
   }
   return 0;

@@ -207,5 +207,28 @@ TEST(ParseIntrinsicsTest, NulByteIsRefusedBeforeOpenCvParsesIt) {
                        HasSubstr("a NUL byte at offset 14")));
 }
 
+// OpenCV's XML parser dereferences null when the text ends right after an
+// attribute's '=' (found by fuzz_intrinsics); a valid XML file ends with '>',
+// so such text is refused first, and a complete file still parses.
+TEST(ParseIntrinsicsTest, XmlEndingInsideATagIsRefusedBeforeOpenCvParsesIt) {
+  for (const char* text :
+       {"<?xml version=", "<?xml version=\"1.0\"?>\n<opencv_storage>\n<a b=\n",
+        "<?xml version=\"1.0\"?><opencv_storage><a type_id=  "}) {
+    EXPECT_THAT(ParseIntrinsics(text),
+                StatusIs(absl::StatusCode::kInvalidArgument,
+                         HasSubstr("XML ends inside a tag")))
+        << text;
+  }
+  const absl::StatusOr<CameraIntrinsics> k = ParseIntrinsics(
+      "<?xml version=\"1.0\"?>\n<opencv_storage>\n"
+      "<image_width>640</image_width><image_height>480</image_height>\n"
+      "<camera_matrix type_id=\"opencv-matrix\"><rows>3</rows><cols>3</cols>"
+      "<dt>d</dt><data>525. 0. 320. 0. 525. 240. 0. 0. 1.</data>"
+      "</camera_matrix>\n</opencv_storage>\n\n");
+  ASSERT_TRUE(k.ok()) << k.status();
+  EXPECT_EQ(k->width, 640);
+  EXPECT_DOUBLE_EQ(k->fx, 525.0);
+}
+
 }  // namespace
 }  // namespace discern::io
