@@ -27,6 +27,8 @@ double MsSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
+}  // namespace
+
 regionlets::FrameDataOptions FrameDataOptionsOf(const StructureOptions& o) {
   regionlets::FrameDataOptions f;
   f.range_target_width = o.range_target_width;
@@ -100,8 +102,6 @@ RankingOptions RankingOptionsOf(const StructureOptions& o) {
   r.max_covered_fraction = o.max_covered_fraction;
   return r;
 }
-
-}  // namespace
 
 absl::Status Validate(const StructureOptions& o) {
   if (absl::Status s = ValidateRanges(o); !s.ok()) return s;

@@ -29,6 +29,7 @@
 #include "core/segmentation/graph_segmentation.h"
 #include "core/segmentation/image_graph.h"
 #include "core/segmentation/range_graph.h"
+#include "core/structure/internal/options_internal.h"
 #include "core/structure/ranking.h"
 #include "core/structure/structure.h"
 #include "core/synth/scene_generator.h"
@@ -62,47 +63,16 @@ inline std::vector<RgbdFrame> MosdLearnFrames(int step) {
   return v;
 }
 
-// The scoring and ranking options DiscoverStructures uses for `o`.
+// The scoring and ranking options DiscoverStructures uses for `o` (its own
+// mapping, core/structure/internal/options_internal.h).
 inline scoring::ScoringOptions ScoringOptionsFor(
     const structure::StructureOptions& o) {
-  scoring::ScoringOptions s;
-  s.w_appearance = o.w_appearance;
-  s.w_shape = o.w_shape;
-  s.w_self_continuity = o.w_self_continuity;
-  s.w_verticality = o.w_verticality;
-  s.w_compactness = o.w_compactness;
-  s.w_pair_continuity = o.w_pair_continuity;
-  s.w_concavity = o.w_concavity;
-  s.w_projection = o.w_projection;
-  s.w_alignment = o.w_alignment;
-  s.w_color = o.w_color;
-  s.w_surface = o.w_surface;
-  s.shape_model = o.shape_model;
-  s.size_min_m = o.size_min_m;
-  s.size_max_m = o.size_max_m;
-  s.scale_extent_per_depth = o.scale_extent_per_depth;
-  s.noise = {o.noise_at_1m_m, o.noise_depth_exponent};
-  s.concavity_mode = o.concavity_mode;
-  s.convex_continuation = o.convex_continuation;
-  s.combine_mode = o.combine_mode;
-  s.feature_mean = o.feature_mean;
-  s.appearance_log_weight = o.appearance_log_weight;
-  s.control_grid = o.control_grid;
-  s.num_threads = o.num_threads;
-  return s;
+  return structure::ScoringOptionsOf(o);
 }
 
 inline structure::RankingOptions RankingOptionsFor(
     const structure::StructureOptions& o) {
-  structure::RankingOptions r;
-  r.diversify = o.diversify;
-  r.diversity_iou = o.diversity_iou;
-  r.demote_fragments = o.demote_fragments;
-  r.fragment_max_angle_deg = o.fragment_max_angle_deg;
-  r.fragment_tolerance = o.fragment_tolerance;
-  r.noise = {o.noise_at_1m_m, o.noise_depth_exponent};
-  r.max_covered_fraction = o.max_covered_fraction;
-  return r;
+  return structure::RankingOptionsOf(o);
 }
 
 // What scoring and ranking take: the frame data and the regionlets.
@@ -116,14 +86,8 @@ struct StructureInputs {
 // DiscoverStructures' stages before scoring (both modalities on).
 inline absl::StatusOr<StructureInputs> BuildStructureInputs(
     const RgbdFrame& frame, const structure::StructureOptions& o) {
-  regionlets::FrameDataOptions fo;
-  fo.range_target_width = o.range_target_width;
-  fo.visibility_relative_jump = static_cast<float>(o.visibility_relative_jump);
-  fo.paint.spacing_factor = static_cast<float>(o.paint_spacing_factor);
-  fo.paint.max_radius_px = static_cast<float>(o.paint_max_radius_px);
-  fo.paint.max_relative_jump = static_cast<float>(o.range_max_relative_jump);
   absl::StatusOr<regionlets::FrameData> data =
-      regionlets::PrepareFrame(frame, fo);
+      regionlets::PrepareFrame(frame, structure::FrameDataOptionsOf(o));
   if (!data.ok()) return data.status();
   StructureInputs in;
   in.data = std::move(*data);
@@ -141,16 +105,8 @@ inline absl::StatusOr<StructureInputs> BuildStructureInputs(
   absl::StatusOr<segmentation::SortedGraph> ig = segmentation::BuildImageGraph(
       small, {.smoothing_sigma_px = o.image_smoothing_sigma_px});
   if (!ig.ok()) return ig.status();
-  segmentation::RangeGraphOptions ro;
-  ro.max_neighbors = o.range_max_neighbors;
-  ro.window_radius_cells = o.range_window_radius_cells;
-  ro.max_relative_jump = static_cast<float>(o.range_max_relative_jump);
-  ro.normal_weight = static_cast<float>(o.range_normal_weight);
-  ro.feature_scale = static_cast<float>(o.range_feature_scale);
-  ro.concavity_weight = static_cast<float>(o.range_concavity_weight);
-  ro.num_threads = o.num_threads;
-  absl::StatusOr<segmentation::RangeGraph> rg =
-      segmentation::BuildRangeGraph(in.data.cloud, ro);
+  absl::StatusOr<segmentation::RangeGraph> rg = segmentation::BuildRangeGraph(
+      in.data.cloud, structure::RangeGraphOptionsOf(o));
   if (!rg.ok()) return rg.status();
   const double area_scale = static_cast<double>(small.total()) /
                             (static_cast<double>(width) * height);
@@ -196,16 +152,9 @@ inline absl::StatusOr<StructureInputs> BuildStructureInputs(
     input.segmentation = &seg;
     inputs.push_back(input);
   }
-  regionlets::RegionletOptions reg;
-  reg.min_pixels = o.min_regionlet_pixels;
-  reg.min_points = o.min_regionlet_points;
-  reg.subregionlet_divisor = o.subregionlet_divisor;
-  reg.min_cell_fill = static_cast<float>(o.min_cell_fill);
-  reg.min_cell_points = o.min_cell_points;
-  reg.merge_iou = o.merge_iou;
-  reg.num_threads = o.num_threads;
   absl::StatusOr<std::vector<regionlets::Regionlet>> regs =
-      regionlets::BuildRegionlets(in.data, inputs, reg);
+      regionlets::BuildRegionlets(in.data, inputs,
+                                  structure::RegionletOptionsOf(o));
   if (!regs.ok()) return regs.status();
   in.regionlets = std::move(*regs);
   return in;
