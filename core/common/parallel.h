@@ -28,25 +28,40 @@ inline int ResolveThreadCount(int requested) {
   return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 }
 
-// Calls f(i) for i in [0, n) on up to `num_threads` threads (0 = all hardware
-// threads); the calling thread is one of them. Returns when every call has
-// returned. f must not throw.
+// The number of workers ParallelForWorkers(n, num_threads, f) uses: worker
+// ids passed to f are in [0, WorkerCount(n, num_threads)).
+inline int WorkerCount(int n, int num_threads) {
+  return std::max(1, std::min(ResolveThreadCount(num_threads), n));
+}
+
+// Calls f(i, worker) for i in [0, n) on up to `num_threads` threads (0 = all
+// hardware threads); the calling thread is one of them (worker 0). `worker`
+// identifies the calling thread, so that f can use per-worker scratch memory
+// (scratch must not influence results). Returns when every call has returned.
+// f must not throw.
 template <typename F>
-void ParallelFor(int n, int num_threads, F&& f) {
+void ParallelForWorkers(int n, int num_threads, F&& f) {
   const int threads = std::min(ResolveThreadCount(num_threads), n);
   if (threads <= 1) {
-    for (int i = 0; i < n; ++i) f(i);
+    for (int i = 0; i < n; ++i) f(i, 0);
     return;
   }
   std::atomic<int> next{0};
-  auto worker = [&] {
-    for (int i = next.fetch_add(1); i < n; i = next.fetch_add(1)) f(i);
+  auto worker = [&](int w) {
+    for (int i = next.fetch_add(1); i < n; i = next.fetch_add(1)) f(i, w);
   };
   std::vector<std::thread> pool;
   pool.reserve(threads - 1);
-  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
-  worker();
+  for (int t = 1; t < threads; ++t) pool.emplace_back(worker, t);
+  worker(0);
   for (auto& t : pool) t.join();
+}
+
+// Calls f(i) for i in [0, n) on up to `num_threads` threads (0 = all hardware
+// threads), as ParallelForWorkers. f must not throw.
+template <typename F>
+void ParallelFor(int n, int num_threads, F&& f) {
+  ParallelForWorkers(n, num_threads, [&](int i, int) { f(i); });
 }
 
 }  // namespace discern

@@ -1,63 +1,21 @@
 // File: core/segmentation/parallel.h
 //
-// A deterministic parallel-for shared by the structure-discovery stages: task i
-// always writes its own output slot, so results do not depend on the number of
-// threads. Threads take task indices from an atomic counter.
-//
-//   ParallelFor(static_cast<int>(tasks.size()), num_threads, [&](int i) {
-//   out[i] = Work(tasks[i]); });
+// The structure-discovery stages' names for the deterministic parallel-for of
+// core/common/parallel.h (ParallelFor, ParallelForWorkers, WorkerCount,
+// ResolveThreadCount): task i always writes its own output slot, so results do
+// not depend on the number of threads.
 
 #ifndef DISCERN_CORE_SEGMENTATION_PARALLEL_H_
 #define DISCERN_CORE_SEGMENTATION_PARALLEL_H_
 
-#include <algorithm>
-#include <atomic>
-#include <thread>
-#include <vector>
+#include "core/common/parallel.h"
 
 namespace discern::segmentation {
 
-// The thread count to use for `requested` (0 = all hardware threads), at
-// least 1.
-inline int ResolveThreadCount(int requested) {
-  if (requested > 0) return requested;
-  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-}
-
-// The number of workers ParallelForWorkers(n, num_threads, f) uses: worker
-// ids passed to f are in [0, WorkerCount(n, num_threads)).
-inline int WorkerCount(int n, int num_threads) {
-  return std::max(1, std::min(ResolveThreadCount(num_threads), n));
-}
-
-// Calls f(i, worker) for i in [0, n) on up to `num_threads` threads (0 = all
-// hardware threads); `worker` identifies the calling thread, so that f can use
-// per-worker scratch memory (scratch must not influence results). f must not
-// throw.
-template <typename F>
-void ParallelForWorkers(int n, int num_threads, F&& f) {
-  const int threads = std::min(ResolveThreadCount(num_threads), n);
-  if (threads <= 1) {
-    for (int i = 0; i < n; ++i) f(i, 0);
-    return;
-  }
-  std::atomic<int> next{0};
-  auto worker = [&](int w) {
-    for (int i = next.fetch_add(1); i < n; i = next.fetch_add(1)) f(i, w);
-  };
-  std::vector<std::thread> pool;
-  pool.reserve(threads - 1);
-  for (int t = 1; t < threads; ++t) pool.emplace_back(worker, t);
-  worker(0);
-  for (auto& t : pool) t.join();
-}
-
-// Calls f(i) for i in [0, n) on up to `num_threads` threads (0 = all hardware
-// threads). f must not throw.
-template <typename F>
-void ParallelFor(int n, int num_threads, F&& f) {
-  ParallelForWorkers(n, num_threads, [&](int i, int) { f(i); });
-}
+using ::discern::ParallelFor;
+using ::discern::ParallelForWorkers;
+using ::discern::ResolveThreadCount;
+using ::discern::WorkerCount;
 
 }  // namespace discern::segmentation
 
