@@ -418,10 +418,9 @@ uint64_t DigestOf(const StageRun& r) {
   return d.h;
 }
 
-// structure_bench --digest: the digest of every synthetic bench frame and of
-// every mOSD learn scene, with 1 and 2 threads; returns 1 when the thread
-// counts disagree.
-int PrintDigests() {
+// The frames of --digest and --result-digest: the synthetic bench frames, then
+// every mOSD learn scene (when DISCERN_DATA_DIR is set).
+std::vector<RgbdFrame> DigestFrames() {
   std::vector<RgbdFrame> frames = SyntheticFrames();
   if (const char* dir = std::getenv("DISCERN_DATA_DIR"); dir != nullptr) {
     for (const std::string& p :
@@ -430,6 +429,14 @@ int PrintDigests() {
       if (s.ok()) frames.push_back(s->frame);
     }
   }
+  return frames;
+}
+
+// structure_bench --digest: the digest of every synthetic bench frame and of
+// every mOSD learn scene, with 1 and 2 threads; returns 1 when the thread
+// counts disagree.
+int PrintDigests() {
+  const std::vector<RgbdFrame> frames = DigestFrames();
   Digest all;
   int status = 0;
   for (size_t i = 0; i < frames.size(); ++i) {
@@ -494,14 +501,7 @@ uint64_t ResultDigestOf(const structure::StructureResult& r) {
 // (default options) on every frame of --digest, with 1 and 2 threads; returns
 // 1 when the thread counts disagree.
 int PrintResultDigests() {
-  std::vector<RgbdFrame> frames = SyntheticFrames();
-  if (const char* dir = std::getenv("DISCERN_DATA_DIR"); dir != nullptr) {
-    for (const std::string& p :
-         io::ListMosdScenes(std::string(dir) + "/mosd/learn")) {
-      absl::StatusOr<io::MosdScene> s = io::ReadMosdScene(p);
-      if (s.ok()) frames.push_back(s->frame);
-    }
-  }
+  const std::vector<RgbdFrame> frames = DigestFrames();
   Digest all;
   int status = 0;
   for (size_t i = 0; i < frames.size(); ++i) {
