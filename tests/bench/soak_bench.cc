@@ -90,6 +90,12 @@ double Seconds(Clock::duration d) {
   return std::chrono::duration<double>(d).count();
 }
 
+// A duration of `seconds` in the clock's units.
+Clock::duration SecondsDuration(double seconds) {
+  return std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(seconds));
+}
+
 double Percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
@@ -340,9 +346,7 @@ void RunStreamCall(const std::string& address, v1::StreamMode mode,
   for (int i = 0; (max_frames == 0 || i < max_frames) && Clock::now() < until;
        ++i) {
     if (fps > 0) {
-      std::this_thread::sleep_until(
-          start + std::chrono::duration_cast<Clock::duration>(
-                      std::chrono::duration<double>(i / fps)));
+      std::this_thread::sleep_until(start + SecondsDuration(i / fps));
     }
     v1::StreamAnalyzeRequest request;
     *request.mutable_frame() = Frames()[i % Frames().size()];
@@ -371,6 +375,23 @@ void RunStreamCall(const std::string& address, v1::StreamMode mode,
   }
 }
 
+// A server child with `workers` workers and one registered model, or null
+// after marking the benchmark skipped with the reason.
+std::unique_ptr<ServerChild> StartServerWithModel(int workers,
+                                                  benchmark::State& state) {
+  std::string error;
+  std::unique_ptr<ServerChild> server = ServerChild::Start(workers, &error);
+  if (server == nullptr) {
+    state.SkipWithError(error.c_str());
+    return nullptr;
+  }
+  if (const std::string e = RegisterOneModel(server->address()); !e.empty()) {
+    state.SkipWithError(("RegisterObject failed: " + e).c_str());
+    return nullptr;
+  }
+  return server;
+}
+
 void BM_Soak(benchmark::State& state) {
   const Flags& flags = GetFlags();
   if (Frames().empty()) {
@@ -378,22 +399,12 @@ void BM_Soak(benchmark::State& state) {
     return;
   }
   for (auto _ : state) {
-    std::string error;
-    std::unique_ptr<ServerChild> server = ServerChild::Start(
+    std::unique_ptr<ServerChild> server = StartServerWithModel(
         static_cast<int>(std::max(2u, std::thread::hardware_concurrency())),
-        &error);
-    if (server == nullptr) {
-      state.SkipWithError(error.c_str());
-      return;
-    }
-    if (const std::string e = RegisterOneModel(server->address()); !e.empty()) {
-      state.SkipWithError(("RegisterObject failed: " + e).c_str());
-      return;
-    }
+        state);
+    if (server == nullptr) return;
     const Clock::time_point start = Clock::now();
-    const Clock::time_point until =
-        start + std::chrono::duration_cast<Clock::duration>(
-                    std::chrono::duration<double>(flags.soak_seconds));
+    const Clock::time_point until = start + SecondsDuration(flags.soak_seconds);
     std::vector<StreamStats> stats(flags.soak_streams);
     std::vector<std::thread> streams;
     for (int s = 0; s < flags.soak_streams; ++s) {
@@ -414,9 +425,7 @@ void BM_Soak(benchmark::State& state) {
     std::printf("%8s %10s\n", "t_s", "rss_mb");
     bool crashed = false;
     for (double next = 0; Clock::now() < until; next += flags.sample_seconds) {
-      std::this_thread::sleep_until(start +
-                                    std::chrono::duration_cast<Clock::duration>(
-                                        std::chrono::duration<double>(next)));
+      std::this_thread::sleep_until(start + SecondsDuration(next));
       if (!server->Alive()) {
         crashed = true;
         break;
@@ -495,20 +504,11 @@ void BM_Overload(benchmark::State& state) {
       static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int stream_count = 4 * cores;
   for (auto _ : state) {
-    std::string error;
-    std::unique_ptr<ServerChild> server = ServerChild::Start(cores, &error);
-    if (server == nullptr) {
-      state.SkipWithError(error.c_str());
-      return;
-    }
-    if (const std::string e = RegisterOneModel(server->address()); !e.empty()) {
-      state.SkipWithError(("RegisterObject failed: " + e).c_str());
-      return;
-    }
+    std::unique_ptr<ServerChild> server = StartServerWithModel(cores, state);
+    if (server == nullptr) return;
     const Clock::time_point start = Clock::now();
     const Clock::time_point until =
-        start + std::chrono::duration_cast<Clock::duration>(
-                    std::chrono::duration<double>(flags.overload_seconds));
+        start + SecondsDuration(flags.overload_seconds);
     std::vector<StreamStats> stats(stream_count);
     std::vector<std::thread> streams;
     for (int s = 0; s < stream_count; ++s) {
