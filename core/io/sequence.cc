@@ -8,6 +8,7 @@
 #include <cmath>
 #include <ctime>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <set>
 
@@ -160,6 +161,26 @@ absl::Status FileError(const fs::path& file, int line,
       absl::StrCat(file.string(), ":", line, ": ", reason));
 }
 
+// Calls `fn(line_no, tokens)` for every line of `file` that is not blank or a
+// '#' comment, its tokens split at any of `separators`; stops at the first
+// error (reading the file, or `fn`'s).
+absl::Status ForEachTextLine(
+    const fs::path& file, const char* separators,
+    const std::function<absl::Status(
+        int line_no, const std::vector<absl::string_view>& tok)>& fn) {
+  DISCERN_ASSIGN_OR_RETURN(std::string text, ReadFileBytes(file.string()));
+  int line_no = 0;
+  for (absl::string_view line : absl::StrSplit(text, '\n')) {
+    ++line_no;
+    line = absl::StripAsciiWhitespace(line);
+    if (line.empty() || line[0] == '#') continue;
+    const std::vector<absl::string_view> tok =
+        absl::StrSplit(line, absl::ByAnyChar(separators), absl::SkipEmpty());
+    if (absl::Status s = fn(line_no, tok); !s.ok()) return s;
+  }
+  return absl::OkStatus();
+}
+
 struct Stamped {
   int64_t ns = 0;
   std::string path;
@@ -167,22 +188,17 @@ struct Stamped {
 
 // A TUM list: "timestamp path" per line, '#' comments.
 absl::StatusOr<std::vector<Stamped>> ReadTumList(const fs::path& file) {
-  DISCERN_ASSIGN_OR_RETURN(std::string text, ReadFileBytes(file.string()));
   std::vector<Stamped> out;
-  int line_no = 0;
-  for (absl::string_view line : absl::StrSplit(text, '\n')) {
-    ++line_no;
-    line = absl::StripAsciiWhitespace(line);
-    if (line.empty() || line[0] == '#') continue;
-    std::vector<absl::string_view> tok =
-        absl::StrSplit(line, absl::ByAnyChar(" \t"), absl::SkipEmpty());
-    Stamped s;
-    if (tok.size() < 2 || !ParseSeconds(tok[0], &s.ns)) {
-      return FileError(file, line_no, "expected 'timestamp path'");
-    }
-    s.path = (file.parent_path() / std::string(tok[1])).string();
-    out.push_back(std::move(s));
-  }
+  DISCERN_RETURN_IF_ERROR(ForEachTextLine(
+      file, " \t", [&](int line_no, const std::vector<absl::string_view>& tok) {
+        Stamped s;
+        if (tok.size() < 2 || !ParseSeconds(tok[0], &s.ns)) {
+          return FileError(file, line_no, "expected 'timestamp path'");
+        }
+        s.path = (file.parent_path() / std::string(tok[1])).string();
+        out.push_back(std::move(s));
+        return absl::OkStatus();
+      }));
   std::stable_sort(
       out.begin(), out.end(),
       [](const Stamped& a, const Stamped& b) { return a.ns < b.ns; });
@@ -197,44 +213,40 @@ struct StampedPose {
 // "tx ty tz qx qy qz qw" (with a leading timestamp when `stamped`).
 absl::StatusOr<std::vector<StampedPose>> ReadPoses(const fs::path& file,
                                                    bool stamped) {
-  DISCERN_ASSIGN_OR_RETURN(std::string text, ReadFileBytes(file.string()));
   std::vector<StampedPose> out;
-  int line_no = 0;
   const size_t n = stamped ? 8 : 7;
-  for (absl::string_view line : absl::StrSplit(text, '\n')) {
-    ++line_no;
-    line = absl::StripAsciiWhitespace(line);
-    if (line.empty() || line[0] == '#') continue;
-    std::vector<absl::string_view> tok =
-        absl::StrSplit(line, absl::ByAnyChar(" \t,"), absl::SkipEmpty());
-    if (tok.size() != n) {
-      return FileError(file, line_no,
-                       absl::StrCat("expected ",
-                                    stamped ? "'t tx ty tz qx qy qz qw'"
-                                            : "'tx ty tz qx qy qz qw'",
-                                    ", got ", tok.size(), " values"));
-    }
-    StampedPose p;
-    if (stamped && !ParseSeconds(tok[0], &p.ns))
-      return FileError(file, line_no, "bad timestamp");
-    double v[7];
-    for (int k = 0; k < 7; ++k) {
-      if (!absl::SimpleAtod(tok[k + (stamped ? 1 : 0)], &v[k]) ||
-          !std::isfinite(v[k])) {
-        return FileError(
-            file, line_no,
-            absl::StrCat("value ", k + 1, " is not a finite number"));
-      }
-    }
-    Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
-    if (q.norm() < 1e-6)
-      return FileError(file, line_no, "quaternion has zero norm");
-    q.normalize();
-    p.pose = Eigen::Isometry3d::Identity();
-    p.pose.linear() = q.toRotationMatrix();
-    p.pose.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
-    out.push_back(p);
-  }
+  DISCERN_RETURN_IF_ERROR(ForEachTextLine(
+      file, " \t,",
+      [&](int line_no, const std::vector<absl::string_view>& tok) {
+        if (tok.size() != n) {
+          return FileError(file, line_no,
+                           absl::StrCat("expected ",
+                                        stamped ? "'t tx ty tz qx qy qz qw'"
+                                                : "'tx ty tz qx qy qz qw'",
+                                        ", got ", tok.size(), " values"));
+        }
+        StampedPose p;
+        if (stamped && !ParseSeconds(tok[0], &p.ns))
+          return FileError(file, line_no, "bad timestamp");
+        double v[7];
+        for (int k = 0; k < 7; ++k) {
+          if (!absl::SimpleAtod(tok[k + (stamped ? 1 : 0)], &v[k]) ||
+              !std::isfinite(v[k])) {
+            return FileError(
+                file, line_no,
+                absl::StrCat("value ", k + 1, " is not a finite number"));
+          }
+        }
+        Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
+        if (q.norm() < 1e-6)
+          return FileError(file, line_no, "quaternion has zero norm");
+        q.normalize();
+        p.pose = Eigen::Isometry3d::Identity();
+        p.pose.linear() = q.toRotationMatrix();
+        p.pose.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
+        out.push_back(p);
+        return absl::OkStatus();
+      }));
   return out;
 }
 
@@ -428,28 +440,23 @@ class SequenceScanner {
                         static_cast<int64_t>(std::llround(
                             options_.max_time_difference_s * 1e9)));
     } else if (IsFile(path_ / "associations.txt")) {
-      DISCERN_ASSIGN_OR_RETURN(
-          std::string text,
-          ReadFileBytes((path_ / "associations.txt").string()));
-      int line_no = 0;
-      for (absl::string_view line : absl::StrSplit(text, '\n')) {
-        ++line_no;
-        line = absl::StripAsciiWhitespace(line);
-        if (line.empty() || line[0] == '#') continue;
-        std::vector<absl::string_view> tok =
-            absl::StrSplit(line, absl::ByAnyChar(" \t"), absl::SkipEmpty());
-        Stamped a, b;
-        if (tok.size() < 4 || !ParseSeconds(tok[0], &a.ns) ||
-            !ParseSeconds(tok[2], &b.ns)) {
-          return FileError(path_ / "associations.txt", line_no,
-                           "expected 't_rgb rgb_path t_depth depth_path'");
-        }
-        a.path = (path_ / std::string(tok[1])).string();
-        b.path = (path_ / std::string(tok[3])).string();
-        pairs.emplace_back(rgb.size(), depth.size());
-        rgb.push_back(std::move(a));
-        depth.push_back(std::move(b));
-      }
+      const fs::path file = path_ / "associations.txt";
+      DISCERN_RETURN_IF_ERROR(ForEachTextLine(
+          file, " \t",
+          [&](int line_no, const std::vector<absl::string_view>& tok) {
+            Stamped a, b;
+            if (tok.size() < 4 || !ParseSeconds(tok[0], &a.ns) ||
+                !ParseSeconds(tok[2], &b.ns)) {
+              return FileError(file, line_no,
+                               "expected 't_rgb rgb_path t_depth depth_path'");
+            }
+            a.path = (path_ / std::string(tok[1])).string();
+            b.path = (path_ / std::string(tok[3])).string();
+            pairs.emplace_back(rgb.size(), depth.size());
+            rgb.push_back(std::move(a));
+            depth.push_back(std::move(b));
+            return absl::OkStatus();
+          }));
     } else {
       return Fail(
           "TUM layout needs rgb.txt and depth.txt (or associations.txt)");

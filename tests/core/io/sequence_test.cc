@@ -318,10 +318,40 @@ TEST_F(SequenceTest, BadSequencesGivePreciseErrors) {
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("rgb.txt:2: expected 'timestamp path'")));
   Write("rgb.txt", "1.0 rgb/1.png\n");
+  // Ground-truth poses: the line and the value that is wrong.
+  Write("groundtruth.txt",
+        "# t tx ty tz qx qy qz qw\n1.0 0 0 0 0 0 0 1\n1.1 0 0\n");
+  EXPECT_THAT(SequenceReader::Create(dir_.string()),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("groundtruth.txt:3: expected 't tx ty tz qx "
+                                 "qy qz qw', got 3 values")));
+  Write("groundtruth.txt", "1.0 0 0 nan 0 0 0 1\n");
+  EXPECT_THAT(SequenceReader::Create(dir_.string()),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("groundtruth.txt:1: value 3 is not a finite "
+                                 "number")));
+  Write("groundtruth.txt", "1.0 0 0 0 0 0 0 0\n");
+  EXPECT_THAT(
+      SequenceReader::Create(dir_.string()),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("groundtruth.txt:1: quaternion has zero norm")));
+  fs::remove(dir_ / "groundtruth.txt");
   ASSERT_OK_AND_ASSIGN(auto seq, SequenceReader::Create(dir_.string()));
   ASSERT_EQ(seq->size(), 1u);
   EXPECT_THAT(seq->Read(0), StatusIs(absl::StatusCode::kNotFound,
                                      HasSubstr("rgb/1.png: no such file")));
+
+  // associations.txt instead of rgb.txt + depth.txt: the bad line is named.
+  const fs::path assoc = dir_ / "assoc";
+  fs::create_directories(assoc);
+  std::ofstream(assoc / "associations.txt")
+      << "# t_rgb rgb t_depth depth\n1.0 rgb/1.png 1.01 depth/1.png\n"
+         "2.0 rgb/2.png x depth/2.png\n";
+  EXPECT_THAT(
+      SequenceReader::Create(assoc.string(), {.layout = SequenceLayout::kTum}),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("associations.txt:3: expected 't_rgb rgb_path "
+                         "t_depth depth_path'")));
 
   // color/ + depth/ with a pose file of the wrong length.
   const fs::path cdp = dir_ / "cdp";
