@@ -26,12 +26,37 @@
 //     cannot see. Here it is always run inline, on the thread that made the
 //     last reaction (the path gRPC takes for its own inlineable reactors), so
 //     TSan sees OnDone ordered after every reaction.
+//  4. ServerCallbackCall::CallOnCancel(reactor): the same for OnCancel. gRPC
+//     calls it once, from whichever of the two conditions (the method handler
+//     has set up the reactor; the call's CompletionOp saw the cancellation) is
+//     met last: UnblockCancellation() is an acq_rel fetch_sub in the header
+//     code (grpcpp/support/server_callback.h), so TSan already orders that
+//     thread after both. gRPC's src/cpp/server/server_callback.cc then runs
+//     `reactor->OnCancel()` inline if the reactor is InternalInlineable(),
+//     else Ref()s the call, posts a closure running OnCancel then MaybeDone()
+//     to grpc_core::Executor and returns (the post is the invisible hand-over;
+//     the Ref keeps OnDone after OnCancel). Here OnCancel is always run inline
+//     (gRPC's own path for inlineable reactors; OnDone still follows it, since
+//     the caller holds its own reference of the call until it returns).
+//  5. The request of a callback-API call: libgrpc++ does not start it with
+//     grpc_server_request_*call; it registers an allocator
+//     (grpc_core::Server::SetRegisteredMethodAllocator /
+//     SetBatchMethodAllocator, src/cpp/server/server_cc.cc) that libgrpc calls,
+//     on whichever thread polls the incoming call in, to construct a
+//     Server::CallbackRequest (context, interceptor state with std::function
+//     members, the call's handler data); libgrpc then completes that request's
+//     tag (a functor) on the callback completion queue, maybe on another
+//     thread. The allocator is wrapped: its returned tag is released and routed
+//     through the trampoline of 2, exactly as if the request had been started
+//     by the grpc_server_request_*call of 1, so what the allocator constructed
+//     happens before the tag's completion (and, through the call's later
+//     batches, before the request's destruction after OnDone).
 //
-// Not modelled yet (so the gRPC-threaded tests are opt-in, TSAN_WITH_GRPC=1):
-// ServerCallbackCall::CallOnCancel posts a non-inlineable reactor's OnCancel
-// to gRPC's executor (seen: StreamReactor::OnCancel vs the reactor's
-// constructor), and a std::function in a server call's arena, written by the
-// thread that polled the request in and destroyed on another, is reported.
+// A cost of running OnDone / OnCancel inline: TSan sees them ordered before
+// whatever the thread that ran them does next, which in production runs
+// concurrently with them on the executor. Races of OnDone / OnCancel with the
+// work of any other thread (workers, the other pollers, the client) are
+// still judged.
 //
 // Every edge is keyed by one operation's tag, never by a global object, so
 // discern's own unsynchronised accesses in reactors, workers and callbacks are
@@ -46,6 +71,7 @@
 
 #include <dlfcn.h>
 #include <grpc/grpc.h>
+#include <grpcpp/support/server_callback.h>
 #include <sanitizer/tsan_interface.h>
 
 #include <array>
@@ -53,6 +79,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
 #include <utility>
 #include <vector>
 
@@ -161,6 +188,67 @@ void StartOf(void* tag) {
 
 }  // namespace
 
+// libgrpc's allocator types (src/core/lib/surface/server.h of gRPC 1.51; not
+// installed). The layouts are checked against libgrpc++'s allocator lambdas,
+// which write the 6 (registered) pointers of the result; `tag` is the first
+// member of both.
+namespace grpc_core {
+class Server {
+ public:
+  struct BatchCallAllocation {
+    void* tag;
+    grpc_call** call;
+    grpc_metadata_array* initial_metadata;
+    grpc_call_details* details;
+    grpc_completion_queue* cq;
+  };
+  struct RegisteredCallAllocation {
+    void* tag;
+    grpc_call** call;
+    grpc_metadata_array* initial_metadata;
+    gpr_timespec* deadline;
+    grpc_byte_buffer** optional_payload;
+    grpc_completion_queue* cq;
+  };
+  void SetBatchMethodAllocator(grpc_completion_queue* cq,
+                               std::function<BatchCallAllocation()> allocator);
+  void SetRegisteredMethodAllocator(
+      grpc_completion_queue* cq, void* method_tag,
+      std::function<RegisteredCallAllocation()> allocator);
+};
+
+// Edge 5 (the top of the file): each request the allocator constructs is
+// released under its own tag, and its completion acquires it.
+void Server::SetBatchMethodAllocator(
+    grpc_completion_queue* cq, std::function<BatchCallAllocation()> allocator) {
+  using Fn = void (*)(Server*, grpc_completion_queue*,
+                      std::function<BatchCallAllocation()>);
+  static const auto real = Real<Fn>(
+      "_ZN9grpc_core6Server23SetBatchMethodAllocatorEP21grpc_completion_"
+      "queueSt8functionIFNS0_19BatchCallAllocationEvEE");
+  real(this, cq, [allocator = std::move(allocator)] {
+    BatchCallAllocation result = allocator();
+    StartOf(result.tag);
+    return result;
+  });
+}
+
+void Server::SetRegisteredMethodAllocator(
+    grpc_completion_queue* cq, void* method_tag,
+    std::function<RegisteredCallAllocation()> allocator) {
+  using Fn = void (*)(Server*, grpc_completion_queue*, void*,
+                      std::function<RegisteredCallAllocation()>);
+  static const auto real = Real<Fn>(
+      "_ZN9grpc_core6Server28SetRegisteredMethodAllocatorEP21grpc_"
+      "completion_queuePvSt8functionIFNS0_24RegisteredCallAllocationEvEE");
+  real(this, cq, method_tag, [allocator = std::move(allocator)] {
+    RegisteredCallAllocation result = allocator();
+    StartOf(result.tag);
+    return result;
+  });
+}
+}  // namespace grpc_core
+
 extern "C" {
 
 grpc_call_error grpc_call_start_batch(grpc_call* call, const grpc_op* ops,
@@ -227,6 +315,14 @@ void _ZN4grpc8internal18ServerCallbackCall14ScheduleOnDoneEb(void* self, bool) {
   static const auto real = Real<void (*)(void*, bool)>(
       "_ZN4grpc8internal18ServerCallbackCall14ScheduleOnDoneEb");
   real(self, true);
+}
+
+// grpc::internal::ServerCallbackCall::CallOnCancel(ServerReactor*)
+// (libgrpc++): always inline (edge 4, the top of the file), as gRPC does for an
+// InternalInlineable() reactor.
+void _ZN4grpc8internal18ServerCallbackCall12CallOnCancelEPNS0_13ServerReactorE(
+    void*, grpc::internal::ServerReactor* reactor) {
+  reactor->OnCancel();
 }
 
 }  // extern "C"
