@@ -4,11 +4,11 @@
 #include <cmath>
 #include <cstring>
 #include <memory>
-#include <mutex>
 #include <numeric>
 
 #include "absl/strings/str_cat.h"
 #include "core/segmentation/parallel.h"
+#include "core/segmentation/scratch_pool.h"
 
 namespace discern::segmentation {
 namespace {
@@ -204,41 +204,9 @@ struct RunScratch {
   std::vector<int32_t> root_label;
 };
 
-// Scratch sets kept between calls (up to kMaxPooled, one per concurrent
-// worker): fresh memory costs a page fault per 4 KiB, several milliseconds
-// per 640x480 forest.
-class ScratchPool {
- public:
-  std::vector<std::unique_ptr<RunScratch>> Take(int count) {
-    std::vector<std::unique_ptr<RunScratch>> out;
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      while (static_cast<int>(out.size()) < count && !free_.empty()) {
-        out.push_back(std::move(free_.back()));
-        free_.pop_back();
-      }
-    }
-    while (static_cast<int>(out.size()) < count)
-      out.push_back(std::make_unique<RunScratch>());
-    return out;
-  }
-  void Give(std::vector<std::unique_ptr<RunScratch>> scratch) {
-    std::lock_guard<std::mutex> lock(mu_);
-    for (std::unique_ptr<RunScratch>& s : scratch) {
-      if (free_.size() < kMaxPooled) free_.push_back(std::move(s));
-    }
-  }
-
- private:
-  static constexpr size_t kMaxPooled = 4;
-  std::mutex mu_;
-  std::vector<std::unique_ptr<RunScratch>> free_;
-};
-
-ScratchPool& Pool() {
-  static ScratchPool* pool = new ScratchPool;
-  return *pool;
-}
+// Scratch sets kept between calls (one per concurrent worker): fresh memory
+// costs a page fault per 4 KiB, several milliseconds per 640x480 forest.
+ScratchPool<RunScratch>& Pool() { return ScratchPool<RunScratch>::Global(); }
 
 // FH's threshold pass for one edge (first ends u, v, weight w): joins the
 // components when w is within both thresholds; returns false when the

@@ -1,11 +1,13 @@
 #include "core/segmentation/image_graph.h"
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
-#include <mutex>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/segmentation/parallel.h"
+#include "core/segmentation/scratch_pool.h"
 #include "opencv2/imgproc.hpp"
 
 namespace discern::segmentation {
@@ -20,6 +22,10 @@ absl::Status Validate(const ImageGraphOptions& options) {
   if (!(options.weight_quantum > 0.0f && options.weight_quantum <= 16.0f)) {
     return absl::InvalidArgumentError(absl::StrCat(
         "weight_quantum: must be in (0, 16], got ", options.weight_quantum));
+  }
+  if (options.num_threads < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("num_threads: must be >= 0, got ", options.num_threads));
   }
   return absl::OkStatus();
 }
@@ -36,33 +42,10 @@ constexpr uint32_t kMaxWeightQ = 1u << 24;  // as QuantiseWeight
 struct Scratch {
   cv::Mat smoothed;
   std::vector<uint32_t> weight_q;  // 4 slots per pixel, kNoEdge where none
-  std::vector<uint32_t> count;
+  std::vector<std::vector<uint32_t>> count;  // per band of rows
 };
 
-class ScratchPool {
- public:
-  std::unique_ptr<Scratch> Take() {
-    std::lock_guard<std::mutex> lock(mu_);
-    if (free_.empty()) return std::make_unique<Scratch>();
-    std::unique_ptr<Scratch> s = std::move(free_.back());
-    free_.pop_back();
-    return s;
-  }
-  void Give(std::unique_ptr<Scratch> s) {
-    std::lock_guard<std::mutex> lock(mu_);
-    if (free_.size() < kMaxPooled) free_.push_back(std::move(s));
-  }
-
- private:
-  static constexpr size_t kMaxPooled = 4;
-  std::mutex mu_;
-  std::vector<std::unique_ptr<Scratch>> free_;
-};
-
-ScratchPool& Pool() {
-  static ScratchPool* pool = new ScratchPool;
-  return *pool;
-}
+ScratchPool<Scratch>& Pool() { return ScratchPool<Scratch>::Global(); }
 
 // std::lround(v) for 0 <= v < 2^31, inline: v + 0.5 is exact in double.
 inline uint32_t RoundQ(float v) {
@@ -70,9 +53,11 @@ inline uint32_t RoundQ(float v) {
   return r < kMaxWeightQ ? static_cast<uint32_t>(r) : kMaxWeightQ;
 }
 
+// The weights of the edges from rows [y0, y1) (4 slots per pixel from `out`,
+// the slots of row y0) and their histogram `count`.
 template <int kChannels>
-void ComputeWeights(const cv::Mat& f, float inv_q, uint32_t* out,
-                    std::vector<uint32_t>& count) {
+void ComputeWeights(const cv::Mat& f, float inv_q, int y0, int y1,
+                    uint32_t* out, std::vector<uint32_t>& count) {
   const int w = f.cols, h = f.rows;
   auto dist = [](const float* p, const float* q) {
     float s = 0.0f;
@@ -88,7 +73,7 @@ void ComputeWeights(const cv::Mat& f, float inv_q, uint32_t* out,
     if (wq >= count.size()) count.resize(static_cast<size_t>(wq) + 1, 0);
     ++count[wq];
   };
-  for (int y = 0; y < h; ++y) {
+  for (int y = y0; y < y1; ++y) {
     const float* row = f.ptr<float>(y);
     const float* next = y + 1 < h ? f.ptr<float>(y + 1) : nullptr;
     for (int x = 0; x < w; ++x, out += 4) {
@@ -136,21 +121,41 @@ absl::StatusOr<SortedGraph> BuildImageGraph(const cv::Mat& image,
   // a stable counting sort that writes each edge's entry straight to its
   // place: pixels in order, directions right, down, down-right, down-left,
   // the construction order of FH's reference code.
+  // The rows are cut into one band per thread; each band has its own
+  // histogram and writes its edges after those of the bands above it among
+  // the edges of equal weight, so the graph is the same for any thread count.
   const float inv_q = 1.0f / options.weight_quantum;
   std::vector<uint32_t>& weight_q = scratch->weight_q;
   weight_q.resize(static_cast<size_t>(w) * h * 4);
-  std::vector<uint32_t>& count = scratch->count;
-  count.assign(
+  const int bands = WorkerCount(h, options.num_threads);
+  auto band_row = [&](int b) {
+    return static_cast<int>(static_cast<int64_t>(h) * b / bands);
+  };
+  std::vector<std::vector<uint32_t>>& counts = scratch->count;
+  counts.resize(bands);
+  const size_t max_q =
       static_cast<size_t>(std::sqrt(static_cast<float>(ch)) * 256.0f * inv_q) +
-          2,
-      0);
-  if (ch == 3) {
-    ComputeWeights<3>(f, inv_q, weight_q.data(), count);
-  } else {
-    ComputeWeights<1>(f, inv_q, weight_q.data(), count);
-  }
-  size_t num_weights = count.size();
-  while (num_weights > 1 && count[num_weights - 1] == 0) --num_weights;
+      2;
+  ParallelFor(bands, bands, [&](int b) {
+    const int y0 = band_row(b), y1 = band_row(b + 1);
+    counts[b].assign(max_q, 0);
+    uint32_t* out = weight_q.data() + static_cast<size_t>(y0) * w * 4;
+    if (ch == 3) {
+      ComputeWeights<3>(f, inv_q, y0, y1, out, counts[b]);
+    } else {
+      ComputeWeights<1>(f, inv_q, y0, y1, out, counts[b]);
+    }
+  });
+  size_t num_weights = 0;
+  for (const std::vector<uint32_t>& c : counts)
+    num_weights = std::max(num_weights, c.size());
+  for (std::vector<uint32_t>& c : counts) c.resize(num_weights, 0);
+  auto total_of = [&](size_t q) {
+    uint32_t t = 0;
+    for (const std::vector<uint32_t>& c : counts) t += c[q];
+    return t;
+  };
+  while (num_weights > 1 && total_of(num_weights - 1) == 0) --num_weights;
   SortedGraph graph;
   graph.num_vertices = w * h;
   graph.weight_quantum = options.weight_quantum;
@@ -161,22 +166,29 @@ absl::StatusOr<SortedGraph> BuildImageGraph(const cv::Mat& image,
   uint32_t total = 0;
   for (size_t q = 0; q < num_weights; ++q) {
     grid.weight_start[q] = total;
-    total += count[q];
-    count[q] = grid.weight_start[q];  // the next free place of weight q
+    for (std::vector<uint32_t>& c : counts) {
+      const uint32_t n = c[q];
+      c[q] = total;  // the band's next free place of weight q
+      total += n;
+    }
   }
   grid.weight_start[num_weights] = total;
   grid.entries.resize(total);
   uint32_t* entries = grid.entries.data();
-  const uint32_t* slot = weight_q.data();
-  for (int y = 0; y < h; ++y) {
-    const uint32_t row = GridRowIndex(w, y);
-    for (int x = 0; x < w; ++x, slot += 4) {
-      const uint32_t base = (row + GridColumnIndex(x)) << 2;
-      for (uint32_t d = 0; d < 4; ++d) {
-        if (slot[d] != kNoEdge) entries[count[slot[d]]++] = base | d;
+  ParallelFor(bands, bands, [&](int b) {
+    const int y0 = band_row(b), y1 = band_row(b + 1);
+    uint32_t* next = counts[b].data();
+    const uint32_t* slot = weight_q.data() + static_cast<size_t>(y0) * w * 4;
+    for (int y = y0; y < y1; ++y) {
+      const uint32_t row = GridRowIndex(w, y);
+      for (int x = 0; x < w; ++x, slot += 4) {
+        const uint32_t base = (row + GridColumnIndex(x)) << 2;
+        for (uint32_t d = 0; d < 4; ++d) {
+          if (slot[d] != kNoEdge) entries[next[slot[d]]++] = base | d;
+        }
       }
     }
-  }
+  });
   Pool().Give(std::move(scratch));
   return graph;
 }

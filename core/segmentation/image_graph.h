@@ -26,6 +26,10 @@ struct ImageGraphOptions {
   // Quantisation step of the RGB distance (0..441.7) for the counting sort; (0,
   // 16].
   float weight_quantum = 0.125f;
+  // Threads for the edge weights and the sort (0 = all hardware threads); the
+  // graph is identical for any count. 1 by default: DiscoverStructures builds
+  // the image graph beside PrepareFrame.
+  int num_threads = 1;
 };
 
 absl::Status Validate(const ImageGraphOptions& options);

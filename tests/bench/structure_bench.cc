@@ -534,9 +534,10 @@ const std::vector<RgbdFrame>& FhFrames() {
   return MosdFrames().empty() ? SyntheticFrames() : MosdFrames();
 }
 
-// Per-iteration medians of the FH benchmarks (wall and process CPU, ms), by
-// benchmark name, for the ratios printed at the end.
-std::map<std::string, std::pair<double, double>> g_fh_ms;
+// Per repetition, the per-iteration medians of the FH benchmarks (wall and
+// process CPU, ms), by benchmark name: the ratios printed at the end are of
+// the medians over all repetitions (--benchmark_repetitions), not of one.
+std::map<std::string, std::vector<double>> g_fh_wall_ms, g_fh_cpu_ms;
 
 template <typename F>
 void TimeFh(benchmark::State& state, const std::string& name, F&& run) {
@@ -552,8 +553,9 @@ void TimeFh(benchmark::State& state, const std::string& name, F&& run) {
   }
   state.counters["median_wall_ms"] = Median(wall);
   state.counters["median_cpu_ms"] = Median(cpu);
-  g_fh_ms[name + "/" + std::to_string(state.range(0))] = {
-      state.counters["median_wall_ms"], state.counters["median_cpu_ms"]};
+  const std::string key = name + "/" + std::to_string(state.range(0));
+  g_fh_wall_ms[key].push_back(state.counters["median_wall_ms"]);
+  g_fh_cpu_ms[key].push_back(state.counters["median_cpu_ms"]);
 }
 
 // OpenCV ximgproc's graph, built the way its GraphSegmentationImpl builds it:
@@ -594,13 +596,14 @@ segmentation::SortedGraph OpenCvStyleGraph(const cv::Mat& rgb) {
 }
 
 // Ten thresholds k = 50..500, one graph and one sorted edge list, full
-// resolution, sigma 0.5, min size 50; Arg = threads.
+// resolution, sigma 0.5, min size 50; Arg = threads (for the graph and the
+// threshold passes).
 void BM_Fh10_SharedEdgeList(benchmark::State& state) {
   const std::vector<double> ks = segmentation::ThresholdRange(50, 500, 50);
   const int threads = static_cast<int>(state.range(0));
   TimeFh(state, "BM_Fh10_SharedEdgeList", [&](const RgbdFrame& f) {
     absl::StatusOr<segmentation::SortedGraph> g =
-        segmentation::BuildImageGraph(ColorAsRgb(f));
+        segmentation::BuildImageGraph(ColorAsRgb(f), {.num_threads = threads});
     absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
         segmentation::SegmentThresholds(
             *g, ks, {.min_segment_size = 50, .num_threads = threads});
@@ -656,21 +659,28 @@ BENCHMARK(BM_Fh10_OpenCvGraphSegmentation)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
+// For each thread count, ours against OpenCV: the median over the
+// repetitions of each benchmark's per-repetition median, wall and CPU, and
+// the ratios of those medians (OpenCV / ours: above 1 means ours is faster).
 void PrintFhRatios() {
   for (const char* t : {"1", "2"}) {
     const std::string ocv = std::string("BM_Fh10_OpenCvGraphSegmentation/") + t;
-    if (!g_fh_ms.count(ocv)) continue;
+    if (!g_fh_wall_ms.count(ocv)) continue;
     for (const char* ours :
          {"BM_Fh10_SharedEdgeList", "BM_Fh10_SharedEdgeListOnOpenCvGraph"}) {
       const std::string name = std::string(ours) + "/" + t;
-      if (!g_fh_ms.count(name)) continue;
-      const auto [ow, oc] = g_fh_ms[ocv];
-      const auto [sw, sc] = g_fh_ms[name];
+      if (!g_fh_wall_ms.count(name)) continue;
+      const double ow = Median(g_fh_wall_ms[ocv]),
+                   oc = Median(g_fh_cpu_ms[ocv]);
+      const double sw = Median(g_fh_wall_ms[name]),
+                   sc = Median(g_fh_cpu_ms[name]);
       std::printf(
-          "FH, ten thresholds, full resolution, %s thread(s): %s %.1f ms "
-          "(CPU %.1f), OpenCV ximgproc %.1f ms (CPU %.1f): ratio %.1fx wall, "
-          "%.1fx CPU\n",
-          t, ours, sw, sc, ow, oc, ow / sw, oc / sc);
+          "FH, ten thresholds, full resolution, %s thread(s), medians over "
+          "%zu / %zu repetitions: %s wall %.1f ms, CPU %.1f ms; OpenCV "
+          "ximgproc wall %.1f ms, CPU %.1f ms; ratio of wall medians %.2fx, "
+          "ratio of CPU medians %.2fx\n",
+          t, g_fh_wall_ms[name].size(), g_fh_wall_ms[ocv].size(), ours, sw, sc,
+          ow, oc, ow / sw, oc / sc);
     }
   }
 }

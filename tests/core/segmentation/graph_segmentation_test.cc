@@ -326,6 +326,31 @@ TEST(BuildImageGraph, GridFormEqualsSortedExplicitEdges) {
   }
 }
 
+// The rows are cut into one band per thread, each with its own histogram: the
+// sorted entries (and so every segmentation) must not depend on the thread
+// count, also with more threads than rows.
+TEST(BuildImageGraph, SameGraphForAnyThreadCount) {
+  for (const cv::Size size :
+       {cv::Size(96, 72), cv::Size(37, 23), cv::Size(6, 3)}) {
+    cv::Mat img;
+    cv::resize(TestImage(7), img, size, 0, 0, cv::INTER_AREA);
+    ASSERT_OK_AND_ASSIGN(SortedGraph one,
+                         BuildImageGraph(img, {.num_threads = 1}));
+    ASSERT_GT(one.grid.entries.size(), 0u);
+    for (int threads : {2, 3, 7, 0}) {
+      ASSERT_OK_AND_ASSIGN(SortedGraph many,
+                           BuildImageGraph(img, {.num_threads = threads}));
+      EXPECT_EQ(many.grid.entries, one.grid.entries)
+          << size << ", " << threads << " threads";
+      EXPECT_EQ(many.grid.weight_start, one.grid.weight_start)
+          << size << ", " << threads << " threads";
+    }
+  }
+  EXPECT_THAT(
+      BuildImageGraph(TestImage(7), {.num_threads = -1}),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("num_threads")));
+}
+
 TEST(SegmentGraph, RejectsGridEntriesOutsideTheImage) {
   ASSERT_OK_AND_ASSIGN(SortedGraph g, BuildImageGraph(cv::Mat(
                                           5, 7, CV_8UC3, cv::Scalar(1, 2, 3))));
