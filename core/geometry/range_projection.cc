@@ -56,19 +56,9 @@ absl::StatusOr<PointCloud> RangeInColorFrame(const RgbdFrame& frame) {
 }
 
 std::vector<Eigen::Vector2f> ProjectPoints(const PointCloud& cloud, const CameraIntrinsics& intrinsics) {
-  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
-  std::vector<Eigen::Vector2f> pixels(cloud.size(), Eigen::Vector2f(kNaN, kNaN));
+  std::vector<Eigen::Vector2f> pixels(cloud.size());
   const bool distorted = intrinsics.HasDistortion();
-  for (size_t i = 0; i < cloud.size(); ++i) {
-    const Eigen::Vector3f& p = cloud.points[i];
-    if (!IsValidPoint(p) || p.z() <= 0.0f) continue;
-    if (distorted) {
-      pixels[i] = intrinsics.Project(p.cast<double>()).cast<float>();
-    } else {
-      pixels[i] = {static_cast<float>(intrinsics.fx * p.x() / p.z() + intrinsics.cx),
-                   static_cast<float>(intrinsics.fy * p.y() / p.z() + intrinsics.cy)};
-    }
-  }
+  for (size_t i = 0; i < cloud.size(); ++i) pixels[i] = ProjectPoint(cloud.points[i], intrinsics, distorted);
   return pixels;
 }
 

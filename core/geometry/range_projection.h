@@ -9,6 +9,7 @@
 #ifndef DISCERN_CORE_GEOMETRY_RANGE_PROJECTION_H_
 #define DISCERN_CORE_GEOMETRY_RANGE_PROJECTION_H_
 
+#include <limits>
 #include <vector>
 
 #include "Eigen/Core"
@@ -37,6 +38,16 @@ absl::StatusOr<PointCloud> RangeInColorFrame(const RgbdFrame& frame);
 // points with z <= 0. Pixels may lie outside the image: test with CameraIntrinsics::Contains.
 std::vector<Eigen::Vector2f> ProjectPoints(const PointCloud& cloud, const CameraIntrinsics& intrinsics);
 
+// The pixel one point projects to, `distorted` = intrinsics.HasDistortion() (hoisted by the caller): element
+// i of ProjectPoints is ProjectPoint(cloud.points[i], intrinsics, distorted), bit for bit (ProjectPoints calls
+// it), for callers that project a cloud in parts or without keeping the pixels.
+inline Eigen::Vector2f ProjectPoint(const Eigen::Vector3f& p, const CameraIntrinsics& intrinsics, bool distorted) {
+  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+  if (!IsValidPoint(p) || p.z() <= 0.0f) return {kNaN, kNaN};
+  if (distorted) return intrinsics.Project(p.cast<double>()).cast<float>();
+  return {static_cast<float>(intrinsics.fx * p.x() / p.z() + intrinsics.cx),
+          static_cast<float>(intrinsics.fy * p.y() / p.z() + intrinsics.cy)};
+}
 
 }  // namespace discern::geometry
 

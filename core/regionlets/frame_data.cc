@@ -64,6 +64,8 @@ absl::StatusOr<FrameData> PrepareFrame(const RgbdFrame& frame,
       for (int x = 0; x < w; ++x)
         data.cloud.at(x, y) = full->at(x * stride, y * stride);
     }
+    data.frame_cloud = std::move(*full);
+    data.frame_cloud.colors.clear();
   } else {
     data.cloud = std::move(*full);
     data.cloud.colors.clear();

@@ -35,6 +35,10 @@ struct FrameData {
   PointCloud cloud;  // range points in the colour camera frame (metres), maybe
                      // subsampled
   int range_stride = 1;  // grid subsampling applied to organized range data
+  // The frame's own range data in the colour camera frame, every point, when
+  // it was subsampled (range_stride > 1; no colours); empty otherwise, when
+  // `cloud` is all of it.
+  PointCloud frame_cloud;
   std::vector<Eigen::Vector2f> pixels;  // projection of each cloud point into
                                         // the colour image (NaN if none)
   // Linear colour pixel of each point when the point projects inside the image

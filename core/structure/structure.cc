@@ -261,101 +261,140 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
   // segmentation: each pixel to the highest-ranked regionlet containing it.
   t0 = Clock::now();
   const int n = static_cast<int>(regs->size());
-  // Two independent tasks (one per core): the ranking, and the pixel at which
-  // each point of the frame's own range data is seen (projection and
-  // visibility against the painted owner), for the point labels.
+  // The ranking beside the pixel at which each point of the frame's own range
+  // data is seen (projection and visibility against the painted owner), for
+  // the point labels. The points are FrameData's cloud, or when that was
+  // subsampled, the whole frame cloud FrameData keeps; they are projected in
+  // chunks (ProjectPoint, ProjectPoints' own per-point expression) without
+  // keeping the projections. Each task writes its own slots.
   absl::StatusOr<Ranking> ranking = absl::InternalError("ranking not run");
-  absl::Status points_status = absl::OkStatus();
-  std::vector<int32_t> point_pixel;
-  segmentation::ParallelFor(2, o.num_threads, [&](int task) {
+  const bool subsampled = data.range_stride != 1;
+  const PointCloud& own = subsampled ? data.frame_cloud : data.cloud;
+  const int num_points = static_cast<int>(own.size());
+  const bool distorted = frame.color_intrinsics.HasDistortion();
+  constexpr int kPointChunk = 1 << 15;
+  const int point_chunks = (num_points + kPointChunk - 1) / kPointChunk;
+  std::vector<int32_t> point_pixel(num_points);
+  segmentation::ParallelFor(1 + point_chunks, o.num_threads, [&](int task) {
     if (task == 0) {
       ranking =
           RankRegionlets(*regs, *scores, data.image_size, RankingOptionsOf(o));
       return;
     }
-    // Without grid subsampling FrameData's cloud is the frame's own range
-    // data in the colour frame and its pixels their projection: reused.
-    const PointCloud* full = &data.cloud;
-    const std::vector<Eigen::Vector2f>* uv_of = &data.pixels;
-    absl::StatusOr<PointCloud> own = absl::InternalError("not needed");
-    std::vector<Eigen::Vector2f> own_uv;
-    if (data.range_stride != 1) {
-      own = geometry::RangeInColorFrame(frame);
-      if (!own.ok()) {
-        points_status = own.status();
-        return;
-      }
-      own_uv = geometry::ProjectPoints(*own, frame.color_intrinsics);
-      full = &*own;
-      uv_of = &own_uv;
-    }
-    const std::vector<Eigen::Vector2f>& uv = *uv_of;
-    point_pixel.assign(full->size(), -1);
-    for (size_t i = 0; i < full->size(); ++i) {
-      if (!std::isfinite(uv[i].x())) continue;
-      const int x = static_cast<int>(std::lround(uv[i].x())),
-                y = static_cast<int>(std::lround(uv[i].y()));
+    const int begin = (task - 1) * kPointChunk,
+              end = std::min(num_points, begin + kPointChunk);
+    for (int i = begin; i < end; ++i) {
+      point_pixel[i] = -1;
+      const Eigen::Vector2f uv =
+          subsampled ? geometry::ProjectPoint(own.points[i],
+                                              frame.color_intrinsics, distorted)
+                     : data.pixels[i];
+      if (!std::isfinite(uv.x())) continue;
+      const int x = static_cast<int>(std::lround(uv.x())),
+                y = static_cast<int>(std::lround(uv.y()));
       if (x < 0 || y < 0 || x >= width || y >= height) continue;
       const int owner = data.owner.at<int32_t>(y, x);
       if (owner < 0) continue;
-      const float z = full->points[i].z(), zo = data.cloud.points[owner].z();
+      const float z = own.points[i].z(), zo = data.cloud.points[owner].z();
       if (z - zo <= o.visibility_relative_jump * z)
         point_pixel[i] = y * width + x;
     }
   });
   if (!ranking.ok()) return ranking.status();
-  if (!points_status.ok()) return points_status;
   const std::vector<int>& order = ranking->order;
   const std::vector<int32_t>& owner_rank = ranking->owner;
   const std::vector<int>& owned = ranking->owned_pixels;
-  std::vector<int> out_index(n, -1);
+  // Output: the structures (each one task: features, box, mask), the scene
+  // labels and the point labels (chunks of pixels and of points), all on every
+  // thread; out_index first, since the labels name structures by it.
+  std::vector<int> out_index(n, -1), out_rank;
   const int top = o.max_structures == 0 ? n : std::min(n, o.max_structures);
   for (int rank = 0; rank < n; ++rank) {
     if (rank >= top && owned[rank] == 0) continue;
-    out_index[rank] = static_cast<int>(result.structures.size());
-    const regionlets::Regionlet& r = (*regs)[order[rank]];
-    const scoring::RegionletScore& sc = (*scores)[order[rank]];
-    Structure s;
-    s.rank = out_index[rank];
-    s.score = sc.log_score;
-    s.modality = r.modality;
-    s.threshold_k = r.threshold_k;
-    s.features = sc.features;
-    s.features.push_back(
-        {"merged_hypotheses", static_cast<double>(r.merged_count)});
-    s.features.push_back({"scene_pixels", static_cast<double>(owned[rank])});
-    // Why it ranked where it did: its place in the plain score order, and
-    // whether (and by which overlap) diversification demoted it.
-    const int id = order[rank];
-    s.features.push_back(
-        {"score_position", static_cast<double>(ranking->score_position[id])});
-    s.features.push_back(
-        {"demoted", static_cast<double>(ranking->demoted[id])});
-    s.features.push_back(
-        {"demoted_by_rank", static_cast<double>(ranking->demoted_by_rank[id])});
-    s.features.push_back({"demoted_by_iou", ranking->demoted_by_iou[id]});
-    s.features.push_back({"covered_fraction", ranking->covered_fraction[id]});
-    s.features.push_back({"plane_rms_m", sc.plane_rms_m});
-    s.box = r.box;
-    s.mask = cv::Mat::zeros(r.box.height(), r.box.width(), CV_8UC1);
-    for (int32_t p : r.pixels)
-      s.mask.at<uint8_t>(p / width - r.box.y_min, p % width - r.box.x_min) =
-          255;
-    s.pixel_count = static_cast<int>(r.pixels.size());
-    s.point_count = static_cast<int>(r.points.size());
-    s.centroid = sc.centroid;
-    s.box3d = sc.box3d;
-    result.structures.push_back(std::move(s));
+    out_index[rank] = static_cast<int>(out_rank.size());
+    out_rank.push_back(rank);
   }
+  const int num_structures = static_cast<int>(out_rank.size());
+  result.structures.resize(num_structures);
   result.scene_labels = cv::Mat(height, width, CV_32SC1);
+  result.point_labels.resize(num_points);
   int32_t* labels = result.scene_labels.ptr<int32_t>(0);
-  for (size_t p = 0; p < owner_rank.size(); ++p)
-    labels[p] = owner_rank[p] < 0 ? -1 : out_index[owner_rank[p]];
-  // Points of the frame's own range data: the owner of the pixel each is seen
-  // at (visible points only).
-  result.point_labels.assign(point_pixel.size(), -1);
-  for (size_t i = 0; i < point_pixel.size(); ++i)
-    if (point_pixel[i] >= 0) result.point_labels[i] = labels[point_pixel[i]];
+  const int num_pixels = width * height;
+  constexpr int kLabelChunk = 1 << 16;
+  const int pixel_chunks = (num_pixels + kLabelChunk - 1) / kLabelChunk;
+  const int label_chunks = (num_points + kLabelChunk - 1) / kLabelChunk;
+  auto label_of_pixel = [&](int p) {
+    return owner_rank[p] < 0 ? -1 : out_index[owner_rank[p]];
+  };
+  segmentation::ParallelFor(
+      num_structures + pixel_chunks + label_chunks, o.num_threads,
+      [&](int task) {
+        if (task >= num_structures + pixel_chunks) {
+          const int begin =
+                        (task - num_structures - pixel_chunks) * kLabelChunk,
+                    end = std::min(num_points, begin + kLabelChunk);
+          for (int i = begin; i < end; ++i) {
+            result.point_labels[i] =
+                point_pixel[i] < 0 ? -1 : label_of_pixel(point_pixel[i]);
+          }
+          return;
+        }
+        if (task >= num_structures) {
+          const int begin = (task - num_structures) * kLabelChunk,
+                    end = std::min(num_pixels, begin + kLabelChunk);
+          for (int p = begin; p < end; ++p) labels[p] = label_of_pixel(p);
+          return;
+        }
+        const int rank = out_rank[task];
+        const int id = order[rank];
+        const regionlets::Regionlet& r = (*regs)[id];
+        const scoring::RegionletScore& sc = (*scores)[id];
+        Structure& s = result.structures[task];
+        s.rank = task;
+        s.score = sc.log_score;
+        s.modality = r.modality;
+        s.threshold_k = r.threshold_k;
+        s.features = sc.features;
+        s.features.reserve(s.features.size() + 9);
+        s.features.push_back(
+            {"merged_hypotheses", static_cast<double>(r.merged_count)});
+        s.features.push_back(
+            {"scene_pixels", static_cast<double>(owned[rank])});
+        // Why it ranked where it did: its place in the plain score order, and
+        // whether (and by which overlap) diversification demoted it.
+        s.features.push_back(
+            {"score_position",
+             static_cast<double>(ranking->score_position[id])});
+        s.features.push_back(
+            {"demoted", static_cast<double>(ranking->demoted[id])});
+        s.features.push_back(
+            {"demoted_by_rank",
+             static_cast<double>(ranking->demoted_by_rank[id])});
+        s.features.push_back({"demoted_by_iou", ranking->demoted_by_iou[id]});
+        s.features.push_back(
+            {"covered_fraction", ranking->covered_fraction[id]});
+        s.features.push_back({"plane_rms_m", sc.plane_rms_m});
+        s.box = r.box;
+        s.mask = cv::Mat::zeros(r.box.height(), r.box.width(), CV_8UC1);
+        // One division per run of pixels in one row, not per pixel.
+        int row_begin = 0, row_end = 0;
+        uint8_t* row = nullptr;
+        int row_offset = 0;  // the linear pixel of the row's mask column 0
+        for (int32_t p : r.pixels) {
+          if (p >= row_end || p < row_begin) {
+            const int y = p / width;
+            row_begin = y * width;
+            row_end = row_begin + width;
+            row = s.mask.ptr<uint8_t>(y - r.box.y_min);
+            row_offset = row_begin + r.box.x_min;
+          }
+          row[p - row_offset] = 255;
+        }
+        s.pixel_count = static_cast<int>(r.pixels.size());
+        s.point_count = static_cast<int>(r.points.size());
+        s.centroid = sc.centroid;
+        s.box3d = sc.box3d;
+      });
   stage("ranking", MsSince(t0));
   stage("total", MsSince(t_total));
   return result;
