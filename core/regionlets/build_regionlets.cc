@@ -75,6 +75,16 @@ LabelGrid MakeLabelGrid(const FrameData& data, cv::Size size) {
   return g;
 }
 
+// Each regionlet of one segmentation as intervals [begin, end) of linear
+// colour pixels: regionlet k's are bounds[2 * offset[k], 2 * offset[k + 1]),
+// ascending and disjoint, the runs its pixel list was written from (before the
+// sub-regionlet grouping reorders the list). The duplicate test counts common
+// pixels over these, a few intervals per row instead of every pixel.
+struct PixelRuns {
+  std::vector<int32_t> bounds;
+  std::vector<int> offset;
+};
+
 // kInvalidArgument when a label is outside -1 .. num_segments - 1.
 absl::Status CheckLabels(const segmentation::Segmentation& seg, size_t index) {
   const int32_t* l = seg.labels.data();
@@ -104,7 +114,8 @@ absl::Status CheckLabels(const segmentation::Segmentation& seg, size_t index) {
 std::vector<Regionlet> FromSegmentation(const FrameData& data,
                                         const SegmentationInput& in,
                                         int seg_index, const LabelGrid& grid,
-                                        const RegionletOptions& o, Scratch& s) {
+                                        const RegionletOptions& o, Scratch& s,
+                                        PixelRuns& pixel_runs) {
   const segmentation::Segmentation& seg = *in.segmentation;
   const int width = data.image_size.width;
   const int nseg = seg.num_segments;
@@ -170,6 +181,20 @@ std::vector<Regionlet> FromSegmentation(const FrameData& data,
   }
   s.cursor_pix.assign(nkept, 0);
   s.cursor_pt.assign(nkept, 0);
+  // Interval counts per kept regionlet: one per label run and colour row.
+  std::vector<int>& run_offset = pixel_runs.offset;
+  run_offset.assign(nkept + 1, 0);
+  for (int sy = 0; sy < gh; ++sy) {
+    const int rows = row_begin[sy + 1] - row_begin[sy];
+    for (int i = s.row_runs[sy]; i < s.row_runs[sy + 1]; ++i) {
+      const int32_t l = s.runs[i].label;
+      if (l >= 0 && s.local[l] >= 0) run_offset[s.local[l] + 1] += rows;
+    }
+  }
+  for (int k = 0; k < nkept; ++k) run_offset[k + 1] += run_offset[k];
+  pixel_runs.bounds.resize(2 * static_cast<size_t>(run_offset[nkept]));
+  int32_t* bounds = pixel_runs.bounds.data();
+  std::vector<int> cursor_run(run_offset.begin(), run_offset.end() - 1);
   // Adjacency: kept segments meeting across a 4-neighbour pixel edge. Each
   // label pixel covers at least one colour pixel, so the colour image's
   // adjacent label pairs are the label image's. Boundaries repeat the same
@@ -227,6 +252,9 @@ std::vector<Regionlet> FromSegmentation(const FrameData& data,
         int32_t* dst = out[k].pixels.data() + s.cursor_pix[k];
         for (int t = runs[i].x_begin; t < runs[i].x_end; ++t) *dst++ = base + t;
         s.cursor_pix[k] += runs[i].x_end - runs[i].x_begin;
+        int32_t* b = bounds + 2 * static_cast<size_t>(cursor_run[k]++);
+        b[0] = base + runs[i].x_begin;
+        b[1] = base + runs[i].x_end;
       }
     }
   }
@@ -371,15 +399,16 @@ void BuildSubRegionlets(const FrameData& data, const RegionletOptions& o,
   }
 }
 
-// Whether the mask IoU of two ascending pixel lists is above t, decided
-// exactly as MaskIoU(a, b) > t (the same double division) but by a merge of
-// the two sorted lists that stops as soon as the pixels one list has and the
-// other lacks rule out the smallest intersection that would pass.
-// `max_inter` bounds the intersection from above (e.g. the area common to the
-// two boxes): no intersection passing means no merge pass at all.
-bool IouAbove(const std::vector<int32_t>& a, const std::vector<int32_t>& b,
-              double t, size_t max_inter) {
-  const size_t na = a.size(), nb = b.size(), sum = na + nb;
+// Whether the mask IoU of two pixel sets of na and nb pixels, given as
+// ascending disjoint intervals [a[2i], a[2i + 1]) (ra of them) and likewise b,
+// is above t, decided exactly as MaskIoU > t (the same double division): the
+// intersection I is counted exactly over the intervals, and iou(I) is compared
+// through the smallest passing intersection. `max_inter` bounds the
+// intersection from above (e.g. the area common to the two boxes): no
+// intersection passing means no count at all.
+bool IouAbove(const int32_t* a, size_t ra, size_t na, const int32_t* b,
+              size_t rb, size_t nb, double t, size_t max_inter) {
+  const size_t sum = na + nb;
   if (sum == 0) return 0.0 > t;
   auto iou = [&](size_t inter) {
     return static_cast<double>(inter) / static_cast<double>(sum - inter);
@@ -398,18 +427,15 @@ bool IouAbove(const std::vector<int32_t>& a, const std::vector<int32_t>& b,
     while (!(iou(i_min) > t)) ++i_min;
   }
   if (i_min > max_inter) return false;
-  const size_t max_miss_a = na - i_min, max_miss_b = nb - i_min;
-  size_t i = 0, j = 0, inter = 0, miss_a = 0, miss_b = 0;
-  while (i < na && j < nb) {
-    if (a[i] < b[j]) {
-      if (++miss_a > max_miss_a) return false;
+  size_t i = 0, j = 0, inter = 0;
+  while (i < ra && j < rb) {
+    const int32_t a0 = a[2 * i], a1 = a[2 * i + 1], b0 = b[2 * j],
+                  b1 = b[2 * j + 1];
+    const int32_t lo = std::max(a0, b0), hi = std::min(a1, b1);
+    if (lo < hi) inter += static_cast<size_t>(hi - lo);
+    if (a1 < b1) {
       ++i;
-    } else if (b[j] < a[i]) {
-      if (++miss_b > max_miss_b) return false;
-      ++j;
     } else {
-      ++inter;
-      ++i;
       ++j;
     }
   }
@@ -524,19 +550,30 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
   // input (in input order) is reported.
   std::vector<Scratch> scratch(segmentation::ResolveThreadCount(o.num_threads));
   std::vector<std::vector<Regionlet>> per(inputs.size());
+  std::vector<PixelRuns> per_runs(inputs.size());
   std::vector<absl::Status> label_status(inputs.size());
   ParallelForWorkers(
       static_cast<int>(inputs.size()), o.num_threads, [&](int i, int w) {
         label_status[i] = CheckLabels(*inputs[i].segmentation, i);
         if (!label_status[i].ok()) return;
         per[i] = FromSegmentation(data, inputs[i], i, grids[grid_of[i]], o,
-                                  scratch[w]);
+                                  scratch[w], per_runs[i]);
       });
   for (const absl::Status& st : label_status) {
     if (!st.ok()) return st;
   }
   std::vector<Regionlet> all;
-  for (auto& v : per) {
+  // Each hypothesis' pixel intervals: the first bound and the interval count.
+  std::vector<const int32_t*> run_begin;
+  std::vector<size_t> run_count;
+  for (size_t i = 0; i < per.size(); ++i) {
+    std::vector<Regionlet>& v = per[i];
+    const PixelRuns& pr = per_runs[i];
+    for (size_t k = 0; k < v.size(); ++k) {
+      run_begin.push_back(pr.bounds.data() +
+                          2 * static_cast<size_t>(pr.offset[k]));
+      run_count.push_back(static_cast<size_t>(pr.offset[k + 1] - pr.offset[k]));
+    }
     const int base = static_cast<int>(all.size());
     for (Regionlet& r : v) {
       for (int& nb : r.neighbors) nb += base;
@@ -553,8 +590,7 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
   const int n = static_cast<int>(all.size());
   std::vector<std::vector<int>> dup_of(
       n);  // earlier hypotheses j < i with IoU(i, j) > merge_iou
-  // Pixel lists are ascending here (FromSegmentation writes them in raster
-  // order), which IouAbove needs.
+  // IouAbove counts common pixels over the hypotheses' pixel intervals.
   // The pairs that can pass are those whose pixel counts pass the ratio test
   // below; for a given count that is one interval of the other count (the
   // test is monotone in it), found by binary search in the counts sorted
@@ -593,7 +629,9 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
                               std::max(a.x_min, b.x_min) + 1) *
           static_cast<size_t>(std::min(a.y_max, b.y_max) -
                               std::max(a.y_min, b.y_min) + 1);
-      if (IouAbove(all[i].pixels, all[j].pixels, t, common_area))
+      if (IouAbove(run_begin[i], run_count[i], all[i].pixels.size(),
+                   run_begin[j], run_count[j], all[j].pixels.size(), t,
+                   common_area))
         dups.push_back(j);
     }
     std::sort(dups.begin(), dups.end());
