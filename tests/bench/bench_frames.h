@@ -82,7 +82,7 @@ struct StructureInputs {
 };
 
 // PrepareFrame, image graph at image_scale, range graph, every threshold of
-// both modalities, image labels back to full resolution, BuildRegionlets:
+// both modalities, BuildRegionlets (image labels at the graph's resolution):
 // DiscoverStructures' stages before scoring (both modalities on).
 inline absl::StatusOr<StructureInputs> BuildStructureInputs(
     const RgbdFrame& frame, const structure::StructureOptions& o) {
@@ -128,29 +128,14 @@ inline absl::StatusOr<StructureInputs> BuildStructureInputs(
   absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
       segmentation::SegmentJobs(jobs, o.num_threads);
   if (!segs.ok()) return segs.status();
-  const int gw = small.cols, gh = small.rows;
+  // Image labels stay at the graph's resolution (SegmentationInput::
+  // label_size), as DiscoverStructures passes them.
   std::vector<regionlets::SegmentationInput> inputs;
   for (size_t j = 0; j < segs->size(); ++j) {
-    segmentation::Segmentation& seg = (*segs)[j];
-    seg.k = job_k[j];
-    if (j < num_image && (gw != width || gh != height)) {
-      std::vector<int32_t> full(static_cast<size_t>(width) * height);
-      for (int y = 0; y < height; ++y) {
-        const int sy =
-            std::min(gh - 1, static_cast<int>((y + 0.5) * gh / height));
-        for (int x = 0; x < width; ++x) {
-          const int sx =
-              std::min(gw - 1, static_cast<int>((x + 0.5) * gw / width));
-          full[static_cast<size_t>(y) * width + x] =
-              seg.labels[static_cast<size_t>(sy) * gw + sx];
-        }
-      }
-      seg.labels = std::move(full);
-    }
-    regionlets::SegmentationInput input;
-    input.modality = j < num_image ? Modality::kImage : Modality::kRange;
-    input.segmentation = &seg;
-    inputs.push_back(input);
+    (*segs)[j].k = job_k[j];
+    const bool image = j < num_image;
+    inputs.push_back({image ? Modality::kImage : Modality::kRange, &(*segs)[j],
+                      image ? small.size() : cv::Size()});
   }
   absl::StatusOr<std::vector<regionlets::Regionlet>> regs =
       regionlets::BuildRegionlets(in.data, inputs,
