@@ -137,15 +137,19 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
     // the same order with the six distinct products only (the second-moment
     // matrix is symmetric), so the features are exactly those of the plain
     // formulation.
-    // A candidate is the key (bits of its squared distance << 32) | index:
-    // squared distances are finite and >= +0, whose IEEE bits order like the
-    // values, so these keys compare exactly as the (distance, index) pairs
-    // did and nth_element makes the same moves, on 8-byte integers.
+    // A candidate is the key (bits of its squared distance << 32) | slot, its
+    // place in the visiting order: squared distances are finite and >= +0,
+    // whose IEEE bits order like the values, and slots ascend with the point
+    // index (the window is visited in raster order), so these keys compare
+    // exactly as the (distance, index) pairs did and nth_element makes the same
+    // moves, on 8-byte integers. The slot finds the candidate's offset from p,
+    // kept from the distance computation, in a small local array.
     constexpr int kMaxWindow = 11 * 11;  // window_radius_cells <= 5
     std::vector<uint8_t> valid(n);
     for (int i = 0; i < n; ++i) valid[i] = IsValidPoint(cloud.points[i]);
     ParallelFor(h, o.num_threads, [&](int y) {
       uint64_t cand[kMaxWindow];
+      Eigen::Vector3f offset[kMaxWindow];
       const int y0 = std::max(0, y - r), y1 = std::min(h - 1, y + r);
       for (int x = 0; x < w; ++x) {
         const int i = y * w + x;
@@ -162,11 +166,14 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
             if (!row_valid[nx]) continue;
             if (!(std::abs(p.z() - q.z()) <= jump * std::min(p.z(), q.z())))
               continue;
-            const float d2 = (q - p).squaredNorm();
+            const Eigen::Vector3f d = q - p;
+            const float d2 = d.squaredNorm();
             uint32_t bits;
             std::memcpy(&bits, &d2, sizeof(bits));
-            cand[nc++] = (static_cast<uint64_t>(bits) << 32) |
-                         static_cast<uint32_t>(ny * w + nx);
+            offset[nc] = d;
+            cand[nc] =
+                (static_cast<uint64_t>(bits) << 32) | static_cast<uint32_t>(nc);
+            ++nc;
           }
         }
         if (nc > o.max_neighbors) {
@@ -178,8 +185,7 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
         for (int c = 0; c < nc; ++c) {
           // Centre on p for numerical stability; features are translation
           // invariant.
-          const Eigen::Vector3f df =
-              cloud.points[static_cast<uint32_t>(cand[c])] - p;
+          const Eigen::Vector3f& df = offset[static_cast<uint32_t>(cand[c])];
           const double d0 = df.x(), d1 = df.y(), d2 = df.z();
           s0 += d0;
           s1 += d1;
