@@ -66,6 +66,13 @@ class Forest {
   // Edges come in weight order and hit vertices all over the image: the
   // passes fetch the vertices of the edge kPrefetchAhead places on.
   void Prefetch(uint32_t x) const { __builtin_prefetch(&nodes_[x]); }
+  // Prefetches the node and the size of x's parent (x's node should be in
+  // cache already): usually the root, whose size the step reads.
+  void PrefetchParent(uint32_t x) const {
+    const uint32_t p = nodes_[x].parent;
+    __builtin_prefetch(&nodes_[p]);
+    __builtin_prefetch(&size_[p]);
+  }
 
  private:
   struct Node {
@@ -76,7 +83,13 @@ class Forest {
   std::vector<int32_t> size_;
 };
 
-constexpr size_t kPrefetchAhead = 8;
+// The vertices' nodes are fetched kPrefetchAhead edges ahead; kPrefetchNear
+// edges ahead (the vertices' nodes are in cache by then) the threshold pass
+// also fetches each vertex's parent node and size: the parent is usually the
+// root, and the root's size, read by every step, was the pass's most frequent
+// cache miss (a third of its samples). Measured on 640x480 mOSD frames.
+constexpr size_t kPrefetchAhead = 12;
+constexpr size_t kPrefetchNear = 4;
 
 // The vertex numbering of a grid graph (GridTileIndex) and the offset from an
 // entry's first end to its second, by the entry's low 6 bits (direction and
@@ -301,6 +314,11 @@ Segmentation RunGrid(const SortedGraph& graph, double k, int min_size,
         const uint32_t ahead = entries[i + kPrefetchAhead];
         forest.Prefetch(ahead >> 2);
         forest.Prefetch(layout.Second(ahead));
+      }
+      if (i + kPrefetchNear < m) {
+        const uint32_t ahead = entries[i + kPrefetchNear];
+        forest.PrefetchParent(ahead >> 2);
+        forest.PrefetchParent(layout.Second(ahead));
       }
       const uint32_t e = entries[i];
       rejected_data[num_rejected] = e;
