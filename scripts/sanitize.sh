@@ -27,20 +27,23 @@ export CCACHE_NOHASHDIR=1
 ASAN_EXCLUDE=(server_python_client_test deploy_k8s_manifests_agree_with_server deploy_k8s_check_catches_mismatches
               deploy_multi_replica_recipe)
 # The binaries whose tests run under TSan: the model store and the recognizer (concurrent use; the recognizer's
-# parallel area search runs on std::thread, which TSan sees) and the proto conversions. The gRPC-threaded ones
-# (server_service_test, server_binary_test, hardening_bad_input_test, client_e2e_test) run with TSAN_WITH_GRPC=1.
-# Debian's gRPC is not instrumented; tests/hardening/tsan_grpc.cc gives TSan gRPC's per-operation
-# happens-before edges; with it 11 of the 17 ServiceTest tests pass, 5 give a report (three gave 142 before),
-# but two kinds of report remain, both hand-overs inside libgrpc++ the shim does not model yet: OnCancel posted
-# to gRPC's executor (StreamReactor::OnCancel vs its constructor) and a std::function in a server call's arena
-# (written by the thread that polled the request in, destroyed on another); docs/hardening.md. Every TSan run builds and runs the canary
-# tests/hardening/tsan_grpc_race.cc: a deliberate race through a gRPC callback, which must be reported.
-TSAN_BINARIES=(store_test recognition_test server_proto_conversions_test)
-TSAN_TARGETS=("${TSAN_BINARIES[@]}")
-if [ "${TSAN_WITH_GRPC:-0}" = 1 ]; then
-  TSAN_BINARIES+=(server_service_test server_binary_test hardening_bad_input_test client_e2e_test)
-  TSAN_TARGETS+=(server_service_test server_binary_test hardening_bad_input_test client_e2e_test
-                 hardening_vanishing_client discern-server discern-client)
+# parallel area search runs on std::thread, which TSan sees), the proto conversions, and the gRPC-threaded server
+# tests: the service over loopback channels (ServiceTest: streams, cancellation, deadlines, the worker pool and
+# the metrics endpoint), the discern-server binary (ServerBinary) and the bad-input catalogue through the real
+# server (BadInputCatalogueTest, with the SIGKILLed client). Debian's gRPC is not instrumented;
+# tests/hardening/tsan_grpc.cc gives TSan gRPC's per-operation happens-before edges (a batch's start before its
+# completion, a callback request's allocation before its completion, OnCancel and OnDone after the reactions
+# gRPC orders them after), and every TSan run builds and runs the canary tests/hardening/tsan_grpc_race.cc: a
+# deliberate race through a gRPC callback, which must be reported (docs/hardening.md).
+# TSAN_WITH_CLIENT=1 adds client_e2e_test (the discern-client CLI against a discern-server child, both TSan
+# builds: clean, but ~480 s of test time at -j2, which the CI budget of the step does not have; the server paths
+# it drives are the ones ServiceTest and ServerBinary cover).
+TSAN_BINARIES=(store_test recognition_test server_proto_conversions_test server_service_test server_binary_test
+               hardening_bad_input_test)
+TSAN_TARGETS=("${TSAN_BINARIES[@]}" hardening_vanishing_client discern-server)
+if [ "${TSAN_WITH_CLIENT:-0}" = 1 ]; then
+  TSAN_BINARIES+=(client_e2e_test)
+  TSAN_TARGETS+=(client_e2e_test discern-client)
 fi
 # Tests of those binaries left out of TSan (extended regex on the ctest name), with the reason: the recognition
 # quality tests over real data and synthetic sweeps (MosdRecognition: the 45-scene mOSD learn set;
@@ -50,9 +53,9 @@ fi
 # (ModelStoreDurability.AcknowledgedModelsSurviveSigkillAtRandomInstants) SIGKILLs a child writer at random
 # instants and insists that half the rounds committed something first; under TSan's slowdown the child commits in
 # 6 of 30 rounds and the test's own power check fails (no TSan report); it is single-threaded, ASan runs it.
-# With TSAN_WITH_GRPC=1: ServiceTest.HundredStreamedFramesAllArriveInOrderWithTheirIds streams 100 full analyses
-# under its own 120 s deadline, which TSan's slowdown exceeds (DEADLINE_EXCEEDED at 121-127 s, no report);
-# EightConcurrentStreamsStayIsolated covers the streaming concurrency.
+# ServiceTest.HundredStreamedFramesAllArriveInOrderWithTheirIds streams 100 full analyses under its own 120 s
+# deadline, which TSan's slowdown exceeds (DEADLINE_EXCEEDED at 121-127 s, no report), and alone would take most
+# of the step's budget; EightConcurrentStreamsStayIsolated covers the streaming concurrency (8 streams at once).
 TSAN_EXCLUDE='^(MosdRecognition\.|([A-Za-z]+/)?SyntheticRecognition\.|ModelStoreDurability\.AcknowledgedModelsSurviveSigkillAtRandomInstants$|ServiceTest\.HundredStreamedFramesAllArriveInOrderWithTheirIds$)'
 
 # build-asan: clang (libFuzzer needs it) with ASan + UBSan, and the coverage instrumentation of libFuzzer
@@ -133,14 +136,16 @@ run_tsan() {
   # The TSan shims for Debian's uninstrumented libraries, linked into every TSan executable (docs/hardening.md):
   #  - tests/hardening/tsan_absl_mutex.cc: absl::Mutex / CondVar lock, unlock and wait, wrapped (-Wl,--wrap) to
   #    tell TSan;
-  #  - tests/hardening/tsan_grpc.cc: gRPC's per-operation happens-before (batch start -> its completion, OnDone
-  #    after the last reaction), defined under gRPC's own names and exported (-Wl,--export-dynamic-symbol) so
-  #    libgrpc++'s calls into libgrpc reach them.
+  #  - tests/hardening/tsan_grpc.cc: gRPC's per-operation happens-before (batch start -> its completion, a
+  #    callback request's allocation -> its completion, OnCancel / OnDone inline after the reactions gRPC orders
+  #    them after), defined under gRPC's own names and exported (-Wl,--export-dynamic-symbol) so libgrpc++'s
+  #    calls into libgrpc and its own exported functions reach them.
   mkdir -p "$dir"
   local shim changed=0
   for shim in tsan_absl_mutex tsan_grpc; do
-    "$CXX" -std=c++20 -O2 -g1 -fsanitize=thread -fno-omit-frame-pointer -c "$ROOT/tests/hardening/$shim.cc" \
-      -o "$dir/$shim.o.new"
+    # shellcheck disable=SC2046  # pkg-config prints a list of flags
+    "$CXX" -std=c++20 -O2 -g1 -fsanitize=thread -fno-omit-frame-pointer $(pkg-config --cflags grpc++) \
+      -c "$ROOT/tests/hardening/$shim.cc" -o "$dir/$shim.o.new"
     if ! cmp -s "$dir/$shim.o.new" "$dir/$shim.o"; then
       mv "$dir/$shim.o.new" "$dir/$shim.o"
       changed=1
@@ -166,25 +171,32 @@ run_tsan() {
   # vectors in BuildView). Races in discern's own (instrumented) code are still reported. tsan.supp names the
   # remaining suppressions, each with its report. Set for the test listing too (gtest discovery runs the binaries).
   export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1:suppressions=$ROOT/tests/hardening/tsan.supp"
-  # The canary: the same shims, options and suppressions must still report a deliberate race through a gRPC
-  # callback (tests/hardening/tsan_grpc_race.cc); the step fails if TSan stays silent.
+  # The canary: the same shims, options and suppressions must still report deliberate races through gRPC
+  # callbacks (tests/hardening/tsan_grpc_race.cc); the step fails if TSan stays silent.
   local cc=("$CXX")
   if command -v ccache >/dev/null; then cc=(ccache "$CXX"); fi
   timed "tsan canary build" "${cc[@]}" -std=c++20 -O2 -g1 -fsanitize=thread -fno-omit-frame-pointer \
     $(pkg-config --cflags grpc++) -c "$ROOT/tests/hardening/tsan_grpc_race.cc" -o "$dir/tsan_grpc_race.o"
   # shellcheck disable=SC2086  # $link is a list of flags
   "$CXX" -fsanitize=thread "$dir/tsan_grpc_race.o" -o "$dir/tsan_grpc_race" $link $(pkg-config --libs grpc++)
-  local canary_rc=0
-  "$dir/tsan_grpc_race" >"$dir/tsan_grpc_race.log" 2>&1 || canary_rc=$?
-  if [ $canary_rc -ne 0 ] && grep -q 'WARNING: ThreadSanitizer: data race' "$dir/tsan_grpc_race.log" &&
-     grep -q 'OnReadDone .*tsan_grpc_race.cc' "$dir/tsan_grpc_race.log"; then
-    echo "tsan canary: the deliberate race through a gRPC callback was reported (exit $canary_rc), as it must be"
-  else
-    echo "tsan canary: the deliberate race in tests/hardening/tsan_grpc_race.cc was NOT reported (exit $canary_rc):" \
-         "the TSan setup hides races through gRPC" >&2
-    cat "$dir/tsan_grpc_race.log" >&2
-    return 1
-  fi
+  # Two races: through OnReadDone (a reaction gRPC runs on its callback thread) and through OnCancel (which the
+  # shim runs inline); each must be reported with the racing reaction on one side.
+  local mode reaction canary_rc
+  for mode in read cancel; do
+    reaction=OnReadDone
+    [ $mode = cancel ] && reaction=OnCancel
+    canary_rc=0
+    timeout 120 "$dir/tsan_grpc_race" $mode >"$dir/tsan_grpc_race_$mode.log" 2>&1 || canary_rc=$?
+    if [ $canary_rc -ne 0 ] && grep -q 'WARNING: ThreadSanitizer: data race' "$dir/tsan_grpc_race_$mode.log" &&
+       grep -q "$reaction .*tsan_grpc_race.cc" "$dir/tsan_grpc_race_$mode.log"; then
+      echo "tsan canary ($mode): the deliberate race through $reaction was reported (exit $canary_rc), as it must be"
+    else
+      echo "tsan canary ($mode): the deliberate race through $reaction in tests/hardening/tsan_grpc_race.cc was NOT" \
+           "reported (exit $canary_rc): the TSan setup hides races through gRPC" >&2
+      cat "$dir/tsan_grpc_race_$mode.log" >&2
+      return 1
+    fi
+  done
   local names
   mapfile -t names < <(tests_of_binaries "$dir" "${TSAN_BINARIES[@]}" | grep -v -E "$TSAN_EXCLUDE")
   echo "tsan: ${#names[@]} tests from ${TSAN_BINARIES[*]}"

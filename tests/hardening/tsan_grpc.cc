@@ -218,7 +218,32 @@ class Server {
 };
 
 // Edge 5 (the top of the file): each request the allocator constructs is
-// released under its own tag, and its completion acquires it.
+// released under its own tag, and its completion acquires it. The wrapper is
+// itself handed from the registering thread to the polling threads inside
+// libgrpc (grpc_server_start publishes the registered methods under its own
+// locks), so it is released once constructed and acquired, keyed by its own
+// address, when libgrpc calls it: the registration happens before each call of
+// the allocator it registered. std::function keeps a wrapper of this size on
+// the heap, so moving the std::function (libgrpc stores it) does not move it.
+template <typename Allocation>
+struct AllocatorWrapper {
+  std::function<Allocation()> allocator;
+  Allocation operator()() {
+    __tsan_acquire(this);
+    Allocation result = allocator();
+    StartOf(result.tag);
+    return result;
+  }
+};
+
+template <typename Allocation>
+std::function<Allocation()> Wrapped(std::function<Allocation()> allocator) {
+  std::function<Allocation()> wrapped =
+      AllocatorWrapper<Allocation>{std::move(allocator)};
+  __tsan_release(wrapped.template target<AllocatorWrapper<Allocation>>());
+  return wrapped;
+}
+
 void Server::SetBatchMethodAllocator(
     grpc_completion_queue* cq, std::function<BatchCallAllocation()> allocator) {
   using Fn = void (*)(Server*, grpc_completion_queue*,
@@ -226,11 +251,7 @@ void Server::SetBatchMethodAllocator(
   static const auto real = Real<Fn>(
       "_ZN9grpc_core6Server23SetBatchMethodAllocatorEP21grpc_completion_"
       "queueSt8functionIFNS0_19BatchCallAllocationEvEE");
-  real(this, cq, [allocator = std::move(allocator)] {
-    BatchCallAllocation result = allocator();
-    StartOf(result.tag);
-    return result;
-  });
+  real(this, cq, Wrapped(std::move(allocator)));
 }
 
 void Server::SetRegisteredMethodAllocator(
@@ -241,11 +262,7 @@ void Server::SetRegisteredMethodAllocator(
   static const auto real = Real<Fn>(
       "_ZN9grpc_core6Server28SetRegisteredMethodAllocatorEP21grpc_"
       "completion_queuePvSt8functionIFNS0_24RegisteredCallAllocationEvEE");
-  real(this, cq, method_tag, [allocator = std::move(allocator)] {
-    RegisteredCallAllocation result = allocator();
-    StartOf(result.tag);
-    return result;
-  });
+  real(this, cq, method_tag, Wrapped(std::move(allocator)));
 }
 }  // namespace grpc_core
 

@@ -13,6 +13,14 @@
 // request was already on its way when the client wrote), so it is a real race
 // and TSan must flag it. Exit 0 if the call completed (TSan's own exit code 66
 // and its report come first when it sees the race).
+//
+// `tsan_grpc_race cancel`: the same through OnCancel, which the shim runs
+// inline (tsan_grpc.cc, edge 4). The reactor tells the client it has started
+// (a promise: an edge the client may rely on), the client cancels the call and
+// then writes `g_unguarded`; the reactor writes it in OnCancel, on the gRPC
+// thread that saw the cancellation. The cancellation travels through
+// uninstrumented gRPC, so nothing orders the two writes and TSan must report
+// the race with CancelledReactor::OnCancel on one side.
 
 #include <cstdio>
 #include <future>
@@ -46,17 +54,45 @@ class RacyReactor : public grpc::ServerGenericBidiReactor {
   grpc::ByteBuffer response_;
 };
 
+std::promise<void> g_started;    // CancelledReactor is running
+std::promise<void> g_cancelled;  // its OnCancel has run
+
+class CancelledReactor : public grpc::ServerGenericBidiReactor {
+ public:
+  CancelledReactor() {
+    StartRead(&request_);
+    g_started.set_value();
+  }
+  void OnReadDone(bool) override {}  // waits for the cancellation
+  void OnCancel() override {
+    g_unguarded = 2;  // the server side of the race
+    g_cancelled.set_value();
+    Finish(grpc::Status::CANCELLED);
+  }
+  void OnDone() override { delete this; }
+
+ private:
+  grpc::ByteBuffer request_;
+};
+
 class RacyService : public grpc::CallbackGenericService {
+ public:
+  explicit RacyService(bool cancel) : cancel_(cancel) {}
+
+ private:
   grpc::ServerGenericBidiReactor* CreateReactor(
       grpc::GenericCallbackServerContext*) override {
+    if (cancel_) return new CancelledReactor;
     return new RacyReactor;
   }
+  const bool cancel_;
 };
 
 }  // namespace
 
-int main() {
-  RacyService service;
+int main(int argc, char** argv) {
+  const bool cancel = argc > 1 && std::string(argv[1]) == "cancel";
+  RacyService service(cancel);
   int port = 0;
   grpc::ServerBuilder builder;
   builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(),
@@ -78,10 +114,16 @@ int main() {
   stub.UnaryCall(&context, "/discern.tsan.Race/Echo", grpc::StubOptions(),
                  &request, &response,
                  [&done](grpc::Status s) { done.set_value(std::move(s)); });
+  if (cancel) {
+    g_started.get_future().wait();
+    context.TryCancel();
+  }
   g_unguarded = 1;  // the client side of the race
+  if (cancel) g_cancelled.get_future().wait();
   const grpc::Status status = done.get_future().get();
   server->Shutdown();
   std::printf("tsan_grpc_race: call %s, g_unguarded = %d\n",
               status.ok() ? "ok" : status.error_message().c_str(), g_unguarded);
+  if (cancel) return status.error_code() == grpc::StatusCode::CANCELLED ? 0 : 1;
   return status.ok() ? 0 : 1;
 }
