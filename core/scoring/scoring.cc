@@ -773,7 +773,9 @@ absl::StatusOr<std::vector<RegionletScore>> ScoreRegionlets(
   if (absl::Status s = Validate(o); !s.ok()) return s;
   const int64_t npix = static_cast<int64_t>(data.image_size.area());
   if (data.rgb.type() != CV_8UC3 || data.rgb.size() != data.image_size ||
-      data.pixels.size() != data.cloud.size() || !(data.focal_px > 0.0)) {
+      data.pixels.size() != data.cloud.size() ||
+      data.pixel_of_point.size() != data.cloud.size() ||
+      !(data.focal_px > 0.0)) {
     return absl::InvalidArgumentError(
         "data: frame data is inconsistent; build it with PrepareFrame");
   }

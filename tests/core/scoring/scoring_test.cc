@@ -102,6 +102,14 @@ TEST(ScoreRegionlets, RejectsBadOptionsAndForeignRegionlets) {
                 StatusIs(absl::StatusCode::kInvalidArgument,
                          HasSubstr("regionlets[1]: point -1")));
   }
+  // Frame data whose per-point tables disagree in size (the point check reads
+  // pixel_of_point for every cloud index) is refused before any regionlet.
+  regionlets::FrameData short_table = data;
+  ASSERT_GT(short_table.pixel_of_point.size(), 1u);
+  short_table.pixel_of_point.pop_back();
+  EXPECT_THAT(ScoreRegionlets(short_table, {regionlets::Regionlet{}}),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("data: frame data is inconsistent")));
 }
 
 }  // namespace
