@@ -275,10 +275,13 @@ std::vector<Regionlet> FromSegmentation(const FrameData& data,
 }
 
 // Groups a regionlet's pixels and points by grid cell and keeps the cells that
-// pass the fill rules. Each pixel's cell is found once (rows tracked along the
-// ascending pixel list, columns from a table: no division per pixel).
+// pass the fill rules. The pixels are read as their `num_runs` intervals
+// `runs` (PixelRuns: the maximal runs of consecutive pixels of one row, in the
+// order of the ascending pixel list), cut at cell borders: one division per
+// run, not per pixel.
 void BuildSubRegionlets(const FrameData& data, const RegionletOptions& o,
-                        Regionlet& r, Scratch& s) {
+                        const int32_t* runs, size_t num_runs, Regionlet& r,
+                        Scratch& s) {
   const int width = data.image_size.width, height = data.image_size.height;
   const int side =
       std::max(1, static_cast<int>(std::lround(static_cast<double>(height) /
@@ -290,19 +293,15 @@ void BuildSubRegionlets(const FrameData& data, const RegionletOptions& o,
   s.npix.assign(ncell, 0);
   s.npts.assign(ncell, 0);
   const size_t np = r.pixels.size(), nq = r.points.size();
-  // The pixels (ascending) as runs of consecutive columns of one row, cut at
-  // cell borders: one division per run, not per pixel.
+  // The pixel runs cut at cell borders; t is the run's first place in the
+  // pixel list.
   s.chunks.clear();
   {
-    const int32_t* px = r.pixels.data();
     size_t t = 0;
-    while (t < np) {
-      const int32_t start = px[t];
+    for (size_t q = 0; q < num_runs; ++q) {
+      const int32_t start = runs[2 * q];
+      const size_t len = static_cast<size_t>(runs[2 * q + 1] - start);
       const int y = start / width, x = start - y * width;
-      const size_t max_len = std::min(np - t, static_cast<size_t>(width - x));
-      size_t len = 1;
-      while (len < max_len && px[t + len] == start + static_cast<int32_t>(len))
-        ++len;
       const int row_cell = ((y - r.box.y_min) / side) * gx;
       int rel = x - r.box.x_min;  // column in the box
       size_t done = 0;
@@ -648,10 +647,14 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
   }
   std::vector<int> new_index(n, -1);
   std::vector<Regionlet> kept;
+  std::vector<const int32_t*> kept_runs;
+  std::vector<size_t> kept_run_count;
   for (int i = 0; i < n; ++i) {
     if (rep[i] != i) continue;
     new_index[i] = static_cast<int>(kept.size());
     kept.push_back(std::move(all[i]));
+    kept_runs.push_back(run_begin[i]);
+    kept_run_count.push_back(run_count[i]);
   }
   for (int i = 0; i < n; ++i) {
     if (rep[i] == i) continue;
@@ -676,8 +679,10 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
     nb.erase(std::remove(nb.begin(), nb.end(), static_cast<int>(i)), nb.end());
   }
   ParallelForWorkers(
-      static_cast<int>(kept.size()), o.num_threads,
-      [&](int i, int w) { BuildSubRegionlets(data, o, kept[i], scratch[w]); });
+      static_cast<int>(kept.size()), o.num_threads, [&](int i, int w) {
+        BuildSubRegionlets(data, o, kept_runs[i], kept_run_count[i], kept[i],
+                           scratch[w]);
+      });
   return kept;
 }
 
