@@ -49,6 +49,15 @@ class Forest {
     return a;
   }
   int Size(uint32_t root) const { return size_[root]; }
+  // The label of a root, numbering roots in the order they are first asked
+  // for (`next` = labels given so far). Labels live in the size array (sizes
+  // are >= 1, a label l is stored as -1 - l), so no table is cleared per run;
+  // once a root is labelled the forest must not join any more.
+  int32_t Label(uint32_t root, int32_t& next) {
+    int32_t& s = size_[root];
+    if (s > 0) s = -1 - next++;
+    return -1 - s;
+  }
   // FH's threshold step without branches on the outcome (both outcomes are
   // about equally likely, so branches on them mispredict): roots a, b (may be
   // equal), thresholds ta, tb. Returns whether a != b and they stay apart.
@@ -214,7 +223,6 @@ absl::Status CheckGraph(const SortedGraph& graph) {
 struct RunScratch {
   Forest forest;
   std::vector<uint32_t> rejected;
-  std::vector<int32_t> root_label;
 };
 
 // Scratch sets kept between calls (one per concurrent worker): fresh memory
@@ -273,14 +281,11 @@ Segmentation RunEdgeList(const SortedGraph& graph, double k, int min_size,
   Segmentation seg;
   seg.k = k;
   seg.labels.assign(n, -1);
-  std::vector<int32_t>& root_label = scratch.root_label;
-  root_label.assign(n, -1);
   const bool all_active = graph.active.empty();
   for (int i = 0; i < n; ++i) {
     if (!all_active && !graph.active[i]) continue;
     const uint32_t r = forest.Find(i);
-    if (root_label[r] < 0) root_label[r] = seg.num_segments++;
-    seg.labels[i] = root_label[r];
+    seg.labels[i] = forest.Label(r, seg.num_segments);
   }
   return seg;
 }
@@ -339,8 +344,6 @@ Segmentation RunGrid(const SortedGraph& graph, double k, int min_size,
   Segmentation seg;
   seg.k = k;
   seg.labels.resize(graph.num_vertices);
-  std::vector<int32_t>& root_label = scratch.root_label;
-  root_label.assign(layout.size, -1);
   const bool all_active = graph.active.empty();
   int32_t* out = seg.labels.data();
   for (int y = 0; y < grid.height; ++y) {
@@ -351,8 +354,7 @@ Segmentation RunGrid(const SortedGraph& graph, double k, int min_size,
         continue;
       }
       const uint32_t r = forest.Find(row + GridColumnIndex(x));
-      if (root_label[r] < 0) root_label[r] = seg.num_segments++;
-      *out = root_label[r];
+      *out = forest.Label(r, seg.num_segments);
     }
   }
   return seg;
