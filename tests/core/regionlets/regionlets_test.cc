@@ -1,7 +1,9 @@
 #include <algorithm>
+#include <cstring>
 #include <map>
 #include <set>
 
+#include "core/geometry/range_projection.h"
 #include "core/regionlets/build_regionlets.h"
 #include "core/regionlets/frame_data.h"
 #include "core/synth/scene_generator.h"
@@ -116,6 +118,56 @@ TEST(PrepareFrame, SubsamplesWideOrganizedRangeOnly) {
   EXPECT_EQ(c.range_stride, 1);
   EXPECT_EQ(c.cloud.width, 213);
   EXPECT_EQ(c.owner.size(), cv::Size(640, 480));
+}
+
+// Bit-for-bit equality of float vectors (NaN marks invalid points).
+template <typename V>
+bool SameBits(const V& a, const V& b) {
+  return a.size() == b.size() &&
+         std::memcmp(a.data(), b.data(), a.size() * sizeof(a[0])) == 0;
+}
+
+// The point labels of DiscoverStructures read the whole frame cloud that a
+// subsampling PrepareFrame keeps, projected point by point with ProjectPoint:
+// it must be the frame's own range data in the colour frame, the subsampled
+// cloud must be its grid samples, and ProjectPoint must give ProjectPoints'
+// pixels exactly (also with the time-of-flight rig's transform).
+TEST(PrepareFrame, KeepsTheWholeFrameCloudWhenSubsampled) {
+  const synth::SyntheticScene kinect = Scene(synth::RegisteredKinectRig());
+  ASSERT_OK_AND_ASSIGN(FrameData a, PrepareFrame(kinect.frame));
+  ASSERT_EQ(a.range_stride, 2);
+  ASSERT_OK_AND_ASSIGN(PointCloud full,
+                       geometry::RangeInColorFrame(kinect.frame));
+  EXPECT_TRUE(a.frame_cloud.colors.empty());
+  EXPECT_EQ(a.frame_cloud.width, full.width);
+  EXPECT_EQ(a.frame_cloud.height, full.height);
+  EXPECT_TRUE(SameBits(a.frame_cloud.points, full.points));
+  int valid = 0;
+  for (int y = 0; y < a.cloud.height; ++y) {
+    for (int x = 0; x < a.cloud.width; ++x) {
+      const Eigen::Vector3f& p = a.cloud.at(x, y);
+      const Eigen::Vector3f& q = a.frame_cloud.at(2 * x, 2 * y);
+      EXPECT_EQ(std::memcmp(p.data(), q.data(), sizeof(p)), 0) << x << "," << y;
+      valid += IsValidPoint(p);
+    }
+  }
+  EXPECT_GT(valid, a.cloud.width * a.cloud.height / 2);
+  ASSERT_OK_AND_ASSIGN(FrameData b,
+                       PrepareFrame(kinect.frame, {.range_target_width = 0}));
+  EXPECT_TRUE(b.frame_cloud.empty());
+
+  const synth::SyntheticScene tof = Scene(synth::TimeOfFlightRig());
+  ASSERT_OK_AND_ASSIGN(PointCloud tof_cloud,
+                       geometry::RangeInColorFrame(tof.frame));
+  for (const PointCloud* cloud : {&full, &tof_cloud}) {
+    const CameraIntrinsics& in = cloud == &full ? kinect.frame.color_intrinsics
+                                                : tof.frame.color_intrinsics;
+    const std::vector<Eigen::Vector2f> uv = geometry::ProjectPoints(*cloud, in);
+    std::vector<Eigen::Vector2f> one(cloud->size());
+    for (size_t i = 0; i < cloud->size(); ++i)
+      one[i] = geometry::ProjectPoint(cloud->points[i], in, in.HasDistortion());
+    EXPECT_TRUE(SameBits(uv, one));
+  }
 }
 
 TEST(SubRegionlets, SquaresOfOneTwelfthHeightFourConnected) {
