@@ -13,6 +13,8 @@
 //   structure_bench --digest   # output digest of the stages, 1 vs 2 threads
 //   structure_bench --result-digest   # digest of DiscoverStructures' results
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -23,6 +25,7 @@
 #include <ctime>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "benchmark/benchmark.h"
@@ -534,13 +537,40 @@ const std::vector<RgbdFrame>& FhFrames() {
   return MosdFrames().empty() ? SyntheticFrames() : MosdFrames();
 }
 
-// Per repetition, the per-iteration medians of the FH benchmarks (wall and
-// process CPU, ms), by benchmark name: the ratios printed at the end are of
-// the medians over all repetitions (--benchmark_repetitions), not of one.
-std::map<std::string, std::vector<double>> g_fh_wall_ms, g_fh_cpu_ms;
+// The FH benchmarks' counters (median_wall_ms, median_cpu_ms: the medians
+// over one repetition's iterations) as reported, by "name/threads": one entry
+// per repetition, and Google Benchmark's median aggregate over the
+// repetitions when it reports one. Collected by FhRatioReporter (so the
+// iteration-count estimation runs, which are not reported, do not count).
+std::map<std::string, std::vector<std::pair<double, double>>> g_fh_reps;
+std::map<std::string, std::pair<double, double>> g_fh_median;
+
+class FhRatioReporter : public benchmark::ConsoleReporter {
+ public:
+  using benchmark::ConsoleReporter::ConsoleReporter;
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& r : runs) {
+      const std::string& f = r.run_name.function_name;
+      if (f.rfind("BM_Fh10_", 0) != 0 || r.error_occurred ||
+          !r.counters.count("median_wall_ms") ||
+          !r.counters.count("median_cpu_ms")) {
+        continue;
+      }
+      const std::string key = f + "/" + r.run_name.args;
+      const std::pair<double, double> v = {r.counters.at("median_wall_ms"),
+                                           r.counters.at("median_cpu_ms")};
+      if (r.run_type == Run::RT_Iteration) {
+        g_fh_reps[key].push_back(v);
+      } else if (r.aggregate_name == "median") {
+        g_fh_median[key] = v;
+      }
+    }
+    benchmark::ConsoleReporter::ReportRuns(runs);
+  }
+};
 
 template <typename F>
-void TimeFh(benchmark::State& state, const std::string& name, F&& run) {
+void TimeFh(benchmark::State& state, F&& run) {
   std::vector<double> wall, cpu;
   size_t i = 0;
   for (auto _ : state) {
@@ -553,9 +583,6 @@ void TimeFh(benchmark::State& state, const std::string& name, F&& run) {
   }
   state.counters["median_wall_ms"] = Median(wall);
   state.counters["median_cpu_ms"] = Median(cpu);
-  const std::string key = name + "/" + std::to_string(state.range(0));
-  g_fh_wall_ms[key].push_back(state.counters["median_wall_ms"]);
-  g_fh_cpu_ms[key].push_back(state.counters["median_cpu_ms"]);
 }
 
 // OpenCV ximgproc's graph, built the way its GraphSegmentationImpl builds it:
@@ -601,7 +628,7 @@ segmentation::SortedGraph OpenCvStyleGraph(const cv::Mat& rgb) {
 void BM_Fh10_SharedEdgeList(benchmark::State& state) {
   const std::vector<double> ks = segmentation::ThresholdRange(50, 500, 50);
   const int threads = static_cast<int>(state.range(0));
-  TimeFh(state, "BM_Fh10_SharedEdgeList", [&](const RgbdFrame& f) {
+  TimeFh(state, [&](const RgbdFrame& f) {
     absl::StatusOr<segmentation::SortedGraph> g =
         segmentation::BuildImageGraph(ColorAsRgb(f), {.num_threads = threads});
     absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
@@ -621,7 +648,7 @@ BENCHMARK(BM_Fh10_SharedEdgeList)
 void BM_Fh10_SharedEdgeListOnOpenCvGraph(benchmark::State& state) {
   const std::vector<double> ks = segmentation::ThresholdRange(50, 500, 50);
   const int threads = static_cast<int>(state.range(0));
-  TimeFh(state, "BM_Fh10_SharedEdgeListOnOpenCvGraph", [&](const RgbdFrame& f) {
+  TimeFh(state, [&](const RgbdFrame& f) {
     const segmentation::SortedGraph g = OpenCvStyleGraph(ColorAsRgb(f));
     absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
         segmentation::SegmentThresholds(
@@ -641,7 +668,7 @@ BENCHMARK(BM_Fh10_SharedEdgeListOnOpenCvGraph)
 void BM_Fh10_OpenCvGraphSegmentation(benchmark::State& state) {
   const std::vector<double> ks = segmentation::ThresholdRange(50, 500, 50);
   const int threads = static_cast<int>(state.range(0));
-  TimeFh(state, "BM_Fh10_OpenCvGraphSegmentation", [&](const RgbdFrame& f) {
+  TimeFh(state, [&](const RgbdFrame& f) {
     const cv::Mat img = ColorAsRgb(f);
     segmentation::ParallelFor(static_cast<int>(ks.size()), threads, [&](int t) {
       cv::Ptr<cv::ximgproc::segmentation::GraphSegmentation> gs =
@@ -659,28 +686,41 @@ BENCHMARK(BM_Fh10_OpenCvGraphSegmentation)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
+// The median over the repetitions of a benchmark's per-repetition medians
+// (wall, CPU) and the number of repetitions; {0, 0}, 0 when it did not run.
+std::pair<std::pair<double, double>, size_t> FhMedians(const std::string& key) {
+  const auto reps = g_fh_reps.find(key);
+  const size_t n = reps == g_fh_reps.end() ? 0 : reps->second.size();
+  if (const auto m = g_fh_median.find(key); m != g_fh_median.end())
+    return {m->second, n};
+  if (n == 0) return {{0.0, 0.0}, 0};
+  std::vector<double> wall, cpu;
+  for (const auto& [w, c] : reps->second) {
+    wall.push_back(w);
+    cpu.push_back(c);
+  }
+  return {{Median(wall), Median(cpu)}, n};
+}
+
 // For each thread count, ours against OpenCV: the median over the
 // repetitions of each benchmark's per-repetition median, wall and CPU, and
 // the ratios of those medians (OpenCV / ours: above 1 means ours is faster).
 void PrintFhRatios() {
   for (const char* t : {"1", "2"}) {
-    const std::string ocv = std::string("BM_Fh10_OpenCvGraphSegmentation/") + t;
-    if (!g_fh_wall_ms.count(ocv)) continue;
+    const auto [ocv, ocv_reps] =
+        FhMedians(std::string("BM_Fh10_OpenCvGraphSegmentation/") + t);
+    if (ocv_reps == 0) continue;
     for (const char* ours :
          {"BM_Fh10_SharedEdgeList", "BM_Fh10_SharedEdgeListOnOpenCvGraph"}) {
-      const std::string name = std::string(ours) + "/" + t;
-      if (!g_fh_wall_ms.count(name)) continue;
-      const double ow = Median(g_fh_wall_ms[ocv]),
-                   oc = Median(g_fh_cpu_ms[ocv]);
-      const double sw = Median(g_fh_wall_ms[name]),
-                   sc = Median(g_fh_cpu_ms[name]);
+      const auto [mine, mine_reps] = FhMedians(std::string(ours) + "/" + t);
+      if (mine_reps == 0) continue;
       std::printf(
           "FH, ten thresholds, full resolution, %s thread(s), medians over "
           "%zu / %zu repetitions: %s wall %.1f ms, CPU %.1f ms; OpenCV "
           "ximgproc wall %.1f ms, CPU %.1f ms; ratio of wall medians %.2fx, "
           "ratio of CPU medians %.2fx\n",
-          t, g_fh_wall_ms[name].size(), g_fh_wall_ms[ocv].size(), ours, sw, sc,
-          ow, oc, ow / sw, oc / sc);
+          t, mine_reps, ocv_reps, ours, mine.first, mine.second, ocv.first,
+          ocv.second, ocv.first / mine.first, ocv.second / mine.second);
     }
   }
 }
@@ -693,8 +733,25 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--result-digest") == 0)
       return PrintResultDigests();
   }
+  // The console output goes through FhRatioReporter (to collect the FH
+  // repetitions); another --benchmark_format gets its own reporter and no
+  // ratios.
+  bool console = true;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strncmp(argv[i], "--benchmark_format=", 19) == 0 &&
+        std::strcmp(argv[i] + 19, "console") != 0) {
+      console = false;
+    }
+  }
   benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
+  if (console) {
+    FhRatioReporter reporter(isatty(fileno(stdout))
+                                 ? benchmark::ConsoleReporter::OO_Color
+                                 : benchmark::ConsoleReporter::OO_None);
+    benchmark::RunSpecifiedBenchmarks(&reporter);
+  } else {
+    benchmark::RunSpecifiedBenchmarks();
+  }
   PrintFhRatios();
   benchmark::Shutdown();
   return 0;
