@@ -486,10 +486,12 @@ TEST_F(BadInputCatalogueTest,
 
 // A client process streaming at full speed is SIGKILLed (no WritesDone, no
 // cancel): the server notices the dead connection, closes the stream and keeps
-// serving.
+// serving. The client kills itself after its third result (a fixed 4 s was too
+// short for a TSan build on a loaded machine: no result yet); the 120 s is
+// only the backstop of a client that never gets that far.
 TEST_F(BadInputCatalogueTest, ClientKilledMidStreamLeavesNoOpenStream) {
   const client::testing::RunResult run = client::testing::RunProcess(
-      {DISCERN_VANISHING_CLIENT, server_->address()}, 4);
+      {DISCERN_VANISHING_CLIENT, server_->address(), "3"}, 120);
   EXPECT_EQ(run.exit_code, 128 + 9) << run.err;
   EXPECT_THAT(run.out, HasSubstr("result"))
       << "the client never got a result before it was killed: " << run.err;
