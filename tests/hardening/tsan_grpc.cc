@@ -50,7 +50,10 @@
 //     through the trampoline of 2, exactly as if the request had been started
 //     by the grpc_server_request_*call of 1, so what the allocator constructed
 //     happens before the tag's completion (and, through the call's later
-//     batches, before the request's destruction after OnDone).
+//     batches, before the request's destruction after OnDone). The wrapper
+//     itself is released when registered and acquired, keyed by its own
+//     address, each time libgrpc calls it (libgrpc publishes the registered
+//     allocators to its polling threads in grpc_server_start).
 //
 // A cost of running OnDone / OnCancel inline: TSan sees them ordered before
 // whatever the thread that ran them does next, which in production runs
@@ -58,9 +61,11 @@
 // work of any other thread (workers, the other pollers, the client) are
 // still judged.
 //
-// Every edge is keyed by one operation's tag, never by a global object, so
-// discern's own unsynchronised accesses in reactors, workers and callbacks are
-// still reported (tests/hardening/tsan_grpc_race_test.cc proves it).
+// Every edge is keyed by one operation's object (its tag, its reactor, the
+// registered allocator), never by a global object, so discern's own
+// unsynchronised accesses in reactors, workers and callbacks are still
+// reported: tests/hardening/tsan_grpc_race.cc proves it for a reaction run by
+// gRPC (OnReadDone) and for OnCancel run inline here.
 //
 // The functions are defined in the executable under libgrpc's / libgrpc++'s
 // own names and exported (-Wl,--export-dynamic-symbol, scripts/sanitize.sh),
