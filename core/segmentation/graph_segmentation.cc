@@ -41,14 +41,17 @@ class Forest {
     float t;
     return Find(x, t);
   }
-  // Joins roots a and b; the larger (a on ties) stays root.
-  uint32_t Join(uint32_t a, uint32_t b) {
-    if (size_[a] < size_[b]) std::swap(a, b);
-    nodes_[b].parent = a;
-    size_[a] += size_[b];
-    return a;
+  // FH's min-size step on roots a, b (may be equal) without branches on the
+  // outcome: joins them when they differ and either is smaller than
+  // min_size.
+  void MinSizeJoin(uint32_t a, uint32_t b, int32_t min_size) {
+    const int32_t sa = size_[a], sb = size_[b];
+    const bool join = (a != b) & ((sa < min_size) | (sb < min_size));
+    const uint32_t big = sa < sb ? b : a, small = sa < sb ? a : b;
+    const int32_t joined = sa + sb;
+    nodes_[small].parent = join ? big : nodes_[small].parent;
+    size_[big] = join ? joined : size_[big];
   }
-  int Size(uint32_t root) const { return size_[root]; }
   // The label of a root, numbering roots in the order they are first asked
   // for (`next` = labels given so far). Labels live in the size array (sizes
   // are >= 1, a label l is stored as -1 - l), so no table is cleared per run;
@@ -241,8 +244,7 @@ inline bool ThresholdStep(Forest& forest, uint32_t u, uint32_t v, float w,
 
 inline void MinSizeStep(Forest& forest, uint32_t u, uint32_t v, int min_size) {
   const uint32_t a = forest.Find(u), b = forest.Find(v);
-  if (a != b && (forest.Size(a) < min_size || forest.Size(b) < min_size))
-    forest.Join(a, b);
+  forest.MinSizeJoin(a, b, min_size);
 }
 
 Segmentation RunEdgeList(const SortedGraph& graph, double k, int min_size,
