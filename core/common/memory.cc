@@ -1,0 +1,51 @@
+#include "core/common/memory.h"
+
+#include <algorithm>
+
+#include "absl/strings/str_cat.h"
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
+// ASan and TSan bring their own allocator; glibc's settings would not apply.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define DISCERN_SANITIZER_ALLOCATOR 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define DISCERN_SANITIZER_ALLOCATOR 1
+#endif
+#endif
+
+namespace discern::common {
+
+absl::Status RetainFreedMemory(int64_t bytes) {
+  if (bytes < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("retain_freed_memory: ", bytes, " bytes is negative"));
+  }
+  if (bytes == 0) return absl::OkStatus();
+#if defined(DISCERN_SANITIZER_ALLOCATOR)
+  return absl::UnimplementedError(
+      "retain_freed_memory: a sanitizer's allocator replaces glibc's malloc");
+#elif defined(__GLIBC__)
+  // glibc refuses an mmap threshold above HEAP_MAX_SIZE / 2 (32 MiB on 64-bit).
+  constexpr int64_t kMaxMmapThreshold = int64_t{32} << 20;
+  constexpr int64_t kMaxInt = 0x7fffffff;
+  if (mallopt(M_MMAP_THRESHOLD, static_cast<int>(kMaxMmapThreshold)) != 1) {
+    return absl::InternalError(
+        "retain_freed_memory: glibc refused M_MMAP_THRESHOLD");
+  }
+  if (mallopt(M_TRIM_THRESHOLD, static_cast<int>(std::min(bytes, kMaxInt))) !=
+      1) {
+    return absl::InternalError(
+        "retain_freed_memory: glibc refused M_TRIM_THRESHOLD");
+  }
+  return absl::OkStatus();
+#else
+  return absl::UnimplementedError(
+      "retain_freed_memory: needs glibc's malloc (mallopt)");
+#endif
+}
+
+}  // namespace discern::common
