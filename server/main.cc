@@ -25,6 +25,7 @@
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "absl/time/time.h"
+#include "core/common/memory.h"
 #include "server/logging.h"
 #include "server/server.h"
 #include "server/server_config.h"
@@ -69,6 +70,8 @@ ABSL_FLAG(double, max_connection_age_s, 300.0,
 ABSL_FLAG(double, max_connection_age_grace_s, -1.0,
           "seconds calls open on an aged connection may continue; -1 = until "
           "they end");
+ABSL_FLAG(int, retain_freed_memory_mb, 256,
+          "freed memory kept for the next frames (MiB; 0 = glibc's defaults)");
 ABSL_FLAG(std::string, log_level, "info", "debug, info, warning or error");
 
 namespace {
@@ -139,6 +142,7 @@ void ApplyFlags(discern::server::ServerConfig& c, bool from_file) {
   DISCERN_APPLY(shutdown_grace_s);
   DISCERN_APPLY(max_connection_age_s);
   DISCERN_APPLY(max_connection_age_grace_s);
+  DISCERN_APPLY(retain_freed_memory_mb);
   DISCERN_APPLY(log_level);
 #undef DISCERN_APPLY
   if (!from_file || Given("auth_tokens")) {
@@ -177,6 +181,19 @@ int main(int argc, char** argv) {
     }
   }
   ApplyFlags(config, !config_file.empty());
+  if (absl::Status valid = discern::server::Validate(config); !valid.ok()) {
+    discern::server::Log(discern::server::LogLevel::kError, "start_failed",
+                         {{"error", valid.ToString()}});
+    return 1;
+  }
+  // Before the server's threads allocate (core/common/memory.h).
+  if (absl::Status retained = discern::common::RetainFreedMemory(
+          int64_t{config.retain_freed_memory_mb} << 20);
+      !retained.ok()) {
+    discern::server::Log(discern::server::LogLevel::kWarning,
+                         "allocator_policy_not_applied",
+                         {{"error", retained.ToString()}});
+  }
 
   absl::StatusOr<std::unique_ptr<discern::server::DiscernServer>> server =
       discern::server::DiscernServer::Start(config);

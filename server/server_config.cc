@@ -61,6 +61,7 @@ absl::Status LoadConfigFile(const std::string& path, ServerConfig* config) {
           {"shutdown_grace_s", Setter(&c.shutdown_grace_s)},
           {"max_connection_age_s", Setter(&c.max_connection_age_s)},
           {"max_connection_age_grace_s", Setter(&c.max_connection_age_grace_s)},
+          {"retain_freed_memory_mb", Setter(&c.retain_freed_memory_mb)},
           {"log_level", Setter(&c.log_level)},
       };
   for (const auto& entry : root) {
@@ -92,6 +93,10 @@ absl::Status Validate(const ServerConfig& c) {
                absl::StrCat(c.metrics_port, " is outside [-1, 65535]"));
   }
   if (c.model_store.empty()) return bad("model_store", "empty");
+  if (c.retain_freed_memory_mb < 0 || c.retain_freed_memory_mb > 2047) {
+    return bad("retain_freed_memory_mb",
+               absl::StrCat(c.retain_freed_memory_mb, " is outside [0, 2047]"));
+  }
   if (c.worker_threads < 1) return bad("worker_threads", "must be >= 1");
   if (c.max_concurrent_analyses < 1)
     return bad("max_concurrent_analyses", "must be >= 1");

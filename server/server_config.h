@@ -62,6 +62,13 @@ struct ServerConfig {
   // beyond it is cancelled); -1 = until they end by themselves (gRPC's
   // default), so a long robot stream is never cut. Range: -1 or [0, 604800].
   double max_connection_age_grace_s = -1.0;
+  // Freed memory kept in the process for the next frames instead of returned
+  // to the kernel (glibc's trim threshold; blocks up to 32 MiB come from the
+  // heaps, not fresh mappings): every frame allocates buffers of a few MB, and
+  // first-touching them again costs a page fault per 4 KiB
+  // (core/common/memory.h, docs/server.md). 0 = glibc's defaults.
+  // Range: [0, 2047].
+  int retain_freed_memory_mb = 256;
   std::string log_level = "info";  // debug, info, warning, error
   std::string version = "0.1.0";
 };

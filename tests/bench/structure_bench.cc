@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "benchmark/benchmark.h"
+#include "core/common/memory.h"
 #include "core/io/mosd.h"
 #include "core/regionlets/build_regionlets.h"
 #include "core/regionlets/frame_data.h"
@@ -728,6 +729,27 @@ void PrintFhRatios() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // The allocator policy of discern-server (--retain_freed_memory_mb, default
+  // 256; docs/server.md), so the figures are the service's; 0 = glibc's
+  // defaults, for comparison.
+  int64_t retain_mb = 256;
+  int kept = 1;
+  for (int i = 1; i < argc; ++i) {
+    constexpr const char kRetain[] = "--retain_freed_memory_mb=";
+    if (std::strncmp(argv[i], kRetain, sizeof(kRetain) - 1) == 0) {
+      retain_mb = std::atoll(argv[i] + sizeof(kRetain) - 1);
+      continue;
+    }
+    argv[kept++] = argv[i];
+  }
+  argc = kept;
+  if (absl::Status s = discern::common::RetainFreedMemory(retain_mb << 20);
+      !s.ok()) {
+    std::fprintf(stderr, "%s\n", s.ToString().c_str());
+    return 2;
+  }
+  benchmark::AddCustomContext("retain_freed_memory_mb",
+                              std::to_string(retain_mb));
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--digest") == 0) return PrintDigests();
     if (std::strcmp(argv[i], "--result-digest") == 0)

@@ -141,7 +141,8 @@ TEST(ServerBinary, ConfigFileIsReadAndFlagsOverrideIt) {
   const std::string dir = testing::TempDir("config");
   const std::string config = dir + "/server.yaml";
   WriteFile(config, absl::StrCat("port: 1\nmax_streams: 3\nmodel_store: ", dir,
-                                 "/models.db\nlog_level: warning\n"));
+                                 "/models.db\nlog_level: warning\n",
+                                 "retain_freed_memory_mb: 64\n"));
   ServerProcess server(
       {"--config=" + config, "--port=0"});  // the flag wins over port: 1
   const std::string address = server.WaitForAddress();
@@ -180,6 +181,11 @@ TEST(ServerBinary, BadConfigFailsToStartNamingTheKey) {
   ServerProcess server({"--config=" + config});
   EXPECT_EQ(server.WaitForAddress(), "");
   EXPECT_EQ(server.Wait(absl::Seconds(20)), 2);
+  // A known key out of range: the config is refused before anything starts.
+  ServerProcess out_of_range(
+      {"--port=0", "--model_store=:memory:", "--retain_freed_memory_mb=-5"});
+  EXPECT_EQ(out_of_range.WaitForAddress(), "");
+  EXPECT_EQ(out_of_range.Wait(absl::Seconds(20)), 1);
 }
 
 TEST(ServerBinary, ShutdownDuringStreamingLosesNoAcknowledgedRegistration) {
