@@ -48,4 +48,12 @@ absl::Status RetainFreedMemory(int64_t bytes) {
 #endif
 }
 
+bool AllocatorPolicyApplies() {
+#if defined(DISCERN_SANITIZER_ALLOCATOR) || !defined(__GLIBC__)
+  return false;
+#else
+  return true;
+#endif
+}
+
 }  // namespace discern::common

@@ -31,6 +31,10 @@ namespace discern::common {
 // if glibc refuses a setting.
 absl::Status RetainFreedMemory(int64_t bytes);
 
+// Whether RetainFreedMemory can apply here: malloc is glibc's (not another C
+// library's, and not replaced by ASan's or TSan's allocator).
+bool AllocatorPolicyApplies();
+
 }  // namespace discern::common
 
 #endif  // DISCERN_CORE_COMMON_MEMORY_H_

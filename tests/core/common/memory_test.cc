@@ -22,20 +22,7 @@ TEST(RetainFreedMemory, NegativeBytesAreRefusedByName) {
   EXPECT_TRUE(RetainFreedMemory(0).ok());
 }
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define DISCERN_SANITIZER_ALLOCATOR 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-#define DISCERN_SANITIZER_ALLOCATOR 1
-#endif
-#endif
-
-#if defined(DISCERN_SANITIZER_ALLOCATOR)
-TEST(RetainFreedMemory, SanitizerBuildsSayThePolicyDoesNotApply) {
-  EXPECT_EQ(RetainFreedMemory(1 << 20).code(),
-            absl::StatusCode::kUnimplemented);
-}
-#elif defined(__GLIBC__)
+#if defined(__GLIBC__)
 // Bytes of the process in mmap()ed blocks, and free bytes kept in the heaps.
 size_t MappedBytes() { return mallinfo2().hblkhd; }
 size_t KeptFreeBytes() { return mallinfo2().fordblks; }
@@ -47,6 +34,11 @@ size_t KeptFreeBytes() { return mallinfo2().fordblks; }
 // for the next frame. The 24 MiB block is larger than any block freed before
 // in this process, so without the policy it would be mapped.
 TEST(RetainFreedMemory, FrameBuffersComeFromTheHeapAndStayForReuse) {
+  if (!AllocatorPolicyApplies()) {
+    EXPECT_EQ(RetainFreedMemory(1 << 20).code(),
+              absl::StatusCode::kUnimplemented);
+    GTEST_SKIP() << "malloc is not glibc's here (a sanitizer build)";
+  }
   {
     constexpr size_t kBytes = size_t{8} << 20;
     const size_t mapped_before = MappedBytes();
