@@ -544,7 +544,9 @@ const std::vector<RgbdFrame>& FhFrames() {
 // repetitions when it reports one. Collected by FhRatioReporter (so the
 // iteration-count estimation runs, which are not reported, do not count).
 std::map<std::string, std::vector<std::pair<double, double>>> g_fh_reps;
-std::map<std::string, std::pair<double, double>> g_fh_median;
+// The median aggregates and the repetitions they are over (the iteration runs
+// are not reported with --benchmark_report_aggregates_only).
+std::map<std::string, std::pair<std::pair<double, double>, size_t>> g_fh_median;
 
 class FhRatioReporter : public benchmark::ConsoleReporter {
  public:
@@ -563,7 +565,7 @@ class FhRatioReporter : public benchmark::ConsoleReporter {
       if (r.run_type == Run::RT_Iteration) {
         g_fh_reps[key].push_back(v);
       } else if (r.aggregate_name == "median") {
-        g_fh_median[key] = v;
+        g_fh_median[key] = {v, static_cast<size_t>(r.repetitions)};
       }
     }
     benchmark::ConsoleReporter::ReportRuns(runs);
@@ -693,7 +695,7 @@ std::pair<std::pair<double, double>, size_t> FhMedians(const std::string& key) {
   const auto reps = g_fh_reps.find(key);
   const size_t n = reps == g_fh_reps.end() ? 0 : reps->second.size();
   if (const auto m = g_fh_median.find(key); m != g_fh_median.end())
-    return {m->second, n};
+    return m->second;
   if (n == 0) return {{0.0, 0.0}, 0};
   std::vector<double> wall, cpu;
   for (const auto& [w, c] : reps->second) {
