@@ -11,6 +11,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 #include "absl/strings/string_view.h"
 #include "core/common/status_macros.h"
 #include "core/io/image_io.h"
@@ -216,6 +217,37 @@ absl::StatusOr<std::vector<double>> Numbers(const cv::FileNode& node,
   return out;
 }
 
+// OpenCV 4.6's YAML parser loops forever on a root mapping whose first key is
+// indented when a later line is less indented than it and a comment follows
+// (` h: 6` / `m #--` / `x`, fuzzing, kept in tests/fuzz/regressions/
+// intrinsics/). In YAML such a line is an indentation error anyway, so it is
+// refused before OpenCV sees the text. Blank lines, comment lines, directives
+// (`%YAML`) and document markers (`---`, `...`) do not count.
+absl::Status CheckYamlIndentation(absl::string_view text) {
+  int line_no = 0, first_line = 0;
+  size_t first_indent = absl::string_view::npos;
+  for (absl::string_view line : absl::StrSplit(text, '\n')) {
+    ++line_no;
+    const absl::string_view content = absl::StripAsciiWhitespace(line);
+    if (content.empty() || content[0] == '#') continue;
+    const size_t indent = line.find_first_not_of(' ');
+    if (indent == 0 && (content[0] == '%' || absl::StartsWith(content, "---") ||
+                        absl::StartsWith(content, "..."))) {
+      continue;
+    }
+    if (first_indent == absl::string_view::npos) {
+      first_indent = indent;
+      first_line = line_no;
+    } else if (indent < first_indent) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("YAML line ", line_no, " is indented by ", indent,
+                       ", less than the first key on line ", first_line, " (",
+                       first_indent, ")"));
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<CameraIntrinsics> ParseFileStorage(
     absl::string_view text, const ReadIntrinsicsOptions& options) {
   // OpenCV's FileStorage parsers scan the text as a C string: a NUL byte inside
@@ -234,6 +266,9 @@ absl::StatusOr<CameraIntrinsics> ParseFileStorage(
     return absl::InvalidArgumentError(
         "XML ends inside a tag or before its root element is closed (a "
         "well-formed XML file ends with '>')");
+  }
+  if (!absl::StartsWith(text, "<")) {
+    DISCERN_RETURN_IF_ERROR(CheckYamlIndentation(text));
   }
   cv::FileStorage fs;
   try {

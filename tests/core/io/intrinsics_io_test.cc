@@ -207,6 +207,28 @@ TEST(ParseIntrinsicsTest, NulByteIsRefusedBeforeOpenCvParsesIt) {
                        HasSubstr("a NUL byte at offset 14")));
 }
 
+// OpenCV's YAML parser loops forever on a root mapping whose later line is less
+// indented than its indented first key, when a comment follows (found by
+// fuzz_intrinsics in CI); YAML calls that an indentation error, so it is
+// refused first, and an indented root mapping that stays indented still parses.
+TEST(ParseIntrinsicsTest, YamlLineLessIndentedThanTheFirstKeyIsRefused) {
+  for (const char* text :
+       {"%YAML:1.0\n h: 6\nm #--\nx", "%YAML:1.0\n h:6\nm#--\n]",
+        "%YAML:1.0\n---\n  image_width: 640\n image_height: 480\n"}) {
+    EXPECT_THAT(ParseIntrinsics(text),
+                StatusIs(absl::StatusCode::kInvalidArgument,
+                         HasSubstr("less than the first key on line")))
+        << text;
+  }
+  const absl::StatusOr<CameraIntrinsics> k = ParseIntrinsics(
+      "%YAML:1.0\n---\n# a comment\n image_width: 640\n image_height: 480\n"
+      " camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+      "   data: [ 525., 0., 320., 0., 525., 240.,\n     0., 0., 1. ]\n");
+  ASSERT_TRUE(k.ok()) << k.status();
+  EXPECT_EQ(k->width, 640);
+  EXPECT_DOUBLE_EQ(k->fx, 525.0);
+}
+
 // OpenCV's XML parser dereferences null when the text ends right after an
 // attribute's '=' (found by fuzz_intrinsics); a valid XML file ends with '>',
 // so such text is refused first, and a complete file still parses.
