@@ -1,7 +1,5 @@
 #include "core/common/memory.h"
 
-#include <algorithm>
-
 #include "absl/strings/str_cat.h"
 
 #if defined(__GLIBC__)
@@ -24,6 +22,11 @@ absl::Status RetainFreedMemory(int64_t bytes) {
     return absl::InvalidArgumentError(
         absl::StrCat("retain_freed_memory: ", bytes, " bytes is negative"));
   }
+  constexpr int64_t kMaxBytes = 0x7fffffff;  // mallopt takes an int
+  if (bytes > kMaxBytes) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "retain_freed_memory: ", bytes, " bytes is above 2^31 - 1"));
+  }
   if (bytes == 0) return absl::OkStatus();
 #if defined(DISCERN_SANITIZER_ALLOCATOR)
   return absl::UnimplementedError(
@@ -31,13 +34,11 @@ absl::Status RetainFreedMemory(int64_t bytes) {
 #elif defined(__GLIBC__)
   // glibc refuses an mmap threshold above HEAP_MAX_SIZE / 2 (32 MiB on 64-bit).
   constexpr int64_t kMaxMmapThreshold = int64_t{32} << 20;
-  constexpr int64_t kMaxInt = 0x7fffffff;
   if (mallopt(M_MMAP_THRESHOLD, static_cast<int>(kMaxMmapThreshold)) != 1) {
     return absl::InternalError(
         "retain_freed_memory: glibc refused M_MMAP_THRESHOLD");
   }
-  if (mallopt(M_TRIM_THRESHOLD, static_cast<int>(std::min(bytes, kMaxInt))) !=
-      1) {
+  if (mallopt(M_TRIM_THRESHOLD, static_cast<int>(bytes)) != 1) {
     return absl::InternalError(
         "retain_freed_memory: glibc refused M_TRIM_THRESHOLD");
   }

@@ -26,9 +26,9 @@ namespace discern::common {
 // M_TRIM_THRESHOLD) and serves blocks up to 32 MiB from the heaps rather than
 // from fresh mappings (M_MMAP_THRESHOLD, glibc's largest). 0 leaves glibc's
 // defaults alone. Process-wide; call once at start, before threads allocate.
-// kInvalidArgument for a negative `bytes`, kUnimplemented (bytes > 0) where
-// malloc is not glibc's (another C library, or an ASan / TSan build), kInternal
-// if glibc refuses a setting.
+// kInvalidArgument for a negative `bytes` or one above 2^31 - 1, kUnimplemented
+// (bytes > 0) where malloc is not glibc's (another C library, or an ASan / TSan
+// build), kInternal if glibc refuses a setting.
 absl::Status RetainFreedMemory(int64_t bytes);
 
 // Whether RetainFreedMemory can apply here: malloc is glibc's (not another C

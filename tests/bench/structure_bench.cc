@@ -28,6 +28,7 @@
 #include <utility>
 #include <vector>
 
+#include "absl/strings/numbers.h"
 #include "benchmark/benchmark.h"
 #include "core/common/memory.h"
 #include "core/io/mosd.h"
@@ -739,7 +740,11 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     constexpr const char kRetain[] = "--retain_freed_memory_mb=";
     if (std::strncmp(argv[i], kRetain, sizeof(kRetain) - 1) == 0) {
-      retain_mb = std::atoll(argv[i] + sizeof(kRetain) - 1);
+      if (!absl::SimpleAtoi(argv[i] + sizeof(kRetain) - 1, &retain_mb) ||
+          retain_mb < 0 || retain_mb > 2047) {
+        std::fprintf(stderr, "%s: want an integer in [0, 2047]\n", argv[i]);
+        return 2;
+      }
       continue;
     }
     argv[kept++] = argv[i];

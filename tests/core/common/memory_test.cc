@@ -15,11 +15,13 @@ namespace {
 
 using ::testing::HasSubstr;
 
-TEST(RetainFreedMemory, NegativeBytesAreRefusedByName) {
+TEST(RetainFreedMemory, OutOfRangeBytesAreRefusedByName) {
   const absl::Status status = RetainFreedMemory(-1);
   EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(status.message(), HasSubstr("retain_freed_memory"));
   EXPECT_TRUE(RetainFreedMemory(0).ok());
+  EXPECT_THAT(RetainFreedMemory(int64_t{1} << 31).message(),
+              HasSubstr("above 2^31 - 1"));
 }
 
 #if defined(__GLIBC__)
