@@ -1,9 +1,11 @@
 #include "core/structure/structure.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <numeric>
+#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "core/geometry/range_projection.h"
@@ -146,12 +148,16 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
     result.timings.push_back({name, ms});
   };
 
-  // The frame data (range points, projection, Z-buffer) and the image graph
-  // (from the colour image alone) side by side, then the range graph with
-  // every thread (its per-point features and edges split by rows), then every
-  // threshold of both modalities in one parallel pass over the two shared
-  // sorted edge lists. The frame is checked first: the image task reads its
-  // colour image before PrepareFrame has validated it.
+  // The frame data (range points, projection, Z-buffer) on this thread and,
+  // with two or more threads, the image graph (from the colour image alone) on
+  // a helper, which then runs image thresholds (they need only the image
+  // graph) while PrepareFrame is still running. Then the range graph with
+  // every thread (its per-point features and edges split by rows), then the
+  // image thresholds the helper did not take and every range threshold in one
+  // parallel pass over the two shared sorted edge lists. Every threshold job
+  // writes its own slot, so which thread runs it changes nothing. The frame is
+  // checked first: the helper reads its colour image before PrepareFrame has
+  // validated it.
   if (absl::Status s = Validate(frame); !s.ok()) return s;
   absl::StatusOr<regionlets::FrameData> data_or =
       absl::InternalError("frame data not built");
@@ -165,83 +171,139 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
   segmentation::RangeGraphOptions range_options = RangeGraphOptionsOf(o);
   const int width = frame.color.cols, height = frame.color.rows;
   const bool scaled = o.image_scale < 1.0;
-  cv::Mat graph_image;
-  segmentation::ParallelFor(2, o.num_threads, [&](int task) {
-    const Clock::time_point t = Clock::now();
-    if (task == 0) {
-      data_or = regionlets::PrepareFrame(frame, FrameDataOptionsOf(o));
-      prepare_ms = MsSince(t);
-      return;
+  const cv::Size graph_size =
+      scaled ? cv::Size(std::max(1, static_cast<int>(
+                                        std::lround(width * o.image_scale))),
+                        std::max(1, static_cast<int>(
+                                        std::lround(height * o.image_scale))))
+             : cv::Size(width, height);
+  // The threshold jobs, image ones first: modality, k in full-resolution
+  // units (reported), k and minimum size in the graph's units.
+  std::vector<Modality> job_modality;
+  std::vector<double> job_k, job_graph_k;
+  std::vector<int> job_min_size;
+  const double area_scale =
+      scaled ? static_cast<double>(graph_size.area()) / (width * height) : 1.0;
+  if (o.use_image) {
+    for (double k : segmentation::ThresholdRange(o.image_k_min, o.image_k_max,
+                                                 o.image_k_step)) {
+      job_modality.push_back(Modality::kImage);
+      job_k.push_back(k);
+      job_graph_k.push_back(k * area_scale);
+      job_min_size.push_back(std::max(
+          1,
+          static_cast<int>(std::lround(o.image_min_segment_px * area_scale))));
     }
+  }
+  const int num_image_jobs = static_cast<int>(job_k.size());
+  if (o.use_range) {
+    for (double k : segmentation::ThresholdRange(o.range_k_min, o.range_k_max,
+                                                 o.range_k_step)) {
+      job_modality.push_back(Modality::kRange);
+      job_k.push_back(k);
+      job_graph_k.push_back(k);
+      job_min_size.push_back(o.range_min_segment_points);
+    }
+  }
+  const int num_jobs = static_cast<int>(job_k.size());
+  auto job_of = [&](int i) {
+    const segmentation::SortedGraph* graph = job_modality[i] == Modality::kImage
+                                                 ? &*image_graph
+                                                 : &range_graph->graph;
+    return segmentation::ThresholdJob{graph, job_graph_k[i], job_min_size[i]};
+  };
+  std::vector<segmentation::Segmentation> segs(num_jobs);
+  std::vector<absl::Status> job_status(num_jobs);
+  cv::Mat graph_image;
+  auto build_image_graph = [&] {
+    const Clock::time_point t = Clock::now();
     // FrameData::rgb is the same ColorAsRgb(frame).
     graph_image = ColorAsRgb(frame);
     if (scaled) {
       cv::Mat small;
-      cv::resize(
-          graph_image, small,
-          cv::Size(
-              std::max(1, static_cast<int>(std::lround(width * o.image_scale))),
-              std::max(1,
-                       static_cast<int>(std::lround(height * o.image_scale)))),
-          0, 0, cv::INTER_AREA);
+      cv::resize(graph_image, small, graph_size, 0, 0, cv::INTER_AREA);
       graph_image = small;
     }
     if (o.use_image)
       image_graph = segmentation::BuildImageGraph(graph_image, image_options);
     image_graph_ms = MsSince(t);
-  });
+  };
+  // With two or more threads the helper builds the image graph and then takes
+  // image jobs, in order, until PrepareFrame has returned; it finishes the one
+  // it is running beside the range graph (which starts at once, with every
+  // thread: its rows are taken one at a time, so the helper's last job only
+  // shares a core for a while). Image jobs [0, early_jobs) are the helper's.
+  std::atomic<bool> prepare_done{false};
+  std::atomic<int> next_image{0};
+  int early_jobs = 0;
+  {
+    std::thread helper;
+    if (segmentation::ResolveThreadCount(o.num_threads) >= 2) {
+      helper = std::thread([&] {
+        build_image_graph();
+        if (!image_graph.ok()) return;
+        while (!prepare_done.load(std::memory_order_acquire)) {
+          const int i = next_image.fetch_add(1);
+          if (i >= num_image_jobs) break;
+          absl::StatusOr<std::vector<segmentation::Segmentation>> s =
+              segmentation::SegmentJobs({job_of(i)}, 1);
+          if (s.ok()) {
+            segs[i] = std::move(s->front());
+          } else {
+            job_status[i] = s.status();
+          }
+        }
+      });
+    } else {
+      build_image_graph();
+    }
+    const Clock::time_point t = Clock::now();
+    data_or = regionlets::PrepareFrame(frame, FrameDataOptionsOf(o));
+    prepare_ms = MsSince(t);
+    prepare_done.store(true, std::memory_order_release);
+    if (data_or.ok() && o.use_range) {
+      const Clock::time_point t = Clock::now();
+      range_graph =
+          segmentation::BuildRangeGraph(data_or->cloud, range_options);
+      range_graph_ms = MsSince(t);
+    }
+    if (helper.joinable()) helper.join();
+    early_jobs = std::min(next_image.load(), num_image_jobs);
+  }
   if (!data_or.ok()) return data_or.status();
   const regionlets::FrameData& data = *data_or;
   stage("prepare_frame", prepare_ms);
-  {
-    const Clock::time_point t = Clock::now();
-    if (o.use_range)
-      range_graph = segmentation::BuildRangeGraph(data.cloud, range_options);
-    range_graph_ms = MsSince(t);
-  }
   if (o.use_image && !image_graph.ok()) return image_graph.status();
   if (o.use_range && !range_graph.ok()) return range_graph.status();
   stage("image_graph", image_graph_ms);
   stage("range_graph", range_graph_ms);
 
-  // Every threshold of both modalities in one parallel pass over the two shared
-  // sorted edge lists.
+  // The thresholds the helper did not run, in one parallel pass over the two
+  // shared sorted edge lists. The helper's jobs' errors come first (they are
+  // the first jobs).
   Clock::time_point t0 = Clock::now();
-  std::vector<segmentation::ThresholdJob> jobs;
-  std::vector<Modality> job_modality;
-  std::vector<double> job_k;  // in full-resolution units
-  const double area_scale =
-      scaled ? static_cast<double>(graph_image.total()) / (width * height)
-             : 1.0;
-  if (o.use_image) {
-    for (double k : segmentation::ThresholdRange(o.image_k_min, o.image_k_max,
-                                                 o.image_k_step)) {
-      jobs.push_back({&*image_graph, k * area_scale,
-                      std::max(1, static_cast<int>(std::lround(
-                                      o.image_min_segment_px * area_scale)))});
-      job_modality.push_back(Modality::kImage);
-      job_k.push_back(k);
+  for (int i = 0; i < early_jobs; ++i) {
+    if (!job_status[i].ok()) return job_status[i];
+  }
+  {
+    std::vector<segmentation::ThresholdJob> rest;
+    for (int i = early_jobs; i < num_jobs; ++i) rest.push_back(job_of(i));
+    if (!rest.empty()) {
+      absl::StatusOr<std::vector<segmentation::Segmentation>> s =
+          segmentation::SegmentJobs(rest, o.num_threads);
+      if (!s.ok()) return s.status();
+      for (int i = early_jobs; i < num_jobs; ++i)
+        segs[i] = std::move((*s)[i - early_jobs]);
     }
   }
-  if (o.use_range) {
-    for (double k : segmentation::ThresholdRange(o.range_k_min, o.range_k_max,
-                                                 o.range_k_step)) {
-      jobs.push_back({&range_graph->graph, k, o.range_min_segment_points});
-      job_modality.push_back(Modality::kRange);
-      job_k.push_back(k);
-    }
-  }
-  absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
-      segmentation::SegmentJobs(jobs, o.num_threads);
-  if (!segs.ok()) return segs.status();
   // Image labels stay at the graph's resolution: BuildRegionlets reads them
   // through its nearest-centre pixel map (no full-resolution copies).
   std::vector<regionlets::SegmentationInput> inputs;
-  for (size_t i = 0; i < jobs.size(); ++i) {
-    (*segs)[i].k = job_k[i];  // reported in full-resolution units
+  for (int i = 0; i < num_jobs; ++i) {
+    segs[i].k = job_k[i];  // reported in full-resolution units
     const bool image = job_modality[i] == Modality::kImage;
-    inputs.push_back({job_modality[i], &(*segs)[i],
-                      image ? graph_image.size() : cv::Size()});
+    inputs.push_back(
+        {job_modality[i], &segs[i], image ? graph_image.size() : cv::Size()});
   }
   stage("segmentation", MsSince(t0));
 
