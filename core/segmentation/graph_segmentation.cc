@@ -405,6 +405,56 @@ uint32_t QuantiseWeight(float weight, float quantum) {
   return static_cast<uint32_t>(q);
 }
 
+GridEdges SortGridSlots(int width, int height, const uint32_t* slots,
+                        std::vector<std::vector<uint32_t>>& counts,
+                        int num_threads) {
+  const int bands = static_cast<int>(counts.size());
+  size_t num_weights = 0;
+  for (const std::vector<uint32_t>& c : counts)
+    num_weights = std::max(num_weights, c.size());
+  for (std::vector<uint32_t>& c : counts) c.resize(num_weights, 0);
+  auto total_of = [&](size_t q) {
+    uint32_t t = 0;
+    for (const std::vector<uint32_t>& c : counts) t += c[q];
+    return t;
+  };
+  while (num_weights > 1 && total_of(num_weights - 1) == 0) --num_weights;
+  GridEdges grid;
+  grid.width = width;
+  grid.height = height;
+  grid.weight_start.resize(num_weights + 1);
+  uint32_t total = 0;
+  for (size_t q = 0; q < num_weights; ++q) {
+    grid.weight_start[q] = total;
+    for (std::vector<uint32_t>& c : counts) {
+      const uint32_t n = c[q];
+      c[q] = total;  // the band's next free place of weight q
+      total += n;
+    }
+  }
+  grid.weight_start[num_weights] = total;
+  grid.entries.resize(total);
+  uint32_t* entries = grid.entries.data();
+  // Each band writes its edges after those of the bands above it among the
+  // edges of equal weight, so the order is the same for any band count.
+  ParallelFor(bands, num_threads, [&](int b) {
+    const int y0 = GridBandRow(height, b, bands),
+              y1 = GridBandRow(height, b + 1, bands);
+    uint32_t* next = counts[b].data();
+    const uint32_t* slot = slots + static_cast<size_t>(y0) * width * 4;
+    for (int y = y0; y < y1; ++y) {
+      const uint32_t row = GridRowIndex(width, y);
+      for (int x = 0; x < width; ++x, slot += 4) {
+        const uint32_t base = (row + GridColumnIndex(x)) << 2;
+        for (uint32_t d = 0; d < 4; ++d) {
+          if (slot[d] != kNoGridEdge) entries[next[slot[d]]++] = base | d;
+        }
+      }
+    }
+  });
+  return grid;
+}
+
 SortedGraph SortEdges(int num_vertices, std::vector<GraphEdge> edges,
                       float weight_quantum, std::vector<uint8_t> active) {
   SortedGraph graph;

@@ -94,6 +94,25 @@ inline uint32_t GridTileIndex(int width, int x, int y) {
   return GridRowIndex(width, y) + GridColumnIndex(x);
 }
 
+// Building a grid graph (BuildImageGraph, BuildRangeGraph on organized clouds):
+// one quantised weight per pixel and direction, then one stable counting sort.
+// `slots` holds 4 weights per pixel in pixel order (directions as in
+// GridEdges), kNoGridEdge where there is no edge; the rows are cut into
+// `counts.size()` bands (band b = rows [GridBandRow(height, b, bands),
+// GridBandRow(height, b + 1, bands))), and counts[b] is the histogram of band
+// b's weights (any length: missing bins count 0). The entries come out in pixel
+// order, directions in order, among equal weights, whatever the band count;
+// the bands are sorted on up to `num_threads` threads. counts is overwritten.
+inline constexpr uint32_t kNoGridEdge = 0xffffffffu;
+
+inline int GridBandRow(int height, int band, int bands) {
+  return static_cast<int>(static_cast<int64_t>(height) * band / bands);
+}
+
+GridEdges SortGridSlots(int width, int height, const uint32_t* slots,
+                        std::vector<std::vector<uint32_t>>& counts,
+                        int num_threads);
+
 // The number of edges of either form.
 size_t NumEdges(const SortedGraph& graph);
 

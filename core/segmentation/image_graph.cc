@@ -32,7 +32,6 @@ absl::Status Validate(const ImageGraphOptions& options) {
 
 namespace {
 
-constexpr uint32_t kNoEdge = 0xffffffffu;
 constexpr uint32_t kMaxWeightQ = 1u << 24;  // as QuantiseWeight
 
 // The per-call temporaries (the float image and one weight per edge slot),
@@ -41,7 +40,7 @@ constexpr uint32_t kMaxWeightQ = 1u << 24;  // as QuantiseWeight
 // kept, one per concurrent caller.
 struct Scratch {
   cv::Mat smoothed;
-  std::vector<uint32_t> weight_q;  // 4 slots per pixel, kNoEdge where none
+  std::vector<uint32_t> weight_q;  // 4 slots per pixel, kNoGridEdge where none
   std::vector<std::vector<uint32_t>> count;  // per band of rows
 };
 
@@ -78,7 +77,7 @@ void ComputeWeights(const cv::Mat& f, float inv_q, int y0, int y1,
     const float* next = y + 1 < h ? f.ptr<float>(y + 1) : nullptr;
     for (int x = 0; x < w; ++x, out += 4) {
       const float* p = row + x * kChannels;
-      out[0] = out[1] = out[2] = out[3] = kNoEdge;
+      out[0] = out[1] = out[2] = out[3] = kNoGridEdge;
       if (x + 1 < w) put(out, dist(p, p + kChannels));
       if (next != nullptr) {
         const float* below = next + x * kChannels;
@@ -128,16 +127,13 @@ absl::StatusOr<SortedGraph> BuildImageGraph(const cv::Mat& image,
   std::vector<uint32_t>& weight_q = scratch->weight_q;
   weight_q.resize(static_cast<size_t>(w) * h * 4);
   const int bands = WorkerCount(h, options.num_threads);
-  auto band_row = [&](int b) {
-    return static_cast<int>(static_cast<int64_t>(h) * b / bands);
-  };
   std::vector<std::vector<uint32_t>>& counts = scratch->count;
   counts.resize(bands);
   const size_t max_q =
       static_cast<size_t>(std::sqrt(static_cast<float>(ch)) * 256.0f * inv_q) +
       2;
   ParallelFor(bands, bands, [&](int b) {
-    const int y0 = band_row(b), y1 = band_row(b + 1);
+    const int y0 = GridBandRow(h, b, bands), y1 = GridBandRow(h, b + 1, bands);
     counts[b].assign(max_q, 0);
     uint32_t* out = weight_q.data() + static_cast<size_t>(y0) * w * 4;
     if (ch == 3) {
@@ -146,49 +142,10 @@ absl::StatusOr<SortedGraph> BuildImageGraph(const cv::Mat& image,
       ComputeWeights<1>(f, inv_q, y0, y1, out, counts[b]);
     }
   });
-  size_t num_weights = 0;
-  for (const std::vector<uint32_t>& c : counts)
-    num_weights = std::max(num_weights, c.size());
-  for (std::vector<uint32_t>& c : counts) c.resize(num_weights, 0);
-  auto total_of = [&](size_t q) {
-    uint32_t t = 0;
-    for (const std::vector<uint32_t>& c : counts) t += c[q];
-    return t;
-  };
-  while (num_weights > 1 && total_of(num_weights - 1) == 0) --num_weights;
   SortedGraph graph;
   graph.num_vertices = w * h;
   graph.weight_quantum = options.weight_quantum;
-  GridEdges& grid = graph.grid;
-  grid.width = w;
-  grid.height = h;
-  grid.weight_start.resize(num_weights + 1);
-  uint32_t total = 0;
-  for (size_t q = 0; q < num_weights; ++q) {
-    grid.weight_start[q] = total;
-    for (std::vector<uint32_t>& c : counts) {
-      const uint32_t n = c[q];
-      c[q] = total;  // the band's next free place of weight q
-      total += n;
-    }
-  }
-  grid.weight_start[num_weights] = total;
-  grid.entries.resize(total);
-  uint32_t* entries = grid.entries.data();
-  ParallelFor(bands, bands, [&](int b) {
-    const int y0 = band_row(b), y1 = band_row(b + 1);
-    uint32_t* next = counts[b].data();
-    const uint32_t* slot = weight_q.data() + static_cast<size_t>(y0) * w * 4;
-    for (int y = y0; y < y1; ++y) {
-      const uint32_t row = GridRowIndex(w, y);
-      for (int x = 0; x < w; ++x, slot += 4) {
-        const uint32_t base = (row + GridColumnIndex(x)) << 2;
-        for (uint32_t d = 0; d < 4; ++d) {
-          if (slot[d] != kNoEdge) entries[next[slot[d]]++] = base | d;
-        }
-      }
-    }
-  });
+  graph.grid = SortGridSlots(w, h, weight_q.data(), counts, bands);
   Pool().Give(std::move(scratch));
   return graph;
 }

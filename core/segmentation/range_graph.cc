@@ -130,6 +130,12 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
 
   if (cloud.IsOrganized()) {
     const int w = cloud.width, h = cloud.height, r = o.window_radius_cells;
+    // Grid entries hold a vertex number (4x4 tiles, partial tiles padded) in
+    // 30 bits, as BuildImageGraph's.
+    if ((static_cast<int64_t>(w) + 15) * (h + 15) >= (int64_t{1} << 30)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "cloud: organized ", w, "x", h, " is too large (2^30 points)"));
+    }
     // Rows are independent: each writes only its own points' features.
     // Candidates are visited in ForEachGridNeighbor's order (rows, then
     // columns, the point itself included) into a fixed buffer, the nearest
@@ -206,34 +212,47 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
         }
       }
     });
-    // Edges of each row in parallel (features are final now), joined in row
-    // order: the same edge sequence as one raster-order loop.
+    // The edges in grid form (BuildImageGraph's): one weight per point and
+    // direction, bands of rows in parallel (features are final now), then the
+    // stable counting sort, so the sequence is that of one raster-order loop
+    // over the points and the directions right, down, down-right, down-left.
+    // Several bands per thread even out rows of different cost; the graph is
+    // the same for any band and thread count.
     const int dx[4] = {1, 0, 1, -1}, dy[4] = {0, 1, 1, 1};
-    std::vector<std::vector<GraphEdge>> row_edges(h);
-    ParallelFor(h, o.num_threads, [&](int y) {
-      std::vector<GraphEdge>& re = row_edges[y];
-      re.reserve(static_cast<size_t>(w) * 4);
-      for (int x = 0; x < w; ++x) {
-        const int i = y * w + x;
-        if (!active[i]) continue;
-        for (int e = 0; e < 4; ++e) {
-          const int nx = x + dx[e], ny = y + dy[e];
-          if (nx < 0 || nx >= w || ny >= h) continue;
-          const int j = ny * w + nx;
-          if (!active[j] || !jump_ok(cloud.points[i], cloud.points[j]))
-            continue;
-          re.push_back({static_cast<uint32_t>(i), static_cast<uint32_t>(j),
-                        weight(i, j)});
+    std::vector<uint32_t> slots(static_cast<size_t>(n) * 4);
+    std::vector<std::vector<uint32_t>> counts(
+        std::min(h, 4 * ResolveThreadCount(o.num_threads)));
+    const int bands = static_cast<int>(counts.size());
+    ParallelFor(bands, o.num_threads, [&](int b) {
+      std::vector<uint32_t>& count = counts[b];
+      count.clear();
+      for (int y = GridBandRow(h, b, bands); y < GridBandRow(h, b + 1, bands);
+           ++y) {
+        for (int x = 0; x < w; ++x) {
+          const int i = y * w + x;
+          uint32_t* slot = slots.data() + static_cast<size_t>(i) * 4;
+          for (int e = 0; e < 4; ++e) {
+            slot[e] = kNoGridEdge;
+            if (!active[i]) continue;
+            const int nx = x + dx[e], ny = y + dy[e];
+            if (nx < 0 || nx >= w || ny >= h) continue;
+            const int j = ny * w + nx;
+            if (!active[j] || !jump_ok(cloud.points[i], cloud.points[j]))
+              continue;
+            const uint32_t wq = weight(i, j);
+            slot[e] = wq;
+            if (wq >= count.size())
+              count.resize(static_cast<size_t>(wq) + 1, 0);
+            ++count[wq];
+          }
         }
       }
     });
-    size_t total = 0;
-    for (const auto& re : row_edges) total += re.size();
-    edges.reserve(total);
-    for (auto& re : row_edges) {
-      edges.insert(edges.end(), re.begin(), re.end());
-      std::vector<GraphEdge>().swap(re);
-    }
+    out.graph.num_vertices = n;
+    out.graph.weight_quantum = o.weight_quantum;
+    out.graph.active = std::move(active);
+    out.graph.grid = SortGridSlots(w, h, slots.data(), counts, o.num_threads);
+    return out;
   } else {
     pcl::PointCloud<pcl::PointXYZ>::Ptr pc(new pcl::PointCloud<pcl::PointXYZ>);
     std::vector<int> ids;

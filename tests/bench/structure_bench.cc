@@ -362,7 +362,10 @@ uint64_t DigestOf(const StageRun& r) {
   d.Vec(r.range_graph.features);
   d.Vec(r.range_graph.normals);
   d.Vec(r.range_graph.graph.active);
-  for (const segmentation::GraphEdge& e : r.range_graph.graph.edges) {
+  // The edges as vertex pairs in visiting order, whatever the graph's form
+  // (organized clouds give a grid graph).
+  for (const segmentation::GraphEdge& e :
+       segmentation::ExpandEdges(r.range_graph.graph)) {
     d.Int(e.a);
     d.Int(e.b);
     d.Int(e.weight_q);
@@ -644,6 +647,61 @@ void BM_Fh10_SharedEdgeList(benchmark::State& state) {
 BENCHMARK(BM_Fh10_SharedEdgeList)
     ->Arg(1)
     ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// The ten range thresholds of DiscoverStructures on the synthetic bench
+// frames' range graphs (organized clouds: the grid form), against the same
+// edges in the same order as an explicit edge list (the form unorganized
+// clouds get): the same segments (range_graph_test), one thread, so the ratio
+// is the per-pass cost of the two forms. Run with
+// --benchmark_enable_random_interleaving for an A/B in one process.
+struct RangeGraphForms {
+  std::vector<segmentation::SortedGraph> grid, list;
+};
+const RangeGraphForms& SyntheticRangeGraphs() {
+  static const RangeGraphForms* forms = [] {
+    auto* f = new RangeGraphForms;
+    for (const RgbdFrame& frame : SyntheticFrames()) {
+      absl::StatusOr<StageRun> r = RunStages(frame, 1);
+      if (!r.ok()) continue;
+      const segmentation::SortedGraph& g = r->range_graph.graph;
+      f->list.push_back(segmentation::SortEdges(g.num_vertices,
+                                                segmentation::ExpandEdges(g),
+                                                g.weight_quantum, g.active));
+      f->grid.push_back(std::move(r->range_graph.graph));
+    }
+    return f;
+  }();
+  return *forms;
+}
+void BM_RangeFh10(benchmark::State& state) {
+  const structure::StructureOptions o;
+  const std::vector<double> ks = segmentation::ThresholdRange(
+      o.range_k_min, o.range_k_max, o.range_k_step);
+  const RangeGraphForms& forms = SyntheticRangeGraphs();
+  const std::vector<segmentation::SortedGraph>& graphs =
+      state.range(0) == 0 ? forms.grid : forms.list;
+  std::vector<double> wall, cpu;
+  size_t i = 0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = CpuMs();
+    absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
+        segmentation::SegmentThresholds(
+            graphs[i++ % graphs.size()], ks,
+            {.min_segment_size = o.range_min_segment_points, .num_threads = 1});
+    benchmark::DoNotOptimize(segs->data());
+    cpu.push_back(CpuMs() - c0);
+    wall.push_back(MsSince(t0));
+  }
+  state.counters["median_wall_ms"] = Median(wall);
+  state.counters["median_cpu_ms"] = Median(cpu);
+}
+BENCHMARK(BM_RangeFh10)
+    ->ArgName("edge_list")
+    ->Arg(0)
+    ->Arg(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -68,8 +68,12 @@ TEST(BuildRangeGraph, DepthJumpSeparatesTheSquareFromThePlane) {
   for (int y = 21; y < 39; ++y) {
     for (int x = 31; x < 49; ++x) EXPECT_EQ(seg.labels[y * 80 + x], square);
   }
-  // No edge crosses the jump.
-  for (const GraphEdge& e : rg.graph.edges) {
+  // Organized clouds give the grid form; no edge crosses the jump.
+  EXPECT_EQ(rg.graph.grid.width, 80);
+  EXPECT_EQ(rg.graph.grid.height, 60);
+  const std::vector<GraphEdge> edges = ExpandEdges(rg.graph);
+  EXPECT_GT(edges.size(), size_t{80 * 60 * 3});
+  for (const GraphEdge& e : edges) {
     EXPECT_LT(std::abs(cloud.points[e.a].z() - cloud.points[e.b].z()), 0.1f);
   }
 }
@@ -96,16 +100,60 @@ TEST(BuildRangeGraph, UnorganizedCloudUsesNearestNeighbours) {
   EXPECT_NE(seg.labels[30 * 80 + 40], seg.labels[5 * 80 + 5]);
 }
 
-TEST(BuildRangeGraph, SameResultForOneAndTwoThreads) {
+TEST(BuildRangeGraph, SameGraphForAnyThreadCount) {
+  // The thread count also sets the number of bands of rows (4 per thread,
+  // at most one per row), so this covers 4 to 60 bands.
   const PointCloud cloud = PlaneWithNearSquare();
   ASSERT_OK_AND_ASSIGN(RangeGraph a,
                        BuildRangeGraph(cloud, {.num_threads = 1}));
-  ASSERT_OK_AND_ASSIGN(RangeGraph b,
-                       BuildRangeGraph(cloud, {.num_threads = 2}));
-  ASSERT_EQ(a.graph.edges.size(), b.graph.edges.size());
-  for (size_t i = 0; i < a.graph.edges.size(); ++i) {
-    EXPECT_EQ(a.graph.edges[i].a, b.graph.edges[i].a);
-    EXPECT_EQ(a.graph.edges[i].weight_q, b.graph.edges[i].weight_q);
+  const std::vector<GraphEdge> ea = ExpandEdges(a.graph);
+  for (int threads : {2, 3, 7, 15, 64}) {
+    SCOPED_TRACE(threads);
+    ASSERT_OK_AND_ASSIGN(RangeGraph b,
+                         BuildRangeGraph(cloud, {.num_threads = threads}));
+    EXPECT_EQ(a.graph.grid.entries, b.graph.grid.entries);
+    EXPECT_EQ(a.graph.grid.weight_start, b.graph.grid.weight_start);
+    const std::vector<GraphEdge> eb = ExpandEdges(b.graph);
+    ASSERT_EQ(ea.size(), eb.size());
+    for (size_t i = 0; i < ea.size(); ++i) {
+      EXPECT_EQ(ea[i].a, eb[i].a);
+      EXPECT_EQ(ea[i].b, eb[i].b);
+      EXPECT_EQ(ea[i].weight_q, eb[i].weight_q);
+    }
+  }
+}
+
+TEST(BuildRangeGraph, GridFormSegmentsAsTheEdgeListOfTheSameEdges) {
+  // The grid form visits the edges of a raster-order loop over the points and
+  // the directions right, down, down-right, down-left, in weight order with
+  // ties in that order: the edge list of those edges must give the same
+  // segments at every threshold, with and without the min-size pass.
+  PointCloud cloud = PlaneWithNearSquare();
+  cloud.at(7, 9) = InvalidPoint();
+  ASSERT_OK_AND_ASSIGN(RangeGraph rg, BuildRangeGraph(cloud));
+  std::vector<GraphEdge> edges = ExpandEdges(rg.graph);
+  for (size_t i = 1; i < edges.size(); ++i) {
+    // Weight order; ties in raster order of the first end.
+    ASSERT_LE(edges[i - 1].weight_q, edges[i].weight_q);
+    if (edges[i - 1].weight_q == edges[i].weight_q) {
+      ASSERT_LE(edges[i - 1].a, edges[i].a);
+    }
+  }
+  const SortedGraph list = SortEdges(rg.graph.num_vertices, edges,
+                                     rg.graph.weight_quantum, rg.graph.active);
+  ASSERT_EQ(list.grid.width, 0);
+  for (double k : {0.05, 0.5, 2.0, 10.0}) {
+    for (int min_size : {1, 30}) {
+      SCOPED_TRACE(::testing::Message() << "k " << k << " min " << min_size);
+      ASSERT_OK_AND_ASSIGN(
+          Segmentation g,
+          SegmentGraph(rg.graph, k, {.min_segment_size = min_size}));
+      ASSERT_OK_AND_ASSIGN(
+          Segmentation l,
+          SegmentGraph(list, k, {.min_segment_size = min_size}));
+      EXPECT_EQ(g.num_segments, l.num_segments);
+      EXPECT_EQ(g.labels, l.labels);
+    }
   }
 }
 
