@@ -97,21 +97,44 @@ TEST(DiscoverStructures, PlainRankingIsTheScoreOrder) {
   }
 }
 
-TEST(DiscoverStructures, SameResultForOneAndTwoThreads) {
+// Which thread runs which threshold job (the image graph's helper takes image
+// thresholds while PrepareFrame runs, as many as fit) and how RankRegionlets'
+// and the assembly's tasks are shared out must not change the result: 1, 2
+// and 3 threads give the same structures, scene labels and point labels, with
+// both modalities, images only (the helper may take every job) and ranges
+// only (the helper has none).
+TEST(DiscoverStructures, SameResultForAnyThreadCount) {
   const synth::SyntheticScene scene = Scene(5);
-  StructureOptions one, two;
-  one.num_threads = 1;
-  two.num_threads = 2;
-  ASSERT_OK_AND_ASSIGN(StructureResult a, DiscoverStructures(scene.frame, one));
-  ASSERT_OK_AND_ASSIGN(StructureResult b, DiscoverStructures(scene.frame, two));
-  ASSERT_EQ(a.structures.size(), b.structures.size());
-  for (size_t i = 0; i < a.structures.size(); ++i) {
-    EXPECT_EQ(a.structures[i].score, b.structures[i].score);
-    EXPECT_EQ(a.structures[i].pixel_count, b.structures[i].pixel_count);
-    EXPECT_EQ(a.structures[i].threshold_k, b.structures[i].threshold_k);
+  for (int modalities = 0; modalities < 3; ++modalities) {
+    StructureOptions base;
+    base.use_image = modalities != 2;
+    base.use_range = modalities != 1;
+    base.num_threads = 1;
+    ASSERT_OK_AND_ASSIGN(StructureResult a,
+                         DiscoverStructures(scene.frame, base));
+    ASSERT_GT(a.structures.size(), 3u) << "modalities " << modalities;
+    for (int threads : {2, 3}) {
+      SCOPED_TRACE(::testing::Message()
+                   << "modalities " << modalities << ", threads " << threads);
+      StructureOptions o = base;
+      o.num_threads = threads;
+      ASSERT_OK_AND_ASSIGN(StructureResult b,
+                           DiscoverStructures(scene.frame, o));
+      ASSERT_EQ(a.structures.size(), b.structures.size());
+      for (size_t i = 0; i < a.structures.size(); ++i) {
+        EXPECT_EQ(a.structures[i].score, b.structures[i].score);
+        EXPECT_EQ(a.structures[i].pixel_count, b.structures[i].pixel_count);
+        EXPECT_EQ(a.structures[i].point_count, b.structures[i].point_count);
+        EXPECT_EQ(a.structures[i].modality, b.structures[i].modality);
+        EXPECT_EQ(a.structures[i].threshold_k, b.structures[i].threshold_k);
+        ASSERT_EQ(a.structures[i].mask.size(), b.structures[i].mask.size());
+        EXPECT_EQ(
+            cv::countNonZero(a.structures[i].mask != b.structures[i].mask), 0);
+      }
+      EXPECT_EQ(cv::countNonZero(a.scene_labels != b.scene_labels), 0);
+      EXPECT_EQ(a.point_labels, b.point_labels);
+    }
   }
-  EXPECT_EQ(cv::countNonZero(a.scene_labels != b.scene_labels), 0);
-  EXPECT_EQ(a.point_labels, b.point_labels);
 }
 
 TEST(DiscoverStructures, RejectsFrameWithoutRangeAndBadOptions) {
