@@ -137,7 +137,9 @@ struct GridLayout {
   uint32_t delta[64];
 };
 
-absl::Status CheckGraph(const SortedGraph& graph) {
+// The graph's checks; the per-entry part of a grid runs on up to
+// `num_threads` threads.
+absl::Status CheckGraph(const SortedGraph& graph, int num_threads) {
   if (graph.num_vertices < 0)
     return absl::InvalidArgumentError("graph: num_vertices must be >= 0");
   if (!graph.active.empty() &&
@@ -173,40 +175,64 @@ absl::Status CheckGraph(const SortedGraph& graph) {
     }
     // Which of the 64 (place in tile, direction) combinations name an edge
     // inside the image, per kind of tile: interior tiles allow all, border
-    // tiles (a handful of kinds) fewer. Every entry is then one table lookup.
+    // tiles fewer. A tile's mask depends only on whether it is in the first or
+    // the last tile column and in the last tile row (the edges go right and
+    // down, and only partial or border tiles have ends outside), so it is
+    // computed once per such class. Every entry is then one table lookup.
     constexpr int kW = 1 << kGridTileBitsX, kH = 1 << kGridTileBitsY;
-    std::vector<uint64_t> kind_mask;
-    std::vector<uint8_t> tile_kind(layout.size / 16);
+    auto mask_of_tile = [&](uint32_t tx, uint32_t ty) {
+      uint64_t mask = 0;
+      for (int low = 0; low < 64; ++low) {
+        const int dir = low & 3, lx = (low >> 2) & (kW - 1),
+                  ly = (low >> (2 + kGridTileBitsX)) & (kH - 1);
+        const int x = static_cast<int>(tx) * kW + lx,
+                  y = static_cast<int>(ty) * kH + ly;
+        const int x2 = x + (dir == 0 || dir == 2 ? 1 : (dir == 3 ? -1 : 0));
+        const int y2 = y + (dir == 0 ? 0 : 1);
+        if (x < grid.width && y < grid.height && x2 >= 0 && x2 < grid.width &&
+            y2 < grid.height) {
+          mask |= uint64_t{1} << low;
+        }
+      }
+      return mask;
+    };
+    uint64_t class_mask[8];
+    bool class_seen[8] = {};
+    std::vector<uint8_t> tile_class(layout.size / 16);
     for (uint32_t ty = 0; ty < layout.tiles_y; ++ty) {
       for (uint32_t tx = 0; tx < layout.tiles_x; ++tx) {
-        uint64_t mask = 0;
-        for (int low = 0; low < 64; ++low) {
-          const int dir = low & 3, lx = (low >> 2) & (kW - 1),
-                    ly = (low >> (2 + kGridTileBitsX)) & (kH - 1);
-          const int x = static_cast<int>(tx) * kW + lx,
-                    y = static_cast<int>(ty) * kH + ly;
-          const int x2 = x + (dir == 0 || dir == 2 ? 1 : (dir == 3 ? -1 : 0));
-          const int y2 = y + (dir == 0 ? 0 : 1);
-          if (x < grid.width && y < grid.height && x2 >= 0 && x2 < grid.width &&
-              y2 < grid.height) {
-            mask |= uint64_t{1} << low;
-          }
+        const int c = (tx == 0) | (tx + 1 == layout.tiles_x) << 1 |
+                      (ty + 1 == layout.tiles_y) << 2;
+        if (!class_seen[c]) {
+          class_mask[c] = mask_of_tile(tx, ty);
+          class_seen[c] = true;
         }
-        size_t kind = std::find(kind_mask.begin(), kind_mask.end(), mask) -
-                      kind_mask.begin();
-        if (kind == kind_mask.size()) kind_mask.push_back(mask);
-        tile_kind[ty * layout.tiles_x + tx] = static_cast<uint8_t>(kind);
+        tile_class[ty * layout.tiles_x + tx] = static_cast<uint8_t>(c);
       }
     }
-    const size_t num_tiles = tile_kind.size();
-    for (uint32_t e : grid.entries) {
-      const uint32_t tile = e >> 6;
-      if (tile >= num_tiles ||
-          !((kind_mask[tile_kind[tile]] >> (e & 63)) & 1)) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("graph: grid entry ", e, " names a pixel outside the ",
-                         grid.width, "x", grid.height, " image"));
+    // The entries in chunks on every thread; the first bad one (in order) is
+    // reported, as a serial check would.
+    const size_t num_tiles = tile_class.size(), m = grid.entries.size();
+    constexpr size_t kChunk = size_t{1} << 16;
+    const int chunks = static_cast<int>((m + kChunk - 1) / kChunk);
+    std::vector<size_t> first_bad(chunks, m);
+    ParallelFor(chunks, num_threads, [&](int c) {
+      const size_t end = std::min(m, (c + 1) * kChunk);
+      for (size_t i = c * kChunk; i < end; ++i) {
+        const uint32_t e = grid.entries[i], tile = e >> 6;
+        if (tile >= num_tiles ||
+            !((class_mask[tile_class[tile]] >> (e & 63)) & 1)) {
+          first_bad[c] = i;
+          return;
+        }
       }
+    });
+    for (size_t bad : first_bad) {
+      if (bad == m) continue;
+      return absl::InvalidArgumentError(
+          absl::StrCat("graph: grid entry ", grid.entries[bad],
+                       " names a pixel outside the ", grid.width, "x",
+                       grid.height, " image"));
     }
     return absl::OkStatus();
   }
@@ -308,8 +334,9 @@ Segmentation RunGrid(const SortedGraph& graph, double k, int min_size,
   const size_t m = grid.entries.size();
   const size_t num_weights = grid.weight_start.size() - 1;
   // Rejected entries are appended without a branch (a slot is written for
-  // every edge, kept only when rejected).
-  rejected.resize(m + 1);
+  // every edge, kept only when rejected). The list only grows: resizing it
+  // back up from the last run's count cleared megabytes per run.
+  if (rejected.size() < m + 1) rejected.resize(m + 1);
   uint32_t* rejected_data = rejected.data();
   size_t num_rejected = 0;
   size_t i = 0;
@@ -332,15 +359,14 @@ Segmentation RunGrid(const SortedGraph& graph, double k, int min_size,
       num_rejected += !ThresholdStep(forest, e >> 2, layout.Second(e), w, kf);
     }
   }
-  rejected.resize(min_size > 1 ? num_rejected : 0);
-  const size_t nr = rejected.size();
+  const size_t nr = min_size > 1 ? num_rejected : 0;
   for (size_t r = 0; r < nr; ++r) {
     if (r + kPrefetchAhead < nr) {
-      const uint32_t ahead = rejected[r + kPrefetchAhead];
+      const uint32_t ahead = rejected_data[r + kPrefetchAhead];
       forest.Prefetch(ahead >> 2);
       forest.Prefetch(layout.Second(ahead));
     }
-    const uint32_t e = rejected[r];
+    const uint32_t e = rejected_data[r];
     MinSizeStep(forest, e >> 2, layout.Second(e), min_size);
   }
   Segmentation seg;
@@ -491,7 +517,8 @@ absl::StatusOr<Segmentation> SegmentGraph(
     return absl::InvalidArgumentError(
         absl::StrCat("k: threshold must be finite and > 0, got ", k));
   }
-  if (absl::Status s = CheckGraph(graph); !s.ok()) return s;
+  if (absl::Status s = CheckGraph(graph, options.num_threads); !s.ok())
+    return s;
   std::vector<std::unique_ptr<RunScratch>> scratch = Pool().Take(1);
   Segmentation seg = RunOne(graph, k, options.min_segment_size, *scratch[0]);
   Pool().Give(std::move(scratch));
@@ -510,7 +537,8 @@ absl::StatusOr<std::vector<Segmentation>> SegmentThresholds(
           absl::StrCat("k_values: threshold must be finite and > 0, got ", k));
     }
   }
-  if (absl::Status s = CheckGraph(graph); !s.ok()) return s;
+  if (absl::Status s = CheckGraph(graph, options.num_threads); !s.ok())
+    return s;
   std::vector<Segmentation> out(k_values.size());
   const int n = static_cast<int>(k_values.size());
   std::vector<std::unique_ptr<RunScratch>> scratch =
@@ -541,7 +569,7 @@ absl::StatusOr<std::vector<Segmentation>> SegmentJobs(
           absl::StrCat("jobs[", i, "]: min_segment_size must be >= 1"));
     }
     if (std::find(checked.begin(), checked.end(), j.graph) == checked.end()) {
-      if (absl::Status s = CheckGraph(*j.graph); !s.ok()) return s;
+      if (absl::Status s = CheckGraph(*j.graph, num_threads); !s.ok()) return s;
       checked.push_back(j.graph);
     }
   }

@@ -6,6 +6,7 @@
 #include <random>
 #include <set>
 
+#include "absl/strings/str_cat.h"
 #include "core/segmentation/image_graph.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -371,6 +372,54 @@ TEST(SegmentGraph, RejectsGridEntriesOutsideTheImage) {
   EXPECT_THAT(
       SegmentGraph(g, 10.0),
       StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("weight_start")));
+}
+
+TEST(SegmentGraph, AcceptsExactlyTheGridEntriesInsideTheImage) {
+  // Every (tile, place in tile, direction) of a 13x10 grid (partial tiles in
+  // the last column and row, 4x3 tiles): accepted iff both ends are pixels.
+  constexpr int kWidth = 13, kHeight = 10;
+  ASSERT_OK_AND_ASSIGN(
+      const SortedGraph base,
+      BuildImageGraph(cv::Mat(kHeight, kWidth, CV_8UC3, cv::Scalar(1, 2, 3))));
+  const uint32_t tiles = GridTilesX(kWidth) * ((kHeight + 3) / 4);
+  int accepted = 0;
+  for (uint32_t e = 0; e < tiles * 64; ++e) {
+    const uint32_t tile = e >> 6, t = (e >> 2) & 15, dir = e & 3;
+    const int x = static_cast<int>(tile % GridTilesX(kWidth)) * 4 +
+                  static_cast<int>(t & 3),
+              y = static_cast<int>(tile / GridTilesX(kWidth)) * 4 +
+                  static_cast<int>(t >> 2);
+    const int x2 = x + (dir == 0 || dir == 2 ? 1 : (dir == 3 ? -1 : 0)),
+              y2 = y + (dir == 0 ? 0 : 1);
+    const bool inside =
+        x < kWidth && y < kHeight && x2 >= 0 && x2 < kWidth && y2 < kHeight;
+    SortedGraph g = base;
+    g.grid.entries[0] = e;
+    SCOPED_TRACE(::testing::Message() << "entry " << e << " pixel " << x << ","
+                                      << y << " dir " << dir);
+    EXPECT_EQ(SegmentGraph(g, 10.0).ok(), inside);
+    accepted += inside;
+  }
+  // Each pixel's edges right, down, down-right, down-left that stay inside.
+  EXPECT_EQ(accepted, 12 * 10 + 13 * 9 + 12 * 9 + 12 * 9);
+}
+
+TEST(SegmentGraph, NamesTheFirstBadGridEntryOfALargeGraph) {
+  // 640x480: 1.2 M entries, checked in chunks on two threads; two bad entries
+  // far apart, the first in sorted order is the one named.
+  cv::Mat image(480, 640, CV_8UC3);
+  cv::randu(image, 0, 256);
+  ASSERT_OK_AND_ASSIGN(SortedGraph g, BuildImageGraph(image));
+  ASSERT_GT(g.grid.entries.size(), size_t{1000000});
+  const uint32_t first = (GridTileIndex(640, 639, 5) << 2) | 0,
+                 second = (GridTileIndex(640, 0, 7) << 2) | 3;
+  g.grid.entries[900000] = second;
+  g.grid.entries[300000] = first;
+  for (int threads : {1, 2}) {
+    EXPECT_THAT(SegmentThresholds(g, {10.0}, {.num_threads = threads}),
+                StatusIs(absl::StatusCode::kInvalidArgument,
+                         HasSubstr(absl::StrCat("grid entry ", first, " "))));
+  }
 }
 
 TEST(ThresholdRange, IncludesBothEnds) {
