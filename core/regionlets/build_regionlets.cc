@@ -18,7 +18,7 @@ using segmentation::ParallelForWorkers;
 struct Scratch {
   std::vector<int32_t> row_label;    // range modality: one row's labels
   std::vector<int32_t> point_label;  // label of each cloud point, -1 none
-  std::vector<int> pix_count, pt_count, local, cursor_pix, cursor_pt;
+  std::vector<int> pix_count, pt_count, local, cursor_pt;
   std::vector<uint64_t> pairs;
   struct Run {
     int label, x_begin, x_end;  // label (-1 none), colour columns [begin, end)
@@ -28,7 +28,7 @@ struct Scratch {
       row_runs;  // label row sy: runs[row_runs[sy], row_runs[sy + 1])
   // Sub-regionlets.
   struct Chunk {
-    int begin, len, cell;  // pixels [begin, begin + len) lie in one cell
+    int first, len, cell;  // pixels first .. first + len - 1 lie in one cell
   };
   std::vector<Chunk> chunks;
   std::vector<int> cell_of_point, npix, npts, kept;
@@ -77,12 +77,16 @@ LabelGrid MakeLabelGrid(const FrameData& data, cv::Size size) {
 
 // Each regionlet of one segmentation as intervals [begin, end) of linear
 // colour pixels: regionlet k's are bounds[2 * offset[k], 2 * offset[k + 1]),
-// ascending and disjoint, the runs its pixel list was written from (before the
-// sub-regionlet grouping reorders the list). The duplicate test counts common
-// pixels over these, a few intervals per row instead of every pixel.
+// ascending and disjoint, and its pixel count is pixel_count[k]. The duplicate
+// test counts common pixels over these, a few intervals per row instead of
+// every pixel, and only the hypotheses that survive it get their pixel list,
+// written straight from the intervals in its sub-regionlet grouping
+// (BuildSubRegionlets): about half of all hypotheses merge into an earlier
+// one, and no ascending list is written and then regrouped.
 struct PixelRuns {
   std::vector<int32_t> bounds;
   std::vector<int> offset;
+  std::vector<int> pixel_count;
 };
 
 // kInvalidArgument when a label is outside -1 .. num_segments - 1.
@@ -109,8 +113,9 @@ absl::Status CheckLabels(const segmentation::Segmentation& seg, size_t index) {
 // counts pixels per label. Everything else works on the runs: the adjacent
 // label pairs (between neighbouring runs of a row, and where the runs of two
 // consecutive label rows overlap with different labels), the boxes, and the
-// pixel lists, written straight into their pre-sized vectors (ascending)
-// for every colour row that reads the label row.
+// pixel intervals (PixelRuns, one per run and colour row that reads the label
+// row); the pixel lists are written later, for the hypotheses that are not
+// merged into an earlier one.
 std::vector<Regionlet> FromSegmentation(const FrameData& data,
                                         const SegmentationInput& in,
                                         int seg_index, const LabelGrid& grid,
@@ -175,12 +180,14 @@ std::vector<Regionlet> FromSegmentation(const FrameData& data,
     r.threshold_k = seg.k;
     r.segmentation = seg_index;
     r.segment = l;
-    r.pixels.resize(s.pix_count[l]);
     r.points.resize(s.pt_count[l]);
     r.box = {width, data.image_size.height, -1, -1};
   }
-  s.cursor_pix.assign(nkept, 0);
   s.cursor_pt.assign(nkept, 0);
+  pixel_runs.pixel_count.resize(nkept);
+  for (int l = 0; l < nseg; ++l) {
+    if (s.local[l] >= 0) pixel_runs.pixel_count[s.local[l]] = s.pix_count[l];
+  }
   // Interval counts per kept regionlet: one per label run and colour row.
   std::vector<int>& run_offset = pixel_runs.offset;
   run_offset.assign(nkept + 1, 0);
@@ -249,9 +256,6 @@ std::vector<Regionlet> FromSegmentation(const FrameData& data,
       for (int i = r0; i < r1; ++i) {
         const int k = runs[i].label >= 0 ? local[runs[i].label] : -1;
         if (k < 0) continue;
-        int32_t* dst = out[k].pixels.data() + s.cursor_pix[k];
-        for (int t = runs[i].x_begin; t < runs[i].x_end; ++t) *dst++ = base + t;
-        s.cursor_pix[k] += runs[i].x_end - runs[i].x_begin;
         int32_t* b = bounds + 2 * static_cast<size_t>(cursor_run[k]++);
         b[0] = base + runs[i].x_begin;
         b[1] = base + runs[i].x_end;
@@ -274,14 +278,14 @@ std::vector<Regionlet> FromSegmentation(const FrameData& data,
   return out;
 }
 
-// Groups a regionlet's pixels and points by grid cell and keeps the cells that
-// pass the fill rules. The pixels are read as their `num_runs` intervals
-// `runs` (PixelRuns: the maximal runs of consecutive pixels of one row, in the
-// order of the ascending pixel list), cut at cell borders: one division per
-// run, not per pixel.
+// Writes a regionlet's pixels grouped by grid cell, groups its points the same
+// way and keeps the cells that pass the fill rules. The pixels are its
+// `num_runs` intervals `runs` (PixelRuns: the maximal runs of consecutive
+// pixels of one row, ascending; `num_pixels` in all), cut at cell borders: one
+// division per run, not per pixel. Within a cell the pixels stay ascending.
 void BuildSubRegionlets(const FrameData& data, const RegionletOptions& o,
-                        const int32_t* runs, size_t num_runs, Regionlet& r,
-                        Scratch& s) {
+                        const int32_t* runs, size_t num_runs, size_t num_pixels,
+                        Regionlet& r, Scratch& s) {
   const int width = data.image_size.width, height = data.image_size.height;
   const int side =
       std::max(1, static_cast<int>(std::lround(static_cast<double>(height) /
@@ -292,12 +296,10 @@ void BuildSubRegionlets(const FrameData& data, const RegionletOptions& o,
   const int ncell = gx * gy;
   s.npix.assign(ncell, 0);
   s.npts.assign(ncell, 0);
-  const size_t np = r.pixels.size(), nq = r.points.size();
-  // The pixel runs cut at cell borders; t is the run's first place in the
-  // pixel list.
+  const size_t np = num_pixels, nq = r.points.size();
+  // The pixel runs cut at cell borders.
   s.chunks.clear();
   {
-    size_t t = 0;
     for (size_t q = 0; q < num_runs; ++q) {
       const int32_t start = runs[2 * q];
       const size_t len = static_cast<size_t>(runs[2 * q + 1] - start);
@@ -311,12 +313,11 @@ void BuildSubRegionlets(const FrameData& data, const RegionletOptions& o,
             std::min(len - done, static_cast<size_t>((col + 1) * side - rel));
         const int c = row_cell + col;
         s.chunks.push_back(
-            {static_cast<int>(t + done), static_cast<int>(clen), c});
+            {start + static_cast<int>(done), static_cast<int>(clen), c});
         s.npix[c] += static_cast<int>(clen);
         done += clen;
         rel += static_cast<int>(clen);
       }
-      t += len;
     }
   }
   // A point belongs to the cell its visible pixel falls in; points projecting
@@ -368,18 +369,19 @@ void BuildSubRegionlets(const FrameData& data, const RegionletOptions& o,
     r.subregionlets[k].point_begin = pt_off[k];
     r.subregionlets[k].point_end = pt_off[k + 1];
   }
-  // Scatter into the scratch buffer, then copy back (no new allocation).
+  // The pixels straight into their grouped places; the points through the
+  // scratch buffer (no new allocation).
   int rest = pix_off[nk];
-  s.grouped.resize(np);
+  r.pixels.resize(np);
+  int32_t* pixels = r.pixels.data();
   for (const Scratch::Chunk& ch : s.chunks) {
     const int k = s.kept[ch.cell];
     int& at = k >= 0 ? pix_off[k] : rest;
-    std::copy_n(r.pixels.data() + ch.begin, ch.len, s.grouped.data() + at);
+    for (int j = 0; j < ch.len; ++j) pixels[at + j] = ch.first + j;
     at += ch.len;
   }
-  std::copy(s.grouped.begin(), s.grouped.begin() + np, r.pixels.begin());
   rest = pt_off[nk];
-  s.grouped.resize(std::max(np, nq));
+  s.grouped.resize(nq);
   for (size_t t = 0; t < nq; ++t) {
     const int k = s.cell_of_point[t] >= 0 ? s.kept[s.cell_of_point[t]] : -1;
     s.grouped[k >= 0 ? pt_off[k]++ : rest++] = r.points[t];
@@ -564,7 +566,7 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
   std::vector<Regionlet> all;
   // Each hypothesis' pixel intervals: the first bound and the interval count.
   std::vector<const int32_t*> run_begin;
-  std::vector<size_t> run_count;
+  std::vector<size_t> run_count, pixel_count;
   for (size_t i = 0; i < per.size(); ++i) {
     std::vector<Regionlet>& v = per[i];
     const PixelRuns& pr = per_runs[i];
@@ -572,6 +574,7 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
       run_begin.push_back(pr.bounds.data() +
                           2 * static_cast<size_t>(pr.offset[k]));
       run_count.push_back(static_cast<size_t>(pr.offset[k + 1] - pr.offset[k]));
+      pixel_count.push_back(static_cast<size_t>(pr.pixel_count[k]));
     }
     const int base = static_cast<int>(all.size());
     for (Regionlet& r : v) {
@@ -599,7 +602,7 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
   std::vector<int> by_size(n);
   std::vector<PixelBox> boxes(n);
   for (int i = 0; i < n; ++i) {
-    size[i] = static_cast<double>(all[i].pixels.size());
+    size[i] = static_cast<double>(pixel_count[i]);
     boxes[i] = all[i].box;
     by_size[i] = i;
   }
@@ -628,9 +631,8 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
                               std::max(a.x_min, b.x_min) + 1) *
           static_cast<size_t>(std::min(a.y_max, b.y_max) -
                               std::max(a.y_min, b.y_min) + 1);
-      if (IouAbove(run_begin[i], run_count[i], all[i].pixels.size(),
-                   run_begin[j], run_count[j], all[j].pixels.size(), t,
-                   common_area))
+      if (IouAbove(run_begin[i], run_count[i], pixel_count[i], run_begin[j],
+                   run_count[j], pixel_count[j], t, common_area))
         dups.push_back(j);
     }
     std::sort(dups.begin(), dups.end());
@@ -648,13 +650,14 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
   std::vector<int> new_index(n, -1);
   std::vector<Regionlet> kept;
   std::vector<const int32_t*> kept_runs;
-  std::vector<size_t> kept_run_count;
+  std::vector<size_t> kept_run_count, kept_pixel_count;
   for (int i = 0; i < n; ++i) {
     if (rep[i] != i) continue;
     new_index[i] = static_cast<int>(kept.size());
     kept.push_back(std::move(all[i]));
     kept_runs.push_back(run_begin[i]);
     kept_run_count.push_back(run_count[i]);
+    kept_pixel_count.push_back(pixel_count[i]);
   }
   for (int i = 0; i < n; ++i) {
     if (rep[i] == i) continue;
@@ -680,8 +683,8 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
   }
   ParallelForWorkers(
       static_cast<int>(kept.size()), o.num_threads, [&](int i, int w) {
-        BuildSubRegionlets(data, o, kept_runs[i], kept_run_count[i], kept[i],
-                           scratch[w]);
+        BuildSubRegionlets(data, o, kept_runs[i], kept_run_count[i],
+                           kept_pixel_count[i], kept[i], scratch[w]);
       });
   return kept;
 }
