@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include "absl/strings/str_cat.h"
@@ -118,6 +119,13 @@ absl::StatusOr<Ranking> RankRegionlets(
         absl::StrCat("scores: ", scores.size(), " scores for ",
                      regionlets.size(), " regionlets"));
   }
+  if (image_size.width < 0 || image_size.height < 0 ||
+      static_cast<int64_t>(image_size.width) * image_size.height >
+          std::numeric_limits<int32_t>::max()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("image_size: ", image_size.width, "x", image_size.height,
+                     " is not an image size"));
+  }
   const int64_t npix = static_cast<int64_t>(image_size.area());
   const int n = static_cast<int>(regionlets.size());
   // Pixels are checked where each regionlet is first used (its pixel list is
@@ -198,15 +206,22 @@ absl::StatusOr<Ranking> RankRegionlets(
   for (int c : by_score) {
     const regionlets::Regionlet& rc = regionlets[c];
     const double nc = static_cast<double>(rc.pixels.size());
-    if (!PixelsInside(rc.pixels, limit))
-      return PixelOutsideError(regionlets, image_size);
-    // Covered pixels counted and the candidate stamped in one pass.
+    // Covered pixels counted and the candidate stamped in one pass, which also
+    // checks the pixels: an index outside the image is clamped into it for
+    // the pass (the maps are local, and the ranking then fails).
     int64_t covered_px = 0;
     int32_t* stamp_data = stamp.data();
+    if (limit == 0 && !rc.pixels.empty())
+      return PixelOutsideError(regionlets, image_size);
+    const uint32_t last = static_cast<uint32_t>(limit) - 1;
+    int bad = 0;
     for (int32_t p : rc.pixels) {
-      covered_px += owned[p];
-      stamp_data[p] = c;
+      bad |= (p < 0) | (p >= limit);
+      const uint32_t q = std::min(static_cast<uint32_t>(p), last);
+      covered_px += owned[q];
+      stamp_data[q] = c;
     }
+    if (bad) return PixelOutsideError(regionlets, image_size);
     out.covered_fraction[c] =
         nc > 0 ? static_cast<double>(covered_px) / nc : 0.0;
     fully_covered[c] = covered_px == static_cast<int64_t>(rc.pixels.size());

@@ -270,6 +270,15 @@ TEST(Ranking, InvalidInputIsNamed) {
             .status(),
         StatusIs(absl::StatusCode::kInvalidArgument,
                  HasSubstr("regionlets[1]: pixel outside")));
+    // No image: every pixel is outside it; a negative size is no size.
+    EXPECT_THAT(RankRegionlets(two_bad, three, {0, 0}, {.diversify = diversify})
+                    .status(),
+                StatusIs(absl::StatusCode::kInvalidArgument,
+                         HasSubstr("regionlets[0]: pixel outside")));
+    EXPECT_THAT(
+        RankRegionlets(two_bad, three, {-3, 4}, {.diversify = diversify})
+            .status(),
+        StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("image_size")));
   }
 }
 
