@@ -63,8 +63,11 @@ class Forest {
   }
   // FH's threshold step without branches on the outcome (both outcomes are
   // about equally likely, so branches on them mispredict): roots a, b (may be
-  // equal), thresholds ta, tb. Returns whether a != b and they stay apart.
-  bool Step(uint32_t a, uint32_t b, float ta, float tb, float w, float kf) {
+  // equal), thresholds ta, tb. Returns whether a != b, they stay apart and
+  // one of them is smaller than min_size: only such an edge can join
+  // anything in the min-size pass, since sizes only grow.
+  bool Step(uint32_t a, uint32_t b, float ta, float tb, float w, float kf,
+            int32_t min_size) {
     const bool join = (a != b) & (w <= ta) & (w <= tb);
     const int32_t sa = size_[a], sb = size_[b];
     const uint32_t big = sa < sb ? b : a, small = sa < sb ? a : b;
@@ -73,7 +76,7 @@ class Forest {
     size_[big] = join ? joined : size_[big];
     const float t = w + kf / static_cast<float>(joined);
     nodes_[big].thr = join ? t : nodes_[big].thr;
-    return (a != b) & !join;
+    return (a != b) & !join & ((sa < min_size) | (sb < min_size));
   }
   // Edges come in weight order and hit vertices all over the image: the
   // passes fetch the vertices of the edge kPrefetchAhead places on.
@@ -259,13 +262,17 @@ struct RunScratch {
 ScratchPool<RunScratch>& Pool() { return ScratchPool<RunScratch>::Global(); }
 
 // FH's threshold pass for one edge (first ends u, v, weight w): joins the
-// components when w is within both thresholds; returns false when the
-// components differ and were not joined.
-inline bool ThresholdStep(Forest& forest, uint32_t u, uint32_t v, float w,
-                          float kf) {
+// components when w is within both thresholds; returns whether the edge is
+// one the min-size pass must visit (the components differ, were not joined,
+// and one is smaller than min_size). The min-size pass visits the edges in
+// sorted order and joins across an edge only when a side is below min_size;
+// sizes only grow, so an edge with both sides at min_size or more when it is
+// rejected never joins there, and leaving it out changes nothing.
+inline bool KeepForMinSize(Forest& forest, uint32_t u, uint32_t v, float w,
+                           float kf, int32_t min_size) {
   float ta, tb;
   const uint32_t a = forest.Find(u, ta), b = forest.Find(v, tb);
-  return !forest.Step(a, b, ta, tb, w, kf);
+  return forest.Step(a, b, ta, tb, w, kf, min_size);
 }
 
 inline void MinSizeStep(Forest& forest, uint32_t u, uint32_t v, int min_size) {
@@ -294,7 +301,7 @@ Segmentation RunEdgeList(const SortedGraph& graph, double k, int min_size,
     }
     const GraphEdge& e = edges[i];
     const float w = static_cast<float>(e.weight_q) * q;
-    if (!ThresholdStep(forest, e.a, e.b, w, kf) && min_size > 1)
+    if (KeepForMinSize(forest, e.a, e.b, w, kf, min_size))
       rejected.push_back(static_cast<uint32_t>(i));
   }
   const size_t nr = rejected.size();
@@ -356,7 +363,8 @@ Segmentation RunGrid(const SortedGraph& graph, double k, int min_size,
       }
       const uint32_t e = entries[i];
       rejected_data[num_rejected] = e;
-      num_rejected += !ThresholdStep(forest, e >> 2, layout.Second(e), w, kf);
+      num_rejected +=
+          KeepForMinSize(forest, e >> 2, layout.Second(e), w, kf, min_size);
     }
   }
   const size_t nr = min_size > 1 ? num_rejected : 0;

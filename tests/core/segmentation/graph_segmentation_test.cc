@@ -190,6 +190,30 @@ TEST(SegmentThresholds, SharedSortedEdgeListEqualsSeparateRuns) {
   }
 }
 
+TEST(SegmentThresholds, MinSizeMergeEqualsTheTextbookForAnyMinSize) {
+  // The min-size pass visits only the rejected edges that had a side below
+  // min_size when rejected; the textbook pass visits every edge. Both forms
+  // (grid and explicit list), sizes from barely any merging to most.
+  const cv::Mat img = TestImage(4);
+  ASSERT_OK_AND_ASSIGN(const SortedGraph grid, BuildImageGraph(img));
+  const std::vector<GraphEdge> edges = ExpandEdges(grid);
+  const int n = img.rows * img.cols;
+  const SortedGraph list = SortEdges(n, edges, grid.weight_quantum);
+  const std::vector<double> ks = ThresholdRange(50, 500, 150);
+  for (int min_size : {2, 20, 100, 400}) {
+    for (const SortedGraph* g : {&grid, &list}) {
+      ASSERT_OK_AND_ASSIGN(
+          std::vector<Segmentation> segs,
+          SegmentThresholds(*g, ks, {.min_segment_size = min_size}));
+      for (size_t i = 0; i < ks.size(); ++i) {
+        EXPECT_EQ(segs[i].labels,
+                  ReferenceFh(n, edges, grid.weight_quantum, ks[i], min_size))
+            << "k " << ks[i] << " min " << min_size << " grid " << (g == &grid);
+      }
+    }
+  }
+}
+
 TEST(SegmentThresholds, ImageGraphSharedRunEqualsRebuildingPerThreshold) {
   const cv::Mat img = TestImage(9);
   ASSERT_OK_AND_ASSIGN(SortedGraph graph, BuildImageGraph(img));
