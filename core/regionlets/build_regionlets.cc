@@ -324,23 +324,20 @@ void BuildSubRegionlets(const FrameData& data, const RegionletOptions& o,
   // outside the box are left out.
   s.cell_of_point.assign(nq, -1);
   // Row, column and cell without integer divisions: for 0 <= v < 2^31 and a
-  // divisor 1 <= d <= 2^16, (v + 0.5) / d is at least 0.5 / d (>= 7.6e-6) from
-  // an integer, far more than the rounding error of (v + 0.5) * (1.0 / d) in
-  // double (< 5e-7), so the truncation is v / d exactly. A regionlet's points
-  // are visible: their pixels are >= 0. Wider images divide.
-  const bool by_inverse = width <= (1 << 16) && side <= (1 << 16);
+  // divisor 1 <= d < 2^31, (v + 0.5) / d is at least 0.5 / d from an integer,
+  // while (v + 0.5) * (1.0 / d) in double is within about 2^-52 of a quotient
+  // below 2^31 / d, i.e. within 2^-21 / d, so the truncation is v / d
+  // exactly. A regionlet's points are visible: their pixels are >= 0.
   const double inv_width = 1.0 / width, inv_side = 1.0 / side;
-  auto quotient = [&](int v, int d, double inv_d) {
-    return by_inverse ? static_cast<int>((v + 0.5) * inv_d) : v / d;
-  };
   for (size_t t = 0; t < nq; ++t) {
     const int32_t pix = data.pixel_of_point[r.points[t]];
-    const int y = quotient(pix, width, inv_width), x = pix - y * width;
+    const int y = static_cast<int>((pix + 0.5) * inv_width),
+              x = pix - y * width;
     if (x < r.box.x_min || x > r.box.x_max || y < r.box.y_min ||
         y > r.box.y_max)
       continue;
-    const int c = quotient(y - r.box.y_min, side, inv_side) * gx +
-                  quotient(x - r.box.x_min, side, inv_side);
+    const int c = static_cast<int>((y - r.box.y_min + 0.5) * inv_side) * gx +
+                  static_cast<int>((x - r.box.x_min + 0.5) * inv_side);
     s.cell_of_point[t] = c;
     ++s.npts[c];
   }

@@ -336,13 +336,13 @@ Segmentation RunGrid(const SortedGraph& graph, double k, int min_size,
   forest.Reset(layout.size, kf);
   const float q = graph.weight_quantum;
   std::vector<uint32_t>& rejected = scratch.rejected;
-  rejected.clear();
   const uint32_t* entries = grid.entries.data();
   const size_t m = grid.entries.size();
   const size_t num_weights = grid.weight_start.size() - 1;
   // Rejected entries are appended without a branch (a slot is written for
-  // every edge, kept only when rejected). The list only grows: resizing it
-  // back up from the last run's count cleared megabytes per run.
+  // every edge, kept only when rejected). The list is neither cleared nor
+  // shrunk between runs (only the first num_rejected slots are read), so it is
+  // not zero-filled again for every run.
   if (rejected.size() < m + 1) rejected.resize(m + 1);
   uint32_t* rejected_data = rejected.data();
   size_t num_rejected = 0;
@@ -525,8 +525,8 @@ absl::StatusOr<Segmentation> SegmentGraph(
     return absl::InvalidArgumentError(
         absl::StrCat("k: threshold must be finite and > 0, got ", k));
   }
-  if (absl::Status s = CheckGraph(graph, options.num_threads); !s.ok())
-    return s;
+  // One run is one thread's work; so is its check.
+  if (absl::Status s = CheckGraph(graph, 1); !s.ok()) return s;
   std::vector<std::unique_ptr<RunScratch>> scratch = Pool().Take(1);
   Segmentation seg = RunOne(graph, k, options.min_segment_size, *scratch[0]);
   Pool().Give(std::move(scratch));

@@ -217,11 +217,22 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
     // stable counting sort, so the sequence is that of one raster-order loop
     // over the points and the directions right, down, down-right, down-left.
     // Several bands per thread even out rows of different cost; the graph is
-    // the same for any band and thread count.
+    // the same for any band and thread count. Each band has a histogram as
+    // long as the largest weight, which the options bound (features lie in
+    // [0, 1]^3, so their distance is at most sqrt(3); the bend terms at most
+    // their weights): the bands are capped so that the histograms take at
+    // most 2^24 bins (64 MB) whatever the options and the thread count.
     const int dx[4] = {1, 0, 1, -1}, dy[4] = {0, 1, 1, 1};
     std::vector<uint32_t> slots(static_cast<size_t>(n) * 4);
+    const double max_weight =
+        o.feature_scale * std::sqrt(3.0) + o.normal_weight + o.concavity_weight;
+    const int64_t max_bins = static_cast<int64_t>(
+        std::min<double>(max_weight / o.weight_quantum + 2.0, (1 << 24) + 2.0));
+    const int64_t bands_wanted = std::min<int64_t>(
+        {h, 4 * int64_t{ResolveThreadCount(o.num_threads)},
+         std::max<int64_t>(1, (int64_t{1} << 24) / max_bins)});
     std::vector<std::vector<uint32_t>> counts(
-        std::min(h, 4 * ResolveThreadCount(o.num_threads)));
+        static_cast<size_t>(bands_wanted));
     const int bands = static_cast<int>(counts.size());
     ParallelFor(bands, o.num_threads, [&](int b) {
       std::vector<uint32_t>& count = counts[b];

@@ -123,6 +123,24 @@ TEST(BuildRangeGraph, SameGraphForAnyThreadCount) {
   }
 }
 
+TEST(BuildRangeGraph, LargestWeightOptionsGiveTheSameGraphOnManyThreads) {
+  // Weights up to about 2 700 at a quantum of 1e-3: 2.7 M histogram bins per
+  // band of rows, so the bands are capped (64 threads would want 60); the
+  // graph is the one a single thread builds.
+  const PointCloud cloud = PlaneWithNearSquare();
+  const RangeGraphOptions big = {.normal_weight = 100.0f,
+                                 .concavity_weight = 1000.0f,
+                                 .feature_scale = 1000.0f,
+                                 .num_threads = 1};
+  ASSERT_OK_AND_ASSIGN(RangeGraph a, BuildRangeGraph(cloud, big));
+  RangeGraphOptions many = big;
+  many.num_threads = 64;
+  ASSERT_OK_AND_ASSIGN(RangeGraph b, BuildRangeGraph(cloud, many));
+  EXPECT_GT(a.graph.grid.weight_start.size(), size_t{1000});
+  EXPECT_EQ(a.graph.grid.entries, b.graph.grid.entries);
+  EXPECT_EQ(a.graph.grid.weight_start, b.graph.grid.weight_start);
+}
+
 TEST(BuildRangeGraph, GridFormSegmentsAsTheEdgeListOfTheSameEdges) {
   // The grid form visits the edges of a raster-order loop over the points and
   // the directions right, down, down-right, down-left, in weight order with
