@@ -5,6 +5,8 @@
 #include <cstring>
 #include <memory>
 #include <numeric>
+#include <optional>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "core/segmentation/parallel.h"
@@ -14,10 +16,19 @@ namespace discern::segmentation {
 namespace {
 
 constexpr uint32_t kMaxWeightQ = 1u << 24;
-// Union-find with union by size and path halving. A node packs the parent
-// and FH's threshold Int(C) + k/|C| of its root (8 bytes: Find and the
-// threshold test read one cache line per vertex); sizes are read and written
-// on joins only and live apart.
+// Union-find with union by size and path halving, in one of two modes.
+//
+// Leaf mode (one threshold k): a node packs the parent and FH's threshold
+// Int(C) + k/|C| of its root (8 bytes: Find and the threshold test read one
+// cache line per vertex); sizes are read and written on joins only and live
+// apart.
+//
+// Group mode (thresholds k_lo < ... < k_hi that have all made the same
+// decisions so far, so they share one forest): a node holds the parent, the
+// root's thresholds for k_lo and k_hi and Int(C) itself (the weight of the
+// join that made the component, 0 for a singleton), from which the threshold
+// of any k is Int(C) + k/|C|, the value a leaf-mode forest of that k holds
+// bit for bit (the same float expression on the same operands).
 class Forest {
  public:
   // Re-initialises the forest to n singletons with threshold k, reusing its
@@ -26,6 +37,44 @@ class Forest {
     nodes_.resize(n);
     size_.assign(n, 1);
     for (size_t i = 0; i < n; ++i) nodes_[i] = {static_cast<uint32_t>(i), k};
+  }
+  // The same in group mode for thresholds k_lo <= k_hi.
+  void ResetGroup(size_t n, float k_lo, float k_hi) {
+    group_.resize(n);
+    size_.assign(n, 1);
+    for (size_t i = 0; i < n; ++i)
+      group_[i] = {static_cast<uint32_t>(i), k_lo, k_hi, 0.0f};
+  }
+  // This forest in leaf mode for threshold k, from `src` in group mode (may
+  // be this forest): the same components, each root's threshold Int(C) +
+  // k/|C| computed as the threshold step computes it. Non-root entries get a
+  // threshold too; it is never read.
+  void LeafFrom(const Forest& src, float k) {
+    const size_t n = src.group_.size();
+    nodes_.resize(n);
+    if (&src != this) size_ = src.size_;
+    const GroupNode* g = src.group_.data();
+    const int32_t* s = size_.data();
+    Node* out = nodes_.data();
+    for (size_t i = 0; i < n; ++i)
+      out[i] = {g[i].parent, g[i].internal + k / static_cast<float>(s[i])};
+  }
+  // This forest in group mode for k_lo <= k_hi, from `src` in group mode
+  // (may be this forest).
+  void GroupFrom(const Forest& src, float k_lo, float k_hi) {
+    const size_t n = src.group_.size();
+    if (&src != this) {
+      group_.resize(n);
+      size_ = src.size_;
+    }
+    const GroupNode* g = src.group_.data();
+    const int32_t* s = size_.data();
+    GroupNode* out = group_.data();
+    for (size_t i = 0; i < n; ++i) {
+      const float size = static_cast<float>(s[i]), internal = g[i].internal;
+      out[i] = {g[i].parent, internal + k_lo / size, internal + k_hi / size,
+                internal};
+    }
   }
   // The root of x; `thr` receives the root's threshold.
   uint32_t Find(uint32_t x, float& thr) {
@@ -40,6 +89,15 @@ class Forest {
   uint32_t Find(uint32_t x) {
     float t;
     return Find(x, t);
+  }
+  // Find in group mode.
+  uint32_t FindGroup(uint32_t x) {
+    while (group_[x].parent != x) {
+      const uint32_t gp = group_[group_[x].parent].parent;
+      group_[x].parent = gp;
+      x = gp;
+    }
+    return x;
   }
   // FH's min-size step on roots a, b (may be equal) without branches on the
   // outcome: joins them when they differ and either is smaller than
@@ -78,15 +136,61 @@ class Forest {
     nodes_[big].thr = join ? t : nodes_[big].thr;
     return (a != b) & !join & ((sa < min_size) | (sb < min_size));
   }
+  // What GroupStep returns when k_lo and k_hi decide differently.
+  static constexpr int kDiverged = 2;
+  // The threshold step in group mode on roots a, b: when k_lo and k_hi decide
+  // alike (then so does every k between them, the test being monotone in k),
+  // the step of every threshold of the group at once, returning Step's value
+  // (0 or 1); otherwise nothing is changed and kDiverged is returned.
+  int GroupStep(uint32_t a, uint32_t b, float w, float k_lo, float k_hi,
+                int32_t min_size) {
+    const GroupNode na = group_[a], nb = group_[b];
+    const bool differ = a != b;
+    const bool join = differ & (w <= na.thr_lo) & (w <= nb.thr_lo);
+    const bool join_hi = differ & (w <= na.thr_hi) & (w <= nb.thr_hi);
+    if (join != join_hi) [[unlikely]]
+      return kDiverged;
+    const int32_t sa = size_[a], sb = size_[b];
+    const uint32_t big = sa < sb ? b : a, small = sa < sb ? a : b;
+    const int32_t joined = sa + sb;
+    group_[small].parent = join ? big : group_[small].parent;
+    size_[big] = join ? joined : size_[big];
+    const float fj = static_cast<float>(joined);
+    const GroupNode old = group_[big];
+    group_[big] =
+        join ? GroupNode{old.parent, w + k_lo / fj, w + k_hi / fj, w} : old;
+    return differ & !join & ((sa < min_size) | (sb < min_size));
+  }
+  // Whether threshold k joins roots a != b across an edge of weight w, in
+  // group mode (the leaf-mode test on the thresholds LeafFrom would give).
+  bool Joins(uint32_t a, uint32_t b, float w, float k) const {
+    const float ta = group_[a].internal + k / static_cast<float>(size_[a]);
+    const float tb = group_[b].internal + k / static_cast<float>(size_[b]);
+    return a != b && w <= ta && w <= tb;
+  }
   // Edges come in weight order and hit vertices all over the image: the
   // passes fetch the vertices of the edge kPrefetchAhead places on.
-  void Prefetch(uint32_t x) const { __builtin_prefetch(&nodes_[x]); }
+  template <bool kGroup>
+  void Prefetch(uint32_t x) const {
+    if constexpr (kGroup) {
+      __builtin_prefetch(&group_[x]);
+    } else {
+      __builtin_prefetch(&nodes_[x]);
+    }
+  }
   // Prefetches the node and the size of x's parent (x's node should be in
   // cache already): usually the root, whose size the step reads.
+  template <bool kGroup>
   void PrefetchParent(uint32_t x) const {
-    const uint32_t p = nodes_[x].parent;
-    __builtin_prefetch(&nodes_[p]);
-    __builtin_prefetch(&size_[p]);
+    if constexpr (kGroup) {
+      const uint32_t p = group_[x].parent;
+      __builtin_prefetch(&group_[p]);
+      __builtin_prefetch(&size_[p]);
+    } else {
+      const uint32_t p = nodes_[x].parent;
+      __builtin_prefetch(&nodes_[p]);
+      __builtin_prefetch(&size_[p]);
+    }
   }
 
  private:
@@ -94,7 +198,13 @@ class Forest {
     uint32_t parent;
     float thr;
   };
+  struct GroupNode {
+    uint32_t parent;
+    float thr_lo, thr_hi;  // the root's Int(C) + k/|C| for k_lo and k_hi
+    float internal;        // the root's Int(C)
+  };
   std::vector<Node> nodes_;
+  std::vector<GroupNode> group_;
   std::vector<int32_t> size_;
 };
 
@@ -257,9 +367,12 @@ struct RunScratch {
   std::vector<uint32_t> rejected;
 };
 
-// Scratch sets kept between calls (one per concurrent worker): fresh memory
-// costs a page fault per 4 KiB, several milliseconds per 640x480 forest.
-ScratchPool<RunScratch>& Pool() { return ScratchPool<RunScratch>::Global(); }
+// Scratch sets kept between calls: fresh memory costs a page fault per 4 KiB,
+// several milliseconds per 640x480 forest. A threshold tree (below) holds one
+// set per pending branch, up to one per threshold of a frame's 20.
+ScratchPool<RunScratch, 24>& Pool() {
+  return ScratchPool<RunScratch, 24>::Global();
+}
 
 // FH's threshold pass for one edge (first ends u, v, weight w): joins the
 // components when w is within both thresholds; returns whether the edge is
@@ -280,107 +393,156 @@ inline void MinSizeStep(Forest& forest, uint32_t u, uint32_t v, int min_size) {
   forest.MinSizeJoin(a, b, min_size);
 }
 
-Segmentation RunEdgeList(const SortedGraph& graph, double k, int min_size,
-                         RunScratch& scratch) {
-  const int n = graph.num_vertices;
-  const float kf = static_cast<float>(k);
-  Forest& forest = scratch.forest;
-  forest.Reset(n, kf);
+// An edge's ends and weight.
+struct EdgeEnds {
+  uint32_t u, v;
+  float w;
+};
+
+// Edge i of either form (layout: the grid's, or null for an edge list).
+EdgeEnds EdgeAt(const SortedGraph& graph, const GridLayout* layout, size_t i) {
   const float q = graph.weight_quantum;
-  // Edges rejected by the threshold pass are the only ones that can join two
-  // components in the min-size pass (every other edge ends inside one
-  // component), so only they are kept for it, in sorted order.
-  std::vector<uint32_t>& rejected = scratch.rejected;
-  rejected.clear();
-  const GraphEdge* edges = graph.edges.data();
-  const size_t m = graph.edges.size();
-  for (size_t i = 0; i < m; ++i) {
-    if (i + kPrefetchAhead < m) {
-      forest.Prefetch(edges[i + kPrefetchAhead].a);
-      forest.Prefetch(edges[i + kPrefetchAhead].b);
-    }
-    const GraphEdge& e = edges[i];
-    const float w = static_cast<float>(e.weight_q) * q;
-    if (KeepForMinSize(forest, e.a, e.b, w, kf, min_size))
-      rejected.push_back(static_cast<uint32_t>(i));
+  if (layout == nullptr) {
+    const GraphEdge& e = graph.edges[i];
+    return {e.a, e.b, static_cast<float>(e.weight_q) * q};
   }
-  const size_t nr = rejected.size();
-  for (size_t r = 0; r < nr; ++r) {
-    if (r + kPrefetchAhead < nr) {
-      forest.Prefetch(edges[rejected[r + kPrefetchAhead]].a);
-      forest.Prefetch(edges[rejected[r + kPrefetchAhead]].b);
-    }
-    const GraphEdge& e = edges[rejected[r]];
-    MinSizeStep(forest, e.a, e.b, min_size);
-  }
-  Segmentation seg;
-  seg.k = k;
-  seg.labels.assign(n, -1);
-  const bool all_active = graph.active.empty();
-  for (int i = 0; i < n; ++i) {
-    if (!all_active && !graph.active[i]) continue;
-    const uint32_t r = forest.Find(i);
-    seg.labels[i] = forest.Label(r, seg.num_segments);
-  }
-  return seg;
+  const std::vector<uint32_t>& ws = graph.grid.weight_start;
+  const size_t wq =
+      std::upper_bound(ws.begin(), ws.end(), static_cast<uint32_t>(i)) -
+      ws.begin() - 1;
+  const uint32_t e = graph.grid.entries[i];
+  return {e >> 2, layout->Second(e),
+          static_cast<float>(static_cast<uint32_t>(wq)) * q};
 }
 
-// The same on a grid graph: the same edges in the same order, the vertices in
-// tile order; labels in pixel order, numbered by each segment's first pixel.
-Segmentation RunGrid(const SortedGraph& graph, double k, int min_size,
-                     RunScratch& scratch) {
+// FH's threshold pass over the edges from `start` on, in leaf mode (kGroup
+// false: the threshold k_lo) or in group mode (k_lo < k_hi: it stops at the
+// first edge on which they decide differently, changing nothing for it).
+// Appends the edges the min-size pass must visit to `rejected` (grid entries,
+// or edge indices of an edge list; it has room for every edge and one more,
+// as a slot is written for every edge and kept only when the edge is) from
+// `num_rejected` on. Returns the index it stopped at, or the edge count.
+template <bool kGroup>
+size_t ThresholdPass(const SortedGraph& graph, const GridLayout* layout,
+                     Forest& forest, size_t start, float k_lo, float k_hi,
+                     int32_t min_size, uint32_t* rejected,
+                     size_t& num_rejected) {
+  auto step = [&](uint32_t u, uint32_t v, float w) -> int {
+    if constexpr (kGroup) {
+      return forest.GroupStep(forest.FindGroup(u), forest.FindGroup(v), w, k_lo,
+                              k_hi, min_size);
+    } else {
+      return KeepForMinSize(forest, u, v, w, k_lo, min_size);
+    }
+  };
+  size_t nr = num_rejected;
+  // One edge (`entry` is what the rejected list keeps): true when the pass
+  // stops at it.
+  auto visit = [&](uint32_t entry, uint32_t u, uint32_t v, float w) {
+    rejected[nr] = entry;
+    const int r = step(u, v, w);
+    if constexpr (kGroup) {
+      if (r == Forest::kDiverged) return true;
+    }
+    nr += r;
+    return false;
+  };
+  if (layout == nullptr) {
+    const float q = graph.weight_quantum;
+    const GraphEdge* edges = graph.edges.data();
+    const size_t m = graph.edges.size();
+    for (size_t i = start; i < m; ++i) {
+      if (i + kPrefetchAhead < m) {
+        forest.Prefetch<kGroup>(edges[i + kPrefetchAhead].a);
+        forest.Prefetch<kGroup>(edges[i + kPrefetchAhead].b);
+      }
+      const GraphEdge& e = edges[i];
+      if (visit(static_cast<uint32_t>(i), e.a, e.b,
+                static_cast<float>(e.weight_q) * q)) [[unlikely]] {
+        num_rejected = nr;
+        return i;
+      }
+    }
+    num_rejected = nr;
+    return m;
+  }
   const GridEdges& grid = graph.grid;
-  const GridLayout layout(grid.width, grid.height);
-  const float kf = static_cast<float>(k);
-  Forest& forest = scratch.forest;
-  forest.Reset(layout.size, kf);
   const float q = graph.weight_quantum;
-  std::vector<uint32_t>& rejected = scratch.rejected;
   const uint32_t* entries = grid.entries.data();
   const size_t m = grid.entries.size();
-  const size_t num_weights = grid.weight_start.size() - 1;
-  // Rejected entries are appended without a branch (a slot is written for
-  // every edge, kept only when rejected). The list is neither cleared nor
-  // shrunk between runs (only the first num_rejected slots are read), so it is
-  // not zero-filled again for every run.
-  if (rejected.size() < m + 1) rejected.resize(m + 1);
-  uint32_t* rejected_data = rejected.data();
-  size_t num_rejected = 0;
-  size_t i = 0;
-  for (size_t wq = 0; wq < num_weights; ++wq) {
+  const std::vector<uint32_t>& ws = grid.weight_start;
+  const size_t num_weights = ws.size() - 1;
+  // The weight run holding edge `start` (the last run starting at or before
+  // it; empty runs start where the next one does).
+  size_t wq =
+      std::upper_bound(ws.begin(), ws.end(), static_cast<uint32_t>(start)) -
+      ws.begin() - 1;
+  size_t i = start;
+  for (; wq < num_weights; ++wq) {
     // Every entry of this run has weight_q == wq.
     const float w = static_cast<float>(static_cast<uint32_t>(wq)) * q;
-    for (const size_t end = grid.weight_start[wq + 1]; i < end; ++i) {
+    for (const size_t end = ws[wq + 1]; i < end; ++i) {
       if (i + kPrefetchAhead < m) {
         const uint32_t ahead = entries[i + kPrefetchAhead];
-        forest.Prefetch(ahead >> 2);
-        forest.Prefetch(layout.Second(ahead));
+        forest.Prefetch<kGroup>(ahead >> 2);
+        forest.Prefetch<kGroup>(layout->Second(ahead));
       }
       if (i + kPrefetchNear < m) {
         const uint32_t ahead = entries[i + kPrefetchNear];
-        forest.PrefetchParent(ahead >> 2);
-        forest.PrefetchParent(layout.Second(ahead));
+        forest.PrefetchParent<kGroup>(ahead >> 2);
+        forest.PrefetchParent<kGroup>(layout->Second(ahead));
       }
       const uint32_t e = entries[i];
-      rejected_data[num_rejected] = e;
-      num_rejected +=
-          KeepForMinSize(forest, e >> 2, layout.Second(e), w, kf, min_size);
+      if (visit(e, e >> 2, layout->Second(e), w)) [[unlikely]] {
+        num_rejected = nr;
+        return i;
+      }
     }
   }
+  num_rejected = nr;
+  return m;
+}
+
+// After the threshold pass (leaf mode): the min-size pass over the kept edges
+// and the labels, in vertex order for edge lists and in pixel order for grids,
+// each segment numbered by its first vertex or pixel.
+Segmentation FinishRun(const SortedGraph& graph, const GridLayout* layout,
+                       Forest& forest, const uint32_t* rejected,
+                       size_t num_rejected, int min_size, double k) {
   const size_t nr = min_size > 1 ? num_rejected : 0;
-  for (size_t r = 0; r < nr; ++r) {
-    if (r + kPrefetchAhead < nr) {
-      const uint32_t ahead = rejected_data[r + kPrefetchAhead];
-      forest.Prefetch(ahead >> 2);
-      forest.Prefetch(layout.Second(ahead));
-    }
-    const uint32_t e = rejected_data[r];
-    MinSizeStep(forest, e >> 2, layout.Second(e), min_size);
-  }
   Segmentation seg;
   seg.k = k;
   seg.labels.resize(graph.num_vertices);
   const bool all_active = graph.active.empty();
+  if (layout == nullptr) {
+    const GraphEdge* edges = graph.edges.data();
+    for (size_t r = 0; r < nr; ++r) {
+      if (r + kPrefetchAhead < nr) {
+        forest.Prefetch<false>(edges[rejected[r + kPrefetchAhead]].a);
+        forest.Prefetch<false>(edges[rejected[r + kPrefetchAhead]].b);
+      }
+      const GraphEdge& e = edges[rejected[r]];
+      MinSizeStep(forest, e.a, e.b, min_size);
+    }
+    for (int i = 0; i < graph.num_vertices; ++i) {
+      if (!all_active && !graph.active[i]) {
+        seg.labels[i] = -1;
+        continue;
+      }
+      seg.labels[i] = forest.Label(forest.Find(i), seg.num_segments);
+    }
+    return seg;
+  }
+  for (size_t r = 0; r < nr; ++r) {
+    if (r + kPrefetchAhead < nr) {
+      const uint32_t ahead = rejected[r + kPrefetchAhead];
+      forest.Prefetch<false>(ahead >> 2);
+      forest.Prefetch<false>(layout->Second(ahead));
+    }
+    const uint32_t e = rejected[r];
+    MinSizeStep(forest, e >> 2, layout->Second(e), min_size);
+  }
+  const GridEdges& grid = graph.grid;
   int32_t* out = seg.labels.data();
   for (int y = 0; y < grid.height; ++y) {
     const uint32_t row = GridRowIndex(grid.width, y);
@@ -396,13 +558,259 @@ Segmentation RunGrid(const SortedGraph& graph, double k, int min_size,
   return seg;
 }
 
+// The layout of a grid graph, or none.
+std::optional<GridLayout> LayoutOf(const SortedGraph& graph) {
+  if (graph.grid.width <= 0) return std::nullopt;
+  return GridLayout(graph.grid.width, graph.grid.height);
+}
+
+inline const GridLayout* Ptr(const std::optional<GridLayout>& layout) {
+  return layout.has_value() ? &*layout : nullptr;
+}
+
+// One FH run at threshold k.
 Segmentation RunOne(const SortedGraph& graph, double k, int min_size,
                     RunScratch& scratch) {
-  return graph.grid.width > 0 ? RunGrid(graph, k, min_size, scratch)
-                              : RunEdgeList(graph, k, min_size, scratch);
+  const std::optional<GridLayout> layout = LayoutOf(graph);
+  const float kf = static_cast<float>(k);
+  const size_t m = NumEdges(graph);
+  scratch.forest.Reset(layout ? layout->size : graph.num_vertices, kf);
+  if (scratch.rejected.size() < m + 1) scratch.rejected.resize(m + 1);
+  size_t num_rejected = 0;
+  ThresholdPass<false>(graph, Ptr(layout), scratch.forest, 0, kf, kf, min_size,
+                       scratch.rejected.data(), num_rejected);
+  return FinishRun(graph, Ptr(layout), scratch.forest, scratch.rejected.data(),
+                   num_rejected, min_size, k);
 }
 
 }  // namespace
+
+// The thresholds of one graph and one minimum size, ascending: a tree of
+// passes. A pass for thresholds k_lo..k_hi runs in group mode while k_lo and
+// k_hi decide every edge alike (then every threshold between them makes the
+// same decisions, so they all have the same forest); at the first edge they
+// disagree on, the thresholds that reject it and those that join it go on as
+// two passes from that edge, each with its own copy of the forest and of the
+// kept edges. A pass of one threshold runs in leaf mode to the end, as a
+// separate run would. Each threshold's forest is therefore, edge by edge, the
+// one its own run builds, and so are its segments; the edges before the first
+// disagreement (10-25 % of them on 640x480 mOSD and synthetic frames) are
+// visited once instead of once per threshold.
+struct ThresholdRunner::Tree {
+  const SortedGraph* graph = nullptr;
+  std::optional<GridLayout> layout;
+  int32_t min_size = 1;
+  std::vector<float> kf;    // ascending
+  std::vector<double> k;    // the jobs' thresholds, in the same order
+  std::vector<size_t> out;  // their result slots
+};
+
+struct ThresholdRunner::Task {
+  Tree* tree = nullptr;
+  int lo = 0, hi = 0;  // the thresholds kf[lo..hi] of the tree
+  size_t start = 0;    // the first edge still to visit
+  size_t num_rejected = 0;
+  std::unique_ptr<RunScratch> scratch;  // group mode when lo < hi
+};
+
+ThresholdRunner::ThresholdRunner() = default;
+
+ThresholdRunner::~ThresholdRunner() {
+  std::vector<std::unique_ptr<RunScratch>> free;
+  for (Task& t : pending_) free.push_back(std::move(t.scratch));
+  Pool().Give(std::move(free));
+}
+
+absl::Status ThresholdRunner::Add(const std::vector<ThresholdJob>& jobs,
+                                  int num_threads) {
+  if (num_threads < 0)
+    return absl::InvalidArgumentError("num_threads: must be >= 0");
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    const ThresholdJob& j = jobs[i];
+    if (j.graph == nullptr)
+      return absl::InvalidArgumentError(
+          absl::StrCat("jobs[", i, "]: graph is null"));
+    if (!(j.k > 0.0) || !std::isfinite(j.k)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "jobs[", i, "]: threshold k must be finite and > 0, got ", j.k));
+    }
+    if (j.min_segment_size < 1) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("jobs[", i, "]: min_segment_size must be >= 1"));
+    }
+  }
+  for (const ThresholdJob& j : jobs) {
+    if (std::find(checked_.begin(), checked_.end(), j.graph) ==
+        checked_.end()) {
+      if (absl::Status s = CheckGraph(*j.graph, num_threads); !s.ok()) return s;
+      checked_.push_back(j.graph);
+    }
+  }
+  // One tree per (graph, minimum size), in order of first appearance.
+  std::vector<Tree*> added;
+  std::lock_guard<std::mutex> lock(mu_);
+  const size_t first = results_.size();
+  results_.resize(first + jobs.size());
+  remaining_ += jobs.size();
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    const ThresholdJob& j = jobs[i];
+    Tree* tree = nullptr;
+    for (Tree* t : added) {
+      if (t->graph == j.graph && t->min_size == j.min_segment_size) tree = t;
+    }
+    if (tree == nullptr) {
+      trees_.push_back(std::make_unique<Tree>());
+      tree = trees_.back().get();
+      tree->graph = j.graph;
+      tree->layout = LayoutOf(*j.graph);
+      tree->min_size = j.min_segment_size;
+      added.push_back(tree);
+    }
+    tree->kf.push_back(static_cast<float>(j.k));
+    tree->k.push_back(j.k);
+    tree->out.push_back(first + i);
+  }
+  for (Tree* t : added) {
+    // Ascending thresholds (stable: equal ones keep their order).
+    std::vector<size_t> order(t->kf.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t a, size_t b) { return t->kf[a] < t->kf[b]; });
+    Tree sorted;
+    for (size_t o : order) {
+      sorted.kf.push_back(t->kf[o]);
+      sorted.k.push_back(t->k[o]);
+      sorted.out.push_back(t->out[o]);
+    }
+    t->kf = std::move(sorted.kf);
+    t->k = std::move(sorted.k);
+    t->out = std::move(sorted.out);
+    Task root;
+    root.tree = t;
+    root.hi = static_cast<int>(t->kf.size()) - 1;
+    pending_.push_back(std::move(root));
+  }
+  cv_.notify_all();
+  return absl::OkStatus();
+}
+
+bool ThresholdRunner::TakeTask(Task& task, bool wait) {
+  std::unique_lock<std::mutex> lock(mu_);
+  if (wait)
+    cv_.wait(lock, [&] { return !pending_.empty() || remaining_ == 0; });
+  if (pending_.empty()) return false;
+  task = std::move(pending_.back());
+  pending_.pop_back();
+  return true;
+}
+
+void ThresholdRunner::RunTask(Task task) {
+  Tree& tree = *task.tree;
+  const SortedGraph& graph = *tree.graph;
+  const GridLayout* layout = Ptr(tree.layout);
+  const size_t n = layout ? layout->size : graph.num_vertices;
+  const size_t m = NumEdges(graph);
+  if (task.scratch == nullptr) {
+    // A tree's first pass.
+    task.scratch = Pool().Take();
+    if (task.lo == task.hi) {
+      task.scratch->forest.Reset(n, tree.kf[task.lo]);
+    } else {
+      task.scratch->forest.ResetGroup(n, tree.kf[task.lo], tree.kf[task.hi]);
+    }
+  }
+  RunScratch& scratch = *task.scratch;
+  if (scratch.rejected.size() < m + 1) scratch.rejected.resize(m + 1);
+  Forest& forest = scratch.forest;
+  while (task.lo < task.hi) {
+    const size_t i = ThresholdPass<true>(
+        graph, layout, forest, task.start, tree.kf[task.lo], tree.kf[task.hi],
+        tree.min_size, scratch.rejected.data(), task.num_rejected);
+    if (i == m) break;
+    // kf[lo] rejects edge i and kf[hi] joins it; the thresholds from the
+    // first that joins it on go on as a new pending pass.
+    const EdgeEnds e = EdgeAt(graph, layout, i);
+    const uint32_t a = forest.FindGroup(e.u), b = forest.FindGroup(e.v);
+    int split = task.lo + 1;
+    while (split < task.hi && !forest.Joins(a, b, e.w, tree.kf[split])) ++split;
+    Task joining;
+    joining.tree = &tree;
+    joining.lo = split;
+    joining.hi = task.hi;
+    joining.start = i;
+    joining.num_rejected = task.num_rejected;
+    joining.scratch = Pool().Take();
+    RunScratch& copy = *joining.scratch;
+    if (split == task.hi) {
+      copy.forest.LeafFrom(forest, tree.kf[split]);
+    } else {
+      copy.forest.GroupFrom(forest, tree.kf[split], tree.kf[task.hi]);
+    }
+    if (copy.rejected.size() < m + 1) copy.rejected.resize(m + 1);
+    std::copy_n(scratch.rejected.data(), task.num_rejected,
+                copy.rejected.data());
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      pending_.push_back(std::move(joining));
+    }
+    cv_.notify_one();
+    task.hi = split - 1;
+    task.start = i;
+    if (task.lo == task.hi) {
+      forest.LeafFrom(forest, tree.kf[task.lo]);
+    } else {
+      forest.GroupFrom(forest, tree.kf[task.lo], tree.kf[task.hi]);
+    }
+  }
+  if (task.lo == task.hi) {
+    ThresholdPass<false>(graph, layout, forest, task.start, tree.kf[task.lo],
+                         tree.kf[task.lo], tree.min_size,
+                         scratch.rejected.data(), task.num_rejected);
+  } else {
+    // The group decided every edge alike: one forest for all its thresholds.
+    forest.LeafFrom(forest, tree.kf[task.lo]);
+  }
+  Segmentation seg =
+      FinishRun(graph, layout, forest, scratch.rejected.data(),
+                task.num_rejected, tree.min_size, tree.k[task.lo]);
+  Pool().Give(std::move(task.scratch));
+  std::vector<Segmentation> copies;
+  for (int p = task.lo + 1; p <= task.hi; ++p) {
+    copies.push_back(seg);
+    copies.back().k = tree.k[p];
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  results_[tree.out[task.lo]] = std::move(seg);
+  for (int p = task.lo + 1; p <= task.hi; ++p)
+    results_[tree.out[p]] = std::move(copies[p - task.lo - 1]);
+  remaining_ -= task.hi - task.lo + 1;
+  if (remaining_ == 0) cv_.notify_all();
+}
+
+void ThresholdRunner::RunWhile(const std::function<bool()>& keep_going) {
+  Task task;
+  while (keep_going() && TakeTask(task, /*wait=*/false))
+    RunTask(std::move(task));
+}
+
+void ThresholdRunner::Finish(int num_threads) {
+  size_t outputs;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    outputs = remaining_;
+  }
+  if (outputs == 0) return;
+  const int workers = WorkerCount(static_cast<int>(outputs), num_threads);
+  ParallelFor(workers, workers, [&](int) {
+    Task task;
+    while (TakeTask(task, /*wait=*/true)) RunTask(std::move(task));
+  });
+}
+
+std::vector<Segmentation> ThresholdRunner::TakeResults() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return std::move(results_);
+}
 
 size_t NumEdges(const SortedGraph& graph) {
   return graph.grid.width > 0 ? graph.grid.entries.size() : graph.edges.size();
@@ -527,8 +935,8 @@ absl::StatusOr<Segmentation> SegmentGraph(
   }
   // One run is one thread's work; so is its check.
   if (absl::Status s = CheckGraph(graph, 1); !s.ok()) return s;
-  std::vector<std::unique_ptr<RunScratch>> scratch = Pool().Take(1);
-  Segmentation seg = RunOne(graph, k, options.min_segment_size, *scratch[0]);
+  std::unique_ptr<RunScratch> scratch = Pool().Take();
+  Segmentation seg = RunOne(graph, k, options.min_segment_size, *scratch);
   Pool().Give(std::move(scratch));
   return seg;
 }
@@ -545,52 +953,18 @@ absl::StatusOr<std::vector<Segmentation>> SegmentThresholds(
           absl::StrCat("k_values: threshold must be finite and > 0, got ", k));
     }
   }
-  if (absl::Status s = CheckGraph(graph, options.num_threads); !s.ok())
-    return s;
-  std::vector<Segmentation> out(k_values.size());
-  const int n = static_cast<int>(k_values.size());
-  std::vector<std::unique_ptr<RunScratch>> scratch =
-      Pool().Take(WorkerCount(n, options.num_threads));
-  ParallelForWorkers(n, options.num_threads, [&](int i, int w) {
-    out[i] = RunOne(graph, k_values[i], options.min_segment_size, *scratch[w]);
-  });
-  Pool().Give(std::move(scratch));
-  return out;
+  std::vector<ThresholdJob> jobs;
+  for (double k : k_values)
+    jobs.push_back({&graph, k, options.min_segment_size});
+  return SegmentJobs(jobs, options.num_threads);
 }
 
 absl::StatusOr<std::vector<Segmentation>> SegmentJobs(
     const std::vector<ThresholdJob>& jobs, int num_threads) {
-  if (num_threads < 0)
-    return absl::InvalidArgumentError("num_threads: must be >= 0");
-  std::vector<const SortedGraph*> checked;
-  for (size_t i = 0; i < jobs.size(); ++i) {
-    const ThresholdJob& j = jobs[i];
-    if (j.graph == nullptr)
-      return absl::InvalidArgumentError(
-          absl::StrCat("jobs[", i, "]: graph is null"));
-    if (!(j.k > 0.0) || !std::isfinite(j.k)) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "jobs[", i, "]: threshold k must be finite and > 0, got ", j.k));
-    }
-    if (j.min_segment_size < 1) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("jobs[", i, "]: min_segment_size must be >= 1"));
-    }
-    if (std::find(checked.begin(), checked.end(), j.graph) == checked.end()) {
-      if (absl::Status s = CheckGraph(*j.graph, num_threads); !s.ok()) return s;
-      checked.push_back(j.graph);
-    }
-  }
-  std::vector<Segmentation> out(jobs.size());
-  const int n = static_cast<int>(jobs.size());
-  std::vector<std::unique_ptr<RunScratch>> scratch =
-      Pool().Take(WorkerCount(n, num_threads));
-  ParallelForWorkers(n, num_threads, [&](int i, int w) {
-    out[i] = RunOne(*jobs[i].graph, jobs[i].k, jobs[i].min_segment_size,
-                    *scratch[w]);
-  });
-  Pool().Give(std::move(scratch));
-  return out;
+  ThresholdRunner runner;
+  if (absl::Status s = runner.Add(jobs, num_threads); !s.ok()) return s;
+  runner.Finish(num_threads);
+  return runner.TakeResults();
 }
 
 std::vector<double> ThresholdRange(double k_min, double k_max, double k_step) {

@@ -6,7 +6,9 @@
 // over the same sorted list, followed by the usual merge of components smaller
 // than `min_segment_size`. Weights are quantised before sorting and the
 // quantised value is the weight FH sees, so the shared run equals a separate
-// sort-and-segment run per threshold exactly.
+// sort-and-segment run per threshold exactly. The thresholds of one graph also
+// share the first part of their passes, up to the first edge they decide
+// differently (ThresholdRunner).
 //
 // Image graphs (BuildImageGraph) come in a compact grid form: 4 bytes per edge
 // (the first end and a direction), the weight given by the edge's position in
@@ -24,7 +26,11 @@
 #ifndef DISCERN_CORE_SEGMENTATION_GRAPH_SEGMENTATION_H_
 #define DISCERN_CORE_SEGMENTATION_GRAPH_SEGMENTATION_H_
 
+#include <condition_variable>
 #include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -170,10 +176,62 @@ struct ThresholdJob {
 };
 
 // SegmentGraph for each job, all jobs in parallel on up to `num_threads`
-// threads (0 = all), every distinct graph validated once. Errors as
-// SegmentGraph, naming the job.
+// threads (0 = all), every distinct graph validated once, the jobs of one
+// graph and minimum size as one ThresholdRunner tree. Errors as SegmentGraph,
+// naming the job.
 absl::StatusOr<std::vector<Segmentation>> SegmentJobs(
     const std::vector<ThresholdJob>& jobs, int num_threads);
+
+// Threshold jobs run by whichever threads call in, for callers that have
+// other work to overlap (DiscoverStructures runs image thresholds on a helper
+// thread while the range data is prepared). The jobs of one graph and minimum
+// size run as a tree: their thresholds share one union-find pass as long as
+// the smallest and the largest decide every edge alike (all between them then
+// do too), and split in two at the first edge they disagree on, so the common
+// prefix of the sorted edge list is visited once. Every result is the one
+// SegmentGraph gives, whichever threads run it. Add and TakeResults are
+// called from one thread at a time; RunWhile and Finish from any threads.
+//
+//   ThresholdRunner runner;
+//   DISCERN_RETURN_IF_ERROR(runner.Add(jobs, num_threads));
+//   runner.Finish(num_threads);
+//   std::vector<Segmentation> segs = runner.TakeResults();
+class ThresholdRunner {
+ public:
+  ThresholdRunner();
+  ~ThresholdRunner();
+  ThresholdRunner(const ThresholdRunner&) = delete;
+  ThresholdRunner& operator=(const ThresholdRunner&) = delete;
+
+  // Validates the jobs and their graphs (each graph once per runner, its check
+  // on up to `num_threads` threads; errors as SegmentJobs, nothing queued
+  // then) and queues them; their results follow those of earlier Adds. The
+  // graphs must outlive the runner's work.
+  absl::Status Add(const std::vector<ThresholdJob>& jobs, int num_threads);
+  // Runs queued passes on this thread while `keep_going()` (asked before each
+  // pass) is true and a pass is queued; returns without waiting for passes
+  // other threads run.
+  void RunWhile(const std::function<bool()>& keep_going);
+  // Runs passes on up to `num_threads` threads (this one included) until
+  // every added job has its result.
+  void Finish(int num_threads);
+  // The results of every added job, in the order added. After Finish.
+  std::vector<Segmentation> TakeResults();
+
+ private:
+  struct Tree;
+  struct Task;
+  bool TakeTask(Task& task, bool wait);
+  void RunTask(Task task);
+
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<Task> pending_;  // guarded by mu_; taken last first
+  std::vector<std::unique_ptr<Tree>> trees_;
+  std::vector<Segmentation> results_;  // guarded by mu_
+  size_t remaining_ = 0;               // jobs without a result; guarded by mu_
+  std::vector<const SortedGraph*> checked_;
+};
 
 // The thresholds min, min + step, ... up to max (inclusive, with a tolerance of
 // 1e-9 step).

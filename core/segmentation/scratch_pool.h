@@ -4,7 +4,8 @@
 // 4 KiB (~12 us each on the VMs this runs on), several milliseconds per
 // 640x480 buffer, so the graph builders and the FH passes take their
 // temporaries from a pool and give them back. At most kMaxPooled sets are
-// kept (one per concurrent worker); the rest are freed. Thread-safe. Scratch
+// kept (one per concurrent worker, by default; a user that holds more at once
+// says how many); the rest are freed. Thread-safe. Scratch
 // never influences results: every user overwrites what it reads.
 //
 //   ScratchPool<RunScratch>& pool = ScratchPool<RunScratch>::Global();
@@ -23,11 +24,9 @@
 
 namespace discern::segmentation {
 
-template <typename T>
+template <typename T, size_t kMaxPooled = 4>
 class ScratchPool {
  public:
-  static constexpr size_t kMaxPooled = 4;
-
   // The process-wide pool of T (never destroyed, so workers may give back
   // scratch during shutdown).
   static ScratchPool& Global() {

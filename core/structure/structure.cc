@@ -212,8 +212,11 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
                                                  : &range_graph->graph;
     return segmentation::ThresholdJob{graph, job_graph_k[i], job_min_size[i]};
   };
-  std::vector<segmentation::Segmentation> segs(num_jobs);
-  std::vector<absl::Status> job_status(num_jobs);
+  // The image jobs are added first (by the helper, when there is one), so
+  // their results come first.
+  std::vector<segmentation::ThresholdJob> image_jobs, range_jobs;
+  segmentation::ThresholdRunner runner;
+  absl::Status image_jobs_status;
   cv::Mat graph_image;
   auto build_image_graph = [&] {
     const Clock::time_point t = Clock::now();
@@ -224,35 +227,29 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
       cv::resize(graph_image, small, graph_size, 0, 0, cv::INTER_AREA);
       graph_image = small;
     }
-    if (o.use_image)
+    if (o.use_image) {
       image_graph = segmentation::BuildImageGraph(graph_image, image_options);
+      if (image_graph.ok()) {
+        for (int i = 0; i < num_image_jobs; ++i)
+          image_jobs.push_back(job_of(i));
+        image_jobs_status = runner.Add(image_jobs, 1);
+      }
+    }
     image_graph_ms = MsSince(t);
   };
-  // With two or more threads the helper builds the image graph and then takes
-  // image jobs, in order, until PrepareFrame has returned; it finishes the one
-  // it is running beside the range graph (which starts at once, with every
-  // thread: its rows are taken one at a time, so the helper's last job only
-  // shares a core for a while). Image jobs [0, early_jobs) are the helper's.
+  // With two or more threads the helper builds the image graph and then runs
+  // image threshold passes (ThresholdRunner), one at a time, until
+  // PrepareFrame has returned; it finishes the one it is running beside the
+  // range graph (which starts at once, with every thread: its rows are taken
+  // one at a time, so the helper's last pass only shares a core for a while).
   std::atomic<bool> prepare_done{false};
-  std::atomic<int> next_image{0};
-  int early_jobs = 0;
   {
     std::thread helper;
     if (segmentation::ResolveThreadCount(o.num_threads) >= 2) {
       helper = std::thread([&] {
         build_image_graph();
-        if (!image_graph.ok()) return;
-        while (!prepare_done.load(std::memory_order_acquire)) {
-          const int i = next_image.fetch_add(1);
-          if (i >= num_image_jobs) break;
-          absl::StatusOr<std::vector<segmentation::Segmentation>> s =
-              segmentation::SegmentJobs({job_of(i)}, 1);
-          if (s.ok()) {
-            segs[i] = std::move(s->front());
-          } else {
-            job_status[i] = s.status();
-          }
-        }
+        runner.RunWhile(
+            [&] { return !prepare_done.load(std::memory_order_acquire); });
       });
     } else {
       build_image_graph();
@@ -268,7 +265,6 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
       range_graph_ms = MsSince(t);
     }
     if (helper.joinable()) helper.join();
-    early_jobs = std::min(next_image.load(), num_image_jobs);
   }
   if (!data_or.ok()) return data_or.status();
   const regionlets::FrameData& data = *data_or;
@@ -278,24 +274,18 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
   stage("image_graph", image_graph_ms);
   stage("range_graph", range_graph_ms);
 
-  // The thresholds the helper did not run, in one parallel pass over the two
-  // shared sorted edge lists. The helper's jobs' errors come first (they are
-  // the first jobs).
+  // The passes the helper did not run and every range threshold, on every
+  // thread over the two shared sorted edge lists.
   Clock::time_point t0 = Clock::now();
-  for (int i = 0; i < early_jobs; ++i) {
-    if (!job_status[i].ok()) return job_status[i];
+  if (!image_jobs_status.ok()) return image_jobs_status;
+  for (int i = num_image_jobs; i < num_jobs; ++i)
+    range_jobs.push_back(job_of(i));
+  if (!range_jobs.empty()) {
+    if (absl::Status s = runner.Add(range_jobs, o.num_threads); !s.ok())
+      return s;
   }
-  {
-    std::vector<segmentation::ThresholdJob> rest;
-    for (int i = early_jobs; i < num_jobs; ++i) rest.push_back(job_of(i));
-    if (!rest.empty()) {
-      absl::StatusOr<std::vector<segmentation::Segmentation>> s =
-          segmentation::SegmentJobs(rest, o.num_threads);
-      if (!s.ok()) return s.status();
-      for (int i = early_jobs; i < num_jobs; ++i)
-        segs[i] = std::move((*s)[i - early_jobs]);
-    }
-  }
+  runner.Finish(o.num_threads);
+  std::vector<segmentation::Segmentation> segs = runner.TakeResults();
   // Image labels stay at the graph's resolution: BuildRegionlets reads them
   // through its nearest-centre pixel map (no full-resolution copies).
   std::vector<regionlets::SegmentationInput> inputs;

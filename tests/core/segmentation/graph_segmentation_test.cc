@@ -5,6 +5,7 @@
 #include <numeric>
 #include <random>
 #include <set>
+#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "core/segmentation/image_graph.h"
@@ -444,6 +445,93 @@ TEST(SegmentGraph, NamesTheFirstBadGridEntryOfALargeGraph) {
                 StatusIs(absl::StatusCode::kInvalidArgument,
                          HasSubstr(absl::StrCat("grid entry ", first, " "))));
   }
+}
+
+// The runner's thresholds of one graph and minimum size share passes until they
+// disagree on an edge: in any order, with repeats (which never disagree, so
+// their group runs to the end as one forest) and near-equal thresholds, on
+// both graph forms, every result is the separate run's.
+TEST(ThresholdRunner, UnsortedAndRepeatedThresholdsEqualSeparateRuns) {
+  const cv::Mat img = TestImage(5);
+  ASSERT_OK_AND_ASSIGN(const SortedGraph grid, BuildImageGraph(img));
+  const SortedGraph list =
+      SortEdges(img.rows * img.cols, ExpandEdges(grid), grid.weight_quantum);
+  const std::vector<double> ks = {300, 50, 1000, 50, 120, 7, 301, 2000, 450};
+  for (const SortedGraph* g : {&grid, &list}) {
+    std::vector<ThresholdJob> jobs;
+    for (double k : ks) jobs.push_back({g, k, 30});
+    ThresholdRunner runner;
+    ASSERT_OK(runner.Add(jobs, 2));
+    runner.Finish(2);
+    const std::vector<Segmentation> segs = runner.TakeResults();
+    ASSERT_EQ(segs.size(), ks.size());
+    std::set<int> distinct_counts;
+    for (size_t i = 0; i < ks.size(); ++i) {
+      ASSERT_OK_AND_ASSIGN(Segmentation one,
+                           SegmentGraph(*g, ks[i], {.min_segment_size = 30}));
+      EXPECT_EQ(segs[i].labels, one.labels)
+          << "k " << ks[i] << " grid " << (g == &grid);
+      EXPECT_EQ(segs[i].num_segments, one.num_segments);
+      EXPECT_EQ(segs[i].k, ks[i]);
+      distinct_counts.insert(one.num_segments);
+    }
+    EXPECT_GE(distinct_counts.size(), 5u);  // the thresholds do disagree
+  }
+}
+
+// DiscoverStructures' use: one graph's jobs added and partly run on a helper
+// thread, then another graph's jobs (and the first graph's with another
+// minimum size, a tree of its own) added and everything finished on three
+// threads; the results come in the order added, each the separate run's.
+TEST(ThresholdRunner, HelperPassesThenFinishOnOtherThreads) {
+  const cv::Mat a = TestImage(6), b = TestImage(7);
+  ASSERT_OK_AND_ASSIGN(const SortedGraph ga, BuildImageGraph(a));
+  ASSERT_OK_AND_ASSIGN(const SortedGraph grid_b, BuildImageGraph(b));
+  const SortedGraph gb =
+      SortEdges(b.rows * b.cols, ExpandEdges(grid_b), grid_b.weight_quantum);
+  std::vector<ThresholdJob> first, second;
+  for (double k : ThresholdRange(50, 500, 50)) first.push_back({&ga, k, 20});
+  for (double k : ThresholdRange(100, 600, 125)) {
+    second.push_back({&gb, k, 10});
+    second.push_back({&ga, k, 60});
+  }
+  ThresholdRunner runner;
+  ASSERT_OK(runner.Add(first, 1));
+  int passes = 0;
+  std::thread helper([&] { runner.RunWhile([&] { return passes++ < 2; }); });
+  helper.join();
+  EXPECT_EQ(passes, 3);  // two passes run, then asked to stop
+  ASSERT_OK(runner.Add(second, 3));
+  runner.Finish(3);
+  const std::vector<Segmentation> segs = runner.TakeResults();
+  std::vector<ThresholdJob> all = first;
+  all.insert(all.end(), second.begin(), second.end());
+  ASSERT_EQ(segs.size(), all.size());
+  for (size_t i = 0; i < all.size(); ++i) {
+    ASSERT_OK_AND_ASSIGN(
+        Segmentation one,
+        SegmentGraph(*all[i].graph, all[i].k,
+                     {.min_segment_size = all[i].min_segment_size}));
+    EXPECT_EQ(segs[i].labels, one.labels) << "job " << i;
+    EXPECT_EQ(segs[i].k, all[i].k);
+  }
+}
+
+TEST(ThresholdRunner, InvalidJobQueuesNothing) {
+  const cv::Mat img = TestImage(8);
+  ASSERT_OK_AND_ASSIGN(const SortedGraph g, BuildImageGraph(img));
+  ThresholdRunner runner;
+  EXPECT_THAT(runner.Add({{&g, 100, 20}, {nullptr, 100, 20}}, 1),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("jobs[1]: graph is null")));
+  EXPECT_THAT(runner.Add({{&g, 100, 0}}, 1),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("jobs[0]: min_segment_size")));
+  EXPECT_THAT(runner.Add({{&g, -1, 20}}, 1),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("jobs[0]: threshold k")));
+  runner.Finish(2);  // nothing to run: returns at once
+  EXPECT_TRUE(runner.TakeResults().empty());
 }
 
 TEST(ThresholdRange, IncludesBothEnds) {
