@@ -6,7 +6,8 @@ target_link_libraries(discern_testing INTERFACE GTest::gmock absl::status absl::
 add_library(discern::testing ALIAS discern_testing)
 
 discern_cc_test(NAME common_test
-  SRCS core/common/camera_intrinsics_test.cc core/common/memory_test.cc core/common/rgbd_frame_test.cc
+  SRCS core/common/camera_intrinsics_test.cc core/common/exact_quotient_test.cc core/common/memory_test.cc
+    core/common/rgbd_frame_test.cc
   DEPS discern::common)
 
 discern_cc_test(NAME geometry_test

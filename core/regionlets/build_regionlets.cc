@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/exact_quotient.h"
 #include "core/segmentation/parallel.h"
 
 namespace discern::regionlets {
@@ -323,21 +324,16 @@ void BuildSubRegionlets(const FrameData& data, const RegionletOptions& o,
   // A point belongs to the cell its visible pixel falls in; points projecting
   // outside the box are left out.
   s.cell_of_point.assign(nq, -1);
-  // Row, column and cell without integer divisions: for 0 <= v < 2^31 and a
-  // divisor 1 <= d < 2^31, (v + 0.5) / d is at least 0.5 / d from an integer,
-  // while (v + 0.5) * (1.0 / d) in double is within about 2^-52 of a quotient
-  // below 2^31 / d, i.e. within 2^-21 / d, so the truncation is v / d
-  // exactly. A regionlet's points are visible: their pixels are >= 0.
-  const double inv_width = 1.0 / width, inv_side = 1.0 / side;
+  // Row, column and cell without integer divisions. A regionlet's points are
+  // visible: their pixels are >= 0.
+  const ExactQuotient row_of(width), cell_of(side);
   for (size_t t = 0; t < nq; ++t) {
     const int32_t pix = data.pixel_of_point[r.points[t]];
-    const int y = static_cast<int>((pix + 0.5) * inv_width),
-              x = pix - y * width;
+    const int y = row_of(pix), x = pix - y * width;
     if (x < r.box.x_min || x > r.box.x_max || y < r.box.y_min ||
         y > r.box.y_max)
       continue;
-    const int c = static_cast<int>((y - r.box.y_min + 0.5) * inv_side) * gx +
-                  static_cast<int>((x - r.box.x_min + 0.5) * inv_side);
+    const int c = cell_of(y - r.box.y_min) * gx + cell_of(x - r.box.x_min);
     s.cell_of_point[t] = c;
     ++s.npts[c];
   }

@@ -8,6 +8,7 @@
 
 #include "Eigen/Eigenvalues"
 #include "absl/strings/str_cat.h"
+#include "core/common/exact_quotient.h"
 #include "core/segmentation/parallel.h"
 
 namespace discern::scoring {
@@ -348,10 +349,10 @@ RegionletScore Scorer::Score(const Regionlet& r) {
   uint8_t* mask = mask_.data() + width_ + 1;
   for (int32_t p : r.pixels) mask[p] = 1;
   // Pixel edges of p on the region's border (x and y without an integer
-  // division: (p + 0.5) / width is never within rounding of an integer).
-  const double inv_width = 1.0 / width_;
+  // division).
+  const ExactQuotient row_of(width_);
   auto perimeter_of = [&](int32_t p) __attribute__((always_inline)) {
-    const int y = static_cast<int>((p + 0.5) * inv_width);
+    const int y = row_of(p);
     const int x = p - y * width_;
     int n = 0;
     n += (x == 0 || !mask[p - 1]);

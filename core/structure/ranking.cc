@@ -6,6 +6,7 @@
 #include <numeric>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/exact_quotient.h"
 
 namespace discern::structure {
 namespace {
@@ -196,7 +197,7 @@ absl::StatusOr<Ranking> RankRegionlets(
   std::vector<int32_t>& owner = out.owner;
   std::vector<uint8_t> owned_map(static_cast<size_t>(npix), 0);
   uint8_t* owned = owned_map.data();
-  const double inv_width = 1.0 / width;
+  const ExactQuotient row_of(width);
   std::vector<int> kept, demoted;
   // Per regionlet: whether all its pixels were covered when it was considered
   // (then, the owned map only growing, it owns none).
@@ -283,9 +284,8 @@ absl::StatusOr<Ranking> RankRegionlets(
       PixelBox grown = rc.box;
       grown.x_min -= 1, grown.y_min -= 1, grown.x_max += 1, grown.y_max += 1;
       const bool touches = AnyPixelNear(rk, grown, [&](int32_t p) {
-        // x and y without an integer division: (p + 0.5) / width is never
-        // within rounding of an integer.
-        const int y = static_cast<int>((p + 0.5) * inv_width);
+        // x and y without an integer division.
+        const int y = row_of(p);
         const int x = p - y * width;
         return stamp_data[p] == c || (x > 0 && stamp_data[p - 1] == c) ||
                (x + 1 < width && stamp_data[p + 1] == c) ||
