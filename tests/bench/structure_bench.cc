@@ -6,7 +6,9 @@
 // image thresholds k = 50..500 of Felzenszwalb-Huttenlocher with the shared
 // sorted edge list against OpenCV's ximgproc GraphSegmentation on the same
 // frames (sigma 0.5, min size 50, full resolution, equal thread counts; also
-// on OpenCV's own graph), ratios printed at the end.
+// on OpenCV's own graph), ratios printed at the end; and the two run back to
+// back on each frame (BM_Fh10_PairedWithOpenCv: the median of the per-frame
+// ratios, which the host's changes of speed between minutes do not bias).
 //
 //   structure_bench --benchmark_repetitions=5
 //   --benchmark_report_aggregates_only=true
@@ -632,17 +634,18 @@ segmentation::SortedGraph OpenCvStyleGraph(const cv::Mat& rgb) {
 // Ten thresholds k = 50..500, one graph and one sorted edge list, full
 // resolution, sigma 0.5, min size 50; Arg = threads (for the graph and the
 // threshold passes).
-void BM_Fh10_SharedEdgeList(benchmark::State& state) {
+void OursFh10(const RgbdFrame& f, int threads) {
   const std::vector<double> ks = segmentation::ThresholdRange(50, 500, 50);
+  absl::StatusOr<segmentation::SortedGraph> g =
+      segmentation::BuildImageGraph(ColorAsRgb(f), {.num_threads = threads});
+  absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
+      segmentation::SegmentThresholds(
+          *g, ks, {.min_segment_size = 50, .num_threads = threads});
+  benchmark::DoNotOptimize(segs->data());
+}
+void BM_Fh10_SharedEdgeList(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(0));
-  TimeFh(state, [&](const RgbdFrame& f) {
-    absl::StatusOr<segmentation::SortedGraph> g =
-        segmentation::BuildImageGraph(ColorAsRgb(f), {.num_threads = threads});
-    absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
-        segmentation::SegmentThresholds(
-            *g, ks, {.min_segment_size = 50, .num_threads = threads});
-    benchmark::DoNotOptimize(segs->data());
-  });
+  TimeFh(state, [&](const RgbdFrame& f) { OursFh10(f, threads); });
 }
 BENCHMARK(BM_Fh10_SharedEdgeList)
     ->Arg(1)
@@ -727,24 +730,67 @@ BENCHMARK(BM_Fh10_SharedEdgeListOnOpenCvGraph)
 // OpenCV's GraphSegmentation, once per threshold (it blurs, builds and sorts
 // its graph every time); with 2 threads the ten calls are shared out like our
 // ten passes.
-void BM_Fh10_OpenCvGraphSegmentation(benchmark::State& state) {
+void OpenCvFh10(const RgbdFrame& f, int threads) {
   const std::vector<double> ks = segmentation::ThresholdRange(50, 500, 50);
-  const int threads = static_cast<int>(state.range(0));
-  TimeFh(state, [&](const RgbdFrame& f) {
-    const cv::Mat img = ColorAsRgb(f);
-    segmentation::ParallelFor(static_cast<int>(ks.size()), threads, [&](int t) {
-      cv::Ptr<cv::ximgproc::segmentation::GraphSegmentation> gs =
-          cv::ximgproc::segmentation::createGraphSegmentation(
-              0.5, static_cast<float>(ks[t]), 50);
-      cv::Mat labels;
-      gs->processImage(img, labels);
-      benchmark::DoNotOptimize(labels.data);
-    });
+  const cv::Mat img = ColorAsRgb(f);
+  segmentation::ParallelFor(static_cast<int>(ks.size()), threads, [&](int t) {
+    cv::Ptr<cv::ximgproc::segmentation::GraphSegmentation> gs =
+        cv::ximgproc::segmentation::createGraphSegmentation(
+            0.5, static_cast<float>(ks[t]), 50);
+    cv::Mat labels;
+    gs->processImage(img, labels);
+    benchmark::DoNotOptimize(labels.data);
   });
+}
+void BM_Fh10_OpenCvGraphSegmentation(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0));
+  TimeFh(state, [&](const RgbdFrame& f) { OpenCvFh10(f, threads); });
 }
 BENCHMARK(BM_Fh10_OpenCvGraphSegmentation)
     ->Arg(1)
     ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// Ours and OpenCV's ten runs on the same frame back to back (which goes first
+// alternates), so that both meet the host in the same state: this VM's host
+// changes speed from minute to minute, and separate benchmarks' medians
+// compare different minutes. Counters: the medians over the iterations of the
+// per-frame ratios OpenCV / ours (ratio_wall, ratio_cpu) and of both walls.
+void BM_Fh10_PairedWithOpenCv(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0));
+  std::vector<double> ratio_wall, ratio_cpu, ours_wall, opencv_wall;
+  size_t i = 0;
+  for (auto _ : state) {
+    const RgbdFrame& f = FhFrames()[i % FhFrames().size()];
+    double wall[2], cpu[2];
+    for (size_t s = 0; s < 2; ++s) {
+      const size_t which = (s + i) & 1;  // 0 ours, 1 OpenCV
+      const auto t0 = std::chrono::steady_clock::now();
+      const double c0 = CpuMs();
+      if (which == 0) {
+        OursFh10(f, threads);
+      } else {
+        OpenCvFh10(f, threads);
+      }
+      cpu[which] = CpuMs() - c0;
+      wall[which] = MsSince(t0);
+    }
+    ++i;
+    ratio_wall.push_back(wall[1] / wall[0]);
+    ratio_cpu.push_back(cpu[1] / cpu[0]);
+    ours_wall.push_back(wall[0]);
+    opencv_wall.push_back(wall[1]);
+  }
+  state.counters["ratio_wall"] = Median(ratio_wall);
+  state.counters["ratio_cpu"] = Median(ratio_cpu);
+  state.counters["ours_wall_ms"] = Median(ours_wall);
+  state.counters["opencv_wall_ms"] = Median(opencv_wall);
+}
+BENCHMARK(BM_Fh10_PairedWithOpenCv)
+    ->Arg(1)
+    ->Arg(2)
+    ->Iterations(10)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
