@@ -14,13 +14,15 @@
 #ifndef DISCERN_CORE_COMMON_EXACT_QUOTIENT_H_
 #define DISCERN_CORE_COMMON_EXACT_QUOTIENT_H_
 
+#include <cassert>
+
 namespace discern {
 
 class ExactQuotient {
  public:
-  // d in [1, 2^31).
-  explicit ExactQuotient(int d) : inverse_(1.0 / d) {}
-  // v / d for v in [0, 2^31).
+  // d in [1, 2^31) (asserted in debug builds).
+  explicit ExactQuotient(int d) : inverse_(1.0 / d) { assert(d >= 1); }
+  // v / d for v in [0, 2^31); a negative v does not give v / d (-d gives 0).
   int operator()(int v) const { return static_cast<int>((v + 0.5) * inverse_); }
 
  private:

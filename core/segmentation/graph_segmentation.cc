@@ -23,7 +23,7 @@ constexpr uint32_t kMaxWeightQ = 1u << 24;
 // cache line per vertex); sizes are read and written on joins only and live
 // apart.
 //
-// Group mode (thresholds k_lo < ... < k_hi that have all made the same
+// Group mode (thresholds k_lo <= ... <= k_hi that have all made the same
 // decisions so far, so they share one forest): a node holds the parent, the
 // root's thresholds for k_lo and k_hi and Int(C) itself (the weight of the
 // join that made the component, 0 for a singleton), from which the threshold
@@ -369,9 +369,13 @@ struct RunScratch {
 
 // Scratch sets kept between calls: fresh memory costs a page fault per 4 KiB,
 // several milliseconds per 640x480 forest. A threshold tree (below) holds one
-// set per pending branch, up to one per threshold of a frame's 20.
-ScratchPool<RunScratch, 24>& Pool() {
-  return ScratchPool<RunScratch, 24>::Global();
+// set per running or pending pass: at most 7 at once in a frame of
+// DiscoverStructures on 2 threads (structure_bench). 8 are kept, so one frame
+// at a time faults in none; a server analysing several frames at once frees
+// the sets beyond 8 rather than holding every set its busiest moment needed
+// (a 24-set pool held ~80 MB more in a 10-minute soak of two streams).
+ScratchPool<RunScratch, 8>& Pool() {
+  return ScratchPool<RunScratch, 8>::Global();
 }
 
 // FH's threshold pass for one edge (first ends u, v, weight w): joins the
@@ -416,7 +420,7 @@ EdgeEnds EdgeAt(const SortedGraph& graph, const GridLayout* layout, size_t i) {
 }
 
 // FH's threshold pass over the edges from `start` on, in leaf mode (kGroup
-// false: the threshold k_lo) or in group mode (k_lo < k_hi: it stops at the
+// false: the threshold k_lo) or in group mode (k_lo <= k_hi: it stops at the
 // first edge on which they decide differently, changing nothing for it).
 // Appends the edges the min-size pass must visit to `rejected` (grid entries,
 // or edge indices of an edge list; it has room for every edge and one more,
@@ -429,8 +433,8 @@ size_t ThresholdPass(const SortedGraph& graph, const GridLayout* layout,
                      size_t& num_rejected) {
   auto step = [&](uint32_t u, uint32_t v, float w) -> int {
     if constexpr (kGroup) {
-      return forest.GroupStep(forest.FindGroup(u), forest.FindGroup(v), w, k_lo,
-                              k_hi, min_size);
+      const uint32_t a = forest.FindGroup(u), b = forest.FindGroup(v);
+      return forest.GroupStep(a, b, w, k_lo, k_hi, min_size);
     } else {
       return KeepForMinSize(forest, u, v, w, k_lo, min_size);
     }
@@ -592,10 +596,12 @@ Segmentation RunOne(const SortedGraph& graph, double k, int min_size,
 // disagree on, the thresholds that reject it and those that join it go on as
 // two passes from that edge, each with its own copy of the forest and of the
 // kept edges. A pass of one threshold runs in leaf mode to the end, as a
-// separate run would. Each threshold's forest is therefore, edge by edge, the
-// one its own run builds, and so are its segments; the edges before the first
-// disagreement (10-25 % of them on 640x480 mOSD and synthetic frames) are
-// visited once instead of once per threshold.
+// separate run would. Each threshold's forest therefore has, edge by edge, the
+// components, roots and sizes its own run builds (parent pointers may differ
+// by path halving, which changes no root), and so its segments are the same;
+// the edges before the first disagreement (3-24 % of them on 640x480 and
+// 320x240 mOSD and synthetic graphs) are visited once instead of once per
+// threshold, and so are later ones shared by the groups a split leaves.
 struct ThresholdRunner::Tree {
   const SortedGraph* graph = nullptr;
   std::optional<GridLayout> layout;
@@ -809,7 +815,9 @@ void ThresholdRunner::Finish(int num_threads) {
 
 std::vector<Segmentation> ThresholdRunner::TakeResults() {
   std::lock_guard<std::mutex> lock(mu_);
-  return std::move(results_);
+  std::vector<Segmentation> out = std::move(results_);
+  results_.clear();
+  return out;
 }
 
 size_t NumEdges(const SortedGraph& graph) {

@@ -7,8 +7,7 @@
 // than `min_segment_size`. Weights are quantised before sorting and the
 // quantised value is the weight FH sees, so the shared run equals a separate
 // sort-and-segment run per threshold exactly. The thresholds of one graph also
-// share the first part of their passes, up to the first edge they decide
-// differently (ThresholdRunner).
+// share the common prefixes of their passes (ThresholdRunner).
 //
 // Image graphs (BuildImageGraph) come in a compact grid form: 4 bytes per edge
 // (the first end and a direction), the weight given by the edge's position in
@@ -185,12 +184,16 @@ absl::StatusOr<std::vector<Segmentation>> SegmentJobs(
 // Threshold jobs run by whichever threads call in, for callers that have
 // other work to overlap (DiscoverStructures runs image thresholds on a helper
 // thread while the range data is prepared). The jobs of one graph and minimum
-// size run as a tree: their thresholds share one union-find pass as long as
-// the smallest and the largest decide every edge alike (all between them then
-// do too), and split in two at the first edge they disagree on, so the common
-// prefix of the sorted edge list is visited once. Every result is the one
-// SegmentGraph gives, whichever threads run it. Add and TakeResults are
-// called from one thread at a time; RunWhile and Finish from any threads.
+// size given to one Add run as a tree: their thresholds share one union-find
+// pass as long as the smallest and the largest decide every edge alike (all
+// between them then do too), and split in two at the first edge they disagree
+// on, each part going on the same way, so the common prefixes of the sorted
+// edge list are visited once. Every result is the one SegmentGraph gives,
+// whichever threads run it. Threads: Add is not called concurrently with
+// another Add; RunWhile and Finish may run on any threads at once, also while
+// Add queues more jobs (a Finish that has returned does not run jobs added
+// after it); TakeResults and the destructor come after every RunWhile and
+// Finish call has returned.
 //
 //   ThresholdRunner runner;
 //   DISCERN_RETURN_IF_ERROR(runner.Add(jobs, num_threads));
@@ -215,7 +218,8 @@ class ThresholdRunner {
   // Runs passes on up to `num_threads` threads (this one included) until
   // every added job has its result.
   void Finish(int num_threads);
-  // The results of every added job, in the order added. After Finish.
+  // The results of every added job, in the order added (and forgets them).
+  // After Finish, when every job has its result.
   std::vector<Segmentation> TakeResults();
 
  private:

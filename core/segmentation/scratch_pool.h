@@ -8,7 +8,7 @@
 // says how many); the rest are freed. Thread-safe. Scratch
 // never influences results: every user overwrites what it reads.
 //
-//   ScratchPool<RunScratch>& pool = ScratchPool<RunScratch>::Global();
+//   ScratchPool<Scratch>& pool = ScratchPool<Scratch>::Global();
 //   std::vector<std::unique_ptr<RunScratch>> s = pool.Take(workers);
 //   ...
 //   pool.Give(std::move(s));

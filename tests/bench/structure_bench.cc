@@ -638,9 +638,11 @@ void OursFh10(const RgbdFrame& f, int threads) {
   const std::vector<double> ks = segmentation::ThresholdRange(50, 500, 50);
   absl::StatusOr<segmentation::SortedGraph> g =
       segmentation::BuildImageGraph(ColorAsRgb(f), {.num_threads = threads});
+  if (!g.ok()) std::abort();  // bench frames are valid images
   absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
       segmentation::SegmentThresholds(
           *g, ks, {.min_segment_size = 50, .num_threads = threads});
+  if (!segs.ok()) std::abort();
   benchmark::DoNotOptimize(segs->data());
 }
 void BM_Fh10_SharedEdgeList(benchmark::State& state) {

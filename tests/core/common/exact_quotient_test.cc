@@ -8,10 +8,10 @@
 namespace discern {
 namespace {
 
-// The multiply equals the integer division over the whole stated range: small
-// and large divisors (image widths, cell sides, up to 2^31 - 1), values at and
-// around every multiple near the ends of the range, and random pairs.
-TEST(ExactQuotient, EqualsIntegerDivisionOverTheWholeRange) {
+// The multiply equals the integer division across the stated range (sampled):
+// small and large divisors (image widths, cell sides, up to 2^31 - 1), every
+// value below 5000, values around the largest multiples, and random values.
+TEST(ExactQuotient, EqualsIntegerDivisionAtTheEdgesAndAtRandom) {
   constexpr int kMax = 2147483647;
   std::mt19937 rng(7);
   std::uniform_int_distribution<int> any_value(0, kMax);

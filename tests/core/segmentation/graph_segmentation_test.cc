@@ -6,6 +6,7 @@
 #include <random>
 #include <set>
 #include <thread>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "core/segmentation/image_graph.h"
@@ -514,6 +515,67 @@ TEST(ThresholdRunner, HelperPassesThenFinishOnOtherThreads) {
                      {.min_segment_size = all[i].min_segment_size}));
     EXPECT_EQ(segs[i].labels, one.labels) << "job " << i;
     EXPECT_EQ(segs[i].k, all[i].k);
+  }
+}
+
+// A hand-made graph whose tree is known: 0-1 (weight 0) joins at every k; 1-2
+// (weight 1.2) meets thresholds k/2 (the pair) and k (vertex 2), so k = 1, 2
+// reject it and k = 3, 4 join it. {1, 2, 3, 4} splits into two groups that run
+// to the end; {1, 3, 4} into a single threshold and a group; {1, 2, 3} into a
+// group and a single threshold. Vertex 3 has no edge (a singleton), vertex 4 is
+// inactive; the second graph has no edges at all.
+TEST(ThresholdRunner, KnownSplitsGiveTheSeparateRunsSegments) {
+  const SortedGraph g =
+      SortEdges(5, {{0, 1, 0}, {1, 2, 12}, {2, 4, 0}}, 0.1f, {1, 1, 1, 1, 0});
+  const SortedGraph no_edges = SortEdges(3, {}, 0.1f);
+  const std::vector<int32_t> apart = {0, 0, 1, 2, -1},
+                             joined = {0, 0, 0, 1, -1};
+  for (const std::vector<double>& ks :
+       std::vector<std::vector<double>>{{1, 2, 3, 4}, {1, 3, 4}, {1, 2, 3}}) {
+    std::vector<ThresholdJob> jobs;
+    for (double k : ks) {
+      jobs.push_back({&g, k, 1});
+      jobs.push_back({&no_edges, k, 1});
+    }
+    for (int threads : {1, 2}) {
+      ThresholdRunner runner;
+      ASSERT_OK(runner.Add(jobs, threads));
+      runner.Finish(threads);
+      const std::vector<Segmentation> segs = runner.TakeResults();
+      ASSERT_EQ(segs.size(), jobs.size());
+      for (size_t i = 0; i < ks.size(); ++i) {
+        EXPECT_EQ(segs[2 * i].labels, ks[i] < 2.5 ? apart : joined)
+            << "k " << ks[i];
+        EXPECT_EQ(segs[2 * i].k, ks[i]);
+        EXPECT_EQ(segs[2 * i + 1].labels, (std::vector<int32_t>{0, 1, 2}));
+      }
+    }
+  }
+}
+
+// A runner destroyed with passes still queued (one pass run, its split-off
+// copies pending) gives its scratch back; what it leaves in the pool does not
+// change a later runner's results.
+TEST(ThresholdRunner, AbandonedRunnerLeavesLaterResultsUnchanged) {
+  const cv::Mat img = TestImage(3);
+  ASSERT_OK_AND_ASSIGN(const SortedGraph g, BuildImageGraph(img));
+  std::vector<ThresholdJob> jobs;
+  for (double k : ThresholdRange(50, 500, 50)) jobs.push_back({&g, k, 20});
+  {
+    ThresholdRunner abandoned;
+    ASSERT_OK(abandoned.Add(jobs, 1));
+    bool first = true;
+    abandoned.RunWhile([&] { return std::exchange(first, false); });
+  }
+  ThresholdRunner runner;
+  ASSERT_OK(runner.Add(jobs, 2));
+  runner.Finish(2);
+  const std::vector<Segmentation> segs = runner.TakeResults();
+  ASSERT_EQ(segs.size(), jobs.size());
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    ASSERT_OK_AND_ASSIGN(Segmentation one,
+                         SegmentGraph(g, jobs[i].k, {.min_segment_size = 20}));
+    EXPECT_EQ(segs[i].labels, one.labels) << "k " << jobs[i].k;
   }
 }
 
