@@ -222,7 +222,10 @@ absl::StatusOr<std::vector<double>> Numbers(const cv::FileNode& node,
 // (` h: 6` / `m #--` / `x`, fuzzing, kept in tests/fuzz/regressions/
 // intrinsics/). In YAML such a line is an indentation error anyway, so it is
 // refused before OpenCV sees the text. Blank lines, comment lines, directives
-// (`%YAML`) and document markers (`---`, `...`) do not count.
+// (`%YAML`) and document markers (`---`, `...`) do not count. A document
+// marker followed by text other than after a space (`---ight: 12`) made the
+// parser loop too (fuzzing, kept in tests/fuzz/regressions/intrinsics/); no
+// intrinsics file has a key starting with `---` or `...`, so it is refused.
 absl::Status CheckYamlIndentation(absl::string_view text) {
   int line_no = 0, first_line = 0;
   size_t first_indent = absl::string_view::npos;
@@ -231,10 +234,17 @@ absl::Status CheckYamlIndentation(absl::string_view text) {
     const absl::string_view content = absl::StripAsciiWhitespace(line);
     if (content.empty() || content[0] == '#') continue;
     const size_t indent = line.find_first_not_of(' ');
-    if (indent == 0 && (content[0] == '%' || absl::StartsWith(content, "---") ||
+    if (indent == 0 && (absl::StartsWith(content, "---") ||
                         absl::StartsWith(content, "..."))) {
+      if (content.size() > 3 && content[3] != ' ' && content[3] != '\t') {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "YAML line ", line_no, " starts with '", content.substr(0, 3),
+            "' followed by '", content.substr(3, 1),
+            "' (a document marker stands alone or before a space)"));
+      }
       continue;
     }
+    if (indent == 0 && content[0] == '%') continue;
     if (first_indent == absl::string_view::npos) {
       first_indent = indent;
       first_line = line_no;

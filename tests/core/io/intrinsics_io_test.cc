@@ -229,6 +229,27 @@ TEST(ParseIntrinsicsTest, YamlLineLessIndentedThanTheFirstKeyIsRefused) {
   EXPECT_DOUBLE_EQ(k->fx, 525.0);
 }
 
+// OpenCV's YAML parser also loops forever when a document marker runs into
+// text (`---ight: 12`, found by fuzz_intrinsics in CI); such a line is refused
+// first, and markers alone or before a space still parse.
+TEST(ParseIntrinsicsTest, YamlDocumentMarkerRunningIntoTextIsRefused) {
+  for (const char* text :
+       {"%YAML:1.0\n---ight: 12\nc, -0.8, 0.ge_height: 12\nc, -0.8, 0., : "
+        "[ 0.1 ]\n",
+        "%YAML:1.0\n---image_width: 640\n", "...x\n"}) {
+    EXPECT_THAT(ParseIntrinsics(text),
+                StatusIs(absl::StatusCode::kInvalidArgument,
+                         HasSubstr("a document marker stands alone")))
+        << text;
+  }
+  const absl::StatusOr<CameraIntrinsics> k = ParseIntrinsics(
+      "%YAML:1.0\n--- \nimage_width: 640\nimage_height: 480\n"
+      "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+      "   data: [ 525., 0., 320., 0., 525., 240., 0., 0., 1. ]\n");
+  ASSERT_TRUE(k.ok()) << k.status();
+  EXPECT_EQ(k->width, 640);
+}
+
 // OpenCV's XML parser dereferences null when the text ends right after an
 // attribute's '=' (found by fuzz_intrinsics); a valid XML file ends with '>',
 // so such text is refused first, and a complete file still parses.
