@@ -26,13 +26,16 @@ set(CMAKE_DISABLE_FIND_PACKAGE_VTK ON)
 find_package(PCL 1.12 REQUIRED COMPONENTS common io kdtree search sample_consensus segmentation
                                            surface filters features)
 
+# Intrinsics files (core/io): OpenCV's YAML and XML formats, read without cv::FileStorage (docs/io.md).
+find_package(yaml-cpp REQUIRED)
+find_package(tinyxml2 REQUIRED)
+
 # Service-side dependencies (proto/, server/, client/ and the model store); see docs/dependencies.md.
 find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
-find_package(yaml-cpp REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 

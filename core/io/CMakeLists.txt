@@ -1,12 +1,13 @@
 # discern::io — the only core library that reads files or bytes: PCD (through PCL, kept PRIVATE), mOSD scenes,
-# colour/depth images (OpenCV imgcodecs), intrinsics files (OpenCV FileStorage, PCL grabber XML, JSON) and
-# recorded sequences. See docs/io.md.
+# colour/depth images (OpenCV imgcodecs), intrinsics files (OpenCV's YAML/XML formats read with yaml-cpp and
+# tinyxml2, PCL grabber XML with tinyxml2, JSON with nlohmann_json) and recorded sequences. See docs/io.md.
 
 discern_cc_library(NAME io
   SRCS image_io.cc pcd_io.cc mosd.cc intrinsics_io.cc sequence.cc
   HDRS image_io.h pcd_io.h mosd.h intrinsics_io.h sequence.h
   DEPS discern::common absl::status absl::statusor opencv_core
   PRIVATE_DEPS absl::strings absl::str_format opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json
+               yaml-cpp tinyxml2::tinyxml2
                ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES})
 target_include_directories(discern_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(discern_io PRIVATE ${PCL_DEFINITIONS})

@@ -4,7 +4,11 @@
 
 #include <cmath>
 #include <exception>
-#include <optional>
+#include <functional>
+#include <map>
+#include <span>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/strings/ascii.h"
@@ -16,7 +20,8 @@
 #include "core/common/status_macros.h"
 #include "core/io/image_io.h"
 #include "nlohmann/json.hpp"
-#include "opencv2/core/persistence.hpp"
+#include "tinyxml2.h"
+#include "yaml-cpp/yaml.h"
 
 namespace discern::io {
 namespace {
@@ -97,45 +102,58 @@ absl::StatusOr<CameraIntrinsics> ParseJson(absl::string_view text) {
   return k;
 }
 
-// ---- PCL grabber XML ----
+// ---- Numbers in text ----
 
-// The text of <tag>...</tag> inside `section`, or nullopt.
-std::optional<absl::string_view> Tag(absl::string_view section,
-                                     absl::string_view tag) {
-  const std::string open = absl::StrCat("<", tag, ">"),
-                    close = absl::StrCat("</", tag, ">");
-  const size_t a = section.find(open);
-  if (a == absl::string_view::npos) return std::nullopt;
-  const size_t b = section.find(close, a + open.size());
-  if (b == absl::string_view::npos) return std::nullopt;
-  return absl::StripAsciiWhitespace(
-      section.substr(a + open.size(), b - a - open.size()));
+// At most this many numbers in one field: a camera matrix has 9, OpenCV's
+// longest distortion model 14. The cap bounds the work on a list that repeats
+// a YAML alias many times.
+constexpr size_t kMaxFieldNumbers = 64;
+
+// Appends the whitespace-separated numbers of `text` (OpenCV XML writes a
+// matrix's data and a plain list this way) to `out`.
+absl::Status AppendNumbers(absl::string_view text, absl::string_view field,
+                           std::vector<double>* out) {
+  for (absl::string_view token :
+       absl::StrSplit(text, absl::ByAnyChar(" \t\r\n"), absl::SkipEmpty())) {
+    double v = 0;
+    if (!absl::SimpleAtod(token, &v))
+      return Malformed(field, absl::StrCat("'", token, "' is not a number"));
+    if (out->size() == kMaxFieldNumbers)
+      return Malformed(field, absl::StrCat("holds more than ", kMaxFieldNumbers,
+                                           " numbers"));
+    out->push_back(v);
+  }
+  return absl::OkStatus();
 }
 
-absl::StatusOr<double> TagNumber(absl::string_view section,
-                                 absl::string_view where,
-                                 absl::string_view tag) {
-  std::optional<absl::string_view> text = Tag(section, tag);
+// ---- PCL grabber XML ----
+
+absl::StatusOr<double> ElementNumber(const tinyxml2::XMLElement& section,
+                                     absl::string_view where, const char* tag) {
   const std::string field = absl::StrCat(where, "/", tag);
-  if (!text.has_value()) return Missing(field);
+  const tinyxml2::XMLElement* e = section.FirstChildElement(tag);
+  if (e == nullptr) return Missing(field);
+  const absl::string_view text =
+      absl::StripAsciiWhitespace(e->GetText() != nullptr ? e->GetText() : "");
   double v = 0;
-  if (!absl::SimpleAtod(*text, &v))
-    return Malformed(field, absl::StrCat("'", *text, "' is not a number"));
+  if (!absl::SimpleAtod(text, &v))
+    return Malformed(field, absl::StrCat("'", text, "' is not a number"));
   return v;
 }
 
-absl::StatusOr<CameraIntrinsics> GrabberSection(absl::string_view xml,
-                                                absl::string_view name,
-                                                int width, int height) {
-  std::optional<absl::string_view> section = Tag(xml, name);
-  if (!section.has_value()) return Missing(absl::StrCat("<", name, ">"));
+absl::StatusOr<CameraIntrinsics> GrabberSection(
+    const tinyxml2::XMLDocument& doc, const char* name, int width, int height) {
+  const tinyxml2::XMLElement* section = doc.FirstChildElement(name);
+  if (section == nullptr) return Missing(absl::StrCat("<", name, ">"));
   CameraIntrinsics k;
-  DISCERN_ASSIGN_OR_RETURN(k.fx, TagNumber(*section, name, "focal_length_x"));
-  DISCERN_ASSIGN_OR_RETURN(k.fy, TagNumber(*section, name, "focal_length_y"));
+  DISCERN_ASSIGN_OR_RETURN(k.fx,
+                           ElementNumber(*section, name, "focal_length_x"));
+  DISCERN_ASSIGN_OR_RETURN(k.fy,
+                           ElementNumber(*section, name, "focal_length_y"));
   DISCERN_ASSIGN_OR_RETURN(k.cx,
-                           TagNumber(*section, name, "principal_point_x"));
+                           ElementNumber(*section, name, "principal_point_x"));
   DISCERN_ASSIGN_OR_RETURN(k.cy,
-                           TagNumber(*section, name, "principal_point_y"));
+                           ElementNumber(*section, name, "principal_point_y"));
   if (width <= 0 || height <= 0) {
     return absl::InvalidArgumentError(
         "the PCL grabber XML stores no image size: set ReadIntrinsicsOptions "
@@ -152,16 +170,39 @@ bool IsGrabberXml(absl::string_view text) {
          !absl::StrContains(text, "<opencv_storage>");
 }
 
+// A NUL byte ends the text for C-string parsers, and no text format holds one.
+absl::Status CheckNoNul(absl::string_view text) {
+  if (const size_t nul = text.find('\0'); nul != absl::string_view::npos) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "a NUL byte at offset ", nul, " (not a text YAML/XML/JSON file)"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ParseXml(absl::string_view text, tinyxml2::XMLDocument* doc) {
+  DISCERN_RETURN_IF_ERROR(CheckNoNul(text));
+  if (doc->Parse(text.data(), text.size()) != tinyxml2::XML_SUCCESS) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("XML parse error: ", doc->ErrorStr()));
+  }
+  return absl::OkStatus();
+}
+
+// The grabber writes two root elements, <rgb> and <depth>; tinyxml2 reads a
+// document with several roots.
 absl::StatusOr<PclGrabberCalibration> ParseGrabber(absl::string_view xml,
                                                    int width, int height) {
+  tinyxml2::XMLDocument doc;
+  DISCERN_RETURN_IF_ERROR(ParseXml(xml, &doc));
   PclGrabberCalibration c;
-  DISCERN_ASSIGN_OR_RETURN(c.color, GrabberSection(xml, "rgb", width, height));
+  DISCERN_ASSIGN_OR_RETURN(c.color, GrabberSection(doc, "rgb", width, height));
   DISCERN_ASSIGN_OR_RETURN(c.depth,
-                           GrabberSection(xml, "depth", width, height));
-  std::optional<absl::string_view> depth = Tag(xml, "depth");
-  if (Tag(*depth, "z_multiplication_factor").has_value()) {
+                           GrabberSection(doc, "depth", width, height));
+  const tinyxml2::XMLElement& depth = *doc.FirstChildElement("depth");
+  if (depth.FirstChildElement("z_multiplication_factor") != nullptr) {
     DISCERN_ASSIGN_OR_RETURN(
-        double factor, TagNumber(*depth, "depth", "z_multiplication_factor"));
+        double factor,
+        ElementNumber(depth, "depth", "z_multiplication_factor"));
     if (!std::isfinite(factor) || factor <= 0.0) {
       return Malformed("depth/z_multiplication_factor",
                        absl::StrCat("must be > 0, got ", factor));
@@ -171,193 +212,254 @@ absl::StatusOr<PclGrabberCalibration> ParseGrabber(absl::string_view xml,
   return c;
 }
 
-// ---- OpenCV FileStorage ----
+// ---- OpenCV FileStorage YAML and XML ----
+//
+// Read with yaml-cpp and tinyxml2, not with cv::FileStorage: OpenCV 4.6's
+// parsers crashed or looped forever on five malformed inputs that fuzzing
+// found (kept in tests/fuzz/regressions/intrinsics/), and each fix refused one
+// more shape of text before OpenCV saw it. Both front ends reduce a file to the
+// few top-level fields intrinsics need; the checks of their values are shared.
 
-cv::FileNode FirstOf(const cv::FileStorage& fs,
-                     std::initializer_list<const char*> names,
-                     std::string* found) {
-  for (const char* name : names) {
-    cv::FileNode node = fs[name];
-    if (!node.empty() && !node.isNone()) {
-      *found = name;
-      return node;
-    }
+// One top-level field: a scalar, or the numbers of a matrix or list in
+// row-major order.
+struct StorageField {
+  std::vector<double> numbers;
+  bool is_scalar = false;
+  bool is_integer = false;  // a scalar written as an integer
+};
+
+// The fields by name; a name the file lacks is absent.
+using StorageFields = std::map<std::string, StorageField, std::less<>>;
+
+constexpr const char* kWidthNames[] = {"image_width", "width"};
+constexpr const char* kHeightNames[] = {"image_height", "height"};
+constexpr const char* kMatrixNames[] = {"camera_matrix", "K", "cameraMatrix"};
+constexpr const char* kSeparateNames[] = {"fx", "fy", "cx", "cy"};
+constexpr const char* kDistortionNames[] = {"distortion_coefficients", "D",
+                                            "dist_coeffs", "distCoeffs"};
+
+template <typename F>
+void ForEachFieldName(F&& f) {
+  for (const auto& names : {std::span<const char* const>(kWidthNames),
+                            std::span<const char* const>(kHeightNames),
+                            std::span<const char* const>(kMatrixNames),
+                            std::span<const char* const>(kSeparateNames),
+                            std::span<const char* const>(kDistortionNames)}) {
+    for (const char* n : names) f(n);
   }
-  return cv::FileNode();
 }
 
-absl::StatusOr<std::vector<double>> Numbers(const cv::FileNode& node,
-                                            const std::string& field) {
-  std::vector<double> out;
-  cv::FileNode data = node;
-  if (node.isMap()) {
-    data = node["data"];
-    if (data.empty() || !data.isSeq())
-      return Malformed(field, "a matrix map needs a 'data' list");
+// YAML: a scalar, a list (of numbers or of rows), or a map with a 'data' list
+// (`!!opencv-matrix` or ROS camera_info's {rows, cols, data}).
+absl::StatusOr<StorageField> YamlField(const YAML::Node& node,
+                                       absl::string_view name) {
+  StorageField f;
+  if (node.IsScalar()) {
+    int i = 0;
+    double d = 0;
+    if (YAML::convert<int>::decode(node, i)) {
+      f.is_integer = true;
+      d = i;
+    } else if (!YAML::convert<double>::decode(node, d)) {
+      return Malformed(name,
+                       absl::StrCat("'", node.Scalar(), "' is not a number"));
+    }
+    f.is_scalar = true;
+    f.numbers.push_back(d);
+    return f;
   }
-  if (data.isReal() || data.isInt()) {
-    out.push_back(static_cast<double>(data));
-    return out;
-  }
-  if (!data.isSeq())
-    return Malformed(field, "must be a matrix or a list of numbers");
-  for (const cv::FileNode& v : data) {
-    if (v.isSeq()) {  // nested rows
-      for (const cv::FileNode& w : v) {
-        if (!w.isReal() && !w.isInt())
-          return Malformed(field, "holds a non-number");
-        out.push_back(static_cast<double>(w));
-      }
-    } else if (v.isReal() || v.isInt()) {
-      out.push_back(static_cast<double>(v));
+  const YAML::Node data = node.IsMap() ? node["data"] : node;
+  if (node.IsMap() && (!data.IsDefined() || !data.IsSequence()))
+    return Malformed(name, "a matrix map needs a 'data' list");
+  if (!data.IsSequence())
+    return Malformed(name, "must be a matrix or a list of numbers");
+  auto add = [&](const YAML::Node& v) -> absl::Status {
+    double d = 0;
+    if (!v.IsScalar() || !YAML::convert<double>::decode(v, d))
+      return Malformed(name, "holds a non-number");
+    if (f.numbers.size() == kMaxFieldNumbers)
+      return Malformed(
+          name, absl::StrCat("holds more than ", kMaxFieldNumbers, " numbers"));
+    f.numbers.push_back(d);
+    return absl::OkStatus();
+  };
+  for (const YAML::Node& v : data) {
+    if (v.IsSequence()) {  // nested rows
+      for (const YAML::Node& w : v) DISCERN_RETURN_IF_ERROR(add(w));
     } else {
-      return Malformed(field, "holds a non-number");
+      DISCERN_RETURN_IF_ERROR(add(v));
     }
   }
-  return out;
+  return f;
 }
 
-// OpenCV 4.6's YAML parser loops forever on a root mapping whose first key is
-// indented when a later line is less indented than it and a comment follows
-// (` h: 6` / `m #--` / `x`, fuzzing, kept in tests/fuzz/regressions/
-// intrinsics/). In YAML such a line is an indentation error anyway, so it is
-// refused before OpenCV sees the text. Blank lines, comment lines, directives
-// (`%YAML`) and document markers (`---`, `...`) do not count. A document
-// marker followed by text other than after a space (`---ight: 12`) made the
-// parser loop too (fuzzing, kept in tests/fuzz/regressions/intrinsics/); no
-// intrinsics file has a key starting with `---` or `...`, so it is refused.
-absl::Status CheckYamlIndentation(absl::string_view text) {
-  int line_no = 0, first_line = 0;
-  size_t first_indent = absl::string_view::npos;
-  for (absl::string_view line : absl::StrSplit(text, '\n')) {
-    ++line_no;
-    const absl::string_view content = absl::StripAsciiWhitespace(line);
-    if (content.empty() || content[0] == '#') continue;
-    const size_t indent = line.find_first_not_of(' ');
-    if (indent == 0 && (absl::StartsWith(content, "---") ||
-                        absl::StartsWith(content, "..."))) {
-      if (content.size() > 3 && content[3] != ' ' && content[3] != '\t') {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "YAML line ", line_no, " starts with '", content.substr(0, 3),
-            "' followed by '", content.substr(3, 1),
-            "' (a document marker stands alone or before a space)"));
+absl::StatusOr<StorageFields> ReadYamlFields(absl::string_view text) {
+  DISCERN_RETURN_IF_ERROR(CheckNoNul(text));
+  // OpenCV writes its own directive, `%YAML:1.0`, which YAML 1.2 does not
+  // know; yaml-cpp ignores unknown directives, so it is read as written.
+  YAML::Node root;
+  try {
+    root = YAML::Load(std::string(text));
+  } catch (const std::exception& e) {  // YAML::ParserException and the like
+    return absl::InvalidArgumentError(
+        absl::StrCat("YAML parse error: ", e.what()));
+  }
+  if (!root.IsMap()) {
+    return absl::InvalidArgumentError(
+        "not an OpenCV FileStorage YAML/XML file, JSON or PCL grabber XML (the "
+        "text's top level is not a mapping)");
+  }
+  StorageFields fields;
+  absl::Status status;
+  try {
+    ForEachFieldName([&](const char* name) {
+      if (!status.ok()) return;
+      const YAML::Node node = std::as_const(root)[name];
+      if (!node.IsDefined() || node.IsNull()) return;
+      absl::StatusOr<StorageField> f = YamlField(node, name);
+      if (f.ok()) {
+        fields.emplace(name, *std::move(f));
+      } else {
+        status = f.status();
       }
-      continue;
+    });
+  } catch (const std::exception& e) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("YAML read error: ", e.what()));
+  }
+  DISCERN_RETURN_IF_ERROR(status);
+  return fields;
+}
+
+// XML: <opencv_storage> with one element per field. A matrix has a <data>
+// child (type_id="opencv-matrix"); a list is its numbers as text, or <_>
+// children (one per entry or row); a scalar is a single number.
+absl::StatusOr<StorageField> XmlField(const tinyxml2::XMLElement& e,
+                                      absl::string_view name) {
+  StorageField f;
+  if (const tinyxml2::XMLElement* data = e.FirstChildElement("data")) {
+    DISCERN_RETURN_IF_ERROR(AppendNumbers(
+        data->GetText() != nullptr ? data->GetText() : "", name, &f.numbers));
+    return f;
+  }
+  if (const tinyxml2::XMLElement* item = e.FirstChildElement()) {
+    for (; item != nullptr; item = item->NextSiblingElement()) {
+      if (absl::string_view(item->Name()) != "_" ||
+          item->FirstChildElement() != nullptr) {
+        return Malformed(name, "must be a matrix or a list of numbers");
+      }
+      DISCERN_RETURN_IF_ERROR(AppendNumbers(
+          item->GetText() != nullptr ? item->GetText() : "", name, &f.numbers));
     }
-    if (indent == 0 && content[0] == '%') continue;
-    if (first_indent == absl::string_view::npos) {
-      first_indent = indent;
-      first_line = line_no;
-    } else if (indent < first_indent) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("YAML line ", line_no, " is indented by ", indent,
-                       ", less than the first key on line ", first_line, " (",
-                       first_indent, ")"));
+    return f;
+  }
+  const absl::string_view text =
+      absl::StripAsciiWhitespace(e.GetText() != nullptr ? e.GetText() : "");
+  DISCERN_RETURN_IF_ERROR(AppendNumbers(text, name, &f.numbers));
+  if (f.numbers.size() == 1) {
+    f.is_scalar = true;
+    int i = 0;
+    f.is_integer = absl::SimpleAtoi(text, &i);
+  }
+  return f;
+}
+
+absl::StatusOr<StorageFields> ReadXmlFields(absl::string_view text) {
+  tinyxml2::XMLDocument doc;
+  DISCERN_RETURN_IF_ERROR(ParseXml(text, &doc));
+  const tinyxml2::XMLElement* root = doc.FirstChildElement("opencv_storage");
+  if (root == nullptr) {
+    return absl::InvalidArgumentError(
+        "not an OpenCV FileStorage XML file (no <opencv_storage> root) nor a "
+        "PCL grabber XML");
+  }
+  StorageFields fields;
+  absl::Status status;
+  ForEachFieldName([&](const char* name) {
+    if (!status.ok()) return;
+    const tinyxml2::XMLElement* e = root->FirstChildElement(name);
+    if (e == nullptr) return;
+    absl::StatusOr<StorageField> f = XmlField(*e, name);
+    if (f.ok()) {
+      fields.emplace(name, *std::move(f));
+    } else {
+      status = f.status();
+    }
+  });
+  DISCERN_RETURN_IF_ERROR(status);
+  return fields;
+}
+
+// The first of `names` the file has, or nullptr.
+template <size_t N>
+const StorageField* FirstOf(const StorageFields& fields,
+                            const char* const (&names)[N], std::string* found) {
+  for (const char* name : names) {
+    if (auto it = fields.find(name); it != fields.end()) {
+      *found = name;
+      return &it->second;
     }
   }
-  return absl::OkStatus();
+  return nullptr;
+}
+
+absl::StatusOr<CameraIntrinsics> FromStorageFields(
+    const StorageFields& fields, const ReadIntrinsicsOptions& options) {
+  CameraIntrinsics k;
+  std::string name, width_name, height_name;
+  // Image size.
+  const StorageField* w = FirstOf(fields, kWidthNames, &width_name);
+  const StorageField* h = FirstOf(fields, kHeightNames, &height_name);
+  if (w == nullptr || h == nullptr) {
+    if (options.width <= 0 || options.height <= 0)
+      return Missing(w == nullptr ? "image_width" : "image_height");
+    k.width = options.width;
+    k.height = options.height;
+  } else {
+    if (!w->is_integer) return Malformed(width_name, "must be an integer");
+    if (!h->is_integer) return Malformed(height_name, "must be an integer");
+    k.width = static_cast<int>(w->numbers[0]);
+    k.height = static_cast<int>(h->numbers[0]);
+  }
+  // Camera matrix, or separate fx fy cx cy.
+  if (const StorageField* m = FirstOf(fields, kMatrixNames, &name)) {
+    const std::vector<double>& v = m->numbers;
+    if (v.size() != 9)
+      return Malformed(name,
+                       absl::StrCat("must be 3x3, has ", v.size(), " numbers"));
+    if (std::abs(v[1]) > 1e-9)
+      return Malformed(name, "skew (K[0][1] != 0) is not supported");
+    if (std::abs(v[3]) > 1e-9 || std::abs(v[6]) > 1e-9 ||
+        std::abs(v[7]) > 1e-9 || std::abs(v[8] - 1.0) > 1e-9) {
+      return Malformed(name, "must have the form [fx 0 cx; 0 fy cy; 0 0 1]");
+    }
+    k.fx = v[0];
+    k.cx = v[2];
+    k.fy = v[4];
+    k.cy = v[5];
+  } else {
+    if (!fields.contains("fx")) return Missing("camera_matrix");
+    double* values[] = {&k.fx, &k.fy, &k.cx, &k.cy};
+    for (int i = 0; i < 4; ++i) {
+      auto it = fields.find(kSeparateNames[i]);
+      if (it == fields.end()) return Missing(kSeparateNames[i]);
+      if (!it->second.is_scalar)
+        return Malformed(kSeparateNames[i], "must be a number");
+      *values[i] = it->second.numbers[0];
+    }
+  }
+  if (const StorageField* d = FirstOf(fields, kDistortionNames, &name))
+    DISCERN_RETURN_IF_ERROR(SetDistortion(d->numbers, name, &k));
+  DISCERN_RETURN_IF_ERROR(ValidatePrefixed(k));
+  return k;
 }
 
 absl::StatusOr<CameraIntrinsics> ParseFileStorage(
     absl::string_view text, const ReadIntrinsicsOptions& options) {
-  // OpenCV's FileStorage parsers scan the text as a C string: a NUL byte inside
-  // it made the XML parser dereference a null pointer (fuzzing, kept in
-  // tests/fuzz/regressions/intrinsics/). No text format holds one.
-  if (const size_t nul = text.find('\0'); nul != absl::string_view::npos) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "a NUL byte at offset ", nul, " (not a text YAML/XML/JSON file)"));
-  }
-  // OpenCV 4.6's XML parser also dereferences a null pointer when the text
-  // ends right after an attribute's '=' (`<a b=`, fuzzing, kept in
-  // tests/fuzz/regressions/intrinsics/). A well-formed XML document ends with
-  // '>' (its root's closing tag), so anything else is refused before OpenCV.
-  if (absl::StartsWith(text, "<") &&
-      !absl::EndsWith(absl::StripTrailingAsciiWhitespace(text), ">")) {
-    return absl::InvalidArgumentError(
-        "XML ends inside a tag or before its root element is closed (a "
-        "well-formed XML file ends with '>')");
-  }
-  if (!absl::StartsWith(text, "<")) {
-    DISCERN_RETURN_IF_ERROR(CheckYamlIndentation(text));
-  }
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(std::string(text),
-                 cv::FileStorage::READ | cv::FileStorage::MEMORY)) {
-      return absl::InvalidArgumentError(
-          "not an OpenCV FileStorage YAML/XML file, JSON or PCL grabber XML");
-    }
-  } catch (const cv::Exception& e) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("OpenCV FileStorage parse error: ", e.what()));
-  } catch (const std::exception& e) {
-    // OpenCV's parser also lets std::length_error and the like escape on
-    // malformed text (found by fuzz_intrinsics).
-    return absl::InvalidArgumentError(
-        absl::StrCat("OpenCV FileStorage parse error: ", e.what()));
-  }
-  try {
-    CameraIntrinsics k;
-    std::string name;
-    // Image size.
-    cv::FileNode w = FirstOf(fs, {"image_width", "width"}, &name);
-    cv::FileNode h = FirstOf(fs, {"image_height", "height"}, &name);
-    if (w.empty() || h.empty()) {
-      if (options.width <= 0 || options.height <= 0)
-        return Missing(w.empty() ? "image_width" : "image_height");
-      k.width = options.width;
-      k.height = options.height;
-    } else {
-      if (!w.isInt()) return Malformed("image_width", "must be an integer");
-      if (!h.isInt()) return Malformed("image_height", "must be an integer");
-      k.width = static_cast<int>(w);
-      k.height = static_cast<int>(h);
-    }
-    // Camera matrix, or separate fx fy cx cy.
-    cv::FileNode m = FirstOf(fs, {"camera_matrix", "K", "cameraMatrix"}, &name);
-    if (!m.empty()) {
-      DISCERN_ASSIGN_OR_RETURN(std::vector<double> v, Numbers(m, name));
-      if (v.size() != 9)
-        return Malformed(
-            name, absl::StrCat("must be 3x3, has ", v.size(), " numbers"));
-      if (std::abs(v[1]) > 1e-9)
-        return Malformed(name, "skew (K[0][1] != 0) is not supported");
-      if (std::abs(v[3]) > 1e-9 || std::abs(v[6]) > 1e-9 ||
-          std::abs(v[7]) > 1e-9 || std::abs(v[8] - 1.0) > 1e-9) {
-        return Malformed(name, "must have the form [fx 0 cx; 0 fy cy; 0 0 1]");
-      }
-      k.fx = v[0];
-      k.cx = v[2];
-      k.fy = v[4];
-      k.cy = v[5];
-    } else {
-      double* values[] = {&k.fx, &k.fy, &k.cx, &k.cy};
-      const char* names[] = {"fx", "fy", "cx", "cy"};
-      if (fs["fx"].empty()) return Missing("camera_matrix");
-      for (int i = 0; i < 4; ++i) {
-        cv::FileNode n = fs[names[i]];
-        if (n.empty()) return Missing(names[i]);
-        if (!n.isReal() && !n.isInt())
-          return Malformed(names[i], "must be a number");
-        *values[i] = static_cast<double>(n);
-      }
-    }
-    cv::FileNode d = FirstOf(
-        fs, {"distortion_coefficients", "D", "dist_coeffs", "distCoeffs"},
-        &name);
-    if (!d.empty()) {
-      DISCERN_ASSIGN_OR_RETURN(std::vector<double> v, Numbers(d, name));
-      DISCERN_RETURN_IF_ERROR(SetDistortion(v, name, &k));
-    }
-    DISCERN_RETURN_IF_ERROR(ValidatePrefixed(k));
-    return k;
-  } catch (const cv::Exception& e) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("OpenCV FileStorage read error: ", e.what()));
-  } catch (const std::exception& e) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("OpenCV FileStorage read error: ", e.what()));
-  }
+  absl::StatusOr<StorageFields> fields =
+      absl::StartsWith(text, "<") ? ReadXmlFields(text) : ReadYamlFields(text);
+  if (!fields.ok()) return fields.status();
+  return FromStorageFields(*fields, options);
 }
 
 absl::StatusOr<CameraIntrinsics> Parse(absl::string_view text,

@@ -1,4 +1,4 @@
-// Fuzz target: intrinsics files (OpenCV FileStorage YAML/XML, PCL grabber XML,
+// Fuzz target: intrinsics files (OpenCV YAML/XML, PCL grabber XML,
 // JSON) through ParseIntrinsics.
 
 #include <cstddef>

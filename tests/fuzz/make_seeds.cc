@@ -6,8 +6,8 @@
 //   in ascii, binary and binary_compressed PCD frame_proto: AnalyzeRequest of a
 //   16x12 crop of a TUM frame (raw, and PNG colour + depth PNG) rle: COCO RLE
 //   JSON and a discern.v1.RunLengthMask of a mask of that crop intrinsics:  the
-//   PCL grabber XML, and the JSON and OpenCV YAML forms of TUM intrinsics
-//   config:      a server YAML config
+//   PCL grabber XML, and the JSON and OpenCV YAML and XML forms of TUM
+//   intrinsics config:      a server YAML config
 // Usage: make_seeds OUT_DIR (run by scripts/fuzz.sh --seeds; the output is
 // committed).
 
@@ -159,6 +159,14 @@ int Run(const fs::path& data, const fs::path& out) {
               "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: "
               "5\n   dt: d\n"
               "   data: [ 0.2, -0.8, 0., 0., 1.1 ]\n");
+  ok &= Write(out / "intrinsics" / "opencv.xml",
+              "<?xml version=\"1.0\"?>\n<opencv_storage>\n"
+              "<image_width>16</image_width>\n<image_height>12</image_height>\n"
+              "<camera_matrix type_id=\"opencv-matrix\">\n  <rows>3</rows>\n"
+              "  <cols>3</cols>\n  <dt>d</dt>\n  <data>\n    520.9 0. 13.1 0. "
+              "521.0 15.7 0. 0. 1.</data></camera_matrix>\n"
+              "<distortion_coefficients>\n  <_>0.2</_><_>-0.8</_><_>0.</_><_>0."
+              "</_><_>1.1</_></distortion_coefficients>\n</opencv_storage>\n");
 
   // Server config.
   ok &= Write(

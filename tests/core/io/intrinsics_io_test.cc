@@ -197,9 +197,10 @@ TEST_F(IntrinsicsIoTest, BadValuesAreRejected) {
       StatusIs(absl::StatusCode::kInvalidArgument, ::testing::_));
 }
 
-// OpenCV's FileStorage XML parser dereferenced a null pointer on an XML
-// declaration full of NUL bytes (fuzzing): text with a NUL is refused first.
-TEST(ParseIntrinsicsTest, NulByteIsRefusedBeforeOpenCvParsesIt) {
+// No text format holds a NUL byte; it is refused first, naming its offset (it
+// made OpenCV's FileStorage XML parser dereference a null pointer, found by
+// fuzzing, when OpenCV still parsed these files).
+TEST(ParseIntrinsicsTest, NulByteIsRefusedNamingItsOffset) {
   const std::string text =
       std::string("<?xml version=") + std::string(8, '\0') + "\"1.0\"?>\n";
   EXPECT_THAT(ParseIntrinsics(text),
@@ -207,70 +208,123 @@ TEST(ParseIntrinsicsTest, NulByteIsRefusedBeforeOpenCvParsesIt) {
                        HasSubstr("a NUL byte at offset 14")));
 }
 
-// OpenCV's YAML parser loops forever on a root mapping whose later line is less
-// indented than its indented first key, when a comment follows (found by
-// fuzz_intrinsics in CI); YAML calls that an indentation error, so it is
-// refused first, and an indented root mapping that stays indented still parses.
-TEST(ParseIntrinsicsTest, YamlLineLessIndentedThanTheFirstKeyIsRefused) {
-  for (const char* text :
-       {"%YAML:1.0\n h: 6\nm #--\nx", "%YAML:1.0\n h:6\nm#--\n]",
-        "%YAML:1.0\n---\n  image_width: 640\n image_height: 480\n"}) {
-    EXPECT_THAT(ParseIntrinsics(text),
-                StatusIs(absl::StatusCode::kInvalidArgument,
-                         HasSubstr("less than the first key on line")))
-        << text;
+// The texts on which OpenCV 4.6's FileStorage looped forever or crashed
+// (fuzzing; kept in tests/fuzz/regressions/intrinsics/) now reach yaml-cpp and
+// tinyxml2, which answer each with an error naming what is wrong: a YAML text
+// that is no mapping or lacks the fields, an XML text cut inside a tag.
+TEST(ParseIntrinsicsTest, TextsThatBrokeOpenCvsParsersGetAClearError) {
+  const struct {
+    const char* text;
+    const char* error;
+  } cases[] = {
+      {"%YAML:1.0\n h: 6\nm #--\nx", "missing field 'image_width'"},
+      {"%YAML:1.0\n h:6\nm#--\n]", "top level is not a mapping"},
+      {"%YAML:1.0\n---\n  image_width: 640\n image_height: 480\n",
+       "missing field 'image_height'"},
+      {"%YAML:1.0\n---ight: 12\nc, -0.8, 0.ge_height: 12\nc, -0.8, 0., : "
+       "[ 0.1 ]\n",
+       "missing field 'image_width'"},
+      {"...x\n", "top level is not a mapping"},
+      {"%YAML:1.0\nimage_width: [640\n", "YAML parse error"},
+      {"<?xml version=", "XML parse error"},
+      {"<?xml version=\"1.0\"?>\n<opencv_storage>\n<a b=\n",
+       "XML parse error: Error=XML_ERROR_PARSING_ATTRIBUTE"},
+      {"<?xml version=\"1.0\"?><opencv_storage><a type_id=  ",
+       "XML parse error"},
+      {"<?xml version=\"1.0\"?><calibration/>", "no <opencv_storage> root"},
+  };
+  for (const auto& c : cases) {
+    EXPECT_THAT(
+        ParseIntrinsics(c.text),
+        StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr(c.error)))
+        << c.text;
   }
-  const absl::StatusOr<CameraIntrinsics> k = ParseIntrinsics(
-      "%YAML:1.0\n---\n# a comment\n image_width: 640\n image_height: 480\n"
-      " camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
-      "   data: [ 525., 0., 320., 0., 525., 240.,\n     0., 0., 1. ]\n");
-  ASSERT_TRUE(k.ok()) << k.status();
-  EXPECT_EQ(k->width, 640);
-  EXPECT_DOUBLE_EQ(k->fx, 525.0);
 }
 
-// OpenCV's YAML parser also loops forever when a document marker runs into
-// text (`---ight: 12`, found by fuzz_intrinsics in CI); such a line is refused
-// first, and markers alone or before a space still parse.
-TEST(ParseIntrinsicsTest, YamlDocumentMarkerRunningIntoTextIsRefused) {
-  for (const char* text :
-       {"%YAML:1.0\n---ight: 12\nc, -0.8, 0.ge_height: 12\nc, -0.8, 0., : "
-        "[ 0.1 ]\n",
-        "%YAML:1.0\n---image_width: 640\n", "...x\n"}) {
-    EXPECT_THAT(ParseIntrinsics(text),
-                StatusIs(absl::StatusCode::kInvalidArgument,
-                         HasSubstr("a document marker stands alone")))
-        << text;
+// Indented root mappings, document markers before a space and XML with a
+// trailing blank line are all well-formed and parse.
+TEST(ParseIntrinsicsTest, WellFormedVariantsParse) {
+  for (const char* text : {
+           "%YAML:1.0\n---\n# a comment\n image_width: 640\n image_height: "
+           "480\n camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   "
+           "dt: d\n   data: [ 525., 0., 320., 0., 525., 240.,\n     0., 0., "
+           "1. ]\n",
+           "%YAML:1.0\n--- \nimage_width: 640\nimage_height: 480\n"
+           "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+           "   data: [ 525., 0., 320., 0., 525., 240., 0., 0., 1. ]\n",
+           "<?xml version=\"1.0\"?>\n<opencv_storage>\n"
+           "<image_width>640</image_width><image_height>480</image_height>\n"
+           "<camera_matrix type_id=\"opencv-matrix\"><rows>3</rows><cols>3</"
+           "cols><dt>d</dt><data>525. 0. 320. 0. 525. 240. 0. 0. 1.</data>"
+           "</camera_matrix>\n</opencv_storage>\n\n",
+       }) {
+    const absl::StatusOr<CameraIntrinsics> k = ParseIntrinsics(text);
+    ASSERT_TRUE(k.ok()) << k.status() << "\n" << text;
+    EXPECT_EQ(k->width, 640);
+    EXPECT_EQ(k->height, 480);
+    EXPECT_DOUBLE_EQ(k->fx, 525.0);
+    EXPECT_DOUBLE_EQ(k->cy, 240.0);
   }
-  const absl::StatusOr<CameraIntrinsics> k = ParseIntrinsics(
-      "%YAML:1.0\n--- \nimage_width: 640\nimage_height: 480\n"
-      "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
-      "   data: [ 525., 0., 320., 0., 525., 240., 0., 0., 1. ]\n");
-  ASSERT_TRUE(k.ok()) << k.status();
-  EXPECT_EQ(k->width, 640);
 }
 
-// OpenCV's XML parser dereferences null when the text ends right after an
-// attribute's '=' (found by fuzz_intrinsics); a valid XML file ends with '>',
-// so such text is refused first, and a complete file still parses.
-TEST(ParseIntrinsicsTest, XmlEndingInsideATagIsRefusedBeforeOpenCvParsesIt) {
-  for (const char* text :
-       {"<?xml version=", "<?xml version=\"1.0\"?>\n<opencv_storage>\n<a b=\n",
-        "<?xml version=\"1.0\"?><opencv_storage><a type_id=  "}) {
-    EXPECT_THAT(ParseIntrinsics(text),
-                StatusIs(absl::StatusCode::kInvalidArgument,
-                         HasSubstr("XML ends inside a tag")))
-        << text;
+// OpenCV XML writes a list of lists as <_> items, and ROS camera_info YAML a
+// matrix as {rows, cols, data}; nested YAML rows are read row-major.
+TEST(ParseIntrinsicsTest, ListForms) {
+  ASSERT_OK_AND_ASSIGN(
+      CameraIntrinsics xml,
+      ParseIntrinsics("<?xml version=\"1.0\"?><opencv_storage>"
+                      "<width>640</width><height>480</height>"
+                      "<K><_>525 0 319.5</_><_>0 525 239.5</_><_>0 0 1</_></K>"
+                      "<D>0.1 -0.2 0 0 0.05</D></opencv_storage>"));
+  EXPECT_DOUBLE_EQ(xml.cx, 319.5);
+  EXPECT_DOUBLE_EQ(xml.distortion[1], -0.2);
+  EXPECT_DOUBLE_EQ(xml.distortion[4], 0.05);
+  ASSERT_OK_AND_ASSIGN(
+      CameraIntrinsics ros,
+      ParseIntrinsics(
+          "image_width: 640\nimage_height: 480\ncamera_matrix:\n"
+          "  rows: 3\n  cols: 3\n  data: [[525, 0, 319.5], [0, 525, "
+          "239.5], [0, 0, 1]]\n"
+          "distortion_coefficients:\n  rows: 1\n  cols: 5\n"
+          "  data: [0.1, -0.2, 0, 0, 0.05]\n"));
+  ExpectSame(ros, xml);
+}
+
+// Field values that are not what intrinsics need are named: a fractional
+// size, a word where a number belongs, a matrix map without data, and a list
+// that an alias repeats past any camera model's length.
+TEST(ParseIntrinsicsTest, MalformedFieldValuesAreNamed) {
+  const char* kK = "K: [525, 0, 319.5, 0, 525, 239.5, 0, 0, 1]\n";
+  const struct {
+    std::string text;
+    const char* error;
+  } cases[] = {
+      {absl::StrCat("width: 640.5\nheight: 480\n", kK),
+       "field 'width': must be an integer"},
+      {"width: 640\nheight: 480\nK: [525, 0, x, 0, 525, 239.5, 0, 0, 1]\n",
+       "field 'K': holds a non-number"},
+      {"width: 640\nheight: 480\nK: {rows: 3, cols: 3}\n",
+       "field 'K': a matrix map needs a 'data' list"},
+      {"width: 640\nheight: 480\nfx: 525\nfy: [525]\ncx: 1\ncy: 1\n",
+       "field 'fy': must be a number"},
+      {absl::StrCat("width: 640\nheight: 480\n", kK,
+                    "r: &r [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]\n"
+                    "D: [*r, *r, *r, *r, *r, *r, *r, *r]\n"),
+       "field 'D': holds more than 64 numbers"},
+      {"<?xml version=\"1.0\"?><opencv_storage><width>640</width>"
+       "<height>480</height><K>525 0 319.5 0 525 two 0 0 1</K>"
+       "</opencv_storage>",
+       "field 'K': 'two' is not a number"},
+      {"<?xml version=\"1.0\"?><opencv_storage><width>640</width>"
+       "<height>480</height><K><row>525 0 319.5</row></K></opencv_storage>",
+       "field 'K': must be a matrix or a list of numbers"},
+  };
+  for (const auto& c : cases) {
+    EXPECT_THAT(
+        ParseIntrinsics(c.text),
+        StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr(c.error)))
+        << c.text;
   }
-  const absl::StatusOr<CameraIntrinsics> k = ParseIntrinsics(
-      "<?xml version=\"1.0\"?>\n<opencv_storage>\n"
-      "<image_width>640</image_width><image_height>480</image_height>\n"
-      "<camera_matrix type_id=\"opencv-matrix\"><rows>3</rows><cols>3</cols>"
-      "<dt>d</dt><data>525. 0. 320. 0. 525. 240. 0. 0. 1.</data>"
-      "</camera_matrix>\n</opencv_storage>\n\n");
-  ASSERT_TRUE(k.ok()) << k.status();
-  EXPECT_EQ(k->width, 640);
-  EXPECT_DOUBLE_EQ(k->fx, 525.0);
 }
 
 }  // namespace
