@@ -464,6 +464,8 @@ absl::StatusOr<CameraIntrinsics> ParseFileStorage(
 
 absl::StatusOr<CameraIntrinsics> Parse(absl::string_view text,
                                        const ReadIntrinsicsOptions& options) {
+  // A UTF-8 byte order mark (some Windows editors write one) is not content.
+  absl::ConsumePrefix(&text, "\xEF\xBB\xBF");
   const absl::string_view trimmed = absl::StripLeadingAsciiWhitespace(text);
   if (trimmed.empty())
     return absl::InvalidArgumentError("intrinsics file is empty");

@@ -241,10 +241,16 @@ TEST(ParseIntrinsicsTest, TextsThatBrokeOpenCvsParsersGetAClearError) {
   }
 }
 
-// Indented root mappings, document markers before a space and XML with a
-// trailing blank line are all well-formed and parse.
+// Indented root mappings, document markers before a space, XML with a
+// trailing blank line and a file starting with a UTF-8 byte order mark are all
+// well-formed and parse.
 TEST(ParseIntrinsicsTest, WellFormedVariantsParse) {
   for (const char* text : {
+           "\xEF\xBB\xBF<?xml version=\"1.0\"?>\n<opencv_storage>\n"
+           "<image_width>640</image_width><image_height>480</image_height>\n"
+           "<K>525 0 320 0 525 240 0 0 1</K></opencv_storage>\n",
+           "\xEF\xBB\xBFimage_width: 640\nimage_height: 480\n"
+           "K: [525, 0, 320, 0, 525, 240, 0, 0, 1]\n",
            "%YAML:1.0\n---\n# a comment\n image_width: 640\n image_height: "
            "480\n camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   "
            "dt: d\n   data: [ 525., 0., 320., 0., 525., 240.,\n     0., 0., "
