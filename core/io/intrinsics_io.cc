@@ -2,16 +2,20 @@
 
 #include "core/io/intrinsics_io.h"
 
+#include <algorithm>
 #include <cmath>
 #include <exception>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <span>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "absl/strings/ascii.h"
+#include "absl/strings/escaping.h"
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
@@ -21,6 +25,7 @@
 #include "core/io/image_io.h"
 #include "nlohmann/json.hpp"
 #include "tinyxml2.h"
+#include "yaml-cpp/eventhandler.h"
 #include "yaml-cpp/yaml.h"
 
 namespace discern::io {
@@ -102,12 +107,28 @@ absl::StatusOr<CameraIntrinsics> ParseJson(absl::string_view text) {
   return k;
 }
 
-// ---- Numbers in text ----
+// ---- Limits and numbers in text ----
+
+// Calibration files are a few KB; a text this long is refused before a parser
+// sees it (yaml-cpp's memory and tinyxml2's time grow with the text).
+constexpr size_t kMaxTextBytes = size_t{256} << 10;
+
+// tinyxml2 compares each attribute with the earlier ones of its element, so its
+// time grows with the square of an element's attribute count (0.7 s for 88 KB
+// of attributes). OpenCV writes one attribute per matrix (type_id), the
+// grabber none; an XML text with more '=' than this is refused.
+constexpr int kMaxXmlEquals = 1000;
 
 // At most this many numbers in one field: a camera matrix has 9, OpenCV's
 // longest distortion model 14. The cap bounds the work on a list that repeats
 // a YAML alias many times.
 constexpr size_t kMaxFieldNumbers = 64;
+
+// A token for an error message: quoted, escaped, at most 40 bytes of it.
+std::string Quoted(absl::string_view token) {
+  return absl::StrCat("'", absl::CHexEscape(token.substr(0, 40)),
+                      token.size() > 40 ? "...'" : "'");
+}
 
 // Appends the whitespace-separated numbers of `text` (OpenCV XML writes a
 // matrix's data and a plain list this way) to `out`.
@@ -117,13 +138,30 @@ absl::Status AppendNumbers(absl::string_view text, absl::string_view field,
        absl::StrSplit(text, absl::ByAnyChar(" \t\r\n"), absl::SkipEmpty())) {
     double v = 0;
     if (!absl::SimpleAtod(token, &v))
-      return Malformed(field, absl::StrCat("'", token, "' is not a number"));
+      return Malformed(field, absl::StrCat(Quoted(token), " is not a number"));
     if (out->size() == kMaxFieldNumbers)
       return Malformed(field, absl::StrCat("holds more than ", kMaxFieldNumbers,
                                            " numbers"));
     out->push_back(v);
   }
   return absl::OkStatus();
+}
+
+// The character data of an XML element: its text and CDATA children joined,
+// comments skipped. An element that also holds elements is refused.
+absl::StatusOr<std::string> ElementText(const tinyxml2::XMLElement& e,
+                                        absl::string_view field) {
+  std::string text;
+  for (const tinyxml2::XMLNode* c = e.FirstChild(); c != nullptr;
+       c = c->NextSibling()) {
+    if (const tinyxml2::XMLText* t = c->ToText()) {
+      absl::StrAppend(&text, t->Value());
+    } else if (c->ToElement() != nullptr) {
+      return Malformed(
+          field, absl::StrCat("<", c->ToElement()->Name(), "> inside text"));
+    }
+  }
+  return text;
 }
 
 // ---- PCL grabber XML ----
@@ -133,11 +171,10 @@ absl::StatusOr<double> ElementNumber(const tinyxml2::XMLElement& section,
   const std::string field = absl::StrCat(where, "/", tag);
   const tinyxml2::XMLElement* e = section.FirstChildElement(tag);
   if (e == nullptr) return Missing(field);
-  const absl::string_view text =
-      absl::StripAsciiWhitespace(e->GetText() != nullptr ? e->GetText() : "");
+  DISCERN_ASSIGN_OR_RETURN(const std::string text, ElementText(*e, field));
   double v = 0;
   if (!absl::SimpleAtod(text, &v))
-    return Malformed(field, absl::StrCat("'", text, "' is not a number"));
+    return Malformed(field, absl::StrCat(Quoted(text), " is not a number"));
   return v;
 }
 
@@ -181,6 +218,12 @@ absl::Status CheckNoNul(absl::string_view text) {
 
 absl::Status ParseXml(absl::string_view text, tinyxml2::XMLDocument* doc) {
   DISCERN_RETURN_IF_ERROR(CheckNoNul(text));
+  if (const auto equals = std::count(text.begin(), text.end(), '=');
+      equals > kMaxXmlEquals) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("XML with ", equals, " '=' signs (attributes); at most ",
+                     kMaxXmlEquals, " are read"));
+  }
   if (doc->Parse(text.data(), text.size()) != tinyxml2::XML_SUCCESS) {
     return absl::InvalidArgumentError(
         absl::StrCat("XML parse error: ", doc->ErrorStr()));
@@ -238,15 +281,54 @@ constexpr const char* kSeparateNames[] = {"fx", "fy", "cx", "cy"};
 constexpr const char* kDistortionNames[] = {"distortion_coefficients", "D",
                                             "dist_coeffs", "distCoeffs"};
 
-template <typename F>
-void ForEachFieldName(F&& f) {
-  for (const auto& names : {std::span<const char* const>(kWidthNames),
-                            std::span<const char* const>(kHeightNames),
-                            std::span<const char* const>(kMatrixNames),
-                            std::span<const char* const>(kSeparateNames),
-                            std::span<const char* const>(kDistortionNames)}) {
-    for (const char* n : names) f(n);
+// The groups of alternative names of one field; a file's first name of a
+// group is read, and the others of that group are ignored.
+const std::span<const char* const> kFieldGroups[] = {
+    kWidthNames,
+    kHeightNames,
+    kMatrixNames,
+    std::span<const char* const>(&kSeparateNames[0], 1),
+    std::span<const char* const>(&kSeparateNames[1], 1),
+    std::span<const char* const>(&kSeparateNames[2], 1),
+    std::span<const char* const>(&kSeparateNames[3], 1),
+    kDistortionNames};
+
+// The fields of a file: `present(name)` says whether it has `name`,
+// `read(name)` reads it.
+template <typename Present, typename Read>
+absl::StatusOr<StorageFields> ReadFieldGroups(Present present, Read read) {
+  StorageFields fields;
+  for (std::span<const char* const> group : kFieldGroups) {
+    for (const char* name : group) {
+      if (!present(name)) continue;
+      DISCERN_ASSIGN_OR_RETURN(StorageField f, read(name));
+      fields.emplace(name, std::move(f));
+      break;
+    }
   }
+  return fields;
+}
+
+// A YAML scalar's number. Quoted and !!str scalars are strings, as OpenCV and
+// the JSON reader take them; integers are decimal.
+absl::Status YamlNumber(const YAML::Node& v, absl::string_view field,
+                        double* out, bool* is_integer) {
+  if (!v.IsScalar())
+    return Malformed(field, "holds a list or map where a number belongs");
+  if (v.Tag() == "!" || v.Tag() == "tag:yaml.org,2002:str") {
+    return Malformed(field,
+                     absl::StrCat("holds the string ", Quoted(v.Scalar()),
+                                  " where a number belongs"));
+  }
+  int i = 0;
+  if (absl::SimpleAtoi(v.Scalar(), &i)) {
+    *out = i;
+    *is_integer = true;
+  } else if (!YAML::convert<double>::decode(v, *out)) {
+    return Malformed(field,
+                     absl::StrCat(Quoted(v.Scalar()), " is not a number"));
+  }
+  return absl::OkStatus();
 }
 
 // YAML: a scalar, a list (of numbers or of rows), or a map with a 'data' list
@@ -255,15 +337,8 @@ absl::StatusOr<StorageField> YamlField(const YAML::Node& node,
                                        absl::string_view name) {
   StorageField f;
   if (node.IsScalar()) {
-    int i = 0;
     double d = 0;
-    if (YAML::convert<int>::decode(node, i)) {
-      f.is_integer = true;
-      d = i;
-    } else if (!YAML::convert<double>::decode(node, d)) {
-      return Malformed(name,
-                       absl::StrCat("'", node.Scalar(), "' is not a number"));
-    }
+    DISCERN_RETURN_IF_ERROR(YamlNumber(node, name, &d, &f.is_integer));
     f.is_scalar = true;
     f.numbers.push_back(d);
     return f;
@@ -275,16 +350,20 @@ absl::StatusOr<StorageField> YamlField(const YAML::Node& node,
     return Malformed(name, "must be a matrix or a list of numbers");
   auto add = [&](const YAML::Node& v) -> absl::Status {
     double d = 0;
-    if (!v.IsScalar() || !YAML::convert<double>::decode(v, d))
-      return Malformed(name, "holds a non-number");
+    bool is_integer = false;
+    DISCERN_RETURN_IF_ERROR(YamlNumber(v, name, &d, &is_integer));
     if (f.numbers.size() == kMaxFieldNumbers)
       return Malformed(
           name, absl::StrCat("holds more than ", kMaxFieldNumbers, " numbers"));
     f.numbers.push_back(d);
     return absl::OkStatus();
   };
+  // Numbers, or rows of numbers (all of them).
+  const bool rows = data.size() > 0 && data[0].IsSequence();
   for (const YAML::Node& v : data) {
-    if (v.IsSequence()) {  // nested rows
+    if (v.IsSequence() != rows)
+      return Malformed(name, "mixes numbers and rows");
+    if (rows) {
       for (const YAML::Node& w : v) DISCERN_RETURN_IF_ERROR(add(w));
     } else {
       DISCERN_RETURN_IF_ERROR(add(v));
@@ -293,13 +372,74 @@ absl::StatusOr<StorageField> YamlField(const YAML::Node& node,
   return f;
 }
 
+// Counts the nodes of the documents yaml-cpp's parser reports.
+class YamlDocumentCounter : public YAML::EventHandler {
+ public:
+  int nodes() const { return nodes_; }
+
+  void OnDocumentStart(const YAML::Mark&) override {}
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override { ++nodes_; }
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                const std::string&) override {
+    ++nodes_;
+  }
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                       YAML::EmitterStyle::value) override {
+    ++nodes_;
+  }
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                  YAML::EmitterStyle::value) override {
+    ++nodes_;
+  }
+  void OnMapEnd() override {}
+
+ private:
+  int nodes_ = 0;
+};
+
+// Whether the text holds one document with content: a line less indented
+// than an indented first key ends the mapping and starts another document,
+// whose fields YAML::Load would drop without a word. YAML::LoadAll is not
+// used: at a stray ',' after a document yaml-cpp 0.7's parser stops advancing
+// and reports empty documents forever, and LoadAll loops (found by
+// fuzz_intrinsics, kept in tests/fuzz/regressions/intrinsics/). The documents
+// are walked here a bounded number of times instead.
+absl::Status CheckSingleYamlDocument(const std::string& text) {
+  constexpr int kMaxDocuments = 16;
+  std::istringstream in(text);
+  YAML::Parser parser(in);
+  int with_content = 0;
+  for (int docs = 0;; ++docs) {
+    YamlDocumentCounter counter;
+    if (!parser.HandleNextDocument(counter)) break;
+    if (counter.nodes() > 0) ++with_content;
+    if (with_content > 1) {
+      return absl::InvalidArgumentError(
+          "the YAML text holds more than one document; intrinsics are one "
+          "mapping (a line less indented than the first key, or a '---', "
+          "starts another)");
+    }
+    if (docs == kMaxDocuments) {
+      return absl::InvalidArgumentError(
+          "YAML parse error: the text goes on after its document with "
+          "something that is not one (a stray ',' or the like)");
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<StorageFields> ReadYamlFields(absl::string_view text) {
   DISCERN_RETURN_IF_ERROR(CheckNoNul(text));
   // OpenCV writes its own directive, `%YAML:1.0`, which YAML 1.2 does not
   // know; yaml-cpp ignores unknown directives, so it is read as written.
+  const std::string owned(text);
   YAML::Node root;
   try {
-    root = YAML::Load(std::string(text));
+    root = YAML::Load(owned);
+    if (root.IsMap()) DISCERN_RETURN_IF_ERROR(CheckSingleYamlDocument(owned));
   } catch (const std::exception& e) {  // YAML::ParserException and the like
     return absl::InvalidArgumentError(
         absl::StrCat("YAML parse error: ", e.what()));
@@ -309,26 +449,19 @@ absl::StatusOr<StorageFields> ReadYamlFields(absl::string_view text) {
         "not an OpenCV FileStorage YAML/XML file, JSON or PCL grabber XML (the "
         "text's top level is not a mapping)");
   }
-  StorageFields fields;
-  absl::Status status;
   try {
-    ForEachFieldName([&](const char* name) {
-      if (!status.ok()) return;
-      const YAML::Node node = std::as_const(root)[name];
-      if (!node.IsDefined() || node.IsNull()) return;
-      absl::StatusOr<StorageField> f = YamlField(node, name);
-      if (f.ok()) {
-        fields.emplace(name, *std::move(f));
-      } else {
-        status = f.status();
-      }
-    });
+    return ReadFieldGroups(
+        [&](const char* name) {
+          const YAML::Node node = std::as_const(root)[name];
+          return node.IsDefined() && !node.IsNull();
+        },
+        [&](const char* name) {
+          return YamlField(std::as_const(root)[name], name);
+        });
   } catch (const std::exception& e) {
     return absl::InvalidArgumentError(
         absl::StrCat("YAML read error: ", e.what()));
   }
-  DISCERN_RETURN_IF_ERROR(status);
-  return fields;
 }
 
 // XML: <opencv_storage> with one element per field. A matrix has a <data>
@@ -338,23 +471,27 @@ absl::StatusOr<StorageField> XmlField(const tinyxml2::XMLElement& e,
                                       absl::string_view name) {
   StorageField f;
   if (const tinyxml2::XMLElement* data = e.FirstChildElement("data")) {
-    DISCERN_RETURN_IF_ERROR(AppendNumbers(
-        data->GetText() != nullptr ? data->GetText() : "", name, &f.numbers));
+    DISCERN_ASSIGN_OR_RETURN(const std::string text, ElementText(*data, name));
+    DISCERN_RETURN_IF_ERROR(AppendNumbers(text, name, &f.numbers));
     return f;
   }
   if (const tinyxml2::XMLElement* item = e.FirstChildElement()) {
+    for (const tinyxml2::XMLNode* c = e.FirstChild(); c != nullptr;
+         c = c->NextSibling()) {
+      const tinyxml2::XMLText* t = c->ToText();
+      if (t != nullptr && !absl::StripAsciiWhitespace(t->Value()).empty())
+        return Malformed(name, "mixes numbers and <_> items");
+    }
     for (; item != nullptr; item = item->NextSiblingElement()) {
-      if (absl::string_view(item->Name()) != "_" ||
-          item->FirstChildElement() != nullptr) {
+      if (absl::string_view(item->Name()) != "_")
         return Malformed(name, "must be a matrix or a list of numbers");
-      }
-      DISCERN_RETURN_IF_ERROR(AppendNumbers(
-          item->GetText() != nullptr ? item->GetText() : "", name, &f.numbers));
+      DISCERN_ASSIGN_OR_RETURN(const std::string text,
+                               ElementText(*item, name));
+      DISCERN_RETURN_IF_ERROR(AppendNumbers(text, name, &f.numbers));
     }
     return f;
   }
-  const absl::string_view text =
-      absl::StripAsciiWhitespace(e.GetText() != nullptr ? e.GetText() : "");
+  DISCERN_ASSIGN_OR_RETURN(const std::string text, ElementText(e, name));
   DISCERN_RETURN_IF_ERROR(AppendNumbers(text, name, &f.numbers));
   if (f.numbers.size() == 1) {
     f.is_scalar = true;
@@ -373,21 +510,13 @@ absl::StatusOr<StorageFields> ReadXmlFields(absl::string_view text) {
         "not an OpenCV FileStorage XML file (no <opencv_storage> root) nor a "
         "PCL grabber XML");
   }
-  StorageFields fields;
-  absl::Status status;
-  ForEachFieldName([&](const char* name) {
-    if (!status.ok()) return;
-    const tinyxml2::XMLElement* e = root->FirstChildElement(name);
-    if (e == nullptr) return;
-    absl::StatusOr<StorageField> f = XmlField(*e, name);
-    if (f.ok()) {
-      fields.emplace(name, *std::move(f));
-    } else {
-      status = f.status();
-    }
-  });
-  DISCERN_RETURN_IF_ERROR(status);
-  return fields;
+  return ReadFieldGroups(
+      [&](const char* name) {
+        return root->FirstChildElement(name) != nullptr;
+      },
+      [&](const char* name) {
+        return XmlField(*root->FirstChildElement(name), name);
+      });
 }
 
 // The first of `names` the file has, or nullptr.
@@ -416,8 +545,15 @@ absl::StatusOr<CameraIntrinsics> FromStorageFields(
     k.width = options.width;
     k.height = options.height;
   } else {
-    if (!w->is_integer) return Malformed(width_name, "must be an integer");
-    if (!h->is_integer) return Malformed(height_name, "must be an integer");
+    if (!w->is_integer || !h->is_integer) {
+      const bool bad_w = !w->is_integer;
+      const StorageField& bad = bad_w ? *w : *h;
+      return Malformed(
+          bad_w ? width_name : height_name,
+          bad.is_scalar
+              ? absl::StrCat("must be an integer, got ", bad.numbers[0])
+              : std::string("must be an integer, got a list"));
+    }
     k.width = static_cast<int>(w->numbers[0]);
     k.height = static_cast<int>(h->numbers[0]);
   }
@@ -427,6 +563,10 @@ absl::StatusOr<CameraIntrinsics> FromStorageFields(
     if (v.size() != 9)
       return Malformed(name,
                        absl::StrCat("must be 3x3, has ", v.size(), " numbers"));
+    for (size_t i = 0; i < 9; ++i) {
+      if (!std::isfinite(v[i]))
+        return Malformed(name, absl::StrCat("entry ", i, " is not finite"));
+    }
     if (std::abs(v[1]) > 1e-9)
       return Malformed(name, "skew (K[0][1] != 0) is not supported");
     if (std::abs(v[3]) > 1e-9 || std::abs(v[6]) > 1e-9 ||
@@ -466,6 +606,12 @@ absl::StatusOr<CameraIntrinsics> Parse(absl::string_view text,
                                        const ReadIntrinsicsOptions& options) {
   // A UTF-8 byte order mark (some Windows editors write one) is not content.
   absl::ConsumePrefix(&text, "\xEF\xBB\xBF");
+  if (text.size() > kMaxTextBytes) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("intrinsics text of ", text.size(),
+                     " bytes; calibration files are a few KB, at most ",
+                     kMaxTextBytes, " are read"));
+  }
   const absl::string_view trimmed = absl::StripLeadingAsciiWhitespace(text);
   if (trimmed.empty())
     return absl::InvalidArgumentError("intrinsics file is empty");
@@ -484,6 +630,18 @@ absl::Status WithPath(const absl::Status& s, const std::string& path) {
   return absl::Status(s.code(), absl::StrCat(path, ": ", s.message()));
 }
 
+// The file's text; a file over kMaxTextBytes is refused before it is read.
+absl::StatusOr<std::string> ReadIntrinsicsText(const std::string& path) {
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (!ec && size > kMaxTextBytes) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        path, ": ", size, " bytes; calibration files are a few KB, at most ",
+        kMaxTextBytes, " are read"));
+  }
+  return ReadFileBytes(path);
+}
+
 }  // namespace
 
 absl::StatusOr<CameraIntrinsics> ParseIntrinsics(
@@ -493,7 +651,7 @@ absl::StatusOr<CameraIntrinsics> ParseIntrinsics(
 
 absl::StatusOr<CameraIntrinsics> ReadIntrinsics(
     const std::string& path, const ReadIntrinsicsOptions& options) {
-  DISCERN_ASSIGN_OR_RETURN(std::string text, ReadFileBytes(path));
+  DISCERN_ASSIGN_OR_RETURN(std::string text, ReadIntrinsicsText(path));
   absl::StatusOr<CameraIntrinsics> k = Parse(text, options);
   if (!k.ok()) return WithPath(k.status(), path);
   return k;
@@ -501,7 +659,7 @@ absl::StatusOr<CameraIntrinsics> ReadIntrinsics(
 
 absl::StatusOr<PclGrabberCalibration> ReadPclGrabberCalibration(
     const std::string& path, int width, int height) {
-  DISCERN_ASSIGN_OR_RETURN(std::string text, ReadFileBytes(path));
+  DISCERN_ASSIGN_OR_RETURN(std::string text, ReadIntrinsicsText(path));
   if (!IsGrabberXml(text)) {
     return absl::InvalidArgumentError(
         absl::StrCat(path, ": not a PCL grabber XML (no <focal_length_x>)"));

@@ -6,8 +6,11 @@
 
 #include <filesystem>
 #include <fstream>
+#include <string>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "opencv2/core/persistence.hpp"
@@ -208,6 +211,90 @@ TEST(ParseIntrinsicsTest, NulByteIsRefusedNamingItsOffset) {
                        HasSubstr("a NUL byte at offset 14")));
 }
 
+// Texts built to make a parser slow, deep or large get an error at once: a text
+// longer than any calibration file, an XML element with many attributes (whose
+// parse time grows with their square in tinyxml2), nesting past the parsers'
+// depth limits, and a YAML alias of a list inside itself.
+TEST(ParseIntrinsicsTest, HostileTextsAreRefused) {
+  const std::string attributes = [] {
+    std::string s = "<?xml version=\"1.0\"?><opencv_storage><a";
+    for (int i = 0; i < 2000; ++i) absl::StrAppend(&s, " b", i, "=\"1\"");
+    return s + "/></opencv_storage>";
+  }();
+  const struct {
+    std::string text;
+    const char* error;
+  } cases[] = {
+      {absl::StrCat("image_width: 640\n# ", std::string(300 << 10, 'x'), "\n"),
+       "bytes; calibration files are a few KB, at most 262144 are read"},
+      {attributes, "XML with 2001 '=' signs (attributes); at most 1000"},
+      {absl::StrCat("K: ", std::string(10000, '['), "\n"), "YAML parse error"},
+      {absl::StrCat("<?xml version=\"1.0\"?><opencv_storage>",
+                    absl::StrJoin(std::vector<std::string>(200, "<a>"), ""),
+                    "</opencv_storage>"),
+       "XML parse error"},
+      {"width: 640\nheight: 480\nK: &k [*k]\n",
+       "field 'K': holds a list or map where a number belongs"},
+  };
+  for (const auto& c : cases) {
+    EXPECT_THAT(
+        ParseIntrinsics(c.text),
+        StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr(c.error)))
+        << c.text.substr(0, 80);
+  }
+}
+
+TEST_F(IntrinsicsIoTest, FileLongerThanAnyCalibrationIsNotRead) {
+  const std::string path =
+      Write("big.yaml", absl::StrCat("# ", std::string(300 << 10, 'x')));
+  EXPECT_THAT(ReadIntrinsics(path),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("big.yaml: 307202 bytes; calibration files")));
+}
+
+// A file's first name of a field is read and the alternatives are ignored, as
+// OpenCV's lookups did; XML text may hold comments and CDATA; integers are
+// decimal; a grabber XML needs no data folder to be read.
+TEST(ParseIntrinsicsTest, AlternativesCommentsCdataAndGrabberText) {
+  ASSERT_OK_AND_ASSIGN(
+      CameraIntrinsics yaml,
+      ParseIntrinsics("image_width: 0640\nimage_height: 480\nwidth: full\n"
+                      "camera_matrix: [525, 0, 320, 0, 525, 240, 0, 0, 1]\n"
+                      "K: camera\n"));
+  EXPECT_EQ(yaml.width, 640);
+  EXPECT_DOUBLE_EQ(yaml.fx, 525.0);
+  ASSERT_OK_AND_ASSIGN(
+      CameraIntrinsics xml,
+      ParseIntrinsics(
+          "<?xml version=\"1.0\"?><opencv_storage><width>640</width>"
+          "<height>480</height><K><![CDATA[525 0 320 0 525 240 0 0 1]]></K>"
+          "<D>0.1 -0.2 <!-- p1 p2 follow --> 0.01 0.02 "
+          "0</D></opencv_storage>"));
+  EXPECT_DOUBLE_EQ(xml.cy, 240.0);
+  EXPECT_DOUBLE_EQ(xml.distortion[2], 0.01);
+  EXPECT_DOUBLE_EQ(xml.distortion[3], 0.02);
+  const char* kGrabber =
+      "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n"
+      "<rgb><focal_length_x>525</focal_length_x><focal_length_y>526"
+      "</focal_length_y><principal_point_x>320</principal_point_x>"
+      "<principal_point_y>240</principal_point_y></rgb>\n"
+      "<depth><focal_length_x>570</focal_length_x><focal_length_y>570"
+      "</focal_length_y><principal_point_x>319.5</principal_point_x>"
+      "<principal_point_y>239.5</principal_point_y>"
+      "<z_multiplication_factor>0.001</z_multiplication_factor></depth>\n";
+  ASSERT_OK_AND_ASSIGN(
+      CameraIntrinsics rgb,
+      ParseIntrinsics(kGrabber, {.width = 640, .height = 480}));
+  EXPECT_DOUBLE_EQ(rgb.fy, 526.0);
+  ASSERT_OK_AND_ASSIGN(
+      CameraIntrinsics depth,
+      ParseIntrinsics(
+          kGrabber,
+          {.width = 640, .height = 480, .sensor = IntrinsicsSensor::kDepth}));
+  EXPECT_DOUBLE_EQ(depth.fx, 570.0);
+  EXPECT_DOUBLE_EQ(depth.cx, 319.5);
+}
+
 // The texts on which OpenCV 4.6's FileStorage looped forever or crashed
 // (fuzzing; kept in tests/fuzz/regressions/intrinsics/) now reach yaml-cpp and
 // tinyxml2, which answer each with an error naming what is wrong: a YAML text
@@ -217,10 +304,13 @@ TEST(ParseIntrinsicsTest, TextsThatBrokeOpenCvsParsersGetAClearError) {
     const char* text;
     const char* error;
   } cases[] = {
-      {"%YAML:1.0\n h: 6\nm #--\nx", "missing field 'image_width'"},
+      {"%YAML:1.0\n h: 6\nm #--\nx", "holds more than one document"},
       {"%YAML:1.0\n h:6\nm#--\n]", "top level is not a mapping"},
       {"%YAML:1.0\n---\n  image_width: 640\n image_height: 480\n",
-       "missing field 'image_height'"},
+       "holds more than one document"},
+      // yaml-cpp's LoadAll looped forever on a stray ',' after a document.
+      {",", "top level is not a mapping"},
+      {"image_width: 640\n...\n,", "goes on after its document"},
       {"%YAML:1.0\n---ight: 12\nc, -0.8, 0.ge_height: 12\nc, -0.8, 0., : "
        "[ 0.1 ]\n",
        "missing field 'image_width'"},
@@ -306,9 +396,44 @@ TEST(ParseIntrinsicsTest, MalformedFieldValuesAreNamed) {
     const char* error;
   } cases[] = {
       {absl::StrCat("width: 640.5\nheight: 480\n", kK),
-       "field 'width': must be an integer"},
+       "field 'width': must be an integer, got 640.5"},
       {"width: 640\nheight: 480\nK: [525, 0, x, 0, 525, 239.5, 0, 0, 1]\n",
-       "field 'K': holds a non-number"},
+       "field 'K': 'x' is not a number"},
+      {"width: 640\nheight: 480\nK: [525, 0, [1], 0, 525, 239.5, 0, 0, 1]\n",
+       "field 'K': mixes numbers and rows"},
+      {"width: 640\nheight: 480\nK: [525, 0, {a: 1}, 0, 525, 239.5, 0, 0, 1]\n",
+       "field 'K': holds a list or map where a number belongs"},
+      {absl::StrCat("width: \"640\"\nheight: 480\n", kK),
+       "field 'width': holds the string '640' where a number belongs"},
+      {"width: 640\nheight: 480\nK: [525, 0, '320', 0, 525, 240, 0, 0, 1]\n",
+       "field 'K': holds the string '320' where a number belongs"},
+      {absl::StrCat("width: !!str 640\nheight: 480\n", kK),
+       "holds the string '640'"},
+      {absl::StrCat("width: 99999999999\nheight: 480\n", kK),
+       "field 'width': must be an integer, got 1e+11"},
+      {"width: 640\nheight: 480\nK: [525, .nan, 320, 0, 525, 240, 0, 0, 1]\n",
+       "field 'K': entry 1 is not finite"},
+      {"<?xml version=\"1.0\"?><opencv_storage><width>640</width>"
+       "<height>480</height><K>525 0 320 0 525 240 0 0 nan</K>"
+       "</opencv_storage>",
+       "field 'K': entry 8 is not finite"},
+      {absl::StrCat("<?xml version=\"1.0\"?><opencv_storage><width>640</width>"
+                    "<height>480</height><K>525 0 320 0 525 240 0 0 1</K><D>",
+                    absl::StrJoin(std::vector<int>(70, 0), " "),
+                    "</D></opencv_storage>"),
+       "field 'D': holds more than 64 numbers"},
+      {"<?xml version=\"1.0\"?><opencv_storage><width>640</width>"
+       "<height>480</height><K>525 0 320 0 525 240 0 0 1</K>"
+       "<D>0.1<_>0.2</_></D></opencv_storage>",
+       "field 'D': mixes numbers and <_> items"},
+      {"<?xml version=\"1.0\"?><opencv_storage><width>640</width>"
+       "<height>480</height><K><data>525 0 320 <x/>0 525 240 0 0 1</data></K>"
+       "</opencv_storage>",
+       "field 'K': <x> inside text"},
+      {absl::StrCat("width: 640\nheight: 480\nK: [", std::string(60, '7'),
+                    "x, 0, 320, 0, 525, 240, 0, 0, 1]\n"),
+       "field 'K': '7777777777777777777777777777777777777777...' is not a "
+       "number"},
       {"width: 640\nheight: 480\nK: {rows: 3, cols: 3}\n",
        "field 'K': a matrix map needs a 'data' list"},
       {"width: 640\nheight: 480\nfx: 525\nfy: [525]\ncx: 1\ncy: 1\n",
