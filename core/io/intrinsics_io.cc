@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <optional>
 #include <span>
 #include <sstream>
 #include <string>
@@ -109,9 +110,13 @@ absl::StatusOr<CameraIntrinsics> ParseJson(absl::string_view text) {
 
 // ---- Limits and numbers in text ----
 
-// Calibration files are a few KB; a text this long is refused before a parser
-// sees it (yaml-cpp's memory and tinyxml2's time grow with the text).
-constexpr size_t kMaxTextBytes = size_t{256} << 10;
+// Calibration files are a few KB (a stereo calibration with R, T, E, F and the
+// rectification is about 4 KB); a longer text is refused before a parser sees
+// it. yaml-cpp's time and memory grow with the text (a key repeated 48 000
+// times by an alias takes it about 0.3 s in 256 KB), and 64 KiB is also the
+// longest input the fuzz target is given, so fuzzing covers every length that
+// reaches a parser.
+constexpr size_t kMaxTextBytes = size_t{64} << 10;
 
 // tinyxml2 compares each attribute with the earlier ones of its element, so its
 // time grows with the square of an element's attribute count (0.7 s for 88 KB
@@ -269,6 +274,7 @@ struct StorageField {
   std::vector<double> numbers;
   bool is_scalar = false;
   bool is_integer = false;  // a scalar written as an integer
+  std::string text;         // a scalar's text, for messages
 };
 
 // The fields by name; a name the file lacks is absent.
@@ -293,20 +299,59 @@ const std::span<const char* const> kFieldGroups[] = {
     std::span<const char* const>(&kSeparateNames[3], 1),
     kDistortionNames};
 
-// The fields of a file: `present(name)` says whether it has `name`,
-// `read(name)` reads it.
-template <typename Present, typename Read>
-absl::StatusOr<StorageFields> ReadFieldGroups(Present present, Read read) {
+// Whether `name` is one of the field names above.
+bool IsFieldName(absl::string_view name) {
+  for (std::span<const char* const> group : kFieldGroups) {
+    for (const char* n : group) {
+      if (name == n) return true;
+    }
+  }
+  return false;
+}
+
+// A file's top-level entries with a field name, by name (one walk over the
+// file's entries; a name that appears twice is refused).
+template <typename NodeT>
+using FoundFields = std::map<std::string, NodeT, std::less<>>;
+
+template <typename NodeT>
+absl::Status AddFound(absl::string_view name, NodeT node,
+                      FoundFields<NodeT>* found) {
+  if (!found->emplace(std::string(name), std::move(node)).second)
+    return Malformed(name, "appears twice");
+  return absl::OkStatus();
+}
+
+// The fields of a file: of each group of alternative names, the first the file
+// has is read by `read(node, name)`.
+template <typename NodeT, typename Read>
+absl::StatusOr<StorageFields> ReadFieldGroups(const FoundFields<NodeT>& found,
+                                              Read read) {
   StorageFields fields;
   for (std::span<const char* const> group : kFieldGroups) {
     for (const char* name : group) {
-      if (!present(name)) continue;
-      DISCERN_ASSIGN_OR_RETURN(StorageField f, read(name));
+      const auto it = found.find(name);
+      if (it == found.end()) continue;
+      DISCERN_ASSIGN_OR_RETURN(StorageField f, read(it->second, name));
       fields.emplace(name, std::move(f));
       break;
     }
   }
   return fields;
+}
+
+// Where a matrix states its size (OpenCV's rows and cols), the numbers must
+// fill it.
+absl::Status CheckMatrixSize(std::optional<int> rows, std::optional<int> cols,
+                             size_t numbers, absl::string_view name) {
+  if (!rows.has_value() || !cols.has_value()) return absl::OkStatus();
+  if (*rows < 0 || *cols < 0 ||
+      static_cast<int64_t>(*rows) * *cols != static_cast<int64_t>(numbers)) {
+    return Malformed(
+        name, absl::StrCat("is ", *rows, "x", *cols, " but its data holds ",
+                           numbers, " numbers"));
+  }
+  return absl::OkStatus();
 }
 
 // A YAML scalar's number. Quoted and !!str scalars are strings, as OpenCV and
@@ -341,6 +386,7 @@ absl::StatusOr<StorageField> YamlField(const YAML::Node& node,
     DISCERN_RETURN_IF_ERROR(YamlNumber(node, name, &d, &f.is_integer));
     f.is_scalar = true;
     f.numbers.push_back(d);
+    f.text = node.Scalar();
     return f;
   }
   const YAML::Node data = node.IsMap() ? node["data"] : node;
@@ -358,16 +404,30 @@ absl::StatusOr<StorageField> YamlField(const YAML::Node& node,
     f.numbers.push_back(d);
     return absl::OkStatus();
   };
-  // Numbers, or rows of numbers (all of them).
+  // Numbers, or rows of numbers (all of them, of one length).
   const bool rows = data.size() > 0 && data[0].IsSequence();
+  const size_t row_length = rows ? data[0].size() : 1;
   for (const YAML::Node& v : data) {
     if (v.IsSequence() != rows)
       return Malformed(name, "mixes numbers and rows");
     if (rows) {
+      if (v.size() != row_length)
+        return Malformed(name, "has rows of different lengths");
       for (const YAML::Node& w : v) DISCERN_RETURN_IF_ERROR(add(w));
     } else {
       DISCERN_RETURN_IF_ERROR(add(v));
     }
+  }
+  if (node.IsMap()) {
+    auto dimension = [&](const char* key) -> std::optional<int> {
+      const YAML::Node d = node[key];
+      int v = 0;
+      if (!d.IsDefined() || !d.IsScalar() || !absl::SimpleAtoi(d.Scalar(), &v))
+        return std::nullopt;
+      return v;
+    };
+    DISCERN_RETURN_IF_ERROR(CheckMatrixSize(
+        dimension("rows"), dimension("cols"), f.numbers.size(), name));
   }
   return f;
 }
@@ -408,7 +468,7 @@ class YamlDocumentCounter : public YAML::EventHandler {
 // fuzz_intrinsics, kept in tests/fuzz/regressions/intrinsics/). The documents
 // are walked here a bounded number of times instead.
 absl::Status CheckSingleYamlDocument(const std::string& text) {
-  constexpr int kMaxDocuments = 16;
+  constexpr int kMaxDocuments = 64;
   std::istringstream in(text);
   YAML::Parser parser(in);
   int with_content = 0;
@@ -424,8 +484,9 @@ absl::Status CheckSingleYamlDocument(const std::string& text) {
     }
     if (docs == kMaxDocuments) {
       return absl::InvalidArgumentError(
-          "YAML parse error: the text goes on after its document with "
-          "something that is not one (a stray ',' or the like)");
+          absl::StrCat("YAML parse error: more than ", kMaxDocuments,
+                       " documents after the first (yaml-cpp reports empty "
+                       "documents for ever after a stray ',' or the like)"));
     }
   }
   return absl::OkStatus();
@@ -450,14 +511,18 @@ absl::StatusOr<StorageFields> ReadYamlFields(absl::string_view text) {
         "text's top level is not a mapping)");
   }
   try {
-    return ReadFieldGroups(
-        [&](const char* name) {
-          const YAML::Node node = std::as_const(root)[name];
-          return node.IsDefined() && !node.IsNull();
-        },
-        [&](const char* name) {
-          return YamlField(std::as_const(root)[name], name);
-        });
+    // One walk over the entries: a lookup per name would compare (and copy)
+    // every key each time, and an alias makes long keys cheap to repeat.
+    FoundFields<YAML::Node> found;
+    for (const auto& kv : std::as_const(root)) {
+      if (!kv.first.IsScalar() || kv.second.IsNull()) continue;
+      const std::string& key = kv.first.Scalar();
+      if (IsFieldName(key))
+        DISCERN_RETURN_IF_ERROR(AddFound(key, kv.second, &found));
+    }
+    return ReadFieldGroups(found, [](const YAML::Node& node, const char* name) {
+      return YamlField(node, name);
+    });
   } catch (const std::exception& e) {
     return absl::InvalidArgumentError(
         absl::StrCat("YAML read error: ", e.what()));
@@ -473,6 +538,16 @@ absl::StatusOr<StorageField> XmlField(const tinyxml2::XMLElement& e,
   if (const tinyxml2::XMLElement* data = e.FirstChildElement("data")) {
     DISCERN_ASSIGN_OR_RETURN(const std::string text, ElementText(*data, name));
     DISCERN_RETURN_IF_ERROR(AppendNumbers(text, name, &f.numbers));
+    auto dimension = [&](const char* tag) -> std::optional<int> {
+      const tinyxml2::XMLElement* d = e.FirstChildElement(tag);
+      int v = 0;
+      if (d == nullptr || d->GetText() == nullptr ||
+          !absl::SimpleAtoi(d->GetText(), &v))
+        return std::nullopt;
+      return v;
+    };
+    DISCERN_RETURN_IF_ERROR(CheckMatrixSize(
+        dimension("rows"), dimension("cols"), f.numbers.size(), name));
     return f;
   }
   if (const tinyxml2::XMLElement* item = e.FirstChildElement()) {
@@ -482,12 +557,20 @@ absl::StatusOr<StorageField> XmlField(const tinyxml2::XMLElement& e,
       if (t != nullptr && !absl::StripAsciiWhitespace(t->Value()).empty())
         return Malformed(name, "mixes numbers and <_> items");
     }
-    for (; item != nullptr; item = item->NextSiblingElement()) {
+    size_t row_length = 0;  // numbers per item, the same in every one
+    for (const tinyxml2::XMLElement* first = item; item != nullptr;
+         item = item->NextSiblingElement()) {
       if (absl::string_view(item->Name()) != "_")
         return Malformed(name, "must be a matrix or a list of numbers");
       DISCERN_ASSIGN_OR_RETURN(const std::string text,
                                ElementText(*item, name));
+      const size_t before = f.numbers.size();
       DISCERN_RETURN_IF_ERROR(AppendNumbers(text, name, &f.numbers));
+      if (item == first) {
+        row_length = f.numbers.size() - before;
+      } else if (f.numbers.size() - before != row_length) {
+        return Malformed(name, "has <_> items of different lengths");
+      }
     }
     return f;
   }
@@ -497,6 +580,7 @@ absl::StatusOr<StorageField> XmlField(const tinyxml2::XMLElement& e,
     f.is_scalar = true;
     int i = 0;
     f.is_integer = absl::SimpleAtoi(text, &i);
+    f.text = std::string(absl::StripAsciiWhitespace(text));
   }
   return f;
 }
@@ -510,13 +594,27 @@ absl::StatusOr<StorageFields> ReadXmlFields(absl::string_view text) {
         "not an OpenCV FileStorage XML file (no <opencv_storage> root) nor a "
         "PCL grabber XML");
   }
-  return ReadFieldGroups(
-      [&](const char* name) {
-        return root->FirstChildElement(name) != nullptr;
-      },
-      [&](const char* name) {
-        return XmlField(*root->FirstChildElement(name), name);
-      });
+  // An empty element (<image_width/>) counts as absent, as a YAML null does.
+  auto has_content = [](const tinyxml2::XMLElement& e) {
+    for (const tinyxml2::XMLNode* c = e.FirstChild(); c != nullptr;
+         c = c->NextSibling()) {
+      if (c->ToElement() != nullptr) return true;
+      if (const tinyxml2::XMLText* t = c->ToText();
+          t != nullptr && !absl::StripAsciiWhitespace(t->Value()).empty())
+        return true;
+    }
+    return false;
+  };
+  FoundFields<const tinyxml2::XMLElement*> found;
+  for (const tinyxml2::XMLElement* e = root->FirstChildElement(); e != nullptr;
+       e = e->NextSiblingElement()) {
+    if (IsFieldName(e->Name()) && has_content(*e))
+      DISCERN_RETURN_IF_ERROR(AddFound(e->Name(), e, &found));
+  }
+  return ReadFieldGroups(found,
+                         [](const tinyxml2::XMLElement* e, const char* name) {
+                           return XmlField(*e, name);
+                         });
 }
 
 // The first of `names` the file has, or nullptr.
@@ -551,7 +649,7 @@ absl::StatusOr<CameraIntrinsics> FromStorageFields(
       return Malformed(
           bad_w ? width_name : height_name,
           bad.is_scalar
-              ? absl::StrCat("must be an integer, got ", bad.numbers[0])
+              ? absl::StrCat("must be an integer, got ", Quoted(bad.text))
               : std::string("must be an integer, got a list"));
     }
     k.width = static_cast<int>(w->numbers[0]);

@@ -225,8 +225,8 @@ TEST(ParseIntrinsicsTest, HostileTextsAreRefused) {
     std::string text;
     const char* error;
   } cases[] = {
-      {absl::StrCat("image_width: 640\n# ", std::string(300 << 10, 'x'), "\n"),
-       "bytes; calibration files are a few KB, at most 262144 are read"},
+      {absl::StrCat("image_width: 640\n# ", std::string(100 << 10, 'x'), "\n"),
+       "bytes; calibration files are a few KB, at most 65536 are read"},
       {attributes, "XML with 2001 '=' signs (attributes); at most 1000"},
       {absl::StrCat("K: ", std::string(10000, '['), "\n"), "YAML parse error"},
       {absl::StrCat("<?xml version=\"1.0\"?><opencv_storage>",
@@ -235,6 +235,9 @@ TEST(ParseIntrinsicsTest, HostileTextsAreRefused) {
        "XML parse error"},
       {"width: 640\nheight: 480\nK: &k [*k]\n",
        "field 'K': holds a list or map where a number belongs"},
+      {absl::StrCat("image_width: 640\n",
+                    absl::StrJoin(std::vector<std::string>(70, "---"), "\n")),
+       "more than 64 documents after the first"},
   };
   for (const auto& c : cases) {
     EXPECT_THAT(
@@ -244,12 +247,24 @@ TEST(ParseIntrinsicsTest, HostileTextsAreRefused) {
   }
 }
 
+// A long key repeated by aliases many times is legal YAML; the fields are
+// found in one walk over the entries, and the file parses.
+TEST(ParseIntrinsicsTest, ManyAliasKeysAreWalkedOnce) {
+  std::string text =
+      absl::StrCat("%YAML:1.0\n---\n{a: &a ", std::string(40 << 10, 'x'));
+  for (int i = 0; i < 5000; ++i) text += ", *a";
+  text += ", width: 640, height: 480, K: [525, 0, 320, 0, 525, 240, 0, 0, 1]}";
+  ASSERT_OK_AND_ASSIGN(CameraIntrinsics k, ParseIntrinsics(text));
+  EXPECT_EQ(k.width, 640);
+  EXPECT_DOUBLE_EQ(k.fx, 525.0);
+}
+
 TEST_F(IntrinsicsIoTest, FileLongerThanAnyCalibrationIsNotRead) {
   const std::string path =
-      Write("big.yaml", absl::StrCat("# ", std::string(300 << 10, 'x')));
+      Write("big.yaml", absl::StrCat("# ", std::string(100 << 10, 'x')));
   EXPECT_THAT(ReadIntrinsics(path),
               StatusIs(absl::StatusCode::kInvalidArgument,
-                       HasSubstr("big.yaml: 307202 bytes; calibration files")));
+                       HasSubstr("big.yaml: 102402 bytes; calibration files")));
 }
 
 // A file's first name of a field is read and the alternatives are ignored, as
@@ -271,6 +286,13 @@ TEST(ParseIntrinsicsTest, AlternativesCommentsCdataAndGrabberText) {
           "<D>0.1 -0.2 <!-- p1 p2 follow --> 0.01 0.02 "
           "0</D></opencv_storage>"));
   EXPECT_DOUBLE_EQ(xml.cy, 240.0);
+  // An empty element is absent, as a YAML null is: the next name is read.
+  ASSERT_OK_AND_ASSIGN(
+      CameraIntrinsics empty_first,
+      ParseIntrinsics("<?xml version=\"1.0\"?><opencv_storage><image_width/>"
+                      "<width>640</width><height>480</height>"
+                      "<K>525 0 320 0 525 240 0 0 1</K></opencv_storage>"));
+  EXPECT_EQ(empty_first.width, 640);
   EXPECT_DOUBLE_EQ(xml.distortion[2], 0.01);
   EXPECT_DOUBLE_EQ(xml.distortion[3], 0.02);
   const char* kGrabber =
@@ -310,7 +332,7 @@ TEST(ParseIntrinsicsTest, TextsThatBrokeOpenCvsParsersGetAClearError) {
        "holds more than one document"},
       // yaml-cpp's LoadAll looped forever on a stray ',' after a document.
       {",", "top level is not a mapping"},
-      {"image_width: 640\n...\n,", "goes on after its document"},
+      {"image_width: 640\n...\n,", "more than 64 documents after the first"},
       {"%YAML:1.0\n---ight: 12\nc, -0.8, 0.ge_height: 12\nc, -0.8, 0., : "
        "[ 0.1 ]\n",
        "missing field 'image_width'"},
@@ -396,7 +418,7 @@ TEST(ParseIntrinsicsTest, MalformedFieldValuesAreNamed) {
     const char* error;
   } cases[] = {
       {absl::StrCat("width: 640.5\nheight: 480\n", kK),
-       "field 'width': must be an integer, got 640.5"},
+       "field 'width': must be an integer, got '640.5'"},
       {"width: 640\nheight: 480\nK: [525, 0, x, 0, 525, 239.5, 0, 0, 1]\n",
        "field 'K': 'x' is not a number"},
       {"width: 640\nheight: 480\nK: [525, 0, [1], 0, 525, 239.5, 0, 0, 1]\n",
@@ -410,7 +432,27 @@ TEST(ParseIntrinsicsTest, MalformedFieldValuesAreNamed) {
       {absl::StrCat("width: !!str 640\nheight: 480\n", kK),
        "holds the string '640'"},
       {absl::StrCat("width: 99999999999\nheight: 480\n", kK),
-       "field 'width': must be an integer, got 1e+11"},
+       "field 'width': must be an integer, got '99999999999'"},
+      {absl::StrCat("width: 640\nheight: 480\nwidth: 320\n", kK),
+       "field 'width': appears twice"},
+      {"width: 640\nheight: 480\n"
+       "K: [[525, 0, 320, 0], [525, 240], [0, 0, 1]]\n",
+       "field 'K': has rows of different lengths"},
+      {"width: 640\nheight: 480\nK: !!opencv-matrix\n  rows: 3\n  cols: 4\n"
+       "  dt: d\n  data: [525, 0, 320, 0, 525, 240, 0, 0, 1]\n",
+       "field 'K': is 3x4 but its data holds 9 numbers"},
+      {"<?xml version=\"1.0\"?><opencv_storage><width>640</width>"
+       "<height>480</height><K type_id=\"opencv-matrix\"><rows>2</rows>"
+       "<cols>3</cols><dt>d</dt><data>525 0 320 0 525 240 0 0 1</data></K>"
+       "</opencv_storage>",
+       "field 'K': is 2x3 but its data holds 9 numbers"},
+      {"<?xml version=\"1.0\"?><opencv_storage><width>640</width>"
+       "<height>480</height><K><_>525 0 320</_><_>0 525</_><_>240 0 0 1</_>"
+       "</K></opencv_storage>",
+       "field 'K': has <_> items of different lengths"},
+      {"<?xml version=\"1.0\"?><opencv_storage><width>640</width>"
+       "<width>320</width><height>480</height></opencv_storage>",
+       "field 'width': appears twice"},
       {"width: 640\nheight: 480\nK: [525, .nan, 320, 0, 525, 240, 0, 0, 1]\n",
        "field 'K': entry 1 is not finite"},
       {"<?xml version=\"1.0\"?><opencv_storage><width>640</width>"
