@@ -113,7 +113,8 @@ absl::StatusOr<CameraIntrinsics> ParseJson(absl::string_view text) {
 // Calibration files are a few KB (a stereo calibration with R, T, E, F and the
 // rectification is about 4 KB); a longer text is refused before a parser sees
 // it. yaml-cpp's time and memory grow with the text (a key repeated 48 000
-// times by an alias takes it about 0.3 s in 256 KB), and 64 KiB is also the
+// times by an alias took it 0.57 s in 256 KB on a loaded machine), and 64 KiB
+// is also the
 // longest input the fuzz target is given, so fuzzing covers every length that
 // reaches a parser.
 constexpr size_t kMaxTextBytes = size_t{64} << 10;
@@ -135,6 +136,16 @@ std::string Quoted(absl::string_view token) {
                       token.size() > 40 ? "...'" : "'");
 }
 
+// Appends `v` to a field's numbers, up to kMaxFieldNumbers.
+absl::Status PushNumber(double v, absl::string_view field,
+                        std::vector<double>* out) {
+  if (out->size() == kMaxFieldNumbers)
+    return Malformed(
+        field, absl::StrCat("holds more than ", kMaxFieldNumbers, " numbers"));
+  out->push_back(v);
+  return absl::OkStatus();
+}
+
 // Appends the whitespace-separated numbers of `text` (OpenCV XML writes a
 // matrix's data and a plain list this way) to `out`.
 absl::Status AppendNumbers(absl::string_view text, absl::string_view field,
@@ -144,10 +155,7 @@ absl::Status AppendNumbers(absl::string_view text, absl::string_view field,
     double v = 0;
     if (!absl::SimpleAtod(token, &v))
       return Malformed(field, absl::StrCat(Quoted(token), " is not a number"));
-    if (out->size() == kMaxFieldNumbers)
-      return Malformed(field, absl::StrCat("holds more than ", kMaxFieldNumbers,
-                                           " numbers"));
-    out->push_back(v);
+    DISCERN_RETURN_IF_ERROR(PushNumber(v, field, out));
   }
   return absl::OkStatus();
 }
@@ -263,8 +271,8 @@ absl::StatusOr<PclGrabberCalibration> ParseGrabber(absl::string_view xml,
 // ---- OpenCV FileStorage YAML and XML ----
 //
 // Read with yaml-cpp and tinyxml2, not with cv::FileStorage: OpenCV 4.6's
-// parsers crashed or looped forever on five malformed inputs that fuzzing
-// found (kept in tests/fuzz/regressions/intrinsics/), and each fix refused one
+// parsers crashed or looped forever on six malformed inputs that fuzzing found
+// (five kept in tests/fuzz/regressions/intrinsics/), and each fix refused one
 // more shape of text before OpenCV saw it. Both front ends reduce a file to the
 // few top-level fields intrinsics need; the checks of their values are shared.
 
@@ -398,11 +406,7 @@ absl::StatusOr<StorageField> YamlField(const YAML::Node& node,
     double d = 0;
     bool is_integer = false;
     DISCERN_RETURN_IF_ERROR(YamlNumber(v, name, &d, &is_integer));
-    if (f.numbers.size() == kMaxFieldNumbers)
-      return Malformed(
-          name, absl::StrCat("holds more than ", kMaxFieldNumbers, " numbers"));
-    f.numbers.push_back(d);
-    return absl::OkStatus();
+    return PushNumber(d, name, &f.numbers);
   };
   // Numbers, or rows of numbers (all of them, of one length).
   const bool rows = data.size() > 0 && data[0].IsSequence();
