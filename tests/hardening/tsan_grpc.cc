@@ -342,8 +342,18 @@ void _ZN4grpc8internal18ServerCallbackCall14ScheduleOnDoneEb(void* self, bool) {
 // grpc::internal::ServerCallbackCall::CallOnCancel(ServerReactor*)
 // (libgrpc++): always inline (edge 4, the top of the file), as gRPC does for an
 // InternalInlineable() reactor.
+//
+// gRPC calls OnCancel once two conditions met, counted down in
+// ServerCallbackCall::on_cancel_conditions_remaining_ (the first data member,
+// after the vtable pointer): the thread that built the reactor counts down in
+// header code (instrumented: TSan sees a release there), the CompletionOp in
+// libgrpc++ (not instrumented). The acquire on the counter's address is that
+// hand-over: without it TSan reported the reactor's construction against
+// OnCancel's virtual call (ServiceTest.CancellingAStreamEndsItOnTheServer, one
+// rehearsal in five).
 void _ZN4grpc8internal18ServerCallbackCall12CallOnCancelEPNS0_13ServerReactorE(
-    void*, grpc::internal::ServerReactor* reactor) {
+    void* self, grpc::internal::ServerReactor* reactor) {
+  __tsan_acquire(static_cast<char*>(self) + sizeof(void*));
   reactor->OnCancel();
 }
 
