@@ -110,8 +110,8 @@ absl::StatusOr<CameraIntrinsics> ParseJson(absl::string_view text) {
 
 // ---- Limits and numbers in text ----
 
-// Calibration files are a few KB (a stereo calibration with R, T, E, F and the
-// rectification is about 4 KB); a longer text is refused before a parser sees
+// Calibration files are a few KB (the OpenCV and grabber seeds of the fuzz
+// corpus are under 1 KB); a longer text is refused before a parser sees
 // it. yaml-cpp's time and memory grow with the text (a key repeated 48 000
 // times by an alias took it 0.57 s in 256 KB on a loaded machine), and 64 KiB
 // is also the
