@@ -7,9 +7,13 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <set>
+#include <string>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
+#include "core/io/image_io.h"
+#include "core/io/yaml_text.h"
 #include "yaml-cpp/yaml.h"
 
 namespace discern::server {
@@ -27,9 +31,23 @@ absl::Status LoadConfigFile(const std::string& path, ServerConfig* config) {
   if (!std::filesystem::exists(path, ec))
     return absl::NotFoundError(
         absl::StrCat("config: ", path, " does not exist"));
+  // A config file is a few hundred bytes; the cap keeps a wrong path (a
+  // model database, a log) from being read whole.
+  constexpr std::uintmax_t kMaxConfigBytes = std::uintmax_t{1} << 20;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (!ec && size > kMaxConfigBytes) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("config: ", path, ": ", size, " bytes; at most ",
+                     kMaxConfigBytes, " are read"));
+  }
+  absl::StatusOr<std::string> text = io::ReadFileBytes(path);
+  if (!text.ok()) {
+    return absl::Status(text.status().code(),
+                        absl::StrCat("config: ", text.status().message()));
+  }
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path);
+    root = YAML::Load(*text);
   } catch (const YAML::Exception& e) {
     return absl::InvalidArgumentError(
         absl::StrCat("config: ", path, ": ", e.what()));
@@ -38,6 +56,14 @@ absl::Status LoadConfigFile(const std::string& path, ServerConfig* config) {
   if (!root.IsMap())
     return absl::InvalidArgumentError(
         absl::StrCat("config: ", path, ": the top level must be a map"));
+  // YAML::Load keeps the first document only: a key less indented than the
+  // first one would be dropped without a word.
+  if (absl::Status single =
+          io::CheckSingleYamlDocument(*text, "a config is one mapping");
+      !single.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("config: ", path, ": ", single.message()));
+  }
   ServerConfig& c = *config;
   const std::map<std::string, std::function<void(const YAML::Node&)>> setters =
       {
@@ -64,12 +90,19 @@ absl::Status LoadConfigFile(const std::string& path, ServerConfig* config) {
           {"retain_freed_memory_mb", Setter(&c.retain_freed_memory_mb)},
           {"log_level", Setter(&c.log_level)},
       };
+  std::set<std::string> seen;
   for (const auto& entry : root) {
     const std::string key = entry.first.as<std::string>("");
     auto it = setters.find(key);
     if (it == setters.end()) {
       return absl::InvalidArgumentError(
           absl::StrCat("config: ", path, ": unknown key \"", key, "\""));
+    }
+    // yaml-cpp keeps both entries of a repeated key; which one wins would
+    // depend on the order of the setters, so a repeat is an error.
+    if (!seen.insert(key).second) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "config: ", path, ": key \"", key, "\" appears more than once"));
     }
     try {
       it->second(entry.second);

@@ -3,8 +3,8 @@
 # tinyxml2, PCL grabber XML with tinyxml2, JSON with nlohmann_json) and recorded sequences. See docs/io.md.
 
 discern_cc_library(NAME io
-  SRCS image_io.cc pcd_io.cc mosd.cc intrinsics_io.cc sequence.cc
-  HDRS image_io.h pcd_io.h mosd.h intrinsics_io.h sequence.h
+  SRCS image_io.cc pcd_io.cc mosd.cc intrinsics_io.cc sequence.cc yaml_text.cc
+  HDRS image_io.h pcd_io.h mosd.h intrinsics_io.h sequence.h yaml_text.h
   DEPS discern::common absl::status absl::statusor opencv_core
   PRIVATE_DEPS absl::strings absl::str_format opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json
                yaml-cpp tinyxml2::tinyxml2

@@ -10,7 +10,6 @@
 #include <map>
 #include <optional>
 #include <span>
-#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -24,9 +23,9 @@
 #include "absl/strings/string_view.h"
 #include "core/common/status_macros.h"
 #include "core/io/image_io.h"
+#include "core/io/yaml_text.h"
 #include "nlohmann/json.hpp"
 #include "tinyxml2.h"
-#include "yaml-cpp/eventhandler.h"
 #include "yaml-cpp/yaml.h"
 
 namespace discern::io {
@@ -436,66 +435,6 @@ absl::StatusOr<StorageField> YamlField(const YAML::Node& node,
   return f;
 }
 
-// Counts the nodes of the documents yaml-cpp's parser reports.
-class YamlDocumentCounter : public YAML::EventHandler {
- public:
-  int nodes() const { return nodes_; }
-
-  void OnDocumentStart(const YAML::Mark&) override {}
-  void OnDocumentEnd() override {}
-  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
-  void OnAlias(const YAML::Mark&, YAML::anchor_t) override { ++nodes_; }
-  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t,
-                const std::string&) override {
-    ++nodes_;
-  }
-  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
-                       YAML::EmitterStyle::value) override {
-    ++nodes_;
-  }
-  void OnSequenceEnd() override {}
-  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
-                  YAML::EmitterStyle::value) override {
-    ++nodes_;
-  }
-  void OnMapEnd() override {}
-
- private:
-  int nodes_ = 0;
-};
-
-// Whether the text holds one document with content: a line less indented
-// than an indented first key ends the mapping and starts another document,
-// whose fields YAML::Load would drop without a word. YAML::LoadAll is not
-// used: at a stray ',' after a document yaml-cpp 0.7's parser stops advancing
-// and reports empty documents forever, and LoadAll loops (found by
-// fuzz_intrinsics, kept in tests/fuzz/regressions/intrinsics/). The documents
-// are walked here a bounded number of times instead.
-absl::Status CheckSingleYamlDocument(const std::string& text) {
-  constexpr int kMaxDocuments = 64;
-  std::istringstream in(text);
-  YAML::Parser parser(in);
-  int with_content = 0;
-  for (int docs = 0;; ++docs) {
-    YamlDocumentCounter counter;
-    if (!parser.HandleNextDocument(counter)) break;
-    if (counter.nodes() > 0) ++with_content;
-    if (with_content > 1) {
-      return absl::InvalidArgumentError(
-          "the YAML text holds more than one document; intrinsics are one "
-          "mapping (a line less indented than the first key, or a '---', "
-          "starts another)");
-    }
-    if (docs == kMaxDocuments) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("YAML parse error: more than ", kMaxDocuments,
-                       " documents after the first (yaml-cpp reports empty "
-                       "documents for ever after a stray ',' or the like)"));
-    }
-  }
-  return absl::OkStatus();
-}
-
 absl::StatusOr<StorageFields> ReadYamlFields(absl::string_view text) {
   DISCERN_RETURN_IF_ERROR(CheckNoNul(text));
   // OpenCV writes its own directive, `%YAML:1.0`, which YAML 1.2 does not
@@ -504,7 +443,10 @@ absl::StatusOr<StorageFields> ReadYamlFields(absl::string_view text) {
   YAML::Node root;
   try {
     root = YAML::Load(owned);
-    if (root.IsMap()) DISCERN_RETURN_IF_ERROR(CheckSingleYamlDocument(owned));
+    if (root.IsMap()) {
+      DISCERN_RETURN_IF_ERROR(
+          CheckSingleYamlDocument(owned, "intrinsics are one mapping"));
+    }
   } catch (const std::exception& e) {  // YAML::ParserException and the like
     return absl::InvalidArgumentError(
         absl::StrCat("YAML parse error: ", e.what()));

@@ -1,0 +1,108 @@
+// LoadConfigFile: the YAML config file of discern-server. A config whose
+// settings would be dropped or chosen by accident is refused by name, never
+// half-applied.
+
+#include "server/server_config.h"
+
+#include <fstream>
+#include <string>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/server/server_test_util.h"
+
+namespace discern::server {
+namespace {
+
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+
+std::string Write(const std::string& name, const std::string& text) {
+  const std::string path = testing::TempDir("config_" + name) + "/server.yaml";
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  EXPECT_TRUE(out.good()) << path;
+  return path;
+}
+
+TEST(LoadConfigFile, SetsEachKeyItNames) {
+  ServerConfig c;
+  const std::string path =
+      Write("ok", "port: 7001\nmax_streams: 3\nlog_level: debug\n");
+  ASSERT_TRUE(LoadConfigFile(path, &c).ok());
+  EXPECT_EQ(c.port, 7001);
+  EXPECT_EQ(c.max_streams, 3);
+  EXPECT_EQ(c.log_level, "debug");
+  EXPECT_EQ(c.worker_threads, ServerConfig().worker_threads);  // untouched
+}
+
+TEST(LoadConfigFile, EmptyFileKeepsTheDefaults) {
+  ServerConfig c;
+  ASSERT_TRUE(LoadConfigFile(Write("empty", ""), &c).ok());
+  EXPECT_EQ(c.port, ServerConfig().port);
+}
+
+// A key less indented than an indented first key starts a second YAML
+// document; YAML::LoadFile read only the first and dropped max_streams.
+TEST(LoadConfigFile, KeyOutsideTheFirstMappingIsRefusedNotDropped) {
+  ServerConfig c;
+  const absl::Status s =
+      LoadConfigFile(Write("two_docs", "  port: 7001\nmax_streams: 3\n"), &c);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(s.message(), AllOf(HasSubstr("server.yaml"),
+                                 HasSubstr("more than one document")));
+  const absl::Status dashes =
+      LoadConfigFile(Write("dashes", "port: 7001\n---\nmax_streams: 3\n"), &c);
+  EXPECT_THAT(dashes.message(), HasSubstr("more than one document"));
+}
+
+TEST(LoadConfigFile, RepeatedKeyIsRefusedByName) {
+  ServerConfig c;
+  const absl::Status s =
+      LoadConfigFile(Write("repeat", "port: 7001\nport: 7002\n"), &c);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(s.message(), HasSubstr("\"port\" appears more than once"));
+}
+
+// After a stray ',' behind a document yaml-cpp 0.7's parser stops advancing
+// and reports empty documents for ever (tests/fuzz/regressions/intrinsics/);
+// YAML::Load reads the first document as a map, and the document walk must end
+// with an error, not hang.
+TEST(LoadConfigFile, StrayCommaAfterTheMappingFailsInsteadOfLooping) {
+  ServerConfig c;
+  for (const char* text : {"{port: 7001},\n", "port: 7001\n...\n,\n"}) {
+    const absl::Status s = LoadConfigFile(Write("comma", text), &c);
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << text;
+    EXPECT_THAT(s.message(), HasSubstr("more than 64 documents")) << text;
+  }
+}
+
+// A syntax error is refused with yaml-cpp's message and the line.
+TEST(LoadConfigFile, SyntaxErrorNamesTheLine) {
+  ServerConfig c;
+  const absl::Status s = LoadConfigFile(Write("syntax", "port: 7001\n,\n"), &c);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(s.message(), HasSubstr("line 2"));
+}
+
+TEST(LoadConfigFile, FileOverOneMebibyteIsRefusedBeforeItIsRead) {
+  ServerConfig c;
+  const absl::Status s = LoadConfigFile(
+      Write("big", "port: 7001\n" + std::string((1 << 20) + 1, '#')), &c);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(s.message(), HasSubstr("at most 1048576 are read"));
+  EXPECT_EQ(c.port, ServerConfig().port);
+}
+
+TEST(LoadConfigFile, MissingFileAndUnknownKeyAreNamed) {
+  ServerConfig c;
+  EXPECT_EQ(LoadConfigFile("/nonexistent/discern.yaml", &c).code(),
+            absl::StatusCode::kNotFound);
+  EXPECT_THAT(LoadConfigFile(Write("unknown", "prot: 5\n"), &c).message(),
+              HasSubstr("unknown key \"prot\""));
+  EXPECT_THAT(LoadConfigFile(Write("type", "port: [1]\n"), &c).message(),
+              HasSubstr("port: wrong type"));
+}
+
+}  // namespace
+}  // namespace discern::server
