@@ -42,7 +42,7 @@ ASAN_EXCLUDE=(server_python_client_test deploy_k8s_manifests_agree_with_server d
 # it drives are the ones ServiceTest and ServerBinary cover).
 TSAN_BINARIES=(store_test recognition_test server_proto_conversions_test server_service_test server_binary_test
                hardening_bad_input_test segmentation_test)
-TSAN_TARGETS=("${TSAN_BINARIES[@]}" hardening_vanishing_client discern-server)
+TSAN_TARGETS=("${TSAN_BINARIES[@]}" hardening_vanishing_client discern-server tsan_grpc_race)
 if [ "${TSAN_WITH_CLIENT:-0}" = 1 ]; then
   TSAN_BINARIES+=(client_e2e_test)
   TSAN_TARGETS+=(client_e2e_test discern-client)
@@ -175,12 +175,7 @@ run_tsan() {
   export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1:suppressions=$ROOT/tests/hardening/tsan.supp"
   # The canary: the same shims, options and suppressions must still report deliberate races through gRPC
   # callbacks (tests/hardening/tsan_grpc_race.cc); the step fails if TSan stays silent.
-  local cc=("$CXX")
-  if command -v ccache >/dev/null; then cc=(ccache "$CXX"); fi
-  timed "tsan canary build" "${cc[@]}" -std=c++20 -O2 -g1 -fsanitize=thread -fno-omit-frame-pointer \
-    $(pkg-config --cflags grpc++) -c "$ROOT/tests/hardening/tsan_grpc_race.cc" -o "$dir/tsan_grpc_race.o"
-  # shellcheck disable=SC2086  # $link is a list of flags
-  "$CXX" -fsanitize=thread "$dir/tsan_grpc_race.o" -o "$dir/tsan_grpc_race" $link $(pkg-config --libs grpc++)
+  local canary="$dir/tests/hardening/tsan_grpc_race"
   # Two races: through OnReadDone (a reaction gRPC runs on its callback thread) and through OnCancel (which the
   # shim runs inline); each must be reported with the racing reaction on one side.
   local mode reaction canary_rc
@@ -188,7 +183,7 @@ run_tsan() {
     reaction=OnReadDone
     [ $mode = cancel ] && reaction=OnCancel
     canary_rc=0
-    timeout 120 "$dir/tsan_grpc_race" $mode >"$dir/tsan_grpc_race_$mode.log" 2>&1 || canary_rc=$?
+    timeout 120 "$canary" $mode >"$dir/tsan_grpc_race_$mode.log" 2>&1 || canary_rc=$?
     if [ $canary_rc -ne 0 ] && grep -q 'WARNING: ThreadSanitizer: data race' "$dir/tsan_grpc_race_$mode.log" &&
        grep -q "$reaction .*tsan_grpc_race.cc" "$dir/tsan_grpc_race_$mode.log"; then
       echo "tsan canary ($mode): the deliberate race through $reaction was reported (exit $canary_rc), as it must be"

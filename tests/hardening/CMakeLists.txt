@@ -14,3 +14,11 @@ if(TARGET discern_server_lib AND TARGET discern_synth AND TARGET discern_server_
                              PRIVATE DISCERN_VANISHING_CLIENT="$<TARGET_FILE:hardening_vanishing_client>")
   add_dependencies(hardening_bad_input_test hardening_vanishing_client)
 endif()
+
+# The TSan step's canary (tsan_grpc_race.cc: deliberate races through gRPC callbacks that TSan must report). It
+# serves discern's generated service, so its method handler is instrumented code as in discern-server. Built in
+# every build (a TSan build links it with the same shims as every executable); run only by scripts/sanitize.sh tsan.
+if(TARGET discern_proto)
+  add_executable(tsan_grpc_race tsan_grpc_race.cc)
+  target_link_libraries(tsan_grpc_race PRIVATE discern::proto gRPC::grpc++)
+endif()

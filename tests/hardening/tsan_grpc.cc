@@ -37,7 +37,12 @@
 //     to grpc_core::Executor and returns (the post is the invisible hand-over;
 //     the Ref keeps OnDone after OnCancel). Here OnCancel is always run inline
 //     (gRPC's own path for inlineable reactors; OnDone still follows it, since
-//     the caller holds its own reference of the call until it returns).
+//     the caller holds its own reference of the call until it returns). The
+//     acquire on the counter (below) orders the handler's set-up of the
+//     reactor before OnCancel only where the handler's count-down is
+//     instrumented: the method handlers of generated services are template
+//     code compiled into the service's binary (discern's are); a generic
+//     service's handler is compiled into libgrpc++, where TSan sees neither.
 //  5. The request of a callback-API call: libgrpc++ does not start it with
 //     grpc_server_request_*call; it registers an allocator
 //     (grpc_core::Server::SetRegisteredMethodAllocator /
