@@ -33,6 +33,13 @@ const char* LevelName(LogLevel level) {
 
 void SetLogLevel(LogLevel level) { g_level = static_cast<int>(level); }
 
+LogLevel ParseLogLevel(std::string_view level) {
+  if (level == "debug") return LogLevel::kDebug;
+  if (level == "warning") return LogLevel::kWarning;
+  if (level == "error") return LogLevel::kError;
+  return LogLevel::kInfo;
+}
+
 std::string FormatLogLine(LogLevel level, std::string_view event,
                           const nlohmann::json& fields) {
   // nlohmann::ordered_json keeps ts/level/event first.

@@ -22,6 +22,9 @@ enum class LogLevel { kDebug, kInfo, kWarning, kError };
 
 // Lines below `level` are dropped (default kInfo).
 void SetLogLevel(LogLevel level);
+// "debug", "info", "warning" or "error" (config.log_level, which Validate
+// checks); anything else is kInfo.
+LogLevel ParseLogLevel(std::string_view level);
 // The JSON line (without newline) Log would write.
 std::string FormatLogLine(LogLevel level, std::string_view event,
                           const nlohmann::json& fields);

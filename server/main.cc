@@ -72,6 +72,9 @@ ABSL_FLAG(double, max_connection_age_grace_s, -1.0,
           "they end");
 ABSL_FLAG(int, retain_freed_memory_mb, 256,
           "freed memory kept for the next frames (MiB; 0 = glibc's defaults)");
+ABSL_FLAG(int, malloc_arenas, -1,
+          "glibc malloc arenas: -1 = one per core, 0 = glibc's default (8 per "
+          "core); MALLOC_ARENA_MAX in the environment wins");
 ABSL_FLAG(std::string, log_level, "info", "debug, info, warning or error");
 
 namespace {
@@ -143,6 +146,7 @@ void ApplyFlags(discern::server::ServerConfig& c, bool from_file) {
   DISCERN_APPLY(max_connection_age_s);
   DISCERN_APPLY(max_connection_age_grace_s);
   DISCERN_APPLY(retain_freed_memory_mb);
+  DISCERN_APPLY(malloc_arenas);
   DISCERN_APPLY(log_level);
 #undef DISCERN_APPLY
   if (!from_file || Given("auth_tokens")) {
@@ -186,6 +190,9 @@ int main(int argc, char** argv) {
                          {{"error", valid.ToString()}});
     return 1;
   }
+  // The level first, so that the allocator's lines below obey it too.
+  discern::server::SetLogLevel(
+      discern::server::ParseLogLevel(config.log_level));
   // Before the server's threads allocate (core/common/memory.h).
   if (absl::Status retained = discern::common::RetainFreedMemory(
           int64_t{config.retain_freed_memory_mb} << 20);
@@ -193,6 +200,20 @@ int main(int argc, char** argv) {
     discern::server::Log(discern::server::LogLevel::kWarning,
                          "allocator_policy_not_applied",
                          {{"error", retained.ToString()}});
+  }
+  if (absl::Status arenas =
+          discern::common::LimitMallocArenas(config.malloc_arenas);
+      !arenas.ok()) {
+    discern::server::Log(discern::server::LogLevel::kWarning,
+                         "allocator_policy_not_applied",
+                         {{"error", arenas.ToString()}});
+  } else if (config.malloc_arenas != 0 &&
+             discern::common::ArenaLimitFromEnvironment()) {
+    discern::server::Log(
+        discern::server::LogLevel::kInfo, "malloc_arenas_from_environment",
+        {{"note",
+          "MALLOC_ARENA_MAX / GLIBC_TUNABLES set the arena limit; "
+          "malloc_arenas is not applied"}});
   }
 
   absl::StatusOr<std::unique_ptr<discern::server::DiscernServer>> server =

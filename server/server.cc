@@ -52,19 +52,12 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(
   return grpc::SslServerCredentials(ssl);
 }
 
-LogLevel ParseLevel(const std::string& level) {
-  if (level == "debug") return LogLevel::kDebug;
-  if (level == "warning") return LogLevel::kWarning;
-  if (level == "error") return LogLevel::kError;
-  return LogLevel::kInfo;
-}
-
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<DiscernServer>> DiscernServer::Start(
     const ServerConfig& config) {
   DISCERN_RETURN_IF_ERROR(Validate(config));
-  SetLogLevel(ParseLevel(config.log_level));
+  SetLogLevel(ParseLogLevel(config.log_level));
   DISCERN_ASSIGN_OR_RETURN(ServiceOptions service_options,
                            ServiceOptionsFor(config));
   DISCERN_RETURN_IF_ERROR(Validate(service_options));

@@ -88,6 +88,7 @@ absl::Status LoadConfigFile(const std::string& path, ServerConfig* config) {
           {"max_connection_age_s", Setter(&c.max_connection_age_s)},
           {"max_connection_age_grace_s", Setter(&c.max_connection_age_grace_s)},
           {"retain_freed_memory_mb", Setter(&c.retain_freed_memory_mb)},
+          {"malloc_arenas", Setter(&c.malloc_arenas)},
           {"log_level", Setter(&c.log_level)},
       };
   std::set<std::string> seen;
@@ -129,6 +130,10 @@ absl::Status Validate(const ServerConfig& c) {
   if (c.retain_freed_memory_mb < 0 || c.retain_freed_memory_mb > 2047) {
     return bad("retain_freed_memory_mb",
                absl::StrCat(c.retain_freed_memory_mb, " is outside [0, 2047]"));
+  }
+  if (c.malloc_arenas < -1 || c.malloc_arenas > 1024) {
+    return bad("malloc_arenas",
+               absl::StrCat(c.malloc_arenas, " is outside [-1, 1024]"));
   }
   if (c.worker_threads < 1) return bad("worker_threads", "must be >= 1");
   if (c.max_concurrent_analyses < 1)

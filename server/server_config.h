@@ -69,6 +69,14 @@ struct ServerConfig {
   // (core/common/memory.h, docs/server.md). 0 = glibc's defaults.
   // Range: [0, 2047].
   int retain_freed_memory_mb = 256;
+  // glibc malloc arenas (M_ARENA_MAX): -1 = one per core, 0 = glibc's default
+  // (8 per core), N = N. Each arena keeps the peak of the threads that used it
+  // (it is not trimmed under retain_freed_memory_mb), so one per thread makes
+  // resident memory grow with the thread count; one per core cost nothing
+  // measurable in structure_bench (docs/hardening.md section 5).
+  // MALLOC_ARENA_MAX / GLIBC_TUNABLES in the environment win. Range: [-1,
+  // 1024].
+  int malloc_arenas = -1;
   std::string log_level = "info";  // debug, info, warning, error
   std::string version = "0.1.0";
 };

@@ -1,5 +1,10 @@
 #include "core/common/memory.h"
 
+#include <algorithm>
+#include <cstdlib>
+#include <thread>
+
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 
 #if defined(__GLIBC__)
@@ -46,6 +51,42 @@ absl::Status RetainFreedMemory(int64_t bytes) {
 #else
   return absl::UnimplementedError(
       "retain_freed_memory: needs glibc's malloc (mallopt)");
+#endif
+}
+
+bool ArenaLimitFromEnvironment() {
+  if (const char* max = std::getenv("MALLOC_ARENA_MAX");
+      max != nullptr && *max != '\0') {
+    return true;
+  }
+  const char* tunables = std::getenv("GLIBC_TUNABLES");
+  return tunables != nullptr &&
+         absl::StrContains(tunables, "glibc.malloc.arena_max=");
+}
+
+absl::Status LimitMallocArenas(int arenas) {
+  constexpr int kMaxArenas = 1024;
+  if (arenas < -1 || arenas > kMaxArenas) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("malloc_arenas: ", arenas, " is outside [-1, ", kMaxArenas,
+                     "] (-1 = one per core, 0 = glibc's default)"));
+  }
+  if (arenas == 0 || ArenaLimitFromEnvironment()) return absl::OkStatus();
+  if (arenas == -1) {
+    arenas = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  }
+#if defined(DISCERN_SANITIZER_ALLOCATOR)
+  return absl::UnimplementedError(
+      "malloc_arenas: a sanitizer's allocator replaces glibc's malloc");
+#elif defined(__GLIBC__)
+  if (mallopt(M_ARENA_MAX, arenas) != 1) {
+    return absl::InternalError(
+        absl::StrCat("malloc_arenas: glibc refused M_ARENA_MAX = ", arenas));
+  }
+  return absl::OkStatus();
+#else
+  return absl::UnimplementedError(
+      "malloc_arenas: needs glibc's malloc (mallopt)");
 #endif
 }
 

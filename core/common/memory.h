@@ -31,6 +31,25 @@ namespace discern::common {
 // build), kInternal if glibc refuses a setting.
 absl::Status RetainFreedMemory(int64_t bytes);
 
+// Caps glibc's malloc arenas (M_ARENA_MAX) at `arenas`: 0 leaves glibc's
+// default (8 per core) alone, -1 is one per core
+// (std::thread::hardware_concurrency()). Each arena keeps the peak of the
+// threads that used it, and glibc does not trim its secondary heaps while
+// RetainFreedMemory keeps memory, so with one arena per thread a server's
+// resident memory grows with its thread count (docs/hardening.md section 5:
+// 583 MB after an hour of 2 streams; 309 MB with 2 arenas on 2 cores).
+// MALLOC_ARENA_MAX or a glibc.malloc.arena_max tunable in GLIBC_TUNABLES
+// wins: then nothing is changed (ArenaLimitFromEnvironment() tells). Call
+// once at start, before threads allocate. kInvalidArgument below -1 or above
+// 1024, kUnimplemented (arenas != 0) where malloc is not glibc's, kInternal if
+// glibc refuses.
+absl::Status LimitMallocArenas(int arenas);
+
+// Whether the environment sets glibc's arena limit (MALLOC_ARENA_MAX, or
+// glibc.malloc.arena_max in GLIBC_TUNABLES), which LimitMallocArenas leaves
+// in force.
+bool ArenaLimitFromEnvironment();
+
 // Whether RetainFreedMemory can apply here: malloc is glibc's (not another C
 // library's, and not replaced by ASan's or TSan's allocator).
 bool AllocatorPolicyApplies();
