@@ -3,6 +3,8 @@
 #include "server/server_config.h"
 
 #include <algorithm>
+#include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -12,7 +14,6 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
-#include "core/io/image_io.h"
 #include "core/io/yaml_text.h"
 #include "yaml-cpp/yaml.h"
 
@@ -24,27 +25,45 @@ std::function<void(const YAML::Node&)> Setter(T* field) {
   return [field](const YAML::Node& node) { *field = node.as<T>(); };
 }
 
-}  // namespace
-
-absl::Status LoadConfigFile(const std::string& path, ServerConfig* config) {
+// The text of the config file, at most kMaxConfigBytes. Read as a stream, so
+// a pipe (--config=/dev/stdin) works as a regular file does.
+constexpr size_t kMaxConfigBytes = size_t{1} << 20;
+absl::StatusOr<std::string> ReadConfigText(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec))
     return absl::NotFoundError(
         absl::StrCat("config: ", path, " does not exist"));
-  // A config file is a few hundred bytes; the cap keeps a wrong path (a
-  // model database, a log) from being read whole.
-  constexpr std::uintmax_t kMaxConfigBytes = std::uintmax_t{1} << 20;
-  const std::uintmax_t size = std::filesystem::file_size(path, ec);
-  if (!ec && size > kMaxConfigBytes) {
+  if (std::filesystem::is_directory(path, ec)) {
     return absl::InvalidArgumentError(
-        absl::StrCat("config: ", path, ": ", size, " bytes; at most ",
-                     kMaxConfigBytes, " are read"));
+        absl::StrCat("config: ", path, " is a directory"));
   }
-  absl::StatusOr<std::string> text = io::ReadFileBytes(path);
-  if (!text.ok()) {
-    return absl::Status(text.status().code(),
-                        absl::StrCat("config: ", text.status().message()));
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("config: ", path, " cannot be opened for reading"));
   }
+  // A config file is a few hundred bytes; the cap keeps a wrong path (a
+  // model database, a log, a device) from being read whole.
+  std::string text(kMaxConfigBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  if (in.bad()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("config: ", path, " could not be read"));
+  }
+  text.resize(static_cast<size_t>(in.gcount()));
+  if (text.size() > kMaxConfigBytes) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("config: ", path, ": more than ", kMaxConfigBytes,
+                     " bytes; at most ", kMaxConfigBytes, " are read"));
+  }
+  return text;
+}
+
+}  // namespace
+
+absl::Status LoadConfigFile(const std::string& path, ServerConfig* config) {
+  absl::StatusOr<std::string> text = ReadConfigText(path);
+  if (!text.ok()) return text.status();
   YAML::Node root;
   try {
     root = YAML::Load(*text);
@@ -52,18 +71,19 @@ absl::Status LoadConfigFile(const std::string& path, ServerConfig* config) {
     return absl::InvalidArgumentError(
         absl::StrCat("config: ", path, ": ", e.what()));
   }
-  if (root.IsNull()) return absl::OkStatus();
-  if (!root.IsMap())
-    return absl::InvalidArgumentError(
-        absl::StrCat("config: ", path, ": the top level must be a map"));
   // YAML::Load keeps the first document only: a key less indented than the
-  // first one would be dropped without a word.
+  // first one, or anything after a '---', would be dropped without a word.
+  // Checked before an empty first document is accepted as "no settings".
   if (absl::Status single =
           io::CheckSingleYamlDocument(*text, "a config is one mapping");
       !single.ok()) {
     return absl::InvalidArgumentError(
         absl::StrCat("config: ", path, ": ", single.message()));
   }
+  if (root.IsNull()) return absl::OkStatus();
+  if (!root.IsMap())
+    return absl::InvalidArgumentError(
+        absl::StrCat("config: ", path, ": the top level must be a map"));
   ServerConfig& c = *config;
   const std::map<std::string, std::function<void(const YAML::Node&)>> setters =
       {
@@ -99,8 +119,8 @@ absl::Status LoadConfigFile(const std::string& path, ServerConfig* config) {
       return absl::InvalidArgumentError(
           absl::StrCat("config: ", path, ": unknown key \"", key, "\""));
     }
-    // yaml-cpp keeps both entries of a repeated key; which one wins would
-    // depend on the order of the setters, so a repeat is an error.
+    // yaml-cpp keeps both entries of a repeated key (the later one would win,
+    // silently), so a repeat is an error.
     if (!seen.insert(key).second) {
       return absl::InvalidArgumentError(absl::StrCat(
           "config: ", path, ": key \"", key, "\" appears more than once"));

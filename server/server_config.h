@@ -69,7 +69,8 @@ struct ServerConfig {
   // (core/common/memory.h, docs/server.md). 0 = glibc's defaults.
   // Range: [0, 2047].
   int retain_freed_memory_mb = 256;
-  // glibc malloc arenas (M_ARENA_MAX): -1 = one per core, 0 = glibc's default
+  // glibc malloc arenas (M_ARENA_MAX): -1 = one per core the process may use
+  // (CPU affinity, cgroup CPU quota: common::UsableCores), 0 = glibc's default
   // (8 per core), N = N. Each arena keeps the peak of the threads that used it
   // (it is not trimmed under retain_freed_memory_mb), so one per thread makes
   // resident memory grow with the thread count; one per core cost nothing
@@ -82,8 +83,12 @@ struct ServerConfig {
 };
 
 // Reads the YAML file at `path` into `config` (keys not in the file keep their
-// values). kNotFound for a missing file, kInvalidArgument naming the key for an
-// unknown key or a value of the wrong type.
+// values). kNotFound for a missing file; kInvalidArgument for a directory, a
+// file over 1 MiB, a YAML syntax error, more than one YAML document (a '---'
+// or a key less indented than an indented first one), a top level that is not
+// a map, and, naming the key, an unknown key, a key given twice or a value of
+// the wrong type. On an error `config` may hold the keys read before it; the
+// caller does not start.
 absl::Status LoadConfigFile(const std::string& path, ServerConfig* config);
 
 // OK, or kInvalidArgument naming the field: ports out of range, limits < 1,

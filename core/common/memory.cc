@@ -1,11 +1,21 @@
 #include "core/common/memory.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
+#include <fstream>
+#include <string>
 #include <thread>
+#include <vector>
 
-#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
+
+#if defined(__linux__)
+#include <sched.h>
+#endif
 
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -54,14 +64,73 @@ absl::Status RetainFreedMemory(int64_t bytes) {
 #endif
 }
 
+namespace {
+
+// A positive integer (glibc ignores 0 and anything else for the arena limit).
+bool PositiveInteger(absl::string_view text) {
+  int value = 0;
+  return absl::SimpleAtoi(text, &value) && value > 0;
+}
+
+std::string ReadSmallFile(const char* path) {
+  std::ifstream in(path);
+  std::string text;
+  std::getline(in, text);
+  return text;
+}
+
+}  // namespace
+
 bool ArenaLimitFromEnvironment() {
   if (const char* max = std::getenv("MALLOC_ARENA_MAX");
-      max != nullptr && *max != '\0') {
+      max != nullptr && PositiveInteger(max)) {
     return true;
   }
   const char* tunables = std::getenv("GLIBC_TUNABLES");
-  return tunables != nullptr &&
-         absl::StrContains(tunables, "glibc.malloc.arena_max=");
+  if (tunables == nullptr) return false;
+  // GLIBC_TUNABLES=name=value:name=value...
+  for (absl::string_view tunable : absl::StrSplit(tunables, ':')) {
+    if (absl::ConsumePrefix(&tunable, "glibc.malloc.arena_max=") &&
+        PositiveInteger(tunable)) {
+      return true;
+    }
+  }
+  return false;
+}
+
+std::optional<double> CpuQuotaCores(absl::string_view cpu_max) {
+  std::vector<absl::string_view> fields =
+      absl::StrSplit(cpu_max, ' ', absl::SkipWhitespace());
+  double quota = 0, period = 0;
+  if (fields.size() != 2 || !absl::SimpleAtod(fields[0], &quota) ||
+      !absl::SimpleAtod(fields[1], &period) || !(quota > 0) || !(period > 0)) {
+    return std::nullopt;  // "max 100000" (no limit) or not a cpu.max line
+  }
+  return quota / period;
+}
+
+int UsableCores() {
+  int cores = static_cast<int>(std::thread::hardware_concurrency());
+#if defined(__linux__)
+  cpu_set_t set;
+  if (sched_getaffinity(0, sizeof set, &set) == 0) {
+    const int allowed = CPU_COUNT(&set);
+    if (allowed > 0 && (cores <= 0 || allowed < cores)) cores = allowed;
+  }
+  // cgroup v2 (a container's --cpus, a Kubernetes CPU limit), then v1.
+  std::optional<double> quota =
+      CpuQuotaCores(ReadSmallFile("/sys/fs/cgroup/cpu.max"));
+  if (!quota.has_value()) {
+    quota = CpuQuotaCores(
+        absl::StrCat(ReadSmallFile("/sys/fs/cgroup/cpu/cpu.cfs_quota_us"), " ",
+                     ReadSmallFile("/sys/fs/cgroup/cpu/cpu.cfs_period_us")));
+  }
+  if (quota.has_value()) {
+    const int limit = std::max(1, static_cast<int>(std::ceil(*quota)));
+    if (cores <= 0 || limit < cores) cores = limit;
+  }
+#endif
+  return std::max(1, cores);
 }
 
 absl::Status LimitMallocArenas(int arenas) {
@@ -71,14 +140,13 @@ absl::Status LimitMallocArenas(int arenas) {
         absl::StrCat("malloc_arenas: ", arenas, " is outside [-1, ", kMaxArenas,
                      "] (-1 = one per core, 0 = glibc's default)"));
   }
-  if (arenas == 0 || ArenaLimitFromEnvironment()) return absl::OkStatus();
-  if (arenas == -1) {
-    arenas = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  }
+  if (arenas == 0) return absl::OkStatus();
 #if defined(DISCERN_SANITIZER_ALLOCATOR)
   return absl::UnimplementedError(
       "malloc_arenas: a sanitizer's allocator replaces glibc's malloc");
 #elif defined(__GLIBC__)
+  if (ArenaLimitFromEnvironment()) return absl::OkStatus();
+  if (arenas == -1) arenas = UsableCores();
   if (mallopt(M_ARENA_MAX, arenas) != 1) {
     return absl::InternalError(
         absl::StrCat("malloc_arenas: glibc refused M_ARENA_MAX = ", arenas));

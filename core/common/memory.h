@@ -17,8 +17,10 @@
 #define DISCERN_CORE_COMMON_MEMORY_H_
 
 #include <cstdint>
+#include <optional>
 
 #include "absl/status/status.h"
+#include "absl/strings/string_view.h"
 
 namespace discern::common {
 
@@ -32,23 +34,33 @@ namespace discern::common {
 absl::Status RetainFreedMemory(int64_t bytes);
 
 // Caps glibc's malloc arenas (M_ARENA_MAX) at `arenas`: 0 leaves glibc's
-// default (8 per core) alone, -1 is one per core
-// (std::thread::hardware_concurrency()). Each arena keeps the peak of the
-// threads that used it, and glibc does not trim its secondary heaps while
-// RetainFreedMemory keeps memory, so with one arena per thread a server's
-// resident memory grows with its thread count (docs/hardening.md section 5:
-// 583 MB after an hour of 2 streams; 309 MB with 2 arenas on 2 cores).
-// MALLOC_ARENA_MAX or a glibc.malloc.arena_max tunable in GLIBC_TUNABLES
-// wins: then nothing is changed (ArenaLimitFromEnvironment() tells). Call
-// once at start, before threads allocate. kInvalidArgument below -1 or above
-// 1024, kUnimplemented (arenas != 0) where malloc is not glibc's, kInternal if
-// glibc refuses.
+// default (8 per core) alone, -1 is one per core (UsableCores()). Each arena
+// keeps the peak of the threads that used it, and glibc does not trim its
+// secondary heaps while RetainFreedMemory keeps memory, so with one arena per
+// thread a server's resident memory grows with its thread count
+// (docs/hardening.md section 5: 2 streams on 2 cores stood at 551 MB after 20
+// minutes with glibc's arenas and at 309 MB with 2). A positive
+// MALLOC_ARENA_MAX, or glibc.malloc.arena_max in GLIBC_TUNABLES, wins: then
+// nothing is changed (ArenaLimitFromEnvironment() tells). Call once at start,
+// before threads allocate: glibc fixes its limit once it has made more than 8
+// arenas. kInvalidArgument below -1 or above 1024, kUnimplemented (arenas !=
+// 0) where malloc is not glibc's, kInternal if glibc refuses.
 absl::Status LimitMallocArenas(int arenas);
 
-// Whether the environment sets glibc's arena limit (MALLOC_ARENA_MAX, or
-// glibc.malloc.arena_max in GLIBC_TUNABLES), which LimitMallocArenas leaves
-// in force.
+// Whether the environment sets glibc's arena limit (a positive
+// MALLOC_ARENA_MAX, or glibc.malloc.arena_max in GLIBC_TUNABLES), which
+// LimitMallocArenas leaves in force.
 bool ArenaLimitFromEnvironment();
+
+// The cores this process may use: the online CPUs, fewer if its CPU affinity
+// allows fewer, and fewer again under a cgroup CPU quota (a container's
+// --cpus, a Kubernetes CPU limit; rounded up). At least 1.
+int UsableCores();
+
+// The cores a cgroup v2 `cpu.max` line grants ("200000 100000" -> 2.0), or
+// nullopt for "max ..." (no quota) and text that is not such a line. Also
+// reads cgroup v1's "<cfs_quota_us> <cfs_period_us>" (-1 = no quota).
+std::optional<double> CpuQuotaCores(absl::string_view cpu_max);
 
 // Whether RetainFreedMemory can apply here: malloc is glibc's (not another C
 // library's, and not replaced by ASan's or TSan's allocator).

@@ -49,12 +49,12 @@ absl::Status CheckSingleYamlDocument(const std::string& text,
   try {
     std::istringstream in(text);
     YAML::Parser parser(in);
-    int with_content = 0;
     for (int docs = 0;; ++docs) {
       YamlDocumentCounter counter;
       if (!parser.HandleNextDocument(counter)) break;
-      if (counter.nodes() > 0) ++with_content;
-      if (with_content > 1) {
+      // YAML::Load returns the first document, so content anywhere after it
+      // would be lost, also after an empty first one ("---\n---\nkey: 1").
+      if (docs > 0 && counter.nodes() > 0) {
         return absl::InvalidArgumentError(absl::StrCat(
             "the YAML text holds more than one document; ", what,
             " (a line less indented than the first key, or a '---', starts "

@@ -25,12 +25,13 @@
 
 namespace discern::io {
 
-// kInvalidArgument if `text` holds more than one YAML document with content
+// kInvalidArgument if a YAML document after the first of `text` has content
 // (`what` names what the text should be, e.g. "intrinsics are one mapping"),
 // or if yaml-cpp's parser reports more than 64 documents: at a stray ',' after
 // a document yaml-cpp 0.7's parser stops advancing and reports empty documents
 // for ever, so YAML::LoadAll would loop. A syntax error is kInvalidArgument
-// with yaml-cpp's message. Empty documents (a lone '---') are allowed.
+// with yaml-cpp's message. Empty documents after the first (a trailing '---'
+// or '...') are allowed.
 absl::Status CheckSingleYamlDocument(const std::string& text,
                                      absl::string_view what);
 

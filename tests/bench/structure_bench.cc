@@ -838,9 +838,11 @@ void PrintFhRatios() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // The allocator policy of discern-server (--retain_freed_memory_mb, default
-  // 256; docs/server.md), so the figures are the service's; 0 = glibc's
-  // defaults, for comparison.
+  // The freed-memory policy of discern-server (--retain_freed_memory_mb,
+  // default 256; docs/server.md), so the figures are the service's; 0 =
+  // glibc's defaults, for comparison. The server's arena cap (malloc_arenas)
+  // is not applied here: one frame at a time ran alike with and without it
+  // (docs/hardening.md section 5); MALLOC_ARENA_MAX sets it for a run.
   int64_t retain_mb = 256;
   int kept = 1;
   for (int i = 1; i < argc; ++i) {

@@ -4,8 +4,12 @@
 
 #include "server/server_config.h"
 
+#include <sys/stat.h>
+
+#include <cstdio>
 #include <fstream>
 #include <string>
+#include <thread>
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -37,9 +41,48 @@ TEST(LoadConfigFile, SetsEachKeyItNames) {
 }
 
 TEST(LoadConfigFile, EmptyFileKeepsTheDefaults) {
+  for (const char* text : {"", "# no settings\n", "---\n", "---\n...\n"}) {
+    ServerConfig c;
+    EXPECT_TRUE(LoadConfigFile(Write("empty", text), &c).ok()) << text;
+    EXPECT_EQ(c.port, ServerConfig().port);
+  }
+}
+
+// An empty first document must not hide the settings of a second one.
+TEST(LoadConfigFile, SettingsAfterAnEmptyFirstDocumentAreRefusedNotDropped) {
+  for (const char* text : {"---\n---\nport: 7001\n", "~\n---\nport: 7001\n"}) {
+    ServerConfig c;
+    const absl::Status s = LoadConfigFile(Write("empty_first", text), &c);
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << text;
+    EXPECT_THAT(s.message(), HasSubstr("more than one document")) << text;
+  }
+}
+
+// --config=/dev/stdin or a process substitution: a pipe has no size to ask.
+TEST(LoadConfigFile, ReadsAPipe) {
+  const std::string fifo = testing::TempDir("config_fifo") + "/server.yaml";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  std::thread writer([&fifo] {
+    std::ofstream out(fifo);
+    out << "port: 7003\n";
+  });
   ServerConfig c;
-  ASSERT_TRUE(LoadConfigFile(Write("empty", ""), &c).ok());
-  EXPECT_EQ(c.port, ServerConfig().port);
+  const absl::Status s = LoadConfigFile(fifo, &c);
+  writer.join();
+  ASSERT_TRUE(s.ok()) << s;
+  EXPECT_EQ(c.port, 7003);
+}
+
+TEST(LoadConfigFile, MallocArenasIsAKeyAndValidateBoundsIt) {
+  ServerConfig c;
+  ASSERT_TRUE(LoadConfigFile(Write("arenas", "malloc_arenas: 0\n"), &c).ok());
+  EXPECT_EQ(c.malloc_arenas, 0);
+  EXPECT_EQ(ServerConfig().malloc_arenas, -1);  // one per core by default
+  EXPECT_TRUE(Validate(c).ok());
+  c.malloc_arenas = -2;
+  EXPECT_THAT(Validate(c).message(), HasSubstr("malloc_arenas"));
+  c.malloc_arenas = 1025;
+  EXPECT_THAT(Validate(c).message(), HasSubstr("outside [-1, 1024]"));
 }
 
 // A key less indented than an indented first key starts a second YAML
@@ -64,7 +107,8 @@ TEST(LoadConfigFile, RepeatedKeyIsRefusedByName) {
   EXPECT_THAT(s.message(), HasSubstr("\"port\" appears more than once"));
 }
 
-// After a stray ',' behind a document yaml-cpp 0.7's parser stops advancing
+// After a stray ',' behind a document yaml-cpp 0.7's parser (Debian 12's)
+// stops advancing
 // and reports empty documents for ever (tests/fuzz/regressions/intrinsics/);
 // YAML::Load reads the first document as a map, and the document walk must end
 // with an error, not hang.
@@ -85,7 +129,7 @@ TEST(LoadConfigFile, SyntaxErrorNamesTheLine) {
   EXPECT_THAT(s.message(), HasSubstr("line 2"));
 }
 
-TEST(LoadConfigFile, FileOverOneMebibyteIsRefusedBeforeItIsRead) {
+TEST(LoadConfigFile, FileOverOneMebibyteIsRefused) {
   ServerConfig c;
   const absl::Status s = LoadConfigFile(
       Write("big", "port: 7001\n" + std::string((1 << 20) + 1, '#')), &c);
@@ -102,6 +146,8 @@ TEST(LoadConfigFile, MissingFileAndUnknownKeyAreNamed) {
               HasSubstr("unknown key \"prot\""));
   EXPECT_THAT(LoadConfigFile(Write("type", "port: [1]\n"), &c).message(),
               HasSubstr("port: wrong type"));
+  EXPECT_THAT(LoadConfigFile(testing::TempDir("config_dir"), &c).message(),
+              HasSubstr("is a directory"));
 }
 
 }  // namespace

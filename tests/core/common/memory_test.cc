@@ -91,9 +91,8 @@ int Heaps() {
 void* volatile g_block;  // keeps the compiler from eliding the allocations
 
 // The heaps while `threads` threads are alive together, each holding a block
-// it allocated: glibc gives each thread an arena at its first allocation (a
-// free one, or a new one while under the limit). Counted while they hold
-// them: malloc_info does not list every arena of exited threads.
+// it allocated: glibc gives each thread an arena at its first allocation (one
+// left free by an exited thread, else a new one while under the limit).
 int HeapsWithThreadsAlive(int threads) {
   std::barrier allocated(threads + 1);
   std::barrier counted(threads + 1);
@@ -115,9 +114,12 @@ int HeapsWithThreadsAlive(int threads) {
   return heaps;
 }
 
-// Without a limit every new thread adds an arena (glibc: up to 8 per core);
-// with one, threads share the arenas there are. Both halves in one process,
-// in this order: glibc fixes its limit once more than 8 arenas exist.
+// Without a limit, threads that find no free arena make new ones (glibc: up to
+// 8 per core); with one, they share the arenas there are. Both halves in one
+// process, in this order. The thread counts are relative to the arenas that
+// exist (any left free by earlier threads are taken first), so the test holds
+// in a process that ran other tests before, as long as glibc has not fixed its
+// limit yet (it does once more than 8 arenas exist).
 TEST(LimitMallocArenas, ThreadsShareTheArenasOnceTheLimitIsReached) {
   EXPECT_EQ(LimitMallocArenas(-2).code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(LimitMallocArenas(1025).message(), HasSubstr("malloc_arenas"));
@@ -128,16 +130,60 @@ TEST(LimitMallocArenas, ThreadsShareTheArenasOnceTheLimitIsReached) {
   if (ArenaLimitFromEnvironment()) {
     GTEST_SKIP() << "MALLOC_ARENA_MAX / GLIBC_TUNABLES set the limit here";
   }
+  static bool capped = false;  // by an earlier run in this process (repeat)
+  if (capped) GTEST_SKIP() << "this process's arenas are capped already";
   const int at_start = Heaps();
   ASSERT_GE(at_start, 1);
-  const int with_three = HeapsWithThreadsAlive(3);
-  EXPECT_EQ(with_three, at_start + 3)
-      << "without a limit, each of 3 threads takes an arena of its own";
-  ASSERT_TRUE(LimitMallocArenas(with_three).ok());
-  EXPECT_EQ(HeapsWithThreadsAlive(6), with_three)
-      << "6 threads alive made new arenas beyond the limit";
+  if (at_start > 4) {
+    GTEST_SKIP() << at_start << " arenas exist already (glibc may have fixed "
+                 << "its limit); this test needs a fresh process";
+  }
+  // At most at_start - 1 arenas are free (the main one is the main thread's),
+  // so at_start + 2 threads make at least 3 new ones.
+  const int before = HeapsWithThreadsAlive(at_start + 2);
+  EXPECT_GE(before, at_start + 3)
+      << "without a limit, threads that find no free arena make their own";
+  ASSERT_TRUE(LimitMallocArenas(before).ok());
+  capped = true;
+  EXPECT_EQ(HeapsWithThreadsAlive(before + 3), before)
+      << "threads made new arenas beyond the limit";
 }
 #endif
+
+// Only a limit glibc applies counts: a positive MALLOC_ARENA_MAX, or the
+// arena_max tunable itself (not another malloc tunable).
+TEST(ArenaLimitFromEnvironment, CountsOnlyALimitGlibcApplies) {
+  const char* max = std::getenv("MALLOC_ARENA_MAX");
+  const char* tunables = std::getenv("GLIBC_TUNABLES");
+  const std::string saved_max = max != nullptr ? max : "";
+  const std::string saved_tunables = tunables != nullptr ? tunables : "";
+  unsetenv("GLIBC_TUNABLES");
+  setenv("MALLOC_ARENA_MAX", "3", 1);
+  EXPECT_TRUE(ArenaLimitFromEnvironment());
+  setenv("MALLOC_ARENA_MAX", "0", 1);
+  EXPECT_FALSE(ArenaLimitFromEnvironment());
+  setenv("MALLOC_ARENA_MAX", "many", 1);
+  EXPECT_FALSE(ArenaLimitFromEnvironment());
+  unsetenv("MALLOC_ARENA_MAX");
+  setenv("GLIBC_TUNABLES", "glibc.malloc.arena_test=2", 1);
+  EXPECT_FALSE(ArenaLimitFromEnvironment());
+  setenv("GLIBC_TUNABLES",
+         "glibc.malloc.trim_threshold=1:glibc.malloc.arena_max=2", 1);
+  EXPECT_TRUE(ArenaLimitFromEnvironment());
+  unsetenv("GLIBC_TUNABLES");
+  if (max != nullptr) setenv("MALLOC_ARENA_MAX", saved_max.c_str(), 1);
+  if (tunables != nullptr) setenv("GLIBC_TUNABLES", saved_tunables.c_str(), 1);
+}
+
+TEST(CpuQuotaCores, ReadsCgroupCpuMaxLines) {
+  EXPECT_EQ(CpuQuotaCores("200000 100000"), 2.0);
+  EXPECT_EQ(CpuQuotaCores("150000 100000\n"), 1.5);
+  EXPECT_EQ(CpuQuotaCores("max 100000"), std::nullopt);  // no quota
+  EXPECT_EQ(CpuQuotaCores("-1 100000"), std::nullopt);   // cgroup v1: none
+  EXPECT_EQ(CpuQuotaCores(""), std::nullopt);
+  EXPECT_EQ(CpuQuotaCores("200000"), std::nullopt);
+  EXPECT_GE(UsableCores(), 1);
+}
 
 }  // namespace
 }  // namespace discern::common
