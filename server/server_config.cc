@@ -14,6 +14,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
+#include "core/common/memory.h"
 #include "core/io/yaml_text.h"
 #include "yaml-cpp/yaml.h"
 
@@ -151,9 +152,10 @@ absl::Status Validate(const ServerConfig& c) {
     return bad("retain_freed_memory_mb",
                absl::StrCat(c.retain_freed_memory_mb, " is outside [0, 2047]"));
   }
-  if (c.malloc_arenas < -1 || c.malloc_arenas > 1024) {
+  if (c.malloc_arenas < -1 || c.malloc_arenas > common::kMaxMallocArenas) {
     return bad("malloc_arenas",
-               absl::StrCat(c.malloc_arenas, " is outside [-1, 1024]"));
+               absl::StrCat(c.malloc_arenas, " is outside [-1, ",
+                            common::kMaxMallocArenas, "]"));
   }
   if (c.worker_threads < 1) return bad("worker_threads", "must be >= 1");
   if (c.max_concurrent_analyses < 1)

@@ -73,8 +73,9 @@ struct ServerConfig {
   // (CPU affinity, cgroup CPU quota: common::UsableCores), 0 = glibc's default
   // (8 per core), N = N. Each arena keeps the peak of the threads that used it
   // (it is not trimmed under retain_freed_memory_mb), so one per thread makes
-  // resident memory grow with the thread count; one per core cost nothing
-  // measurable in structure_bench (docs/hardening.md section 5).
+  // resident memory grow with the thread count. One per core cost nothing on
+  // single frames and about 2-5 % of throughput with both cores saturated
+  // (docs/hardening.md section 5).
   // MALLOC_ARENA_MAX / GLIBC_TUNABLES in the environment win. Range: [-1,
   // 1024].
   int malloc_arenas = -1;

@@ -134,11 +134,10 @@ int UsableCores() {
 }
 
 absl::Status LimitMallocArenas(int arenas) {
-  constexpr int kMaxArenas = 1024;
-  if (arenas < -1 || arenas > kMaxArenas) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("malloc_arenas: ", arenas, " is outside [-1, ", kMaxArenas,
-                     "] (-1 = one per core, 0 = glibc's default)"));
+  if (arenas < -1 || arenas > kMaxMallocArenas) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "malloc_arenas: ", arenas, " is outside [-1, ", kMaxMallocArenas,
+        "] (-1 = one per core, 0 = glibc's default)"));
   }
   if (arenas == 0) return absl::OkStatus();
 #if defined(DISCERN_SANITIZER_ALLOCATOR)

@@ -45,6 +45,7 @@ absl::Status RetainFreedMemory(int64_t bytes);
 // before threads allocate: glibc fixes its limit once it has made more than 8
 // arenas. kInvalidArgument below -1 or above 1024, kUnimplemented (arenas !=
 // 0) where malloc is not glibc's, kInternal if glibc refuses.
+inline constexpr int kMaxMallocArenas = 1024;
 absl::Status LimitMallocArenas(int arenas);
 
 // Whether the environment sets glibc's arena limit (a positive
