@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <optional>
 
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
@@ -15,6 +16,7 @@
 #include "client/proto_convert.h"
 #include "core/eval/dataset_evaluation.h"
 #include "core/eval/metrics.h"
+#include "core/eval/uois_metrics.h"
 #include "core/io/mosd.h"
 #include "core/synth/scene_generator.h"
 
@@ -82,6 +84,27 @@ absl::StatusOr<std::vector<SceneEntry>> ListScenes(const EvalCommand& c) {
   return scenes;
 }
 
+// The predicted object label image of a result (CV_16UC1 or CV_32SC1 of the
+// colour image's size, 0 none, > 0 one object id), or an empty Mat when it
+// carries none. The client decodes no object label image from AnalyzeResult,
+// so this is empty for every frame and UOIS is skipped; it is the one place
+// that hands the decoded image to the UOIS evaluation below.
+cv::Mat ObjectLabelImage(const FrameResult& /*result*/) { return cv::Mat(); }
+
+// The UOIS metrics (core/eval/uois_metrics.h) of a predicted object label
+// image against the scene's ground truth: every ground-truth label >= 2 is an
+// object, as in the reference evaluation (object_ids and min_object_pixels do
+// not apply). nullopt for an empty image. Errors: those of EvaluateUois (an
+// image of another size or type).
+absl::StatusOr<std::optional<eval::UoisMetrics>> UoisFromObjectLabels(
+    const eval::GroundTruth& truth, const cv::Mat& object_labels) {
+  if (object_labels.empty()) return std::nullopt;
+  absl::StatusOr<eval::UoisMetrics> m =
+      eval::EvaluateUois(truth.object_labels, object_labels);
+  if (!m.ok()) return m.status();
+  return *m;
+}
+
 std::string Rate(double r) { return absl::StrFormat("%.3f", r); }
 
 Table SummaryTable(const eval::EvalSummary& summary) {
@@ -91,6 +114,13 @@ Table SummaryTable(const eval::EvalSummary& summary) {
   for (const auto& [k, rate] : summary.overall.recall_at_k_mask)
     t.header.push_back(absl::StrCat("recall@", k));
   t.header.insert(t.header.end(), {"precision", "median_ms", "p95_ms"});
+  const bool uois = summary.overall.uois_frames > 0;
+  if (uois) {
+    t.header.insert(
+        t.header.end(),
+        {"uois_overlap_p", "uois_overlap_r", "uois_overlap_f",
+         "uois_boundary_p", "uois_boundary_r", "uois_boundary_f", "uois_075"});
+  }
   std::vector<const eval::EvalSummaryRow*> rows{&summary.overall};
   for (const eval::EvalSummaryRow& r : summary.categories) rows.push_back(&r);
   for (const eval::EvalSummaryRow* r : rows) {
@@ -109,6 +139,13 @@ Table SummaryTable(const eval::EvalSummary& summary) {
     row.insert(row.end(), {Rate(r->structure_precision),
                            absl::StrFormat("%.1f", r->median_ms),
                            absl::StrFormat("%.1f", r->p95_ms)});
+    if (uois) {
+      for (double mean :
+           {r->uois_overlap_precision, r->uois_overlap_recall,
+            r->uois_overlap_f, r->uois_boundary_precision,
+            r->uois_boundary_recall, r->uois_boundary_f, r->uois_075})
+        row.push_back(r->uois_frames > 0 ? Rate(mean) : "");
+    }
     t.rows.push_back(std::move(row));
   }
   return t;
@@ -181,13 +218,31 @@ absl::Status RunEval(const CommandContext& context,
     if (!e.ok())
       return absl::Status(e.status().code(),
                           absl::StrCat(entry.name, ": ", e.status().message()));
+    absl::StatusOr<std::optional<eval::UoisMetrics>> uois =
+        UoisFromObjectLabels(scene->truth, ObjectLabelImage(*result));
+    if (!uois.ok()) {
+      return absl::Status(
+          uois.status().code(),
+          absl::StrCat(entry.name, ": UOIS: ", uois.status().message()));
+    }
+    e->uois = *uois;
     dataset.Add(*e, ms);
+    std::string uois_text;
+    if (e->uois.has_value()) {
+      uois_text = absl::StrFormat(
+          "; UOIS overlap P/R/F %.3f/%.3f/%.3f, boundary P/R/F "
+          "%.3f/%.3f/%.3f, %%75 %.3f (%d predicted objects)",
+          e->uois->overlap_precision, e->uois->overlap_recall,
+          e->uois->overlap_f, e->uois->boundary_precision,
+          e->uois->boundary_recall, e->uois->boundary_f,
+          e->uois->objects_detected_075, e->uois->predicted_objects);
+    }
     log << absl::StrFormat(
                "scene %s (%s): %d objects, found %d by mask, %d by box; %d "
-               "structures; %.0f ms\n",
+               "structures%s; %.0f ms\n",
                entry.name, e->category.empty() ? "-" : e->category,
                e->objects.size(), e->found_mask, e->found_box, ranked.size(),
-               ms)
+               uois_text, ms)
         << std::flush;
     if (*writer != nullptr) {
       if (absl::Status s = (*writer)->Write(*result, ColorAsRgb(scene->frame));
@@ -213,6 +268,12 @@ absl::Status RunEval(const CommandContext& context,
                     {"time", "client round trip per frame"}},
         .tables = {{"Metrics", SummaryTable(summary)}},
         .frames = {}};
+    if (summary.overall.uois_frames > 0) {
+      report.summary.push_back(
+          {"uois_*",
+           "object label image against the ground truth objects: overlap and "
+           "boundary P / R / F and %75, means per image (docs/metrics.md)"});
+    }
     if (absl::Status s = (*writer)->WriteReport(std::move(report)); !s.ok())
       return s;
     log << "overlays: " << (*writer)->overlay_dir()

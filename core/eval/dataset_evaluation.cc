@@ -41,6 +41,21 @@ void AddTo(const FrameEvaluation& f, std::optional<double> time_ms,
   t.under_segmented_objects += f.under_segmented_objects;
   t.under_segmented_segments += f.under_segmented_segments;
   if (time_ms.has_value()) t.frame_times_ms.push_back(*time_ms);
+  if (f.uois.has_value()) {
+    const UoisMetrics& u = *f.uois;
+    UoisMetrics& sum = t.uois_sums;
+    ++t.uois_frames;
+    sum.overlap_precision += u.overlap_precision;
+    sum.overlap_recall += u.overlap_recall;
+    sum.overlap_f += u.overlap_f;
+    sum.boundary_precision += u.boundary_precision;
+    sum.boundary_recall += u.boundary_recall;
+    sum.boundary_f += u.boundary_f;
+    sum.objects_detected_075 += u.objects_detected_075;
+    sum.objects_detected_075_count += u.objects_detected_075_count;
+    sum.gt_objects += u.gt_objects;
+    sum.predicted_objects += u.predicted_objects;
+  }
 }
 
 double Rate(double num, double den) { return den > 0 ? num / den : 0.0; }
@@ -97,6 +112,15 @@ EvalSummaryRow SummarizeTotals(const std::string& category,
   r.timed_frames = static_cast<int>(t.frame_times_ms.size());
   r.median_ms = MedianMs(t.frame_times_ms);
   r.p95_ms = Percentile95Ms(t.frame_times_ms);
+  r.uois_frames = t.uois_frames;
+  const UoisMetrics& u = t.uois_sums;
+  r.uois_overlap_precision = Rate(u.overlap_precision, t.uois_frames);
+  r.uois_overlap_recall = Rate(u.overlap_recall, t.uois_frames);
+  r.uois_overlap_f = Rate(u.overlap_f, t.uois_frames);
+  r.uois_boundary_precision = Rate(u.boundary_precision, t.uois_frames);
+  r.uois_boundary_recall = Rate(u.boundary_recall, t.uois_frames);
+  r.uois_boundary_f = Rate(u.boundary_f, t.uois_frames);
+  r.uois_075 = Rate(u.objects_detected_075, t.uois_frames);
   return r;
 }
 
@@ -114,8 +138,14 @@ std::string FormatTable(const DatasetEvaluation& dataset) {
                                        "frames", "objects", "mask%", "box%");
   for (const auto& [k, rate] : s.overall.recall_at_k_mask)
     header += absl::StrFormat(" %6s", absl::StrCat("R@", k));
-  header += absl::StrFormat(" %6s %6s %5s %5s %5s %8s %8s\n", "prec%", "segp%",
+  header += absl::StrFormat(" %6s %6s %5s %5s %5s %8s %8s", "prec%", "segp%",
                             "over", "under", "mIoU", "med_ms", "p95_ms");
+  const bool uois = s.overall.uois_frames > 0;
+  if (uois) {
+    header += absl::StrFormat(" %5s %5s %5s %5s %5s %5s %5s", "oP%", "oR%",
+                              "oF%", "bP%", "bR%", "bF%", "%75");
+  }
+  header += "\n";
   std::string out = header;
   auto row = [&](const EvalSummaryRow& r) {
     std::string line = absl::StrFormat(
@@ -132,11 +162,20 @@ std::string FormatTable(const DatasetEvaluation& dataset) {
         Percent(r.segment_precision), r.over_segmented_objects,
         r.under_segmented_objects, r.mean_segmentation_mask_iou);
     if (r.timed_frames > 0) {
-      line += absl::StrFormat(" %8.1f %8.1f\n", r.median_ms, r.p95_ms);
+      line += absl::StrFormat(" %8.1f %8.1f", r.median_ms, r.p95_ms);
     } else {
-      line += absl::StrFormat(" %8s %8s\n", "-", "-");
+      line += absl::StrFormat(" %8s %8s", "-", "-");
     }
-    return line;
+    if (uois) {
+      for (double rate :
+           {r.uois_overlap_precision, r.uois_overlap_recall, r.uois_overlap_f,
+            r.uois_boundary_precision, r.uois_boundary_recall,
+            r.uois_boundary_f, r.uois_075}) {
+        line += r.uois_frames > 0 ? absl::StrFormat(" %5.1f", 100.0 * rate)
+                                  : absl::StrFormat(" %5s", "-");
+      }
+    }
+    return line + "\n";
   };
   for (const EvalSummaryRow& r : s.categories) out += row(r);
   out += row(s.overall);
@@ -170,6 +209,17 @@ nlohmann::json RowJson(const EvalSummaryRow& r) {
   j["timed_frames"] = r.timed_frames;
   j["median_ms"] = r.median_ms;
   j["p95_ms"] = r.p95_ms;
+  j["uois_frames"] = r.uois_frames;
+  auto uois = [&r](double mean) {
+    return r.uois_frames > 0 ? nlohmann::json(mean) : nlohmann::json(nullptr);
+  };
+  j["uois_overlap_precision"] = uois(r.uois_overlap_precision);
+  j["uois_overlap_recall"] = uois(r.uois_overlap_recall);
+  j["uois_overlap_f"] = uois(r.uois_overlap_f);
+  j["uois_boundary_precision"] = uois(r.uois_boundary_precision);
+  j["uois_boundary_recall"] = uois(r.uois_boundary_recall);
+  j["uois_boundary_f"] = uois(r.uois_boundary_f);
+  j["uois_075"] = uois(r.uois_075);
   return j;
 }
 

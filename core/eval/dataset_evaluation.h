@@ -44,6 +44,10 @@ struct EvalTotals {
   // Over objects, for the mean best IoU.
   double sum_segmentation_mask_iou = 0.0;
   std::vector<double> frame_times_ms;
+  // Frames carrying UOIS metrics, and the field-wise sums of their metrics
+  // (object counts summed too), for per-image means.
+  int uois_frames = 0;
+  UoisMetrics uois_sums;
 };
 
 class DatasetEvaluation {
@@ -85,6 +89,17 @@ struct EvalSummaryRow {
   int timed_frames = 0;
   double median_ms = 0.0;  // 0 when no frame was timed
   double p95_ms = 0.0;     // nearest-rank 95th percentile
+  // UOIS metrics (uois_metrics.h): means over the uois_frames frames that
+  // carry them (each image weighs the same, as in the reference's dataset
+  // figures); 0 when none does.
+  int uois_frames = 0;
+  double uois_overlap_precision = 0.0;
+  double uois_overlap_recall = 0.0;
+  double uois_overlap_f = 0.0;
+  double uois_boundary_precision = 0.0;
+  double uois_boundary_recall = 0.0;
+  double uois_boundary_f = 0.0;
+  double uois_075 = 0.0;  // mean of objects_detected_075
 };
 
 struct EvalSummary {
@@ -101,11 +116,14 @@ EvalSummary Summarize(const DatasetEvaluation& dataset);
 double MedianMs(std::vector<double> values_ms);
 double Percentile95Ms(std::vector<double> values_ms);
 
-// A fixed-width text table: one row per category and an "all" row.
+// A fixed-width text table: one row per category and an "all" row. When some
+// frame carries UOIS metrics, seven more columns (in %) end each row: overlap
+// P, R, F ("oP%", "oR%", "oF%"), boundary P, R, F ("bP%", "bR%", "bF%") and
+// "%75", "-" for a category without UOIS frames.
 std::string FormatTable(const DatasetEvaluation& dataset);
 
 // The summary as a JSON object (keys as the EvalSummaryRow field names; recall
-// as {"1": rate, ...}).
+// as {"1": rate, ...}; the UOIS means are null when uois_frames is 0).
 std::string ToJson(const EvalSummary& summary);
 
 }  // namespace discern::eval

@@ -15,6 +15,7 @@
 #ifndef DISCERN_CORE_EVAL_METRICS_H_
 #define DISCERN_CORE_EVAL_METRICS_H_
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,7 @@
 #include "absl/status/statusor.h"
 #include "core/common/label_image.h"
 #include "core/common/scene.h"
+#include "core/eval/uois_metrics.h"
 #include "opencv2/core.hpp"
 
 namespace discern::eval {
@@ -111,6 +113,9 @@ struct FrameEvaluation {
   int segments_matched = 0;
   int segments = 0;  // distinct segment values >= 0 in the scene segmentation
   int under_segmented_segments = 0;
+  // The UOIS metrics of the frame's object label image (uois_metrics.h), set
+  // by the caller when there is one; EvaluateFrame leaves it empty.
+  std::optional<UoisMetrics> uois;
 };
 
 // Evaluates one frame. `ranked_structures` is in rank order (index 0 best; the

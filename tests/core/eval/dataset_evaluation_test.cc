@@ -113,5 +113,80 @@ TEST(DatasetEvaluation, FormatsATableAndJson) {
   EXPECT_DOUBLE_EQ(j["overall"]["median_ms"].get<double>(), 12.5);
 }
 
+UoisMetrics Uois(double overlap_f, double boundary_f, double detected) {
+  UoisMetrics u;
+  u.overlap_precision = u.overlap_recall = u.overlap_f = overlap_f;
+  u.boundary_precision = u.boundary_recall = u.boundary_f = boundary_f;
+  u.objects_detected_075 = detected;
+  u.gt_objects = 4;
+  return u;
+}
+
+// UOIS figures are means over the frames that carry them (each image weighs
+// the same whatever its object count), overall and per category; frames
+// without them are left out of those means but still counted elsewhere.
+TEST(DatasetEvaluation, AveragesUoisPerImageOverallAndPerCategory) {
+  DatasetEvaluation d;
+  FrameEvaluation a = Frame("boxes", 4, 3, 0);
+  a.uois = Uois(0.9, 0.6, 0.75);
+  FrameEvaluation b = Frame("boxes", 2, 2, 0);
+  b.uois = Uois(0.5, 0.4, 0.5);
+  FrameEvaluation c = Frame("cylinders", 4, 1, 0);
+  c.uois = Uois(0.3, 0.2, 0.0);
+  FrameEvaluation without = Frame("cylinders", 2, 0, 0);
+  d.Add(a);
+  d.Add(b);
+  d.Add(c);
+  d.Add(without);
+  EXPECT_EQ(d.overall().uois_frames, 3);
+  EXPECT_EQ(d.overall().uois_sums.gt_objects, 12);
+
+  const EvalSummary s = Summarize(d);
+  EXPECT_EQ(s.overall.frames, 4);
+  EXPECT_EQ(s.overall.uois_frames, 3);
+  // Overall: (0.9 + 0.5 + 0.3) / 3, (0.6 + 0.4 + 0.2) / 3, (0.75 + 0.5 + 0)
+  // / 3.
+  EXPECT_DOUBLE_EQ(s.overall.uois_overlap_f, 1.7 / 3.0);
+  EXPECT_DOUBLE_EQ(s.overall.uois_overlap_precision, 1.7 / 3.0);
+  EXPECT_DOUBLE_EQ(s.overall.uois_boundary_recall, 1.2 / 3.0);
+  EXPECT_DOUBLE_EQ(s.overall.uois_075, 1.25 / 3.0);
+  ASSERT_EQ(s.categories.size(), 2u);
+  // boxes: (0.9 + 0.5) / 2 = 0.7, (0.6 + 0.4) / 2 = 0.5, (0.75 + 0.5) / 2.
+  EXPECT_EQ(s.categories[0].uois_frames, 2);
+  EXPECT_DOUBLE_EQ(s.categories[0].uois_overlap_f, 0.7);
+  EXPECT_DOUBLE_EQ(s.categories[0].uois_boundary_f, 0.5);
+  EXPECT_DOUBLE_EQ(s.categories[0].uois_075, 0.625);
+  // cylinders: only c carries UOIS.
+  EXPECT_EQ(s.categories[1].uois_frames, 1);
+  EXPECT_DOUBLE_EQ(s.categories[1].uois_overlap_recall, 0.3);
+  EXPECT_DOUBLE_EQ(s.categories[1].uois_boundary_precision, 0.2);
+  EXPECT_DOUBLE_EQ(s.categories[1].uois_075, 0.0);
+
+  const std::string table = FormatTable(d);
+  EXPECT_THAT(table, HasSubstr("oF%"));
+  EXPECT_THAT(table, HasSubstr("%75"));
+  EXPECT_THAT(table, HasSubstr(" 70.0"));  // boxes overlap F
+  EXPECT_THAT(table, HasSubstr(" 62.5"));  // boxes %75
+  const nlohmann::json j = nlohmann::json::parse(ToJson(s));
+  EXPECT_EQ(j["overall"]["uois_frames"], 3);
+  EXPECT_DOUBLE_EQ(j["categories"][0]["uois_overlap_f"].get<double>(), 0.7);
+  EXPECT_DOUBLE_EQ(j["categories"][0]["uois_boundary_f"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(j["categories"][0]["uois_075"].get<double>(), 0.625);
+  EXPECT_DOUBLE_EQ(j["overall"]["uois_overlap_recall"].get<double>(),
+                   1.7 / 3.0);
+}
+
+// Without any UOIS frame the table keeps its columns and the JSON means are
+// null rather than a misleading 0.
+TEST(DatasetEvaluation, LeavesUoisOutWhenNoFrameHasIt) {
+  DatasetEvaluation d;
+  d.Add(Frame("boxes", 4, 3, 0), 12.5);
+  EXPECT_THAT(FormatTable(d), ::testing::Not(HasSubstr("oF%")));
+  const nlohmann::json j = nlohmann::json::parse(ToJson(Summarize(d)));
+  EXPECT_EQ(j["overall"]["uois_frames"], 0);
+  EXPECT_TRUE(j["overall"]["uois_overlap_f"].is_null());
+  EXPECT_TRUE(j["overall"]["uois_075"].is_null());
+}
+
 }  // namespace
 }  // namespace discern::eval
