@@ -452,8 +452,18 @@ absl::StatusOr<cv::Mat> DepthFromProto(const v1::RangeData& proto,
   return Invalid(field, "no depth data (set raw_depth or depth_png)");
 }
 
+absl::Status CheckFrameId(std::string_view frame_id, const std::string& field) {
+  if (frame_id.size() > kMaxFrameIdBytes) {
+    return Invalid(field + ".frame_id",
+                   absl::StrCat("must have at most ", kMaxFrameIdBytes,
+                                " bytes, got ", frame_id.size()));
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<RgbdFrame> FrameFromProto(const v1::Frame& proto,
                                          const std::string& field) {
+  DISCERN_RETURN_IF_ERROR(CheckFrameId(proto.frame_id(), field));
   RgbdFrame frame;
   frame.frame_id = proto.frame_id();
   frame.timestamp_ns = proto.timestamp_ns();
@@ -535,6 +545,7 @@ absl::StatusOr<v1::Frame> FrameToProto(const RgbdFrame& frame,
 
 absl::Status FrameToProto(const RgbdFrame& frame, v1::Frame* out,
                           const FrameEncoding& encoding) {
+  DISCERN_RETURN_IF_ERROR(CheckFrameId(frame.frame_id, "frame"));
   DISCERN_RETURN_IF_ERROR(Validate(frame));
   v1::Frame proto;
   proto.set_frame_id(frame.frame_id);

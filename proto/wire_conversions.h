@@ -23,6 +23,7 @@
 #define DISCERN_PROTO_WIRE_CONVERSIONS_H_
 
 #include <string>
+#include <string_view>
 
 #include "Eigen/Geometry"
 #include "absl/status/status.h"
@@ -52,8 +53,17 @@ PixelBox FromProto(const v1::BoundingBox& proto);
 // --- Frames
 // ---------------------------------------------------------------------------------------------------
 
+// The longest frame_id accepted, in bytes (as for model labels): ids are echoed
+// in results and kept in a stream's dropped-frame report.
+inline constexpr size_t kMaxFrameIdBytes = 256;
+
+// OK, or kInvalidArgument "<field>.frame_id: must have at most 256 bytes, got
+// N".
+absl::Status CheckFrameId(std::string_view frame_id, const std::string& field);
+
 // The core frame of a wire frame (colour, range, intrinsics, transform, id,
-// timestamp), validated with Validate(RgbdFrame) as well. `field` prefixes
+// timestamp), validated with Validate(RgbdFrame) as well. The frame_id is
+// checked first (CheckFrameId), before any image is decoded. `field` prefixes
 // every error message.
 absl::StatusOr<RgbdFrame> FrameFromProto(const v1::Frame& proto,
                                          const std::string& field = "frame");
@@ -68,8 +78,9 @@ struct FrameEncoding {
 
 // The wire form of a core frame: colour and depth as `encoding` says or a
 // packed point set, intrinsics, the transform as a 4x4 matrix. Errors: those of
-// Validate(RgbdFrame); with encode_png, depths beyond 65.535 m. The second form
-// writes into an existing message (e.g. request.mutable_frame()).
+// CheckFrameId and Validate(RgbdFrame); with encode_png, depths beyond 65.535
+// m. The second form writes into an existing message (e.g.
+// request.mutable_frame()).
 absl::StatusOr<v1::Frame> FrameToProto(const RgbdFrame& frame,
                                        const FrameEncoding& encoding = {});
 absl::Status FrameToProto(const RgbdFrame& frame, v1::Frame* proto,

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <deque>
+#include <limits>
 #include <utility>
 
 #include "absl/strings/match.h"
@@ -12,6 +13,7 @@
 #include "core/common/status_macros.h"
 #include "server/logging.h"
 #include "server/proto_conversions.h"
+#include "server/result_size.h"
 #include "server/status_conversions.h"
 
 namespace discern::server {
@@ -144,6 +146,18 @@ class StreamReactor
     Pending pending;
     pending.received = absl::Now();
     pending.frame = std::move(*request_.mutable_frame());
+    if (absl::Status id = wire::CheckFrameId(pending.frame.frame_id(), "frame");
+        !id.ok()) {
+      // Refused on receipt: only the id's first bytes and the timestamp are
+      // kept (for the error result or the dropped-frame report), the rest is
+      // freed now.
+      v1::Frame refused;
+      refused.set_timestamp_ns(pending.frame.timestamp_ns());
+      refused.set_frame_id(std::move(*pending.frame.mutable_frame_id()));
+      TruncateUtf8(wire::kMaxFrameIdBytes, refused.mutable_frame_id());
+      pending.frame = std::move(refused);
+      pending.error = std::move(id);
+    }
     if (first_) {
       first_ = false;
       real_time_ =
@@ -161,8 +175,9 @@ class StreamReactor
         options_ = std::make_shared<const pipeline::PipelineOptions>(
             *std::move(options));
       } else {
-        pending.error = options.status();  // this frame fails; later frames
-                                           // keep the previous options
+        // This frame fails (unless it already has); later frames keep the
+        // previous options.
+        if (pending.error.ok()) pending.error = options.status();
       }
     }
     pending.options = options_;
@@ -170,7 +185,11 @@ class StreamReactor
     if (real_time_ && !queue_.empty()) {
       // Keep only the newest waiting frame; the replaced one is reported in the
       // next result.
-      dropped_.push_back(queue_.back().frame.frame_id());
+      ++dropped_count_;
+      dropped_ids_.push_back(
+          std::move(*queue_.back().frame.mutable_frame_id()));
+      if (dropped_ids_.size() > kMaxReportedDroppedFrameIds)
+        dropped_ids_.pop_front();
       queue_.pop_back();
       service_->metrics_->AddDroppedFrames(1);
       service_->metrics_->AddQueueDepth(-1);
@@ -308,11 +327,20 @@ class StreamReactor
                                        static_cast<int>(status.code()));
       service_->metrics_->ObserveLatency("StreamAnalyze",
                                          MsSince(pending.received));
-      absl::MutexLock lock(&mu_);
-      result->set_dropped_frames_before(static_cast<uint32_t>(dropped_.size()));
-      for (std::string& id : dropped_)
+      uint64_t dropped_count = 0;
+      std::deque<std::string> dropped_ids;
+      {
+        absl::MutexLock lock(&mu_);
+        dropped_count = std::exchange(dropped_count_, 0);
+        dropped_ids.swap(dropped_ids_);
+      }
+      result->set_dropped_frames_before(
+          static_cast<uint32_t>(std::min<uint64_t>(
+              dropped_count, std::numeric_limits<uint32_t>::max())));
+      for (std::string& id : dropped_ids)
         result->add_dropped_frame_ids(std::move(id));
-      dropped_.clear();
+      FitResultToSize(service_->options_.max_send_message_bytes, result);
+      absl::MutexLock lock(&mu_);
       if (!cancelled_) out_.push_back(std::move(response));
       processing_ = false;
       MaybeWriteLocked();
@@ -333,7 +361,10 @@ class StreamReactor
   std::deque<Pending> queue_ ABSL_GUARDED_BY(mu_);
   std::deque<v1::StreamAnalyzeResponse> out_
       ABSL_GUARDED_BY(mu_);  // front is being written when writing_
-  std::vector<std::string> dropped_ ABSL_GUARDED_BY(mu_);
+  // REAL_TIME: frames replaced since the last result, and the ids of the last
+  // kMaxReportedDroppedFrameIds of them (each at most kMaxFrameIdBytes).
+  uint64_t dropped_count_ ABSL_GUARDED_BY(mu_) = 0;
+  std::deque<std::string> dropped_ids_ ABSL_GUARDED_BY(mu_);
   std::shared_ptr<const pipeline::PipelineOptions> options_ ABSL_GUARDED_BY(
       mu_) = std::make_shared<const pipeline::PipelineOptions>();
   bool first_ ABSL_GUARDED_BY(mu_) = true;
@@ -483,8 +514,12 @@ grpc::ServerUnaryReactor* DiscernService::Analyze(
                                 const CancelToken& token) -> absl::Status {
         DISCERN_ASSIGN_OR_RETURN(pipeline::PipelineOptions options,
                                  OptionsFromProto(request->options()));
-        return AnalyzeFrame(p, request->frame(), options, token, metrics_,
-                            response->mutable_result());
+        DISCERN_RETURN_IF_ERROR(AnalyzeFrame(p, request->frame(), options,
+                                             token, metrics_,
+                                             response->mutable_result()));
+        FitResultToSize(options_.max_send_message_bytes,
+                        response->mutable_result());
+        return absl::OkStatus();
       });
 }
 

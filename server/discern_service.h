@@ -8,7 +8,8 @@
 // analyses them one after the other, so results leave in frame order. LOSSLESS
 // streams stop reading when the queue is full (HTTP/2 flow control then holds
 // the sender back); REAL_TIME streams keep only the newest waiting frame and
-// report each replaced frame in the next result. An invalid frame gives a
+// report each replaced frame in the next result (the exact count, and the ids
+// of the last kMaxReportedDroppedFrameIds). An invalid frame gives a
 // result with `error` set and the stream goes on. Writes are bounded too: a
 // stream whose client does not read its results stops being analysed until it
 // does.
@@ -41,6 +42,11 @@
 #include "server/worker_pool.h"
 
 namespace discern::server {
+
+// REAL_TIME streams: a result names at most this many dropped frames (the
+// newest ones); its dropped_frames_before stays exact. With frame ids capped at
+// wire::kMaxFrameIdBytes a stream holds at most 64 x 256 bytes of them.
+inline constexpr size_t kMaxReportedDroppedFrameIds = 64;
 
 struct ServiceOptions {
   int worker_threads = 2;  // pool threads doing the heavy work. >= 1

@@ -6,9 +6,15 @@
 // per-frame error results while the stream goes on; a client process killed
 // mid-stream (SIGKILL, no goodbye) leaves no open stream behind.
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <functional>
 #include <limits>
 #include <string>
@@ -22,6 +28,7 @@
 #include "opencv2/core.hpp"
 #include "opencv2/imgcodecs.hpp"
 #include "protos/grpc/health/v1/health.grpc.pb.h"
+#include "server/status_conversions.h"
 #include "tests/client/subprocess.h"
 #include "tests/server/server_test_util.h"
 
@@ -52,6 +59,50 @@ std::string ColorAs(const std::string& ext) {
   std::vector<uchar> bytes;
   EXPECT_TRUE(cv::imencode(ext, rgb, bytes));
   return std::string(bytes.begin(), bytes.end());
+}
+
+// A 32x24 frame with depth: cheap to send and to analyse.
+const v1::Frame& TinyFrame() {
+  static const auto* frame = new v1::Frame(SyntheticFrames(1, 0.05, 21).at(0));
+  return *frame;
+}
+
+// Resident memory of this process (the server and its test client), bytes.
+int64_t ResidentBytes() {
+  std::ifstream statm("/proc/self/statm");
+  int64_t pages = 0, resident = 0;
+  statm >> pages >> resident;
+  return resident * ::sysconf(_SC_PAGESIZE);
+}
+
+// Samples ResidentBytes every 5 ms until destroyed; Peak() is the largest
+// sample.
+class ResidentPeak {
+ public:
+  ResidentPeak() : peak_(ResidentBytes()), thread_([this] { Run(); }) {}
+  ~ResidentPeak() {
+    stop_ = true;
+    thread_.join();
+  }
+  int64_t Peak() const { return peak_.load(); }
+
+ private:
+  void Run() {
+    while (!stop_) {
+      const int64_t now = ResidentBytes();
+      if (now > peak_.load()) peak_ = now;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  }
+  std::atomic<int64_t> peak_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+// The frame index in an id "<prefix><index>_xxx...".
+int IndexOf(const std::string& id, const std::string& prefix) {
+  if (id.rfind(prefix, 0) != 0) return -1;
+  return std::atoi(id.c_str() + prefix.size());
 }
 
 void SetFloatDepth(v1::Frame* f, int x, int y, float value) {
@@ -318,6 +369,12 @@ std::vector<BadCase> Catalogue() {
                },
                grpc::StatusCode::INVALID_ARGUMENT,
                "tabletop.min_cluster_points"});
+  c.push_back({"frame_id over 256 bytes",
+               [](v1::AnalyzeRequest* r) {
+                 r->mutable_frame()->set_frame_id(std::string(300, 'i'));
+               },
+               grpc::StatusCode::INVALID_ARGUMENT,
+               "frame.frame_id: must have at most 256 bytes, got 300"});
   c.push_back({"unknown pipeline value",
                [](v1::AnalyzeRequest* r) {
                  r->mutable_options()->add_pipelines(
@@ -482,6 +539,204 @@ TEST_F(BadInputCatalogueTest,
     }
   }
   ExpectHealthy("a stream with garbage");
+}
+
+// The crash of a REAL_TIME stream: tiny frames with 512 KiB ids, written as
+// fast as the server reads them, while the client reads no result until it has
+// written them all. Every id is refused on receipt and only its first 256
+// bytes are kept, so the dropped-frame report stays small, every frame is
+// either answered (an error result naming frame_id) or counted as dropped, and
+// the process's resident memory stays within a bound that holds whatever the
+// number of frames (the ids sent add up to 150 MiB).
+TEST_F(BadInputCatalogueTest,
+       RealTimeStreamOfOverlongIdsAnswersOrCountsEveryFrameInBoundedMemory) {
+  constexpr int kFrames = 300;
+  constexpr size_t kIdBytes = 512 << 10;
+  const int64_t before = ResidentBytes();
+  ResidentPeak peak;
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() +
+                       std::chrono::seconds(240));
+  auto stream = stub_->StreamAnalyze(&context);
+  v1::StreamAnalyzeRequest request;
+  *request.mutable_frame() = TinyFrame();
+  *request.mutable_options() = TabletopOptions();
+  request.mutable_options()->set_stream_mode(v1::STREAM_MODE_REAL_TIME);
+  const absl::Time start = absl::Now();
+  int written = 0;
+  for (int i = 0; i < kFrames; ++i) {
+    std::string id = absl::StrCat("big", i, "_");
+    id.resize(kIdBytes, 'x');
+    request.mutable_frame()->set_frame_id(std::move(id));
+    if (!stream->Write(request)) break;
+    ++written;
+    request.clear_options();
+  }
+  stream->WritesDone();
+  std::vector<v1::AnalyzeResult> results;
+  v1::StreamAnalyzeResponse response;
+  while (stream->Read(&response)) results.push_back(response.result());
+  const grpc::Status status = stream->Finish();
+  const double seconds = absl::ToDoubleSeconds(absl::Now() - start);
+  const int64_t growth = peak.Peak() - before;
+  uint64_t dropped = 0;
+  for (const v1::AnalyzeResult& r : results)
+    dropped += r.dropped_frames_before();
+  std::printf(
+      "%d frames with %zu-byte ids in %.2f s: %zu answered, %llu reported "
+      "dropped, peak resident growth %.1f MiB, stream %s\n",
+      kFrames, kIdBytes, seconds, results.size(),
+      static_cast<unsigned long long>(dropped), growth / 1048576.0,
+      GrpcCodeName(static_cast<int>(status.error_code())));
+  ASSERT_EQ(written, kFrames);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  for (const v1::AnalyzeResult& r : results) {
+    SCOPED_TRACE(r.frame_id().substr(0, 16));
+    EXPECT_LE(r.frame_id().size(), 256u);
+    EXPECT_GE(IndexOf(r.frame_id(), "big"), 0);
+    ASSERT_TRUE(r.has_error());
+    EXPECT_EQ(r.error().code(),
+              static_cast<int>(grpc::StatusCode::INVALID_ARGUMENT));
+    EXPECT_THAT(r.error().message(),
+                HasSubstr("frame.frame_id: must have at most 256 bytes, got "
+                          "524288"));
+    EXPECT_LE(r.dropped_frame_ids_size(), 64);
+    for (const std::string& id : r.dropped_frame_ids())
+      EXPECT_LE(id.size(), 256u);
+  }
+  EXPECT_EQ(results.size() + dropped, static_cast<uint64_t>(kFrames));
+  ASSERT_FALSE(results.empty());
+  EXPECT_EQ(IndexOf(results.back().frame_id(), "big"), kFrames - 1);
+  EXPECT_LT(growth, int64_t{64} << 20);
+  ExpectHealthy("a REAL_TIME stream of overlong ids");
+}
+
+// A REAL_TIME stream of a 320x240 frame (structure discovery) and 400 tiny
+// frames with 256-byte ids (the longest allowed), written without pause: far
+// more than 64 frames arrive before a result is made. The count of dropped
+// frames is exact and each result names the newest 64 of its dropped frames.
+TEST_F(BadInputCatalogueTest,
+       RealTimeStreamReportsTheExactDropCountAndTheNewestIds) {
+  constexpr int kTiny = 400;
+  std::vector<v1::StreamAnalyzeRequest> requests;
+  v1::StreamAnalyzeRequest first;
+  *first.mutable_frame() = SyntheticFrames(1, 0.5, 5).at(0);
+  first.mutable_frame()->set_frame_id("t0_slow");
+  first.mutable_options()->set_stream_mode(v1::STREAM_MODE_REAL_TIME);
+  requests.push_back(first);
+  for (int i = 1; i <= kTiny; ++i) {
+    v1::StreamAnalyzeRequest r;
+    *r.mutable_frame() = TinyFrame();
+    std::string id = absl::StrCat("t", i, "_");
+    id.resize(256, 'y');
+    r.mutable_frame()->set_frame_id(std::move(id));
+    requests.push_back(std::move(r));
+  }
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() +
+                       std::chrono::seconds(240));
+  auto stream = stub_->StreamAnalyze(&context);
+  std::vector<v1::AnalyzeResult> results;
+  std::thread reader([&] {
+    v1::StreamAnalyzeResponse response;
+    while (stream->Read(&response)) results.push_back(response.result());
+  });
+  size_t written = 0;
+  while (written < requests.size() && stream->Write(requests[written]))
+    ++written;
+  stream->WritesDone();
+  reader.join();
+  const grpc::Status status = stream->Finish();
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(written, requests.size());
+
+  // The frames not answered, in send order, are the dropped ones; result k
+  // reports the next dropped_frames_before of them and names the last 64.
+  std::vector<bool> answered(requests.size(), false);
+  for (const v1::AnalyzeResult& r : results) {
+    const int i = IndexOf(r.frame_id(), "t");
+    ASSERT_GE(i, 0) << r.frame_id();
+    answered[i] = true;
+  }
+  std::vector<int> dropped;
+  for (size_t i = 0; i < answered.size(); ++i)
+    if (!answered[i]) dropped.push_back(static_cast<int>(i));
+  size_t next = 0;
+  uint32_t largest = 0;
+  for (const v1::AnalyzeResult& r : results) {
+    const uint32_t d = r.dropped_frames_before();
+    largest = std::max(largest, d);
+    ASSERT_LE(next + d, dropped.size());
+    ASSERT_EQ(r.dropped_frame_ids_size(),
+              static_cast<int>(std::min<uint32_t>(d, 64)));
+    for (int k = 0; k < r.dropped_frame_ids_size(); ++k) {
+      EXPECT_EQ(IndexOf(r.dropped_frame_ids(k), "t"),
+                dropped[next + d - r.dropped_frame_ids_size() + k]);
+    }
+    next += d;
+  }
+  EXPECT_EQ(next, dropped.size());
+  EXPECT_EQ(results.size() + dropped.size(), requests.size());
+  EXPECT_TRUE(answered.back());
+  // 400 small writes take less than the first frame's analysis.
+  EXPECT_GT(largest, 64u) << "no result had more than 64 drops";
+  std::printf("%zu frames: %zu answered, %zu dropped, at most %u per result\n",
+              requests.size(), results.size(), dropped.size(), largest);
+}
+
+// With a 4 KiB send limit a result no longer fits: it is cut, says so, and
+// the call (unary and stream) still succeeds.
+TEST_F(BadInputCatalogueTest, ResultOverTheSendLimitIsCutAndSaysSo) {
+  ServerConfig config = LoopbackConfig();
+  config.max_send_message_bytes = 4096;
+  absl::StatusOr<std::unique_ptr<DiscernServer>> small =
+      DiscernServer::Start(config);
+  ASSERT_TRUE(small.ok()) << small.status();
+  auto stub = Connect(**small);
+  v1::AnalyzeRequest request = GoodRequest();
+  request.mutable_options()->mutable_include_label_image()->set_value(true);
+
+  v1::AnalyzeResponse full;
+  {
+    grpc::ClientContext context;
+    ASSERT_TRUE(stub_->Analyze(&context, request, &full).ok());
+  }
+  ASSERT_GT(full.result().ByteSizeLong(), 4096u);
+  EXPECT_FALSE(full.result().truncated());
+
+  grpc::ClientContext context;
+  v1::AnalyzeResponse cut;
+  const grpc::Status status = stub->Analyze(&context, request, &cut);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_LE(cut.ByteSizeLong(), 4096u);
+  EXPECT_TRUE(cut.result().truncated());
+  EXPECT_THAT(cut.result().truncated_reason(),
+              HasSubstr("exceeds max_send_message_bytes 4096"));
+  EXPECT_EQ(cut.result().frame_id(), request.frame().frame_id());
+  // Masks and the label image go first; the structures themselves fit.
+  EXPECT_EQ(cut.result().structures_size(), full.result().structures_size());
+
+  grpc::ClientContext stream_context;
+  auto stream = stub->StreamAnalyze(&stream_context);
+  for (int i = 0; i < 3; ++i) {
+    v1::StreamAnalyzeRequest r;
+    *r.mutable_frame() = GoodFrames()[i];
+    r.mutable_frame()->set_frame_id(absl::StrCat("cut", i));
+    if (i == 0) *r.mutable_options() = request.options();
+    ASSERT_TRUE(stream->Write(r));
+  }
+  stream->WritesDone();
+  int n = 0;
+  v1::StreamAnalyzeResponse response;
+  while (stream->Read(&response)) {
+    EXPECT_EQ(response.result().frame_id(), absl::StrCat("cut", n));
+    EXPECT_TRUE(response.result().truncated());
+    ++n;
+  }
+  const grpc::Status stream_status = stream->Finish();
+  EXPECT_TRUE(stream_status.ok()) << stream_status.error_message();
+  EXPECT_EQ(n, 3);
+  (*small)->Shutdown(absl::Seconds(5));
 }
 
 // A client process streaming at full speed is SIGKILLed (no WritesDone, no

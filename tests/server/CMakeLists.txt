@@ -26,6 +26,11 @@ target_include_directories(discern_server_test_protos PUBLIC ${discern_test_prot
 target_link_libraries(discern_server_test_protos PUBLIC protobuf::libprotobuf gRPC::grpc++)
 target_compile_options(discern_server_test_protos PRIVATE -w)
 
+discern_cc_test(NAME server_result_size_test
+  SRCS result_size_test.cc
+  DEPS discern::server_lib
+  TIMEOUT 60 LABELS server)
+
 discern_cc_test(NAME server_config_test
   SRCS server_config_test.cc
   DEPS discern::server_lib discern::synth
