@@ -136,8 +136,31 @@ struct SceneOptions {
 // OK, or kInvalidArgument naming the first field out of range.
 absl::Status Validate(const SceneOptions& options);
 
-enum class ShapeKind { kBox, kCylinder, kSphere };
+// GenerateScene uses the first three; the clutter scenes
+// (clutter_generator.h) all of them.
+enum class ShapeKind {
+  kBox,
+  kCylinder,
+  kSphere,
+  // An open hemispherical shell, rim up: outer radius r, wall
+  // wall_thickness_m; dimensions 2r, 2r, r, origin at the box centre (the
+  // rim's plane is z = +r/2).
+  kBowl,
+  // A cylindrical shell open at the top with a bottom (cup, pot, bin): radius
+  // r, height h, wall and bottom wall_thickness_m; dimensions 2r, 2r, h.
+  kOpenCylinder,
+  kEllipsoid,  // semi-axes half the dimensions along x, y, z
+  kCompound,   // the union of `parts` (2 or 3 primitives that overlap)
+};
 enum class TextureKind { kPlain, kStripes, kChecker, kNoise };
+
+// One primitive of a kCompound object.
+struct ObjectPart {
+  ShapeKind shape = ShapeKind::kBox;                       // never kCompound
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // -> colour camera
+  Eigen::Vector3d dimensions = Eigen::Vector3d::Zero();    // as SceneObject's
+  double wall_thickness_m = 0.0;  // kBowl, kOpenCylinder
+};
 
 struct SceneObject {
   int id = 0;  // its label in instance_labels, 2..N+1
@@ -146,13 +169,24 @@ struct SceneObject {
   Rgb8 color;  // base albedo (textures mix it with a second colour)
   // Object -> colour camera: the object's centre (box centre, cylinder axis
   // midpoint, sphere centre) and axes (z up, x/y the box sides), in the colour
-  // camera's frame.
+  // camera's frame. Clutter scenes tilt some objects, so z need not be up.
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
   // Full side lengths along the object's x, y, z, metres (cylinder: 2r, 2r, h;
   // sphere: 2r, 2r, 2r).
   Eigen::Vector3d dimensions = Eigen::Vector3d::Zero();
-  int resting_on = 1;  // 1 = the table, else the id of the box it is stacked on
-  PixelBox box;        // of its visible pixels in instance_labels
+  // 1 = the table, else the id of the object it is stacked on (GenerateScene:
+  // always a box); 0 = a background surface (the clutter scenes' second
+  // surface).
+  int resting_on = 1;
+  // The id of the object it leans against (tilted, bottom on its support); 0 =
+  // none. Only the clutter scenes lean objects.
+  int leaning_on = 0;
+  double wall_thickness_m = 0.0;  // kBowl, kOpenCylinder
+  // kCompound: its primitives (pose, dimensions) whose union is the object;
+  // then pose and dimensions are those of the parts' bounding box in the
+  // object's frame. Empty for the other shapes.
+  std::vector<ObjectPart> parts;
+  PixelBox box;  // of its visible pixels in instance_labels
   int visible_pixel_count = 0;
   // Pixels whose colour-camera ray meets the object at all (occluded or not).
   int unoccluded_pixel_count = 0;
@@ -161,7 +195,7 @@ struct SceneObject {
 };
 
 struct ScenePlane {
-  std::string name;  // "table", "wall", "floor"
+  std::string name;  // "table", "wall", "floor", "side_wall", "second_surface"
   // n . x + d = 0 in the colour camera's frame, |n| = 1, n towards the camera
   // (d > 0).
   Eigen::Vector4d coefficients = Eigen::Vector4d::Zero();
@@ -180,7 +214,9 @@ struct SyntheticScene {
   // surface).
   cv::Mat ideal_depth;
   std::vector<SceneObject> objects;
-  std::vector<ScenePlane> planes;  // table, wall, floor
+  // table, wall, floor; clutter scenes add "side_wall" and "second_surface"
+  // (the top of the shelf or second table) when they have them, label 0.
+  std::vector<ScenePlane> planes;
   // World (z up, table top centre at (0, 0, h)) -> colour camera.
   Eigen::Isometry3d world_to_color;
   Eigen::Vector2d table_size_m{0.0,

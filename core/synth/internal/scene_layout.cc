@@ -18,13 +18,14 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kEps = 1e-9;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// Surface ids of a ray hit: the fixed surfaces, then objects from kFirstObject
-// on.
+// Surface ids of a ray hit: the fixed surfaces, the furniture blocks (Hit's
+// block says which), then object primitives from kFirstObject on.
 constexpr int kNoSurface = -1;
 constexpr int kFloor = 0;
 constexpr int kWall = 1;
 constexpr int kTable = 2;
-constexpr int kFirstObject = 3;
+constexpr int kBlock = 3;
+constexpr int kFirstObject = 4;
 
 // ---------------------------------------------------------------------------------------------------------
 // Ray casting. Rays are o + t d with d's camera-frame z component equal to 1,
@@ -39,10 +40,59 @@ struct Hit {
   Eigen::Vector3d local = Eigen::Vector3d::Zero();
   // The world ray direction (camera-frame z = 1).
   Eigen::Vector3d ray = Eigen::Vector3d::Zero();
+  int block = -1;  // the furniture block, when surface == kBlock
 };
 
 Eigen::Matrix3d YawMatrix(double yaw) {
   return Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
+
+// The nearest of several candidate surface hits (t > kEps).
+struct Nearest {
+  double t = kInf;
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();
+  void Offer(double candidate, const Eigen::Vector3d& normal) {
+    if (candidate > kEps && candidate < t) {
+      t = candidate;
+      n = normal;
+    }
+  }
+  // t and the normal turned to face the ray d.
+  double Result(const Eigen::Vector3d& d, Eigen::Vector3d* normal) const {
+    if (t == kInf) return kInf;
+    *normal = n.dot(d) > 0.0 ? -n : n;
+    return t;
+  }
+};
+
+// The roots t0 <= t1 of |o + t d|^2 = r^2, over x, y and z (or x and y only
+// when `planar`); false when the ray misses.
+bool QuadricRoots(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double r,
+                  bool planar, double* t0, double* t1) {
+  const int dims = planar ? 2 : 3;
+  double a = 0.0, b = 0.0, c = -r * r;
+  for (int i = 0; i < dims; ++i) {
+    a += d[i] * d[i];
+    b += 2.0 * o[i] * d[i];
+    c += o[i] * o[i];
+  }
+  if (a < 1e-18) return false;
+  const double disc = b * b - 4.0 * a * c;
+  if (disc < 0.0) return false;
+  const double s = std::sqrt(disc);
+  *t0 = (-b - s) / (2.0 * a);
+  *t1 = (-b + s) / (2.0 * a);
+  return true;
+}
+
+// A horizontal disk or annulus z = z0, r_in <= |xy| <= r_out.
+void OfferDisk(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double z0,
+               double r_in, double r_out, Nearest* best) {
+  if (std::abs(d.z()) < 1e-15) return;
+  const double t = (z0 - o.z()) / d.z();
+  const double rr = (o + t * d).head<2>().squaredNorm();
+  if (rr >= r_in * r_in && rr <= r_out * r_out)
+    best->Offer(t, Eigen::Vector3d::UnitZ());
 }
 
 // Intersects a primitive in its own frame; returns t (or kInf) and the local
@@ -116,8 +166,70 @@ double IntersectLocal(const Primitive& p, const Eigen::Vector3d& o,
       *n = (o + t * d) / r;
       return t;
     }
+    case ShapeKind::kBowl: {
+      // The solid between the lower hemispheres of radii r and r - thickness
+      // (centre at z = +half.z, the rim's plane), closed by the rim annulus:
+      // the first hit is the nearest meeting with any of these three pieces.
+      const double r = p.half.x(), r_in = r - p.thickness_m;
+      const Eigen::Vector3d oc = o - Eigen::Vector3d(0.0, 0.0, p.half.z());
+      Nearest best;
+      for (double radius : {r, r_in}) {
+        double t0, t1;
+        if (!QuadricRoots(oc, d, radius, /*planar=*/false, &t0, &t1)) continue;
+        for (double t : {t0, t1}) {
+          const Eigen::Vector3d q = oc + t * d;
+          if (q.z() <= 0.0) best.Offer(t, q / radius);
+        }
+      }
+      OfferDisk(oc, d, 0.0, r_in, r, &best);
+      return best.Result(d, n);
+    }
+    case ShapeKind::kOpenCylinder: {
+      // Outer side, inner side above the bottom, rim annulus, outer bottom and
+      // inner bottom.
+      const double r = p.half.x(), r_in = r - p.thickness_m, hh = p.half.z();
+      const double floor_z = -hh + p.thickness_m;
+      Nearest best;
+      for (double radius : {r, r_in}) {
+        double t0, t1;
+        if (!QuadricRoots(o, d, radius, /*planar=*/true, &t0, &t1)) continue;
+        for (double t : {t0, t1}) {
+          const Eigen::Vector3d q = o + t * d;
+          if (q.z() <= hh && q.z() >= (radius == r ? -hh : floor_z))
+            best.Offer(t, Eigen::Vector3d(q.x(), q.y(), 0.0) / radius);
+        }
+      }
+      OfferDisk(o, d, hh, r_in, r, &best);
+      OfferDisk(o, d, -hh, 0.0, r, &best);
+      OfferDisk(o, d, floor_z, 0.0, r_in, &best);
+      return best.Result(d, n);
+    }
+    case ShapeKind::kEllipsoid: {
+      // The unit sphere in coordinates scaled by the semi-axes.
+      const Eigen::Vector3d inv = p.half.cwiseInverse();
+      double t0, t1;
+      if (!QuadricRoots(o.cwiseProduct(inv), d.cwiseProduct(inv), 1.0,
+                        /*planar=*/false, &t0, &t1)) {
+        return kInf;
+      }
+      Nearest best;
+      best.Offer(t0, (o + t0 * d).cwiseProduct(inv).cwiseProduct(inv));
+      best.n.normalize();
+      return best.Result(d, n);
+    }
+    case ShapeKind::kCompound:
+      return kInf;  // compounds are made of other primitives
   }
   return kInf;
+}
+
+// The slab test against a world-aligned box; t (or kInf) and the outward
+// normal.
+double IntersectBlock(const Block& b, const Eigen::Vector3d& o,
+                      const Eigen::Vector3d& d, Eigen::Vector3d* n) {
+  Primitive box;
+  box.half = 0.5 * (b.hi - b.lo);
+  return IntersectLocal(box, o - 0.5 * (b.lo + b.hi), d, n);
 }
 
 // Precomputed per-object data for one view.
@@ -141,13 +253,13 @@ cv::Rect ScreenRect(const Primitive& p,
                     const Eigen::Isometry3d& world_to_camera,
                     const CameraIntrinsics& k) {
   const cv::Rect full(0, 0, k.width, k.height);
-  const Eigen::Matrix3d r = YawMatrix(p.yaw_rad);
+  const Eigen::Matrix3d r = PrimitiveRotation(p);
   double u0 = kInf, v0 = kInf, u1 = -kInf, v1 = -kInf;
   for (int i = 0; i < 8; ++i) {
     const Eigen::Vector3d corner(i & 1 ? p.half.x() : -p.half.x(),
                                  i & 2 ? p.half.y() : -p.half.y(),
                                  i & 4 ? p.half.z() : -p.half.z());
-    // Spheres and cylinders fit in their box; a 1 % margin covers rounding.
+    // Every shape fits in its box; a 1 % margin covers rounding.
     const Eigen::Vector3d c =
         world_to_camera * (p.center + r * (corner * 1.01));
     if (c.z() < 0.02) return full;
@@ -176,7 +288,8 @@ View MakeView(const World& world, const Eigen::Isometry3d& world_to_camera,
   const Eigen::Vector3d origin = view.camera_to_world.translation();
   for (const Primitive& p : world.objects) {
     ViewObject vo;
-    vo.world_to_local = YawMatrix(-p.yaw_rad);
+    vo.world_to_local = p.rotated ? Eigen::Matrix3d(p.rotation.transpose())
+                                  : YawMatrix(-p.yaw_rad);
     vo.origin_local = vo.world_to_local * (origin - p.center);
     vo.screen = ScreenRect(p, world_to_camera, k);
     view.objects.push_back(vo);
@@ -232,6 +345,16 @@ Hit CastPixel(const View& view, int u, int v, std::vector<char>* any_hit) {
       hit.normal = Eigen::Vector3d(0, d.y() > 0 ? -1.0 : 1.0, 0);
     }
   }
+  for (size_t j = 0; j < w.blocks.size(); ++j) {
+    Eigen::Vector3d n;
+    const double t = IntersectBlock(w.blocks[j], o, d, &n);
+    if (t < hit.t) {
+      hit.t = t;
+      hit.surface = kBlock;
+      hit.block = static_cast<int>(j);
+      hit.normal = n;
+    }
+  }
   for (size_t i = 0; i < w.objects.size(); ++i) {
     const ViewObject& vo = view.objects[i];
     if (!vo.screen.contains(cv::Point(u, v))) continue;
@@ -239,7 +362,7 @@ Hit CastPixel(const View& view, int u, int v, std::vector<char>* any_hit) {
     const Eigen::Vector3d dl = vo.world_to_local * d;
     const double t = IntersectLocal(w.objects[i], vo.origin_local, dl, &n);
     if (t == kInf) continue;
-    if (any_hit != nullptr) (*any_hit)[i] = 1;
+    if (any_hit != nullptr) (*any_hit)[ObjectOf(w, static_cast<int>(i))] = 1;
     if (t < hit.t) {
       hit.t = t;
       hit.surface = kFirstObject + static_cast<int>(i);
@@ -247,13 +370,13 @@ Hit CastPixel(const View& view, int u, int v, std::vector<char>* any_hit) {
       hit.local = vo.origin_local + t * dl;
     }
   }
-  if (hit.surface >= kFloor && hit.surface <= kTable) hit.local = o + hit.t * d;
+  if (hit.surface >= kFloor && hit.surface <= kBlock) hit.local = o + hit.t * d;
   return hit;
 }
 
-int LabelOfSurface(int surface) {
+int LabelOfSurface(const World& w, int surface) {
   if (surface == kTable) return 1;
-  if (surface >= kFirstObject) return surface - kFirstObject + 2;
+  if (surface >= kFirstObject) return ObjectOf(w, surface - kFirstObject) + 2;
   return 0;
 }
 
@@ -339,9 +462,10 @@ Eigen::Vector3d Shade(const World& w, const Hit& hit) {
                  TextureBlend(p.texture, hit.local, p.texture_scale_m,
                               p.texture_seed, true));
   } else {
-    const Surface& s = hit.surface == kTable  ? w.table
-                       : hit.surface == kWall ? w.wall
-                                              : w.floor;
+    const Surface& s = hit.surface == kTable   ? w.table
+                       : hit.surface == kWall  ? w.wall
+                       : hit.surface == kBlock ? w.blocks[hit.block].look
+                                               : w.floor;
     Eigen::Vector3d q = hit.local;
     if (hit.surface == kWall)
       q = Eigen::Vector3d(q.x(), q.z(), 0.0);  // wall pattern in its own plane
@@ -375,9 +499,10 @@ RenderOutput RenderView(const World& w,
   out.depth.create(k.height, k.width, CV_32FC1);
   out.cosine.create(k.height, k.width, CV_32FC1);
   if (shade) out.shaded.create(k.height, k.width, CV_32FC3);
-  out.visible.assign(w.objects.size(), 0);
-  out.unoccluded.assign(w.objects.size(), 0);
-  std::vector<char> any_hit(w.objects.size(), 0);
+  const int objects = ObjectCount(w);
+  out.visible.assign(objects, 0);
+  out.unoccluded.assign(objects, 0);
+  std::vector<char> any_hit(objects, 0);
   for (int v = 0; v < k.height; ++v) {
     int* label_row = out.labels.ptr<int>(v);
     float* depth_row = out.depth.ptr<float>(v);
@@ -387,9 +512,8 @@ RenderOutput RenderView(const World& w,
       const Hit hit = CastPixel(view, u, v, &any_hit);
       for (size_t i = 0; i < any_hit.size(); ++i)
         out.unoccluded[i] += any_hit[i];
-      label_row[u] = LabelOfSurface(hit.surface);
-      if (hit.surface >= kFirstObject)
-        ++out.visible[hit.surface - kFirstObject];
+      label_row[u] = LabelOfSurface(w, hit.surface);
+      if (hit.surface >= kFirstObject) ++out.visible[label_row[u] - 2];
       if (hit.surface == kNoSurface) {
         depth_row[u] = 0.0f;
         cos_row[u] = 0.0f;
@@ -534,6 +658,8 @@ constexpr std::array<Rgb8, 3> kWallPalette = {
 constexpr std::array<Rgb8, 3> kFloorPalette = {
     {{110, 100, 90}, {135, 135, 145}, {90, 75, 60}}};
 
+}  // namespace
+
 double ColorDistance(const Rgb8& a, const Rgb8& b) {
   return (Eigen::Vector3d(a.r, a.g, a.b) - Eigen::Vector3d(b.r, b.g, b.b))
       .norm();
@@ -550,6 +676,8 @@ Rgb8 SecondColor(const Rgb8& c, Rng& rng) {
   return {mix(c.r), mix(c.g), mix(c.b)};
 }
 
+namespace {
+
 TextureKind RandomTexture(Rng& rng, bool textures) {
   if (!textures) return TextureKind::kPlain;
   const double u = rng.Uniform();
@@ -558,6 +686,8 @@ TextureKind RandomTexture(Rng& rng, bool textures) {
   if (u < 0.8) return TextureKind::kChecker;
   return TextureKind::kNoise;
 }
+
+}  // namespace
 
 Surface RandomSurface(const Rgb8& color, Rng& rng, bool textures,
                       double scale_lo, double scale_hi,
@@ -578,8 +708,6 @@ Surface RandomSurface(const Rgb8& color, Rng& rng, bool textures,
 
 double Rad(double deg) { return deg * kPi / 180.0; }
 
-// The point where the ray of pixel (u, v) meets the horizontal plane at height
-// z, if in front of the camera.
 bool PixelOnHorizontalPlane(const Eigen::Isometry3d& world_to_camera,
                             const CameraIntrinsics& k, double u, double v,
                             double z, Eigen::Vector2d* xy) {
@@ -593,6 +721,8 @@ bool PixelOnHorizontalPlane(const Eigen::Isometry3d& world_to_camera,
   *xy = (o + t * d).head<2>();
   return true;
 }
+
+namespace {
 
 // One attempt at placing every object; false when some object found no place.
 bool PlaceObjects(World& w, const Eigen::Isometry3d& world_to_color,
@@ -631,6 +761,8 @@ bool PlaceObjects(World& w, const Eigen::Isometry3d& world_to_color,
           p.half = Eigen::Vector3d(r, r, r);
           break;
         }
+        default:  // GenerateScene draws only the three shapes above
+          break;
       }
       // Where it goes: stacked on a box, touching an earlier object, or
       // anywhere in view on the table.
@@ -741,6 +873,8 @@ bool MeetsConstraints(const World& w, const Eigen::Isometry3d& world_to_color,
   return true;
 }
 
+}  // namespace
+
 Eigen::Vector4d PlaneInCamera(const Eigen::Vector3d& n_world, double d_world,
                               const Eigen::Isometry3d& world_to_cam) {
   const Eigen::Vector3d n = world_to_cam.linear() * n_world;
@@ -750,7 +884,28 @@ Eigen::Vector4d PlaneInCamera(const Eigen::Vector3d& n_world, double d_world,
   return out;
 }
 
-}  // namespace
+Eigen::Matrix3d PrimitiveRotation(const Primitive& p) {
+  return p.rotated ? p.rotation : YawMatrix(p.yaw_rad);
+}
+
+int ObjectOf(const World& w, int i) {
+  const int object = w.objects[i].object;
+  return object < 0 ? i : object;
+}
+
+int ObjectCount(const World& w) {
+  int count = 0;
+  for (int i = 0; i < static_cast<int>(w.objects.size()); ++i)
+    count = std::max(count, ObjectOf(w, i) + 1);
+  return count;
+}
+
+Visibility RenderVisibility(const World& w,
+                            const Eigen::Isometry3d& world_to_camera,
+                            const CameraIntrinsics& k) {
+  RenderOutput r = RenderView(w, world_to_camera, k, /*shade=*/false);
+  return {std::move(r.visible), std::move(r.unoccluded)};
+}
 
 // ---------------------------------------------------------------------------------------------------------
 
@@ -1019,17 +1174,29 @@ synth::SyntheticScene RenderScene(const World& w,
   frame.range_intrinsics = rig.range;
   frame.range_to_color = rig.range_to_color;
 
-  // Ground truth.
-  for (size_t i = 0; i < w.objects.size(); ++i) {
-    const Primitive& p = w.objects[i];
+  // Ground truth: each object from its first primitive.
+  const int object_count = ObjectCount(w);
+  std::vector<int> first_primitive(object_count, -1);
+  for (int j = static_cast<int>(w.objects.size()) - 1; j >= 0; --j)
+    first_primitive[ObjectOf(w, j)] = j;
+  for (int i = 0; i < object_count; ++i) {
+    const Primitive& p = w.objects[first_primitive[i]];
     synth::SceneObject o;
-    o.id = 2 + static_cast<int>(i);
+    o.id = 2 + i;
     o.shape = p.shape;
     o.texture = p.texture;
     o.color = p.color;
-    o.pose = world_to_color *
-             (Eigen::Translation3d(p.center) *
-              Eigen::AngleAxisd(p.yaw_rad, Eigen::Vector3d::UnitZ()));
+    if (p.rotated) {
+      Eigen::Isometry3d object_to_world = Eigen::Isometry3d::Identity();
+      object_to_world.linear() = p.rotation;
+      object_to_world.translation() = p.center;
+      o.pose = world_to_color * object_to_world;
+    } else {
+      o.pose = world_to_color *
+               (Eigen::Translation3d(p.center) *
+                Eigen::AngleAxisd(p.yaw_rad, Eigen::Vector3d::UnitZ()));
+    }
+    o.wall_thickness_m = p.thickness_m;
     o.dimensions = 2.0 * p.half;
     o.resting_on = p.resting_on;
     o.visible_pixel_count = color_view.visible[i];
@@ -1041,8 +1208,8 @@ synth::SyntheticScene RenderScene(const World& w,
     scene.objects.push_back(o);
   }
   std::vector<PixelBox> boxes(
-      w.objects.size(), PixelBox{std::numeric_limits<int>::max(),
-                                 std::numeric_limits<int>::max(), -1, -1});
+      object_count, PixelBox{std::numeric_limits<int>::max(),
+                             std::numeric_limits<int>::max(), -1, -1});
   for (int v = 0; v < scene.instance_labels.rows; ++v) {
     const int* row = scene.instance_labels.ptr<int>(v);
     for (int u = 0; u < scene.instance_labels.cols; ++u) {

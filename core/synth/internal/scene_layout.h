@@ -8,6 +8,7 @@
 #define DISCERN_CORE_SYNTH_INTERNAL_SCENE_LAYOUT_H_
 
 #include <cstdint>
+#include <initializer_list>
 #include <random>
 #include <vector>
 
@@ -57,6 +58,15 @@ struct Primitive {
   double texture_scale_m = 0.03;
   uint32_t texture_seed = 0;
   int resting_on = 1;
+  // Clutter scenes: `rotation` (primitive -> world) replaces the yaw when
+  // `rotated` is set.
+  bool rotated = false;
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+  double thickness_m = 0.0;  // the wall of kBowl and kOpenCylinder, > 0
+  // The object (label 2 + object) this primitive is a part of; -1 = its own
+  // index, one primitive per object as GenerateScene makes them. The objects
+  // of a world are numbered 0..M-1 without gaps.
+  int object = -1;
 };
 
 struct Surface {  // table top, wall and floor appearance
@@ -65,6 +75,13 @@ struct Surface {  // table top, wall and floor appearance
   synth::TextureKind texture = synth::TextureKind::kPlain;
   double texture_scale_m = 0.05;
   uint32_t texture_seed = 0;
+};
+
+// A world-aligned box of furniture (shelf board, cabinet, side wall), label 0.
+struct Block {
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero();  // world, lo < hi
+  Eigen::Vector3d hi = Eigen::Vector3d::Zero();
+  Surface look;
 };
 
 struct World {
@@ -76,8 +93,17 @@ struct World {
   // Towards the light.
   Eigen::Vector3d light_dir = Eigen::Vector3d(0.3, -0.5, 1.0).normalized();
   double ambient = 0.35;
-  std::vector<Primitive> objects;
+  std::vector<Primitive> objects;  // the primitives of the objects
+  std::vector<Block> blocks;       // clutter scenes' furniture
 };
+
+// Primitive -> world rotation: `rotation` when rotated, else the yaw about z.
+Eigen::Matrix3d PrimitiveRotation(const Primitive& p);
+
+// The object index of primitive i (p.object, or i when that is -1).
+int ObjectOf(const World& w, int i);
+// The number of objects (1 + the largest object index).
+int ObjectCount(const World& w);
 
 struct CameraPose {
   double distance_m = 1.0;
@@ -115,9 +141,12 @@ class LayoutSampler {
   int attempts_ = 0;
 };
 
-// Renders the world from `world_to_color` with the options' rig, applies noise
-// drawn from `noise_seed`, and fills the ground truth. frame_id and timestamp
-// are left to the caller.
+// Renders the world from `world_to_color` with the options' rig (sensors,
+// noise, nothing else), applies noise drawn from `noise_seed`, and fills the
+// ground truth: one SceneObject per object (shape, texture, colour, pose,
+// dimensions and resting_on of its first primitive; pixel counts and box of
+// all its primitives), and the table, wall and floor planes. frame_id and
+// timestamp are left to the caller.
 synth::SyntheticScene RenderScene(const World& world,
                                   const Eigen::Isometry3d& world_to_color,
                                   const synth::SceneOptions& options,
@@ -127,6 +156,34 @@ synth::SyntheticScene RenderScene(const World& world,
 // constraints (the same test LayoutSampler applies at full size).
 bool MeetsConstraints(const synth::SyntheticScene& scene,
                       const synth::SceneOptions& options);
+
+// Per object (index as ObjectOf): the pixels where it is the nearest surface
+// and the pixels whose ray meets it at all, rendering labels only at `k`.
+struct Visibility {
+  std::vector<int> visible;
+  std::vector<int> unoccluded;
+};
+Visibility RenderVisibility(const World& w,
+                            const Eigen::Isometry3d& world_to_camera,
+                            const CameraIntrinsics& k);
+
+// A plane n . x + d = 0 of the world, in the camera frame with d >= 0.
+Eigen::Vector4d PlaneInCamera(const Eigen::Vector3d& n_world, double d_world,
+                              const Eigen::Isometry3d& world_to_cam);
+
+double Rad(double deg);
+
+// Appearance helpers shared with the clutter sampler.
+Rgb8 SecondColor(const Rgb8& c, Rng& rng);
+Surface RandomSurface(const Rgb8& color, Rng& rng, bool textures,
+                      double scale_lo, double scale_hi,
+                      std::initializer_list<synth::TextureKind> kinds);
+double ColorDistance(const Rgb8& a, const Rgb8& b);
+// The point where the ray of pixel (u, v) meets the horizontal plane at height
+// z, if in front of the camera.
+bool PixelOnHorizontalPlane(const Eigen::Isometry3d& world_to_camera,
+                            const CameraIntrinsics& k, double u, double v,
+                            double z, Eigen::Vector2d* xy);
 
 }  // namespace discern::synth_internal
 

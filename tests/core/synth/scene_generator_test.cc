@@ -41,6 +41,8 @@ double SurfaceDistance(const SceneObject& o, const Eigen::Vector3d& p) {
     }
     case ShapeKind::kSphere:
       return p.norm() - h.x();
+    default:  // GenerateScene makes only the three shapes above
+      break;
   }
   return 1e9;
 }
