@@ -18,6 +18,7 @@
 #include "core/eval/metrics.h"
 #include "core/eval/uois_metrics.h"
 #include "core/io/mosd.h"
+#include "core/synth/clutter_generator.h"
 #include "core/synth/scene_generator.h"
 
 namespace discern::client {
@@ -37,7 +38,53 @@ struct SceneEntry {
 
 absl::StatusOr<std::vector<SceneEntry>> ListScenes(const EvalCommand& c) {
   std::vector<SceneEntry> scenes;
-  if (c.dataset == "synthetic" || absl::StartsWith(c.dataset, "synthetic:")) {
+  // The cluttered scenes (core/synth/clutter_generator.h) at Kinect noise, no
+  // noise or strong noise; like "synthetic", N scenes from seed --seed on.
+  struct ClutterSet {
+    const char* name;
+    synth::NoiseLevel noise;
+    const char* category;
+  };
+  static constexpr ClutterSet kClutterSets[] = {
+      {"synthetic-clutter", synth::NoiseLevel::kKinect, "clutter"},
+      {"synthetic-clutter-clean", synth::NoiseLevel::kNone, "clutter-clean"},
+      {"synthetic-clutter-strong", synth::NoiseLevel::kStrong,
+       "clutter-strong"}};
+  const ClutterSet* clutter = nullptr;
+  for (const ClutterSet& set : kClutterSets) {
+    if (c.dataset == set.name ||
+        absl::StartsWith(c.dataset, absl::StrCat(set.name, ":")))
+      clutter = &set;
+  }
+  if (clutter != nullptr) {
+    const std::string name = clutter->name;
+    int n = c.synthetic_scenes;
+    if (c.dataset != name &&
+        (!absl::SimpleAtoi(c.dataset.substr(name.size() + 1), &n) || n < 1 ||
+         n > 100000)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "dataset: \"", c.dataset, "\": ", name, ":N needs N in 1..100000"));
+    }
+    for (int i = 0; i < n; ++i) {
+      const uint64_t seed = c.seed + static_cast<uint64_t>(i);
+      const synth::NoiseLevel noise = clutter->noise;
+      const std::string category = clutter->category;
+      scenes.push_back(
+          {absl::StrCat("clutter_", seed),
+           [seed, noise, category]() -> absl::StatusOr<LabelledScene> {
+             absl::StatusOr<synth::SyntheticScene> s =
+                 synth::GenerateClutterScene(
+                     {.seed = seed, .noise_level = noise});
+             if (!s.ok()) return s.status();
+             s->frame.frame_id = absl::StrCat("clutter_", seed);
+             return LabelledScene{std::move(s->frame),
+                                  {.object_labels = s->instance_labels,
+                                   .object_ids = {},
+                                   .category = category}};
+           }});
+    }
+  } else if (c.dataset == "synthetic" ||
+             absl::StartsWith(c.dataset, "synthetic:")) {
     int n = c.synthetic_scenes;
     if (c.dataset != "synthetic" &&
         (!absl::SimpleAtoi(c.dataset.substr(10), &n) || n < 1 || n > 100000)) {

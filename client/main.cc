@@ -186,7 +186,10 @@ int main(int argc, char** argv) {
       "eval", "evaluate a labelled dataset against its ground truth");
   eval_cmd
       ->add_option("dataset", eval.dataset,
-                   "mOSD folder (learnN.pcd ...) or synthetic[:N]")
+                   "mOSD folder (learnN.pcd ...), synthetic[:N] (tabletop "
+                   "scenes) or synthetic-clutter[-clean|-strong][:N] (8-20 "
+                   "cluttered objects; Kinect, no or strong noise); N "
+                   "scenes from seed --seed")
       ->required();
   eval_cmd
       ->add_option("--limit", eval.limit, "only the first N scenes; 0 = all")
