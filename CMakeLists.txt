@@ -29,6 +29,8 @@ find_package(PCL 1.12 REQUIRED COMPONENTS common io kdtree search sample_consens
 # Intrinsics files (core/io): OpenCV's YAML and XML formats, read without cv::FileStorage (docs/io.md).
 find_package(yaml-cpp REQUIRED)
 find_package(tinyxml2 REQUIRED)
+# JPEG bytes (core/io): decoded with libjpeg itself, whose warnings about corrupt data are errors there.
+find_package(JPEG REQUIRED)
 
 # Service-side dependencies (proto/, server/, client/ and the model store); see docs/dependencies.md.
 find_package(Protobuf REQUIRED)

@@ -461,6 +461,31 @@ absl::Status CheckFrameId(std::string_view frame_id, const std::string& field) {
   return absl::OkStatus();
 }
 
+namespace {
+
+// The size an encoded image's header claims against its intrinsics, before
+// anything is decoded: header errors name the data field, a size mismatch the
+// intrinsics (as for raw images).
+absl::Status CheckEncodedSize(std::string_view bytes,
+                              const CameraIntrinsics& intrinsics,
+                              const std::string& data_field,
+                              const std::string& intrinsics_field) {
+  absl::StatusOr<io::ImageHeader> header = io::ReadImageHeader(bytes);
+  if (!header.ok()) return Prefixed(header.status(), data_field);
+  if (header->width != intrinsics.width ||
+      header->height != intrinsics.height) {
+    return Invalid(
+        intrinsics_field,
+        absl::StrCat("size ", intrinsics.width, "x", intrinsics.height,
+                     " differs from the ", io::FormatName(header->format),
+                     " header's ", header->width, "x", header->height,
+                     " (refused before decoding)"));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
 absl::StatusOr<RgbdFrame> FrameFromProto(const v1::Frame& proto,
                                          const std::string& field) {
   DISCERN_RETURN_IF_ERROR(CheckFrameId(proto.frame_id(), field));
@@ -469,13 +494,18 @@ absl::StatusOr<RgbdFrame> FrameFromProto(const v1::Frame& proto,
   frame.timestamp_ns = proto.timestamp_ns();
   if (!proto.has_color())
     return Invalid(field + ".color", "missing (a frame needs a colour image)");
-  DISCERN_ASSIGN_OR_RETURN(DecodedColor color,
-                           ColorFromProto(proto.color(), field + ".color"));
   if (!proto.has_color_intrinsics())
     return Invalid(field + ".color_intrinsics", "missing");
   DISCERN_ASSIGN_OR_RETURN(frame.color_intrinsics,
                            IntrinsicsFromProto(proto.color_intrinsics(),
                                                field + ".color_intrinsics"));
+  if (proto.color().has_encoded()) {
+    DISCERN_RETURN_IF_ERROR(CheckEncodedSize(
+        proto.color().encoded().data(), frame.color_intrinsics,
+        field + ".color.encoded.data", field + ".color_intrinsics"));
+  }
+  DISCERN_ASSIGN_OR_RETURN(DecodedColor color,
+                           ColorFromProto(proto.color(), field + ".color"));
   if (color.image.cols != frame.color_intrinsics.width ||
       color.image.rows != frame.color_intrinsics.height) {
     return Invalid(field + ".color_intrinsics",
@@ -515,6 +545,11 @@ absl::StatusOr<RgbdFrame> FrameFromProto(const v1::Frame& proto,
       if (!has_range_intrinsics) {
         return Invalid(field + ".range_intrinsics",
                        "missing (required with a depth image)");
+      }
+      if (proto.range().has_depth_png()) {
+        DISCERN_RETURN_IF_ERROR(CheckEncodedSize(
+            proto.range().depth_png().png(), frame.range_intrinsics,
+            field + ".range.depth_png.png", field + ".range_intrinsics"));
       }
       DISCERN_ASSIGN_OR_RETURN(frame.depth,
                                DepthFromProto(proto.range(), field + ".range"));
@@ -655,9 +690,22 @@ v1::RunLengthMask MaskToRle(const cv::Mat& box_mask, const PixelBox& box,
 }
 
 absl::StatusOr<cv::Mat> RleToMask(const v1::RunLengthMask& rle,
-                                  const std::string& field) {
+                                  const std::string& field, int image_width,
+                                  int image_height) {
   DISCERN_RETURN_IF_ERROR(CheckSize(rle.width(), rle.height(), field));
+  if (image_width > 0 &&
+      (rle.width() != static_cast<uint32_t>(image_width) ||
+       rle.height() != static_cast<uint32_t>(image_height))) {
+    return Invalid(field, absl::StrCat("size ", rle.width(), "x", rle.height(),
+                                       " differs from the image's ",
+                                       image_width, "x", image_height));
+  }
   const uint64_t total = static_cast<uint64_t>(rle.width()) * rle.height();
+  if (total > static_cast<uint64_t>(io::kMaxDecodedPixels)) {
+    return Invalid(field,
+                   absl::StrCat("size ", rle.width(), "x", rle.height(),
+                                " exceeds ", io::kMaxDecodedPixels, " pixels"));
+  }
   uint64_t sum = 0;
   for (uint32_t c : rle.counts()) sum += c;
   if (sum != total) {

@@ -122,9 +122,12 @@ absl::StatusOr<cv::Mat> DepthFromProto(const v1::RangeData& proto,
 v1::RunLengthMask MaskToRle(const cv::Mat& box_mask, const PixelBox& box,
                             int width, int height);
 // The full-image CV_8UC1 mask (255 inside) of an RLE. kInvalidArgument when the
-// counts do not sum to height * width or the size is 0.
+// size is 0, over io::kMaxDecodedPixels or (with image_width > 0) not the
+// image's, or when the counts do not sum to height * width; all checked before
+// the mask is allocated.
 absl::StatusOr<cv::Mat> RleToMask(const v1::RunLengthMask& rle,
-                                  const std::string& field);
+                                  const std::string& field, int image_width = 0,
+                                  int image_height = 0);
 // The box of a full-image mask's non-zero pixels and the mask cropped to it
 // (empty box for an empty mask).
 void CropMask(const cv::Mat& full_mask, PixelBox* box, cv::Mat* box_mask);

@@ -16,6 +16,8 @@ PACKAGES=(
   libsqlite3-dev nlohmann-json3-dev libcli11-dev libcpp-httplib-dev libyaml-cpp-dev
   # OpenCV XML and PCL grabber XML intrinsics files
   libtinyxml2-dev
+  # JPEG decoding that refuses corrupt or cut data (core/io)
+  libjpeg-dev
   # the foreign client of the gRPC tests (Python grpcio with stubs generated from proto/)
   python3 python3-grpcio python3-grpc-tools
   # the offline check of the Kubernetes manifests (tests/deploy/k8s_check.py)

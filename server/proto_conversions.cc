@@ -210,7 +210,8 @@ absl::StatusOr<recognition::TrainingImage> TrainingImageFromProto(
   switch (proto.region().region_case()) {
     case v1::ImageRegion::kMask: {
       DISCERN_ASSIGN_OR_RETURN(
-          out.mask, RleToMask(proto.region().mask(), field + ".region.mask"));
+          out.mask, RleToMask(proto.region().mask(), field + ".region.mask",
+                              out.image.cols, out.image.rows));
       if (out.mask.size() != out.image.size()) {
         return Invalid(field + ".region.mask",
                        absl::StrCat("size ", out.mask.cols, "x", out.mask.rows,

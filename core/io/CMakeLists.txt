@@ -1,5 +1,5 @@
 # discern::io — the only core library that reads files or bytes: PCD (through PCL, kept PRIVATE), mOSD scenes,
-# colour/depth images (OpenCV imgcodecs), intrinsics files (OpenCV's YAML/XML formats read with yaml-cpp and
+# colour/depth images (OpenCV imgcodecs; JPEG through libjpeg directly, so that corrupt data is an error), intrinsics files (OpenCV's YAML/XML formats read with yaml-cpp and
 # tinyxml2, PCL grabber XML with tinyxml2, JSON with nlohmann_json) and recorded sequences. See docs/io.md.
 
 discern_cc_library(NAME io
@@ -7,7 +7,7 @@ discern_cc_library(NAME io
   HDRS image_io.h pcd_io.h mosd.h intrinsics_io.h sequence.h yaml_text.h
   DEPS discern::common absl::status absl::statusor opencv_core
   PRIVATE_DEPS absl::strings absl::str_format opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json
-               yaml-cpp tinyxml2::tinyxml2
+               yaml-cpp tinyxml2::tinyxml2 JPEG::JPEG
                ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES})
 target_include_directories(discern_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(discern_io PRIVATE ${PCL_DEFINITIONS})

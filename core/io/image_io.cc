@@ -3,11 +3,17 @@
 #include "core/io/image_io.h"
 
 #include <cmath>
+#include <csetjmp>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <vector>
+
+// jpeglib.h needs FILE and size_t declared first.
+#include <jerror.h>
+#include <jpeglib.h>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
@@ -46,8 +52,26 @@ uint32_t BigEndian32(const unsigned char* p) {
          (uint32_t{p[2]} << 8) | uint32_t{p[3]};
 }
 
+uint32_t LittleEndian32(const unsigned char* p) {
+  return uint32_t{p[0]} | (uint32_t{p[1]} << 8) | (uint32_t{p[2]} << 16) |
+         (uint32_t{p[3]} << 24);
+}
+
+// A header whose size passed CheckSize.
+absl::StatusOr<ImageHeader> Header(ImageFormat format, int64_t width,
+                                   int64_t height, int channels, int bits) {
+  DISCERN_RETURN_IF_ERROR(CheckSize(FormatName(format), width, height));
+  ImageHeader h;
+  h.format = format;
+  h.width = static_cast<int>(width);
+  h.height = static_cast<int>(height);
+  h.channels = channels;
+  h.bits_per_sample = bits;
+  return h;
+}
+
 // The image size in a JPEG's start-of-frame segment, or an error.
-absl::Status CheckJpegSize(absl::string_view bytes) {
+absl::StatusOr<ImageHeader> JpegHeader(absl::string_view bytes) {
   const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
   size_t pos = 2;
   while (pos + 4 <= bytes.size()) {
@@ -67,11 +91,11 @@ absl::Status CheckJpegSize(absl::string_view bytes) {
     const bool sof = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 &&
                      marker != 0xC8 && marker != 0xCC;
     if (sof) {
-      if (pos + 9 > bytes.size())
+      if (pos + 10 > bytes.size())
         return absl::InvalidArgumentError("truncated JPEG header");
       const int64_t height = (int64_t{b[pos + 5]} << 8) | b[pos + 6];
       const int64_t width = (int64_t{b[pos + 7]} << 8) | b[pos + 8];
-      return CheckSize("JPEG", width, height);
+      return Header(ImageFormat::kJpeg, width, height, b[pos + 9], b[pos + 4]);
     }
     if (marker == 0xDA || length < 2)
       break;  // scan data before any frame header
@@ -81,11 +105,11 @@ absl::Status CheckJpegSize(absl::string_view bytes) {
       "corrupt JPEG: no frame header (SOF) before the image data");
 }
 
-// The size in a binary or text PNM header (P2, P3, P5, P6).
-absl::Status CheckPnmSize(absl::string_view bytes) {
+// The size and sample range in a binary or text PNM header (P2, P3, P5, P6).
+absl::StatusOr<ImageHeader> PnmHeader(absl::string_view bytes) {
   size_t pos = 2;
-  int64_t values[2] = {0, 0};
-  for (int k = 0; k < 2; ++k) {
+  int64_t values[3] = {0, 0, 0};
+  for (int k = 0; k < 3; ++k) {
     while (pos < bytes.size()) {
       if (bytes[pos] == '#') {
         while (pos < bytes.size() && bytes[pos] != '\n') ++pos;
@@ -102,14 +126,20 @@ absl::Status CheckPnmSize(absl::string_view bytes) {
       values[k] = values[k] * 10 + (bytes[pos++] - '0');
       ++digits;
     }
-    if (digits == 0)
-      return absl::InvalidArgumentError("corrupt PNM header: no image size");
+    if (digits == 0) {
+      return absl::InvalidArgumentError(
+          k < 2 ? "corrupt PNM header: no image size"
+                : "corrupt PNM header: no maxval");
+    }
   }
-  return CheckSize("PNM", values[0], values[1]);
+  const bool colour = bytes[1] == '3' || bytes[1] == '6';
+  return Header(ImageFormat::kPnm, values[0], values[1], colour ? 3 : 1,
+                values[2] > 255 ? 16 : 8);
 }
 
-// The size in the first IFD of a TIFF (little- or big-endian).
-absl::Status CheckTiffSize(absl::string_view bytes) {
+// The size, samples per pixel and bits per sample in the first IFD of a TIFF
+// (little- or big-endian).
+absl::StatusOr<ImageHeader> TiffHeader(absl::string_view bytes) {
   const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
   const bool little = b[0] == 'I';
   auto u16 = [&](size_t at) -> uint32_t {
@@ -126,22 +156,72 @@ absl::Status CheckTiffSize(absl::string_view bytes) {
   if (ifd + 2 > bytes.size())
     return absl::InvalidArgumentError("truncated TIFF: no image directory");
   const size_t entries = u16(ifd);
-  int64_t width = -1, height = -1;
+  int64_t width = -1, height = -1, bits = 1, samples = 1;
   for (size_t k = 0; k < entries; ++k) {
     const size_t e = ifd + 2 + 12 * k;
     if (e + 12 > bytes.size())
       return absl::InvalidArgumentError("truncated TIFF image directory");
-    const uint32_t tag = u16(e), type = u16(e + 2);
-    if (tag != 256 && tag != 257) continue;
+    const uint32_t tag = u16(e), type = u16(e + 2), count = u32(e + 4);
     const int64_t value = type == 3 ? u16(e + 8) : u32(e + 8);
-    (tag == 256 ? width : height) = value;
+    switch (tag) {
+      case 256:
+        width = value;
+        break;
+      case 257:
+        height = value;
+        break;
+      case 258:  // BitsPerSample: one SHORT per sample; up to two fit inline
+        if (type == 3 && count > 2) {
+          const size_t at = u32(e + 8);
+          if (at + 2 > bytes.size())
+            return absl::InvalidArgumentError("truncated TIFF image directory");
+          bits = u16(at);
+        } else {
+          bits = value;
+        }
+        break;
+      case 277:  // SamplesPerPixel
+        samples = value;
+        break;
+      default:
+        break;
+    }
   }
-  return CheckSize("TIFF", width, height);
+  if (samples < 1 || samples > 4 || bits < 1 || bits > 64) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "TIFF header says ", samples, " samples of ", bits,
+        " bits per pixel: 1 to 4 samples of up to 32 bits are supported"));
+  }
+  return Header(ImageFormat::kTiff, width, height, static_cast<int>(samples),
+                static_cast<int>(bits));
+}
+
+// The size in a BMP's info header (BITMAPCOREHEADER or a later one; a negative
+// height means top-down rows).
+absl::StatusOr<ImageHeader> BmpHeader(absl::string_view bytes) {
+  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
+  if (bytes.size() < 26)
+    return absl::InvalidArgumentError("truncated BMP header");
+  const uint32_t info = LittleEndian32(b + 14);
+  int64_t width = 0, height = 0, bpp = 0;
+  if (info == 12) {
+    width = b[18] | (b[19] << 8);
+    height = b[20] | (b[21] << 8);
+    bpp = b[24] | (b[25] << 8);
+  } else {
+    if (bytes.size() < 30)
+      return absl::InvalidArgumentError("truncated BMP header");
+    width = static_cast<int32_t>(LittleEndian32(b + 18));
+    height = static_cast<int32_t>(LittleEndian32(b + 22));
+    if (height < 0) height = -height;
+    bpp = b[28] | (b[29] << 8);
+  }
+  return Header(ImageFormat::kBmp, width, height, bpp == 32 ? 4 : 3, 8);
 }
 
 // Structural checks that catch cut streams before a decoder can half-decode
-// them.
-absl::Status CheckContainer(absl::string_view bytes) {
+// them, and the header.
+absl::StatusOr<ImageHeader> ParseHeader(absl::string_view bytes) {
   if (bytes.empty()) return absl::InvalidArgumentError("image bytes are empty");
   const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
   if (bytes.size() < 8 && std::memcmp(b, kPngSignature, bytes.size()) == 0) {
@@ -152,6 +232,7 @@ absl::Status CheckContainer(absl::string_view bytes) {
   if (bytes.size() >= 8 && std::memcmp(b, kPngSignature, 8) == 0) {
     // Walk the chunks: each is length (4, big-endian), type (4), data, CRC (4);
     // the last must be IEND.
+    absl::StatusOr<ImageHeader> header;
     size_t pos = 8;
     while (true) {
       if (pos + 12 > bytes.size()) {
@@ -159,23 +240,29 @@ absl::Status CheckContainer(absl::string_view bytes) {
             absl::StrCat("truncated PNG: stream ends at byte ", bytes.size(),
                          " inside a chunk header"));
       }
-      const uint32_t length =
-          (uint32_t{b[pos]} << 24) | (uint32_t{b[pos + 1]} << 16) |
-          (uint32_t{b[pos + 2]} << 8) | uint32_t{b[pos + 3]};
+      const uint32_t length = BigEndian32(b + pos);
       if (length > bytes.size() || pos + 12 + length > bytes.size()) {
         return absl::InvalidArgumentError(absl::StrCat(
             "truncated PNG: chunk '", bytes.substr(pos + 4, 4), "' of ", length,
             " bytes runs past the end (", bytes.size(), " bytes)"));
       }
       if (pos == 8) {
-        if (bytes.substr(pos + 4, 4) != "IHDR" || length < 8) {
+        if (bytes.substr(pos + 4, 4) != "IHDR" || length < 13) {
           return absl::InvalidArgumentError(
               "corrupt PNG: the first chunk is not IHDR");
         }
-        DISCERN_RETURN_IF_ERROR(CheckSize("PNG", BigEndian32(b + pos + 8),
-                                          BigEndian32(b + pos + 12)));
+        // IHDR: width, height, bit depth, colour type (0 grey, 2 RGB,
+        // 3 palette, 4 grey + alpha, 6 RGBA).
+        const unsigned char colour_type = b[pos + 17];
+        const int channels = colour_type == 0   ? 1
+                             : colour_type == 4 ? 2
+                             : colour_type == 6 ? 4
+                                                : 3;
+        header = Header(ImageFormat::kPng, BigEndian32(b + pos + 8),
+                        BigEndian32(b + pos + 12), channels, b[pos + 16]);
+        if (!header.ok()) return header.status();
       }
-      if (bytes.substr(pos + 4, 4) == "IEND") return absl::OkStatus();
+      if (bytes.substr(pos + 4, 4) == "IEND") return header;
       pos += 12 + length;
     }
   }
@@ -188,18 +275,18 @@ absl::Status CheckContainer(absl::string_view bytes) {
       return absl::InvalidArgumentError(
           "truncated JPEG: no end-of-image marker (FFD9)");
     }
-    return CheckJpegSize(bytes);
+    return JpegHeader(bytes);
   }
   if (bytes.size() >= 2 && b[0] == 'P' &&
       std::strchr("2356", b[1]) != nullptr && b[1] != '\0') {
-    return CheckPnmSize(bytes);
+    return PnmHeader(bytes);
   }
   if (bytes.size() >= 4 &&
       ((b[0] == 'I' && b[1] == 'I' && b[2] == 42 && b[3] == 0) ||
        (b[0] == 'M' && b[1] == 'M' && b[2] == 0 && b[3] == 42))) {
-    return CheckTiffSize(bytes);
+    return TiffHeader(bytes);
   }
-  if (bytes.size() >= 2 && b[0] == 'B' && b[1] == 'M') return absl::OkStatus();
+  if (bytes.size() >= 2 && b[0] == 'B' && b[1] == 'M') return BmpHeader(bytes);
   // Anything else is refused before OpenCV sees it: cv::imdecode would try
   // every codec it was built with (GDCM's DICOM reader among them), and a
   // 201-byte stream tagged DICM makes that one allocate and clear 4 GB
@@ -209,9 +296,116 @@ absl::Status CheckContainer(absl::string_view bytes) {
       "BMP bytes");
 }
 
-absl::StatusOr<cv::Mat> Decode(std::string_view bytes) {
-  DISCERN_RETURN_IF_ERROR(
-      CheckContainer(absl::string_view(bytes.data(), bytes.size())));
+absl::Status CheckPixels(const ImageHeader& h, int64_t max_pixels) {
+  const int64_t pixels = int64_t{h.width} * h.height;
+  if (pixels > max_pixels) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        FormatName(h.format), " header says ", h.width, "x", h.height, " = ",
+        pixels, " pixels, more than the ", max_pixels,
+        " an image may decode to (refused before decoding)"));
+  }
+  return absl::OkStatus();
+}
+
+// libjpeg's error manager: errors, and warnings about corrupt or missing data
+// (which libjpeg would otherwise repair by filling grey), jump back to RunJpeg
+// with the message. Warnings about metadata only (an unknown JFIF revision or
+// Adobe transform code, a bad ICC profile) do not stop the decoding.
+struct JpegErrors {
+  jpeg_error_mgr manager;
+  std::jmp_buf jump;
+  char message[JMSG_LENGTH_MAX] = {0};
+};
+
+[[noreturn]] void JpegFail(j_common_ptr cinfo) {
+  auto* errors = reinterpret_cast<JpegErrors*>(cinfo->err);
+  (*cinfo->err->format_message)(cinfo, errors->message);
+  std::longjmp(errors->jump, 1);
+}
+
+void JpegMessage(j_common_ptr cinfo, int level) {
+  if (level >= 0) return;  // trace messages
+  const int code = cinfo->err->msg_code;
+  if (code == JWRN_JFIF_MAJOR || code == JWRN_ADOBE_XFORM ||
+      code == JWRN_BOGUS_ICC) {
+    return;
+  }
+  JpegFail(cinfo);
+}
+
+// Decodes into *image (grey or BGR) or, for 4 components, *cmyk. The Mats
+// belong to the caller, so that nothing this function's frame holds is needed
+// after a longjmp; what libjpeg allocated is freed on every path.
+absl::Status RunJpeg(std::string_view bytes, const ImageHeader& header,
+                     cv::Mat* image, cv::Mat* cmyk) {
+  jpeg_decompress_struct cinfo;
+  JpegErrors errors;
+  cinfo.err = jpeg_std_error(&errors.manager);
+  errors.manager.error_exit = JpegFail;
+  errors.manager.emit_message = JpegMessage;
+  jpeg_create_decompress(&cinfo);
+  if (setjmp(errors.jump) != 0) {
+    jpeg_destroy_decompress(&cinfo);
+    return absl::InvalidArgumentError(
+        absl::StrCat("corrupt JPEG: ", errors.message));
+  }
+  jpeg_mem_src(&cinfo, reinterpret_cast<const unsigned char*>(bytes.data()),
+               static_cast<unsigned long>(bytes.size()));
+  if (jpeg_read_header(&cinfo, TRUE) != JPEG_HEADER_OK ||
+      static_cast<int>(cinfo.image_width) != header.width ||
+      static_cast<int>(cinfo.image_height) != header.height ||
+      cinfo.num_components != header.channels) {
+    jpeg_destroy_decompress(&cinfo);
+    return absl::InvalidArgumentError(
+        "corrupt JPEG: the frame header libjpeg reads is not the first one");
+  }
+  cinfo.out_color_space = header.channels == 1   ? JCS_GRAYSCALE
+                          : header.channels == 4 ? JCS_CMYK
+                                                 : JCS_EXT_BGR;
+  cv::Mat* target = header.channels == 4 ? cmyk : image;
+  target->create(header.height, header.width, CV_8UC(header.channels));
+  jpeg_start_decompress(&cinfo);
+  while (cinfo.output_scanline < cinfo.output_height) {
+    JSAMPROW row =
+        target->ptr<unsigned char>(static_cast<int>(cinfo.output_scanline));
+    jpeg_read_scanlines(&cinfo, &row, 1);
+  }
+  jpeg_finish_decompress(&cinfo);
+  jpeg_destroy_decompress(&cinfo);
+  return absl::OkStatus();
+}
+
+// JPEG bytes -> CV_8UC1 grey or CV_8UC3 BGR (cv::imdecode's layout), decoded
+// with libjpeg directly so that its warnings about corrupt data are errors.
+absl::StatusOr<cv::Mat> DecodeJpeg(std::string_view bytes,
+                                   const ImageHeader& header) {
+  if (header.channels != 1 && header.channels != 3 && header.channels != 4) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "JPEG with ", header.channels,
+        " components: 1 (grey), 3 (colour) or 4 (CMYK) are supported"));
+  }
+  cv::Mat image, cmyk;
+  DISCERN_RETURN_IF_ERROR(RunJpeg(bytes, header, &image, &cmyk));
+  if (header.channels == 4) {
+    // Adobe's inverted CMYK, converted as OpenCV's JPEG reader does.
+    image.create(header.height, header.width, CV_8UC3);
+    for (int y = 0; y < image.rows; ++y) {
+      const unsigned char* in = cmyk.ptr<unsigned char>(y);
+      cv::Vec3b* out = image.ptr<cv::Vec3b>(y);
+      for (int x = 0; x < image.cols; ++x, in += 4) {
+        const int k = in[3];
+        out[x] = cv::Vec3b(static_cast<uchar>(k - ((255 - in[2]) * k >> 8)),
+                           static_cast<uchar>(k - ((255 - in[1]) * k >> 8)),
+                           static_cast<uchar>(k - ((255 - in[0]) * k >> 8)));
+      }
+    }
+  }
+  return image;
+}
+
+absl::StatusOr<cv::Mat> Decode(std::string_view bytes,
+                               const ImageHeader& header) {
+  if (header.format == ImageFormat::kJpeg) return DecodeJpeg(bytes, header);
   cv::Mat image;
   try {
     const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1,
@@ -362,16 +556,54 @@ absl::Status WriteFileBytes(const std::string& path, std::string_view bytes) {
   return absl::OkStatus();
 }
 
+const char* FormatName(ImageFormat format) {
+  switch (format) {
+    case ImageFormat::kPng:
+      return "PNG";
+    case ImageFormat::kJpeg:
+      return "JPEG";
+    case ImageFormat::kTiff:
+      return "TIFF";
+    case ImageFormat::kPnm:
+      return "PNM";
+    case ImageFormat::kBmp:
+      return "BMP";
+  }
+  return "image";
+}
+
+absl::StatusOr<ImageHeader> ReadImageHeader(std::string_view bytes) {
+  return ParseHeader(absl::string_view(bytes.data(), bytes.size()));
+}
+
 absl::StatusOr<cv::Mat> DecodeColorImage(std::string_view bytes,
                                          const ColorImageOptions& options) {
-  DISCERN_ASSIGN_OR_RETURN(cv::Mat image, Decode(bytes));
+  DISCERN_ASSIGN_OR_RETURN(ImageHeader header, ReadImageHeader(bytes));
+  DISCERN_RETURN_IF_ERROR(CheckPixels(header, options.max_pixels));
+  DISCERN_ASSIGN_OR_RETURN(cv::Mat image, Decode(bytes, header));
   return ToColor(std::move(image), options);
 }
 
 absl::StatusOr<cv::Mat> DecodeDepthImage(std::string_view bytes,
-                                         double units_per_metre) {
+                                         double units_per_metre,
+                                         int64_t max_pixels) {
   DISCERN_RETURN_IF_ERROR(CheckScale(units_per_metre));
-  DISCERN_ASSIGN_OR_RETURN(cv::Mat image, Decode(bytes));
+  DISCERN_ASSIGN_OR_RETURN(ImageHeader header, ReadImageHeader(bytes));
+  DISCERN_RETURN_IF_ERROR(CheckPixels(header, max_pixels));
+  // The same refusals as ToDepth's, from the header.
+  if (header.channels != 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("depth image must have 1 channel, got ", header.channels,
+                     " (", FormatName(header.format), " header)"));
+  }
+  if (header.bits_per_sample <= 8) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "depth image is ", header.bits_per_sample,
+        "-bit: a depth map needs 16-bit samples (PNG/PGM/TIFF) or 32-bit float "
+        "TIFF (",
+        FormatName(header.format), " header)"));
+  }
+  DISCERN_ASSIGN_OR_RETURN(cv::Mat image, Decode(bytes, header));
   return ToDepth(image, units_per_metre);
 }
 

@@ -13,6 +13,7 @@
 #ifndef DISCERN_CORE_IO_IMAGE_IO_H_
 #define DISCERN_CORE_IO_IMAGE_IO_H_
 
+#include <cstdint>
 #include <string>
 #include <string_view>
 
@@ -26,11 +27,41 @@ namespace discern::io {
 inline constexpr double kTumDepthUnitsPerMetre = 5000.0;
 inline constexpr double kMillimetreDepthUnitsPerMetre = 1000.0;
 
+// The most pixels an image may decode to (4096 x 4096, or any other shape of
+// that area with sides up to 16384): checked from the header, before the
+// decoder allocates anything, so that a small file claiming a huge image (a
+// decompression bomb) costs nothing.
+inline constexpr int64_t kMaxDecodedPixels = int64_t{4096} * 4096;
+
 struct ColorImageOptions {
   // false: grey files are expanded to CV_8UC3 RGB. true: grey files stay
   // CV_8UC1 (colour files are still CV_8UC3 RGB).
   bool keep_gray = false;
+  // Width x height the header may claim. 1..kMaxDecodedPixels.
+  int64_t max_pixels = kMaxDecodedPixels;
 };
+
+enum class ImageFormat { kPng, kJpeg, kTiff, kPnm, kBmp };
+
+// What an image's header says, read without decoding anything.
+struct ImageHeader {
+  ImageFormat format = ImageFormat::kPng;
+  int width = 0;   // pixels, 1..16384
+  int height = 0;  // pixels, 1..16384
+  // Samples per pixel as stored: 1 grey, 2 grey + alpha, 3 colour (palette
+  // images included), 4 colour + alpha (or CMYK JPEG).
+  int channels = 0;
+  int bits_per_sample = 0;  // 1..16; 32 for float TIFF
+};
+
+// "PNG", "JPEG", "TIFF", "PNM", "BMP".
+const char* FormatName(ImageFormat format);
+
+// The header of PNG, JPEG, TIFF, PNM (PGM/PPM) or BMP bytes, after the
+// structural checks that catch cut streams (PNG chunks up to IEND, JPEG's
+// end-of-image marker). Errors (kInvalidArgument): empty, truncated or corrupt
+// bytes, another format, sides outside 1..16384.
+absl::StatusOr<ImageHeader> ReadImageHeader(std::string_view bytes);
 
 // Reads a colour image: CV_8UC3 RGB (or CV_8UC1 for grey files with keep_gray).
 // An alpha channel is dropped; 16-bit colour is reduced to 8 bits (v / 257).
@@ -49,13 +80,18 @@ absl::StatusOr<cv::Mat> ReadDepthImage(const std::string& path,
                                        double units_per_metre);
 
 // The same from encoded bytes in memory (PNG, JPEG, TIFF, PPM/PGM, BMP), as
-// received by the server. Truncated PNG (no IEND chunk) and JPEG (no
-// end-of-image marker) bytes are rejected before decoding, so that a cut stream
-// never decodes to a partly grey image.
+// received by the server. The header is read first (ReadImageHeader): images
+// over `max_pixels`, and for depth images more than one channel or 8-bit
+// samples, are refused before anything is decoded. Truncated PNG (no IEND
+// chunk) and JPEG (no end-of-image marker) bytes are rejected before decoding,
+// and JPEG data that libjpeg finds corrupt or short (which it would otherwise
+// fill with grey) is an error too, so a cut stream never decodes to a partly
+// grey image.
 absl::StatusOr<cv::Mat> DecodeColorImage(std::string_view bytes,
                                          const ColorImageOptions& options = {});
-absl::StatusOr<cv::Mat> DecodeDepthImage(std::string_view bytes,
-                                         double units_per_metre);
+absl::StatusOr<cv::Mat> DecodeDepthImage(
+    std::string_view bytes, double units_per_metre,
+    int64_t max_pixels = kMaxDecodedPixels);
 
 // PNG bytes of `image`: CV_8UC1, CV_8UC3 (taken as RGB), CV_8UC4 (RGBA),
 // CV_16UC1 or CV_16UC3 (RGB). DecodeColorImage(EncodePng(rgb)) == rgb, bit for

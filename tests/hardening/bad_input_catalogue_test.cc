@@ -31,6 +31,7 @@
 #include "server/status_conversions.h"
 #include "tests/client/subprocess.h"
 #include "tests/server/server_test_util.h"
+#include "tests/testing/image_bombs.h"
 
 namespace discern::server {
 namespace {
@@ -369,6 +370,54 @@ std::vector<BadCase> Catalogue() {
                },
                grpc::StatusCode::INVALID_ARGUMENT,
                "tabletop.min_cluster_points"});
+  // Decompression bombs (a 211 KB PNG of 16384 x 16384 pixels) and cut JPEGs:
+  // refused from the header, before anything is decoded.
+  c.push_back(
+      {"PNG bomb with intrinsics of its size",
+       [](v1::AnalyzeRequest* r) {
+         r->mutable_frame()->mutable_color()->mutable_encoded()->set_data(
+             discern::testing::PngBomb(16384, 16384));
+         r->mutable_frame()->mutable_color_intrinsics()->set_width(16384);
+         r->mutable_frame()->mutable_color_intrinsics()->set_height(16384);
+       },
+       grpc::StatusCode::INVALID_ARGUMENT,
+       "frame.color.encoded.data: PNG header says 16384x16384 = "
+       "268435456 pixels, more than the 16777216"});
+  c.push_back(
+      {"PNG bomb with the frame's intrinsics",
+       [](v1::AnalyzeRequest* r) {
+         r->mutable_frame()->mutable_color()->mutable_encoded()->set_data(
+             discern::testing::PngBomb(16384, 16384));
+       },
+       grpc::StatusCode::INVALID_ARGUMENT,
+       "frame.color_intrinsics: size 160x120 differs from the PNG "
+       "header's 16384x16384 (refused before decoding)"});
+  c.push_back(
+      {"depth PNG bomb",
+       [](v1::AnalyzeRequest* r) {
+         r->mutable_frame()->mutable_range()->mutable_depth_png()->set_png(
+             discern::testing::PngBomb(16384, 16384));
+       },
+       grpc::StatusCode::INVALID_ARGUMENT,
+       "frame.range_intrinsics: size 160x120 differs from the PNG "
+       "header's 16384x16384"});
+  c.push_back(
+      {"8-bit depth PNG of the right size",
+       [](v1::AnalyzeRequest* r) {
+         r->mutable_frame()->mutable_range()->mutable_depth_png()->set_png(
+             discern::testing::PngBomb(160, 120));
+       },
+       grpc::StatusCode::INVALID_ARGUMENT,
+       "frame.range.depth_png.png: depth image is 1-bit"});
+  c.push_back(
+      {"JPEG cut in half, end marker appended",
+       [](v1::AnalyzeRequest* r) {
+         const std::string jpeg = ColorAs(".jpg");
+         r->mutable_frame()->mutable_color()->mutable_encoded()->set_data(
+             jpeg.substr(0, jpeg.size() / 2) + std::string("\xff\xd9", 2));
+       },
+       grpc::StatusCode::INVALID_ARGUMENT,
+       "frame.color.encoded.data: corrupt JPEG"});
   c.push_back({"frame_id over 256 bytes",
                [](v1::AnalyzeRequest* r) {
                  r->mutable_frame()->set_frame_id(std::string(300, 'i'));
@@ -539,6 +588,56 @@ TEST_F(BadInputCatalogueTest,
     }
   }
   ExpectHealthy("a stream with garbage");
+}
+
+// Bombs cost nothing: the 211 KB PNG of 16384 x 16384 pixels (cv::imdecode:
+// 0.8 s and 320 MB for it; a colour one of that size 805 MB) is refused from
+// its header, in a round trip of milliseconds and without the process growing.
+TEST_F(BadInputCatalogueTest, DecompressionBombIsRefusedBeforeDecoding) {
+  v1::AnalyzeRequest request = GoodRequest();
+  request.mutable_frame()->mutable_color()->mutable_encoded()->set_data(
+      discern::testing::PngBomb(16384, 16384));
+  request.mutable_frame()->mutable_color_intrinsics()->set_width(16384);
+  request.mutable_frame()->mutable_color_intrinsics()->set_height(16384);
+  const int64_t before = ResidentBytes();
+  ResidentPeak peak;
+  const absl::Time start = absl::Now();
+  grpc::ClientContext context;
+  v1::AnalyzeResponse response;
+  const grpc::Status status = stub_->Analyze(&context, request, &response);
+  const double ms = absl::ToDoubleMilliseconds(absl::Now() - start);
+  const int64_t growth = peak.Peak() - before;
+  std::printf("bomb refused in %.1f ms, peak resident growth %.1f MiB: %s\n",
+              ms, growth / 1048576.0, status.error_message().c_str());
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("refused before decoding"));
+  EXPECT_LT(ms, 2000.0);
+  EXPECT_LT(growth, int64_t{32} << 20);  // the 268 MB image never exists
+  ExpectHealthy("a decompression bomb");
+}
+
+// A 30-byte RLE mask claiming 16384 x 16384 pixels is compared with the
+// training image before the mask is allocated.
+TEST_F(BadInputCatalogueTest,
+       RleMaskLargerThanItsImageIsRefusedBeforeAllocating) {
+  v1::RegisterObjectRequest request;
+  request.set_label("rle_bomb");
+  v1::TrainingImage* image = request.add_images();
+  *image->mutable_image() = GoodFrames()[0].color();
+  v1::RunLengthMask* mask = image->mutable_region()->mutable_mask();
+  mask->set_width(16384);
+  mask->set_height(16384);
+  mask->add_counts(0);
+  mask->add_counts(16384u * 16384u);
+  grpc::ClientContext context;
+  v1::RegisterObjectResponse response;
+  const grpc::Status status =
+      stub_->RegisterObject(&context, request, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(),
+              HasSubstr("images[0].region.mask: size 16384x16384 differs from "
+                        "the image's 160x120"));
+  ExpectHealthy("an RLE bomb");
 }
 
 // The crash of a REAL_TIME stream: tiny frames with 512 KiB ids, written as

@@ -8,10 +8,12 @@
 #include <fstream>
 
 #include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
+#include "tests/testing/image_bombs.h"
 #include "tests/testing/status_matchers.h"
 #include "tests/testing/test_data.h"
 
@@ -332,6 +334,128 @@ TEST(ImageIoTest, HugeHeaderSizesAreRejected) {
   EXPECT_THAT(DecodeDepthImage("P5\n100000 100000\n65535\n\x01\x02", 1000.0),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("PNM header says 100000x100000")));
+}
+
+std::string Encoded(const char* ext, const cv::Mat& image) {
+  std::vector<uchar> bytes;
+  EXPECT_TRUE(cv::imencode(ext, image, bytes)) << ext;
+  return std::string(bytes.begin(), bytes.end());
+}
+
+TEST(ImageIoTest, HeadersOfEveryFormatAreReadWithoutDecoding) {
+  struct Case {
+    const char* ext;
+    cv::Mat image;
+    ImageFormat format;
+    int channels;
+    int bits;
+  };
+  const cv::Mat grey(7, 5, CV_8UC1, cv::Scalar(9));
+  const cv::Mat grey16(7, 5, CV_16UC1, cv::Scalar(3000));
+  const cv::Mat bgr = Pattern();
+  cv::Mat bgra;
+  cv::cvtColor(bgr, bgra, cv::COLOR_BGR2BGRA);
+  const std::vector<Case> cases = {
+      {".png", grey, ImageFormat::kPng, 1, 8},
+      {".png", grey16, ImageFormat::kPng, 1, 16},
+      {".png", bgr, ImageFormat::kPng, 3, 8},
+      {".png", bgra, ImageFormat::kPng, 4, 8},
+      {".jpg", grey, ImageFormat::kJpeg, 1, 8},
+      {".jpg", bgr, ImageFormat::kJpeg, 3, 8},
+      {".tiff", grey16, ImageFormat::kTiff, 1, 16},
+      {".tiff", bgr, ImageFormat::kTiff, 3, 8},
+      {".pgm", grey16, ImageFormat::kPnm, 1, 16},
+      {".ppm", bgr, ImageFormat::kPnm, 3, 8},
+      {".bmp", bgr, ImageFormat::kBmp, 3, 8},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(absl::StrCat(c.ext, " ", c.channels, "x", c.bits));
+    ASSERT_OK_AND_ASSIGN(ImageHeader h,
+                         ReadImageHeader(Encoded(c.ext, c.image)));
+    EXPECT_EQ(h.format, c.format);
+    EXPECT_EQ(h.width, 5);
+    EXPECT_EQ(h.height, 7);
+    EXPECT_EQ(h.channels, c.channels);
+    EXPECT_EQ(h.bits_per_sample, c.bits);
+  }
+}
+
+// A 211 KB PNG that decodes to 16384 x 16384 pixels (268 MB as grey, 805 MB as
+// RGB; cv::imdecode takes about 0.8 s and 320 MB for it) is refused from its
+// header before anything is allocated.
+TEST(ImageIoTest, DecompressionBombIsRefusedFromItsHeader) {
+  const std::string small = discern::testing::PngBomb(64, 48);
+  ASSERT_OK_AND_ASSIGN(cv::Mat decoded, DecodeColorImage(small));
+  EXPECT_EQ(decoded.size(), cv::Size(64, 48));  // the generator makes real PNGs
+
+  const std::string bomb = discern::testing::PngBomb(16384, 16384);
+  EXPECT_LT(bomb.size(), 300000u);
+  const absl::Time start = absl::Now();
+  EXPECT_THAT(DecodeColorImage(bomb),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("PNG header says 16384x16384 = 268435456 "
+                                 "pixels, more than the 16777216")));
+  EXPECT_THAT(DecodeDepthImage(bomb, 1000.0),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("PNG header says 16384x16384")));
+  EXPECT_LT(absl::Now() - start, absl::Milliseconds(100));
+  // A smaller budget of the caller's.
+  EXPECT_THAT(DecodeColorImage(small, {.max_pixels = 1000}),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("more than the 1000")));
+  // Depth prerequisites come from the header too.
+  EXPECT_THAT(DecodeDepthImage(small, 1000.0),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("depth image is 1-bit")));
+  // A BMP whose header claims 100000 pixels per row.
+  std::string bmp = Encoded(".bmp", Pattern());
+  const int32_t wide = 100000;
+  std::memcpy(&bmp[18], &wide, 4);
+  EXPECT_THAT(DecodeColorImage(bmp),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("BMP header says 100000x7")));
+}
+
+// A JPEG cut short or zeroed in the middle, but still ending in its
+// end-of-image marker: libjpeg would fill the missing part with grey and
+// cv::imdecode would return that image; here it is an error.
+TEST(ImageIoTest, CutOrCorruptJpegWithAnEndMarkerIsRefused) {
+  cv::Mat noise(120, 160, CV_8UC3);
+  cv::randu(noise, 0, 255);
+  const std::string jpeg = Encoded(".jpg", noise);
+  ASSERT_OK_AND_ASSIGN(cv::Mat ours, DecodeColorImage(jpeg));
+  const cv::Mat buffer(1, static_cast<int>(jpeg.size()), CV_8UC1,
+                       const_cast<char*>(jpeg.data()));
+  cv::Mat theirs = cv::imdecode(buffer, cv::IMREAD_COLOR);
+  cv::cvtColor(theirs, theirs, cv::COLOR_BGR2RGB);
+  EXPECT_EQ(cv::norm(ours, theirs, cv::NORM_INF), 0.0);  // same pixels
+
+  const std::string cut =
+      jpeg.substr(0, jpeg.size() / 2) + std::string("\xff\xd9", 2);
+  EXPECT_THAT(
+      DecodeColorImage(cut),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("corrupt JPEG")));
+  std::string zeroed = jpeg;
+  for (size_t i = jpeg.size() / 2; i < jpeg.size() / 2 + 64; ++i)
+    zeroed[i] = '\0';
+  EXPECT_THAT(
+      DecodeColorImage(zeroed),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("corrupt JPEG")));
+  std::vector<uchar> progressive;
+  ASSERT_TRUE(cv::imencode(".jpg", noise, progressive,
+                           {cv::IMWRITE_JPEG_PROGRESSIVE, 1}));
+  const std::string p(progressive.begin(), progressive.end());
+  ASSERT_OK(DecodeColorImage(p).status());
+  EXPECT_THAT(
+      DecodeColorImage(p.substr(0, p.size() / 2) + std::string("\xff\xd9", 2)),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("corrupt JPEG")));
+  // Grey JPEGs stay grey with keep_gray.
+  ASSERT_OK_AND_ASSIGN(
+      cv::Mat grey,
+      DecodeColorImage(Encoded(".jpg", cv::Mat(8, 8, CV_8UC1, cv::Scalar(90))),
+                       {.keep_gray = true}));
+  EXPECT_EQ(grey.type(), CV_8UC1);
+  EXPECT_NEAR(grey.at<uchar>(3, 3), 90, 2);
 }
 
 }  // namespace
