@@ -11,6 +11,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "core/common/status_macros.h"
+#include "grpcpp/support/proto_buffer_reader.h"
 #include "server/logging.h"
 #include "server/proto_conversions.h"
 #include "server/result_size.h"
@@ -68,6 +69,48 @@ absl::Status AnalyzeFrame(const pipeline::Pipeline& p,
   return absl::OkStatus();
 }
 
+// A request's bytes as `Message`, or INVALID_ARGUMENT "cannot parse request"
+// (and a rate-limited "unparsable_request" log line).
+template <typename Message>
+absl::Status ParseRequest(const grpc::ByteBuffer& bytes, const char* method,
+                          const std::string& peer, Message* message) {
+  grpc::ByteBuffer copy(bytes);  // shares the slices
+  const size_t size = copy.Length();
+  grpc::ProtoBufferReader reader(&copy);
+  if (reader.status().ok() && message->ParseFromZeroCopyStream(&reader)) {
+    return absl::OkStatus();
+  }
+  const std::string type = Message::descriptor()->full_name();
+  LogRateLimited(LogLevel::kWarning, "unparsable_request",
+                 {{"method", method},
+                  {"type", type},
+                  {"bytes", size},
+                  {"peer", peer.substr(0, 128)}});
+  return absl::InvalidArgumentError(absl::StrCat(
+      "cannot parse request: its ", size, " bytes are not a valid ", type,
+      " (truncated, not protobuf, a string field that is not UTF-8, or nested "
+      "too deep)"));
+}
+
+// `message` serialized into `out`; kInternal if it cannot be (results are
+// kept below the send limit, see FitResultToSize).
+absl::Status SerializeResponse(const google::protobuf::Message& message,
+                               grpc::ByteBuffer* out) {
+  if (message.ByteSizeLong() > static_cast<size_t>(INT32_MAX)) {
+    return absl::InternalError(absl::StrCat(
+        "response of ", message.ByteSizeLong(), " bytes cannot be serialized"));
+  }
+  bool own_buffer = false;
+  const grpc::Status s = grpc::GenericSerialize<grpc::ProtoBufferWriter,
+                                                google::protobuf::Message>(
+      message, out, &own_buffer);
+  if (!s.ok()) {
+    return absl::InternalError(
+        absl::StrCat("response cannot be serialized: ", s.error_message()));
+  }
+  return absl::OkStatus();
+}
+
 // A unary reactor whose cancellation reaches the work through a shared
 // CancelToken.
 class UnaryReactor : public grpc::ServerUnaryReactor {
@@ -83,8 +126,7 @@ class UnaryReactor : public grpc::ServerUnaryReactor {
 };
 
 class RejectedStream
-    : public grpc::ServerBidiReactor<v1::StreamAnalyzeRequest,
-                                     v1::StreamAnalyzeResponse> {
+    : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer> {
  public:
   explicit RejectedStream(const grpc::Status& status) { Finish(status); }
   void OnDone() override { delete this; }
@@ -117,15 +159,14 @@ absl::Status Validate(const ServiceOptions& o) {
 // ---------------------------------------------------------------------------------------------
 
 class StreamReactor
-    : public grpc::ServerBidiReactor<v1::StreamAnalyzeRequest,
-                                     v1::StreamAnalyzeResponse> {
+    : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer> {
  public:
   StreamReactor(DiscernService* service, grpc::CallbackServerContext* context)
-      : service_(service), token_(DeadlineOf(context)) {
+      : service_(service), token_(DeadlineOf(context)), peer_(context->peer()) {
     service_->metrics_->AddActiveStreams(1);
     absl::MutexLock lock(&mu_);
     read_in_flight_ = true;
-    StartRead(&request_);
+    StartRead(&read_bytes_);
   }
 
   ~StreamReactor() override {
@@ -135,6 +176,14 @@ class StreamReactor
   }
 
   void OnReadDone(bool ok) override {
+    // Parsed before the lock is taken: read_bytes_ is not touched until the
+    // next StartRead, which needs the lock.
+    v1::StreamAnalyzeRequest request;
+    absl::Status parsed;
+    if (ok) {
+      parsed = ParseRequest(read_bytes_, "StreamAnalyze", peer_, &request);
+      read_bytes_.Clear();
+    }
     absl::MutexLock lock(&mu_);
     read_in_flight_ = false;
     if (!ok) {
@@ -143,9 +192,19 @@ class StreamReactor
       return;
     }
     if (cancelled_ || finished_) return;
+    ++messages_;
     Pending pending;
     pending.received = absl::Now();
-    pending.frame = std::move(*request_.mutable_frame());
+    if (!parsed.ok()) {
+      // An error result (empty frame_id) and the stream goes on; this message
+      // does not count as the stream's first (its options are unknown).
+      pending.error = absl::InvalidArgumentError(absl::StrCat(
+          parsed.message(), " (message ", messages_, " of the stream)"));
+      pending.options = options_;
+      EnqueueLocked(std::move(pending));
+      return;
+    }
+    pending.frame = std::move(*request.mutable_frame());
     if (absl::Status id = wire::CheckFrameId(pending.frame.frame_id(), "frame");
         !id.ok()) {
       // Refused on receipt: only the id's first bytes and the timestamp are
@@ -160,17 +219,16 @@ class StreamReactor
     }
     if (first_) {
       first_ = false;
-      real_time_ =
-          request_.options().stream_mode() == v1::STREAM_MODE_REAL_TIME;
+      real_time_ = request.options().stream_mode() == v1::STREAM_MODE_REAL_TIME;
       const int asked = static_cast<int>(
-          std::min<uint32_t>(request_.options().max_queued_frames(), 1u << 20));
+          std::min<uint32_t>(request.options().max_queued_frames(), 1u << 20));
       capacity_ = asked == 0
                       ? service_->options_.default_queued_frames
                       : std::min(asked, service_->options_.max_queued_frames);
     }
-    if (request_.has_options()) {
+    if (request.has_options()) {
       absl::StatusOr<pipeline::PipelineOptions> options =
-          OptionsFromProto(request_.options());
+          OptionsFromProto(request.options());
       if (options.ok()) {
         options_ = std::make_shared<const pipeline::PipelineOptions>(
             *std::move(options));
@@ -181,23 +239,7 @@ class StreamReactor
       }
     }
     pending.options = options_;
-    request_.Clear();
-    if (real_time_ && !queue_.empty()) {
-      // Keep only the newest waiting frame; the replaced one is reported in the
-      // next result.
-      ++dropped_count_;
-      dropped_ids_.push_back(
-          std::move(*queue_.back().frame.mutable_frame_id()));
-      if (dropped_ids_.size() > kMaxReportedDroppedFrameIds)
-        dropped_ids_.pop_front();
-      queue_.pop_back();
-      service_->metrics_->AddDroppedFrames(1);
-      service_->metrics_->AddQueueDepth(-1);
-    }
-    queue_.push_back(std::move(pending));
-    service_->metrics_->AddQueueDepth(1);
-    MaybeScheduleLocked();
-    MaybeReadLocked();
+    EnqueueLocked(std::move(pending));
   }
 
   void OnWriteDone(bool ok) override {
@@ -237,9 +279,30 @@ class StreamReactor
   struct Pending {
     v1::Frame frame;
     std::shared_ptr<const pipeline::PipelineOptions> options;
-    absl::Status error;  // the options of this message were invalid
+    absl::Status error;  // the message or its options were invalid
     absl::Time received;
   };
+
+  // Queues a received message (REAL_TIME: in place of the waiting one, which
+  // is counted as dropped), then schedules and reads on.
+  void EnqueueLocked(Pending pending) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (real_time_ && !queue_.empty()) {
+      // Keep only the newest waiting frame; the replaced one is reported in the
+      // next result.
+      ++dropped_count_;
+      dropped_ids_.push_back(
+          std::move(*queue_.back().frame.mutable_frame_id()));
+      if (dropped_ids_.size() > kMaxReportedDroppedFrameIds)
+        dropped_ids_.pop_front();
+      queue_.pop_back();
+      service_->metrics_->AddDroppedFrames(1);
+      service_->metrics_->AddQueueDepth(-1);
+    }
+    queue_.push_back(std::move(pending));
+    service_->metrics_->AddQueueDepth(1);
+    MaybeScheduleLocked();
+    MaybeReadLocked();
+  }
 
   void Release() {
     if (refs_.fetch_sub(1) == 1) delete this;
@@ -252,7 +315,7 @@ class StreamReactor
     // REAL_TIME: always read (and replace).
     if (!real_time_ && static_cast<int>(queue_.size()) >= capacity_) return;
     read_in_flight_ = true;
-    StartRead(&request_);
+    StartRead(&read_bytes_);
   }
 
   void MaybeScheduleLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
@@ -340,8 +403,14 @@ class StreamReactor
       for (std::string& id : dropped_ids)
         result->add_dropped_frame_ids(std::move(id));
       FitResultToSize(service_->options_.max_send_message_bytes, result);
+      grpc::ByteBuffer bytes;
+      const absl::Status serialized = SerializeResponse(response, &bytes);
+      if (!serialized.ok()) {
+        Log(LogLevel::kError, "result_not_serialized",
+            {{"message", std::string(serialized.message())}});
+      }
       absl::MutexLock lock(&mu_);
-      if (!cancelled_) out_.push_back(std::move(response));
+      if (!cancelled_ && serialized.ok()) out_.push_back(std::move(bytes));
       processing_ = false;
       MaybeWriteLocked();
       MaybeScheduleLocked();
@@ -353,14 +422,19 @@ class StreamReactor
 
   DiscernService* const service_;
   CancelToken token_;
+  const std::string peer_;
   std::atomic<int> refs_{
       1};  // gRPC's (released in OnDone) + one per scheduled Process
 
   absl::Mutex mu_;
-  v1::StreamAnalyzeRequest request_ ABSL_GUARDED_BY(mu_);
+  // Filled by the read in flight; read and cleared by OnReadDone before it
+  // takes the lock (no read is in flight then).
+  grpc::ByteBuffer read_bytes_;
+  int64_t messages_ ABSL_GUARDED_BY(mu_) = 0;  // messages received
   std::deque<Pending> queue_ ABSL_GUARDED_BY(mu_);
-  std::deque<v1::StreamAnalyzeResponse> out_
-      ABSL_GUARDED_BY(mu_);  // front is being written when writing_
+  // Serialized StreamAnalyzeResponses; the front is being written when
+  // writing_.
+  std::deque<grpc::ByteBuffer> out_ ABSL_GUARDED_BY(mu_);
   // REAL_TIME: frames replaced since the last result, and the ids of the last
   // kMaxReportedDroppedFrameIds of them (each at most kMaxFrameIdBytes).
   uint64_t dropped_count_ ABSL_GUARDED_BY(mu_) = 0;
@@ -455,10 +529,11 @@ grpc::Status DiscernService::Admit(grpc::CallbackServerContext* context) const {
   return grpc::Status::OK;
 }
 
-template <typename Work>
+template <typename Request, typename Response, typename Work>
 grpc::ServerUnaryReactor* DiscernService::RunUnary(
-    const char* method, grpc::CallbackServerContext* context, bool heavy,
-    Work work) {
+    const char* method, grpc::CallbackServerContext* context,
+    const grpc::ByteBuffer* request_bytes, grpc::ByteBuffer* response_bytes,
+    bool heavy, Work work) {
   auto* reactor = new UnaryReactor(DeadlineOf(context));
   const absl::Time start = absl::Now();
   grpc::Status admit = Admit(context);
@@ -478,10 +553,15 @@ grpc::ServerUnaryReactor* DiscernService::RunUnary(
     return reactor;
   }
   std::shared_ptr<CancelToken> token = reactor->token();
-  auto run = [this, method, reactor, token, start, heavy,
+  auto run = [this, method, reactor, token, start, heavy, request_bytes,
+              response_bytes, peer = context->peer(),
               work = std::move(work)]() mutable {
     const pipeline::Pipeline& p = *pipeline_.load();
-    const absl::Status status = work(p, *token);
+    Request request;
+    Response response;
+    absl::Status status = ParseRequest(*request_bytes, method, peer, &request);
+    if (status.ok()) status = work(request, &response, p, *token);
+    if (status.ok()) status = SerializeResponse(response, response_bytes);
     if (heavy) inflight_.fetch_sub(1);
     metrics_->CountRequest(method, static_cast<int>(status.code()));
     metrics_->ObserveLatency(method, MsSince(start));
@@ -506,16 +586,17 @@ grpc::ServerUnaryReactor* DiscernService::RunUnary(
 }
 
 grpc::ServerUnaryReactor* DiscernService::Analyze(
-    grpc::CallbackServerContext* context, const v1::AnalyzeRequest* request,
-    v1::AnalyzeResponse* response) {
-  return RunUnary(
-      "Analyze", context, true,
-      [this, request, response](const pipeline::Pipeline& p,
-                                const CancelToken& token) -> absl::Status {
+    grpc::CallbackServerContext* context, const grpc::ByteBuffer* request_bytes,
+    grpc::ByteBuffer* response_bytes) {
+  return RunUnary<v1::AnalyzeRequest, v1::AnalyzeResponse>(
+      "Analyze", context, request_bytes, response_bytes, true,
+      [this](const v1::AnalyzeRequest& request, v1::AnalyzeResponse* response,
+             const pipeline::Pipeline& p,
+             const CancelToken& token) -> absl::Status {
         DISCERN_ASSIGN_OR_RETURN(pipeline::PipelineOptions options,
-                                 OptionsFromProto(request->options()));
-        DISCERN_RETURN_IF_ERROR(AnalyzeFrame(p, request->frame(), options,
-                                             token, metrics_,
+                                 OptionsFromProto(request.options()));
+        DISCERN_RETURN_IF_ERROR(AnalyzeFrame(p, request.frame(), options, token,
+                                             metrics_,
                                              response->mutable_result()));
         FitResultToSize(options_.max_send_message_bytes,
                         response->mutable_result());
@@ -523,7 +604,7 @@ grpc::ServerUnaryReactor* DiscernService::Analyze(
       });
 }
 
-grpc::ServerBidiReactor<v1::StreamAnalyzeRequest, v1::StreamAnalyzeResponse>*
+grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>*
 DiscernService::StreamAnalyze(grpc::CallbackServerContext* context) {
   grpc::Status admit = Admit(context);
   absl::MutexLock lock(&streams_mu_);
@@ -543,21 +624,21 @@ DiscernService::StreamAnalyze(grpc::CallbackServerContext* context) {
 }
 
 grpc::ServerUnaryReactor* DiscernService::RegisterObject(
-    grpc::CallbackServerContext* context,
-    const v1::RegisterObjectRequest* request,
-    v1::RegisterObjectResponse* response) {
-  return RunUnary(
-      "RegisterObject", context, true,
-      [request, response](const pipeline::Pipeline& p,
-                          const CancelToken&) -> absl::Status {
-        const bool from_structure = request->has_from_structure();
-        if (from_structure == (request->images_size() > 0)) {
+    grpc::CallbackServerContext* context, const grpc::ByteBuffer* request_bytes,
+    grpc::ByteBuffer* response_bytes) {
+  return RunUnary<v1::RegisterObjectRequest, v1::RegisterObjectResponse>(
+      "RegisterObject", context, request_bytes, response_bytes, true,
+      [](const v1::RegisterObjectRequest& request,
+         v1::RegisterObjectResponse* response, const pipeline::Pipeline& p,
+         const CancelToken&) -> absl::Status {
+        const bool from_structure = request.has_from_structure();
+        if (from_structure == (request.images_size() > 0)) {
           return absl::InvalidArgumentError(
               "images / from_structure: set exactly one of the two");
         }
         recognition::ObjectModel model;
         if (from_structure) {
-          const v1::FrameStructure& fs = request->from_structure();
+          const v1::FrameStructure& fs = request.from_structure();
           DISCERN_ASSIGN_OR_RETURN(
               RgbdFrame frame,
               FrameFromProto(fs.frame(), "from_structure.frame"));
@@ -565,19 +646,19 @@ grpc::ServerUnaryReactor* DiscernService::RegisterObject(
                                    OptionsFromProto(fs.options()));
           DISCERN_ASSIGN_OR_RETURN(
               model,
-              p.RegisterStructure(request->label(), frame, options,
+              p.RegisterStructure(request.label(), frame, options,
                                   static_cast<int>(fs.structure_rank())));
         } else {
           std::vector<recognition::TrainingImage> images;
-          for (int i = 0; i < request->images_size(); ++i) {
+          for (int i = 0; i < request.images_size(); ++i) {
             DISCERN_ASSIGN_OR_RETURN(
                 recognition::TrainingImage image,
-                TrainingImageFromProto(request->images(i),
+                TrainingImageFromProto(request.images(i),
                                        absl::StrCat("images[", i, "]")));
             images.push_back(std::move(image));
           }
           DISCERN_ASSIGN_OR_RETURN(model,
-                                   p.RegisterObject(request->label(), images));
+                                   p.RegisterObject(request.label(), images));
         }
         ObjectModelToProto(model, absl::ToUnixMillis(absl::Now()), true,
                            response->mutable_model());
@@ -588,16 +669,17 @@ grpc::ServerUnaryReactor* DiscernService::RegisterObject(
 }
 
 grpc::ServerUnaryReactor* DiscernService::ListObjects(
-    grpc::CallbackServerContext* context, const v1::ListObjectsRequest* request,
-    v1::ListObjectsResponse* response) {
-  return RunUnary(
-      "ListObjects", context, true,
-      [request, response](const pipeline::Pipeline& p,
-                          const CancelToken&) -> absl::Status {
+    grpc::CallbackServerContext* context, const grpc::ByteBuffer* request_bytes,
+    grpc::ByteBuffer* response_bytes) {
+  return RunUnary<v1::ListObjectsRequest, v1::ListObjectsResponse>(
+      "ListObjects", context, request_bytes, response_bytes, true,
+      [](const v1::ListObjectsRequest& request,
+         v1::ListObjectsResponse* response, const pipeline::Pipeline& p,
+         const CancelToken&) -> absl::Status {
         DISCERN_ASSIGN_OR_RETURN(std::vector<store::ModelSummary> models,
                                  p.ListObjects());
         for (const store::ModelSummary& m : models) {
-          if (request->label().empty() || m.label == request->label()) {
+          if (request.label().empty() || m.label == request.label()) {
             ModelSummaryToProto(m, response->add_models());
           }
         }
@@ -606,14 +688,14 @@ grpc::ServerUnaryReactor* DiscernService::ListObjects(
 }
 
 grpc::ServerUnaryReactor* DiscernService::GetObject(
-    grpc::CallbackServerContext* context, const v1::GetObjectRequest* request,
-    v1::GetObjectResponse* response) {
-  return RunUnary(
-      "GetObject", context, true,
-      [request, response](const pipeline::Pipeline& p,
-                          const CancelToken&) -> absl::Status {
+    grpc::CallbackServerContext* context, const grpc::ByteBuffer* request_bytes,
+    grpc::ByteBuffer* response_bytes) {
+  return RunUnary<v1::GetObjectRequest, v1::GetObjectResponse>(
+      "GetObject", context, request_bytes, response_bytes, true,
+      [](const v1::GetObjectRequest& request, v1::GetObjectResponse* response,
+         const pipeline::Pipeline& p, const CancelToken&) -> absl::Status {
         DISCERN_ASSIGN_OR_RETURN(recognition::ObjectModel model,
-                                 p.GetObject(request->model_id()));
+                                 p.GetObject(request.model_id()));
         int64_t created = 0;
         DISCERN_ASSIGN_OR_RETURN(std::vector<store::ModelSummary> models,
                                  p.ListObjects());
@@ -626,28 +708,27 @@ grpc::ServerUnaryReactor* DiscernService::GetObject(
 }
 
 grpc::ServerUnaryReactor* DiscernService::DeleteObject(
-    grpc::CallbackServerContext* context,
-    const v1::DeleteObjectRequest* request,
-    v1::DeleteObjectResponse* response) {
-  return RunUnary(
-      "DeleteObject", context, true,
-      [request](const pipeline::Pipeline& p,
-                const CancelToken&) -> absl::Status {
-        DISCERN_RETURN_IF_ERROR(p.DeleteObject(request->model_id()));
+    grpc::CallbackServerContext* context, const grpc::ByteBuffer* request_bytes,
+    grpc::ByteBuffer* response_bytes) {
+  return RunUnary<v1::DeleteObjectRequest, v1::DeleteObjectResponse>(
+      "DeleteObject", context, request_bytes, response_bytes, true,
+      [](const v1::DeleteObjectRequest& request, v1::DeleteObjectResponse*,
+         const pipeline::Pipeline& p, const CancelToken&) -> absl::Status {
+        DISCERN_RETURN_IF_ERROR(p.DeleteObject(request.model_id()));
         Log(LogLevel::kInfo, "model_deleted",
-            {{"model_id", request->model_id()}});
+            {{"model_id", request.model_id()}});
         return absl::OkStatus();
       });
 }
 
 grpc::ServerUnaryReactor* DiscernService::GetServerInfo(
-    grpc::CallbackServerContext* context,
-    const v1::GetServerInfoRequest* request,
-    v1::GetServerInfoResponse* response) {
-  return RunUnary(
-      "GetServerInfo", context, false,
-      [this, response](const pipeline::Pipeline& p,
-                       const CancelToken&) -> absl::Status {
+    grpc::CallbackServerContext* context, const grpc::ByteBuffer* request_bytes,
+    grpc::ByteBuffer* response_bytes) {
+  return RunUnary<v1::GetServerInfoRequest, v1::GetServerInfoResponse>(
+      "GetServerInfo", context, request_bytes, response_bytes, false,
+      [this](const v1::GetServerInfoRequest&,
+             v1::GetServerInfoResponse* response, const pipeline::Pipeline& p,
+             const CancelToken&) -> absl::Status {
         response->set_version(options_.version);
         for (pipeline::PipelineKind kind : pipeline::Pipeline::Available()) {
           response->add_pipelines(PipelineToProto(kind));

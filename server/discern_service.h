@@ -14,6 +14,14 @@
 // stream whose client does not read its results stops being analysed until it
 // does.
 //
+// Every method takes its request as bytes (gRPC's raw callback methods) and
+// parses it itself: a request that is not a valid message (truncated, invalid
+// UTF-8 in a string, nested too deep, random bytes) gets INVALID_ARGUMENT
+// "cannot parse request ..." and one rate-limited "unparsable_request" log
+// line, instead of the UNIMPLEMENTED with an empty message that gRPC's typed
+// callback handlers answer. In a stream such a message gets an error result
+// (empty frame_id) and the stream goes on.
+//
 // Admission: at most max_concurrent_analyses unary analyses and max_streams
 // streams at once; beyond that calls get RESOURCE_EXHAUSTED. Deadlines and
 // cancellation reach the pipeline through a CancelToken.
@@ -74,7 +82,18 @@ absl::Status Validate(const ServiceOptions& options);
 
 class StreamReactor;
 
-class DiscernService final : public v1::Discern::CallbackService {
+// The generated service with every method in its raw form (requests and
+// responses as grpc::ByteBuffer).
+using RawDiscernService = v1::Discern::WithRawCallbackMethod_Analyze<
+    v1::Discern::WithRawCallbackMethod_StreamAnalyze<
+        v1::Discern::WithRawCallbackMethod_RegisterObject<
+            v1::Discern::WithRawCallbackMethod_ListObjects<
+                v1::Discern::WithRawCallbackMethod_GetObject<
+                    v1::Discern::WithRawCallbackMethod_DeleteObject<
+                        v1::Discern::WithRawCallbackMethod_GetServerInfo<
+                            v1::Discern::Service>>>>>>>;
+
+class DiscernService final : public RawDiscernService {
  public:
   DiscernService(const ServiceOptions& options, Metrics* metrics);
   ~DiscernService() override;
@@ -92,30 +111,28 @@ class DiscernService final : public v1::Discern::CallbackService {
 
   int OpenStreams() const;
 
+  // Each method: `request` holds a discern.v1 <Method>Request's bytes, and
+  // `response` gets the <Method>Response's.
   grpc::ServerUnaryReactor* Analyze(grpc::CallbackServerContext* context,
-                                    const v1::AnalyzeRequest* request,
-                                    v1::AnalyzeResponse* response) override;
-  grpc::ServerBidiReactor<v1::StreamAnalyzeRequest, v1::StreamAnalyzeResponse>*
-  StreamAnalyze(grpc::CallbackServerContext* context) override;
-  grpc::ServerUnaryReactor* RegisterObject(
-      grpc::CallbackServerContext* context,
-      const v1::RegisterObjectRequest* request,
-      v1::RegisterObjectResponse* response) override;
-  grpc::ServerUnaryReactor* ListObjects(
-      grpc::CallbackServerContext* context,
-      const v1::ListObjectsRequest* request,
-      v1::ListObjectsResponse* response) override;
+                                    const grpc::ByteBuffer* request,
+                                    grpc::ByteBuffer* response) override;
+  grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* StreamAnalyze(
+      grpc::CallbackServerContext* context) override;
+  grpc::ServerUnaryReactor* RegisterObject(grpc::CallbackServerContext* context,
+                                           const grpc::ByteBuffer* request,
+                                           grpc::ByteBuffer* response) override;
+  grpc::ServerUnaryReactor* ListObjects(grpc::CallbackServerContext* context,
+                                        const grpc::ByteBuffer* request,
+                                        grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* GetObject(grpc::CallbackServerContext* context,
-                                      const v1::GetObjectRequest* request,
-                                      v1::GetObjectResponse* response) override;
-  grpc::ServerUnaryReactor* DeleteObject(
-      grpc::CallbackServerContext* context,
-      const v1::DeleteObjectRequest* request,
-      v1::DeleteObjectResponse* response) override;
-  grpc::ServerUnaryReactor* GetServerInfo(
-      grpc::CallbackServerContext* context,
-      const v1::GetServerInfoRequest* request,
-      v1::GetServerInfoResponse* response) override;
+                                      const grpc::ByteBuffer* request,
+                                      grpc::ByteBuffer* response) override;
+  grpc::ServerUnaryReactor* DeleteObject(grpc::CallbackServerContext* context,
+                                         const grpc::ByteBuffer* request,
+                                         grpc::ByteBuffer* response) override;
+  grpc::ServerUnaryReactor* GetServerInfo(grpc::CallbackServerContext* context,
+                                          const grpc::ByteBuffer* request,
+                                          grpc::ByteBuffer* response) override;
 
  private:
   friend class StreamReactor;
@@ -123,12 +140,16 @@ class DiscernService final : public v1::Discern::CallbackService {
   // OK, UNAUTHENTICATED (no bearer token) or PERMISSION_DENIED (an unknown
   // one); then UNAVAILABLE while starting or shutting down.
   grpc::Status Admit(grpc::CallbackServerContext* context) const;
-  // Runs `work` on the pool with admission control and finishes the returned
-  // reactor with its status.
-  template <typename Work>
+  // Parses the request (INVALID_ARGUMENT "cannot parse request" when it is
+  // not a `Request`), runs `work(request, &response, pipeline, token)` on the
+  // pool with admission control (inline when not `heavy`), serializes the
+  // response and finishes the returned reactor with the status.
+  template <typename Request, typename Response, typename Work>
   grpc::ServerUnaryReactor* RunUnary(const char* method,
                                      grpc::CallbackServerContext* context,
-                                     bool heavy, Work work);
+                                     const grpc::ByteBuffer* request,
+                                     grpc::ByteBuffer* response, bool heavy,
+                                     Work work);
   void Unregister(StreamReactor* stream);
 
   const ServiceOptions options_;

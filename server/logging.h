@@ -31,6 +31,20 @@ std::string FormatLogLine(LogLevel level, std::string_view event,
 void Log(LogLevel level, std::string_view event,
          const nlohmann::json& fields = nlohmann::json::object());
 
+// Log for events a client can cause at will (unparsable requests, protobuf's
+// complaints about them): per event, a burst of kLogBurst lines, then one line
+// per second; a line written after others were dropped carries "suppressed":
+// N, the number dropped since the previous one. Returns whether it wrote.
+inline constexpr int kLogBurst = 5;
+bool LogRateLimited(LogLevel level, std::string_view event,
+                    nlohmann::json fields = nlohmann::json::object());
+
+// Routes protobuf's own log lines (for instance "String field ... contains
+// invalid UTF-8 data when parsing a protocol buffer"), which it writes raw to
+// stderr, into Log as event "protobuf" (level, file, line, message), rate
+// limited. Process-wide; idempotent.
+void RouteProtobufLogs();
+
 }  // namespace discern::server
 
 #endif  // DISCERN_SERVER_LOGGING_H_

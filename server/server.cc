@@ -58,6 +58,7 @@ absl::StatusOr<std::unique_ptr<DiscernServer>> DiscernServer::Start(
     const ServerConfig& config) {
   DISCERN_RETURN_IF_ERROR(Validate(config));
   SetLogLevel(ParseLogLevel(config.log_level));
+  RouteProtobufLogs();
   DISCERN_ASSIGN_OR_RETURN(ServiceOptions service_options,
                            ServiceOptionsFor(config));
   DISCERN_RETURN_IF_ERROR(Validate(service_options));

@@ -22,12 +22,16 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "absl/synchronization/notification.h"
 #include "absl/time/clock.h"
 #include "gmock/gmock.h"
+#include "grpcpp/generic/generic_stub.h"
 #include "gtest/gtest.h"
+#include "nlohmann/json.hpp"
 #include "opencv2/core.hpp"
 #include "opencv2/imgcodecs.hpp"
 #include "protos/grpc/health/v1/health.grpc.pb.h"
+#include "server/logging.h"
 #include "server/status_conversions.h"
 #include "tests/client/subprocess.h"
 #include "tests/server/server_test_util.h"
@@ -98,6 +102,98 @@ class ResidentPeak {
   std::atomic<int64_t> peak_;
   std::atomic<bool> stop_{false};
   std::thread thread_;
+};
+
+// Everything written to stderr (fd 2) while it lives, from this process's
+// threads (the in-process server's log lines included).
+class CapturedStderr {
+ public:
+  CapturedStderr() {
+    std::fflush(stderr);
+    saved_ = ::dup(2);
+    std::FILE* f = std::tmpfile();
+    fd_ = ::dup(::fileno(f));
+    std::fclose(f);
+    ::dup2(fd_, 2);
+  }
+  ~CapturedStderr() { Restore(); }
+  std::string Restore() {
+    if (saved_ < 0) return text_;
+    std::fflush(stderr);
+    ::dup2(saved_, 2);
+    ::close(saved_);
+    saved_ = -1;
+    ::lseek(fd_, 0, SEEK_SET);
+    char buffer[4096];
+    ssize_t n = 0;
+    while ((n = ::read(fd_, buffer, sizeof(buffer))) > 0)
+      text_.append(buffer, n);
+    ::close(fd_);
+    return text_;
+  }
+
+ private:
+  int saved_ = -1;
+  int fd_ = -1;
+  std::string text_;
+};
+
+// A StreamAnalyze call that writes `messages` (any bytes) one after the other,
+// half-closes and collects the results.
+class RawStream
+    : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer> {
+ public:
+  RawStream(grpc::GenericStub* stub, std::vector<std::string> messages)
+      : messages_(std::move(messages)) {
+    context_.set_deadline(std::chrono::system_clock::now() +
+                          std::chrono::seconds(60));
+    stub->PrepareBidiStreamingCall(&context_,
+                                   "/discern.v1.Discern/StreamAnalyze",
+                                   grpc::StubOptions(), this);
+    StartRead(&read_);
+    WriteNext();
+    StartCall();
+  }
+  void OnWriteDone(bool ok) override {
+    if (ok) WriteNext();
+  }
+  void OnReadDone(bool ok) override {
+    if (!ok) return;
+    v1::StreamAnalyzeResponse response;
+    EXPECT_TRUE(
+        grpc::SerializationTraits<v1::StreamAnalyzeResponse>::Deserialize(
+            &read_, &response)
+            .ok());
+    results_.push_back(response.result());
+    StartRead(&read_);
+  }
+  void OnDone(const grpc::Status& status) override {
+    status_ = status;
+    done_.Notify();
+  }
+  grpc::Status Await(std::vector<v1::AnalyzeResult>* results) {
+    done_.WaitForNotification();
+    *results = results_;
+    return status_;
+  }
+
+ private:
+  void WriteNext() {
+    if (next_ == messages_.size()) {
+      StartWritesDone();
+      return;
+    }
+    grpc::Slice slice(messages_[next_++]);
+    write_ = grpc::ByteBuffer(&slice, 1);
+    StartWrite(&write_);
+  }
+  grpc::ClientContext context_;
+  std::vector<std::string> messages_;
+  size_t next_ = 0;
+  grpc::ByteBuffer write_, read_;
+  std::vector<v1::AnalyzeResult> results_;
+  grpc::Status status_;
+  absl::Notification done_;
 };
 
 // The frame index in an id "<prefix><index>_xxx...".
@@ -638,6 +734,119 @@ TEST_F(BadInputCatalogueTest,
               HasSubstr("images[0].region.mask: size 16384x16384 differs from "
                         "the image's 160x120"));
   ExpectHealthy("an RLE bomb");
+}
+
+// Requests that are not valid protobuf for their method: random bytes, a
+// truncated message, a string that is not UTF-8, unknown groups nested 200
+// deep. Each gets INVALID_ARGUMENT "cannot parse request" naming the request
+// type, the log stays one JSON object per line (protobuf's own complaints
+// included), and a flood of them writes a bounded number of lines.
+TEST_F(BadInputCatalogueTest,
+       UnparsableRequestsAreInvalidArgumentAndLogOneJsonLine) {
+  const std::string good = GoodRequest().SerializeAsString();
+  std::string deep;
+  for (int i = 0; i < 200; ++i) deep += '\x9b';  // field 99 start group...
+  for (int i = 0; i < 200; ++i) deep += '\x9c';  // ... and its end group
+  // An AnalyzeRequest whose frame.frame_id holds the bytes FF FE.
+  const std::string bad_utf8("\x0a\x04\x0a\x02\xff\xfe", 6);
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"random bytes", std::string("\xde\xad\xbe\xef\x01\x02\x03", 7)},
+      {"truncated message", good.substr(0, good.size() / 2)},
+      {"invalid UTF-8 in frame_id", bad_utf8},
+      {"groups nested 200 deep", deep.substr(0, 2) + "\x08" + deep},
+  };
+  grpc::GenericStub generic(grpc::CreateChannel(
+      server_->address(), grpc::InsecureChannelCredentials()));
+  auto call = [&](const std::string& bytes) {
+    grpc::Slice slice(bytes);
+    grpc::ByteBuffer request(&slice, 1), response;
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() +
+                         std::chrono::seconds(30));
+    absl::Notification done;
+    grpc::Status status;
+    generic.UnaryCall(&context, "/discern.v1.Discern/Analyze",
+                      grpc::StubOptions(), &request, &response,
+                      [&](grpc::Status s) {
+                        status = std::move(s);
+                        done.Notify();
+                      });
+    done.WaitForNotification();
+    return status;
+  };
+  CapturedStderr captured;
+  for (const auto& [name, bytes] : cases) {
+    SCOPED_TRACE(name);
+    const grpc::Status status = call(bytes);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(),
+                HasSubstr("cannot parse request: its "));
+    EXPECT_THAT(status.error_message(),
+                HasSubstr("bytes are not a valid discern.v1.AnalyzeRequest"));
+  }
+  // A flood: 60 more within a second or two.
+  const absl::Time flood_start = absl::Now();
+  for (int i = 0; i < 60; ++i) {
+    EXPECT_EQ(call(bad_utf8).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  const double flood_s = absl::ToDoubleSeconds(absl::Now() - flood_start);
+  const std::string log = captured.Restore();
+  int unparsable = 0, protobuf = 0, lines = 0;
+  size_t begin = 0;
+  while (begin < log.size()) {
+    size_t end = log.find('\n', begin);
+    if (end == std::string::npos) end = log.size();
+    const std::string line = log.substr(begin, end - begin);
+    begin = end + 1;
+    if (line.empty()) continue;
+    ++lines;
+    EXPECT_THAT(line, ::testing::Not(HasSubstr("[libprotobuf")));
+    nlohmann::json json = nlohmann::json::parse(line, nullptr, false);
+    ASSERT_FALSE(json.is_discarded()) << "not JSON: " << line;
+    if (json.value("event", "") == "unparsable_request") {
+      ++unparsable;
+      EXPECT_EQ(json.value("method", ""), "Analyze");
+      EXPECT_EQ(json.value("type", ""), "discern.v1.AnalyzeRequest");
+    }
+    if (json.value("event", "") == "protobuf") ++protobuf;
+  }
+  std::printf(
+      "64 unparsable requests (60 in %.2f s): %d log lines, %d "
+      "unparsable_request, %d protobuf\n",
+      flood_s, lines, unparsable, protobuf);
+  EXPECT_GE(unparsable, 1);
+  const int bound = kLogBurst + 1 + static_cast<int>(flood_s + 1.0);
+  EXPECT_LE(unparsable, bound);
+  EXPECT_LE(protobuf, bound);
+
+  // In a stream an unparsable message gets an error result, and the stream
+  // goes on.
+  std::vector<std::string> messages;
+  for (int i = 0; i < 3; ++i) {
+    v1::StreamAnalyzeRequest r;
+    *r.mutable_frame() = GoodFrames()[i];
+    r.mutable_frame()->set_frame_id(absl::StrCat("p", i));
+    if (i == 0) *r.mutable_options() = TabletopOptions();
+    messages.push_back(i == 1 ? bad_utf8 : r.SerializeAsString());
+  }
+  RawStream stream(&generic, messages);
+  std::vector<v1::AnalyzeResult> results;
+  const grpc::Status status = stream.Await(&results);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(results.size(), 3u);
+  EXPECT_EQ(results[0].frame_id(), "p0");
+  EXPECT_FALSE(results[0].has_error());
+  EXPECT_EQ(results[1].frame_id(), "");
+  ASSERT_TRUE(results[1].has_error());
+  EXPECT_EQ(results[1].error().code(),
+            static_cast<int>(grpc::StatusCode::INVALID_ARGUMENT));
+  EXPECT_THAT(results[1].error().message(),
+              HasSubstr("not a valid discern.v1.StreamAnalyzeRequest"));
+  EXPECT_THAT(results[1].error().message(),
+              HasSubstr("(message 2 of the stream)"));
+  EXPECT_EQ(results[2].frame_id(), "p2");
+  EXPECT_FALSE(results[2].has_error()) << results[2].error().message();
+  ExpectHealthy("unparsable requests");
 }
 
 // The crash of a REAL_TIME stream: tiny frames with 512 KiB ids, written as
