@@ -46,6 +46,23 @@ absl::StatusOr<v1::AnalyzeOptions> ToAnalyzeOptions(
   options.mutable_include_masks()->set_value(settings.masks);
   options.mutable_include_features()->set_value(settings.features);
   options.mutable_include_label_image()->set_value(settings.label_image);
+  options.mutable_include_object_image()->set_value(settings.object_image);
+  for (const std::string& name : settings.roles) {
+    v1::StructureRole role;
+    if (name == "object") {
+      role = v1::STRUCTURE_ROLE_OBJECT;
+    } else if (name == "support") {
+      role = v1::STRUCTURE_ROLE_SUPPORT;
+    } else if (name == "background") {
+      role = v1::STRUCTURE_ROLE_BACKGROUND;
+    } else if (name == "unknown") {
+      role = v1::STRUCTURE_ROLE_UNKNOWN;
+    } else {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "roles: \"", name, "\"; use object, support, background or unknown"));
+    }
+    options.add_roles(role);
+  }
   for (const auto& [name, value] : settings.parameters)
     (*options.mutable_parameters())[name] = value;
   return options;

@@ -39,6 +39,11 @@ struct AnalysisSettings {
   bool features = true;
   bool label_image =
       false;  // ask for the server's scene label image (set by --labels)
+  bool object_image =
+      false;  // ask for the object segmentation image (set by --labels)
+  // Only structures of these roles: "object", "support", "background",
+  // "unknown"; empty = all.
+  std::vector<std::string> roles;
   std::map<std::string, double>
       parameters;  // documented parameter overrides (GetServerInfo lists them)
   bool encode_png = false;  // send colour / depth as PNG rather than raw bytes

@@ -131,12 +131,11 @@ absl::StatusOr<std::vector<SceneEntry>> ListScenes(const EvalCommand& c) {
   return scenes;
 }
 
-// The predicted object label image of a result (CV_16UC1 or CV_32SC1 of the
-// colour image's size, 0 none, > 0 one object id), or an empty Mat when it
-// carries none. The client decodes no object label image from AnalyzeResult,
-// so this is empty for every frame and UOIS is skipped; it is the one place
-// that hands the decoded image to the UOIS evaluation below.
-cv::Mat ObjectLabelImage(const FrameResult& /*result*/) { return cv::Mat(); }
+// The frame's object segmentation (CV_16UC1 of the colour image's size, 0 none,
+// 1 + object index), or an empty Mat when the server sent none.
+cv::Mat ObjectLabelImage(const FrameResult& result) {
+  return result.object_image;
+}
 
 // The UOIS metrics (core/eval/uois_metrics.h) of a predicted object label
 // image against the scene's ground truth: every ground-truth label >= 2 is an
@@ -212,6 +211,7 @@ absl::Status RunEval(const CommandContext& context,
   AnalysisSettings settings = context.analysis;
   settings.label_image =
       true;  // the scene segmentation feeds the segmentation metrics
+  settings.object_image = true;  // the object segmentation feeds UOIS
   absl::StatusOr<v1::AnalyzeOptions> options = ToAnalyzeOptions(settings);
   if (!options.ok()) return options.status();
   absl::StatusOr<std::unique_ptr<OutputWriter>> writer =

@@ -36,6 +36,11 @@ struct FrameResult {
   // The server's scene label image when it sent one (CV_16UC1, 1 + rank of the
   // owning structure, 0 none), else empty.
   cv::Mat label_image;
+  // The server's object segmentation when it sent one (CV_16UC1, 1 + the
+  // object's index among the OBJECT structures, which lead the list; 0 none),
+  // else empty.
+  cv::Mat object_image;
+  int object_count = 0;  // OBJECT structures of the first pipeline
   std::vector<std::string> warnings;
   int dropped_frames =
       0;  // frames the server dropped (real-time mode) just before this one

@@ -86,7 +86,13 @@ int main(int argc, char** argv) {
   app.add_option("--out", context.output.dir,
                  "write <frame_id>.json per frame into this folder");
   app.add_flag("--labels", context.output.labels,
-               "also write <frame_id>_labels.png (16-bit, 1 + rank, 0 none)");
+               "also write <frame_id>_labels.png (16-bit, 1 + rank, 0 none) "
+               "and <frame_id>_objects.png (16-bit, 1 + object index among "
+               "the OBJECT structures, 0 none)");
+  app.add_option("--roles", analysis.roles,
+                 "only structures of these roles: object, support, "
+                 "background, unknown (objects lead the list); repeatable")
+      ->allow_extra_args(false);
   app.add_flag("--overlays", context.output.overlays,
                "also write overlays/<frame_id>.png");
   app.add_flag("--report", context.output.report,
@@ -240,6 +246,7 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   context.tty = discern::client::IsTerminal(stdout);
+  if (context.output.labels) analysis.object_image = true;
   absl::Status status = ParseParameters(params, &analysis.parameters);
   if (status.ok()) {
     if (*stream_cmd) {

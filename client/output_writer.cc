@@ -55,6 +55,14 @@ absl::Status OutputWriter::Write(const FrameResult& result,
         !s.ok()) {
       return s;
     }
+    if (!result.object_image.empty()) {
+      if (absl::Status s = io::WritePng(
+              absl::StrCat(options_.dir, "/", stem, "_objects.png"),
+              result.object_image);
+          !s.ok()) {
+        return s;
+      }
+    }
   }
   if (options_.overlays) {
     absl::StatusOr<cv::Mat> overlay =
@@ -73,10 +81,11 @@ absl::Status OutputWriter::Write(const FrameResult& result,
         {.frame_id = result.frame_id,
          .overlay_path = relative,
          .caption = absl::StrFormat(
-             "%d structures, %d planes, %d objects, server %.1f ms, round trip "
-             "%.1f ms",
-             result.structures.size(), result.planes.size(),
-             result.detections.size(), total_ms, result.latency_ms)});
+             "%d objects among %d structures, %d planes, %d recognised, "
+             "server %.1f ms, round trip %.1f ms",
+             result.object_count, result.structures.size(),
+             result.planes.size(), result.detections.size(), total_ms,
+             result.latency_ms)});
   }
   ++frames_written_;
   return absl::OkStatus();

@@ -107,7 +107,11 @@ absl::StatusOr<cv::Mat> DrawOverlay(const cv::Mat& rgb,
                         clipped.width, clipped.height));
     const cv::Vec3b c = RankColor(i, count);
     cv::Mat roi = base(clipped);
-    for (int y = 0; y < roi.rows; ++y) {
+    // Objects (and structures whose role is not known, e.g. without range
+    // data) are filled; support and background surfaces only outlined.
+    const bool fill =
+        s.role == StructureRole::kObject || s.role == StructureRole::kUnknown;
+    for (int y = 0; fill && y < roi.rows; ++y) {
       const uint8_t* m = mask.ptr<uint8_t>(y);
       cv::Vec3b* px = roi.ptr<cv::Vec3b>(y);
       for (int x = 0; x < roi.cols; ++x) {

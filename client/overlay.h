@@ -33,8 +33,9 @@ absl::Status Validate(const OverlayOptions& options);
 // last.
 cv::Vec3b RankColor(int rank, int count);
 
-// The overlay of `result` on `rgb` (CV_8UC3 RGB or CV_8UC1 grey, of the
-// result's image size). Errors (kInvalidArgument): options invalid, `rgb` of
+// The overlay of `result` on `rgb`: objects (and structures of unknown role)
+// filled, support and background structures outlined only. `rgb` is CV_8UC3
+// RGB or CV_8UC1 grey, of the result's image size. Errors (kInvalidArgument): options invalid, `rgb` of
 // another type or size, a structure mask not of its box's size.
 absl::StatusOr<cv::Mat> DrawOverlay(const cv::Mat& rgb,
                                     const FrameResult& result,

@@ -82,6 +82,18 @@ absl::StatusOr<FrameResult> FrameResultFromProto(
     }
     ranks->convertTo(out.label_image, CV_16UC1, 1.0, 1.0);  // 1 + rank, 0 none
   }
+  if (!result.object_image_png().empty()) {
+    absl::StatusOr<LabelImage> objects =
+        wire::LabelImageFromPng(result.object_image_png());
+    if (!objects.ok()) return wire::Prefixed(objects.status(), "result");
+    if (objects->cols != out.image_width || objects->rows != out.image_height) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "result.object_image_png: ", objects->cols, "x", objects->rows,
+          " is not the image's ", out.image_width, "x", out.image_height));
+    }
+    objects->convertTo(out.object_image, CV_16UC1, 1.0, 1.0);
+  }
+  out.object_count = static_cast<int>(result.object_count());
   return out;
 }
 

@@ -49,6 +49,8 @@ absl::StatusOr<nlohmann::json> FrameResultToJson(const FrameResult& result) {
   nlohmann::json timings = nlohmann::json::object();
   for (const StageTiming& t : result.timings) timings[t.stage] = t.ms;
   j["timings_ms"] = timings;
+  // The OBJECT structures lead the list (ranks 0 .. object_count - 1).
+  j["object_count"] = result.object_count;
 
   std::vector<const Structure*> ranked;
   for (const Structure& s : result.structures) ranked.push_back(&s);
@@ -70,6 +72,7 @@ absl::StatusOr<nlohmann::json> FrameResultToJson(const FrameResult& result) {
                      {"bbox", Box(s->box)},
                      {"mask", RleToJson(*rle)},
                      {"centroid", Vec3(s->centroid)},
+                     {"role", StructureRoleName(s->role)},
                      {"features", features}};
     if (std::string label = StructureLabel(result, *s); !label.empty())
       o["label"] = label;

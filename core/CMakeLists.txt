@@ -9,7 +9,7 @@ discern_cc_library(NAME geometry
   SRCS geometry/range_projection.cc geometry/zbuffer.cc geometry/upsample.cc
   DEPS discern::common)
 
-foreach(module io synth eval segmentation regionlets scoring structure planes recognition store pipeline)
+foreach(module io synth eval segmentation regionlets scoring structure planes objects recognition store pipeline)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()

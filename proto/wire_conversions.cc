@@ -86,6 +86,8 @@ v1::Modality ModalityToProto(Modality m) {
       return v1::MODALITY_TABLETOP;
     case Modality::kHoughMeanShift:
       return v1::MODALITY_HOUGH_MEAN_SHIFT;
+    case Modality::kObject:
+      return v1::MODALITY_OBJECT;
   }
   return v1::MODALITY_UNSPECIFIED;
 }
@@ -103,6 +105,8 @@ absl::StatusOr<Modality> ModalityFromProto(v1::Modality m,
       return Modality::kTabletop;
     case v1::MODALITY_HOUGH_MEAN_SHIFT:
       return Modality::kHoughMeanShift;
+    case v1::MODALITY_OBJECT:
+      return Modality::kObject;
     default:
       return Invalid(field,
                      absl::StrCat("unknown modality ", static_cast<int>(m)));
@@ -120,6 +124,42 @@ v1::PlaneRole RoleToProto(PlaneRole r) {
   }
   return v1::PLANE_ROLE_UNSPECIFIED;
 }
+
+}  // namespace
+
+v1::StructureRole StructureRoleToProto(StructureRole r) {
+  switch (r) {
+    case StructureRole::kObject:
+      return v1::STRUCTURE_ROLE_OBJECT;
+    case StructureRole::kSupport:
+      return v1::STRUCTURE_ROLE_SUPPORT;
+    case StructureRole::kBackground:
+      return v1::STRUCTURE_ROLE_BACKGROUND;
+    case StructureRole::kUnknown:
+      break;
+  }
+  return v1::STRUCTURE_ROLE_UNKNOWN;
+}
+
+absl::StatusOr<StructureRole> StructureRoleFromProto(v1::StructureRole r,
+                                                     const std::string& field) {
+  switch (r) {
+    case v1::STRUCTURE_ROLE_UNKNOWN:
+      return StructureRole::kUnknown;
+    case v1::STRUCTURE_ROLE_OBJECT:
+      return StructureRole::kObject;
+    case v1::STRUCTURE_ROLE_SUPPORT:
+      return StructureRole::kSupport;
+    case v1::STRUCTURE_ROLE_BACKGROUND:
+      return StructureRole::kBackground;
+    default:
+      break;
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat(field, ": unknown structure role ", static_cast<int>(r)));
+}
+
+namespace {
 
 PlaneRole RoleFromProto(v1::PlaneRole r) {
   if (r == v1::PLANE_ROLE_SUPPORT) return PlaneRole::kSupport;
@@ -792,6 +832,7 @@ void StructureToProto(const Structure& s, v1::Pipeline pipeline,
     ToProto(Eigen::Vector3f(s.box3d.axes.col(i)), b->add_axes());
   ToProto(s.box3d.extent, b->mutable_extent_m());
   proto->set_modality(ModalityToProto(s.modality));
+  proto->set_role(StructureRoleToProto(s.role));
   proto->set_k(s.threshold_k);
   proto->set_detection_index(s.detection);
 }
@@ -835,6 +876,8 @@ absl::StatusOr<Structure> StructureFromProto(const v1::Structure& proto,
   s.box3d.extent = ToEigen(proto.box_3d().extent_m()).cast<float>();
   DISCERN_ASSIGN_OR_RETURN(
       s.modality, ModalityFromProto(proto.modality(), field + ".modality"));
+  DISCERN_ASSIGN_OR_RETURN(
+      s.role, StructureRoleFromProto(proto.role(), field + ".role"));
   s.threshold_k = proto.k();
   s.detection = proto.detection_index();
   return s;

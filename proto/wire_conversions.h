@@ -140,6 +140,11 @@ void StructureToProto(const Structure& structure, v1::Pipeline pipeline,
                       v1::Structure* proto);
 absl::StatusOr<Structure> StructureFromProto(const v1::Structure& proto,
                                              const std::string& field);
+// Structure roles; kInvalidArgument naming `field` for a value this build does
+// not know.
+v1::StructureRole StructureRoleToProto(StructureRole role);
+absl::StatusOr<StructureRole> StructureRoleFromProto(v1::StructureRole role,
+                                                     const std::string& field);
 void PlaneToProto(const Plane& plane, v1::Pipeline pipeline, v1::Plane* proto);
 absl::StatusOr<Plane> PlaneFromProto(const v1::Plane& proto,
                                      const std::string& field);

@@ -17,6 +17,8 @@ namespace {
 using wire::FromProto;
 using wire::Invalid;
 using wire::Prefixed;
+using wire::StructureRoleFromProto;
+using wire::StructureRoleToProto;
 using wire::ToEigen;
 using wire::ToProto;
 
@@ -77,6 +79,17 @@ absl::StatusOr<pipeline::PipelineOptions> OptionsFromProto(
     options.include_label_image = proto.include_label_image().value();
   if (proto.has_include_features())
     options.include_features = proto.include_features().value();
+  if (proto.has_include_object_image())
+    options.include_object_image = proto.include_object_image().value();
+  for (int i = 0; i < proto.roles_size(); ++i) {
+    DISCERN_ASSIGN_OR_RETURN(
+        StructureRole role,
+        StructureRoleFromProto(static_cast<v1::StructureRole>(proto.roles(i)),
+                               absl::StrCat("options.roles[", i, "]")));
+    if (std::find(options.roles.begin(), options.roles.end(), role) ==
+        options.roles.end())
+      options.roles.push_back(role);
+  }
   // Sorted by name, so that the same map always applies in the same order.
   std::vector<std::pair<std::string, double>> params(proto.parameters().begin(),
                                                      proto.parameters().end());
@@ -101,6 +114,11 @@ void OptionsToProto(const pipeline::PipelineOptions& options,
   proto->mutable_include_masks()->set_value(options.include_masks);
   proto->mutable_include_label_image()->set_value(options.include_label_image);
   proto->mutable_include_features()->set_value(options.include_features);
+  proto->mutable_include_object_image()->set_value(
+      options.include_object_image);
+  proto->clear_roles();
+  for (StructureRole role : options.roles)
+    proto->add_roles(StructureRoleToProto(role));
   proto->clear_parameters();
   for (const auto& [name, value] : options.parameters)
     (*proto->mutable_parameters())[name] = value;
@@ -142,6 +160,11 @@ absl::Status SceneResultToProto(const pipeline::SceneResult& scene,
     DISCERN_ASSIGN_OR_RETURN(*proto->mutable_label_image_png(),
                              LabelImageToPng(scene.labels));
   }
+  if (!scene.object_labels.empty()) {
+    DISCERN_ASSIGN_OR_RETURN(*proto->mutable_object_image_png(),
+                             LabelImageToPng(scene.object_labels));
+  }
+  proto->set_object_count(static_cast<uint32_t>(scene.object_count));
   for (const StageTiming& t : scene.timings) {
     v1::StageTiming* out = proto->add_timings();
     out->set_stage(t.stage);
@@ -186,6 +209,11 @@ absl::StatusOr<pipeline::SceneResult> SceneResultFromProto(
     DISCERN_ASSIGN_OR_RETURN(scene.labels,
                              LabelImageFromPng(proto.label_image_png()));
   }
+  if (!proto.object_image_png().empty()) {
+    DISCERN_ASSIGN_OR_RETURN(scene.object_labels,
+                             LabelImageFromPng(proto.object_image_png()));
+  }
+  scene.object_count = static_cast<int>(proto.object_count());
   for (const v1::StageTiming& t : proto.timings())
     scene.timings.push_back(StageTiming{t.stage(), t.ms()});
   for (const std::string& w : proto.warnings()) scene.warnings.push_back(w);

@@ -15,7 +15,7 @@ discern_cc_test(NAME geometry_test
   DEPS discern::geometry)
 
 # Module test directories add themselves as they appear.
-foreach(module io synth eval segmentation regionlets scoring structure planes recognition store pipeline)
+foreach(module io synth eval segmentation regionlets scoring structure planes objects recognition store pipeline)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/${module}/CMakeLists.txt)
     add_subdirectory(core/${module})
   endif()

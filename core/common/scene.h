@@ -27,7 +27,37 @@ struct OrientedBox {
 };
 
 // Where a structure came from: which pipeline, and for structure discovery which segmentation.
-enum class Modality { kImage, kRange, kMerged, kTabletop, kHoughMeanShift };
+// kObject: an object instance of the object segmentation (core/objects), the
+// union of the parts of one or more structures.
+enum class Modality {
+  kImage,
+  kRange,
+  kMerged,
+  kTabletop,
+  kHoughMeanShift,
+  kObject
+};
+
+// What a structure is in the scene (core/objects decides it from the frame's
+// geometry): an object (standing on the support, object-sized), the support
+// surface (table, shelf), background (walls, floor, far or large surfaces,
+// regions below or beside the support), or unknown.
+enum class StructureRole { kUnknown, kObject, kSupport, kBackground };
+
+// "object", "support", "background", "unknown".
+inline const char* StructureRoleName(StructureRole role) {
+  switch (role) {
+    case StructureRole::kObject:
+      return "object";
+    case StructureRole::kSupport:
+      return "support";
+    case StructureRole::kBackground:
+      return "background";
+    case StructureRole::kUnknown:
+      break;
+  }
+  return "unknown";
+}
 
 struct Structure {
   int rank = 0;          // 0 is best
@@ -47,6 +77,7 @@ struct Structure {
   OrientedBox box3d;
   // Set when an object was recognised in it (index into SceneResult::detections), else -1.
   int detection = -1;
+  StructureRole role = StructureRole::kUnknown;
 };
 
 enum class PlaneRole { kUnknown, kSupport, kBackground };

@@ -6,7 +6,7 @@ if(NOT TARGET discern_recognition OR NOT TARGET discern_store)
   return()
 endif()
 
-set(discern_pipeline_deps discern::common discern::recognition discern::store absl::status absl::statusor
+set(discern_pipeline_deps discern::common discern::objects discern::recognition discern::store absl::status absl::statusor
     absl::strings absl::time opencv_core)
 set(discern_pipeline_defs "")
 if(TARGET discern_structure)

@@ -9,6 +9,7 @@
 #include "absl/strings/str_join.h"
 #include "absl/time/clock.h"
 #include "core/common/status_macros.h"
+#include "core/objects/object_segmentation.h"
 #if DISCERN_PIPELINE_HAS_STRUCTURE
 #include "core/structure/structure.h"
 #include "core/structure/structure_options.h"
@@ -25,6 +26,7 @@ constexpr char kStructurePrefix[] = "structure.";
 constexpr char kTabletopPrefix[] = "tabletop.";
 constexpr char kHoughPrefix[] = "hough_mean_shift.";
 constexpr char kRecognitionPrefix[] = "recognition.";
+constexpr char kObjectsPrefix[] = "objects.";
 
 // The options of every stage, after the overrides.
 struct StageOptions {
@@ -36,6 +38,7 @@ struct StageOptions {
   planes::HoughMeanShiftOptions hough;
 #endif
   recognition::RecognizeOptions recognize;
+  objects::ObjectOptions objects;
 };
 
 absl::Status KeyError(const std::string& key, const absl::Status& status) {
@@ -62,6 +65,10 @@ absl::Status ApplyParameter(const std::string& key, double value,
         recognition::SetRecognizeOption(stages.recognize, rest, value);
     return s.ok() ? s : KeyError(key, s);
   }
+  if (StripPrefix(name, kObjectsPrefix, &rest)) {
+    absl::Status s = objects::SetObjectOption(stages.objects, rest, value);
+    return s.ok() ? s : KeyError(key, s);
+  }
 #if DISCERN_PIPELINE_HAS_STRUCTURE
   if (StripPrefix(name, kStructurePrefix, &rest)) {
     absl::Status s =
@@ -83,8 +90,9 @@ absl::Status ApplyParameter(const std::string& key, double value,
 #endif
   return absl::InvalidArgumentError(absl::StrCat(
       "parameters[\"", key, "\"]: unknown parameter (names start with ",
-      kStructurePrefix, ", ", kTabletopPrefix, ", ", kHoughPrefix, " or ",
-      kRecognitionPrefix, "; GetServerInfo lists them all)"));
+      kStructurePrefix, ", ", kTabletopPrefix, ", ", kHoughPrefix, ", ",
+      kObjectsPrefix, " or ", kRecognitionPrefix,
+      "; GetServerInfo lists them all)"));
 }
 
 absl::StatusOr<StageOptions> StageOptionsFor(const PipelineOptions& options) {
@@ -208,13 +216,63 @@ absl::StatusOr<SceneResult> Pipeline::Analyze(const RgbdFrame& frame,
     const absl::Time t0 = absl::Now();
     DISCERN_ASSIGN_OR_RETURN(Segmentation seg,
                              RunSegmentation(kind, frame, stages));
+    // Roles and the object segmentation, on the pipeline's own support
+    // plane when it has one.
+    std::optional<Eigen::Vector4f> support;
+    for (const Plane& plane : seg.planes)
+      if (plane.role == PlaneRole::kSupport) support = plane.coefficients;
+    {
+      std::vector<int> by_rank(seg.structures.size());
+      for (size_t i = 0; i < by_rank.size(); ++i)
+        by_rank[i] = static_cast<int>(i);
+      std::stable_sort(by_rank.begin(), by_rank.end(), [&](int a, int b) {
+        return seg.structures[a].rank < seg.structures[b].rank;
+      });
+      std::vector<int> position(by_rank.size());
+      std::vector<Structure> ranked;
+      ranked.reserve(by_rank.size());
+      for (size_t i = 0; i < by_rank.size(); ++i) {
+        position[by_rank[i]] = static_cast<int>(i);
+        ranked.push_back(std::move(seg.structures[by_rank[i]]));
+      }
+      cv::Mat ranked_labels = seg.labels;
+      if (!seg.labels.empty()) {
+        ranked_labels = cv::Mat(seg.labels.size(), CV_32SC1);
+        for (int y = 0; y < seg.labels.rows; ++y) {
+          const int32_t* in = seg.labels.ptr<int32_t>(y);
+          int32_t* out = ranked_labels.ptr<int32_t>(y);
+          for (int x = 0; x < seg.labels.cols; ++x)
+            out[x] = in[x] >= 0 && in[x] < static_cast<int>(position.size())
+                         ? position[in[x]]
+                         : -1;
+        }
+      }
+      DISCERN_ASSIGN_OR_RETURN(
+          objects::ObjectSegmentation objs,
+          objects::SegmentObjects(frame, std::move(ranked), ranked_labels,
+                                  stages.objects, support));
+      seg.structures = std::move(objs.structures);
+      seg.labels = std::move(objs.labels);
+      for (const StageTiming& t : objs.timings) seg.timings.push_back(t);
+      if (p == 0) {
+        result.object_count = objs.object_count;
+        if (options.include_object_image)
+          result.object_labels = LabelImage(objs.object_labels);
+      }
+    }
     result.timings.push_back({name, MsSince(t0)});
     for (const StageTiming& t : seg.timings)
       result.timings.push_back({absl::StrCat(name, ".", t.stage), t.ms});
 
-    // Ranks are per pipeline; keep the best top_n.
-    std::vector<int> order(seg.structures.size());
-    for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+    // Ranks are per pipeline; keep the structures of the asked roles, then
+    // the best top_n.
+    std::vector<int> order;
+    for (size_t i = 0; i < seg.structures.size(); ++i) {
+      if (options.roles.empty() ||
+          std::find(options.roles.begin(), options.roles.end(),
+                    seg.structures[i].role) != options.roles.end())
+        order.push_back(static_cast<int>(i));
+    }
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
       return seg.structures[a].rank < seg.structures[b].rank;
     });
@@ -303,6 +361,11 @@ std::vector<ParameterInfo> Pipeline::Parameters() {
                                 o.max_value, "].")});
   }
 #endif
+  for (const OptionInfo& o : objects::ListObjectOptions()) {
+    out.push_back({absl::StrCat(kObjectsPrefix, o.name), o.default_value,
+                   absl::StrCat(o.doc, " Range: [", o.min_value, ", ",
+                                o.max_value, "].")});
+  }
   for (const OptionInfo& o : recognition::ListRecognizeOptions()) {
     out.push_back({absl::StrCat(kRecognitionPrefix, o.name), o.default_value,
                    absl::StrCat(o.doc, " Range: ", o.min_exclusive ? "(" : "[",

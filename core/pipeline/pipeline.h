@@ -55,6 +55,12 @@ struct PipelineOptions {
   bool include_masks = true;         // false: Structure::mask is left empty
   bool include_label_image = false;  // true: SceneResult::labels is filled
   bool include_features = true;      // false: Structure::features is left empty
+  // true: SceneResult::object_labels is filled (the first pipeline's object
+  // segmentation).
+  bool include_object_image = false;
+  // Only structures of these roles are returned (each pipeline's objects lead
+  // its list); empty = every role. Applied before top_n.
+  std::vector<StructureRole> roles;
   // Overrides by name ("<stage>.<option>", see Parameters()); applied in order.
   std::vector<std::pair<std::string, double>> parameters;
 };
@@ -82,6 +88,12 @@ struct SceneResult {
   // the structure of the first pipeline owning each pixel, -1 for none (or for
   // a structure cut by top_n).
   LabelImage labels;
+  // With include_object_image: CV_32SC1 of the colour image's size, the index
+  // among the first pipeline's objects (its structures of role OBJECT, which
+  // lead its list) of the object owning each pixel, -1 for none. Each pixel
+  // belongs to at most one object.
+  LabelImage object_labels;
+  int object_count = 0;              // objects of the first pipeline
   std::vector<StageTiming> timings;  // in order; "<pipeline>" totals,
                                      // "<pipeline>.<stage>" details, "total"
   std::vector<std::string> warnings;

@@ -1,0 +1,1002 @@
+// File: core/objects/object_segmentation.cc
+
+#include "core/objects/object_segmentation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numeric>
+#include <string>
+#include <unordered_map>
+#include <utility>
+
+#include "Eigen/Eigenvalues"
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "core/common/status_macros.h"
+#include "core/geometry/range_projection.h"
+#include "opencv2/imgproc.hpp"
+
+namespace discern::objects {
+namespace {
+
+// ---------------------------------------------------------------------------
+// Options by name.
+
+struct Field {
+  const char* name;
+  double min_value;
+  double max_value;
+  bool integer;
+  const char* doc;
+  double ObjectOptions::*real = nullptr;
+  int ObjectOptions::*whole = nullptr;
+};
+
+const std::vector<Field>& Fields() {
+  static const std::vector<Field>* fields = new std::vector<Field>{
+      {"cell_px", 1, 8, true,
+       "colour pixels a side of the cell the geometry is read on", nullptr,
+       &ObjectOptions::cell_px},
+      {"ransac_iterations", 1, 5000, true, "support plane RANSAC hypotheses",
+       nullptr, &ObjectOptions::ransac_iterations},
+      {"ransac_distance_m", 0.001, 0.1, false,
+       "support plane RANSAC inlier distance, metres",
+       &ObjectOptions::ransac_distance_m},
+      {"candidate_planes", 1, 5, true, "support plane candidates", nullptr,
+       &ObjectOptions::candidate_planes},
+      {"support_max_tilt_deg", 0, 180, false,
+       "support normal within this of the camera's up (-y), degrees",
+       &ObjectOptions::support_max_tilt_deg},
+      {"support_distance_m", 0.001, 0.1, false,
+       "a point within this of the support plane is on it, metres",
+       &ObjectOptions::support_distance_m},
+      {"above_min_m", 0.0, 0.2, false,
+       "a point this far over the support (inside its footprint) is above it, "
+       "metres",
+       &ObjectOptions::above_min_m},
+      {"max_height_m", 0.01, 5.0, false,
+       "points higher over the support are not above it, metres",
+       &ObjectOptions::max_height_m},
+      {"support_min_share", 0.0, 1.0, false,
+       "SUPPORT: least share of a structure's points on the support",
+       &ObjectOptions::support_min_share},
+      {"object_min_above", 0.0, 1.0, false,
+       "OBJECT: least share of a structure's points above the support",
+       &ObjectOptions::object_min_above},
+      {"object_max_extent_m", 0.01, 10.0, false,
+       "OBJECT: longest 3D side at most, metres",
+       &ObjectOptions::object_max_extent_m},
+      {"background_min_share", 0.0, 1.0, false,
+       "BACKGROUND: least share of points below or outside the support",
+       &ObjectOptions::background_min_share},
+      {"background_min_extent_m", 0.01, 100.0, false,
+       "BACKGROUND: structures longer than this, metres",
+       &ObjectOptions::background_min_extent_m},
+      {"min_depth_share", 0.0, 1.0, false,
+       "structures with less of their cells holding a point are UNKNOWN",
+       &ObjectOptions::min_depth_share},
+      {"segment_min_above", 0.0, 1.0, false,
+       "a scene segment is an object part with this share above the support",
+       &ObjectOptions::segment_min_above},
+      {"max_relative_jump", 0.001, 1.0, false,
+       "neighbouring cells are continuous within this fraction of the depth",
+       &ObjectOptions::max_relative_jump},
+      {"min_contact_cells", 1, 10000, true,
+       "continuous neighbour pairs two parts need to be joined", nullptr,
+       &ObjectOptions::min_contact_cells},
+      {"probe_cells", 1, 32, true,
+       "cells inside each part where the convexity is read", nullptr,
+       &ObjectOptions::probe_cells},
+      {"min_convexity", -2.0, 2.0, false,
+       "parts are joined at a mean convexity of at least this (0 = flat)",
+       &ObjectOptions::min_convexity},
+      {"fragment_max_pixels", 0, 1000000, true,
+       "smaller parts join their best-connected neighbour", nullptr,
+       &ObjectOptions::fragment_max_pixels},
+      {"min_object_pixels", 1, 1000000, true, "smaller objects are dropped",
+       nullptr, &ObjectOptions::min_object_pixels},
+      {"keep_no_depth", 0, 1, true,
+       "1: a part's pixels without depth belong to its object", nullptr,
+       &ObjectOptions::keep_no_depth},
+  };
+  return *fields;
+}
+
+double Get(const Field& f, const ObjectOptions& o) {
+  return f.real != nullptr ? o.*f.real : static_cast<double>(o.*f.whole);
+}
+
+absl::Status Check(const Field& f, double value) {
+  if (!std::isfinite(value) || value < f.min_value || value > f.max_value) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("objects.", f.name, ": ", value, " is outside [",
+                     f.min_value, ", ", f.max_value, "] (", f.doc, ")"));
+  }
+  if (f.integer && value != std::floor(value)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("objects.", f.name, ": ", value, " is not an integer"));
+  }
+  return absl::OkStatus();
+}
+
+// ---------------------------------------------------------------------------
+// The geometry grid.
+
+enum CellClass : uint8_t { kNoDepth, kOn, kAbove, kBelow, kOutside };
+
+struct Grid {
+  int width = 0;                       // cells
+  int height = 0;                      // cells
+  int cell = 1;                        // colour pixels a side
+  std::vector<Eigen::Vector3f> point;  // nearest point per cell, NaN none
+  std::vector<float> h;                // height over the support
+  std::vector<uint8_t> cls;            // CellClass
+  std::vector<int32_t> seg;            // scene segment at the cell's centre
+
+  int Index(int x, int y) const { return y * width + x; }
+  bool Valid(int i) const { return IsValidPoint(point[i]); }
+};
+
+absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell) {
+  Grid g;
+  g.cell = cell;
+  g.width = (frame.color.cols + cell - 1) / cell;
+  g.height = (frame.color.rows + cell - 1) / cell;
+  const size_t n = static_cast<size_t>(g.width) * g.height;
+  g.point.assign(n, InvalidPoint());
+  const Eigen::Isometry3f to_color = frame.range_to_color.cast<float>();
+  const bool distorted = frame.color_intrinsics.HasDistortion();
+  auto add = [&](const Eigen::Vector3f& raw) {
+    if (!IsValidPoint(raw)) return;
+    const Eigen::Vector3f p = to_color * raw;
+    const Eigen::Vector2f uv =
+        geometry::ProjectPoint(p, frame.color_intrinsics, distorted);
+    if (!std::isfinite(uv.x()) || uv.x() < 0 || uv.y() < 0) return;
+    const int cx = static_cast<int>(uv.x()) / cell;
+    const int cy = static_cast<int>(uv.y()) / cell;
+    if (cx >= g.width || cy >= g.height) return;
+    Eigen::Vector3f& slot = g.point[g.Index(cx, cy)];
+    if (!IsValidPoint(slot) || p.z() < slot.z()) slot = p;
+  };
+  // Range data denser than the grid is read with a stride (one point per
+  // cell is all the grid keeps).
+  if (frame.range_kind == RangeKind::kDepthImage &&
+      !frame.range_intrinsics.HasDistortion()) {
+    // Only the pixels read are back-projected.
+    const CameraIntrinsics& k = frame.range_intrinsics;
+    const int sx = std::max(1, frame.depth.cols / g.width);
+    const int sy = std::max(1, frame.depth.rows / g.height);
+    for (int v = 0; v < frame.depth.rows; v += sy) {
+      const float* row = frame.depth.ptr<float>(v);
+      for (int u = 0; u < frame.depth.cols; u += sx) {
+        const float z = row[u];
+        if (!(z > 0.0f) || !std::isfinite(z)) continue;
+        add({static_cast<float>((u - k.cx) * z / k.fx),
+             static_cast<float>((v - k.cy) * z / k.fy), z});
+      }
+    }
+    return g;
+  }
+  PointCloud back_projected;
+  if (frame.range_kind == RangeKind::kDepthImage) {
+    DISCERN_ASSIGN_OR_RETURN(back_projected,
+                             geometry::RangeInSensorFrame(frame));
+  }
+  const PointCloud& cloud =
+      frame.range_kind == RangeKind::kPoints ? frame.points : back_projected;
+  int stride_x = 1, stride_y = 1;
+  if (cloud.IsOrganized()) {
+    stride_x = std::max(1, cloud.width / g.width);
+    stride_y = std::max(1, cloud.height / g.height);
+  }
+  const int rows = cloud.IsOrganized() ? cloud.height : 1;
+  const int cols =
+      cloud.IsOrganized() ? cloud.width : static_cast<int>(cloud.size());
+  for (int y = 0; y < rows; y += stride_y)
+    for (int x = 0; x < cols; x += stride_x)
+      add(cloud.points[static_cast<size_t>(y) * cols + x]);
+  return g;
+}
+
+// ---------------------------------------------------------------------------
+// Support plane.
+
+// A small deterministic generator (the same picks on every platform).
+struct Lcg {
+  uint64_t state = 0x853c49e6748fea9bULL;
+  uint32_t Next() {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<uint32_t>(state >> 33);
+  }
+};
+
+bool PlaneThrough(const Eigen::Vector3f& a, const Eigen::Vector3f& b,
+                  const Eigen::Vector3f& c, Eigen::Vector4f& plane) {
+  Eigen::Vector3f n = (b - a).cross(c - a);
+  const float norm = n.norm();
+  if (!(norm > 1e-9f)) return false;
+  n /= norm;
+  float d = -n.dot(a);
+  if (d < 0) {
+    n = -n;
+    d = -d;
+  }
+  plane << n, d;
+  return true;
+}
+
+// The points' mean and the eigen decomposition of their scatter matrix
+// (eigenvalues increasing).
+Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> Scatter(
+    const std::vector<Eigen::Vector3f>& pts, Eigen::Vector3d& mean) {
+  mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3f& p : pts) mean += p.cast<double>();
+  mean /= static_cast<double>(std::max<size_t>(1, pts.size()));
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3f& p : pts) {
+    const Eigen::Vector3d q = p.cast<double>() - mean;
+    cov += q * q.transpose();
+  }
+  return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov);
+}
+
+bool FitPlaneLs(const std::vector<Eigen::Vector3f>& pts,
+                Eigen::Vector4f& plane) {
+  if (pts.size() < 3) return false;
+  Eigen::Vector3d mean;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es = Scatter(pts, mean);
+  Eigen::Vector3d n = es.eigenvectors().col(0);
+  double d = -n.dot(mean);
+  if (d < 0) {
+    n = -n;
+    d = -d;
+  }
+  plane << n.cast<float>(), static_cast<float>(d);
+  return true;
+}
+
+// The 2D convex hull of points in the plane's own coordinates.
+struct Footprint {
+  Eigen::Vector3f origin, u, v;
+  std::vector<cv::Point2f> hull;
+
+  void Build(const Eigen::Vector4f& plane,
+             const std::vector<Eigen::Vector3f>& inliers) {
+    const Eigen::Vector3f n = plane.head<3>();
+    origin = -plane[3] * n;
+    u = n.unitOrthogonal();
+    v = n.cross(u);
+    std::vector<cv::Point2f> pts;
+    pts.reserve(inliers.size());
+    for (const Eigen::Vector3f& p : inliers) pts.push_back(Project(p));
+    hull.clear();
+    if (pts.size() >= 3) cv::convexHull(pts, hull);
+  }
+  cv::Point2f Project(const Eigen::Vector3f& p) const {
+    const Eigen::Vector3f q = p - origin;
+    return {q.dot(u), q.dot(v)};
+  }
+  bool Contains(const Eigen::Vector3f& p) const {
+    return hull.size() >= 3 &&
+           cv::pointPolygonTest(hull, Project(p), false) >= 0;
+  }
+};
+
+float Height(const Eigen::Vector4f& plane, const Eigen::Vector3f& p) {
+  return plane.head<3>().dot(p) + plane[3];
+}
+
+struct SupportSearch {
+  SupportSurface surface;
+  Footprint footprint;
+};
+
+SupportSearch FindSupport(const Grid& g, const ObjectOptions& o,
+                          std::optional<Eigen::Vector4f> hint) {
+  SupportSearch out;
+  // A fixed, even subsample of the points: RANSAC scores hypotheses on it.
+  std::vector<Eigen::Vector3f> valid;
+  for (size_t i = 0; i < g.point.size(); ++i)
+    if (IsValidPoint(g.point[i])) valid.push_back(g.point[i]);
+  if (valid.size() < 50) return out;
+  constexpr size_t kSample = 1500;
+  std::vector<Eigen::Vector3f> sample;
+  const size_t step = std::max<size_t>(1, valid.size() / kSample);
+  for (size_t i = 0; i < valid.size(); i += step) sample.push_back(valid[i]);
+  const float dist = static_cast<float>(o.ransac_distance_m);
+  const float above_min = static_cast<float>(o.above_min_m);
+  const float max_h = static_cast<float>(o.max_height_m);
+  const float cos_tilt = static_cast<float>(
+      std::cos(o.support_max_tilt_deg * 3.14159265358979323846 / 180.0));
+
+  auto inliers_of = [&](const Eigen::Vector4f& plane,
+                        const std::vector<Eigen::Vector3f>& pts) {
+    std::vector<Eigen::Vector3f> in;
+    for (const Eigen::Vector3f& p : pts)
+      if (std::abs(Height(plane, p)) <= dist) in.push_back(p);
+    return in;
+  };
+
+  struct Candidate {
+    Eigen::Vector4f plane;
+    int inliers = 0;
+    Footprint footprint;
+    int above = 0;
+  };
+  std::vector<Candidate> candidates;
+  if (hint.has_value()) {
+    Candidate c;
+    c.plane = *hint;
+    candidates.push_back(c);
+  } else {
+    std::vector<Eigen::Vector3f> remaining = sample;
+    Lcg rng;
+    for (int k = 0; k < o.candidate_planes && remaining.size() >= 50; ++k) {
+      Eigen::Vector4f best = Eigen::Vector4f::Zero();
+      int best_count = 0;
+      const uint32_t n = static_cast<uint32_t>(remaining.size());
+      // Adaptive termination (Hartley & Zisserman, Alg. 4.5): stop once a
+      // better plane is unlikely (p = 0.999) given the inlier share so far.
+      int needed = o.ransac_iterations;
+      for (int it = 0; it < needed; ++it) {
+        Eigen::Vector4f plane;
+        if (!PlaneThrough(remaining[rng.Next() % n], remaining[rng.Next() % n],
+                          remaining[rng.Next() % n], plane))
+          continue;
+        int count = 0;
+        for (const Eigen::Vector3f& p : remaining)
+          count += std::abs(Height(plane, p)) <= dist;
+        if (count > best_count) {
+          best_count = count;
+          best = plane;
+          const double w = static_cast<double>(count) / n;
+          const double miss = 1.0 - w * w * w;
+          if (miss <= 0.0) {
+            needed = 0;
+          } else if (miss < 1.0) {
+            needed = std::min(
+                o.ransac_iterations,
+                static_cast<int>(std::ceil(std::log(0.001) / std::log(miss))));
+          }
+        }
+      }
+      if (best_count < 50) break;
+      Eigen::Vector4f refined;
+      if (FitPlaneLs(inliers_of(best, remaining), refined)) best = refined;
+      Candidate c;
+      c.plane = best;
+      std::vector<Eigen::Vector3f> left;
+      for (const Eigen::Vector3f& p : remaining)
+        if (std::abs(Height(best, p)) > dist) left.push_back(p);
+      c.inliers = static_cast<int>(remaining.size() - left.size());
+      candidates.push_back(c);
+      remaining.swap(left);
+    }
+  }
+  // The support: roughly horizontal, at least a quarter of the largest such
+  // plane's inliers, and the most points above it inside its footprint (a wall
+  // or floor that outnumbers the table does not win, nor does a box top).
+  int largest = 0;
+  for (const Candidate& c : candidates)
+    if (hint.has_value() || -c.plane.y() >= cos_tilt)
+      largest = std::max(largest, c.inliers);
+  const Candidate* chosen = nullptr;
+  for (Candidate& c : candidates) {
+    if (!hint.has_value() &&
+        (-c.plane.y() < cos_tilt || 4 * c.inliers < largest))
+      continue;
+    c.footprint.Build(c.plane, inliers_of(c.plane, sample));
+    for (const Eigen::Vector3f& p : sample) {
+      const float h = Height(c.plane, p);
+      c.above += h > above_min && h <= max_h && c.footprint.Contains(p);
+    }
+    if (chosen == nullptr || c.above > chosen->above) chosen = &c;
+  }
+  if (chosen == nullptr) return out;
+  out.surface.found = true;
+  out.surface.plane = chosen->plane;
+  out.footprint = chosen->footprint;
+  return out;
+}
+
+void Classify(Grid& g, const SupportSearch& support, const ObjectOptions& o) {
+  const size_t n = g.point.size();
+  g.h.assign(n, std::numeric_limits<float>::quiet_NaN());
+  g.cls.assign(n, kNoDepth);
+  const float dist = static_cast<float>(o.support_distance_m);
+  const float above_min = static_cast<float>(o.above_min_m);
+  const float max_h = static_cast<float>(o.max_height_m);
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f& p = g.point[i];
+    if (!IsValidPoint(p)) continue;
+    if (!support.surface.found) {
+      g.cls[i] = kOutside;
+      continue;
+    }
+    const float h = Height(support.surface.plane, p);
+    g.h[i] = h;
+    if (std::abs(h) <= dist) {
+      g.cls[i] = kOn;
+    } else if (h < -dist) {
+      g.cls[i] = kBelow;
+    } else if (h > above_min && h <= max_h && support.footprint.Contains(p)) {
+      g.cls[i] = kAbove;
+    } else {
+      g.cls[i] = kOutside;
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Roles.
+
+struct CellStats {
+  int cells = 0, depth = 0, on = 0, above = 0, below = 0, outside = 0;
+  float max_height = 0.0f;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
+
+  void Add(const Grid& g, int i) {
+    ++cells;
+    if (g.cls[i] == kNoDepth) return;
+    ++depth;
+    const Eigen::Vector3d p = g.point[i].cast<double>();
+    sum += p;
+    sum_sq += p * p.transpose();
+    switch (g.cls[i]) {
+      case kOn:
+        ++on;
+        break;
+      case kAbove:
+        ++above;
+        max_height = std::max(max_height, g.h[i]);
+        break;
+      case kBelow:
+        ++below;
+        break;
+      default:
+        ++outside;
+    }
+  }
+  // The longest side of the points' extent: sqrt(12 var) along the principal
+  // axis (the side of a uniform distribution of that variance).
+  double Extent() const {
+    if (depth < 3) return 0.0;
+    const Eigen::Vector3d mean = sum / depth;
+    const Eigen::Matrix3d cov = sum_sq / depth - mean * mean.transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov,
+                                                      Eigen::EigenvaluesOnly);
+    return std::sqrt(12.0 * std::max(0.0, es.eigenvalues()[2]));
+  }
+};
+
+// The statistics of the cells under a structure's mask, read every 4 colour
+// pixels (shares and extents do not need the grid's full density).
+CellStats MaskStats(const Grid& g, const Structure& s) {
+  CellStats st;
+  if (s.mask.empty() || s.box.empty()) return st;
+  const int c = g.cell;
+  const int step = std::max(1, 4 / c);
+  const int gx0 = s.box.x_min / c, gx1 = s.box.x_max / c;
+  const int gy0 = s.box.y_min / c, gy1 = s.box.y_max / c;
+  for (int gy = gy0; gy <= gy1; gy += step) {
+    const int y = std::min(gy * c + c / 2, s.box.y_max) - s.box.y_min;
+    if (y < 0) continue;
+    const uint8_t* row = s.mask.ptr<uint8_t>(y);
+    for (int gx = gx0; gx <= gx1; gx += step) {
+      const int x = std::min(gx * c + c / 2, s.box.x_max) - s.box.x_min;
+      if (x < 0 || row[x] == 0) continue;
+      st.Add(g, g.Index(gx, gy));
+    }
+  }
+  return st;
+}
+
+void SetFeature(Structure& s, const std::string& name, double value) {
+  for (auto& [k, v] : s.features) {
+    if (k == name) {
+      v = value;
+      return;
+    }
+  }
+  s.features.emplace_back(name, value);
+}
+
+StructureRole DecideRole(const CellStats& st, double extent, bool support_found,
+                         const ObjectOptions& o) {
+  if (st.cells == 0 || st.depth < o.min_depth_share * st.cells)
+    return StructureRole::kUnknown;
+  const double d = st.depth;
+  if (!support_found)
+    return extent > o.background_min_extent_m ? StructureRole::kBackground
+                                              : StructureRole::kUnknown;
+  if (st.on >= o.support_min_share * d) return StructureRole::kSupport;
+  if (st.above >= o.object_min_above * d && extent <= o.object_max_extent_m)
+    return StructureRole::kObject;
+  if (st.below + st.outside >= o.background_min_share * d ||
+      extent > o.background_min_extent_m)
+    return StructureRole::kBackground;
+  return StructureRole::kUnknown;
+}
+
+void AssignRole(const Grid& g, bool support_found, const ObjectOptions& o,
+                int image_w, int image_h, Structure& s) {
+  const CellStats st = MaskStats(g, s);
+  const double extent = st.Extent();
+  const double d = std::max(1, st.depth);
+  // OBJECT is the object segmentation's: a structure that looks like an
+  // object but is not one of its objects (a part of one, an alternative
+  // hypothesis) is UNKNOWN, its role_* features still telling why.
+  if (s.role != StructureRole::kObject) {
+    s.role = DecideRole(st, extent, support_found, o);
+    if (s.role == StructureRole::kObject) s.role = StructureRole::kUnknown;
+  }
+  SetFeature(s, "role_on_support", st.on / d);
+  SetFeature(s, "role_above", st.above / d);
+  SetFeature(s, "role_below", st.below / d);
+  SetFeature(s, "role_outside", st.outside / d);
+  SetFeature(s, "role_extent_m", extent);
+  SetFeature(s, "role_height_m", st.max_height);
+  SetFeature(
+      s, "role_no_depth",
+      st.cells > 0 ? 1.0 - static_cast<double>(st.depth) / st.cells : 1.0);
+  const bool border = !s.box.empty() && (s.box.x_min <= 0 || s.box.y_min <= 0 ||
+                                         s.box.x_max >= image_w - 1 ||
+                                         s.box.y_max >= image_h - 1);
+  SetFeature(s, "role_border", border ? 1.0 : 0.0);
+}
+
+// ---------------------------------------------------------------------------
+// Object instances.
+
+struct UnionFind {
+  std::vector<int> parent;
+  explicit UnionFind(int n) : parent(n) {
+    std::iota(parent.begin(), parent.end(), 0);
+  }
+  int Find(int a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  }
+  void Join(int a, int b) {
+    a = Find(a);
+    b = Find(b);
+    if (a == b) return;
+    if (a > b) std::swap(a, b);
+    parent[b] = a;  // the better-ranked (lower index) root stays
+  }
+};
+
+// The unit normal at a cell from central differences `r` cells apart, towards
+// the camera; false where a difference spans a depth jump or a hole.
+bool CellNormal(const Grid& g, int x, int y, int r, float jump,
+                Eigen::Vector3f& n) {
+  if (x - r < 0 || y - r < 0 || x + r >= g.width || y + r >= g.height)
+    return false;
+  const Eigen::Vector3f& c = g.point[g.Index(x, y)];
+  const Eigen::Vector3f& l = g.point[g.Index(x - r, y)];
+  const Eigen::Vector3f& rr = g.point[g.Index(x + r, y)];
+  const Eigen::Vector3f& u = g.point[g.Index(x, y - r)];
+  const Eigen::Vector3f& d = g.point[g.Index(x, y + r)];
+  if (!IsValidPoint(c) || !IsValidPoint(l) || !IsValidPoint(rr) ||
+      !IsValidPoint(u) || !IsValidPoint(d))
+    return false;
+  const float lim = jump * c.z() * r;
+  if (std::abs(l.z() - c.z()) > lim || std::abs(rr.z() - c.z()) > lim ||
+      std::abs(u.z() - c.z()) > lim || std::abs(d.z() - c.z()) > lim)
+    return false;
+  n = (rr - l).cross(d - u);
+  const float norm = n.norm();
+  if (!(norm > 1e-12f)) return false;
+  n /= norm;
+  if (n.dot(c) > 0) n = -n;
+  return true;
+}
+
+struct Contact {
+  int cells = 0;
+  int probes = 0;
+  double convexity = 0.0;
+};
+
+uint64_t PairKey(int a, int b) {
+  if (a > b) std::swap(a, b);
+  return (static_cast<uint64_t>(a) << 32) | static_cast<uint32_t>(b);
+}
+
+}  // namespace
+
+absl::Status Validate(const ObjectOptions& options) {
+  for (const Field& f : Fields())
+    DISCERN_RETURN_IF_ERROR(Check(f, Get(f, options)));
+  if (options.above_min_m >= options.max_height_m) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "objects.above_min_m: ", options.above_min_m,
+        " must be below objects.max_height_m (", options.max_height_m, ")"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status SetObjectOption(ObjectOptions& options, std::string_view name,
+                             double value) {
+  for (const Field& f : Fields()) {
+    if (name != f.name) continue;
+    DISCERN_RETURN_IF_ERROR(Check(f, value));
+    ObjectOptions next = options;
+    if (f.real != nullptr) {
+      next.*f.real = value;
+    } else {
+      next.*f.whole = static_cast<int>(value);
+    }
+    DISCERN_RETURN_IF_ERROR(Validate(next));
+    options = next;
+    return absl::OkStatus();
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("objects.", std::string(name), ": unknown option"));
+}
+
+std::vector<OptionInfo> ListObjectOptions() {
+  const ObjectOptions defaults;
+  std::vector<OptionInfo> out;
+  for (const Field& f : Fields()) {
+    out.push_back({.name = f.name,
+                   .default_value = Get(f, defaults),
+                   .min_value = f.min_value,
+                   .max_value = f.max_value,
+                   .integer = f.integer,
+                   .doc = f.doc});
+  }
+  return out;
+}
+
+absl::StatusOr<ObjectSegmentation> SegmentObjects(
+    const RgbdFrame& frame, std::vector<Structure> structures,
+    const cv::Mat& labels, const ObjectOptions& options,
+    std::optional<Eigen::Vector4f> support_hint) {
+  const absl::Time start = absl::Now();
+  DISCERN_RETURN_IF_ERROR(Validate(options));
+  // The frame's own checks (Validate(RgbdFrame)) are the caller's; what this
+  // step relies on is checked here.
+  if (frame.color.empty() || frame.color.cols != frame.color_intrinsics.width ||
+      frame.color.rows != frame.color_intrinsics.height) {
+    return absl::InvalidArgumentError(
+        "frame.color: empty or not of color_intrinsics' size");
+  }
+  const int w = frame.color.cols, h = frame.color.rows;
+  if (!labels.empty() &&
+      (labels.type() != CV_32SC1 || labels.cols != w || labels.rows != h)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("labels: must be CV_32SC1 of the colour image's size ", w,
+                     "x", h, ", got ", labels.cols, "x", labels.rows));
+  }
+  const int n = static_cast<int>(structures.size());
+  ObjectSegmentation out;
+  out.object_labels = cv::Mat(h, w, CV_32SC1, cv::Scalar(-1));
+  if (frame.range_kind == RangeKind::kNone) {
+    for (Structure& s : structures) s.role = StructureRole::kUnknown;
+    out.structures = std::move(structures);
+    out.labels = labels.clone();
+    out.timings.push_back(
+        {"objects", absl::ToDoubleMilliseconds(absl::Now() - start)});
+    return out;
+  }
+
+  DISCERN_ASSIGN_OR_RETURN(Grid g, BuildGrid(frame, options.cell_px));
+  const absl::Time t_grid = absl::Now();
+  const SupportSearch support = FindSupport(g, options, support_hint);
+  out.support = support.surface;
+  Classify(g, support, options);
+  const absl::Time t_support = absl::Now();
+
+  // Scene segment per cell, and the owned statistics of each segment.
+  const int c = g.cell;
+  g.seg.assign(g.point.size(), -1);
+  std::vector<int> owned_depth(n, 0), owned_above(n, 0);
+  if (!labels.empty()) {
+    for (int gy = 0; gy < g.height; ++gy) {
+      const int32_t* row = labels.ptr<int32_t>(std::min(gy * c + c / 2, h - 1));
+      for (int gx = 0; gx < g.width; ++gx) {
+        const int l = row[std::min(gx * c + c / 2, w - 1)];
+        if (l < 0 || l >= n) continue;
+        const int i = g.Index(gx, gy);
+        g.seg[i] = l;
+        if (g.cls[i] == kNoDepth) continue;
+        ++owned_depth[l];
+        owned_above[l] += g.cls[i] == kAbove;
+      }
+    }
+  }
+  std::vector<char> part(n, 0);
+  for (int s = 0; s < n; ++s) {
+    part[s] = owned_above[s] > 0 &&
+              owned_above[s] >= options.segment_min_above * owned_depth[s];
+  }
+
+  const absl::Time t_parts = absl::Now();
+  // Contacts between parts: 4-neighbour cells above the support, in two
+  // parts, without a depth jump; convexity read probe_cells inside each.
+  std::unordered_map<uint64_t, Contact> contacts;
+  const float jump = static_cast<float>(options.max_relative_jump);
+  const int k = options.probe_cells;
+  auto probe = [&](int x, int y, int dx, int dy, int seg, Eigen::Vector3f& p,
+                   Eigen::Vector3f& nrm) {
+    const int px = x + dx * k, py = y + dy * k;
+    if (px < 0 || py < 0 || px >= g.width || py >= g.height) return false;
+    const int i = g.Index(px, py);
+    if (g.seg[i] != seg || g.cls[i] != kAbove) return false;
+    p = g.point[i];
+    return CellNormal(g, px, py, 2, jump, nrm);
+  };
+  for (int gy = 0; gy < g.height; ++gy) {
+    for (int gx = 0; gx < g.width; ++gx) {
+      const int a = g.Index(gx, gy);
+      if (g.cls[a] != kAbove || g.seg[a] < 0 || !part[g.seg[a]]) continue;
+      for (int dir = 0; dir < 2; ++dir) {
+        const int dx = dir == 0 ? 1 : 0, dy = dir == 0 ? 0 : 1;
+        const int bx = gx + dx, by = gy + dy;
+        if (bx >= g.width || by >= g.height) continue;
+        const int b = g.Index(bx, by);
+        const int sa = g.seg[a], sb = g.seg[b];
+        if (sb < 0 || sb == sa || !part[sb] || g.cls[b] != kAbove) continue;
+        const Eigen::Vector3f& pa = g.point[a];
+        const Eigen::Vector3f& pb = g.point[b];
+        if (std::abs(pa.z() - pb.z()) > jump * std::min(pa.z(), pb.z()))
+          continue;
+        Contact& ct = contacts[PairKey(sa, sb)];
+        ++ct.cells;
+        Eigen::Vector3f qa, qb, na, nb;
+        if (probe(gx, gy, -dx, -dy, sa, qa, na) &&
+            probe(bx, by, dx, dy, sb, qb, nb)) {
+          const Eigen::Vector3f dvec = sa < sb ? qa - qb : qb - qa;
+          const Eigen::Vector3f dn = sa < sb ? na - nb : nb - na;
+          const float len = dvec.norm();
+          if (len > 1e-6f) {
+            ct.convexity += dn.dot(dvec) / len;
+            ++ct.probes;
+          }
+        }
+      }
+    }
+  }
+
+  // Owned pixels per part (from the grid's cells), for the fragment rule.
+  std::vector<int> part_pixels(n, 0);
+  for (size_t i = 0; i < g.seg.size(); ++i)
+    if (g.seg[i] >= 0 && part[g.seg[i]]) part_pixels[g.seg[i]] += c * c;
+  UnionFind uf(std::max(n, 1));
+  std::vector<std::pair<uint64_t, Contact>> ordered(contacts.begin(),
+                                                    contacts.end());
+  std::sort(ordered.begin(), ordered.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  for (const auto& [key, ct] : ordered) {
+    if (ct.cells < options.min_contact_cells ||
+        ct.probes < options.min_contact_cells)
+      continue;
+    if (ct.convexity / ct.probes >= options.min_convexity)
+      uf.Join(static_cast<int>(key >> 32), static_cast<int>(key & 0xffffffffu));
+  }
+  // Fragments join their best-connected neighbour, whatever the edge.
+  std::vector<int> best_neighbor(n, -1), best_cells(n, 0);
+  for (const auto& [key, ct] : ordered) {
+    const int a = static_cast<int>(key >> 32);
+    const int b = static_cast<int>(key & 0xffffffffu);
+    if (ct.cells > best_cells[a]) {
+      best_cells[a] = ct.cells;
+      best_neighbor[a] = b;
+    }
+    if (ct.cells > best_cells[b]) {
+      best_cells[b] = ct.cells;
+      best_neighbor[b] = a;
+    }
+  }
+  for (int s = 0; s < n; ++s) {
+    if (part[s] && part_pixels[s] < options.fragment_max_pixels &&
+        best_neighbor[s] >= 0 && best_cells[s] >= options.min_contact_cells)
+      uf.Join(s, best_neighbor[s]);
+  }
+
+  // Instance pixels: a part's owned pixels whose cell is above the support.
+  std::vector<int> root_pixels(n, 0);
+  cv::Mat instance(h, w, CV_32SC1, cv::Scalar(-1));
+  for (int y = 0; y < h && !labels.empty(); ++y) {
+    const int32_t* row = labels.ptr<int32_t>(y);
+    int32_t* inst = instance.ptr<int32_t>(y);
+    const int gy = y / c;
+    for (int x = 0; x < w; ++x) {
+      const int l = row[x];
+      if (l < 0 || l >= n || !part[l]) continue;
+      const uint8_t cls = g.cls[g.Index(x / c, gy)];
+      if (cls != kAbove && !(cls == kNoDepth && options.keep_no_depth != 0))
+        continue;
+      const int r = uf.Find(l);
+      inst[x] = r;
+      ++root_pixels[r];
+    }
+  }
+  // Objects in the order of their best-ranked part (the root is the lowest
+  // index of its set).
+  std::vector<int> object_of_root(n, -1);
+  std::vector<int> roots;
+  for (int s = 0; s < n; ++s) {
+    if (uf.Find(s) == s && root_pixels[s] >= options.min_object_pixels) {
+      object_of_root[s] = static_cast<int>(roots.size());
+      roots.push_back(s);
+    }
+  }
+  std::vector<int> parts_of(roots.size(), 0);
+  for (int s = 0; s < n; ++s) {
+    const int r = uf.Find(s);
+    if (part[s] && object_of_root[r] >= 0) ++parts_of[object_of_root[r]];
+  }
+
+  // Each object as a Structure: its mask, box, points, centroid and 3D box.
+  int m = static_cast<int>(roots.size());
+  std::vector<PixelBox> boxes(m, PixelBox{w, h, -1, -1});
+  std::vector<int> pixels(m, 0);
+  for (int y = 0; y < h; ++y) {
+    int32_t* inst = instance.ptr<int32_t>(y);
+    int32_t* obj = out.object_labels.ptr<int32_t>(y);
+    for (int x = 0; x < w; ++x) {
+      if (inst[x] < 0) continue;
+      const int o = object_of_root[inst[x]];
+      inst[x] = o;
+      if (o < 0) continue;
+      obj[x] = o;
+      PixelBox& b = boxes[o];
+      b.x_min = std::min(b.x_min, x);
+      b.x_max = std::max(b.x_max, x);
+      b.y_min = std::min(b.y_min, y);
+      b.y_max = std::max(b.y_max, y);
+      ++pixels[o];
+    }
+  }
+  std::vector<std::vector<Eigen::Vector3f>> object_points(m);
+  for (size_t i = 0; i < g.point.size(); ++i) {
+    if (g.cls[i] != kAbove) continue;
+    const int gx = static_cast<int>(i) % g.width,
+              gy = static_cast<int>(i) / g.width;
+    const int o = out.object_labels.at<int32_t>(
+        std::min(gy * c + c / 2, h - 1), std::min(gx * c + c / 2, w - 1));
+    if (o >= 0) object_points[o].push_back(g.point[i]);
+  }
+
+  std::vector<Structure> objects(m);
+  for (int o = 0; o < m; ++o) {
+    Structure& s = objects[o];
+    const Structure& best = structures[roots[o]];
+    s.score = best.score;
+    s.modality = Modality::kObject;
+    s.threshold_k = best.threshold_k;
+    s.role = StructureRole::kObject;
+    s.box = boxes[o];
+    s.mask = cv::Mat(s.box.height(), s.box.width(), CV_8UC1, cv::Scalar(0));
+    for (int y = s.box.y_min; y <= s.box.y_max; ++y) {
+      const int32_t* obj = out.object_labels.ptr<int32_t>(y);
+      uint8_t* mrow = s.mask.ptr<uint8_t>(y - s.box.y_min);
+      for (int x = s.box.x_min; x <= s.box.x_max; ++x)
+        if (obj[x] == o) mrow[x - s.box.x_min] = 255;
+    }
+    s.pixel_count = pixels[o];
+    const std::vector<Eigen::Vector3f>& pts = object_points[o];
+    s.point_count = static_cast<int>(pts.size()) * c * c;
+    if (!pts.empty()) {
+      Eigen::Vector3d mean;
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es =
+          Scatter(pts, mean);
+      Eigen::Matrix3d axes;
+      axes.col(0) = es.eigenvectors().col(2);
+      axes.col(1) = es.eigenvectors().col(1);
+      axes.col(2) = axes.col(0).cross(axes.col(1));
+      Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e30),
+                      hi = Eigen::Vector3d::Constant(-1e30);
+      for (const Eigen::Vector3f& p : pts) {
+        const Eigen::Vector3d q = axes.transpose() * (p.cast<double>() - mean);
+        lo = lo.cwiseMin(q);
+        hi = hi.cwiseMax(q);
+      }
+      s.centroid = mean.cast<float>();
+      s.box3d.axes = axes.cast<float>();
+      s.box3d.extent = (hi - lo).cast<float>();
+      s.box3d.center = (mean + axes * (0.5 * (lo + hi))).cast<float>();
+    }
+    s.features.emplace_back("object_parts", parts_of[o]);
+    s.features.emplace_back("object_best_part_rank", roots[o]);
+  }
+
+  // Parts above the support that are too long for an object (a wall strip
+  // over the table's edge, a shelf's back) are no object.
+  {
+    int kept = 0;
+    for (int o = 0; o < m; ++o) {
+      if (objects[o].box3d.extent.maxCoeff() > options.object_max_extent_m)
+        continue;
+      if (kept != o) {
+        objects[kept] = std::move(objects[o]);
+        roots[kept] = roots[o];
+        parts_of[kept] = parts_of[o];
+        pixels[kept] = pixels[o];
+      }
+      ++kept;
+    }
+    objects.resize(kept);
+    roots.resize(kept);
+    parts_of.resize(kept);
+    pixels.resize(kept);
+    out.object_labels.setTo(-1);
+    for (int o = 0; o < kept; ++o) {
+      const Structure& s = objects[o];
+      for (int y = s.box.y_min; y <= s.box.y_max; ++y) {
+        const uint8_t* mrow = s.mask.ptr<uint8_t>(y - s.box.y_min);
+        int32_t* obj = out.object_labels.ptr<int32_t>(y);
+        for (int x = s.box.x_min; x <= s.box.x_max; ++x)
+          if (mrow[x - s.box.x_min] != 0) obj[x] = o;
+      }
+    }
+  }
+  const int m_kept = static_cast<int>(objects.size());
+
+  // An object made of one structure that it covers almost wholly is that
+  // structure (a tabletop cluster, a segment that is a whole object): it moves
+  // to the front with the object's mask instead of being listed twice.
+  std::vector<char> moved(n, 0);
+  for (int o = 0; o < m_kept; ++o) {
+    const int r = roots[o];
+    if (parts_of[o] != 1 || pixels[o] < 0.9 * structures[r].pixel_count)
+      continue;
+    Structure& s = structures[r];
+    s.box = objects[o].box;
+    s.mask = std::move(objects[o].mask);
+    s.pixel_count = objects[o].pixel_count;
+    s.features.insert(s.features.end(), objects[o].features.begin(),
+                      objects[o].features.end());
+    s.role = StructureRole::kObject;
+    objects[o] = std::move(s);
+    moved[r] = 1;
+  }
+
+  const absl::Time t_objects = absl::Now();
+  // Roles of every structure, objects first.
+  for (Structure& s : objects)
+    AssignRole(g, support.surface.found, options, w, h, s);
+  std::vector<int> new_index(n, -1);
+  for (int o = 0; o < m_kept; ++o)
+    if (moved[roots[o]]) new_index[roots[o]] = o;
+  out.object_count = m_kept;
+  out.structures = std::move(objects);
+  out.structures.reserve(m_kept + n);
+  for (int i = 0; i < n; ++i) {
+    if (moved[i]) continue;
+    Structure& s = structures[i];
+    s.role = StructureRole::kUnknown;
+    AssignRole(g, support.surface.found, options, w, h, s);
+    new_index[i] = static_cast<int>(out.structures.size());
+    out.structures.push_back(std::move(s));
+  }
+  for (size_t i = 0; i < out.structures.size(); ++i)
+    out.structures[i].rank = static_cast<int>(i);
+  out.labels = labels.empty() ? cv::Mat() : cv::Mat(h, w, CV_32SC1);
+  for (int y = 0; y < h && !labels.empty(); ++y) {
+    const int32_t* in = labels.ptr<int32_t>(y);
+    int32_t* o = out.labels.ptr<int32_t>(y);
+    for (int x = 0; x < w; ++x)
+      o[x] = in[x] >= 0 && in[x] < n ? new_index[in[x]] : -1;
+  }
+  const absl::Time end = absl::Now();
+  out.timings.push_back({"objects", absl::ToDoubleMilliseconds(end - start)});
+  out.timings.push_back(
+      {"objects.grid", absl::ToDoubleMilliseconds(t_grid - start)});
+  out.timings.push_back(
+      {"objects.support", absl::ToDoubleMilliseconds(t_support - t_grid)});
+  out.timings.push_back(
+      {"objects.parts", absl::ToDoubleMilliseconds(t_parts - t_support)});
+  out.timings.push_back(
+      {"objects.instances", absl::ToDoubleMilliseconds(t_objects - t_parts)});
+  out.timings.push_back(
+      {"objects.roles", absl::ToDoubleMilliseconds(end - t_objects)});
+  return out;
+}
+
+}  // namespace discern::objects

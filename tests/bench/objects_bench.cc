@@ -1,0 +1,168 @@
+// Roles and the object segmentation (core/objects), per 640x480 frame:
+//   BM_Objects_*            SegmentObjects alone on the frame's structure
+//                           discovery result (computed once), with the
+//                           sub-stage medians as counters;
+//   BM_Structure_* and      structure discovery alone and followed by
+//   BM_StructureObjects_*   SegmentObjects, in the same process, so that the
+//                           difference of their medians is the added cost per
+//                           frame (the pipeline runs the two back to back).
+// On mOSD learn scenes (DISCERN_DATA_DIR; skipped without it) and synthetic
+// frames.
+//
+//   objects_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only
+
+#include <algorithm>
+#include <cstdlib>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "benchmark/benchmark.h"
+#include "core/io/mosd.h"
+#include "core/objects/object_segmentation.h"
+#include "core/structure/structure.h"
+#include "core/synth/scene_generator.h"
+
+namespace {
+
+using namespace discern;
+
+struct Item {
+  RgbdFrame frame;
+  structure::StructureResult result;
+};
+
+std::vector<Item> Prepare(std::vector<RgbdFrame> frames) {
+  std::vector<Item> out;
+  for (RgbdFrame& f : frames) {
+    absl::StatusOr<structure::StructureResult> r =
+        structure::DiscoverStructures(f);
+    if (r.ok()) out.push_back({std::move(f), *std::move(r)});
+  }
+  return out;
+}
+
+const std::vector<Item>& Synthetic() {
+  static const std::vector<Item>* items = [] {
+    std::vector<RgbdFrame> frames;
+    for (uint64_t seed : {1, 2, 3})
+      frames.push_back(synth::GenerateScene({.seed = seed})->frame);
+    return new std::vector<Item>(Prepare(std::move(frames)));
+  }();
+  return *items;
+}
+
+// Five learn scenes, one every nine, over the four categories (as
+// structure_bench).
+const std::vector<Item>& Mosd() {
+  static const std::vector<Item>* items = [] {
+    std::vector<RgbdFrame> frames;
+    if (const char* dir = std::getenv("DISCERN_DATA_DIR")) {
+      const std::vector<std::string> paths =
+          io::ListMosdScenes(std::string(dir) + "/mosd/learn");
+      for (size_t i = 0; i < paths.size(); i += 9) {
+        absl::StatusOr<io::MosdScene> s = io::ReadMosdScene(paths[i]);
+        if (s.ok()) frames.push_back(s->frame);
+      }
+    }
+    return new std::vector<Item>(Prepare(std::move(frames)));
+  }();
+  return *items;
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const size_t m = v.size() / 2;
+  return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
+void RunObjects(benchmark::State& state, const std::vector<Item>& items) {
+  if (items.empty()) {
+    state.SkipWithError("no frames (set DISCERN_DATA_DIR for mOSD)");
+    return;
+  }
+  std::map<std::string, std::vector<double>> stage_ms;
+  size_t i = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    const Item& item = items[i++ % items.size()];
+    std::vector<Structure> structures = item.result.structures;
+    state.ResumeTiming();
+    absl::StatusOr<objects::ObjectSegmentation> seg = objects::SegmentObjects(
+        item.frame, std::move(structures), item.result.scene_labels);
+    if (!seg.ok()) {
+      state.SkipWithError(std::string(seg.status().message()).c_str());
+      return;
+    }
+    for (const StageTiming& t : seg->timings) stage_ms[t.stage].push_back(t.ms);
+    benchmark::DoNotOptimize(seg->object_count);
+  }
+  for (auto& [stage, ms] : stage_ms) state.counters[stage + "_ms"] = Median(ms);
+}
+
+void RunStructure(benchmark::State& state, const std::vector<Item>& items,
+                  bool with_objects) {
+  if (items.empty()) {
+    state.SkipWithError("no frames (set DISCERN_DATA_DIR for mOSD)");
+    return;
+  }
+  structure::StructureOptions options;
+  options.num_threads = static_cast<int>(state.range(0));
+  size_t i = 0;
+  for (auto _ : state) {
+    const Item& item = items[i++ % items.size()];
+    absl::StatusOr<structure::StructureResult> r =
+        structure::DiscoverStructures(item.frame, options);
+    if (!r.ok()) {
+      state.SkipWithError(std::string(r.status().message()).c_str());
+      return;
+    }
+    if (with_objects) {
+      absl::StatusOr<objects::ObjectSegmentation> seg = objects::SegmentObjects(
+          item.frame, std::move(r->structures), r->scene_labels);
+      if (!seg.ok()) {
+        state.SkipWithError(std::string(seg.status().message()).c_str());
+        return;
+      }
+      benchmark::DoNotOptimize(seg->object_count);
+    }
+    benchmark::DoNotOptimize(r->structures.data());
+  }
+}
+
+void BM_Objects_Mosd(benchmark::State& s) { RunObjects(s, Mosd()); }
+void BM_Objects_Synthetic(benchmark::State& s) { RunObjects(s, Synthetic()); }
+void BM_Structure_Mosd(benchmark::State& s) { RunStructure(s, Mosd(), false); }
+void BM_StructureObjects_Mosd(benchmark::State& s) {
+  RunStructure(s, Mosd(), true);
+}
+void BM_Structure_Synthetic(benchmark::State& s) {
+  RunStructure(s, Synthetic(), false);
+}
+void BM_StructureObjects_Synthetic(benchmark::State& s) {
+  RunStructure(s, Synthetic(), true);
+}
+
+BENCHMARK(BM_Objects_Mosd)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Objects_Synthetic)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Structure_Mosd)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_StructureObjects_Mosd)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_Structure_Synthetic)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_StructureObjects_Synthetic)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,258 @@
+// File: tests/core/objects/object_cv.cc
+
+#include "tests/core/objects/object_cv.h"
+
+#include <algorithm>
+#include <numeric>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
+#include "core/common/status_macros.h"
+#include "core/eval/metrics.h"
+#include "core/eval/uois_metrics.h"
+#include "core/io/mosd.h"
+#include "core/planes/hough_mean_shift.h"
+#include "core/planes/tabletop.h"
+#include "core/structure/structure.h"
+
+namespace discern::objects_cv {
+
+absl::StatusOr<CvScene> Prepare(std::string name, std::string category,
+                                RgbdFrame frame, cv::Mat truth,
+                                Segmenter segmenter) {
+  CvScene s{.name = std::move(name),
+            .category = std::move(category),
+            .frame = std::move(frame),
+            .structures = {},
+            .labels = {},
+            .truth = std::move(truth),
+            .support = std::nullopt};
+  if (segmenter == Segmenter::kStructureDiscovery) {
+    DISCERN_ASSIGN_OR_RETURN(structure::StructureResult r,
+                             structure::DiscoverStructures(s.frame));
+    s.structures = std::move(r.structures);
+    s.labels = std::move(r.scene_labels);
+  } else {
+    DISCERN_ASSIGN_OR_RETURN(planes::PlaneSegmentation r,
+                             segmenter == Segmenter::kTabletop
+                                 ? planes::SegmentTabletop(s.frame)
+                                 : planes::SegmentHoughMeanShift(s.frame));
+    s.structures = std::move(r.clusters);
+    s.labels = std::move(r.labels);
+    for (const Plane& p : r.planes)
+      if (p.role == PlaneRole::kSupport) s.support = p.coefficients;
+  }
+  return s;
+}
+
+absl::StatusOr<std::vector<CvScene>> LoadMosd(const std::string& dir,
+                                              Segmenter segmenter) {
+  std::vector<CvScene> out;
+  for (const std::string& path : io::ListMosdScenes(dir)) {
+    DISCERN_ASSIGN_OR_RETURN(io::MosdScene m, io::ReadMosdScene(path));
+    DISCERN_ASSIGN_OR_RETURN(
+        CvScene s, Prepare(absl::StrCat("learn", m.index), m.category,
+                           std::move(m.frame), m.object_labels, segmenter));
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+absl::StatusOr<SceneScore> Score(const CvScene& scene,
+                                 const objects::ObjectOptions& options) {
+  DISCERN_ASSIGN_OR_RETURN(
+      objects::ObjectSegmentation seg,
+      objects::SegmentObjects(scene.frame, scene.structures, scene.labels,
+                              options, scene.support));
+  SceneScore out;
+  for (const StageTiming& t : seg.timings)
+    if (t.stage == "objects") out.objects_ms = t.ms;
+  cv::Mat objects16(seg.object_labels.size(), CV_32SC1);
+  seg.object_labels.convertTo(objects16, CV_32SC1, 1.0, 1.0);  // 1 + index
+  DISCERN_ASSIGN_OR_RETURN(eval::UoisMetrics u,
+                           eval::EvaluateUois(scene.truth, objects16));
+  out.overlap_p = u.overlap_precision;
+  out.overlap_r = u.overlap_recall;
+  out.overlap_f = u.overlap_f;
+  out.boundary_p = u.boundary_precision;
+  out.boundary_r = u.boundary_recall;
+  out.boundary_f = u.boundary_f;
+  out.detected_075 = u.objects_detected_075;
+  const eval::GroundTruth gt{.object_labels = scene.truth};
+  std::vector<Structure> object_list;
+  for (const Structure& s : seg.structures)
+    if (s.role == StructureRole::kObject) object_list.push_back(s);
+  DISCERN_ASSIGN_OR_RETURN(
+      eval::FrameEvaluation objects_eval,
+      eval::EvaluateFrame(gt, object_list, seg.object_labels));
+  DISCERN_ASSIGN_OR_RETURN(eval::FrameEvaluation ranked_eval,
+                           eval::EvaluateFrame(gt, seg.structures, cv::Mat()));
+  out.objects = static_cast<int>(objects_eval.objects.size());
+  out.found_mask = objects_eval.found_mask;
+  out.recall5_objects = objects_eval.recall_hits_mask[1];  // K = 5
+  out.recall10 = ranked_eval.recall_hits_mask[2];          // K = 10
+  return out;
+}
+
+std::string ConfigName(const Config& config) {
+  if (config.empty()) return "(defaults)";
+  std::string out;
+  for (const auto& [k, v] : config)
+    absl::StrAppend(&out, out.empty() ? "" : ",", k, "=", v);
+  return out;
+}
+
+absl::StatusOr<std::vector<Config>> ParseGrid(const std::string& spec) {
+  std::vector<Config> grid = {{}};
+  for (absl::string_view axis : absl::StrSplit(spec, ';', absl::SkipEmpty())) {
+    const std::vector<std::string> kv = absl::StrSplit(axis, '=');
+    if (kv.size() != 2)
+      return absl::InvalidArgumentError(
+          absl::StrCat("grid: \"", std::string(axis), "\" is not name=v1,v2"));
+    std::vector<Config> next;
+    for (absl::string_view v : absl::StrSplit(kv[1], ',')) {
+      double value = 0;
+      if (!absl::SimpleAtod(v, &value))
+        return absl::InvalidArgumentError(absl::StrCat(
+            "grid: ", kv[0], ": \"", std::string(v), "\" is not a number"));
+      objects::ObjectOptions probe;
+      DISCERN_RETURN_IF_ERROR(objects::SetObjectOption(probe, kv[0], value));
+      for (const Config& c : grid) {
+        Config d = c;
+        d.emplace_back(kv[0], value);
+        next.push_back(std::move(d));
+      }
+    }
+    grid = std::move(next);
+  }
+  return grid;
+}
+
+absl::StatusOr<objects::ObjectOptions> Apply(const Config& config) {
+  objects::ObjectOptions o;
+  for (const auto& [k, v] : config)
+    DISCERN_RETURN_IF_ERROR(objects::SetObjectOption(o, k, v));
+  return o;
+}
+
+Pooled Pool(const std::vector<const SceneScore*>& scores) {
+  Pooled p;
+  std::vector<double> ms;
+  int found = 0, r5 = 0, r10 = 0;
+  for (const SceneScore* s : scores) {
+    ++p.scenes;
+    p.objects += s->objects;
+    p.overlap_p += s->overlap_p;
+    p.overlap_r += s->overlap_r;
+    p.overlap_f += s->overlap_f;
+    p.boundary_p += s->boundary_p;
+    p.boundary_r += s->boundary_r;
+    p.boundary_f += s->boundary_f;
+    p.detected_075 += s->detected_075;
+    found += s->found_mask;
+    r5 += s->recall5_objects;
+    r10 += s->recall10;
+    ms.push_back(s->objects_ms);
+  }
+  if (p.scenes > 0) {
+    for (double* v : {&p.overlap_p, &p.overlap_r, &p.overlap_f, &p.boundary_p,
+                      &p.boundary_r, &p.boundary_f, &p.detected_075})
+      *v /= p.scenes;
+    std::sort(ms.begin(), ms.end());
+    p.median_objects_ms =
+        ms.size() % 2 == 1 ? ms[ms.size() / 2]
+                           : 0.5 * (ms[ms.size() / 2 - 1] + ms[ms.size() / 2]);
+  }
+  if (p.objects > 0) {
+    p.found_mask = static_cast<double>(found) / p.objects;
+    p.recall5_objects = static_cast<double>(r5) / p.objects;
+    p.recall10 = static_cast<double>(r10) / p.objects;
+  }
+  return p;
+}
+
+absl::StatusOr<CvResult> CrossValidate(const std::vector<CvScene>& scenes,
+                                       const std::vector<Config>& grid,
+                                       int folds) {
+  if (folds < 2 || scenes.size() < static_cast<size_t>(folds))
+    return absl::InvalidArgumentError(
+        absl::StrCat("folds: ", folds, " for ", scenes.size(), " scenes"));
+  if (grid.empty()) return absl::InvalidArgumentError("grid: empty");
+  // Every configuration on every scene, once.
+  std::vector<std::vector<SceneScore>> score(grid.size());
+  for (size_t c = 0; c < grid.size(); ++c) {
+    DISCERN_ASSIGN_OR_RETURN(objects::ObjectOptions o, Apply(grid[c]));
+    for (const CvScene& s : scenes) {
+      DISCERN_ASSIGN_OR_RETURN(SceneScore sc, Score(s, o));
+      score[c].push_back(sc);
+    }
+  }
+  // Stratified folds: the i-th scene of a category goes to fold i mod k.
+  std::vector<int> fold(scenes.size());
+  std::map<std::string, int> seen;
+  for (size_t i = 0; i < scenes.size(); ++i)
+    fold[i] = seen[scenes[i].category]++ % folds;
+  auto best_on = [&](auto in_set) {
+    size_t best = 0;
+    double best_value = -1;
+    for (size_t c = 0; c < grid.size(); ++c) {
+      double v = 0;
+      int n = 0;
+      for (size_t i = 0; i < scenes.size(); ++i) {
+        if (!in_set(i)) continue;
+        v += score[c][i].Objective();
+        ++n;
+      }
+      v /= std::max(1, n);
+      if (v > best_value + 1e-12) {  // ties keep the earlier configuration
+        best_value = v;
+        best = c;
+      }
+    }
+    return best;
+  };
+  CvResult out;
+  out.folds = folds;
+  std::vector<const SceneScore*> held(scenes.size());
+  for (int f = 0; f < folds; ++f) {
+    const size_t c = best_on([&](size_t i) { return fold[i] != f; });
+    out.chosen.push_back(grid[c]);
+    for (size_t i = 0; i < scenes.size(); ++i)
+      if (fold[i] == f) held[i] = &score[c][i];
+  }
+  out.held_out = Pool(held);
+  std::map<std::string, std::vector<const SceneScore*>> by_cat;
+  for (size_t i = 0; i < scenes.size(); ++i)
+    by_cat[scenes[i].category].push_back(held[i]);
+  for (const auto& [cat, v] : by_cat) out.held_out_by_category[cat] = Pool(v);
+  const size_t all = best_on([](size_t) { return true; });
+  out.chosen_on_all = grid[all];
+  std::vector<const SceneScore*> in_sample;
+  for (const SceneScore& s : score[all]) in_sample.push_back(&s);
+  out.in_sample = Pool(in_sample);
+  std::vector<SceneScore> default_scores;
+  for (const CvScene& s : scenes) {
+    DISCERN_ASSIGN_OR_RETURN(SceneScore sc, Score(s, objects::ObjectOptions{}));
+    default_scores.push_back(sc);
+  }
+  std::vector<const SceneScore*> defaults;
+  for (const SceneScore& sc : default_scores) defaults.push_back(&sc);
+  out.defaults = Pool(defaults);
+  return out;
+}
+
+std::string FormatPooled(const std::string& label, const Pooled& p) {
+  return absl::StrFormat(
+      "%-28s scenes %3d objects %4d | overlap P/R/F %5.1f %5.1f %5.1f | "
+      "boundary P/R/F %5.1f %5.1f %5.1f | %%75 %5.1f | found(mask) %5.1f | "
+      "recall@5 objects %5.1f | recall@10 ranked %5.1f | objects median %.2f "
+      "ms",
+      label, p.scenes, p.objects, 100 * p.overlap_p, 100 * p.overlap_r,
+      100 * p.overlap_f, 100 * p.boundary_p, 100 * p.boundary_r,
+      100 * p.boundary_f, 100 * p.detected_075, 100 * p.found_mask,
+      100 * p.recall5_objects, 100 * p.recall10, p.median_objects_ms);
+}
+
+}  // namespace discern::objects_cv

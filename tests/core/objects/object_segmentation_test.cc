@@ -1,0 +1,284 @@
+// Roles and the object segmentation on synthetic tabletop scenes, whose exact
+// ground truth gives the segments: each test hands SegmentObjects a scene
+// segmentation made from the ground truth (whole, or cut in ways a real
+// segmentation cuts), so that what is checked is the role and joining logic
+// itself, not the segmentation before it.
+
+#include "core/objects/object_segmentation.h"
+
+#include <map>
+#include <set>
+
+#include "core/synth/scene_generator.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/testing/status_matchers.h"
+
+namespace discern::objects {
+namespace {
+
+using ::discern::testing::StatusIs;
+using ::testing::HasSubstr;
+
+// One Structure per value of `segments` (>= 0), ranked by value.
+std::vector<Structure> StructuresOf(const cv::Mat& segments, int count) {
+  std::vector<Structure> out(count);
+  std::vector<PixelBox> boxes(count,
+                              PixelBox{segments.cols, segments.rows, -1, -1});
+  for (int y = 0; y < segments.rows; ++y) {
+    for (int x = 0; x < segments.cols; ++x) {
+      const int s = segments.at<int32_t>(y, x);
+      if (s < 0) continue;
+      PixelBox& b = boxes[s];
+      b.x_min = std::min(b.x_min, x);
+      b.y_min = std::min(b.y_min, y);
+      b.x_max = std::max(b.x_max, x);
+      b.y_max = std::max(b.y_max, y);
+    }
+  }
+  for (int s = 0; s < count; ++s) {
+    Structure& st = out[s];
+    st.rank = s;
+    st.box = boxes[s];
+    if (st.box.empty()) continue;
+    st.mask = cv::Mat(st.box.height(), st.box.width(), CV_8UC1, cv::Scalar(0));
+    for (int y = st.box.y_min; y <= st.box.y_max; ++y)
+      for (int x = st.box.x_min; x <= st.box.x_max; ++x)
+        if (segments.at<int32_t>(y, x) == s) {
+          st.mask.at<uint8_t>(y - st.box.y_min, x - st.box.x_min) = 255;
+          ++st.pixel_count;
+        }
+  }
+  return out;
+}
+
+// The ground truth as a segmentation: segment = label (0 background, 1 table,
+// 2.. objects).
+cv::Mat TruthSegments(const synth::SyntheticScene& scene) {
+  cv::Mat seg;
+  scene.instance_labels.convertTo(seg, CV_32SC1);
+  return seg;
+}
+
+// The best IoU of ground-truth object `id` against the objects.
+double BestObjectIoU(const cv::Mat& truth, int id, const cv::Mat& objects) {
+  std::map<int, int> inter;
+  std::map<int, int> area;
+  int gt = 0;
+  for (int y = 0; y < truth.rows; ++y)
+    for (int x = 0; x < truth.cols; ++x) {
+      const int o = objects.at<int32_t>(y, x);
+      const bool in = truth.at<int32_t>(y, x) == id;
+      gt += in;
+      if (o < 0) continue;
+      ++area[o];
+      if (in) ++inter[o];
+    }
+  double best = 0.0;
+  for (const auto& [o, i] : inter)
+    best = std::max(best, static_cast<double>(i) / (gt + area[o] - i));
+  return best;
+}
+
+TEST(ObjectSegmentationTest, GroundTruthSegmentsGetTheirRoles) {
+  // From the frame's geometry alone, on 12 scenes: the table is SUPPORT, the
+  // wall and floor BACKGROUND; an object is never either, and every OBJECT
+  // structure is a ground-truth object.
+  int object_structures = 0, objects = 0;
+  for (uint64_t seed = 1; seed <= 12; ++seed) {
+    ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
+                         synth::GenerateScene({.seed = seed}));
+    const int n = 2 + static_cast<int>(scene.objects.size());
+    const cv::Mat seg = TruthSegments(scene);
+    ASSERT_OK_AND_ASSIGN(
+        ObjectSegmentation out,
+        SegmentObjects(scene.frame, StructuresOf(seg, n), seg));
+    ASSERT_TRUE(out.support.found) << "seed " << seed;
+    objects += out.object_count;
+    for (const Structure& s : out.structures) {
+      if (s.box.empty()) continue;
+      // The structure's ground-truth label: its mask's majority.
+      std::map<int, int> votes;
+      for (int y = s.box.y_min; y <= s.box.y_max; ++y)
+        for (int x = s.box.x_min; x <= s.box.x_max; ++x)
+          if (s.mask.at<uint8_t>(y - s.box.y_min, x - s.box.x_min))
+            ++votes[seg.at<int32_t>(y, x)];
+      int label = -1, most = 0;
+      for (const auto& [l, c] : votes)
+        if (c > most) most = c, label = l;
+      if (label == 1) {
+        EXPECT_EQ(s.role, StructureRole::kSupport) << "seed " << seed;
+      } else if (label == 0) {
+        EXPECT_EQ(s.role, StructureRole::kBackground) << "seed " << seed;
+      } else {
+        EXPECT_NE(s.role, StructureRole::kSupport) << "seed " << seed;
+        EXPECT_NE(s.role, StructureRole::kBackground) << "seed " << seed;
+        object_structures += s.role == StructureRole::kObject;
+      }
+    }
+  }
+  EXPECT_EQ(object_structures, objects);
+  EXPECT_GT(objects, 40);
+}
+
+TEST(ObjectSegmentationTest, EveryGroundTruthObjectBecomesOneObject) {
+  // Whole ground-truth segments: one object each, covering it (the cut to
+  // points above the support loses only the bottom rim and holes), each pixel
+  // in at most one object, object masks and object_labels agreeing.
+  int truth_objects = 0, recovered = 0;
+  for (uint64_t seed = 1; seed <= 12; ++seed) {
+    ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
+                         synth::GenerateScene({.seed = seed}));
+    const int n = 2 + static_cast<int>(scene.objects.size());
+    const cv::Mat seg = TruthSegments(scene);
+    ASSERT_OK_AND_ASSIGN(
+        ObjectSegmentation out,
+        SegmentObjects(scene.frame, StructuresOf(seg, n), seg));
+    for (const synth::SceneObject& o : scene.objects) {
+      ++truth_objects;
+      const double iou = BestObjectIoU(seg, o.id, out.object_labels);
+      recovered += iou >= 0.8;
+    }
+    for (int i = 0; i < out.object_count; ++i) {
+      const Structure& s = out.structures[i];
+      EXPECT_EQ(s.role, StructureRole::kObject);
+      int agree = 0;
+      for (int y = s.box.y_min; y <= s.box.y_max; ++y)
+        for (int x = s.box.x_min; x <= s.box.x_max; ++x)
+          if (s.mask.at<uint8_t>(y - s.box.y_min, x - s.box.x_min)) {
+            EXPECT_EQ(out.object_labels.at<int32_t>(y, x), i);
+            ++agree;
+          }
+      EXPECT_EQ(agree, s.pixel_count);
+    }
+  }
+  // Measured: 54 of 56; two touching cylinders of one scene are joined (their
+  // contact, seen from above, reads as flat at the probe distance).
+  EXPECT_GE(recovered, truth_objects * 95 / 100)
+      << recovered << " of " << truth_objects;
+}
+
+TEST(ObjectSegmentationTest, HalvesOfAnObjectAreJoined) {
+  // Each object's segment cut in two at its box's middle column (as an image
+  // segmentation cuts a two-coloured or shaded object): the halves meet at a
+  // flat or convex edge without a depth jump and are joined again.
+  int truth_objects = 0, joined = 0;
+  for (uint64_t seed = 1; seed <= 12; ++seed) {
+    ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
+                         synth::GenerateScene({.seed = seed}));
+    cv::Mat seg = TruthSegments(scene);
+    int n = 2 + static_cast<int>(scene.objects.size());
+    for (const synth::SceneObject& o : scene.objects) {
+      const int mid = (o.box.x_min + o.box.x_max) / 2;
+      const int half = n++;
+      for (int y = o.box.y_min; y <= o.box.y_max; ++y)
+        for (int x = mid; x <= o.box.x_max; ++x)
+          if (seg.at<int32_t>(y, x) == o.id) seg.at<int32_t>(y, x) = half;
+    }
+    ASSERT_OK_AND_ASSIGN(
+        ObjectSegmentation out,
+        SegmentObjects(scene.frame, StructuresOf(seg, n), seg));
+    const cv::Mat truth = TruthSegments(scene);
+    for (const synth::SceneObject& o : scene.objects) {
+      ++truth_objects;
+      joined += BestObjectIoU(truth, o.id, out.object_labels) >= 0.8;
+    }
+  }
+  // Measured: all but a few halves are joined (a half that the cut leaves
+  // with too little contact, e.g. a sphere's thin sliver, stays apart).
+  EXPECT_GE(joined, truth_objects * 9 / 10)
+      << joined << " of " << truth_objects;
+}
+
+TEST(ObjectSegmentationTest, StackedBoxesStayApart) {
+  // A box standing on another box meets it at a concave edge: two objects.
+  int stacked = 0, apart = 0;
+  for (uint64_t seed = 1; seed <= 60 && stacked < 6; ++seed) {
+    ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
+                         synth::GenerateScene({.seed = seed}));
+    std::vector<std::pair<int, int>> pairs;
+    for (const synth::SceneObject& o : scene.objects)
+      if (o.resting_on >= 2 && o.visible_pixel_count > 3000)
+        pairs.emplace_back(o.id, o.resting_on);
+    if (pairs.empty()) continue;
+    const int n = 2 + static_cast<int>(scene.objects.size());
+    const cv::Mat seg = TruthSegments(scene);
+    ASSERT_OK_AND_ASSIGN(
+        ObjectSegmentation out,
+        SegmentObjects(scene.frame, StructuresOf(seg, n), seg));
+    for (const auto& [top, bottom] : pairs) {
+      ++stacked;
+      apart += BestObjectIoU(seg, top, out.object_labels) >= 0.8 &&
+               BestObjectIoU(seg, bottom, out.object_labels) >= 0.5;
+    }
+  }
+  ASSERT_GT(stacked, 0);
+  EXPECT_EQ(apart, stacked);
+}
+
+TEST(ObjectSegmentationTest, ColourOnlyFrameHasUnknownRolesAndNoObjects) {
+  ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
+                       synth::GenerateScene({.seed = 3}));
+  RgbdFrame frame = scene.frame;
+  frame.range_kind = RangeKind::kNone;
+  frame.depth = cv::Mat();
+  const cv::Mat seg = TruthSegments(scene);
+  ASSERT_OK_AND_ASSIGN(
+      ObjectSegmentation out,
+      SegmentObjects(
+          frame, StructuresOf(seg, 2 + static_cast<int>(scene.objects.size())),
+          seg));
+  EXPECT_EQ(out.object_count, 0);
+  EXPECT_FALSE(out.support.found);
+  for (const Structure& s : out.structures)
+    EXPECT_EQ(s.role, StructureRole::kUnknown);
+  EXPECT_EQ(cv::countNonZero(out.object_labels >= 0), 0);
+}
+
+TEST(ObjectSegmentationTest, SupportHintIsUsed) {
+  // A plane pipeline's support plane replaces the search: the table given is
+  // the table found.
+  ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
+                       synth::GenerateScene({.seed = 5}));
+  Eigen::Vector4f table = Eigen::Vector4f::Zero();
+  for (const synth::ScenePlane& p : scene.planes)
+    if (p.name == "table") table = p.coefficients.cast<float>();
+  const cv::Mat seg = TruthSegments(scene);
+  const int n = 2 + static_cast<int>(scene.objects.size());
+  ASSERT_OK_AND_ASSIGN(ObjectSegmentation found,
+                       SegmentObjects(scene.frame, StructuresOf(seg, n), seg));
+  EXPECT_LT((found.support.plane - table).norm(), 0.02);
+  ASSERT_OK_AND_ASSIGN(
+      ObjectSegmentation hinted,
+      SegmentObjects(scene.frame, StructuresOf(seg, n), seg, {}, table));
+  EXPECT_EQ(hinted.support.plane, table);
+  EXPECT_EQ(hinted.object_count, found.object_count);
+}
+
+TEST(ObjectSegmentationTest, BadInputIsRefusedByName) {
+  ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
+                       synth::GenerateScene({.seed = 2}));
+  EXPECT_THAT(
+      SegmentObjects(scene.frame, {}, cv::Mat(10, 10, CV_32SC1)),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("labels")));
+  ObjectOptions o;
+  EXPECT_THAT(SetObjectOption(o, "no_such", 1),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("objects.no_such")));
+  EXPECT_THAT(SetObjectOption(o, "cell_px", 0),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("objects.cell_px")));
+  EXPECT_THAT(SetObjectOption(o, "cell_px", 1.5),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("not an integer")));
+  EXPECT_THAT(SetObjectOption(o, "max_height_m", 0.01),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("must be below objects.max_height_m")));
+  EXPECT_EQ(o.cell_px, ObjectOptions().cell_px);  // unchanged on error
+  ASSERT_OK(SetObjectOption(o, "min_convexity", 0.1));
+  EXPECT_EQ(o.min_convexity, 0.1);
+  EXPECT_EQ(ListObjectOptions().size(), 22u);
+}
+
+}  // namespace
+}  // namespace discern::objects

@@ -1,0 +1,107 @@
+// objects_cv: k-fold cross-validation of the object segmentation's options
+// over the mOSD learn set (DISCERN_DATA_DIR/mosd/learn); see object_cv.h.
+// Prints each fold's choice, the pooled held-out figures (the results), the
+// configuration chosen on all scenes (the defaults to ship) and the shipped
+// defaults' figures on all scenes (in-sample once they are the chosen ones).
+//
+//   objects_cv --folds=5 --pipeline=structure_discovery \
+//     --grid="min_convexity=-0.1,0,0.1;above_min_m=0.008,0.012,0.016"
+
+#include <cstdlib>
+#include <iostream>
+#include <string>
+
+#include "opencv2/imgcodecs.hpp"
+#include "opencv2/imgproc.hpp"
+#include "tests/core/objects/object_cv.h"
+
+int main(int argc, char** argv) {
+  using namespace discern::objects_cv;
+  int folds = 5;
+  std::string grid_spec =
+      "min_convexity=-0.1,-0.05,0,0.05;segment_min_above=0.2,0.35,0.5;"
+      "above_min_m=0.008,0.012,0.016;keep_no_depth=0,1";
+  Segmenter segmenter = Segmenter::kStructureDiscovery;
+  std::string dump;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a.rfind("--folds=", 0) == 0) {
+      folds = std::atoi(a.c_str() + 8);
+    } else if (a.rfind("--grid=", 0) == 0) {
+      grid_spec = a.substr(7);
+    } else if (a.rfind("--dump=", 0) == 0) {
+      dump = a.substr(7);
+    } else if (a == "--pipeline=tabletop") {
+      segmenter = Segmenter::kTabletop;
+    } else if (a == "--pipeline=hough" || a == "--pipeline=hough_mean_shift") {
+      segmenter = Segmenter::kHoughMeanShift;
+    } else if (a != "--pipeline=structure_discovery") {
+      std::cerr << "objects_cv: unknown argument " << a << "\n";
+      return 2;
+    }
+  }
+  const char* data = std::getenv("DISCERN_DATA_DIR");
+  if (data == nullptr) {
+    std::cerr << "objects_cv: set DISCERN_DATA_DIR (../shared/data)\n";
+    return 2;
+  }
+  absl::StatusOr<std::vector<Config>> grid = ParseGrid(grid_spec);
+  if (!grid.ok()) {
+    std::cerr << grid.status() << "\n";
+    return 2;
+  }
+  absl::StatusOr<std::vector<CvScene>> scenes =
+      LoadMosd(std::string(data) + "/mosd/learn", segmenter);
+  if (!scenes.ok()) {
+    std::cerr << scenes.status() << "\n";
+    return 1;
+  }
+  std::cout << scenes->size() << " scenes, " << grid->size()
+            << " configurations, " << folds << " folds\n";
+  absl::StatusOr<CvResult> r = CrossValidate(*scenes, *grid, folds);
+  if (!r.ok()) {
+    std::cerr << r.status() << "\n";
+    return 1;
+  }
+  for (int f = 0; f < r->folds; ++f)
+    std::cout << "fold " << f << " chose " << ConfigName(r->chosen[f]) << "\n";
+  std::cout << FormatPooled("held-out (the result)", r->held_out) << "\n";
+  for (const auto& [cat, p] : r->held_out_by_category)
+    std::cout << FormatPooled("  held-out " + cat, p) << "\n";
+  std::cout << "chosen on all scenes: " << ConfigName(r->chosen_on_all) << "\n";
+  std::cout << FormatPooled("chosen, in-sample", r->in_sample) << "\n";
+  std::cout << FormatPooled("shipped defaults, all scenes", r->defaults)
+            << "\n";
+  // --dump=DIR: each scene's colour image with the chosen configuration's
+  // objects filled and the ground-truth objects outlined.
+  if (!dump.empty()) {
+    absl::StatusOr<discern::objects::ObjectOptions> o = Apply(r->chosen_on_all);
+    for (const CvScene& s : *scenes) {
+      absl::StatusOr<discern::objects::ObjectSegmentation> seg =
+          discern::objects::SegmentObjects(s.frame, s.structures, s.labels, *o,
+                                           s.support);
+      if (!seg.ok()) continue;
+      cv::Mat bgr;
+      cv::cvtColor(s.frame.color, bgr, cv::COLOR_RGB2BGR);
+      for (int y = 0; y < bgr.rows; ++y)
+        for (int x = 0; x < bgr.cols; ++x) {
+          const int k = seg->object_labels.at<int32_t>(y, x);
+          if (k < 0) continue;
+          static const cv::Vec3b kPalette[] = {
+              {255, 0, 0},   {0, 200, 0},   {0, 0, 255},   {255, 0, 255},
+              {0, 255, 255}, {255, 255, 0}, {128, 0, 255}, {0, 128, 255}};
+          const cv::Vec3b c = kPalette[k % 8];
+          bgr.at<cv::Vec3b>(y, x) = bgr.at<cv::Vec3b>(y, x) * 0.3 + c * 0.7;
+        }
+      for (int id = 2; id < 40; ++id) {
+        cv::Mat m = s.truth == id;
+        if (cv::countNonZero(m) == 0) continue;
+        std::vector<std::vector<cv::Point>> contours;
+        cv::findContours(m, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+        cv::drawContours(bgr, contours, -1, cv::Scalar(255, 255, 255), 1);
+      }
+      cv::imwrite(dump + "/" + s.name + ".png", bgr);
+    }
+  }
+  return 0;
+}
