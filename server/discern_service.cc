@@ -2,6 +2,7 @@
 
 #include "server/discern_service.h"
 
+#include <algorithm>
 #include <chrono>
 #include <deque>
 #include <limits>
@@ -125,6 +126,16 @@ class UnaryReactor : public grpc::ServerUnaryReactor {
   std::shared_ptr<CancelToken> token_;
 };
 
+// "ipv4:10.0.0.7:51234" -> "ipv4:10.0.0.7", "ipv6:[::1]:5000" -> "ipv6:[::1]";
+// other peer forms (unix sockets) stay whole.
+std::string PeerAddress(const std::string& peer) {
+  if (absl::StartsWith(peer, "ipv4:") || absl::StartsWith(peer, "ipv6:")) {
+    const size_t colon = peer.rfind(':');
+    if (colon > 5) return peer.substr(0, colon);
+  }
+  return peer;
+}
+
 class RejectedStream
     : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer> {
  public:
@@ -141,6 +152,13 @@ absl::Status Validate(const ServiceOptions& o) {
     return absl::InvalidArgumentError("max_concurrent_analyses: must be >= 1");
   if (o.max_streams < 1)
     return absl::InvalidArgumentError("max_streams: must be >= 1");
+  if (o.max_streams_per_peer < 0)
+    return absl::InvalidArgumentError("max_streams_per_peer: must be >= 0");
+  if (!(o.stream_first_message_timeout_s >= 0.0))
+    return absl::InvalidArgumentError(
+        "stream_first_message_timeout_s: must be >= 0");
+  if (!(o.stream_idle_timeout_s >= 0.0))
+    return absl::InvalidArgumentError("stream_idle_timeout_s: must be >= 0");
   if (o.default_queued_frames < 1)
     return absl::InvalidArgumentError("default_queued_frames: must be >= 1");
   if (o.max_queued_frames < o.default_queued_frames) {
@@ -162,7 +180,10 @@ class StreamReactor
     : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer> {
  public:
   StreamReactor(DiscernService* service, grpc::CallbackServerContext* context)
-      : service_(service), token_(DeadlineOf(context)), peer_(context->peer()) {
+      : service_(service),
+        token_(DeadlineOf(context)),
+        peer_(context->peer()),
+        peer_address_(PeerAddress(peer_)) {
     service_->metrics_->AddActiveStreams(1);
     absl::MutexLock lock(&mu_);
     read_in_flight_ = true;
@@ -193,6 +214,7 @@ class StreamReactor
     }
     if (cancelled_ || finished_) return;
     ++messages_;
+    last_activity_ = absl::Now();
     Pending pending;
     pending.received = absl::Now();
     if (!parsed.ok()) {
@@ -245,6 +267,7 @@ class StreamReactor
   void OnWriteDone(bool ok) override {
     absl::MutexLock lock(&mu_);
     writing_ = false;
+    last_activity_ = absl::Now();
     if (!out_.empty()) out_.pop_front();
     if (!ok) {  // the client is gone
       cancelled_ = true;
@@ -275,6 +298,36 @@ class StreamReactor
     MaybeFinishLocked();
   }
 
+  // Called by the service's watchdog: ends the stream (DEADLINE_EXCEEDED)
+  // when no first message came within stream_first_message_timeout_s, or when
+  // the server has waited stream_idle_timeout_s for the client's next message
+  // with nothing queued, being analysed or being written.
+  void CheckTimeouts(absl::Time now) {
+    const ServiceOptions& o = service_->options_;
+    absl::MutexLock lock(&mu_);
+    if (finished_ || timed_out_ || reads_done_ || draining_ || cancelled_ ||
+        !read_in_flight_) {
+      return;
+    }
+    if (messages_ == 0) {
+      if (o.stream_first_message_timeout_s > 0.0 &&
+          now - opened_ > absl::Seconds(o.stream_first_message_timeout_s)) {
+        TimeOutLocked(absl::StrCat(
+            "no message within stream_first_message_timeout_s (",
+            o.stream_first_message_timeout_s, " s) of the stream's start"));
+      }
+      return;
+    }
+    if (o.stream_idle_timeout_s > 0.0 && queue_.empty() && !processing_ &&
+        out_.empty() && !writing_ &&
+        now - last_activity_ > absl::Seconds(o.stream_idle_timeout_s)) {
+      TimeOutLocked(absl::StrCat("no message for stream_idle_timeout_s (",
+                                 o.stream_idle_timeout_s, " s)"));
+    }
+  }
+
+  const std::string& peer_address() const { return peer_address_; }
+
  private:
   struct Pending {
     v1::Frame frame;
@@ -282,6 +335,18 @@ class StreamReactor
     absl::Status error;  // the message or its options were invalid
     absl::Time received;
   };
+
+  void TimeOutLocked(std::string why) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    timed_out_ = true;
+    timeout_message_ = absl::StrCat(why, "; stream closed");
+    LogRateLimited(LogLevel::kInfo, "stream_timed_out",
+                   {{"peer", peer_.substr(0, 128)},
+                    {"messages", messages_},
+                    {"reason", why}});
+    service_->metrics_->CountRequest(
+        "StreamAnalyze", static_cast<int>(grpc::StatusCode::DEADLINE_EXCEEDED));
+    MaybeFinishLocked();
+  }
 
   // Queues a received message (REAL_TIME: in place of the waiting one, which
   // is counted as dropped), then schedules and reads on.
@@ -339,6 +404,12 @@ class StreamReactor
 
   void MaybeFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     if (finished_ || processing_ || writing_) return;
+    if (timed_out_) {
+      finished_ = true;
+      Finish(
+          grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, timeout_message_));
+      return;
+    }
     if (cancelled_) {
       finished_ = true;
       Finish(grpc::Status(grpc::StatusCode::CANCELLED, "stream cancelled"));
@@ -423,6 +494,8 @@ class StreamReactor
   DiscernService* const service_;
   CancelToken token_;
   const std::string peer_;
+  const std::string peer_address_;  // PeerAddress(peer_)
+  const absl::Time opened_ = absl::Now();
   std::atomic<int> refs_{
       1};  // gRPC's (released in OnDone) + one per scheduled Process
 
@@ -451,15 +524,43 @@ class StreamReactor
   bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
   bool draining_ ABSL_GUARDED_BY(mu_) = false;
   bool finished_ ABSL_GUARDED_BY(mu_) = false;
+  // The last message received or result written (idle timeout).
+  absl::Time last_activity_ ABSL_GUARDED_BY(mu_) = absl::Now();
+  bool timed_out_ ABSL_GUARDED_BY(mu_) = false;
+  std::string timeout_message_ ABSL_GUARDED_BY(mu_);
 };
 
 // --- The service
 // -----------------------------------------------------------------------------------------------
 
 DiscernService::DiscernService(const ServiceOptions& options, Metrics* metrics)
-    : options_(options), metrics_(metrics), pool_(options.worker_threads) {}
+    : options_(options), metrics_(metrics), pool_(options.worker_threads) {
+  if (options_.stream_first_message_timeout_s > 0.0 ||
+      options_.stream_idle_timeout_s > 0.0) {
+    watchdog_ = std::thread([this] { WatchStreams(); });
+  }
+}
 
-DiscernService::~DiscernService() { pool_.Stop(); }
+DiscernService::~DiscernService() { Stop(); }
+
+void DiscernService::WatchStreams() {
+  // A tenth of the shorter timeout, within [50 ms, 1 s]: a stream ends at most
+  // that much after its limit.
+  double shortest = 1e9;
+  for (double t : {options_.stream_first_message_timeout_s,
+                   options_.stream_idle_timeout_s}) {
+    if (t > 0.0) shortest = std::min(shortest, t);
+  }
+  const absl::Duration period =
+      absl::Seconds(std::clamp(shortest / 10.0, 0.05, 1.0));
+  while (!stop_watchdog_.WaitForNotificationWithTimeout(period)) {
+    const absl::Time now = absl::Now();
+    // Under the registry lock, as Drain, so that no stream is deleted
+    // meanwhile.
+    absl::MutexLock lock(&streams_mu_);
+    for (StreamReactor* s : streams_) s->CheckTimeouts(now);
+  }
+}
 
 void DiscernService::SetPipeline(const pipeline::Pipeline* pipeline) {
   pipeline_.store(pipeline);
@@ -477,7 +578,11 @@ void DiscernService::BeginShutdown() {
   }
 }
 
-void DiscernService::Stop() { pool_.Stop(); }
+void DiscernService::Stop() {
+  if (!stop_watchdog_.HasBeenNotified()) stop_watchdog_.Notify();
+  if (watchdog_.joinable()) watchdog_.join();
+  pool_.Stop();
+}
 
 int DiscernService::OpenStreams() const {
   absl::MutexLock lock(&streams_mu_);
@@ -486,7 +591,10 @@ int DiscernService::OpenStreams() const {
 
 void DiscernService::Unregister(StreamReactor* stream) {
   absl::MutexLock lock(&streams_mu_);
-  streams_.erase(stream);
+  if (streams_.erase(stream) == 0) return;
+  auto it = streams_per_peer_.find(stream->peer_address());
+  if (it != streams_per_peer_.end() && --it->second <= 0)
+    streams_per_peer_.erase(it);
 }
 
 grpc::Status DiscernService::Admit(grpc::CallbackServerContext* context) const {
@@ -608,11 +716,23 @@ grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>*
 DiscernService::StreamAnalyze(grpc::CallbackServerContext* context) {
   grpc::Status admit = Admit(context);
   absl::MutexLock lock(&streams_mu_);
+  const std::string peer = PeerAddress(context->peer());
   if (admit.ok() && static_cast<int>(streams_.size()) >= options_.max_streams) {
     metrics_->CountRejected();
     admit = grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
                          absl::StrCat("server busy: ", options_.max_streams,
                                       " streams open (max_streams)"));
+  }
+  if (admit.ok() && options_.max_streams_per_peer > 0) {
+    auto it = streams_per_peer_.find(peer);
+    if (it != streams_per_peer_.end() &&
+        it->second >= options_.max_streams_per_peer) {
+      metrics_->CountRejected();
+      admit = grpc::Status(
+          grpc::StatusCode::RESOURCE_EXHAUSTED,
+          absl::StrCat("server busy: ", it->second, " streams open from ",
+                       peer.substr(0, 64), " (max_streams_per_peer)"));
+    }
   }
   if (!admit.ok()) {
     metrics_->CountRequest("StreamAnalyze", admit.error_code());
@@ -620,6 +740,7 @@ DiscernService::StreamAnalyze(grpc::CallbackServerContext* context) {
   }
   auto* stream = new StreamReactor(this, context);
   streams_.insert(stream);
+  ++streams_per_peer_[peer];
   return stream;
 }
 
@@ -752,6 +873,11 @@ grpc::ServerUnaryReactor* DiscernService::GetServerInfo(
         limits->set_default_queued_frames_per_stream(
             options_.default_queued_frames);
         limits->set_max_streams(options_.max_streams);
+        limits->set_max_streams_per_peer(
+            static_cast<uint32_t>(options_.max_streams_per_peer));
+        limits->set_stream_first_message_timeout_s(
+            options_.stream_first_message_timeout_s);
+        limits->set_stream_idle_timeout_s(options_.stream_idle_timeout_s);
         limits->set_max_connection_age_s(options_.max_connection_age_s);
         limits->set_max_connection_age_grace_s(
             options_.max_connection_age_grace_s);

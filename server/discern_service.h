@@ -22,9 +22,13 @@
 // callback handlers answer. In a stream such a message gets an error result
 // (empty frame_id) and the stream goes on.
 //
-// Admission: at most max_concurrent_analyses unary analyses and max_streams
-// streams at once; beyond that calls get RESOURCE_EXHAUSTED. Deadlines and
-// cancellation reach the pipeline through a CancelToken.
+// Admission: at most max_concurrent_analyses unary analyses, max_streams
+// streams and max_streams_per_peer streams from one address at once; beyond
+// that calls get RESOURCE_EXHAUSTED. A watchdog thread ends streams that send
+// no first message within stream_first_message_timeout_s, or that wait longer
+// than stream_idle_timeout_s for the client with nothing in progress
+// (DEADLINE_EXCEEDED), so that silent connections cannot hold every slot.
+// Deadlines and cancellation reach the pipeline through a CancelToken.
 //
 //   DiscernService service(options, &metrics);
 //   service.SetPipeline(pipeline.get());     // until then every call answers
@@ -37,13 +41,16 @@
 #define DISCERN_SERVER_DISCERN_SERVICE_H_
 
 #include <atomic>
+#include <map>
 #include <memory>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/synchronization/mutex.h"
+#include "absl/synchronization/notification.h"
 #include "core/pipeline/pipeline.h"
 #include "discern/v1/discern_service.grpc.pb.h"
 #include "server/metrics.h"
@@ -61,6 +68,14 @@ struct ServiceOptions {
   int max_concurrent_analyses =
       32;  // unary Analyze / RegisterObject calls admitted at once. >= 1
   int max_streams = 64;  // StreamAnalyze calls open at once. >= 1
+  // StreamAnalyze calls open at once from one peer address (its IP, without
+  // the port); 0 = no limit. >= 0
+  int max_streams_per_peer = 16;
+  // A stream without a first message this long after it opened, or waiting
+  // this long for the client's next message with nothing queued, analysed or
+  // being written, ends with DEADLINE_EXCEEDED; 0 = never. >= 0
+  double stream_first_message_timeout_s = 10.0;
+  double stream_idle_timeout_s = 60.0;
   int default_queued_frames =
       4;  // per-stream queue when the client asks for 0. >= 1
   int max_queued_frames = 64;  // per-stream queue cap. >= default_queued_frames
@@ -106,7 +121,8 @@ class DiscernService final : public RawDiscernService {
   // they hold and end (OK when the client had half-closed, else UNAVAILABLE
   // "server shutting down").
   void BeginShutdown();
-  // Joins the workers (after the gRPC server's Shutdown has returned).
+  // Joins the workers and the watchdog (after the gRPC server's Shutdown has
+  // returned).
   void Stop();
 
   int OpenStreams() const;
@@ -151,6 +167,8 @@ class DiscernService final : public RawDiscernService {
                                      grpc::ByteBuffer* response, bool heavy,
                                      Work work);
   void Unregister(StreamReactor* stream);
+  // The watchdog: every so often, CheckTimeouts on every open stream.
+  void WatchStreams();
 
   const ServiceOptions options_;
   Metrics* const metrics_;
@@ -160,6 +178,10 @@ class DiscernService final : public RawDiscernService {
   std::atomic<int> inflight_{0};
   mutable absl::Mutex streams_mu_;
   std::set<StreamReactor*> streams_ ABSL_GUARDED_BY(streams_mu_);
+  // Open streams per peer address (PeerAddress: the IP without the port).
+  std::map<std::string, int> streams_per_peer_ ABSL_GUARDED_BY(streams_mu_);
+  absl::Notification stop_watchdog_;
+  std::thread watchdog_;
 };
 
 }  // namespace discern::server

@@ -46,6 +46,13 @@ ABSL_FLAG(int, max_concurrent_analyses, 32,
           "unary calls admitted at once; beyond: RESOURCE_EXHAUSTED");
 ABSL_FLAG(int, max_streams, 64,
           "StreamAnalyze calls open at once; beyond: RESOURCE_EXHAUSTED");
+ABSL_FLAG(int, max_streams_per_peer, 16,
+          "StreamAnalyze calls open at once from one client IP; 0 = no limit");
+ABSL_FLAG(double, stream_first_message_timeout_s, 10.0,
+          "seconds a stream may stay without a first message; 0 = forever");
+ABSL_FLAG(double, stream_idle_timeout_s, 60.0,
+          "seconds a stream may wait for the client's next message with "
+          "nothing in progress; 0 = forever");
 ABSL_FLAG(int, default_queued_frames, 4,
           "per-stream frame queue when the client asks for 0");
 ABSL_FLAG(int, max_queued_frames, 64, "per-stream frame queue cap");
@@ -134,6 +141,9 @@ void ApplyFlags(discern::server::ServerConfig& c, bool from_file) {
   DISCERN_APPLY(worker_threads);
   DISCERN_APPLY(max_concurrent_analyses);
   DISCERN_APPLY(max_streams);
+  DISCERN_APPLY(max_streams_per_peer);
+  DISCERN_APPLY(stream_first_message_timeout_s);
+  DISCERN_APPLY(stream_idle_timeout_s);
   DISCERN_APPLY(default_queued_frames);
   DISCERN_APPLY(max_queued_frames);
   DISCERN_APPLY(max_receive_message_bytes);

@@ -96,6 +96,10 @@ absl::Status LoadConfigFile(const std::string& path, ServerConfig* config) {
           {"worker_threads", Setter(&c.worker_threads)},
           {"max_concurrent_analyses", Setter(&c.max_concurrent_analyses)},
           {"max_streams", Setter(&c.max_streams)},
+          {"max_streams_per_peer", Setter(&c.max_streams_per_peer)},
+          {"stream_first_message_timeout_s",
+           Setter(&c.stream_first_message_timeout_s)},
+          {"stream_idle_timeout_s", Setter(&c.stream_idle_timeout_s)},
           {"default_queued_frames", Setter(&c.default_queued_frames)},
           {"max_queued_frames", Setter(&c.max_queued_frames)},
           {"max_receive_message_bytes", Setter(&c.max_receive_message_bytes)},
@@ -161,6 +165,15 @@ absl::Status Validate(const ServerConfig& c) {
   if (c.max_concurrent_analyses < 1)
     return bad("max_concurrent_analyses", "must be >= 1");
   if (c.max_streams < 1) return bad("max_streams", "must be >= 1");
+  if (c.max_streams_per_peer < 0)
+    return bad("max_streams_per_peer", "must be >= 0");
+  for (const auto& [name, value] :
+       {std::pair<const char*, double>{"stream_first_message_timeout_s",
+                                       c.stream_first_message_timeout_s},
+        {"stream_idle_timeout_s", c.stream_idle_timeout_s}}) {
+    if (!(value >= 0.0 && value <= 86400.0))
+      return bad(name, absl::StrCat(value, " is outside [0, 86400]"));
+  }
   if (c.default_queued_frames < 1)
     return bad("default_queued_frames", "must be >= 1");
   if (c.max_queued_frames < c.default_queued_frames)
@@ -217,6 +230,9 @@ absl::StatusOr<ServiceOptions> ServiceOptionsFor(const ServerConfig& c) {
   o.worker_threads = c.worker_threads;
   o.max_concurrent_analyses = c.max_concurrent_analyses;
   o.max_streams = c.max_streams;
+  o.max_streams_per_peer = c.max_streams_per_peer;
+  o.stream_first_message_timeout_s = c.stream_first_message_timeout_s;
+  o.stream_idle_timeout_s = c.stream_idle_timeout_s;
   o.default_queued_frames = c.default_queued_frames;
   o.max_queued_frames = c.max_queued_frames;
   o.tokens = c.auth_tokens;

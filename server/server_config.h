@@ -36,6 +36,17 @@ struct ServerConfig {
   int worker_threads = 2;   // >= 1
   int max_concurrent_analyses = 32;
   int max_streams = 64;
+  // StreamAnalyze calls open at once from one client address (the peer's IP,
+  // without the port), so that one host cannot take every stream slot; 0 = no
+  // limit. Behind a proxy that hides the clients' addresses, 0. Range: >= 0.
+  int max_streams_per_peer = 16;
+  // A stream that has sent no message this long after it opened, or that
+  // waits this long for the client's next message with nothing queued, being
+  // analysed or being written, is ended with DEADLINE_EXCEEDED naming the
+  // limit, so that silent connections free their stream slots. 0 = never.
+  // Range: [0, 86400].
+  double stream_first_message_timeout_s = 10.0;
+  double stream_idle_timeout_s = 60.0;
   int default_queued_frames = 4;
   int max_queued_frames = 64;
   // 16 MiB: a 1360x1024 RGB8 frame (4.2 MB) plus float32 depth of the same size

@@ -313,6 +313,105 @@ TEST_F(ServiceTest, StreamsBeyondTheLimitAreResourceExhausted) {
   EXPECT_TRUE(first->Finish().ok());
 }
 
+// Streams that open and never send (the lock-out of every stream slot) end
+// with DEADLINE_EXCEEDED after stream_first_message_timeout_s, and their slots
+// take new streams again.
+TEST_F(ServiceTest, SilentStreamsEndAfterTheFirstMessageTimeoutAndFreeSlots) {
+  server_->Shutdown(absl::Seconds(1));
+  ServerConfig config = LoopbackConfig();
+  config.max_streams = 4;
+  config.max_streams_per_peer = 0;
+  config.stream_first_message_timeout_s = 0.5;
+  StartServer(config);
+  const absl::Time start = absl::Now();
+  std::vector<std::unique_ptr<grpc::ClientContext>> contexts;
+  std::vector<std::unique_ptr<grpc::ClientReaderWriter<
+      v1::StreamAnalyzeRequest, v1::StreamAnalyzeResponse>>>
+      silent;
+  for (int i = 0; i < 4; ++i) {
+    contexts.push_back(std::make_unique<grpc::ClientContext>());
+    silent.push_back(stub_->StreamAnalyze(contexts.back().get()));
+  }
+  for (int i = 0; i < 500 && server_->service().OpenStreams() < 4; ++i)
+    absl::SleepFor(absl::Milliseconds(10));
+  ASSERT_EQ(server_->service().OpenStreams(), 4);
+  for (auto& s : silent) {
+    v1::StreamAnalyzeResponse response;
+    EXPECT_FALSE(s->Read(&response));
+    const grpc::Status status = s->Finish();
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+    EXPECT_THAT(status.error_message(),
+                HasSubstr("no message within stream_first_message_timeout_s "
+                          "(0.5 s)"));
+  }
+  const absl::Duration took = absl::Now() - start;
+  EXPECT_GE(took, absl::Milliseconds(450));
+  EXPECT_LT(took, absl::Seconds(5));
+  for (int i = 0; i < 500 && server_->service().OpenStreams() > 0; ++i)
+    absl::SleepFor(absl::Milliseconds(10));
+  EXPECT_EQ(server_->service().OpenStreams(), 0);
+  std::vector<v1::AnalyzeResult> results;
+  ASSERT_TRUE(
+      Stream({SmallFrames()[0], SmallFrames()[1]}, TabletopOptions(), &results)
+          .ok());
+  EXPECT_EQ(results.size(), 2u);
+}
+
+// A stream that has been answered and then sends nothing more ends after
+// stream_idle_timeout_s; its result arrived first.
+TEST_F(ServiceTest, IdleStreamEndsAfterTheIdleTimeout) {
+  server_->Shutdown(absl::Seconds(1));
+  ServerConfig config = LoopbackConfig();
+  config.stream_idle_timeout_s = 0.5;
+  StartServer(config);
+  grpc::ClientContext context;
+  auto stream = stub_->StreamAnalyze(&context);
+  v1::StreamAnalyzeRequest request;
+  *request.mutable_frame() = SmallFrames()[0];
+  *request.mutable_options() = TabletopOptions();
+  ASSERT_TRUE(stream->Write(request));
+  v1::StreamAnalyzeResponse response;
+  ASSERT_TRUE(stream->Read(&response));
+  EXPECT_FALSE(response.result().has_error());
+  const absl::Time answered = absl::Now();
+  EXPECT_FALSE(stream->Read(&response));
+  const grpc::Status status = stream->Finish();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  EXPECT_THAT(status.error_message(),
+              HasSubstr("no message for stream_idle_timeout_s (0.5 s)"));
+  EXPECT_GE(absl::Now() - answered, absl::Milliseconds(400));
+}
+
+TEST_F(ServiceTest, StreamsFromOnePeerAreLimited) {
+  server_->Shutdown(absl::Seconds(1));
+  ServerConfig config = LoopbackConfig();
+  config.max_streams_per_peer = 2;
+  StartServer(config);
+  grpc::ClientContext c1, c2, c3;
+  auto s1 = stub_->StreamAnalyze(&c1);
+  auto s2 = stub_->StreamAnalyze(&c2);
+  for (int i = 0; i < 500 && server_->service().OpenStreams() < 2; ++i)
+    absl::SleepFor(absl::Milliseconds(10));
+  ASSERT_EQ(server_->service().OpenStreams(), 2);
+  auto s3 = stub_->StreamAnalyze(&c3);
+  v1::StreamAnalyzeResponse response;
+  EXPECT_FALSE(s3->Read(&response));
+  const grpc::Status refused = s3->Finish();
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_THAT(refused.error_message(),
+              HasSubstr("2 streams open from ipv4:127.0.0.1 "
+                        "(max_streams_per_peer)"));
+  // Once one of the two ends, the peer may open another.
+  s1->WritesDone();
+  EXPECT_TRUE(s1->Finish().ok());
+  for (int i = 0; i < 500 && server_->service().OpenStreams() > 1; ++i)
+    absl::SleepFor(absl::Milliseconds(10));
+  std::vector<v1::AnalyzeResult> results;
+  EXPECT_TRUE(Stream({SmallFrames()[0]}, TabletopOptions(), &results).ok());
+  s2->WritesDone();
+  EXPECT_TRUE(s2->Finish().ok());
+}
+
 TEST_F(ServiceTest, OversizedMessageIsResourceExhausted) {
   server_->Shutdown(absl::Seconds(1));
   ServerConfig config = LoopbackConfig();
