@@ -453,7 +453,7 @@ class StreamReactor
         Log(LogLevel::kDebug, "frame_error",
             {{"frame_id", pending.frame.frame_id()},
              {"code", GrpcCodeName(static_cast<int>(status.code()))},
-             {"message", std::string(status.message())}});
+             {"message", ClientErrorMessage(status.message())}});
       }
       result->set_frame_id(pending.frame.frame_id());
       result->set_timestamp_ns(pending.frame.timestamp_ns());

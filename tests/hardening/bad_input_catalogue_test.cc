@@ -736,6 +736,44 @@ TEST_F(BadInputCatalogueTest,
   ExpectHealthy("an RLE bomb");
 }
 
+// Error messages that quote client input are cut to a few hundred bytes,
+// keeping the field at the front and the reason at the end: a 100 KB parameter
+// name used to come back whole (and past gRPC's metadata limit the client saw
+// only "metadata size exceeds limit").
+TEST_F(BadInputCatalogueTest, EchoedClientInputIsCutToAFewHundredBytes) {
+  v1::AnalyzeRequest request = GoodRequest();
+  (*request.mutable_options()->mutable_parameters())[absl::StrCat(
+      "tabletop.", std::string(100000, 'k'))] = 1.0;
+  grpc::ClientContext context;
+  v1::AnalyzeResponse response;
+  const grpc::Status status = stub_->Analyze(&context, request, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_LE(status.error_message().size(), kMaxErrorMessageBytes + 40);
+  EXPECT_THAT(status.error_message(), HasSubstr("parameters[\"tabletop.kkk"));
+  EXPECT_THAT(status.error_message(), HasSubstr("kkk...(100009 bytes)\"]"));
+  EXPECT_THAT(status.error_message(), HasSubstr("unknown option 'kkk"));
+  EXPECT_THAT(status.error_message(), HasSubstr("(100000 bytes)"));
+  std::printf("%zu-byte message: %s\n", status.error_message().size(),
+              status.error_message().c_str());
+
+  // The same in a stream's error result.
+  grpc::ClientContext stream_context;
+  auto stream = stub_->StreamAnalyze(&stream_context);
+  v1::StreamAnalyzeRequest r;
+  *r.mutable_frame() = GoodFrames()[0];
+  *r.mutable_options() = request.options();
+  ASSERT_TRUE(stream->Write(r));
+  stream->WritesDone();
+  v1::StreamAnalyzeResponse result;
+  ASSERT_TRUE(stream->Read(&result));
+  EXPECT_LE(result.result().error().message().size(),
+            kMaxErrorMessageBytes + 40);
+  EXPECT_THAT(result.result().error().message(),
+              HasSubstr("unknown option 'kkk"));
+  EXPECT_TRUE(stream->Finish().ok());
+  ExpectHealthy("an echoed 100 KB parameter name");
+}
+
 // Requests that are not valid protobuf for their method: random bytes, a
 // truncated message, a string that is not UTF-8, unknown groups nested 200
 // deep. Each gets INVALID_ARGUMENT "cannot parse request" naming the request

@@ -610,5 +610,29 @@ TEST(StatusConversions, KeepCodeAndMessageBothWays) {
   EXPECT_STREQ(GrpcCodeName(99), "UNKNOWN");
 }
 
+TEST(StatusConversions, LongMessagesAreCutKeepingTheFieldAndTheReason) {
+  // A quoted client string over 64 bytes keeps 48 and its length.
+  const std::string quoted = ClientErrorMessage(
+      absl::StrCat("label \"", std::string(2000, 'a'), "\": already in use"));
+  EXPECT_EQ(quoted, absl::StrCat("label \"", std::string(48, 'a'),
+                                 "...(2000 bytes)\": already in use"));
+  // Unquoted input: the first 300 and last 180 bytes.
+  const std::string plain = ClientErrorMessage(absl::StrCat(
+      "frame.color: ", std::string(100000, 'x'), " is the reason"));
+  EXPECT_LE(plain.size(), kMaxErrorMessageBytes + 40);
+  EXPECT_EQ(plain.rfind("frame.color: xxx", 0), 0u);
+  EXPECT_THAT(plain, HasSubstr(" bytes cut] ... "));
+  EXPECT_THAT(plain, ::testing::EndsWith("xxx is the reason"));
+  // Short messages stay, but invalid UTF-8 becomes '?' (FrameError.message is
+  // a proto3 string).
+  EXPECT_EQ(ClientErrorMessage("ok: fine"), "ok: fine");
+  EXPECT_EQ(ClientErrorMessage("bad \xff\xfe byte, \xc3\xa9 kept"),
+            "bad ?? byte, \xc3\xa9 kept");
+  EXPECT_EQ(ToGrpcStatus(absl::InvalidArgumentError(std::string(5000, 'z')))
+                .error_message()
+                .size(),
+            ClientErrorMessage(std::string(5000, 'z')).size());
+}
+
 }  // namespace
 }  // namespace discern::server
