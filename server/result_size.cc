@@ -92,6 +92,11 @@ bool FitResultToSize(uint64_t max_send_bytes, v1::AnalyzeResult* result) {
     result->clear_label_image_png();
     cuts.push_back("the label image");
   }
+  if (over() && !result->object_image_png().empty()) {
+    size -= result->object_image_png().size();
+    result->clear_object_image_png();
+    cuts.push_back("the object image");
+  }
   // 3. Features, worst structure first.
   int features = 0;
   for (int i : WorstFirst(*result)) {

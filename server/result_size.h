@@ -26,7 +26,8 @@ inline constexpr uint64_t kResultSizeReserveBytes = 1024;
 
 // Leaves `result` unchanged when its serialized size is at most
 // `max_send_bytes` - kResultSizeReserveBytes. Otherwise removes, until it fits:
-// structure masks (lowest rank first), the label image, structure features
+// structure masks (lowest rank first), the label image, the object image,
+// structure features
 // (lowest rank first), whole structures (lowest rank first), detections (last
 // first), planes (last first), warnings, dropped_frame_ids (the count in
 // dropped_frames_before stays), timings; then sets truncated and

@@ -39,6 +39,7 @@ v1::AnalyzeResult BigResult(int structures, int counts) {
     d->set_structure_index(i);
   }
   r.set_label_image_png(std::string(20000, 'p'));
+  r.set_object_image_png(std::string(20000, 'o'));
   r.set_dropped_frames_before(5);
   for (int i = 0; i < 5; ++i) r.add_dropped_frame_ids(absl::StrCat("d", i));
   r.add_timings()->set_stage("total");
@@ -56,13 +57,13 @@ TEST(FitResultToSize, LeavesAResultWithinTheLimitAlone) {
 TEST(FitResultToSize, CutsTheMasksOfTheLowestRanksFirst) {
   v1::AnalyzeResult r = BigResult(10, 2000);  // about 6 KB of counts each
   const size_t full = r.ByteSizeLong();
-  const uint64_t limit = 40000;
+  const uint64_t limit = 70000;
   ASSERT_GT(full, limit);
   EXPECT_TRUE(FitResultToSize(limit, &r));
   EXPECT_LE(r.ByteSizeLong(), limit - kResultSizeReserveBytes);
   EXPECT_TRUE(r.truncated());
   EXPECT_THAT(r.truncated_reason(),
-              HasSubstr("exceeds max_send_message_bytes 40000"));
+              HasSubstr("exceeds max_send_message_bytes 70000"));
   EXPECT_THAT(r.truncated_reason(), HasSubstr("the masks of"));
   EXPECT_THAT(r.truncated_reason(), HasSubstr(std::to_string(full)));
   // The best structures keep their masks, every structure is still there, and
@@ -89,6 +90,8 @@ TEST(FitResultToSize, DropsStructuresAndKeepsTheIndicesConsistent) {
   EXPECT_LE(r.ByteSizeLong(), 8192 - kResultSizeReserveBytes);
   EXPECT_THAT(r.truncated_reason(), HasSubstr("of 400 structures"));
   EXPECT_TRUE(r.label_image_png().empty());
+  EXPECT_TRUE(r.object_image_png().empty());
+  EXPECT_THAT(r.truncated_reason(), HasSubstr("the object image"));
   ASSERT_GT(r.structures_size(), 0);
   ASSERT_LT(r.structures_size(), 400);
   for (int i = 0; i < r.structures_size(); ++i)
