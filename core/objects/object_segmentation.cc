@@ -97,9 +97,9 @@ const std::vector<Field>& Fields() {
        &ObjectOptions::fragment_max_pixels},
       {"min_object_pixels", 1, 1000000, true, "smaller objects are dropped",
        nullptr, &ObjectOptions::min_object_pixels},
-      {"keep_no_depth", 0, 1, true,
-       "1: a part's pixels without depth belong to its object", nullptr,
-       &ObjectOptions::keep_no_depth},
+      {"keep_no_depth", 0, 2, true,
+       "a part's pixels without depth in its object: 0 none, 1 holes, 2 all",
+       nullptr, &ObjectOptions::keep_no_depth},
   };
   return *fields;
 }
@@ -798,6 +798,35 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
       uf.Join(s, best_neighbor[s]);
   }
 
+  // Cells without depth that belong to their part's object: with
+  // keep_no_depth 1 the holes inside it (at least 5 of the 8 neighbours, or
+  // of the cells two away, above the support in the same part), with 2 all.
+  std::vector<uint8_t> hole(g.point.size(), 0);
+  if (options.keep_no_depth != 0) {
+    for (int gy = 0; gy < g.height; ++gy) {
+      for (int gx = 0; gx < g.width; ++gx) {
+        const int i = g.Index(gx, gy);
+        if (g.cls[i] != kNoDepth || g.seg[i] < 0 || !part[g.seg[i]]) continue;
+        if (options.keep_no_depth == 2) {
+          hole[i] = 1;
+          continue;
+        }
+        for (int r = 1; r <= 2 && !hole[i]; ++r) {
+          int above = 0;
+          for (int dy = -r; dy <= r; dy += r)
+            for (int dx = -r; dx <= r; dx += r) {
+              const int x = gx + dx, y = gy + dy;
+              if ((dx == 0 && dy == 0) || x < 0 || y < 0 || x >= g.width ||
+                  y >= g.height)
+                continue;
+              const int j = g.Index(x, y);
+              above += g.cls[j] == kAbove && g.seg[j] == g.seg[i];
+            }
+          hole[i] = above >= 5;
+        }
+      }
+    }
+  }
   // Instance pixels: a part's owned pixels whose cell is above the support.
   std::vector<int> root_pixels(n, 0);
   cv::Mat instance(h, w, CV_32SC1, cv::Scalar(-1));
@@ -809,7 +838,7 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
       const int l = row[x];
       if (l < 0 || l >= n || !part[l]) continue;
       const uint8_t cls = g.cls[g.Index(x / c, gy)];
-      if (cls != kAbove && !(cls == kNoDepth && options.keep_no_depth != 0))
+      if (cls != kAbove && !(cls == kNoDepth && hole[g.Index(x / c, gy)]))
         continue;
       const int r = uf.Find(l);
       inst[x] = r;

@@ -65,7 +65,7 @@ struct ObjectOptions {
   // between above_min_m and max_height_m over it (inside the footprint of the
   // plane's inliers), below it under -support_distance_m.
   double support_distance_m = 0.012;
-  double above_min_m = 0.012;
+  double above_min_m = 0.006;
   double max_height_m = 0.5;
   // Roles. SUPPORT: at least this share of a structure's points on the
   // support. OBJECT: at least object_min_above of them above it and a 3D
@@ -81,7 +81,7 @@ struct ObjectOptions {
   double min_depth_share = 0.3;
   // Object instances. A scene segment takes part when at least
   // segment_min_above of its owned cells with depth are above the support.
-  double segment_min_above = 0.3;
+  double segment_min_above = 0.35;
   // Neighbouring cells are continuous when their depths differ by at most
   // this fraction of the depth.
   double max_relative_jump = 0.03;
@@ -92,15 +92,16 @@ struct ObjectOptions {
   // concave edges, positive demands convex ones).
   int min_contact_cells = 4;
   int probe_cells = 4;
-  double min_convexity = -0.05;
+  double min_convexity = 0.0;
   // A part with fewer pixels than this is a fragment: it joins the neighbour
   // it shares the most continuous contact with, whatever the edge.
   int fragment_max_pixels = 1500;
   // Objects with fewer pixels than this are dropped.
   int min_object_pixels = 200;
-  // 1: a part's pixels without depth (holes at grazing angles and depth
-  // edges) belong to its object; 0: an object holds only pixels with a point
-  // above the support.
+  // A part's pixels without depth in its object: 0 none (an object holds only
+  // pixels with a point above the support), 1 the holes inside it (cells
+  // without depth mostly surrounded by the part's cells above the support:
+  // grazing angles, specular spots), 2 all of them.
   int keep_no_depth = 1;
 };
 

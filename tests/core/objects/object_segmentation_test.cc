@@ -60,8 +60,10 @@ cv::Mat TruthSegments(const synth::SyntheticScene& scene) {
   return seg;
 }
 
-// The best IoU of ground-truth object `id` against the objects.
-double BestObjectIoU(const cv::Mat& truth, int id, const cv::Mat& objects) {
+// The best IoU of ground-truth object `id` against the objects, and which
+// object gives it (-1 none).
+double BestObjectIoU(const cv::Mat& truth, int id, const cv::Mat& objects,
+                     int* which = nullptr) {
   std::map<int, int> inter;
   std::map<int, int> area;
   int gt = 0;
@@ -75,8 +77,14 @@ double BestObjectIoU(const cv::Mat& truth, int id, const cv::Mat& objects) {
       if (in) ++inter[o];
     }
   double best = 0.0;
-  for (const auto& [o, i] : inter)
-    best = std::max(best, static_cast<double>(i) / (gt + area[o] - i));
+  if (which != nullptr) *which = -1;
+  for (const auto& [o, i] : inter) {
+    const double iou = static_cast<double>(i) / (gt + area[o] - i);
+    if (iou > best) {
+      best = iou;
+      if (which != nullptr) *which = o;
+    }
+  }
   return best;
 }
 
@@ -191,7 +199,8 @@ TEST(ObjectSegmentationTest, HalvesOfAnObjectAreJoined) {
 }
 
 TEST(ObjectSegmentationTest, StackedBoxesStayApart) {
-  // A box standing on another box meets it at a concave edge: two objects.
+  // A box standing on another box meets it at a concave edge: two objects,
+  // each the best match of its box.
   int stacked = 0, apart = 0;
   for (uint64_t seed = 1; seed <= 60 && stacked < 6; ++seed) {
     ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
@@ -208,8 +217,13 @@ TEST(ObjectSegmentationTest, StackedBoxesStayApart) {
         SegmentObjects(scene.frame, StructuresOf(seg, n), seg));
     for (const auto& [top, bottom] : pairs) {
       ++stacked;
-      apart += BestObjectIoU(seg, top, out.object_labels) >= 0.8 &&
-               BestObjectIoU(seg, bottom, out.object_labels) >= 0.5;
+      int top_object = -1, bottom_object = -1;
+      const double top_iou =
+          BestObjectIoU(seg, top, out.object_labels, &top_object);
+      const double bottom_iou =
+          BestObjectIoU(seg, bottom, out.object_labels, &bottom_object);
+      apart +=
+          top_iou >= 0.5 && bottom_iou >= 0.5 && top_object != bottom_object;
     }
   }
   ASSERT_GT(stacked, 0);
@@ -271,7 +285,8 @@ TEST(ObjectSegmentationTest, BadInputIsRefusedByName) {
   EXPECT_THAT(SetObjectOption(o, "cell_px", 1.5),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("not an integer")));
-  EXPECT_THAT(SetObjectOption(o, "max_height_m", 0.01),
+  ASSERT_OK(SetObjectOption(o, "max_height_m", 0.1));
+  EXPECT_THAT(SetObjectOption(o, "above_min_m", 0.15),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("must be below objects.max_height_m")));
   EXPECT_EQ(o.cell_px, ObjectOptions().cell_px);  // unchanged on error

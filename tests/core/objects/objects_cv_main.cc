@@ -77,6 +77,7 @@ int main(int argc, char** argv) {
   if (!dump.empty()) {
     absl::StatusOr<discern::objects::ObjectOptions> o = Apply(r->chosen_on_all);
     for (const CvScene& s : *scenes) {
+      if (std::getenv("ONLY") && s.name != std::getenv("ONLY")) continue;
       absl::StatusOr<discern::objects::ObjectSegmentation> seg =
           discern::objects::SegmentObjects(s.frame, s.structures, s.labels, *o,
                                            s.support);

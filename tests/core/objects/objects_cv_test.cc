@@ -29,10 +29,10 @@ TEST(ObjectsCrossValidation, HeldOutFoldsOfTheMosdLearnSet) {
             << FormatPooled("shipped defaults", r.defaults) << "\n";
   // Floors just under the measured held-out figures (docs/objects.md).
   EXPECT_GE(r.held_out.overlap_f, 0.89);
-  EXPECT_GE(r.held_out.boundary_f, 0.74);
-  EXPECT_GE(r.held_out.detected_075, 0.84);
-  EXPECT_GE(r.held_out.found_mask, 0.90);
-  EXPECT_GE(r.held_out.recall5_objects, 0.90);
+  EXPECT_GE(r.held_out.boundary_f, 0.75);
+  EXPECT_GE(r.held_out.detected_075, 0.86);
+  EXPECT_GE(r.held_out.found_mask, 0.91);
+  EXPECT_GE(r.held_out.recall5_objects, 0.91);
 }
 
 }  // namespace
