@@ -97,6 +97,9 @@ const std::vector<Field>& Fields() {
        &ObjectOptions::fragment_max_pixels},
       {"min_object_pixels", 1, 1000000, true, "smaller objects are dropped",
        nullptr, &ObjectOptions::min_object_pixels},
+      {"footprint_margin_m", 0.0, 0.5, false,
+       "above the support means this far inside its footprint, metres",
+       &ObjectOptions::footprint_margin_m},
       {"keep_no_depth", 0, 2, true,
        "a part's pixels without depth in its object: 0 none, 1 holes, 2 all",
        nullptr, &ObjectOptions::keep_no_depth},
@@ -278,9 +281,12 @@ struct Footprint {
     const Eigen::Vector3f q = p - origin;
     return {q.dot(u), q.dot(v)};
   }
-  bool Contains(const Eigen::Vector3f& p) const {
-    return hull.size() >= 3 &&
-           cv::pointPolygonTest(hull, Project(p), false) >= 0;
+  // Inside the hull by at least `margin` (metres; 0: inside or on it).
+  bool Contains(const Eigen::Vector3f& p, double margin = 0.0) const {
+    if (hull.size() < 3) return false;
+    if (margin <= 0.0)
+      return cv::pointPolygonTest(hull, Project(p), false) >= 0;
+    return cv::pointPolygonTest(hull, Project(p), true) >= margin;
   }
 };
 
@@ -421,7 +427,8 @@ void Classify(Grid& g, const SupportSearch& support, const ObjectOptions& o) {
       g.cls[i] = kOn;
     } else if (h < -dist) {
       g.cls[i] = kBelow;
-    } else if (h > above_min && h <= max_h && support.footprint.Contains(p)) {
+    } else if (h > above_min && h <= max_h &&
+               support.footprint.Contains(p, o.footprint_margin_m)) {
       g.cls[i] = kAbove;
     } else {
       g.cls[i] = kOutside;

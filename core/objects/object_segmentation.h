@@ -67,6 +67,10 @@ struct ObjectOptions {
   double support_distance_m = 0.012;
   double above_min_m = 0.006;
   double max_height_m = 0.5;
+  // Above the support also means at least this far inside the footprint of
+  // its inliers (metres): a wall standing at the support's edge projects onto
+  // the edge and is not above it.
+  double footprint_margin_m = 0.0;
   // Roles. SUPPORT: at least this share of a structure's points on the
   // support. OBJECT: at least object_min_above of them above it and a 3D
   // extent (longest side) of at most object_max_extent_m. BACKGROUND: at least

@@ -9,4 +9,4 @@ discern_cc_test(NAME objects_test
   DEPS discern::objects discern::synth discern::eval discern_object_cv)
 
 add_executable(objects_cv objects_cv_main.cc)
-target_link_libraries(objects_cv PRIVATE discern_object_cv)
+target_link_libraries(objects_cv PRIVATE discern_object_cv discern::synth opencv_imgcodecs)

@@ -11,6 +11,8 @@
 #include <iostream>
 #include <string>
 
+#include "core/synth/clutter_generator.h"
+#include "core/synth/scene_generator.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 #include "tests/core/objects/object_cv.h"
@@ -18,17 +20,23 @@
 int main(int argc, char** argv) {
   using namespace discern::objects_cv;
   int folds = 5;
+  // The grid the shipped defaults were chosen from (docs/objects.md).
   std::string grid_spec =
-      "min_convexity=-0.1,-0.05,0,0.05;segment_min_above=0.2,0.35,0.5;"
-      "above_min_m=0.008,0.012,0.016;keep_no_depth=0,1";
+      "min_convexity=-0.1,-0.05,0;segment_min_above=0.35,0.5,0.65;"
+      "above_min_m=0.006,0.008,0.012;keep_no_depth=0,1,2";
   Segmenter segmenter = Segmenter::kStructureDiscovery;
   std::string dump;
+  int clutter = 0, simple = 0;  // synthetic scenes scored with the defaults
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a.rfind("--folds=", 0) == 0) {
       folds = std::atoi(a.c_str() + 8);
     } else if (a.rfind("--grid=", 0) == 0) {
       grid_spec = a.substr(7);
+    } else if (a.rfind("--clutter=", 0) == 0) {
+      clutter = std::atoi(a.c_str() + 10);
+    } else if (a.rfind("--simple=", 0) == 0) {
+      simple = std::atoi(a.c_str() + 9);
     } else if (a.rfind("--dump=", 0) == 0) {
       dump = a.substr(7);
     } else if (a == "--pipeline=tabletop") {
@@ -72,6 +80,40 @@ int main(int argc, char** argv) {
   std::cout << FormatPooled("chosen, in-sample", r->in_sample) << "\n";
   std::cout << FormatPooled("shipped defaults, all scenes", r->defaults)
             << "\n";
+  // Synthetic scenes, never tuned on: the shipped defaults' figures.
+  for (const auto& [count, is_clutter] :
+       {std::pair{simple, false}, std::pair{clutter, true}}) {
+    std::vector<CvScene> synth_scenes;
+    for (int i = 1; i <= count; ++i) {
+      absl::StatusOr<discern::synth::SyntheticScene> sc =
+          is_clutter ? discern::synth::GenerateClutterScene(
+                           {.seed = static_cast<uint64_t>(i)})
+                     : discern::synth::GenerateScene(
+                           {.seed = static_cast<uint64_t>(i)});
+      if (!sc.ok()) continue;
+      absl::StatusOr<CvScene> prepared =
+          Prepare((is_clutter ? "clutter_" : "synthetic_") + std::to_string(i),
+                  is_clutter ? "clutter" : "synthetic", std::move(sc->frame),
+                  sc->instance_labels, segmenter);
+      if (prepared.ok()) synth_scenes.push_back(*std::move(prepared));
+    }
+    std::vector<SceneScore> scores;
+    for (const CvScene& sc : synth_scenes) {
+      absl::StatusOr<SceneScore> one =
+          Score(sc, discern::objects::ObjectOptions{});
+      if (one.ok()) scores.push_back(*one);
+    }
+    std::vector<const SceneScore*> ptrs;
+    for (const SceneScore& sc : scores) ptrs.push_back(&sc);
+    if (!ptrs.empty())
+      std::cout << FormatPooled(is_clutter ? "synthetic clutter, defaults"
+                                           : "synthetic simple, defaults",
+                                Pool(ptrs))
+                << "\n";
+    if (!dump.empty()) {
+      for (const CvScene& sc : synth_scenes) scenes->push_back(sc);
+    }
+  }
   // --dump=DIR: each scene's colour image with the chosen configuration's
   // objects filled and the ground-truth objects outlined.
   if (!dump.empty()) {
