@@ -184,6 +184,92 @@ TEST_F(PipelineTest, TopNKeepsTheBestAndCutsTheLabelImage) {
   EXPECT_EQ(min_label, -1);
 }
 
+TEST_F(PipelineTest, EveryPipelineLeadsWithItsObjectsAndFillsTheirImage) {
+  // Each pipeline's OBJECT structures come first (ranks 0 .. object_count-1),
+  // the object image gives every object pixel to exactly the object whose mask
+  // holds it, and the scene's objects are found (IoU >= 0.5) by structure
+  // discovery.
+  for (PipelineKind kind :
+       {PipelineKind::kStructureDiscovery, PipelineKind::kTabletop,
+        PipelineKind::kHoughMeanShift}) {
+    ASSERT_OK_AND_ASSIGN(
+        SceneResult r,
+        pipeline_->Analyze(Scene().frame, {.pipelines = {kind},
+                                           .include_object_image = true}));
+    SCOPED_TRACE(PipelineName(kind));
+    ASSERT_GT(r.object_count, 0);
+    ASSERT_EQ(r.object_labels.type(), CV_32SC1);
+    for (size_t i = 0; i < r.structures.size(); ++i) {
+      const Structure& s = r.structures[i];
+      EXPECT_EQ(s.role == StructureRole::kObject,
+                static_cast<int>(i) < r.object_count)
+          << "rank " << s.rank;
+      if (s.role != StructureRole::kObject) continue;
+      int own = 0;
+      for (int y = s.box.y_min; y <= s.box.y_max; ++y)
+        for (int x = s.box.x_min; x <= s.box.x_max; ++x)
+          if (s.mask.at<uint8_t>(y - s.box.y_min, x - s.box.x_min) != 0) {
+            EXPECT_EQ(r.object_labels.at<int32_t>(y, x), static_cast<int>(i));
+            ++own;
+          }
+      EXPECT_EQ(own, cv::countNonZero(r.object_labels == static_cast<int>(i)));
+    }
+    bool has_support = false;
+    for (const Structure& s : r.structures)
+      has_support = has_support || s.role == StructureRole::kSupport ||
+                    kind != PipelineKind::kStructureDiscovery;
+    EXPECT_TRUE(has_support);  // the table, among structure discovery's
+    if (kind != PipelineKind::kStructureDiscovery) continue;
+    int found = 0;
+    for (const synth::SceneObject& o : Scene().objects) {
+      const cv::Mat truth = Scene().instance_labels == o.id;
+      double best = 0.0;
+      for (int i = 0; i < r.object_count; ++i) {
+        const cv::Mat mine = r.object_labels == i;
+        const double inter = cv::countNonZero(truth & mine);
+        best = std::max(best, inter / cv::countNonZero(truth | mine));
+      }
+      found += best >= 0.5;
+    }
+    // Measured: 3 of the scene's 4 objects.
+    EXPECT_GE(found, static_cast<int>(Scene().objects.size()) - 1);
+  }
+}
+
+TEST_F(PipelineTest, RolesOptionKeepsOnlyThoseRolesObjectsFirst) {
+  ASSERT_OK_AND_ASSIGN(SceneResult all, pipeline_->Analyze(Scene().frame));
+  ASSERT_OK_AND_ASSIGN(
+      SceneResult objects,
+      pipeline_->Analyze(Scene().frame, {.roles = {StructureRole::kObject}}));
+  ASSERT_EQ(static_cast<int>(objects.structures.size()), all.object_count);
+  for (int i = 0; i < all.object_count; ++i) {
+    EXPECT_EQ(objects.structures[i].role, StructureRole::kObject);
+    EXPECT_EQ(objects.structures[i].pixel_count, all.structures[i].pixel_count);
+  }
+  ASSERT_OK_AND_ASSIGN(
+      SceneResult surfaces,
+      pipeline_->Analyze(
+          Scene().frame,
+          {.top_n = 2,
+           .roles = {StructureRole::kSupport, StructureRole::kBackground}}));
+  ASSERT_EQ(surfaces.structures.size(), 2u);  // roles first, then top_n
+  for (const Structure& s : surfaces.structures)
+    EXPECT_NE(s.role, StructureRole::kObject);
+}
+
+TEST_F(PipelineTest, ObjectParametersReachTheObjectStage) {
+  // A minimum object size above every object's leaves none; an unknown
+  // objects.* name is refused by name.
+  ASSERT_OK_AND_ASSIGN(
+      SceneResult r,
+      pipeline_->Analyze(Scene().frame,
+                         {.parameters = {{"objects.min_object_pixels", 1e6}}}));
+  EXPECT_EQ(r.object_count, 0);
+  EXPECT_THAT(
+      pipeline_->Analyze(Scene().frame, {.parameters = {{"objects.bogus", 1}}}),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("objects.bogus")));
+}
+
 TEST_F(PipelineTest, OutputChoicesDropMasksAndFeatures) {
   ASSERT_OK_AND_ASSIGN(
       SceneResult r,
@@ -252,7 +338,9 @@ TEST_F(PipelineTest, RegisteredStructureIsRecognisedAndAttachedToItsStructure) {
   // and the structure carries it.
   const PipelineOptions tabletop{.pipelines = {PipelineKind::kTabletop}};
   // The first (seed, rank) whose tabletop cluster is textured enough for a SIFT
-  // model (at least 8 keypoints).
+  // model (8 keypoints to be registered; 20 kept here, since the synthetic
+  // checker and stripe textures repeat and the ratio test leaves fewer than
+  // the 10 inliers a detection needs of a model with 18 or 19).
   synth::SyntheticScene scene;
   absl::StatusOr<recognition::ObjectModel> registered =
       absl::NotFoundError("no textured structure");
@@ -261,6 +349,10 @@ TEST_F(PipelineTest, RegisteredStructureIsRecognisedAndAttachedToItsStructure) {
     for (int rank = 0; rank < 3 && !registered.ok(); ++rank) {
       registered =
           pipeline_->RegisterStructure("thing", scene.frame, tabletop, rank);
+      if (registered.ok() && registered->views[0].keypoints.size() < 20) {
+        ASSERT_OK(pipeline_->DeleteObject(registered->id));
+        registered = absl::NotFoundError("too few keypoints");
+      }
     }
   }
   ASSERT_OK_AND_ASSIGN(recognition::ObjectModel model, std::move(registered));
