@@ -14,6 +14,7 @@
 #include "Eigen/Eigenvalues"
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
+#include "core/common/parallel.h"
 #include "core/common/status_macros.h"
 #include "core/geometry/range_projection.h"
 #include "opencv2/imgproc.hpp"
@@ -100,6 +101,9 @@ const std::vector<Field>& Fields() {
       {"footprint_margin_m", 0.0, 0.5, false,
        "above the support means this far inside its footprint, metres",
        &ObjectOptions::footprint_margin_m},
+      {"num_threads", 0, 256, true,
+       "threads for the roles (0 = all hardware threads; results identical)",
+       nullptr, &ObjectOptions::num_threads},
       {"keep_no_depth", 0, 2, true,
        "a part's pixels without depth in its object: 0 none, 1 holes, 2 all",
        nullptr, &ObjectOptions::keep_no_depth},
@@ -994,9 +998,8 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   }
 
   const absl::Time t_objects = absl::Now();
-  // Roles of every structure, objects first.
-  for (Structure& s : objects)
-    AssignRole(g, support.surface.found, options, w, h, s);
+  // Roles of every structure, objects first; each task writes its own
+  // structure, so the result does not depend on the thread count.
   std::vector<int> new_index(n, -1);
   for (int o = 0; o < m_kept; ++o)
     if (moved[roots[o]]) new_index[roots[o]] = o;
@@ -1005,14 +1008,15 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   out.structures.reserve(m_kept + n);
   for (int i = 0; i < n; ++i) {
     if (moved[i]) continue;
-    Structure& s = structures[i];
-    s.role = StructureRole::kUnknown;
-    AssignRole(g, support.surface.found, options, w, h, s);
+    structures[i].role = StructureRole::kUnknown;
     new_index[i] = static_cast<int>(out.structures.size());
-    out.structures.push_back(std::move(s));
+    out.structures.push_back(std::move(structures[i]));
   }
-  for (size_t i = 0; i < out.structures.size(); ++i)
-    out.structures[i].rank = static_cast<int>(i);
+  ParallelFor(
+      static_cast<int>(out.structures.size()), options.num_threads, [&](int i) {
+        AssignRole(g, support.surface.found, options, w, h, out.structures[i]);
+        out.structures[i].rank = i;
+      });
   out.labels = labels.empty() ? cv::Mat() : cv::Mat(h, w, CV_32SC1);
   for (int y = 0; y < h && !labels.empty(); ++y) {
     const int32_t* in = labels.ptr<int32_t>(y);

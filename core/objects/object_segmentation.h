@@ -107,6 +107,9 @@ struct ObjectOptions {
   // without depth mostly surrounded by the part's cells above the support:
   // grazing angles, specular spots), 2 all of them.
   int keep_no_depth = 1;
+  // Threads for the roles; 0 = all hardware threads. Results are identical for
+  // any count.
+  int num_threads = 0;
 };
 
 // OK, or kInvalidArgument naming the first field out of range.

@@ -230,6 +230,29 @@ TEST(ObjectSegmentationTest, StackedBoxesStayApart) {
   EXPECT_EQ(apart, stacked);
 }
 
+TEST(ObjectSegmentationTest, ResultsAreIdenticalForAnyThreadCount) {
+  for (uint64_t seed : {4, 9}) {
+    ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
+                         synth::GenerateScene({.seed = seed}));
+    const int n = 2 + static_cast<int>(scene.objects.size());
+    const cv::Mat seg = TruthSegments(scene);
+    ASSERT_OK_AND_ASSIGN(ObjectSegmentation one,
+                         SegmentObjects(scene.frame, StructuresOf(seg, n), seg,
+                                        {.num_threads = 1}));
+    ASSERT_OK_AND_ASSIGN(ObjectSegmentation three,
+                         SegmentObjects(scene.frame, StructuresOf(seg, n), seg,
+                                        {.num_threads = 3}));
+    ASSERT_EQ(one.structures.size(), three.structures.size());
+    EXPECT_EQ(one.object_count, three.object_count);
+    EXPECT_EQ(cv::countNonZero(one.object_labels != three.object_labels), 0);
+    EXPECT_EQ(cv::countNonZero(one.labels != three.labels), 0);
+    for (size_t i = 0; i < one.structures.size(); ++i) {
+      EXPECT_EQ(one.structures[i].role, three.structures[i].role);
+      EXPECT_EQ(one.structures[i].features, three.structures[i].features);
+    }
+  }
+}
+
 TEST(ObjectSegmentationTest, ColourOnlyFrameHasUnknownRolesAndNoObjects) {
   ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
                        synth::GenerateScene({.seed = 3}));
@@ -292,7 +315,7 @@ TEST(ObjectSegmentationTest, BadInputIsRefusedByName) {
   EXPECT_EQ(o.cell_px, ObjectOptions().cell_px);  // unchanged on error
   ASSERT_OK(SetObjectOption(o, "min_convexity", 0.1));
   EXPECT_EQ(o.min_convexity, 0.1);
-  EXPECT_EQ(ListObjectOptions().size(), 23u);
+  EXPECT_EQ(ListObjectOptions().size(), 24u);
 }
 
 }  // namespace
