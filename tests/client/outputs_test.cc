@@ -50,6 +50,8 @@ FrameResult TwoStructures() {
   r.structures.push_back(BoxStructure(0, {1, 1, 4, 3}, -1.5));
   r.structures.back().centroid = Eigen::Vector3f(0.1f, -0.2f, 1.25f);
   r.structures.back().detection = 0;
+  r.structures.back().role = StructureRole::kObject;
+  r.object_count = 1;
   Detection d;
   d.label = "cereal_box";
   d.model_id = 3;
@@ -107,8 +109,9 @@ TEST(FrameResultToJson, WritesTheContractKeysInRankOrder) {
   ASSERT_OK_AND_ASSIGN(nlohmann::json j, FrameResultToJson(TwoStructures()));
   std::vector<std::string> keys;
   for (const auto& [k, v] : j.items()) keys.push_back(k);
-  EXPECT_THAT(keys, ElementsAre("frame_id", "objects", "planes", "structures",
-                                "timestamp", "timings_ms"));
+  EXPECT_THAT(keys, ElementsAre("frame_id", "object_count", "objects", "planes",
+                                "structures", "timestamp", "timings_ms"));
+  EXPECT_EQ(j["object_count"], 1);
   EXPECT_EQ(j["frame_id"], "frame 7");
   EXPECT_DOUBLE_EQ(j["timestamp"].get<double>(), 1.5);
   EXPECT_DOUBLE_EQ(j["timings_ms"]["total"].get<double>(), 14.0);
@@ -117,6 +120,8 @@ TEST(FrameResultToJson, WritesTheContractKeysInRankOrder) {
   EXPECT_EQ(best["rank"], 0);
   EXPECT_EQ(best["bbox"], nlohmann::json::parse("[1,1,4,3]"));
   EXPECT_EQ(best["label"], "cereal_box");
+  EXPECT_EQ(best["role"], "object");
+  EXPECT_EQ(j["structures"][1]["role"], "unknown");
   EXPECT_FLOAT_EQ(best["centroid"][2].get<float>(), 1.25f);
   // Rank 0's mask over the 6-row image: columns 1..4 hold rows 1..3.
   EXPECT_EQ(best["mask"]["size"], nlohmann::json::parse("[6,8]"));
