@@ -487,7 +487,11 @@ struct CellStats {
 // pixels (shares and extents do not need the grid's full density).
 CellStats MaskStats(const Grid& g, const Structure& s) {
   CellStats st;
-  if (s.mask.empty() || s.box.empty()) return st;
+  if (s.mask.empty() || s.box.empty() || s.mask.type() != CV_8UC1 ||
+      s.mask.cols != s.box.width() || s.mask.rows != s.box.height() ||
+      s.box.x_min < 0 || s.box.y_min < 0 || s.box.x_max >= g.width * g.cell ||
+      s.box.y_max >= g.height * g.cell)
+    return st;  // no mask of its box's size inside the image: no statistics
   const int c = g.cell;
   const int step = std::max(1, 4 / c);
   const int gx0 = s.box.x_min / c, gx1 = s.box.x_max / c;
