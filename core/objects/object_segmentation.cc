@@ -965,12 +965,13 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
       }
       ++kept;
     }
+    const bool dropped = kept < m;
     objects.resize(kept);
     roots.resize(kept);
     parts_of.resize(kept);
     pixels.resize(kept);
-    out.object_labels.setTo(-1);
-    for (int o = 0; o < kept; ++o) {
+    if (dropped) out.object_labels.setTo(-1);
+    for (int o = 0; dropped && o < kept; ++o) {
       const Structure& s = objects[o];
       for (int y = s.box.y_min; y <= s.box.y_max; ++y) {
         const uint8_t* mrow = s.mask.ptr<uint8_t>(y - s.box.y_min);
@@ -1022,11 +1023,16 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
         out.structures[i].rank = i;
       });
   out.labels = labels.empty() ? cv::Mat() : cv::Mat(h, w, CV_32SC1);
-  for (int y = 0; y < h && !labels.empty(); ++y) {
-    const int32_t* in = labels.ptr<int32_t>(y);
-    int32_t* o = out.labels.ptr<int32_t>(y);
-    for (int x = 0; x < w; ++x)
-      o[x] = in[x] >= 0 && in[x] < n ? new_index[in[x]] : -1;
+  if (!labels.empty()) {
+    constexpr int kBands = 8;  // row bands, each written by one task
+    ParallelFor(kBands, options.num_threads, [&](int band) {
+      for (int y = band * h / kBands; y < (band + 1) * h / kBands; ++y) {
+        const int32_t* in = labels.ptr<int32_t>(y);
+        int32_t* o = out.labels.ptr<int32_t>(y);
+        for (int x = 0; x < w; ++x)
+          o[x] = in[x] >= 0 && in[x] < n ? new_index[in[x]] : -1;
+      }
+    });
   }
   const absl::Time end = absl::Now();
   out.timings.push_back({"objects", absl::ToDoubleMilliseconds(end - start)});
