@@ -136,8 +136,8 @@ run_asan() {
 run_tsan() {
   local dir="$ROOT/build-tsan"
   # The TSan shims for Debian's uninstrumented libraries, linked into every TSan executable (docs/hardening.md):
-  #  - tests/hardening/tsan_absl_mutex.cc: absl::Mutex / CondVar lock, unlock and wait, wrapped (-Wl,--wrap) to
-  #    tell TSan;
+  #  - tests/hardening/tsan_absl_mutex.cc: absl::Mutex / CondVar lock, unlock and wait, and absl::Notification's
+  #    Notify and waits, wrapped (-Wl,--wrap) to tell TSan;
   #  - tests/hardening/tsan_grpc.cc: gRPC's per-operation happens-before (batch start -> its completion, a
   #    callback request's allocation -> its completion, OnCancel / OnDone inline after the reactions gRPC orders
   #    them after), defined under gRPC's own names and exported (-Wl,--export-dynamic-symbol) so libgrpc++'s

@@ -15,12 +15,14 @@
 #include <sanitizer/tsan_interface.h>
 
 #include "absl/synchronization/mutex.h"
+#include "absl/synchronization/notification.h"
 #include "absl/time/time.h"
 
 using absl::Condition;
 using absl::CondVar;
 using absl::Duration;
 using absl::Mutex;
+using absl::Notification;
 using absl::Time;
 
 // A Condition is evaluated inside the Lock/Await call, with the mutex taken
@@ -173,6 +175,47 @@ bool __wrap__ZN4absl7debian37CondVar16WaitWithDeadlineEPNS0_5MutexENS0_4TimeE(
           cv, mu, t);
   __tsan_acquire(mu);
   return r;
+}
+
+// absl::Notification: Notify and the waits are in the library too, and their
+// own use of its Mutex happens there, out of reach of the wrappers above; a
+// wait that finds the notification already given only loads an atomic. So
+// Notify releases the Notification and a wait that saw it acquires it
+// (BadInputCatalogueTest's unary callbacks set a status, Notify, and the test
+// thread reads it after WaitForNotification: reported as a race without this).
+// HasBeenNotified is inline (not wrapped): code that synchronises through it
+// alone is still reported.
+void __real__ZN4absl7debian312Notification6NotifyEv(Notification*);
+void __wrap__ZN4absl7debian312Notification6NotifyEv(Notification* n) {
+  __tsan_release(n);
+  __real__ZN4absl7debian312Notification6NotifyEv(n);
+}
+void __real__ZNK4absl7debian312Notification19WaitForNotificationEv(
+    const Notification*);
+void __wrap__ZNK4absl7debian312Notification19WaitForNotificationEv(
+    const Notification* n) {
+  __real__ZNK4absl7debian312Notification19WaitForNotificationEv(n);
+  __tsan_acquire(const_cast<Notification*>(n));
+}
+bool __real__ZNK4absl7debian312Notification30WaitForNotificationWithTimeoutENS0_8DurationE(
+    const Notification*, Duration);
+bool __wrap__ZNK4absl7debian312Notification30WaitForNotificationWithTimeoutENS0_8DurationE(
+    const Notification* n, Duration d) {
+  const bool notified =
+      __real__ZNK4absl7debian312Notification30WaitForNotificationWithTimeoutENS0_8DurationE(
+          n, d);
+  if (notified) __tsan_acquire(const_cast<Notification*>(n));
+  return notified;
+}
+bool __real__ZNK4absl7debian312Notification31WaitForNotificationWithDeadlineENS0_4TimeE(
+    const Notification*, Time);
+bool __wrap__ZNK4absl7debian312Notification31WaitForNotificationWithDeadlineENS0_4TimeE(
+    const Notification* n, Time t) {
+  const bool notified =
+      __real__ZNK4absl7debian312Notification31WaitForNotificationWithDeadlineENS0_4TimeE(
+          n, t);
+  if (notified) __tsan_acquire(const_cast<Notification*>(n));
+  return notified;
 }
 
 }  // extern "C"
