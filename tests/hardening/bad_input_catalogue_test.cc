@@ -12,11 +12,13 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -813,15 +815,22 @@ TEST_F(BadInputCatalogueTest,
     grpc::ClientContext context;
     context.set_deadline(std::chrono::system_clock::now() +
                          std::chrono::seconds(30));
-    absl::Notification done;
+    // std::mutex and std::condition_variable (pthread underneath), which
+    // ThreadSanitizer sees, hand the callback's status to this thread.
+    std::mutex mu;
+    std::condition_variable cv;
+    bool done = false;
     grpc::Status status;
     generic.UnaryCall(&context, "/discern.v1.Discern/Analyze",
                       grpc::StubOptions(), &request, &response,
                       [&](grpc::Status s) {
+                        std::lock_guard<std::mutex> lock(mu);
                         status = std::move(s);
-                        done.Notify();
+                        done = true;
+                        cv.notify_one();
                       });
-    done.WaitForNotification();
+    std::unique_lock<std::mutex> lock(mu);
+    cv.wait(lock, [&] { return done; });
     return status;
   };
   CapturedStderr captured;
