@@ -843,23 +843,32 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
     }
   }
   // Instance pixels: a part's owned pixels whose cell is above the support.
-  std::vector<int> root_pixels(n, 0);
+  // In row bands on ParallelFor, each band counting into its own slot.
+  constexpr int kBands = 8;
+  std::vector<int> root_of(n);
+  for (int i = 0; i < n; ++i) root_of[i] = uf.Find(i);
+  std::vector<std::vector<int>> band_pixels(kBands, std::vector<int>(n, 0));
   cv::Mat instance(h, w, CV_32SC1, cv::Scalar(-1));
-  for (int y = 0; y < h && !labels.empty(); ++y) {
-    const int32_t* row = labels.ptr<int32_t>(y);
-    int32_t* inst = instance.ptr<int32_t>(y);
-    const int gy = y / c;
-    for (int x = 0; x < w; ++x) {
-      const int l = row[x];
-      if (l < 0 || l >= n || !part[l]) continue;
-      const uint8_t cls = g.cls[g.Index(x / c, gy)];
-      if (cls != kAbove && !(cls == kNoDepth && hole[g.Index(x / c, gy)]))
-        continue;
-      const int r = uf.Find(l);
-      inst[x] = r;
-      ++root_pixels[r];
+  ParallelFor(labels.empty() ? 0 : kBands, options.num_threads, [&](int band) {
+    std::vector<int>& count = band_pixels[band];
+    for (int y = band * h / kBands; y < (band + 1) * h / kBands; ++y) {
+      const int32_t* row = labels.ptr<int32_t>(y);
+      int32_t* inst = instance.ptr<int32_t>(y);
+      const int gy = y / c;
+      for (int x = 0; x < w; ++x) {
+        const int l = row[x];
+        if (l < 0 || l >= n || !part[l]) continue;
+        const uint8_t cls = g.cls[g.Index(x / c, gy)];
+        if (cls != kAbove && !(cls == kNoDepth && hole[g.Index(x / c, gy)]))
+          continue;
+        inst[x] = root_of[l];
+        ++count[root_of[l]];
+      }
     }
-  }
+  });
+  std::vector<int> root_pixels(n, 0);
+  for (const std::vector<int>& count : band_pixels)
+    for (int i = 0; i < n; ++i) root_pixels[i] += count[i];
   // Objects in the order of their best-ranked part (the root is the lowest
   // index of its set).
   std::vector<int> object_of_root(n, -1);
@@ -878,23 +887,38 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
 
   // Each object as a Structure: its mask, box, points, centroid and 3D box.
   int m = static_cast<int>(roots.size());
+  std::vector<std::vector<PixelBox>> band_boxes(
+      kBands, std::vector<PixelBox>(m, PixelBox{w, h, -1, -1}));
+  std::vector<std::vector<int>> band_count(kBands, std::vector<int>(m, 0));
+  ParallelFor(kBands, options.num_threads, [&](int band) {
+    for (int y = band * h / kBands; y < (band + 1) * h / kBands; ++y) {
+      int32_t* inst = instance.ptr<int32_t>(y);
+      int32_t* obj = out.object_labels.ptr<int32_t>(y);
+      for (int x = 0; x < w; ++x) {
+        if (inst[x] < 0) continue;
+        const int o = object_of_root[inst[x]];
+        inst[x] = o;
+        if (o < 0) continue;
+        obj[x] = o;
+        PixelBox& b = band_boxes[band][o];
+        b.x_min = std::min(b.x_min, x);
+        b.x_max = std::max(b.x_max, x);
+        b.y_min = std::min(b.y_min, y);
+        b.y_max = std::max(b.y_max, y);
+        ++band_count[band][o];
+      }
+    }
+  });
   std::vector<PixelBox> boxes(m, PixelBox{w, h, -1, -1});
   std::vector<int> pixels(m, 0);
-  for (int y = 0; y < h; ++y) {
-    int32_t* inst = instance.ptr<int32_t>(y);
-    int32_t* obj = out.object_labels.ptr<int32_t>(y);
-    for (int x = 0; x < w; ++x) {
-      if (inst[x] < 0) continue;
-      const int o = object_of_root[inst[x]];
-      inst[x] = o;
-      if (o < 0) continue;
-      obj[x] = o;
-      PixelBox& b = boxes[o];
-      b.x_min = std::min(b.x_min, x);
-      b.x_max = std::max(b.x_max, x);
-      b.y_min = std::min(b.y_min, y);
-      b.y_max = std::max(b.y_max, y);
-      ++pixels[o];
+  for (int band = 0; band < kBands; ++band) {
+    for (int o = 0; o < m; ++o) {
+      const PixelBox& b = band_boxes[band][o];
+      boxes[o].x_min = std::min(boxes[o].x_min, b.x_min);
+      boxes[o].y_min = std::min(boxes[o].y_min, b.y_min);
+      boxes[o].x_max = std::max(boxes[o].x_max, b.x_max);
+      boxes[o].y_max = std::max(boxes[o].y_max, b.y_max);
+      pixels[o] += band_count[band][o];
     }
   }
   std::vector<std::vector<Eigen::Vector3f>> object_points(m);
@@ -1024,7 +1048,6 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
       });
   out.labels = labels.empty() ? cv::Mat() : cv::Mat(h, w, CV_32SC1);
   if (!labels.empty()) {
-    constexpr int kBands = 8;  // row bands, each written by one task
     ParallelFor(kBands, options.num_threads, [&](int band) {
       for (int y = band * h / kBands; y < (band + 1) * h / kBands; ++y) {
         const int32_t* in = labels.ptr<int32_t>(y);
