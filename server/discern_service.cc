@@ -541,7 +541,13 @@ DiscernService::DiscernService(const ServiceOptions& options, Metrics* metrics)
   }
 }
 
-DiscernService::~DiscernService() { Stop(); }
+DiscernService::~DiscernService() {
+  Stop();
+  // The last streams unregister on gRPC's threads before the server's
+  // shutdown returns; taking the registry lock once orders those erasures
+  // before the registry is destroyed, for this thread and for TSan.
+  absl::MutexLock lock(&streams_mu_);
+}
 
 void DiscernService::WatchStreams() {
   // A tenth of the shorter timeout, within [50 ms, 1 s]: a stream ends at most
