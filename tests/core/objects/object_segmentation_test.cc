@@ -60,6 +60,17 @@ cv::Mat TruthSegments(const synth::SyntheticScene& scene) {
   return seg;
 }
 
+// SegmentObjects on the scene's ground truth as its segmentation, one
+// structure per label.
+absl::StatusOr<ObjectSegmentation> SegmentTruth(
+    const synth::SyntheticScene& scene, const ObjectOptions& options = {}) {
+  const cv::Mat seg = TruthSegments(scene);
+  return SegmentObjects(
+      scene.frame,
+      StructuresOf(seg, 2 + static_cast<int>(scene.objects.size())), seg,
+      options);
+}
+
 // The best IoU of ground-truth object `id` against the objects, and which
 // object gives it (-1 none).
 double BestObjectIoU(const cv::Mat& truth, int id, const cv::Mat& objects,
@@ -96,11 +107,8 @@ TEST(ObjectSegmentationTest, GroundTruthSegmentsGetTheirRoles) {
   for (uint64_t seed = 1; seed <= 12; ++seed) {
     ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
                          synth::GenerateScene({.seed = seed}));
-    const int n = 2 + static_cast<int>(scene.objects.size());
     const cv::Mat seg = TruthSegments(scene);
-    ASSERT_OK_AND_ASSIGN(
-        ObjectSegmentation out,
-        SegmentObjects(scene.frame, StructuresOf(seg, n), seg));
+    ASSERT_OK_AND_ASSIGN(ObjectSegmentation out, SegmentTruth(scene));
     ASSERT_TRUE(out.support.found) << "seed " << seed;
     objects += out.object_count;
     for (const Structure& s : out.structures) {
@@ -137,11 +145,8 @@ TEST(ObjectSegmentationTest, EveryGroundTruthObjectBecomesOneObject) {
   for (uint64_t seed = 1; seed <= 12; ++seed) {
     ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
                          synth::GenerateScene({.seed = seed}));
-    const int n = 2 + static_cast<int>(scene.objects.size());
     const cv::Mat seg = TruthSegments(scene);
-    ASSERT_OK_AND_ASSIGN(
-        ObjectSegmentation out,
-        SegmentObjects(scene.frame, StructuresOf(seg, n), seg));
+    ASSERT_OK_AND_ASSIGN(ObjectSegmentation out, SegmentTruth(scene));
     for (const synth::SceneObject& o : scene.objects) {
       ++truth_objects;
       const double iou = BestObjectIoU(seg, o.id, out.object_labels);
@@ -210,11 +215,8 @@ TEST(ObjectSegmentationTest, StackedBoxesStayApart) {
       if (o.resting_on >= 2 && o.visible_pixel_count > 3000)
         pairs.emplace_back(o.id, o.resting_on);
     if (pairs.empty()) continue;
-    const int n = 2 + static_cast<int>(scene.objects.size());
     const cv::Mat seg = TruthSegments(scene);
-    ASSERT_OK_AND_ASSIGN(
-        ObjectSegmentation out,
-        SegmentObjects(scene.frame, StructuresOf(seg, n), seg));
+    ASSERT_OK_AND_ASSIGN(ObjectSegmentation out, SegmentTruth(scene));
     for (const auto& [top, bottom] : pairs) {
       ++stacked;
       int top_object = -1, bottom_object = -1;
