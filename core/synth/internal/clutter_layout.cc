@@ -696,22 +696,10 @@ absl::StatusOr<ClutterLayout> ClutterSampler::Next() {
     w.floor = RandomSurface(
         kClutterFloorPalette[rng.UniformInt(0, 2)], rng, opt.textures, 0.15,
         0.3, {TextureKind::kPlain, TextureKind::kChecker, TextureKind::kNoise});
-    const double light_y = rng.Uniform(-0.8, -0.2);
-    const double light_x = rng.Uniform(-0.6, 0.6);
-    w.light_dir = Eigen::Vector3d(light_x, light_y, 1.0).normalized();
-    w.ambient = rng.Uniform(0.3, 0.4);
     // The camera; with a second table it looks a little towards it.
     CameraPose& pose = layout.pose;
-    pose.distance_m = rng.Uniform(cam.min_distance_m, cam.max_distance_m);
-    pose.pitch_rad = Rad(rng.Uniform(cam.min_pitch_deg, cam.max_pitch_deg));
-    pose.azimuth_rad =
-        Rad(rng.Uniform(-cam.max_azimuth_deg, cam.max_azimuth_deg));
-    pose.roll_rad = Rad(rng.Uniform(-cam.max_roll_deg, cam.max_roll_deg));
-    const double target_y = rng.Uniform(-1.0, 1.0);
-    const double target_x = rng.Uniform(-1.0, 1.0);
+    DrawLightAndPose(rng, cam, w, pose);
     const double towards_side = rng.Uniform(0.05, 0.18);
-    pose.target_xy =
-        Eigen::Vector2d(target_x, target_y) * cam.max_target_offset_m;
     if (side_table) pose.target_xy.x() += side_table_sign * towards_side;
     const Eigen::Isometry3d world_to_color = WorldToCamera(w, pose);
     const Eigen::Vector3d camera_centre =

@@ -708,6 +708,25 @@ Surface RandomSurface(const Rgb8& color, Rng& rng, bool textures,
 
 double Rad(double deg) { return deg * kPi / 180.0; }
 
+void DrawLightAndPose(Rng& rng, const synth::CameraPoseOptions& cam, World& w,
+                      CameraPose& pose) {
+  // One draw per statement, so that the order does not depend on the
+  // compiler's evaluation order of arguments.
+  const double light_y = rng.Uniform(-0.8, -0.2);
+  const double light_x = rng.Uniform(-0.6, 0.6);
+  w.light_dir = Eigen::Vector3d(light_x, light_y, 1.0).normalized();
+  w.ambient = rng.Uniform(0.3, 0.4);
+  pose.distance_m = rng.Uniform(cam.min_distance_m, cam.max_distance_m);
+  pose.pitch_rad = Rad(rng.Uniform(cam.min_pitch_deg, cam.max_pitch_deg));
+  pose.azimuth_rad =
+      Rad(rng.Uniform(-cam.max_azimuth_deg, cam.max_azimuth_deg));
+  pose.roll_rad = Rad(rng.Uniform(-cam.max_roll_deg, cam.max_roll_deg));
+  const double target_y = rng.Uniform(-1.0, 1.0);
+  const double target_x = rng.Uniform(-1.0, 1.0);
+  pose.target_xy =
+      Eigen::Vector2d(target_x, target_y) * cam.max_target_offset_m;
+}
+
 bool PixelOnHorizontalPlane(const Eigen::Isometry3d& world_to_camera,
                             const CameraIntrinsics& k, double u, double v,
                             double z, Eigen::Vector2d* xy) {
@@ -1013,20 +1032,8 @@ absl::StatusOr<Layout> LayoutSampler::Next(bool full_check) {
         kFloorPalette[rng.UniformInt(0, 2)], rng, options.textures, 0.15, 0.3,
         {TextureKind::kPlain, TextureKind::kChecker, TextureKind::kNoise});
     // One draw per statement, in the order g++ evaluated them (see above).
-    const double light_y = rng.Uniform(-0.8, -0.2);
-    const double light_x = rng.Uniform(-0.6, 0.6);
-    w.light_dir = Eigen::Vector3d(light_x, light_y, 1.0).normalized();
-    w.ambient = rng.Uniform(0.3, 0.4);
     CameraPose& pose = layout.pose;
-    pose.distance_m = rng.Uniform(cam.min_distance_m, cam.max_distance_m);
-    pose.pitch_rad = Rad(rng.Uniform(cam.min_pitch_deg, cam.max_pitch_deg));
-    pose.azimuth_rad =
-        Rad(rng.Uniform(-cam.max_azimuth_deg, cam.max_azimuth_deg));
-    pose.roll_rad = Rad(rng.Uniform(-cam.max_roll_deg, cam.max_roll_deg));
-    const double target_y = rng.Uniform(-1.0, 1.0);
-    const double target_x = rng.Uniform(-1.0, 1.0);
-    pose.target_xy =
-        Eigen::Vector2d(target_x, target_y) * cam.max_target_offset_m;
+    DrawLightAndPose(rng, cam, w, pose);
     const Eigen::Isometry3d world_to_color = WorldToCamera(w, pose);
     if (!PlaceObjects(w, world_to_color, options, count, rng)) continue;
     if (!MeetsConstraints(w, world_to_color, k_check, options)) continue;

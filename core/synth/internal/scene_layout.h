@@ -173,6 +173,12 @@ Eigen::Vector4d PlaneInCamera(const Eigen::Vector3d& n_world, double d_world,
 
 double Rad(double deg);
 
+// The light and the camera pose of a scene, drawn from `rng` in a fixed order
+// (light y, light x, ambient, distance, pitch, azimuth, roll, target y, target
+// x), shared by the tabletop and the clutter samplers.
+void DrawLightAndPose(Rng& rng, const synth::CameraPoseOptions& cam, World& w,
+                      CameraPose& pose);
+
 // Appearance helpers shared with the clutter sampler.
 Rgb8 SecondColor(const Rgb8& c, Rng& rng);
 Surface RandomSurface(const Rgb8& color, Rng& rng, bool textures,
