@@ -235,8 +235,13 @@ absl::StatusOr<SceneResult> Pipeline::Analyze(const RgbdFrame& frame,
         position[by_rank[i]] = static_cast<int>(i);
         ranked.push_back(std::move(seg.structures[by_rank[i]]));
       }
+      // The stages give their structures in rank order; only another order
+      // needs the labels re-indexed.
+      bool in_order = true;
+      for (size_t i = 0; i < by_rank.size() && in_order; ++i)
+        in_order = by_rank[i] == static_cast<int>(i);
       cv::Mat ranked_labels = seg.labels;
-      if (!seg.labels.empty()) {
+      if (!seg.labels.empty() && !in_order) {
         ranked_labels = cv::Mat(seg.labels.size(), CV_32SC1);
         for (int y = 0; y < seg.labels.rows; ++y) {
           const int32_t* in = seg.labels.ptr<int32_t>(y);
