@@ -15,6 +15,7 @@
 #include "grpcpp/support/proto_buffer_reader.h"
 #include "server/logging.h"
 #include "server/proto_conversions.h"
+#include "server/request_path.h"
 #include "server/result_size.h"
 #include "server/status_conversions.h"
 
@@ -46,7 +47,7 @@ absl::Status AnalyzeFrame(const pipeline::Pipeline& p,
                           v1::AnalyzeResult* result) {
   const absl::Time start = absl::Now();
   DISCERN_RETURN_IF_ERROR(token.Check("decode"));
-  DISCERN_ASSIGN_OR_RETURN(RgbdFrame frame, FrameFromProto(frame_proto));
+  DISCERN_ASSIGN_OR_RETURN(RgbdFrame frame, DecodeFrame(frame_proto, options));
   const double decode_ms = MsSince(start);
   DISCERN_ASSIGN_OR_RETURN(pipeline::SceneResult scene,
                            p.Analyze(frame, options, &token));
@@ -68,29 +69,6 @@ absl::Status AnalyzeFrame(const pipeline::Pipeline& p,
     metrics->ObserveStage(t.stage, t.ms);
   }
   return absl::OkStatus();
-}
-
-// A request's bytes as `Message`, or INVALID_ARGUMENT "cannot parse request"
-// (and a rate-limited "unparsable_request" log line).
-template <typename Message>
-absl::Status ParseRequest(const grpc::ByteBuffer& bytes, const char* method,
-                          const std::string& peer, Message* message) {
-  grpc::ByteBuffer copy(bytes);  // shares the slices
-  const size_t size = copy.Length();
-  grpc::ProtoBufferReader reader(&copy);
-  if (reader.status().ok() && message->ParseFromZeroCopyStream(&reader)) {
-    return absl::OkStatus();
-  }
-  const std::string type = Message::descriptor()->full_name();
-  LogRateLimited(LogLevel::kWarning, "unparsable_request",
-                 {{"method", method},
-                  {"type", type},
-                  {"bytes", size},
-                  {"peer", peer.substr(0, 128)}});
-  return absl::InvalidArgumentError(absl::StrCat(
-      "cannot parse request: its ", size, " bytes are not a valid ", type,
-      " (truncated, not protobuf, a string field that is not UTF-8, or nested "
-      "too deep)"));
 }
 
 // `message` serialized into `out`; kInternal if it cannot be (results are
@@ -226,19 +204,9 @@ class StreamReactor
       EnqueueLocked(std::move(pending));
       return;
     }
-    pending.frame = std::move(*request.mutable_frame());
-    if (absl::Status id = wire::CheckFrameId(pending.frame.frame_id(), "frame");
-        !id.ok()) {
-      // Refused on receipt: only the id's first bytes and the timestamp are
-      // kept (for the error result or the dropped-frame report), the rest is
-      // freed now.
-      v1::Frame refused;
-      refused.set_timestamp_ns(pending.frame.timestamp_ns());
-      refused.set_frame_id(std::move(*pending.frame.mutable_frame_id()));
-      TruncateUtf8(wire::kMaxFrameIdBytes, refused.mutable_frame_id());
-      pending.frame = std::move(refused);
-      pending.error = std::move(id);
-    }
+    StreamMessage message = ReceiveStreamMessage(&request);
+    pending.frame = std::move(message.frame);
+    pending.error = std::move(message.error);
     if (first_) {
       first_ = false;
       real_time_ = request.options().stream_mode() == v1::STREAM_MODE_REAL_TIME;
@@ -248,17 +216,11 @@ class StreamReactor
                       ? service_->options_.default_queued_frames
                       : std::min(asked, service_->options_.max_queued_frames);
     }
-    if (request.has_options()) {
-      absl::StatusOr<pipeline::PipelineOptions> options =
-          OptionsFromProto(request.options());
-      if (options.ok()) {
-        options_ = std::make_shared<const pipeline::PipelineOptions>(
-            *std::move(options));
-      } else {
-        // This frame fails (unless it already has); later frames keep the
-        // previous options.
-        if (pending.error.ok()) pending.error = options.status();
-      }
+    if (message.options.has_value()) {
+      // Valid options replace the stream's from this frame on (invalid ones
+      // failed this frame and leave them).
+      options_ = std::make_shared<const pipeline::PipelineOptions>(
+          *std::move(message.options));
     }
     pending.options = options_;
     EnqueueLocked(std::move(pending));
@@ -766,11 +728,11 @@ grpc::ServerUnaryReactor* DiscernService::RegisterObject(
         recognition::ObjectModel model;
         if (from_structure) {
           const v1::FrameStructure& fs = request.from_structure();
-          DISCERN_ASSIGN_OR_RETURN(
-              RgbdFrame frame,
-              FrameFromProto(fs.frame(), "from_structure.frame"));
           DISCERN_ASSIGN_OR_RETURN(pipeline::PipelineOptions options,
                                    OptionsFromProto(fs.options()));
+          DISCERN_ASSIGN_OR_RETURN(
+              RgbdFrame frame,
+              DecodeFrame(fs.frame(), options, "from_structure.frame"));
           DISCERN_ASSIGN_OR_RETURN(
               model,
               p.RegisterStructure(request.label(), frame, options,

@@ -36,6 +36,11 @@ discern_cc_test(NAME server_config_test
   DEPS discern::server_lib discern::synth
   TIMEOUT 60 LABELS server)
 
+discern_cc_test(NAME server_request_path_test
+  SRCS request_path_test.cc
+  DEPS discern::server_lib discern::synth
+  TIMEOUT 120 LABELS server)
+
 discern_cc_test(NAME server_service_test
   SRCS service_test.cc
   DEPS discern::server_lib discern::synth discern_server_test_protos PkgConfig::HTTPLIB gRPC::grpc++_reflection
