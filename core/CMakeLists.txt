@@ -3,7 +3,7 @@
 
 discern_cc_library(NAME common
   SRCS common/camera_intrinsics.cc common/memory.cc common/point_cloud.cc common/rgbd_frame.cc
-  DEPS Eigen3::Eigen absl::status absl::statusor absl::strings opencv_core opencv_imgproc)
+  DEPS Eigen3::Eigen absl::status absl::statusor absl::strings absl::time opencv_core opencv_imgproc)
 
 discern_cc_library(NAME geometry
   SRCS geometry/range_projection.cc geometry/zbuffer.cc geometry/upsample.cc

@@ -5,7 +5,9 @@
 // threads. Threads take task indices from an atomic counter. It is plain
 // std::thread + std::atomic (no thread pool of a library), so ThreadSanitizer
 // sees every hand-over: creating a thread publishes what the caller wrote
-// before, joining it publishes what the thread wrote.
+// before, joining it publishes what the thread wrote. The caller's CancelToken
+// (core/common/cancel.h) is installed on the workers, so the inner loops of a
+// task see a cancel or a deadline as the caller would.
 //
 //   ParallelFor(static_cast<int>(tasks.size()), num_threads, [&](int i) {
 //     out[i] = Work(tasks[i]);
@@ -18,6 +20,8 @@
 #include <atomic>
 #include <thread>
 #include <vector>
+
+#include "core/common/cancel.h"
 
 namespace discern {
 
@@ -47,7 +51,9 @@ void ParallelForWorkers(int n, int num_threads, F&& f) {
     return;
   }
   std::atomic<int> next{0};
+  const CancelToken* token = CurrentCancelToken();
   auto worker = [&](int w) {
+    const ScopedCancel scope(token);
     for (int i = next.fetch_add(1); i < n; i = next.fetch_add(1)) f(i, w);
   };
   std::vector<std::thread> pool;

@@ -5,23 +5,30 @@
 #include <limits>
 #include <unordered_map>
 
+#include "core/common/cancel.h"
+
 namespace discern::geometry {
 namespace {
 
 bool Usable(const Eigen::Vector2f& uv, const Eigen::Vector3f& p) {
-  return std::isfinite(uv.x()) && std::isfinite(uv.y()) && IsValidPoint(p) && p.z() > 0.0f;
+  return std::isfinite(uv.x()) && std::isfinite(uv.y()) && IsValidPoint(p) &&
+         p.z() > 0.0f;
 }
 
 }  // namespace
 
-cv::Mat PaintPointIndices(const std::vector<Eigen::Vector2f>& pixels, const PointCloud& cloud,
+cv::Mat PaintPointIndices(const std::vector<Eigen::Vector2f>& pixels,
+                          const PointCloud& cloud,
                           const std::vector<float>& radii_px, cv::Size size) {
   cv::Mat owner(size, CV_32SC1, cv::Scalar(-1));
-  // A per-pixel depth test is the same as painting far to near (nearer discs overwrite farther ones) without
-  // the sort; ties go to the lower index.
-  cv::Mat zbuf(size, CV_32FC1, cv::Scalar(std::numeric_limits<float>::infinity()));
+  // A per-pixel depth test is the same as painting far to near (nearer discs
+  // overwrite farther ones) without the sort; ties go to the lower index.
+  cv::Mat zbuf(size, CV_32FC1,
+               cv::Scalar(std::numeric_limits<float>::infinity()));
   const size_t n = std::min(pixels.size(), cloud.size());
   for (size_t i = 0; i < n; ++i) {
+    // A cancelled analysis stops painting; its caller's CheckCancel reports it.
+    if (i % 4096 == 0 && CancelRequested()) break;
     const Eigen::Vector2f& uv = pixels[i];
     const Eigen::Vector3f& p = cloud.points[i];
     if (!Usable(uv, p)) continue;
@@ -29,8 +36,10 @@ cv::Mat PaintPointIndices(const std::vector<Eigen::Vector2f>& pixels, const Poin
     const int cx = static_cast<int>(std::lround(uv.x()));
     const int cy = static_cast<int>(std::lround(uv.y()));
     const int ir = static_cast<int>(std::floor(r));
-    const int x0 = std::max(0, cx - ir - 1), x1 = std::min(size.width - 1, cx + ir + 1);
-    const int y0 = std::max(0, cy - ir - 1), y1 = std::min(size.height - 1, cy + ir + 1);
+    const int x0 = std::max(0, cx - ir - 1),
+              x1 = std::min(size.width - 1, cx + ir + 1);
+    const int y0 = std::max(0, cy - ir - 1),
+              y1 = std::min(size.height - 1, cy + ir + 1);
     const float r2 = r * r;
     const int index = static_cast<int>(i);
     for (int y = y0; y <= y1; ++y) {
@@ -51,11 +60,13 @@ cv::Mat PaintPointIndices(const std::vector<Eigen::Vector2f>& pixels, const Poin
   return owner;
 }
 
-std::vector<float> EstimatePaintRadii(const PointCloud& cloud, const std::vector<Eigen::Vector2f>& pixels,
-                                      const PaintRadiusOptions& options) {
+std::vector<float> EstimatePaintRadii(
+    const PointCloud& cloud, const std::vector<Eigen::Vector2f>& pixels,
+    const PaintRadiusOptions& options) {
   std::vector<float> radii(cloud.size(), 0.0f);
   auto finish = [&](size_t i, float spacing) {
-    radii[i] = std::clamp(options.spacing_factor * spacing, options.min_radius_px, options.max_radius_px);
+    radii[i] = std::clamp(options.spacing_factor * spacing,
+                          options.min_radius_px, options.max_radius_px);
   };
   auto usable_pair = [&](size_t i, size_t j) {
     if (!Usable(pixels[j], cloud.points[j])) return false;
@@ -80,23 +91,31 @@ std::vector<float> EstimatePaintRadii(const PointCloud& cloud, const std::vector
           spacing = std::max(spacing, (pixels[j] - pixels[i]).norm());
           ++count;
         }
-        finish(i, count > 0 ? spacing : options.max_radius_px / options.spacing_factor);
+        finish(i, count > 0 ? spacing
+                            : options.max_radius_px / options.spacing_factor);
       }
     }
     return radii;
   }
 
-  // Unorganized: hash the projections into square cells and take the nearest projection among the 3x3 cells
-  // around each point.
+  // Unorganized: hash the projections into square cells and take the nearest
+  // projection among the 3x3 cells around each point. A cell keeps at most
+  // kCandidates points as candidates: a cell holding more (one point a pixel or
+  // denser) has a spacing of at most a pixel or so either way, and a degenerate
+  // cloud (N points projected to one pixel) then costs O(N), not O(N^2).
   constexpr float kCell = 8.0f;
-  auto key = [](int cx, int cy) { return (static_cast<int64_t>(cx) << 32) ^ static_cast<uint32_t>(cy); };
+  constexpr size_t kCandidates = 64;
+  auto key = [](int cx, int cy) {
+    return (static_cast<int64_t>(cx) << 32) ^ static_cast<uint32_t>(cy);
+  };
   std::unordered_map<int64_t, std::vector<uint32_t>> cells;
   cells.reserve(cloud.size() / 4 + 1);
   for (size_t i = 0; i < cloud.size(); ++i) {
     if (!Usable(pixels[i], cloud.points[i])) continue;
-    cells[key(static_cast<int>(std::floor(pixels[i].x() / kCell)),
-              static_cast<int>(std::floor(pixels[i].y() / kCell)))]
-        .push_back(static_cast<uint32_t>(i));
+    std::vector<uint32_t>& cell =
+        cells[key(static_cast<int>(std::floor(pixels[i].x() / kCell)),
+                  static_cast<int>(std::floor(pixels[i].y() / kCell)))];
+    if (cell.size() < kCandidates) cell.push_back(static_cast<uint32_t>(i));
   }
   for (size_t i = 0; i < cloud.size(); ++i) {
     if (!Usable(pixels[i], cloud.points[i])) continue;
@@ -114,7 +133,9 @@ std::vector<float> EstimatePaintRadii(const PointCloud& cloud, const std::vector
         }
       }
     }
-    finish(i, std::isfinite(best) ? best : options.max_radius_px / options.spacing_factor);
+    finish(i, std::isfinite(best)
+                  ? best
+                  : options.max_radius_px / options.spacing_factor);
   }
   return radii;
 }

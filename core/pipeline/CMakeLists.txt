@@ -20,6 +20,6 @@ endif()
 
 discern_cc_library(NAME pipeline
   SRCS pipeline.cc
-  HDRS pipeline.h cancel_token.h
+  HDRS pipeline.h
   DEPS ${discern_pipeline_deps})
 target_compile_definitions(discern_pipeline PRIVATE ${discern_pipeline_defs})

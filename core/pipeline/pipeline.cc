@@ -106,10 +106,6 @@ double MsSince(absl::Time start) {
   return absl::ToDoubleMilliseconds(absl::Now() - start);
 }
 
-absl::Status Check(const CancelToken* cancel, const char* where) {
-  return cancel == nullptr ? absl::OkStatus() : cancel->Check(where);
-}
-
 // One segmentation pipeline's output in common form.
 struct Segmentation {
   std::vector<Structure> structures;  // ranked, rank 0 first
@@ -193,6 +189,7 @@ absl::StatusOr<SceneResult> Pipeline::Analyze(const RgbdFrame& frame,
                                               const PipelineOptions& options,
                                               const CancelToken* cancel) const {
   const absl::Time start = absl::Now();
+  const ScopedCancel scope(cancel != nullptr ? cancel : CurrentCancelToken());
   DISCERN_RETURN_IF_ERROR(Validate(options));
   DISCERN_ASSIGN_OR_RETURN(StageOptions stages, StageOptionsFor(options));
   const bool recognize = options.recognition.value_or(
@@ -212,10 +209,13 @@ absl::StatusOr<SceneResult> Pipeline::Analyze(const RgbdFrame& frame,
   for (size_t p = 0; p < options.pipelines.size(); ++p) {
     const PipelineKind kind = options.pipelines[p];
     const char* name = PipelineName(kind);
-    DISCERN_RETURN_IF_ERROR(Check(cancel, name));
+    DISCERN_RETURN_IF_ERROR(CheckCancel(name));
     const absl::Time t0 = absl::Now();
     DISCERN_ASSIGN_OR_RETURN(Segmentation seg,
                              RunSegmentation(kind, frame, stages));
+    // A stage whose inner loops saw the token stops early: what it returned
+    // is not used.
+    DISCERN_RETURN_IF_ERROR(CheckCancel(name));
     // Roles and the object segmentation, on the pipeline's own support
     // plane when it has one.
     std::optional<Eigen::Vector4f> support;
@@ -256,6 +256,7 @@ absl::StatusOr<SceneResult> Pipeline::Analyze(const RgbdFrame& frame,
           objects::ObjectSegmentation objs,
           objects::SegmentObjects(frame, std::move(ranked), ranked_labels,
                                   stages.objects, support));
+      DISCERN_RETURN_IF_ERROR(CheckCancel("objects"));
       seg.structures = std::move(objs.structures);
       seg.labels = std::move(objs.labels);
       for (const StageTiming& t : objs.timings) seg.timings.push_back(t);
@@ -314,7 +315,7 @@ absl::StatusOr<SceneResult> Pipeline::Analyze(const RgbdFrame& frame,
   }
 
   if (recognize) {
-    DISCERN_RETURN_IF_ERROR(Check(cancel, "recognition"));
+    DISCERN_RETURN_IF_ERROR(CheckCancel("recognition"));
     const absl::Time t0 = absl::Now();
     if (recognizer_->ModelCount() == 0)
       result.warnings.push_back("recognition: no models are registered");
@@ -323,6 +324,7 @@ absl::StatusOr<SceneResult> Pipeline::Analyze(const RgbdFrame& frame,
     DISCERN_ASSIGN_OR_RETURN(
         result.detections,
         recognizer_->Recognize(frame, stages.recognize, &candidates));
+    DISCERN_RETURN_IF_ERROR(CheckCancel("recognition"));
     // Detections come by decreasing confidence: each structure carries its most
     // confident one.
     for (size_t i = 0; i < result.detections.size(); ++i) {

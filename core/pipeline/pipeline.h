@@ -8,7 +8,9 @@
 // arrive by documented name ("structure.image_k_min",
 // "tabletop.cluster_tolerance_m", "hough.<name>",
 // "recognition.ratio_threshold", ...) and are handed to each stage's
-// Set*Option; cancellation and the deadline are checked between stages.
+// Set*Option. The CancelToken (a call's cancel and deadline, the server's
+// shutdown) is installed on the calling thread (core/common/cancel.h): the
+// stages poll it in their inner loops and stop within milliseconds.
 //
 //   DISCERN_ASSIGN_OR_RETURN(std::unique_ptr<Pipeline> p,
 //   Pipeline::Create(recognizer.get(), store.get()));
@@ -31,14 +33,16 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/common/cancel.h"
 #include "core/common/rgbd_frame.h"
 #include "core/common/scene.h"
-#include "core/pipeline/cancel_token.h"
 #include "core/recognition/object_model.h"
 #include "core/recognition/recognizer.h"
 #include "core/store/model_store.h"
 
 namespace discern::pipeline {
+
+using ::discern::CancelToken;
 
 enum class PipelineKind { kStructureDiscovery, kTabletop, kHoughMeanShift };
 
@@ -114,9 +118,10 @@ class Pipeline {
       recognition::Recognizer* recognizer, store::ModelStore* store);
 
   // The analysis of `frame`. kInvalidArgument for an invalid frame or options
-  // (named), kCancelled / kDeadlineExceeded when `cancel` says so between
-  // stages, kFailedPrecondition when recognition is asked for without a
-  // recognizer, and the stages' own errors.
+  // (named), kCancelled / kDeadlineExceeded as soon as `cancel` says so (it is
+  // installed on this thread for the stages' inner loops, and any token the
+  // caller installed already stays in force), kFailedPrecondition when
+  // recognition is asked for without a recognizer, and the stages' own errors.
   absl::StatusOr<SceneResult> Analyze(
       const RgbdFrame& frame, const PipelineOptions& options = {},
       const CancelToken* cancel = nullptr) const;

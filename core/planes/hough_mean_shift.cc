@@ -6,6 +6,7 @@
 #include <random>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/cancel.h"
 #include "core/planes/internal/frame_points.h"
 #include "core/planes/internal/hough.h"
 #include "core/planes/internal/key_index.h"
@@ -25,6 +26,9 @@ using planes_internal::PlaneFootprint;
 using O = HoughMeanShiftOptions;
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;
+// Work budgets (Validate): about a second of one core each.
+constexpr double kMaxHoughVotes = 2.5e8;     // per plane
+constexpr double kMaxMeanShiftVisits = 2e8;  // samples^2 x iterations
 
 const std::vector<OptionField<O>>& Table() {
   static const auto* table = new std::vector<OptionField<O>>{
@@ -179,6 +183,32 @@ absl::Status Validate(const HoughMeanShiftOptions& options) {
         options.object_max_height_m, " must exceed object_min_height_m (",
         options.object_min_height_m, ")"));
   }
+  // Work budgets, known before any work: a plane's votes are its Hough cells
+  // times the voting points; mean shift visits at most every sample's
+  // neighbours (all samples, with wide kernels) on every iteration.
+  const HoughPlaneOptions& ho = options.hough;
+  const double cells = std::max(1.0, std::round(180.0 / ho.theta_step_deg)) *
+                       std::max(1.0, std::round(180.0 / ho.phi_step_deg));
+  const double votes = cells * ho.vote_points;
+  if (votes > kMaxHoughVotes) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "HoughMeanShiftOptions.hough.vote_points: ", ho.vote_points,
+        " points voting into ", cells, " cells (theta_step_deg ",
+        ho.theta_step_deg, ", phi_step_deg ", ho.phi_step_deg, ") are ", votes,
+        " votes a plane, over the limit of ", kMaxHoughVotes,
+        "; use fewer vote points or coarser bins"));
+  }
+  const MeanShiftOptions& mo = options.mean_shift;
+  const double shifts = static_cast<double>(mo.sample_points) *
+                        mo.sample_points * mo.max_iterations;
+  if (shifts > kMaxMeanShiftVisits) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "HoughMeanShiftOptions.mean_shift.sample_points: ", mo.sample_points,
+        " samples x ", mo.sample_points, " neighbours x ", mo.max_iterations,
+        " iterations (max_iterations) are ", shifts,
+        " kernel visits, over the limit of ", kMaxMeanShiftVisits,
+        "; use fewer samples or iterations"));
+  }
   return absl::OkStatus();
 }
 
@@ -217,6 +247,7 @@ absl::StatusOr<PlaneSegmentation> SegmentHoughMeanShift(
                        static_cast<size_t>(ho.min_plane_fraction * n));
   std::vector<int> candidates;
   for (int k = 0; k < ho.max_planes; ++k) {
+    if (absl::Status s = CheckCancel("hough_planes"); !s.ok()) return s;
     candidates.clear();
     for (int i = 0; i < n; ++i) {
       if (active[i]) candidates.push_back(i);
@@ -265,6 +296,7 @@ absl::StatusOr<PlaneSegmentation> SegmentHoughMeanShift(
     footprints.emplace_back(plane, pts, inliers);
     plane_inliers.push_back(std::move(inliers));
   }
+  if (absl::Status s = CheckCancel("hough_planes"); !s.ok()) return s;
   timer.Lap("hough_planes");
 
   // (2) The supporting surface: roughly horizontal, with the most remaining
@@ -347,6 +379,7 @@ absl::StatusOr<PlaneSegmentation> SegmentHoughMeanShift(
                 .merge_distance = static_cast<float>(mo.merge_bandwidths)});
   const std::vector<int> assigned = planes_internal::AssignToNearestSample(
       samples, ms.cluster, features, static_cast<float>(mo.assign_bandwidths));
+  if (absl::Status s = CheckCancel("mean_shift"); !s.ok()) return s;
   timer.Lap("mean_shift");
 
   std::vector<int> point_labels(n, -1);

@@ -52,7 +52,9 @@ struct HoughPlaneOptions {
   int max_planes = 3;
   // Points closer than this to a plane are its inliers, metres. [0.001, 0.5].
   double distance_threshold_m = 0.015;
-  // Size of the seeded random subsample that votes. [50, 1e6].
+  // Size of the seeded random subsample that votes. [50, 1e6], and the votes
+  // of a plane, (180 / theta_step_deg) x (180 / phi_step_deg) x vote_points,
+  // at most 2.5e8 (about a second of one core).
   int vote_points = 500;
   // Least-squares refits of each plane on its inliers. [0, 20].
   int refine_iterations = 3;
@@ -70,7 +72,9 @@ struct MeanShiftOptions {
   double spatial_bandwidth_m = 0.04;
   double color_bandwidth = 50.0;
   // Mean shift runs on a seeded random sample of this many points; every other
-  // point joins the cluster of its nearest sample. [10, 1e6].
+  // point joins the cluster of its nearest sample. [10, 1e6], and
+  // sample_points^2 x max_iterations (the kernel visits when every sample is
+  // every other's neighbour) at most 2e8.
   int sample_points = 500;
   // Iterations per sample. [1, 1000].
   int max_iterations = 20;

@@ -8,7 +8,6 @@
 #include <pcl/sample_consensus/method_types.h>
 #include <pcl/sample_consensus/model_types.h>
 #include <pcl/search/kdtree.h>
-#include <pcl/segmentation/extract_clusters.h>
 #include <pcl/segmentation/extract_polygonal_prism_data.h>
 #include <pcl/segmentation/sac_segmentation.h>
 #include <pcl/surface/convex_hull.h>
@@ -20,6 +19,7 @@
 #include <numbers>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/cancel.h"
 #include "core/planes/internal/frame_points.h"
 #include "core/planes/internal/key_index.h"
 #include "core/planes/internal/option_table.h"
@@ -27,6 +27,91 @@
 
 namespace discern::planes {
 namespace {
+
+// Work budgets: the RANSAC point tests (hypotheses x working points x
+// candidate planes, known before it runs; PCL's RANSAC cannot be interrupted,
+// so the bound is a few tenths of a second, and the defaults over a whole
+// 640x480 cloud without a voxel grid fit) and the neighbours the Euclidean
+// clustering visits (known as it runs; about a second).
+constexpr double kMaxRansacTests = 2.5e8;
+constexpr int64_t kMaxClusterVisits = 20'000'000;
+
+// PCL's Euclidean cluster extraction (pcl::extractEuclideanClusters: seeds in
+// index order, breadth-first growth over radius neighbours, clusters of
+// [min_size, max_size] points, each sorted, the list by decreasing size with
+// the same std::sort), with cancellation and a budget on the neighbours
+// visited: a wide tolerance over dense points (every point every other's
+// neighbour) is refused with kResourceExhausted instead of running for
+// minutes.
+absl::Status ExtractEuclideanClusters(
+    const pcl::PointCloud<pcl::PointXYZ>& cloud, const pcl::Indices& indices,
+    const pcl::search::KdTree<pcl::PointXYZ>& tree, double tolerance,
+    int min_size, int max_size, std::vector<pcl::PointIndices>& clusters) {
+  std::vector<char> processed(cloud.size(), 0);
+  pcl::Indices nn_indices;
+  std::vector<float> nn_distances;
+  auto too_many = [&](const char* known) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "tabletop.cluster_tolerance_m: Euclidean clustering at ", tolerance,
+        " m ", known, " more than ", kMaxClusterVisits, " neighbours over ",
+        indices.size(),
+        " points above the support; lower cluster_tolerance_m or raise "
+        "leaf_size_m"));
+  };
+  // The visits estimated first, from the neighbours of 64 evenly spread
+  // points (each counted up to twice the mean the budget allows, which
+  // bounds the estimate's own cost), so that a hopeless tolerance is refused
+  // at once; the count as it runs is the bound.
+  const int64_t n = static_cast<int64_t>(indices.size());
+  if (n > 0) {
+    const int64_t samples = std::min<int64_t>(64, n);
+    const int cap =
+        static_cast<int>(std::min<int64_t>(n, 2 * (kMaxClusterVisits / n) + 1));
+    int64_t found = 0;
+    for (int64_t k = 0; k < samples; ++k) {
+      const int r = tree.radiusSearch(cloud[indices[k * n / samples]],
+                                      tolerance, nn_indices, nn_distances, cap);
+      found += std::max(0, r);
+    }
+    if (static_cast<double>(found) / samples * n >
+        static_cast<double>(kMaxClusterVisits))
+      return too_many("would visit");
+  }
+  int64_t visits = 0, searches = 0;
+  for (const pcl::index_t seed : indices) {
+    if (processed[seed]) continue;
+    pcl::Indices queue{seed};
+    processed[seed] = 1;
+    for (size_t q = 0; q < queue.size(); ++q) {
+      if (++searches % 256 == 0) {
+        if (absl::Status s = CheckCancel("euclidean_clusters"); !s.ok())
+          return s;
+      }
+      if (tree.radiusSearch(cloud[queue[q]], tolerance, nn_indices,
+                            nn_distances) <= 0)
+        continue;
+      visits += static_cast<int64_t>(nn_indices.size());
+      if (visits > kMaxClusterVisits) return too_many("visits");
+      for (const pcl::index_t j : nn_indices) {
+        if (processed[j]) continue;
+        processed[j] = 1;
+        queue.push_back(j);
+      }
+    }
+    if (static_cast<int>(queue.size()) >= min_size &&
+        static_cast<int>(queue.size()) <= max_size) {
+      pcl::PointIndices r;
+      r.indices = std::move(queue);
+      std::sort(r.indices.begin(), r.indices.end());
+      clusters.push_back(std::move(r));
+    }
+  }
+  std::sort(clusters.rbegin(), clusters.rend(),
+            [](const pcl::PointIndices& a, const pcl::PointIndices& b) {
+              return a.indices.size() < b.indices.size();
+            });
+  return absl::OkStatus();
+}
 
 using planes_internal::ColorPoints;
 using planes_internal::Field;
@@ -181,6 +266,17 @@ absl::StatusOr<PlaneSegmentation> SegmentTabletop(
   const Voxelized work = Voxelize(cp.points, options.leaf_size_m);
   const int m = static_cast<int>(work.cloud->size());
   timer.Lap("voxel_grid");
+  const double ransac_tests = static_cast<double>(m) *
+                              options.ransac_max_iterations *
+                              options.candidate_planes;
+  if (ransac_tests > kMaxRansacTests) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "tabletop.ransac_max_iterations: ", options.ransac_max_iterations,
+        " hypotheses x ", m, " working points x ", options.candidate_planes,
+        " candidate planes are ", ransac_tests,
+        " point tests, over the limit of ", kMaxRansacTests,
+        "; use fewer iterations or a larger leaf_size_m"));
+  }
 
   std::vector<Candidate> candidates;
   std::vector<int> labels_work(m, -1);
@@ -192,6 +288,7 @@ absl::StatusOr<PlaneSegmentation> SegmentTabletop(
     remaining->indices.resize(m);
     for (int i = 0; i < m; ++i) remaining->indices[i] = i;
     for (int c = 0; c < options.candidate_planes; ++c) {
+      if (absl::Status s = CheckCancel("ransac_hull_prism"); !s.ok()) return s;
       if (static_cast<int>(remaining->indices.size()) <
           options.min_plane_points)
         break;
@@ -291,15 +388,14 @@ absl::StatusOr<PlaneSegmentation> SegmentTabletop(
           new pcl::search::KdTree<pcl::PointXYZ>);
       tree->setInputCloud(work.cloud, std::make_shared<const pcl::Indices>(
                                           candidates[support].prism));
-      pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
-      ec.setClusterTolerance(options.cluster_tolerance_m);
-      ec.setMinClusterSize(options.min_cluster_points);
-      ec.setMaxClusterSize(options.max_cluster_points);
-      ec.setSearchMethod(tree);
-      ec.setInputCloud(work.cloud);
-      ec.setIndices(prism_indices);
       std::vector<pcl::PointIndices> clusters;
-      ec.extract(clusters);
+      if (absl::Status s = ExtractEuclideanClusters(
+              *work.cloud, prism_indices->indices, *tree,
+              options.cluster_tolerance_m, options.min_cluster_points,
+              options.max_cluster_points, clusters);
+          !s.ok()) {
+        return s;
+      }
       for (const pcl::PointIndices& cl : clusters) {
         for (int i : cl.indices) labels_work[i] = cluster_count;
         ++cluster_count;

@@ -38,6 +38,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/cancel.h"
 #include "core/common/parallel.h"
 #include "core/common/status_macros.h"
 #include "core/geometry/range_projection.h"
@@ -462,6 +463,11 @@ absl::StatusOr<SiftFeatures> ExtractAreas(const cv::Mat& gray,
   std::vector<absl::StatusOr<SiftFeatures>> found(
       areas.size(), absl::InternalError("not run"));
   auto run = [&](size_t i) {
+    // A cancelled analysis extracts no more areas.
+    if (absl::Status s = CheckCancel("recognition"); !s.ok()) {
+      found[i] = s;
+      return;
+    }
     SiftOptions o = options.sift;
     o.double_image = areas[i].doubled;
     o.max_features = 0;
@@ -753,6 +759,7 @@ absl::StatusOr<std::vector<Detection>> Recognizer::Recognize(
   const int n_query = static_cast<int>(scene.keypoints.size());
   if (n_query == 0) return detections;
 
+  DISCERN_RETURN_IF_ERROR(CheckCancel("recognition"));
   // 2. k-NN over every segment, merged into the global k nearest; ratio test
   // against the nearest neighbour from another model.
   const int k = options.knn;
@@ -869,6 +876,7 @@ absl::StatusOr<std::vector<Detection>> Recognizer::Recognize(
   std::vector<std::vector<cv::Point2f>> accepted_quads;
   const double thr = options.ransac_reprojection_px;
   for (const auto* cluster : clusters) {
+    DISCERN_RETURN_IF_ERROR(CheckCancel("recognition"));
     if (static_cast<int>(detections.size()) >= options.max_detections) break;
     const int64_t model_id = std::get<0>(cluster->first);
     const int view_index = std::get<1>(cluster->first);

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/cancel.h"
 #include "core/common/exact_quotient.h"
 #include "core/segmentation/parallel.h"
 
@@ -559,11 +560,13 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
   std::vector<absl::Status> label_status(inputs.size());
   ParallelForWorkers(
       static_cast<int>(inputs.size()), o.num_threads, [&](int i, int w) {
+        if (CancelRequested()) return;  // reported below
         label_status[i] = CheckLabels(*inputs[i].segmentation, i);
         if (!label_status[i].ok()) return;
         per[i] = FromSegmentation(data, inputs[i], i, grids[grid_of[i]], o,
                                   scratch[w], per_runs[i]);
       });
+  if (absl::Status s = CheckCancel("regionlets"); !s.ok()) return s;
   for (const absl::Status& st : label_status) {
     if (!st.ok()) return st;
   }
@@ -615,6 +618,7 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
   });
   for (int i = 0; i < n; ++i) sorted_size[i] = size[by_size[i]];
   ParallelFor(n, o.num_threads, [&](int i) {
+    if (i % 64 == 0 && CancelRequested()) return;  // reported below
     const double si = size[i];
     const auto lo =
         std::partition_point(sorted_size.begin(), sorted_size.end(),
@@ -641,6 +645,7 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
     }
     std::sort(dups.begin(), dups.end());
   });
+  if (absl::Status s = CheckCancel("regionlets"); !s.ok()) return s;
   std::vector<int> rep(n, -1);
   for (int i = 0; i < n; ++i) {
     rep[i] = i;
@@ -687,9 +692,11 @@ absl::StatusOr<std::vector<Regionlet>> BuildRegionlets(
   }
   ParallelForWorkers(
       static_cast<int>(kept.size()), o.num_threads, [&](int i, int w) {
+        if (CancelRequested()) return;  // reported below
         BuildSubRegionlets(data, o, kept_runs[i], kept_run_count[i],
                            kept_pixel_count[i], kept[i], scratch[w]);
       });
+  if (absl::Status s = CheckCancel("regionlets"); !s.ok()) return s;
   return kept;
 }
 

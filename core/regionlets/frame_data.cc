@@ -1,5 +1,6 @@
 #include "core/regionlets/frame_data.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
@@ -73,6 +74,22 @@ absl::StatusOr<FrameData> PrepareFrame(const RgbdFrame& frame,
   data.pixels = geometry::ProjectPoints(data.cloud, frame.color_intrinsics);
   const std::vector<float> radii =
       geometry::EstimatePaintRadii(data.cloud, data.pixels, o.paint);
+  // Painting writes up to (2 floor(r) + 3)^2 pixels a point: wide discs over
+  // many points are refused before they are painted (about a second of one
+  // core at the limit; a 640x480 frame at the defaults paints about 1e7).
+  constexpr double kMaxPaintedPixels = 3e8;
+  double painted = 0.0;
+  for (float r : radii) {
+    const double side = 2.0 * std::floor(std::max(0.0f, r)) + 3.0;
+    painted += side * side;
+  }
+  if (painted > kMaxPaintedPixels) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "paint_max_radius_px: painting ", data.cloud.size(),
+        " range points with discs of up to ", o.paint.max_radius_px,
+        " px writes ", painted, " pixels, over the limit of ",
+        kMaxPaintedPixels, "; lower paint_max_radius_px"));
+  }
   data.owner = geometry::PaintPointIndices(data.pixels, data.cloud, radii,
                                            data.image_size);
   const int width = data.image_size.width, height = data.image_size.height;

@@ -8,7 +8,9 @@
 
 #include "Eigen/Eigenvalues"
 #include "absl/strings/str_cat.h"
+#include "core/common/cancel.h"
 #include "core/common/exact_quotient.h"
+#include "core/common/status_macros.h"
 #include "core/segmentation/parallel.h"
 
 namespace discern::scoring {
@@ -805,9 +807,14 @@ absl::StatusOr<std::vector<RegionletScore>> ScoreRegionlets(
   const int threads =
       std::min(segmentation::ResolveThreadCount(o.num_threads), std::max(1, n));
   std::atomic<int> next{0};
+  const CancelToken* token = CurrentCancelToken();
   auto worker = [&]() {
+    const ScopedCancel scope(token);
     Scorer scorer(data, o, bins);
     for (int i = next.fetch_add(1); i < n; i = next.fetch_add(1)) {
+      // A cancelled analysis stops taking regionlets; the check below
+      // reports it.
+      if (CancelRequested()) break;
       checks[i] = CheckRegionlet(data, regionlets[i], i);
       if (checks[i].ok()) out[i] = scorer.Score(regionlets[i]);
     }
@@ -816,6 +823,7 @@ absl::StatusOr<std::vector<RegionletScore>> ScoreRegionlets(
   for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
   worker();
   for (auto& th : pool) th.join();
+  DISCERN_RETURN_IF_ERROR(CheckCancel("scoring"));
   for (const absl::Status& st : checks)
     if (!st.ok()) return st;
   return out;

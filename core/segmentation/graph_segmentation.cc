@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/cancel.h"
 #include "core/segmentation/parallel.h"
 #include "core/segmentation/scratch_pool.h"
 
@@ -710,7 +711,17 @@ bool ThresholdRunner::TakeTask(Task& task, bool wait) {
   return true;
 }
 
+void ThresholdRunner::DropTask(Task task) {
+  if (task.scratch != nullptr) Pool().Give(std::move(task.scratch));
+  std::lock_guard<std::mutex> lock(mu_);
+  remaining_ -= task.hi - task.lo + 1;
+  if (remaining_ == 0) cv_.notify_all();
+}
+
 void ThresholdRunner::RunTask(Task task) {
+  // A cancelled analysis (core/common/cancel.h) runs no more passes: its
+  // results stay empty, and the caller's CheckCancel reports why.
+  if (CancelRequested()) return DropTask(std::move(task));
   Tree& tree = *task.tree;
   const SortedGraph& graph = *tree.graph;
   const GridLayout* layout = Ptr(tree.layout);
@@ -729,6 +740,7 @@ void ThresholdRunner::RunTask(Task task) {
   if (scratch.rejected.size() < m + 1) scratch.rejected.resize(m + 1);
   Forest& forest = scratch.forest;
   while (task.lo < task.hi) {
+    if (CancelRequested()) return DropTask(std::move(task));
     const size_t i = ThresholdPass<true>(
         graph, layout, forest, task.start, tree.kf[task.lo], tree.kf[task.hi],
         tree.min_size, scratch.rejected.data(), task.num_rejected);
@@ -972,6 +984,7 @@ absl::StatusOr<std::vector<Segmentation>> SegmentJobs(
   ThresholdRunner runner;
   if (absl::Status s = runner.Add(jobs, num_threads); !s.ok()) return s;
   runner.Finish(num_threads);
+  if (absl::Status s = CheckCancel("graph segmentation"); !s.ok()) return s;
   return runner.TakeResults();
 }
 

@@ -227,6 +227,8 @@ class ThresholdRunner {
   struct Task;
   bool TakeTask(Task& task, bool wait);
   void RunTask(Task task);
+  // Accounts a task as done without running it (a cancelled analysis).
+  void DropTask(Task task);
 
   std::mutex mu_;
   std::condition_variable cv_;

@@ -1,12 +1,14 @@
 #include "core/segmentation/range_graph.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 
 #include "Eigen/Eigenvalues"
 #include "absl/strings/str_cat.h"
+#include "core/common/cancel.h"
 #include "core/segmentation/parallel.h"
 #include "pcl/kdtree/kdtree_flann.h"
 #include "pcl/point_cloud.h"
@@ -154,6 +156,7 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
     std::vector<uint8_t> valid(n);
     for (int i = 0; i < n; ++i) valid[i] = IsValidPoint(cloud.points[i]);
     ParallelFor(h, o.num_threads, [&](int y) {
+      if (CancelRequested()) return;  // as the unorganized branch
       uint64_t cand[kMaxWindow];
       Eigen::Vector3f offset[kMaxWindow];
       const int y0 = std::max(0, y - r), y1 = std::min(h - 1, y + r);
@@ -265,11 +268,36 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
     out.graph.grid = SortGridSlots(w, h, slots.data(), counts, o.num_threads);
     return out;
   } else {
+    // Exact duplicates (merged scans, a degenerate cloud) enter the kd-tree
+    // once: FLANN cannot split equal points, so N equal points would make
+    // every query visit all of them, O(N^2). A duplicate takes the features of
+    // its first occurrence and an edge to it.
+    std::vector<int> first(n, -1);  // first occurrence of a duplicate
+    {
+      std::vector<int> sorted;
+      for (int i = 0; i < n; ++i)
+        if (IsValidPoint(cloud.points[i])) sorted.push_back(i);
+      auto bits = [&](int i) {
+        std::array<uint32_t, 3> b;
+        std::memcpy(b.data(), cloud.points[i].data(), sizeof(b));
+        return b;
+      };
+      std::sort(sorted.begin(), sorted.end(), [&](int a, int b) {
+        const auto ba = bits(a), bb = bits(b);
+        return ba != bb ? ba < bb : a < b;
+      });
+      for (size_t k = 1; k < sorted.size(); ++k) {
+        if (bits(sorted[k]) == bits(sorted[k - 1])) {
+          const int f = first[sorted[k - 1]];
+          first[sorted[k]] = f >= 0 ? f : sorted[k - 1];
+        }
+      }
+    }
     pcl::PointCloud<pcl::PointXYZ>::Ptr pc(new pcl::PointCloud<pcl::PointXYZ>);
     std::vector<int> ids;
     for (int i = 0; i < n; ++i) {
       const Eigen::Vector3f& p = cloud.points[i];
-      if (!IsValidPoint(p)) continue;
+      if (!IsValidPoint(p) || first[i] >= 0) continue;
       pc->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
       ids.push_back(i);
     }
@@ -280,6 +308,9 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
       tree.setInputCloud(pc);
       const int kq = std::min(m, std::max(o.max_neighbors, o.knn_edges + 1));
       ParallelFor(m, o.num_threads, [&](int a) {
+        // A cancelled analysis skips the rest (inactive points, no edges);
+        // the caller's CheckCancel reports it.
+        if (CancelRequested()) return;
         std::vector<int> idx;
         std::vector<float> d2;
         tree.nearestKSearch((*pc)[a], kq, idx, d2);
@@ -319,6 +350,16 @@ absl::StatusOr<RangeGraph> BuildRangeGraph(const PointCloud& cloud,
         edges.push_back(
             {static_cast<uint32_t>(i), static_cast<uint32_t>(j), weight(i, j)});
       }
+    }
+    for (int i = 0; i < n; ++i) {
+      const int f = first[i];
+      if (f < 0) continue;
+      out.features[i] = out.features[f];
+      out.normals[i] = out.normals[f];
+      active[i] = active[f];
+      if (active[i])
+        edges.push_back(
+            {static_cast<uint32_t>(f), static_cast<uint32_t>(i), weight(f, i)});
     }
   }
   out.graph =

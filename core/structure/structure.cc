@@ -8,6 +8,8 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/cancel.h"
+#include "core/common/status_macros.h"
 #include "core/geometry/range_projection.h"
 #include "core/regionlets/build_regionlets.h"
 #include "core/regionlets/frame_data.h"
@@ -121,10 +123,21 @@ absl::Status Validate(const StructureOptions& o) {
         absl::StrCat("range_k_min: ", o.range_k_min, " is above range_k_max ",
                      o.range_k_max));
   }
-  if ((o.image_k_max - o.image_k_min) / o.image_k_step > 1000 ||
-      (o.range_k_max - o.range_k_min) / o.range_k_step > 1000) {
+  // Work budget: every threshold is a graph segmentation pass and adds its
+  // segments to the regionlet hypotheses (compared pairwise for duplicates).
+  // 100 a modality is ten times the defaults.
+  constexpr double kMaxThresholds = 100;
+  if ((o.image_k_max - o.image_k_min) / o.image_k_step + 1 > kMaxThresholds) {
     return absl::InvalidArgumentError(
-        "image_k_step: more than 1000 thresholds per modality");
+        absl::StrCat("image_k_step: ", o.image_k_min, "..", o.image_k_max,
+                     " by ", o.image_k_step, " is more than ", kMaxThresholds,
+                     " image thresholds (the limit a modality)"));
+  }
+  if ((o.range_k_max - o.range_k_min) / o.range_k_step + 1 > kMaxThresholds) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("range_k_step: ", o.range_k_min, "..", o.range_k_max,
+                     " by ", o.range_k_step, " is more than ", kMaxThresholds,
+                     " range thresholds (the limit a modality)"));
   }
   if (o.size_min_m > o.size_max_m) {
     return absl::InvalidArgumentError("size_min_m: is above size_max_m");
@@ -246,7 +259,8 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
   {
     std::thread helper;
     if (segmentation::ResolveThreadCount(o.num_threads) >= 2) {
-      helper = std::thread([&] {
+      helper = std::thread([&, token = CurrentCancelToken()] {
+        const ScopedCancel scope(token);
         build_image_graph();
         runner.RunWhile(
             [&] { return !prepare_done.load(std::memory_order_acquire); });
@@ -267,6 +281,7 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
     if (helper.joinable()) helper.join();
   }
   if (!data_or.ok()) return data_or.status();
+  DISCERN_RETURN_IF_ERROR(CheckCancel("prepare_frame"));
   const regionlets::FrameData& data = *data_or;
   stage("prepare_frame", prepare_ms);
   if (o.use_image && !image_graph.ok()) return image_graph.status();
@@ -285,6 +300,7 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
       return s;
   }
   runner.Finish(o.num_threads);
+  DISCERN_RETURN_IF_ERROR(CheckCancel("segmentation"));
   std::vector<segmentation::Segmentation> segs = runner.TakeResults();
   // Image labels stay at the graph's resolution: BuildRegionlets reads them
   // through its nearest-centre pixel map (no full-resolution copies).
@@ -301,6 +317,7 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
   absl::StatusOr<std::vector<regionlets::Regionlet>> regs =
       regionlets::BuildRegionlets(data, inputs, RegionletOptionsOf(o));
   if (!regs.ok()) return regs.status();
+  DISCERN_RETURN_IF_ERROR(CheckCancel("regionlets"));
   stage("regionlets", MsSince(t0));
 
   t0 = Clock::now();
@@ -353,6 +370,7 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
     }
   });
   if (!ranking.ok()) return ranking.status();
+  DISCERN_RETURN_IF_ERROR(CheckCancel("ranking"));
   const std::vector<int>& order = ranking->order;
   const std::vector<int32_t>& owner_rank = ranking->owner;
   const std::vector<int>& owned = ranking->owned_pixels;

@@ -1,5 +1,6 @@
 // Tests of the discern-server binary as a process: --port 0 prints a parseable
-// listening line, SIGTERM shuts down gracefully (exit 0), and a shutdown during
+// listening line, SIGTERM shuts down gracefully (exit 0) within the grace
+// period plus a second whatever is running, and a shutdown during
 // streaming loses no acknowledged model registration (the registrations are
 // checked after restarting on the same store file).
 
@@ -270,6 +271,48 @@ TEST(ServerBinary, ShutdownDuringStreamingLosesNoAcknowledgedRegistration) {
     EXPECT_TRUE(stored.count(id)) << "acknowledged model " << id << " was lost";
   server.Signal(SIGTERM);
   EXPECT_EQ(server.Wait(absl::Seconds(20)), 0);
+}
+
+TEST(ServerBinary, SigtermEndsLongAnalysesWithinTheGracePeriodPlusASecond) {
+  const std::string dir = testing::TempDir("sigterm_bound");
+  ServerProcess server({"--port=0",
+                        absl::StrCat("--model_store=", dir, "/models.db"),
+                        "--log_level=warning", "--shutdown_grace_s=1"});
+  const std::string address = server.WaitForAddress();
+  ASSERT_FALSE(address.empty());
+  auto stub = Connect(address);
+  // Analyses of a few seconds each (100 thresholds a modality, within the
+  // budgets) without a deadline: both workers busy, more queued.
+  const std::vector<v1::Frame> frames = testing::SyntheticFrames(1, 1.0, 7);
+  ASSERT_EQ(frames.size(), 1u);
+  v1::AnalyzeRequest request;
+  *request.mutable_frame() = frames[0];
+  auto& params = *request.mutable_options()->mutable_parameters();
+  params["structure.image_k_min"] = 20;
+  params["structure.image_k_max"] = 1000;
+  params["structure.image_k_step"] = 10;
+  params["structure.range_k_min"] = 0.1;
+  params["structure.range_k_max"] = 10;
+  params["structure.range_k_step"] = 0.1;
+  std::vector<std::thread> clients;
+  std::atomic<int> answered{0};
+  for (int i = 0; i < 4; ++i) {
+    clients.emplace_back([&] {
+      grpc::ClientContext context;
+      v1::AnalyzeResponse response;
+      stub->Analyze(&context, request, &response);
+      ++answered;
+    });
+  }
+  absl::SleepFor(absl::Milliseconds(500));
+  const absl::Time sent = absl::Now();
+  server.Signal(SIGTERM);
+  EXPECT_EQ(server.Wait(absl::Seconds(10)), 0);
+  const double seconds = absl::ToDoubleSeconds(absl::Now() - sent);
+  EXPECT_LE(seconds, 1.0 + 1.0) << "grace 1 s";
+  for (std::thread& t : clients) t.join();
+  EXPECT_EQ(answered.load(), 4);  // every call got a status
+  std::printf("SIGTERM with 4 long analyses: exited after %.2f s\n", seconds);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <numbers>
 #include <thread>
 
+#include "core/common/cancel.h"
 #include "core/planes/internal/parallel.h"
 
 namespace discern::planes_internal {
@@ -67,6 +68,9 @@ std::optional<HoughPeak> StrongestHoughPlane(
       best.votes = 0.0f;
       for (int i = t * rows_per; i < std::min(n_theta, (t + 1) * rows_per);
            ++i) {
+        // A cancelled analysis stops voting; the caller's CheckCancel
+        // reports it.
+        if (CancelRequested()) break;
         for (int j = 0; j < n_phi; ++j) {
           const float nx = cos_t[i] * sin_p[j], ny = sin_t[i] * sin_p[j],
                       nz = cos_p[j];

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <numeric>
 
+#include "core/common/cancel.h"
 #include "core/planes/internal/key_index.h"
 #include "core/planes/internal/parallel.h"
 
@@ -92,6 +93,12 @@ MeanShiftResult MeanShift(const std::vector<Feature6>& samples,
   std::vector<Feature6> modes(n);
   ParallelFor(static_cast<int>(n), params.threads, 64, [&](int begin, int end) {
     for (int s = begin; s < end; ++s) {
+      // A cancelled analysis stops shifting (the modes left are the samples
+      // themselves); the caller's CheckCancel reports it.
+      if (s % 16 == 0 && CancelRequested()) {
+        for (int r = s; r < end; ++r) modes[r] = samples[r];
+        break;
+      }
       Feature6 y = samples[s];
       for (int it = 0; it < params.max_iterations; ++it) {
         Feature6 sum = Feature6::Zero();
@@ -119,6 +126,8 @@ MeanShiftResult MeanShift(const std::vector<Feature6>& samples,
   const float merge2 = params.merge_distance * params.merge_distance;
   const Grid mode_grid(modes, std::max(params.merge_distance, 1e-3f));
   for (size_t s = 0; s < n; ++s) {
+    // Modes that converged together share a cell: up to n^2 tests.
+    if (s % 64 == 0 && CancelRequested()) break;
     mode_grid.ForNeighbors(modes[s], [&](int i) {
       if (static_cast<size_t>(i) <= s ||
           (modes[i] - modes[s]).squaredNorm() > merge2)
@@ -155,6 +164,7 @@ std::vector<int> AssignToNearestSample(const std::vector<Feature6>& samples,
   ParallelFor(static_cast<int>(queries.size()), threads, 2048,
               [&](int begin, int end) {
                 for (int q = begin; q < end; ++q) {
+                  if (q % 256 == 0 && CancelRequested()) break;
                   float best = max2;
                   int best_i = -1;
                   const auto visit = [&](int i) {

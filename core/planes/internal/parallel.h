@@ -2,7 +2,8 @@
 //
 // A minimal parallel for over [0, n) on up to `threads` std::threads (0 = the
 // hardware's count). Work items must be independent, so the result does not
-// depend on the thread count.
+// depend on the thread count. The caller's CancelToken (core/common/cancel.h)
+// is installed on the workers.
 
 #ifndef DISCERN_CORE_PLANES_INTERNAL_PARALLEL_H_
 #define DISCERN_CORE_PLANES_INTERNAL_PARALLEL_H_
@@ -10,6 +11,8 @@
 #include <algorithm>
 #include <thread>
 #include <vector>
+
+#include "core/common/cancel.h"
 
 namespace discern::planes_internal {
 
@@ -30,7 +33,12 @@ void ParallelFor(int n, int threads, int min_chunk, F&& f) {
   const int chunk = (n + threads - 1) / threads;
   for (int t = 1; t < threads; ++t) {
     const int begin = t * chunk, end = std::min(n, begin + chunk);
-    if (begin < end) workers.emplace_back([&f, begin, end] { f(begin, end); });
+    if (begin < end) {
+      workers.emplace_back([&f, begin, end, token = CurrentCancelToken()] {
+        const ScopedCancel scope(token);
+        f(begin, end);
+      });
+    }
   }
   f(0, std::min(n, chunk));
   for (std::thread& w : workers) w.join();
