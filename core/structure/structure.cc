@@ -219,6 +219,47 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
     }
   }
   const int num_jobs = static_cast<int>(job_k.size());
+  // Work budget, from the frame's size before any work: every threshold
+  // writes a label per graph vertex and yields that segmentation's
+  // hypotheses, so time and memory grow with vertices x thresholds. The range
+  // vertices are the range data read at its stride (organized) or every
+  // point. The limit is 100 thresholds a modality on a 640x480 frame (about
+  // 300 MB and 2 s); a larger frame needs image_scale, range_target_width or
+  // fewer thresholds.
+  {
+    constexpr double kMaxVertexThresholds = 6.4e7;
+    double range_vertices = 0.0;
+    if (o.use_range) {
+      const bool organized = frame.range_kind == RangeKind::kDepthImage ||
+                             frame.points.IsOrganized();
+      const double rw = frame.range_kind == RangeKind::kDepthImage
+                            ? frame.depth.cols
+                            : frame.points.width;
+      const double rh = frame.range_kind == RangeKind::kDepthImage
+                            ? frame.depth.rows
+                            : frame.points.height;
+      const double stride =
+          organized && o.range_target_width > 0 && rw > o.range_target_width
+              ? std::floor(rw / o.range_target_width)
+              : 1.0;
+      range_vertices = organized
+                           ? std::ceil(rw / stride) * std::ceil(rh / stride)
+                           : static_cast<double>(frame.points.size());
+    }
+    const double work =
+        static_cast<double>(graph_size.area()) * num_image_jobs +
+        range_vertices * (num_jobs - num_image_jobs);
+    if (work > kMaxVertexThresholds) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "structure: ", graph_size.area(), " image graph pixels x ",
+          num_image_jobs, " image thresholds + ", range_vertices,
+          " range points x ", num_jobs - num_image_jobs,
+          " range thresholds are ", work, " vertex passes, over the limit of ",
+          kMaxVertexThresholds,
+          "; lower structure.image_scale or structure.range_target_width, or "
+          "use fewer thresholds"));
+    }
+  }
   auto job_of = [&](int i) {
     const segmentation::SortedGraph* graph = job_modality[i] == Modality::kImage
                                                  ? &*image_graph

@@ -23,6 +23,7 @@
 #include "core/synth/scene_generator.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "opencv2/imgproc.hpp"
 #include "tests/testing/status_matchers.h"
 
 namespace discern::pipeline {
@@ -199,6 +200,31 @@ TEST_F(CancellationTest, BudgetsRefuseBeforeAnyWorkNamingTheLimit) {
   EXPECT_THAT(pipeline_->Analyze(Scene().frame, o).status(),
               StatusIs(absl::StatusCode::kResourceExhausted,
                        ::testing::HasSubstr("cluster_tolerance_m")));
+}
+
+// Structure discovery's budget is vertices x thresholds, from the frame's
+// size: 100 image thresholds at full resolution fit a 640x480 frame, not a
+// 1280x960 one, whose error says what to lower.
+TEST_F(CancellationTest, LargeFramesNeedFewerThresholdsOrAScale) {
+  RgbdFrame frame = Scene().frame;
+  cv::resize(Scene().frame.color, frame.color, cv::Size(), 2, 2,
+             cv::INTER_NEAREST);
+  cv::resize(Scene().frame.depth, frame.depth, cv::Size(), 2, 2,
+             cv::INTER_NEAREST);
+  frame.color_intrinsics = Scene().frame.color_intrinsics.Scaled(2);
+  frame.range_intrinsics = Scene().frame.range_intrinsics.Scaled(2);
+  PipelineOptions o;
+  o.parameters = {{"structure.image_scale", 1},
+                  {"structure.image_k_min", 20},
+                  {"structure.image_k_max", 1000},
+                  {"structure.image_k_step", 10}};
+  const absl::Time t0 = absl::Now();
+  EXPECT_THAT(pipeline_->Analyze(frame, o).status(),
+              StatusIs(absl::StatusCode::kResourceExhausted,
+                       ::testing::AllOf(::testing::HasSubstr("1228800"),
+                                        ::testing::HasSubstr("image_scale"),
+                                        ::testing::HasSubstr("limit"))));
+  EXPECT_LE(absl::ToDoubleMilliseconds(absl::Now() - t0), 50.0 * kSlowdown);
 }
 
 // N copies of one point: an unorganized cloud on which a kd-tree cannot
