@@ -1,13 +1,19 @@
 // Writes the fuzz seeds of tests/fuzz/corpus/<target>/ from the real data in
 // DISCERN_DATA_DIR, each cut down to a few hundred bytes so that the fuzzer
-// mutates real structure quickly:
-//   image:       a 16x12 crop of a TUM colour frame as PNG, JPEG, TIFF, BMP,
-//   PPM; its depth as 16-bit PNG/PGM pcd:         an 8x6 crop of an mOSD cloud
-//   in ascii, binary and binary_compressed PCD frame_proto: AnalyzeRequest of a
-//   16x12 crop of a TUM frame (raw, and PNG colour + depth PNG) rle: COCO RLE
-//   JSON and a discern.v1.RunLengthMask of a mask of that crop intrinsics:  the
-//   PCL grabber XML, and the JSON and OpenCV YAML and XML forms of TUM
-//   intrinsics config:      a server YAML config
+// mutates real structure quickly, per target:
+// - image: a 16x12 crop of a TUM colour frame as PNG, JPEG, TIFF, BMP and
+//   PPM; its depth as 16-bit PNG and PGM.
+// - pcd: an 8x6 crop of an mOSD cloud in ascii, binary and binary_compressed.
+// - frame_proto: AnalyzeRequests of the TUM crop (raw, and PNG colour + depth
+//   PNG).
+// - analyze_request, stream_request: AnalyzeRequests / StreamAnalyzeRequests
+//   (REAL_TIME) with every pipeline of the TUM crop (raw, PNG), of the mOSD
+//   crop as an organized and as an unorganized point set, and of a colour-only
+//   frame; a stream message without options.
+// - rle: COCO RLE JSON and a discern.v1.RunLengthMask of a mask of the crop.
+// - intrinsics: the PCL grabber XML, and the JSON and OpenCV YAML and XML
+//   forms of TUM intrinsics.
+// - config: a server YAML config.
 // Usage: make_seeds OUT_DIR (run by scripts/fuzz.sh --seeds; the output is
 // committed).
 
@@ -128,6 +134,90 @@ int Run(const fs::path& data, const fs::path& out) {
   request.mutable_frame()->mutable_range()->mutable_depth_png()->set_png(
       Encode(".png", small_depth_u16));
   ok &= Write(out / "frame_proto" / "encoded.pb", request.SerializeAsString());
+
+  // Requests through the server's request path (request_fuzz.cc): the TUM
+  // crop as above, the mOSD crop as an organized and as an unorganized point
+  // set with its colours as the image, and a colour-only frame (refused by the
+  // range prerequisite); as AnalyzeRequests and as StreamAnalyzeRequests.
+  discern::v1::AnalyzeRequest tum_raw;
+  if (!discern::server::FrameToProto(frame, tum_raw.mutable_frame()).ok())
+    return 1;
+  discern::v1::Frame cloud_frame;
+  {
+    cv::Mat colours(6, 8, CV_8UC3, cv::Scalar(0, 0, 0));
+    for (int y = 0; y < 6; ++y) {
+      for (int x = 0; x < 8; ++x) {
+        if (!part.HasColors()) continue;
+        const discern::Rgb8& c = part.colors[y * 8 + x];
+        colours.at<cv::Vec3b>(y, x) = cv::Vec3b(c.r, c.g, c.b);
+      }
+    }
+    discern::RgbdFrame f;
+    f.frame_id = "learn0";
+    f.color = colours;
+    f.color_format = discern::ColorFormat::kRgb8;
+    f.points = part;
+    f.points.colors.clear();
+    f.range_kind = discern::RangeKind::kPoints;
+    // mOSD: fx = fy = 525, c = (319.5, 239.5); the crop starts at (300, 300).
+    f.color_intrinsics = discern::CameraIntrinsics{
+        .width = 8, .height = 6, .fx = 525, .fy = 525, .cx = 19.5, .cy = -60.5};
+    f.range_intrinsics = f.color_intrinsics;
+    absl::Status s = discern::server::FrameToProto(f, &cloud_frame);
+    if (!s.ok()) {
+      std::cerr << "FrameToProto (cloud): " << s << "\n";
+      return 1;
+    }
+  }
+  discern::v1::Frame unorganized = cloud_frame;
+  unorganized.mutable_range()->mutable_points()->set_width(0);
+  unorganized.mutable_range()->mutable_points()->set_height(0);
+  unorganized.clear_range_intrinsics();
+  discern::v1::Frame colour_only = *tum_raw.mutable_frame();
+  colour_only.clear_range();
+  colour_only.clear_range_intrinsics();
+  colour_only.mutable_color()->mutable_encoded()->set_data(
+      Encode(".png", small_bgr));
+
+  discern::v1::AnalyzeOptions all_pipelines;
+  all_pipelines.add_pipelines(discern::v1::PIPELINE_STRUCTURE_DISCOVERY);
+  all_pipelines.add_pipelines(discern::v1::PIPELINE_TABLETOP);
+  all_pipelines.add_pipelines(discern::v1::PIPELINE_HOUGH_MEAN_SHIFT);
+  all_pipelines.set_top_n(5);
+  all_pipelines.mutable_include_label_image()->set_value(true);
+  all_pipelines.add_roles(discern::v1::STRUCTURE_ROLE_OBJECT);
+  (*all_pipelines.mutable_parameters())["structure.image_k_min"] = 60;
+  (*all_pipelines.mutable_parameters())["tabletop.min_cluster_points"] = 5;
+  (*all_pipelines.mutable_parameters())["hough_mean_shift.hough.max_planes"] =
+      2;
+  const std::pair<const char*, const discern::v1::Frame*> request_frames[] = {
+      {"tum_raw", &tum_raw.frame()},
+      {"tum_png", &request.frame()},
+      {"mosd_organized", &cloud_frame},
+      {"mosd_unorganized", &unorganized},
+      {"colour_only", &colour_only}};
+  for (const auto& [name, f] : request_frames) {
+    discern::v1::AnalyzeRequest analyze;
+    *analyze.mutable_frame() = *f;
+    *analyze.mutable_options() = all_pipelines;
+    ok &= Write(out / "analyze_request" / (std::string(name) + ".pb"),
+                analyze.SerializeAsString());
+    discern::v1::StreamAnalyzeRequest stream;
+    *stream.mutable_frame() = *f;
+    *stream.mutable_options() = all_pipelines;
+    stream.mutable_options()->set_stream_mode(
+        discern::v1::STREAM_MODE_REAL_TIME);
+    stream.mutable_options()->set_max_queued_frames(2);
+    ok &= Write(out / "stream_request" / (std::string(name) + ".pb"),
+                stream.SerializeAsString());
+  }
+  {
+    // A later message of a stream: a frame without options.
+    discern::v1::StreamAnalyzeRequest stream;
+    *stream.mutable_frame() = cloud_frame;
+    ok &= Write(out / "stream_request" / "no_options.pb",
+                stream.SerializeAsString());
+  }
 
   // RLE: the pixels nearer than the median depth of the crop.
   cv::Mat mask = small_depth_m < 1.5;
