@@ -22,10 +22,13 @@ export CCACHE_NOHASHDIR=1
 # Tests that cannot run under the sanitizer, by exact ctest name, each with its reason.
 #  - server_python_client_test: the client is CPython + grpcio (not instrumented); it only starts
 #    discern-server and talks to it, which server_service_test / server_binary_test cover under the sanitizer.
+#  - server_hostile_client_test: CPython clients again, and it measures latency and resident memory, which
+#    ASan's slowdown and quarantine change; its hostile inputs are refused by code that server_service_test,
+#    server_request_path_test, hardening_bad_input_test and the request fuzz targets run under the sanitizer.
 #  - deploy_*: Python/shell checks of the manifests and the multi-replica recipe; they exercise the deploy
 #    files, not the C++ (the servers they start are covered by server_binary_test and client_e2e_test).
-ASAN_EXCLUDE=(server_python_client_test deploy_k8s_manifests_agree_with_server deploy_k8s_check_catches_mismatches
-              deploy_multi_replica_recipe)
+ASAN_EXCLUDE=(server_python_client_test server_hostile_client_test deploy_k8s_manifests_agree_with_server
+              deploy_k8s_check_catches_mismatches deploy_multi_replica_recipe)
 # The binaries whose tests run under TSan: the model store and the recognizer (concurrent use; the recognizer's
 # parallel area search runs on std::thread, which TSan sees), the proto conversions, and the gRPC-threaded server
 # tests: the service over loopback channels (ServiceTest: streams, cancellation, deadlines, the worker pool and

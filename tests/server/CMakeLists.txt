@@ -76,6 +76,13 @@ if(DISCERN_GRPC_PYTHON AND DISCERN_OPENSSL)
                    $<TARGET_FILE:discern-server> ${PROJECT_SOURCE_DIR}/proto ${CMAKE_CURRENT_SOURCE_DIR}/protos
                    ${CMAKE_CURRENT_BINARY_DIR}/python_client)
   set_tests_properties(server_python_client_test PROPERTIES TIMEOUT 120 LABELS server)
+  # Hostile clients (a REAL_TIME flood of over-long ids, a cloud of identical points, PNG bombs, idle streams)
+  # for 60 s beside a well-behaved stream whose latency it measures: run alone, ~80 s (docs/hardening.md).
+  add_test(NAME server_hostile_client_test
+           COMMAND ${DISCERN_GRPC_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/hostile_client_test.py
+                   $<TARGET_FILE:discern-server> ${PROJECT_SOURCE_DIR}/proto ${CMAKE_CURRENT_SOURCE_DIR}/protos
+                   ${CMAKE_CURRENT_BINARY_DIR}/hostile_client)
+  set_tests_properties(server_hostile_client_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE LABELS server)
 else()
-  message(STATUS "server_python_client_test skipped: no python3 with grpcio + grpc_tools, or no openssl")
+  message(STATUS "server_python_client_test, server_hostile_client_test skipped: no python3 with grpcio + grpc_tools, or no openssl")
 endif()

@@ -13,34 +13,17 @@ Usage: python_client_test.py SERVER_BINARY PROTO_DIR TEST_PROTO_DIR WORK_DIR
 import array
 import math
 import os
-import re
-import signal
 import subprocess
 import sys
 
 SERVER, PROTO_DIR, TEST_PROTO_DIR, WORK = sys.argv[1:5]
 os.makedirs(WORK, exist_ok=True)
-STUBS = os.path.join(WORK, "stubs")
-os.makedirs(STUBS, exist_ok=True)
+sys.dont_write_bytecode = True  # nothing written next to the sources
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import server_test_util as util  # noqa: E402
+from server_test_util import check  # noqa: E402
 
-from grpc_tools import protoc  # noqa: E402
-
-import grpc_tools  # noqa: E402
-
-WELL_KNOWN = os.path.join(os.path.dirname(grpc_tools.__file__), "_proto")
-# The health proto goes to a module path of its own (a generated "grpc" package would shadow grpcio); its
-# package, and so the wire name grpc.health.v1.Health, is unchanged.
-HEALTH_DIR = os.path.join(WORK, "health_proto")
-os.makedirs(os.path.join(HEALTH_DIR, "discern_test_health"), exist_ok=True)
-with open(os.path.join(TEST_PROTO_DIR, "grpc/health/v1/health.proto")) as src, \
-        open(os.path.join(HEALTH_DIR, "discern_test_health/health.proto"), "w") as dst:
-    dst.write(src.read())
-protos = [os.path.join("discern/v1", f) for f in ("frame.proto", "scene.proto", "discern_service.proto")]
-args = ["protoc", "-I" + PROTO_DIR, "-I" + HEALTH_DIR, "-I" + WELL_KNOWN, "--python_out=" + STUBS,
-        "--grpc_python_out=" + STUBS] + protos + ["discern_test_health/health.proto"]
-if protoc.main(args) != 0:
-    sys.exit("grpc_tools.protoc failed")
-sys.path.insert(0, STUBS)
+util.generate_stubs(PROTO_DIR, TEST_PROTO_DIR, WORK)
 
 import grpc  # noqa: E402
 from discern.v1 import discern_service_pb2 as pb  # noqa: E402
@@ -48,14 +31,6 @@ from discern.v1 import discern_service_pb2_grpc as pb_grpc  # noqa: E402
 from discern.v1 import frame_pb2  # noqa: E402
 from discern.v1 import scene_pb2  # noqa: E402
 from discern_test_health import health_pb2, health_pb2_grpc  # noqa: E402
-
-failures = []
-
-
-def check(condition, what):
-    print(("ok   " if condition else "FAIL ") + what, flush=True)
-    if not condition:
-        failures.append(what)
 
 
 def sh(*cmd):
@@ -83,21 +58,12 @@ def read(name):
 store = os.path.join(WORK, "models.db")
 if os.path.exists(store):
     os.remove(store)
-proc = subprocess.Popen([SERVER, "--port=0", "--model_store=" + store, "--log_level=warning",
-                         "--tls_cert_file=" + os.path.join(WORK, "server.pem"),
-                         "--tls_key_file=" + os.path.join(WORK, "server.key"),
-                         "--tls_client_ca_file=" + os.path.join(WORK, "ca.pem"),
-                         "--auth_tokens=python-token"], stdout=subprocess.PIPE, text=True)
-address = None
-for line in proc.stdout:
-    m = re.match(r"^discern-server listening on (127\.0\.0\.1:\d+)$", line.strip())
-    if m:
-        address = m.group(1)
-        break
-check(address is not None, "server prints 'discern-server listening on HOST:PORT'")
-if address is None:
-    proc.kill()
-    sys.exit(1)
+proc, addresses = util.start_server(SERVER, ["--port=0", "--model_store=" + store, "--log_level=warning",
+                                            "--tls_cert_file=" + os.path.join(WORK, "server.pem"),
+                                            "--tls_key_file=" + os.path.join(WORK, "server.key"),
+                                            "--tls_client_ca_file=" + os.path.join(WORK, "ca.pem"),
+                                            "--auth_tokens=python-token"])
+address = addresses["listening"]
 
 mtls = grpc.ssl_channel_credentials(root_certificates=read("ca.pem"), private_key=read("client.key"),
                                     certificate_chain=read("client.pem"))
@@ -210,15 +176,5 @@ check(code_of(lambda: pb_grpc.DiscernStub(plain).GetServerInfo(pb.GetServerInfoR
       "plaintext to the TLS port -> UNAVAILABLE")
 
 # --- Shutdown --------------------------------------------------------------------------------------------------
-proc.send_signal(signal.SIGTERM)
-try:
-    code = proc.wait(timeout=30)
-except subprocess.TimeoutExpired:
-    proc.kill()
-    code = None
-check(code == 0, "SIGTERM -> exit status 0")
-
-if failures:
-    print("%d check(s) failed" % len(failures))
-    sys.exit(1)
-print("all checks passed")
+check(util.stop_server(proc) == 0, "SIGTERM -> exit status 0")
+util.finish()
