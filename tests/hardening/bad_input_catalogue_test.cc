@@ -1,4 +1,4 @@
-// The bad-input catalogue (issue 9): every kind of bad request a client can
+// The bad-input catalogue: every kind of bad request a client can
 // send, through a real DiscernServer on a loopback channel. Each case must be
 // answered with the precise gRPC code and a message naming the field, and
 // afterwards the server must still be healthy: the health check says SERVING
@@ -534,6 +534,43 @@ std::vector<BadCase> Catalogue() {
                },
                grpc::StatusCode::INVALID_ARGUMENT,
                "frame.frame_id: must have at most 256 bytes, got 300"});
+  // Work budgets (docs/hardening.md): refused before any work, naming the
+  // option and the limit.
+  c.push_back({"Hough votes over the budget",
+               [](v1::AnalyzeRequest* r) {
+                 r->mutable_options()->clear_pipelines();
+                 r->mutable_options()->add_pipelines(
+                     v1::PIPELINE_HOUGH_MEAN_SHIFT);
+                 auto& p = *r->mutable_options()->mutable_parameters();
+                 p["hough_mean_shift.hough.theta_step_deg"] = 0.25;
+                 p["hough_mean_shift.hough.phi_step_deg"] = 0.25;
+                 p["hough_mean_shift.hough.vote_points"] = 1e6;
+               },
+               grpc::StatusCode::INVALID_ARGUMENT,
+               "hough.vote_points: 1000000 points voting into 518400 cells"});
+  c.push_back({"mean-shift visits over the budget",
+               [](v1::AnalyzeRequest* r) {
+                 r->mutable_options()->clear_pipelines();
+                 r->mutable_options()->add_pipelines(
+                     v1::PIPELINE_HOUGH_MEAN_SHIFT);
+                 auto& p = *r->mutable_options()->mutable_parameters();
+                 p["hough_mean_shift.mean_shift.sample_points"] = 1e6;
+                 p["hough_mean_shift.mean_shift.max_iterations"] = 1000;
+               },
+               grpc::StatusCode::INVALID_ARGUMENT,
+               "mean_shift.sample_points: 1000000 samples"});
+  c.push_back({"999 graph thresholds",
+               [](v1::AnalyzeRequest* r) {
+                 r->mutable_options()->clear_pipelines();
+                 r->mutable_options()->add_pipelines(
+                     v1::PIPELINE_STRUCTURE_DISCOVERY);
+                 auto& p = *r->mutable_options()->mutable_parameters();
+                 p["structure.image_k_min"] = 1;
+                 p["structure.image_k_max"] = 999;
+                 p["structure.image_k_step"] = 1;
+               },
+               grpc::StatusCode::INVALID_ARGUMENT,
+               "image_k_step: 1..999 by 1 is more than 100 image thresholds"});
   c.push_back({"unknown pipeline value",
                [](v1::AnalyzeRequest* r) {
                  r->mutable_options()->add_pipelines(
