@@ -26,6 +26,12 @@
 
 namespace discern::client {
 
+// A status payload holding the exit status (decimal) for the executable, for a
+// command whose failure has a count: eval exits with the number of scenes
+// that failed, at most kMaxFailureExitStatus.
+inline constexpr char kExitStatusPayload[] = "discern.dev/exit_status";
+inline constexpr size_t kMaxFailureExitStatus = 100;
+
 // What to ask the server for (AnalyzeOptions).
 struct AnalysisSettings {
   // "structure_discovery" (alias "structure"), "tabletop", "hough_mean_shift"
@@ -123,6 +129,11 @@ struct ObjectsCommand {
 absl::Status RunObjects(const CommandContext& context,
                         const ObjectsCommand& command);
 
+// A scene that fails (unreadable, refused by the server, ...) is reported
+// with its error and the run goes on; with its ground truth read it counts as
+// found-nothing. The returned status is then kAborted naming every failed
+// scene, with the count as kExitStatusPayload. A server that is unavailable
+// ends the run.
 struct EvalCommand {
   // A folder in the mOSD format (learnN.pcd / testN.pcd with labels), or
   // "synthetic[:N]" (N seeded scenes).

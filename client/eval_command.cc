@@ -2,14 +2,17 @@
 // synthetic scenes) through Analyze, scored against its ground truth with
 // core/eval, aggregated overall and per category.
 
+#include <algorithm>
 #include <filesystem>
 #include <functional>
 #include <optional>
 
+#include "absl/strings/cord.h"
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "client/commands.h"
 #include "client/internal/command_util.h"
 #include "client/label_image.h"
@@ -226,15 +229,41 @@ absl::Status RunEval(const CommandContext& context,
   std::ostream& log = command.json ? std::cerr : out;
 
   eval::DatasetEvaluation dataset;
+  // A scene that fails is reported with its error and the run goes on; a
+  // scene whose ground truth was read counts as found-nothing (no structures,
+  // no objects). The count of failed scenes is the exit status.
+  std::vector<std::string> failures;
+  auto fail = [&](const std::string& name, const absl::Status& s) {
+    failures.push_back(absl::StrCat(name, ": ", s.ToString()));
+    log << "scene " << name << " FAILED: " << s.ToString() << "\n"
+        << std::flush;
+  };
   for (const SceneEntry& entry : *scenes) {
     absl::StatusOr<LabelledScene> scene = entry.load();
-    if (!scene.ok())
-      return absl::Status(
-          scene.status().code(),
-          absl::StrCat(entry.name, ": ", scene.status().message()));
+    if (!scene.ok()) {
+      fail(entry.name, scene.status());
+      continue;
+    }
+    // Found nothing: the scene's objects count, none of them found.
+    auto count_as_empty = [&](const absl::Status& why) {
+      fail(entry.name, why);
+      absl::StatusOr<eval::FrameEvaluation> e = eval::EvaluateFrame(
+          scene->truth, {},
+          cv::Mat(scene->truth.object_labels.size(), CV_32SC1, cv::Scalar(-1)));
+      if (!e.ok()) return;
+      absl::StatusOr<std::optional<eval::UoisMetrics>> uois =
+          UoisFromObjectLabels(
+              scene->truth,
+              cv::Mat::zeros(scene->truth.object_labels.size(), CV_16UC1));
+      if (uois.ok()) e->uois = *uois;
+      dataset.Add(*e, 0.0);
+    };
     absl::StatusOr<v1::Frame> wire =
         FrameToProto(scene->frame, {.encode_png = settings.encode_png});
-    if (!wire.ok()) return wire.status();
+    if (!wire.ok()) {
+      count_as_empty(wire.status());
+      continue;
+    }
     v1::AnalyzeRequest request;
     *request.mutable_frame() = *std::move(wire);
     *request.mutable_options() = *options;
@@ -242,35 +271,45 @@ absl::Status RunEval(const CommandContext& context,
     absl::StatusOr<v1::AnalyzeResponse> response = (*client)->Analyze(request);
     const double ms = client_internal::MsBetween(start, Clock::now());
     if (!response.ok()) {
-      return absl::Status(
-          response.status().code(),
-          absl::StrCat(entry.name, ": Analyze: ", response.status().message()));
+      // The server gone is the end of the run, not one scene's failure.
+      if (response.status().code() == absl::StatusCode::kUnavailable)
+        return absl::Status(response.status().code(),
+                            absl::StrCat(entry.name, ": Analyze: ",
+                                         response.status().message()));
+      count_as_empty(response.status());
+      continue;
     }
     absl::StatusOr<FrameResult> result = FrameResultFromProto(
         response->result(),
         {.pipeline = client_internal::FirstPipeline(*options)});
-    if (!result.ok()) return result.status();
+    if (!result.ok()) {
+      count_as_empty(result.status());
+      continue;
+    }
     result->latency_ms = ms;
     std::vector<Structure> ranked = result->structures;
     std::stable_sort(
         ranked.begin(), ranked.end(),
         [](const Structure& a, const Structure& b) { return a.rank < b.rank; });
     absl::StatusOr<cv::Mat> labels = SceneLabels(*result);
-    if (!labels.ok()) return labels.status();
+    if (!labels.ok()) {
+      count_as_empty(labels.status());
+      continue;
+    }
     cv::Mat segmentation;
     labels->convertTo(segmentation, CV_32SC1);
     segmentation -= 1;  // 0 (none) -> -1 (unassigned), 1 + rank -> rank
     absl::StatusOr<eval::FrameEvaluation> e =
         eval::EvaluateFrame(scene->truth, ranked, segmentation);
-    if (!e.ok())
-      return absl::Status(e.status().code(),
-                          absl::StrCat(entry.name, ": ", e.status().message()));
+    if (!e.ok()) {
+      count_as_empty(e.status());
+      continue;
+    }
     absl::StatusOr<std::optional<eval::UoisMetrics>> uois =
         UoisFromObjectLabels(scene->truth, ObjectLabelImage(*result));
     if (!uois.ok()) {
-      return absl::Status(
-          uois.status().code(),
-          absl::StrCat(entry.name, ": UOIS: ", uois.status().message()));
+      count_as_empty(uois.status());
+      continue;
     }
     e->uois = *uois;
     dataset.Add(*e, ms);
@@ -325,6 +364,15 @@ absl::Status RunEval(const CommandContext& context,
       return s;
     log << "overlays: " << (*writer)->overlay_dir()
         << "\nreport: " << (*writer)->report_path() << "\n";
+  }
+  if (!failures.empty()) {
+    absl::Status failed = absl::AbortedError(
+        absl::StrCat(failures.size(), " of ", scenes->size(),
+                     " scenes failed (", absl::StrJoin(failures, "; "), ")"));
+    failed.SetPayload(kExitStatusPayload,
+                      absl::Cord(absl::StrCat(std::min<size_t>(
+                          failures.size(), kMaxFailureExitStatus))));
+    return failed;
   }
   return absl::OkStatus();
 }

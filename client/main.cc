@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "CLI/CLI.hpp"
+#include "absl/strings/cord.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "client/commands.h"
@@ -274,6 +275,14 @@ int main(int argc, char** argv) {
   if (!status.ok()) {
     std::cerr << "discern-client: " << absl::StatusCodeToString(status.code())
               << ": " << status.message() << "\n";
+    int exit_status = 1;
+    if (const auto payload =
+            status.GetPayload(discern::client::kExitStatusPayload);
+        payload.has_value() &&
+        absl::SimpleAtoi(std::string(*payload), &exit_status) &&
+        exit_status >= 1 && exit_status <= 125) {
+      return exit_status;
+    }
     return 1;
   }
   return 0;

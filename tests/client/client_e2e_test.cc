@@ -305,6 +305,30 @@ TEST_F(ClientE2E, EvaluatesScenesOfTheMosdLearnSet) {
   EXPECT_THAT(r.err, HasSubstr("scene learn0 (boxes)"));
 }
 
+TEST_F(ClientE2E, EvalGoesOnPastFailingScenesAndExitsWithTheirCount) {
+  DISCERN_REQUIRE_DATA(learn, "mosd/learn");
+  const fs::path dir = TempDir("eval_failing");
+  fs::copy_file(learn / "learn0.pcd", dir / "learn0.pcd",
+                fs::copy_options::overwrite_existing);
+  {
+    std::ifstream in(learn / "learn1.pcd", std::ios::binary);
+    std::string head(100000, '\0');
+    in.read(head.data(), static_cast<std::streamsize>(head.size()));
+    std::ofstream(dir / "learn1.pcd", std::ios::binary) << head;
+  }
+  std::ofstream(dir / "learn2.pcd") << "not a PCD\n";
+  const RunResult r =
+      Client({"--pipeline", "tabletop", "eval", dir.string(), "--json"});
+  EXPECT_EQ(r.exit_code, 2) << Describe(r);
+  EXPECT_THAT(r.err, HasSubstr("scene learn1 FAILED: INVALID_ARGUMENT"));
+  EXPECT_THAT(r.err, HasSubstr("scene learn2 FAILED"));
+  EXPECT_THAT(r.err, HasSubstr("2 of 3 scenes failed"));
+  // The scene that could be read is scored all the same.
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["overall"]["frames"], 1);
+  EXPECT_EQ(j["overall"]["objects"], 2);
+}
+
 TEST_F(ClientE2E, EvaluatesSyntheticScenesIntoATable) {
   const fs::path out = TempDir("eval_report");
   const RunResult r = Client({"--pipeline", "tabletop", "--out", out.string(),
