@@ -20,6 +20,7 @@
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
+#include "absl/flags/usage_config.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
@@ -173,6 +174,18 @@ void ApplyFlags(discern::server::ServerConfig& c, bool from_file) {
 int main(int argc, char** argv) {
   absl::SetProgramUsageMessage(
       "discern-server: the discern.v1 gRPC service (see docs/server.md)");
+  // --help lists the server's own flags (absl's default matches only files
+  // named after the binary).
+  absl::FlagsUsageConfig usage;
+  usage.contains_help_flags = [](absl::string_view path) {
+    return absl::StrContains(path, "server/");
+  };
+  usage.contains_helpshort_flags = usage.contains_help_flags;
+  usage.normalize_filename = [](absl::string_view path) {
+    const size_t at = path.rfind("server/");
+    return std::string(at == absl::string_view::npos ? path : path.substr(at));
+  };
+  absl::SetFlagsUsageConfig(usage);
   g_args.assign(argv + 1, argv + argc);
   absl::ParseCommandLine(argc, argv);
 

@@ -98,6 +98,10 @@ absl::StatusOr<std::unique_ptr<DiscernServer>> DiscernServer::Start(
   }
   grpc::HealthCheckServiceInterface* health =
       s->server_->GetHealthCheckService();
+  // The service's own name answers as the server ("") does: a client written
+  // from the .proto asks for "discern.v1.Discern". SetServingStatus(bool)
+  // then sets both.
+  health->SetServingStatus(v1::Discern::service_full_name(), false);
   health->SetServingStatus(false);
 
   // The model store and the recognizer; health turns SERVING only once they are

@@ -138,6 +138,23 @@ TEST(ServerBinary, PortZeroPrintsAParseableLineAndSigtermExitsCleanly) {
   EXPECT_EQ(server.Wait(absl::Seconds(20)), 0);
 }
 
+TEST(ServerBinary, HelpListsTheServersFlags) {
+  const std::string command =
+      absl::StrCat(DISCERN_SERVER_BINARY, " --help 2>&1");
+  FILE* pipe = popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string out;
+  char buffer[4096];
+  for (size_t n; (n = fread(buffer, 1, sizeof(buffer), pipe)) > 0;)
+    out.append(buffer, n);
+  pclose(pipe);
+  EXPECT_THAT(out, ::testing::Not(::testing::HasSubstr("No flags matched")));
+  for (const char* flag : {"--port", "--model_store", "--shutdown_grace_s",
+                           "--max_streams_per_peer"})
+    EXPECT_THAT(out, ::testing::HasSubstr(flag));
+  EXPECT_THAT(out, ::testing::HasSubstr("Flags from server/main.cc"));
+}
+
 TEST(ServerBinary, ConfigFileIsReadAndFlagsOverrideIt) {
   const std::string dir = testing::TempDir("config");
   const std::string config = dir + "/server.yaml";

@@ -484,6 +484,14 @@ TEST_F(ServiceTest, HealthIsServingAndReflectionIsLinked) {
   grpc::ClientContext hc;
   ASSERT_TRUE(health->Check(&hc, {}, &hr).ok());
   EXPECT_EQ(hr.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+  // The service's full name answers too (clients written from the .proto ask
+  // for it).
+  grpc::health::v1::HealthCheckRequest named;
+  named.set_service("discern.v1.Discern");
+  grpc::ClientContext nc;
+  grpc::health::v1::HealthCheckResponse nr;
+  ASSERT_TRUE(health->Check(&nc, named, &nr).ok());
+  EXPECT_EQ(nr.status(), grpc::health::v1::HealthCheckResponse::SERVING);
 
   // Reflection's own messages are linked into the server (grpc++_reflection):
   // their descriptors are in the generated pool once the plugin is registered,
