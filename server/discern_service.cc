@@ -37,6 +37,16 @@ double MsSince(absl::Time start) {
   return absl::ToDoubleMilliseconds(absl::Now() - start);
 }
 
+// The creation time the model store holds for model `id` (0 when it has
+// none).
+absl::StatusOr<int64_t> CreatedUnixMs(const pipeline::Pipeline& p, int64_t id) {
+  DISCERN_ASSIGN_OR_RETURN(std::vector<store::ModelSummary> models,
+                           p.ListObjects());
+  for (const store::ModelSummary& m : models)
+    if (m.id == id) return m.created_unix_ms;
+  return 0;
+}
+
 // Decode -> pipeline -> encode for one frame, with the server's own stages
 // timed around the pipeline's: "decode", the pipeline's stages, "pipeline" (the
 // core's total), "encode", "total".
@@ -749,8 +759,11 @@ grpc::ServerUnaryReactor* DiscernService::RegisterObject(
           DISCERN_ASSIGN_OR_RETURN(model,
                                    p.RegisterObject(request.label(), images));
         }
-        ObjectModelToProto(model, absl::ToUnixMillis(absl::Now()), true,
-                           response->mutable_model());
+        // The store's own creation time, as GetObject and ListObjects
+        // report it.
+        DISCERN_ASSIGN_OR_RETURN(const int64_t created,
+                                 CreatedUnixMs(p, model.id));
+        ObjectModelToProto(model, created, true, response->mutable_model());
         Log(LogLevel::kInfo, "model_registered",
             {{"model_id", model.id}, {"label", model.label}});
         return absl::OkStatus();
@@ -785,12 +798,8 @@ grpc::ServerUnaryReactor* DiscernService::GetObject(
          const pipeline::Pipeline& p, const CancelToken&) -> absl::Status {
         DISCERN_ASSIGN_OR_RETURN(recognition::ObjectModel model,
                                  p.GetObject(request.model_id()));
-        int64_t created = 0;
-        DISCERN_ASSIGN_OR_RETURN(std::vector<store::ModelSummary> models,
-                                 p.ListObjects());
-        for (const store::ModelSummary& m : models) {
-          if (m.id == model.id) created = m.created_unix_ms;
-        }
+        DISCERN_ASSIGN_OR_RETURN(const int64_t created,
+                                 CreatedUnixMs(p, model.id));
         ObjectModelToProto(model, created, true, response->mutable_model());
         return absl::OkStatus();
       });

@@ -575,6 +575,10 @@ TEST_F(ServiceTest, RegisterListGetDeleteObjects) {
   }
   EXPECT_EQ(got.model().views_size(), 1);
   EXPECT_GT(got.model().created_unix_ms(), 0);
+  // One creation time, whichever call reports it.
+  EXPECT_EQ(registered.model().created_unix_ms(),
+            got.model().created_unix_ms());
+  EXPECT_EQ(list.models(0).created_unix_ms(), got.model().created_unix_ms());
   // Recognition is on by default now that a model exists.
   v1::AnalyzeRequest analyze;
   *analyze.mutable_frame() = FullFrame();
