@@ -9,6 +9,7 @@
 #include <limits>
 #include <utility>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
 #include "core/io/image_io.h"
@@ -249,6 +250,21 @@ absl::Status Prefixed(const absl::Status& status, const std::string& field) {
   if (status.ok()) return status;
   return absl::Status(status.code(),
                       absl::StrCat(field, ": ", status.message()));
+}
+
+absl::Status UnderField(const absl::Status& status, const std::string& parent) {
+  if (status.ok()) return status;
+  // A message that starts with a field path ("pipelines[1]: ...",
+  // "parameters[\"x\"]: ...") gets the parent in front of the path.
+  const absl::string_view m = status.message();
+  size_t i = 0;
+  while (i < m.size() &&
+         (absl::ascii_isalnum(m[i]) || m[i] == '_' || m[i] == '.' ||
+          m[i] == '[' || m[i] == ']' || m[i] == '"'))
+    ++i;
+  if (i > 0 && absl::ascii_isalpha(m[0]) && m.substr(i, 2) == ": ")
+    return absl::Status(status.code(), absl::StrCat(parent, ".", m));
+  return Prefixed(status, parent);
 }
 
 Eigen::Vector3d ToEigen(const v1::Vector3& v) { return {v.x(), v.y(), v.z()}; }

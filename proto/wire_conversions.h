@@ -45,6 +45,10 @@ namespace discern::wire {
 absl::Status Invalid(const std::string& field, const std::string& reason);
 // `status` with "<field>: " in front of its message (OK stays OK).
 absl::Status Prefixed(const absl::Status& status, const std::string& field);
+// `status` under the message field `parent`: a message that starts with a field
+// path ("pipelines[1]: ...") becomes "<parent>.pipelines[1]: ...", any other
+// "<parent>: <message>" (OK stays OK).
+absl::Status UnderField(const absl::Status& status, const std::string& parent);
 
 Eigen::Vector3d ToEigen(const v1::Vector3& v);
 void ToProto(const PixelBox& box, v1::BoundingBox* proto);

@@ -96,7 +96,7 @@ absl::StatusOr<pipeline::PipelineOptions> OptionsFromProto(
   std::sort(params.begin(), params.end());
   options.parameters = std::move(params);
   absl::Status valid = pipeline::Validate(options);
-  if (!valid.ok()) return Prefixed(valid, "options");
+  if (!valid.ok()) return wire::UnderField(valid, "options");
   return options;
 }
 
@@ -248,9 +248,19 @@ absl::StatusOr<recognition::TrainingImage> TrainingImageFromProto(
       }
       break;
     }
-    case v1::ImageRegion::kBox:
+    case v1::ImageRegion::kBox: {
       out.box = FromProto(proto.region().box());
+      const PixelBox& b = *out.box;
+      if (b.empty() || b.x_min < 0 || b.y_min < 0 ||
+          b.x_max >= out.image.cols || b.y_max >= out.image.rows) {
+        return Invalid(
+            field + ".region.box",
+            absl::StrCat("[", b.x_min, ", ", b.y_min, ", ", b.x_max, ", ",
+                         b.y_max, "] is empty or leaves the ", out.image.cols,
+                         "x", out.image.rows, " image"));
+      }
       break;
+    }
     case v1::ImageRegion::REGION_NOT_SET:
       break;
   }

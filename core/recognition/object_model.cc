@@ -224,7 +224,7 @@ absl::Status Validate(const ModelOptions& options) {
 absl::Status Validate(const ObjectModel& model) {
   if (model.label.empty() || model.label.size() > 256) {
     return absl::InvalidArgumentError(absl::StrCat(
-        "label must have 1 to 256 bytes, got ", model.label.size()));
+        "label: must have 1 to 256 bytes, got ", model.label.size()));
   }
   if (model.views.empty())
     return absl::InvalidArgumentError(
@@ -276,7 +276,7 @@ absl::StatusOr<ObjectModel> BuildModel(const std::string& label,
   DISCERN_RETURN_IF_ERROR(Validate(options));
   if (label.empty() || label.size() > 256) {
     return absl::InvalidArgumentError(
-        absl::StrCat("label must have 1 to 256 bytes, got ", label.size()));
+        absl::StrCat("label: must have 1 to 256 bytes, got ", label.size()));
   }
   if (images.empty())
     return absl::InvalidArgumentError(

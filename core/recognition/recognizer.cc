@@ -680,7 +680,7 @@ absl::Status Recognizer::RenameModel(int64_t model_id,
                                      const std::string& label) {
   if (label.empty() || label.size() > 256) {
     return absl::InvalidArgumentError(
-        absl::StrCat("label must have 1 to 256 bytes, got ", label.size()));
+        absl::StrCat("label: must have 1 to 256 bytes, got ", label.size()));
   }
   absl::MutexLock write_lock(&write_mu_);
   std::shared_ptr<const State> old;

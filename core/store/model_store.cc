@@ -457,12 +457,12 @@ absl::Status Validate(const ModelStoreOptions& options) {
 absl::Status ValidateLabel(const std::string& label) {
   if (label.empty() || label.size() > 256) {
     return absl::InvalidArgumentError(
-        absl::StrCat("label must have 1 to 256 bytes, got ", label.size()));
+        absl::StrCat("label: must have 1 to 256 bytes, got ", label.size()));
   }
   for (unsigned char c : label) {
     if (c < 0x20 || c == 0x7f)
       return absl::InvalidArgumentError(
-          "label must not contain control characters");
+          "label: must not contain control characters");
   }
   return absl::OkStatus();
 }

@@ -571,6 +571,14 @@ std::vector<BadCase> Catalogue() {
                },
                grpc::StatusCode::INVALID_ARGUMENT,
                "image_k_step: 1..999 by 1 is more than 100 image thresholds"});
+  c.push_back({"pipeline listed twice",
+               [](v1::AnalyzeRequest* r) {
+                 r->mutable_options()->clear_pipelines();
+                 r->mutable_options()->add_pipelines(v1::PIPELINE_TABLETOP);
+                 r->mutable_options()->add_pipelines(v1::PIPELINE_TABLETOP);
+               },
+               grpc::StatusCode::INVALID_ARGUMENT,
+               "options.pipelines[1]: tabletop is listed twice"});
   c.push_back({"unknown pipeline value",
                [](v1::AnalyzeRequest* r) {
                  r->mutable_options()->add_pipelines(

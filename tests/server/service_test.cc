@@ -538,6 +538,29 @@ TEST_F(ServiceTest, RegisterListGetDeleteObjects) {
     EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
     EXPECT_THAT(s.error_message(), HasSubstr("structure_rank"));
   }
+  // Refusals name the request's own field path.
+  {
+    v1::RegisterObjectRequest bad;
+    bad.set_label("thing");
+    v1::TrainingImage* image = bad.add_images();
+    *image->mutable_image() = FullFrame().color();
+    v1::BoundingBox* box = image->mutable_region()->mutable_box();
+    box->set_x_min(10);
+    box->set_y_min(10);
+    box->set_x_max(100000);
+    box->set_y_max(20);
+    grpc::ClientContext context;
+    v1::RegisterObjectResponse r;
+    const grpc::Status s = stub_->RegisterObject(&context, bad, &r);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(s.error_message(),
+                HasSubstr("images[0].region.box: [10, 10, 100000, 20]"));
+    bad.set_label("");
+    image->clear_region();
+    grpc::ClientContext context2;
+    const grpc::Status unlabelled = stub_->RegisterObject(&context2, bad, &r);
+    EXPECT_THAT(unlabelled.error_message(), HasSubstr("label: must have"));
+  }
   // Register the frame's colour image as a view, then the model's lifecycle.
   v1::RegisterObjectRequest request;
   request.set_label("thing");
