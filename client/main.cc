@@ -146,7 +146,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   analyze_cmd->add_option(
       "--intrinsics", analyze.intrinsics,
-      "intrinsics file (YAML/XML/JSON); default Kinect 525");
+      "intrinsics file (YAML/XML/JSON); default: Kinect 525 for 640x480 "
+      "images, else derived by the server from the image size (60-degree "
+      "horizontal field of view)");
   analyze_cmd->add_option("--frame-id", analyze.frame_id,
                           "frame id (default: the file stem)");
   analyze_cmd->add_flag(

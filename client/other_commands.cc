@@ -12,6 +12,7 @@
 #include "client/proto_convert.h"
 #include "client/result_json.h"
 #include "client/rle.h"
+#include "core/common/default_intrinsics.h"
 #include "core/io/image_io.h"
 #include "core/io/intrinsics_io.h"
 #include "core/io/pcd_io.h"
@@ -43,7 +44,13 @@ absl::StatusOr<RgbdFrame> ReadFrameFiles(const AnalyzeCommand& c) {
         "analyze: --pcd FILE or --color FILE is required");
   absl::StatusOr<cv::Mat> rgb = io::ReadColorImage(c.color);
   if (!rgb.ok()) return rgb.status();
-  CameraIntrinsics k = KinectIntrinsics();
+  // Without --intrinsics: the Kinect's for a 640x480 image (the recorded data
+  // discern ships with), otherwise none are sent and the server derives them
+  // from the image size (IntrinsicsFromFieldOfView, the same values used
+  // here) and says so in the result's warnings.
+  CameraIntrinsics k = rgb->cols == 640 && rgb->rows == 480
+                           ? KinectIntrinsics()
+                           : IntrinsicsFromFieldOfView(rgb->cols, rgb->rows);
   if (!c.intrinsics.empty()) {
     absl::StatusOr<CameraIntrinsics> read = io::ReadIntrinsics(
         c.intrinsics, {.width = rgb->cols, .height = rgb->rows});
@@ -99,6 +106,12 @@ absl::Status RunAnalyze(const CommandContext& context,
   absl::StatusOr<v1::Frame> wire =
       FrameToProto(*frame, {.encode_png = context.analysis.encode_png});
   if (!wire.ok()) return wire.status();
+  if (command.pcd.empty() && command.intrinsics.empty() &&
+      !(frame->color.cols == 640 && frame->color.rows == 480)) {
+    // The server derives them (ReadFrameFiles).
+    wire->clear_color_intrinsics();
+    wire->clear_range_intrinsics();
+  }
   absl::StatusOr<std::unique_ptr<DiscernClient>> client =
       client_internal::Connect(context);
   if (!client.ok()) return client.status();

@@ -11,6 +11,7 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "core/common/default_intrinsics.h"
 #include "core/common/status_macros.h"
 #include "core/io/image_io.h"
 #include "opencv2/imgproc.hpp"
@@ -543,18 +544,45 @@ absl::Status CheckEncodedSize(std::string_view bytes,
 }  // namespace
 
 absl::StatusOr<RgbdFrame> FrameFromProto(const v1::Frame& proto,
-                                         const std::string& field) {
+                                         const std::string& field,
+                                         std::vector<std::string>* warnings) {
   DISCERN_RETURN_IF_ERROR(CheckFrameId(proto.frame_id(), field));
   RgbdFrame frame;
   frame.frame_id = proto.frame_id();
   frame.timestamp_ns = proto.timestamp_ns();
   if (!proto.has_color())
     return Invalid(field + ".color", "missing (a frame needs a colour image)");
-  if (!proto.has_color_intrinsics())
-    return Invalid(field + ".color_intrinsics", "missing");
-  DISCERN_ASSIGN_OR_RETURN(frame.color_intrinsics,
-                           IntrinsicsFromProto(proto.color_intrinsics(),
-                                               field + ".color_intrinsics"));
+  auto warn = [&](const std::string& w) {
+    if (warnings != nullptr) warnings->push_back(w);
+  };
+  if (!proto.has_color_intrinsics() || proto.color_intrinsics().width() == 0) {
+    // Derived from the image's size: a raw image's stated size, an encoded
+    // one's header (read, not decoded).
+    int width = 0, height = 0;
+    if (proto.color().has_encoded()) {
+      absl::StatusOr<io::ImageHeader> header =
+          io::ReadImageHeader(proto.color().encoded().data());
+      if (!header.ok())
+        return Prefixed(header.status(), field + ".color.encoded.data");
+      width = header->width;
+      height = header->height;
+    } else if (proto.color().has_raw()) {
+      width = static_cast<int>(proto.color().raw().width());
+      height = static_cast<int>(proto.color().raw().height());
+    }
+    if (width <= 0 || height <= 0) {
+      return Invalid(field + ".color_intrinsics",
+                     "missing, and the colour image has no size to derive "
+                     "them from");
+    }
+    frame.color_intrinsics = IntrinsicsFromFieldOfView(width, height);
+    warn(absl::StrCat(field, ".color_intrinsics: missing; ",
+                      DescribeDerivedIntrinsics(frame.color_intrinsics)));
+  } else {
+    DISCERN_ASSIGN_OR_RETURN(frame.color_intrinsics,
+                             IntrinsicsFromProto(proto.color_intrinsics(),
+                                                 field + ".color_intrinsics"));
+  }
   if (proto.color().has_encoded()) {
     DISCERN_RETURN_IF_ERROR(CheckEncodedSize(
         proto.color().encoded().data(), frame.color_intrinsics,
@@ -599,8 +627,37 @@ absl::StatusOr<RgbdFrame> FrameFromProto(const v1::Frame& proto,
       }
     } else {
       if (!has_range_intrinsics) {
-        return Invalid(field + ".range_intrinsics",
-                       "missing (required with a depth image)");
+        // A depth image of the colour image's size is taken as registered to
+        // it; any other size gets intrinsics derived from its own.
+        int width = 0, height = 0;
+        if (proto.range().has_depth_png()) {
+          absl::StatusOr<io::ImageHeader> header =
+              io::ReadImageHeader(proto.range().depth_png().png());
+          if (!header.ok())
+            return Prefixed(header.status(), field + ".range.depth_png.png");
+          width = header->width;
+          height = header->height;
+        } else if (proto.range().has_raw_depth()) {
+          width = static_cast<int>(proto.range().raw_depth().width());
+          height = static_cast<int>(proto.range().raw_depth().height());
+        }
+        if (width <= 0 || height <= 0) {
+          return Invalid(field + ".range_intrinsics",
+                         "missing, and the depth image has no size to derive "
+                         "them from");
+        }
+        if (width == frame.color_intrinsics.width &&
+            height == frame.color_intrinsics.height) {
+          frame.range_intrinsics = frame.color_intrinsics;
+          warn(absl::StrCat(field,
+                            ".range_intrinsics: missing; the depth image has "
+                            "the colour image's size and is taken as "
+                            "registered to it (the colour intrinsics)"));
+        } else {
+          frame.range_intrinsics = IntrinsicsFromFieldOfView(width, height);
+          warn(absl::StrCat(field, ".range_intrinsics: missing; ",
+                            DescribeDerivedIntrinsics(frame.range_intrinsics)));
+        }
       }
       if (proto.range().has_depth_png()) {
         DISCERN_RETURN_IF_ERROR(CheckEncodedSize(

@@ -24,6 +24,7 @@
 
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "Eigen/Geometry"
 #include "absl/status/status.h"
@@ -68,9 +69,14 @@ absl::Status CheckFrameId(std::string_view frame_id, const std::string& field);
 // The core frame of a wire frame (colour, range, intrinsics, transform, id,
 // timestamp), validated with Validate(RgbdFrame) as well. The frame_id is
 // checked first (CheckFrameId), before any image is decoded. `field` prefixes
-// every error message.
-absl::StatusOr<RgbdFrame> FrameFromProto(const v1::Frame& proto,
-                                         const std::string& field = "frame");
+// every error message. Missing colour intrinsics are derived from the image's
+// size (IntrinsicsFromFieldOfView, core/common/default_intrinsics.h); missing
+// range intrinsics of a depth image are the colour ones when the sizes agree,
+// else derived the same way; each derivation adds a line to `warnings` (when
+// given) naming the field and the values.
+absl::StatusOr<RgbdFrame> FrameFromProto(
+    const v1::Frame& proto, const std::string& field = "frame",
+    std::vector<std::string>* warnings = nullptr);
 
 struct FrameEncoding {
   // false: raw colour bytes (RGB8/BGR8/MONO8 as the frame has them) and raw

@@ -57,10 +57,14 @@ absl::Status AnalyzeFrame(const pipeline::Pipeline& p,
                           v1::AnalyzeResult* result) {
   const absl::Time start = absl::Now();
   DISCERN_RETURN_IF_ERROR(token.Check("decode"));
-  DISCERN_ASSIGN_OR_RETURN(RgbdFrame frame, DecodeFrame(frame_proto, options));
+  std::vector<std::string> warnings;
+  DISCERN_ASSIGN_OR_RETURN(
+      RgbdFrame frame, DecodeFrame(frame_proto, options, "frame", &warnings));
   const double decode_ms = MsSince(start);
   DISCERN_ASSIGN_OR_RETURN(pipeline::SceneResult scene,
                            p.Analyze(frame, options, &token));
+  scene.warnings.insert(scene.warnings.begin(), warnings.begin(),
+                        warnings.end());
   const absl::Time encode_start = absl::Now();
   std::vector<StageTiming> timings;
   timings.push_back({"decode", decode_ms});

@@ -71,12 +71,13 @@ absl::Status CheckPrerequisites(const pipeline::PipelineOptions& options,
 
 absl::StatusOr<RgbdFrame> DecodeFrame(const v1::Frame& frame,
                                       const pipeline::PipelineOptions& options,
-                                      const std::string& field) {
+                                      const std::string& field,
+                                      std::vector<std::string>* warnings) {
   DISCERN_RETURN_IF_ERROR(wire::CheckFrameId(frame.frame_id(), field));
   // Without a colour image FrameFromProto answers "missing" first.
   if (frame.has_color())
     DISCERN_RETURN_IF_ERROR(CheckPrerequisites(options, frame, field));
-  return FrameFromProto(frame, field);
+  return FrameFromProto(frame, field, warnings);
 }
 
 StreamMessage ReceiveStreamMessage(v1::StreamAnalyzeRequest* request) {

@@ -26,6 +26,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -60,9 +61,11 @@ absl::Status CheckPrerequisites(const pipeline::PipelineOptions& options,
 // size checks read the image headers before decoding). A frame without a
 // colour image gets FrameFromProto's "frame.color: missing" whatever the
 // options.
-absl::StatusOr<RgbdFrame> DecodeFrame(const v1::Frame& frame,
-                                      const pipeline::PipelineOptions& options,
-                                      const std::string& field = "frame");
+// Missing intrinsics are derived (FrameFromProto) with a line in `warnings`.
+absl::StatusOr<RgbdFrame> DecodeFrame(
+    const v1::Frame& frame, const pipeline::PipelineOptions& options,
+    const std::string& field = "frame",
+    std::vector<std::string>* warnings = nullptr);
 
 // One StreamAnalyze message as the stream takes it on receipt.
 struct StreamMessage {

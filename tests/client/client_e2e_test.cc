@@ -258,6 +258,30 @@ TEST_F(ClientE2E, AnalyzesColourDepthAndIntrinsicsFiles) {
   EXPECT_TRUE(fs::exists(out / "synth_000000_labels.png"));
 }
 
+// An 800x600 camera without an intrinsics file: the client sends none (it
+// never takes the Kinect's for another size) and the server derives them
+// from the size, saying so.
+TEST_F(ClientE2E, ImagesOfAnotherSizeWithoutIntrinsicsGetDerivedOnes) {
+  const fs::path tum = TempDir("analyze_800");
+  ASSERT_EQ(Client({"synth", tum.string(), "--frames", "1"}).exit_code, 0);
+  for (const char* kind : {"rgb", "depth"}) {
+    const fs::path path = tum / kind / "synth_000000.png";
+    cv::Mat image = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+    ASSERT_FALSE(image.empty());
+    cv::resize(image, image, cv::Size(800, 600), 0, 0, cv::INTER_NEAREST);
+    ASSERT_TRUE(cv::imwrite(path.string(), image));
+  }
+  const RunResult r = Client(
+      {"--pipeline", "tabletop", "analyze", "--color",
+       (tum / "rgb" / "synth_000000.png").string(), "--depth",
+       (tum / "depth" / "synth_000000.png").string(), "--depth-scale", "5000"});
+  ASSERT_EQ(r.exit_code, 0) << Describe(r);
+  EXPECT_THAT(r.out, HasSubstr("warning: frame.color_intrinsics: missing; "
+                               "derived from the 800x600 image with a "
+                               "60-degree horizontal field of view"));
+  EXPECT_THAT(r.out, HasSubstr("warning: frame.range_intrinsics: missing"));
+}
+
 TEST_F(ClientE2E, RegistersListsShowsAndDeletesAnObject) {
   const fs::path tum = TempDir("register");
   ASSERT_EQ(Client({"synth", tum.string(), "--frames", "1"}).exit_code, 0);

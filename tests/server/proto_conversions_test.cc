@@ -150,6 +150,53 @@ TEST(FrameFromProto, EncodedPngColourDecodesThroughCoreIo) {
                        HasSubstr("frame.color.encoded.data")));
 }
 
+// A frame without intrinsics gets them from its image's size (a 60-degree
+// horizontal field of view, the centre in the middle), with a warning; a
+// depth image of the colour image's size takes the colour intrinsics, another
+// size its own derived ones.
+TEST(FrameFromProto, MissingIntrinsicsAreDerivedFromTheImageSizeWithAWarning) {
+  v1::Frame f = SmallFrame(800, 640);
+  f.clear_color_intrinsics();
+  std::vector<std::string> warnings;
+  ASSERT_OK_AND_ASSIGN(RgbdFrame frame, FrameFromProto(f, "frame", &warnings));
+  EXPECT_EQ(frame.color_intrinsics.width, 800);
+  EXPECT_EQ(frame.color_intrinsics.height, 640);
+  // fx = 400 / tan(30 degrees).
+  EXPECT_NEAR(frame.color_intrinsics.fx, 692.82, 0.01);
+  EXPECT_EQ(frame.color_intrinsics.fy, frame.color_intrinsics.fx);
+  EXPECT_EQ(frame.color_intrinsics.cx, 399.5);
+  EXPECT_EQ(frame.color_intrinsics.cy, 319.5);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_THAT(warnings[0],
+              HasSubstr("frame.color_intrinsics: missing; derived from the "
+                        "800x640 image with a 60-degree horizontal field of "
+                        "view (fx = fy = 692.8"));
+
+  // Registered depth (the colour size): the colour intrinsics.
+  v1::Frame d = SmallFrame(8, 6);
+  AddDepthF32(&d, std::vector<float>(48, 1.0f));
+  d.clear_color_intrinsics();
+  d.clear_range_intrinsics();
+  warnings.clear();
+  ASSERT_OK_AND_ASSIGN(frame, FrameFromProto(d, "frame", &warnings));
+  EXPECT_EQ(frame.range_intrinsics.fx, frame.color_intrinsics.fx);
+  ASSERT_EQ(warnings.size(), 2u);
+  EXPECT_THAT(warnings[1], HasSubstr("frame.range_intrinsics: missing; the "
+                                     "depth image has the colour image's"));
+
+  // An encoded image's size comes from its header.
+  v1::Frame png = SmallFrame(8, 6);
+  ASSERT_OK_AND_ASSIGN(
+      std::string bytes,
+      io::EncodePng(cv::Mat(6, 8, CV_8UC3, cv::Scalar(1, 2, 3))));
+  png.mutable_color()->mutable_encoded()->set_data(bytes);
+  png.clear_color_intrinsics();
+  warnings.clear();
+  ASSERT_OK_AND_ASSIGN(frame, FrameFromProto(png, "frame", &warnings));
+  EXPECT_EQ(frame.color_intrinsics.width, 8);
+  EXPECT_EQ(warnings.size(), 1u);
+}
+
 TEST(FrameFromProto, BadIntrinsicsAreRejectedNamingTheField) {
   v1::Frame f = SmallFrame();
   f.mutable_color_intrinsics()->set_fx(0);
@@ -208,9 +255,11 @@ TEST(FrameFromProto, FloatDepthNanIsNoReadingButInfAndNegativeAreRejected) {
 TEST(FrameFromProto, DepthNeedsRangeIntrinsicsOfItsSize) {
   v1::Frame f = SmallFrame(2, 1);
   AddDepthU16(&f, {1000, 1000}, 1000.0);
-  f.clear_range_intrinsics();
-  EXPECT_THAT(FrameFromProto(f), StatusIs(absl::StatusCode::kInvalidArgument,
-                                          HasSubstr("frame.range_intrinsics")));
+  f.mutable_range_intrinsics()->set_width(3);
+  EXPECT_THAT(FrameFromProto(f),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("frame.range_intrinsics: size 3x1 differs "
+                                 "from the depth image's 2x1")));
   AddDepthU16(&f, {1000, 1000}, 1000.0);
   f.mutable_range()->mutable_raw_depth()->mutable_data()->resize(2);
   EXPECT_THAT(FrameFromProto(f),
