@@ -541,6 +541,29 @@ absl::Status CheckEncodedSize(std::string_view bytes,
   return absl::OkStatus();
 }
 
+// The size an image states before decoding: an encoded one's header, a raw
+// one's fields; for intrinsics derived from it.
+absl::StatusOr<cv::Size> StatedSize(bool encoded, const std::string& bytes,
+                                    uint32_t raw_width, uint32_t raw_height,
+                                    const std::string& bytes_field,
+                                    const std::string& intrinsics_field,
+                                    const char* what) {
+  int width = static_cast<int>(std::min<uint32_t>(raw_width, 1u << 30));
+  int height = static_cast<int>(std::min<uint32_t>(raw_height, 1u << 30));
+  if (encoded) {
+    absl::StatusOr<io::ImageHeader> header = io::ReadImageHeader(bytes);
+    if (!header.ok()) return Prefixed(header.status(), bytes_field);
+    width = header->width;
+    height = header->height;
+  }
+  if (width <= 0 || height <= 0) {
+    return Invalid(intrinsics_field,
+                   absl::StrCat("missing, and the ", what,
+                                " image has no size to derive them from"));
+  }
+  return cv::Size(width, height);
+}
+
 }  // namespace
 
 absl::StatusOr<RgbdFrame> FrameFromProto(const v1::Frame& proto,
@@ -558,24 +581,13 @@ absl::StatusOr<RgbdFrame> FrameFromProto(const v1::Frame& proto,
   if (!proto.has_color_intrinsics() || proto.color_intrinsics().width() == 0) {
     // Derived from the image's size: a raw image's stated size, an encoded
     // one's header (read, not decoded).
-    int width = 0, height = 0;
-    if (proto.color().has_encoded()) {
-      absl::StatusOr<io::ImageHeader> header =
-          io::ReadImageHeader(proto.color().encoded().data());
-      if (!header.ok())
-        return Prefixed(header.status(), field + ".color.encoded.data");
-      width = header->width;
-      height = header->height;
-    } else if (proto.color().has_raw()) {
-      width = static_cast<int>(proto.color().raw().width());
-      height = static_cast<int>(proto.color().raw().height());
-    }
-    if (width <= 0 || height <= 0) {
-      return Invalid(field + ".color_intrinsics",
-                     "missing, and the colour image has no size to derive "
-                     "them from");
-    }
-    frame.color_intrinsics = IntrinsicsFromFieldOfView(width, height);
+    DISCERN_ASSIGN_OR_RETURN(
+        const cv::Size size,
+        StatedSize(proto.color().has_encoded(), proto.color().encoded().data(),
+                   proto.color().raw().width(), proto.color().raw().height(),
+                   field + ".color.encoded.data", field + ".color_intrinsics",
+                   "colour"));
+    frame.color_intrinsics = IntrinsicsFromFieldOfView(size.width, size.height);
     warn(absl::StrCat(field, ".color_intrinsics: missing; ",
                       DescribeDerivedIntrinsics(frame.color_intrinsics)));
   } else {
@@ -629,23 +641,15 @@ absl::StatusOr<RgbdFrame> FrameFromProto(const v1::Frame& proto,
       if (!has_range_intrinsics) {
         // A depth image of the colour image's size is taken as registered to
         // it; any other size gets intrinsics derived from its own.
-        int width = 0, height = 0;
-        if (proto.range().has_depth_png()) {
-          absl::StatusOr<io::ImageHeader> header =
-              io::ReadImageHeader(proto.range().depth_png().png());
-          if (!header.ok())
-            return Prefixed(header.status(), field + ".range.depth_png.png");
-          width = header->width;
-          height = header->height;
-        } else if (proto.range().has_raw_depth()) {
-          width = static_cast<int>(proto.range().raw_depth().width());
-          height = static_cast<int>(proto.range().raw_depth().height());
-        }
-        if (width <= 0 || height <= 0) {
-          return Invalid(field + ".range_intrinsics",
-                         "missing, and the depth image has no size to derive "
-                         "them from");
-        }
+        DISCERN_ASSIGN_OR_RETURN(
+            const cv::Size size,
+            StatedSize(proto.range().has_depth_png(),
+                       proto.range().depth_png().png(),
+                       proto.range().raw_depth().width(),
+                       proto.range().raw_depth().height(),
+                       field + ".range.depth_png.png",
+                       field + ".range_intrinsics", "depth"));
+        const int width = size.width, height = size.height;
         if (width == frame.color_intrinsics.width &&
             height == frame.color_intrinsics.height) {
           frame.range_intrinsics = frame.color_intrinsics;
