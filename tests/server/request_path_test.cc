@@ -34,9 +34,8 @@ const v1::Frame& SmallFrame() {
   return *frame;
 }
 
-// A colour-only frame whose colour image is a valid 4096 x 4096 PNG (about 50
-// KB; decoding it takes ~50 MB and tens of milliseconds), with intrinsics of
-// its size.
+// A colour-only frame whose colour image is a valid 4096 x 4096 grey PNG (a
+// few KB that decode to 50 MB as BGR), with intrinsics of its size.
 v1::Frame ColourOnlyBigPng() {
   v1::Frame f = SmallFrame();
   f.clear_range();
@@ -100,8 +99,19 @@ TEST(DecodeFrame, RangePrerequisiteIsCheckedBeforeTheColourIsDecoded) {
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("frame.range: structure_discovery needs "
                                  "range data (depth or points)")));
-  std::printf("refused in %.3f ms\n",
+  std::printf("a %zu-byte PNG of 4096 x 4096 refused in %.3f ms\n",
+              f.color().encoded().data().size(),
               absl::ToDoubleMilliseconds(absl::Now() - start));
+  // With range data the same frame is decoded: what the check spares.
+  v1::Frame decodable = f;
+  const float point[3] = {0.0f, 0.0f, 1.0f};
+  decodable.mutable_range()->mutable_points()->set_xyz(
+      std::string(reinterpret_cast<const char*>(point), sizeof(point)));
+  const absl::Time decode_start = absl::Now();
+  ASSERT_OK_AND_ASSIGN(RgbdFrame big, DecodeFrame(decodable, {}));
+  EXPECT_EQ(big.color.cols, 4096);
+  std::printf("with range data it is decoded in %.1f ms\n",
+              absl::ToDoubleMilliseconds(absl::Now() - decode_start));
   // The frame_id cap comes first, and a frame without colour keeps its
   // "frame.color: missing" whatever the options.
   v1::Frame long_id = f;
