@@ -104,6 +104,13 @@ const std::vector<Field>& Fields() {
       {"num_threads", 0, 256, true,
        "threads for the roles (0 = all hardware threads; results identical)",
        nullptr, &ObjectOptions::num_threads},
+      {"flat_normal_deg", 0, 90, false,
+       "a point of a support's footprint has its normal within this of the "
+       "support's, degrees",
+       &ObjectOptions::flat_normal_deg},
+      {"second_support", 0, 1, true,
+       "1: objects also stand on a second surface parallel to the support",
+       nullptr, &ObjectOptions::second_support},
       {"keep_no_depth", 0, 2, true,
        "a part's pixels without depth in its object: 0 none, 1 holes, 2 all",
        nullptr, &ObjectOptions::keep_no_depth},
@@ -210,6 +217,32 @@ absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell) {
 // ---------------------------------------------------------------------------
 // Support plane.
 
+// The unit normal at a cell from central differences `r` cells apart, towards
+// the camera; false where a difference spans a depth jump or a hole.
+bool CellNormal(const Grid& g, int x, int y, int r, float jump,
+                Eigen::Vector3f& n) {
+  if (x - r < 0 || y - r < 0 || x + r >= g.width || y + r >= g.height)
+    return false;
+  const Eigen::Vector3f& c = g.point[g.Index(x, y)];
+  const Eigen::Vector3f& l = g.point[g.Index(x - r, y)];
+  const Eigen::Vector3f& rr = g.point[g.Index(x + r, y)];
+  const Eigen::Vector3f& u = g.point[g.Index(x, y - r)];
+  const Eigen::Vector3f& d = g.point[g.Index(x, y + r)];
+  if (!IsValidPoint(c) || !IsValidPoint(l) || !IsValidPoint(rr) ||
+      !IsValidPoint(u) || !IsValidPoint(d))
+    return false;
+  const float lim = jump * c.z() * r;
+  if (std::abs(l.z() - c.z()) > lim || std::abs(rr.z() - c.z()) > lim ||
+      std::abs(u.z() - c.z()) > lim || std::abs(d.z() - c.z()) > lim)
+    return false;
+  n = (rr - l).cross(d - u);
+  const float norm = n.norm();
+  if (!(norm > 1e-12f)) return false;
+  n /= norm;
+  if (n.dot(c) > 0) n = -n;
+  return true;
+}
+
 // A small deterministic generator (the same picks on every platform).
 struct Lcg {
   uint64_t state = 0x853c49e6748fea9bULL;
@@ -301,20 +334,55 @@ float Height(const Eigen::Vector4f& plane, const Eigen::Vector3f& p) {
 struct SupportSearch {
   SupportSurface surface;
   Footprint footprint;
+  // A second surface parallel to the support at another height (a shelf, a
+  // second table), with its own footprint; objects stand on it too.
+  bool second_found = false;
+  Eigen::Vector4f second_plane = Eigen::Vector4f::Zero();
+  Footprint second_footprint;
 };
 
 SupportSearch FindSupport(const Grid& g, const ObjectOptions& o,
                           std::optional<Eigen::Vector4f> hint) {
   SupportSearch out;
   // A fixed, even subsample of the points: RANSAC scores hypotheses on it.
-  std::vector<Eigen::Vector3f> valid;
+  std::vector<int> valid;
   for (size_t i = 0; i < g.point.size(); ++i)
-    if (IsValidPoint(g.point[i])) valid.push_back(g.point[i]);
+    if (IsValidPoint(g.point[i])) valid.push_back(static_cast<int>(i));
   if (valid.size() < 50) return out;
   constexpr size_t kSample = 1500;
   std::vector<Eigen::Vector3f> sample;
+  std::vector<int> sample_cell;
   const size_t step = std::max<size_t>(1, valid.size() / kSample);
-  for (size_t i = 0; i < valid.size(); i += step) sample.push_back(valid[i]);
+  for (size_t i = 0; i < valid.size(); i += step) {
+    sample.push_back(g.point[valid[i]]);
+    sample_cell.push_back(valid[i]);
+  }
+  // A sample point is flat for a plane when its surface normal can be read
+  // and is within flat_normal_deg of the plane's; the points of a wall that
+  // meet a plane along a line are not.
+  const float jump = static_cast<float>(o.max_relative_jump);
+  const float cos_flat = static_cast<float>(
+      std::cos(o.flat_normal_deg * 3.14159265358979323846 / 180.0));
+  std::vector<Eigen::Vector3f> sample_normal(sample.size());
+  std::vector<char> has_normal(sample.size(), 0);
+  for (size_t i = 0; i < sample.size(); ++i) {
+    has_normal[i] =
+        CellNormal(g, sample_cell[i] % g.width, sample_cell[i] / g.width, 2,
+                   jump, sample_normal[i]);
+  }
+  auto flat = [&](size_t i, const Eigen::Vector4f& plane) {
+    return has_normal[i] &&
+           std::abs(sample_normal[i].dot(plane.head<3>())) >= cos_flat;
+  };
+  // The footprint of a plane: the hull of its flat inliers in the sample.
+  auto footprint_of = [&](const Eigen::Vector4f& plane, Footprint& fp) {
+    std::vector<Eigen::Vector3f> in;
+    for (size_t i = 0; i < sample.size(); ++i)
+      if (std::abs(Height(plane, sample[i])) <= o.ransac_distance_m &&
+          flat(i, plane))
+        in.push_back(sample[i]);
+    fp.Build(plane, in);
+  };
   const float dist = static_cast<float>(o.ransac_distance_m);
   const float above_min = static_cast<float>(o.above_min_m);
   const float max_h = static_cast<float>(o.max_height_m);
@@ -397,7 +465,7 @@ SupportSearch FindSupport(const Grid& g, const ObjectOptions& o,
     if (!hint.has_value() &&
         (-c.plane.y() < cos_tilt || 4 * c.inliers < largest))
       continue;
-    c.footprint.Build(c.plane, inliers_of(c.plane, sample));
+    footprint_of(c.plane, c.footprint);
     for (const Eigen::Vector3f& p : sample) {
       const float h = Height(c.plane, p);
       c.above += h > above_min && h <= max_h && c.footprint.Contains(p);
@@ -408,6 +476,54 @@ SupportSearch FindSupport(const Grid& g, const ObjectOptions& o,
   out.surface.found = true;
   out.surface.plane = chosen->plane;
   out.footprint = chosen->footprint;
+  if (!o.second_support) return out;
+  // A second surface: the height over the support (within max_height_m of it
+  // either way) shared by the most flat points that are neither on the
+  // support nor above it, within +-ransac_distance_m, refitted; read on every
+  // third cell each way (a shelf's strip of board holds few of the sample's
+  // points).
+  constexpr int kSecondStride = 3;
+  std::vector<std::pair<float, int>> heights;
+  const Eigen::Vector3f up = out.surface.plane.head<3>();
+  for (int y = 0; y < g.height; y += kSecondStride) {
+    for (int x = 0; x < g.width; x += kSecondStride) {
+      const int i = g.Index(x, y);
+      if (!g.Valid(i)) continue;
+      const float h = Height(out.surface.plane, g.point[i]);
+      if (std::abs(h) <= dist || std::abs(h) > max_h) continue;
+      Eigen::Vector3f nrm;
+      if (!CellNormal(g, x, y, 2, jump, nrm) ||
+          std::abs(nrm.dot(up)) < cos_flat)
+        continue;
+      if (h > above_min && out.footprint.Contains(g.point[i])) continue;
+      heights.emplace_back(h, i);
+    }
+  }
+  std::sort(heights.begin(), heights.end());
+  size_t best_lo = 0, best_count = 0;
+  for (size_t lo = 0, hi = 0; lo < heights.size(); ++lo) {
+    while (hi < heights.size() &&
+           heights[hi].first - heights[lo].first <= 2.0f * dist)
+      ++hi;
+    if (hi - lo > best_count) {
+      best_count = hi - lo;
+      best_lo = lo;
+    }
+  }
+  if (best_count < 50) return out;
+  std::vector<Eigen::Vector3f> in;
+  for (size_t j = best_lo; j < best_lo + best_count; ++j)
+    in.push_back(g.point[heights[j].second]);
+  Eigen::Vector4f second;
+  if (!FitPlaneLs(in, second) || std::abs(second.head<3>().dot(up)) < cos_flat)
+    return out;
+  // Its footprint: the flat points within ransac_distance_m of it.
+  in.clear();
+  for (const auto& [h, i] : heights)
+    if (std::abs(Height(second, g.point[i])) <= dist) in.push_back(g.point[i]);
+  out.second_found = true;
+  out.second_plane = second;
+  out.second_footprint.Build(second, in);
   return out;
 }
 
@@ -436,6 +552,14 @@ void Classify(Grid& g, const SupportSearch& support, const ObjectOptions& o) {
       g.cls[i] = kAbove;
     } else {
       g.cls[i] = kOutside;
+    }
+    if (g.cls[i] == kAbove || !support.second_found) continue;
+    // Above the second surface inside its footprint: above a support too.
+    const float h2 = Height(support.second_plane, p);
+    if (h2 > above_min && h2 <= max_h &&
+        support.second_footprint.Contains(p, o.footprint_margin_m)) {
+      g.cls[i] = kAbove;
+      g.h[i] = h2;
     }
   }
 }
@@ -583,32 +707,6 @@ struct UnionFind {
     parent[b] = a;  // the better-ranked (lower index) root stays
   }
 };
-
-// The unit normal at a cell from central differences `r` cells apart, towards
-// the camera; false where a difference spans a depth jump or a hole.
-bool CellNormal(const Grid& g, int x, int y, int r, float jump,
-                Eigen::Vector3f& n) {
-  if (x - r < 0 || y - r < 0 || x + r >= g.width || y + r >= g.height)
-    return false;
-  const Eigen::Vector3f& c = g.point[g.Index(x, y)];
-  const Eigen::Vector3f& l = g.point[g.Index(x - r, y)];
-  const Eigen::Vector3f& rr = g.point[g.Index(x + r, y)];
-  const Eigen::Vector3f& u = g.point[g.Index(x, y - r)];
-  const Eigen::Vector3f& d = g.point[g.Index(x, y + r)];
-  if (!IsValidPoint(c) || !IsValidPoint(l) || !IsValidPoint(rr) ||
-      !IsValidPoint(u) || !IsValidPoint(d))
-    return false;
-  const float lim = jump * c.z() * r;
-  if (std::abs(l.z() - c.z()) > lim || std::abs(rr.z() - c.z()) > lim ||
-      std::abs(u.z() - c.z()) > lim || std::abs(d.z() - c.z()) > lim)
-    return false;
-  n = (rr - l).cross(d - u);
-  const float norm = n.norm();
-  if (!(norm > 1e-12f)) return false;
-  n /= norm;
-  if (n.dot(c) > 0) n = -n;
-  return true;
-}
 
 struct Contact {
   int cells = 0;

@@ -5,9 +5,11 @@
 // structures and scene segmentation into
 //   - a role for every structure (StructureRole: OBJECT, SUPPORT, BACKGROUND,
 //     UNKNOWN), decided from the frame's own geometry: the support plane (found
-//     here by RANSAC on the range data, or given by the pipeline), the share of
-//     the structure's points on it, above it inside its footprint, below it or
-//     outside it, the structure's 3D extent and how much of it has no depth.
+//     here by RANSAC on the range data, or given by the pipeline; a second
+//     surface parallel to it, a shelf or a second table, supports objects
+//     too), the share of the structure's points on it, above it inside its
+//     footprint, below it or outside it, the structure's 3D extent and how
+//     much of it has no depth.
 //     OBJECT is given to the objects of the object segmentation only, so that
 //     the OBJECT structures are one per object; a structure that looks like an
 //     object without being one of them (a part, an alternative) is UNKNOWN;
@@ -71,6 +73,16 @@ struct ObjectOptions {
   // its inliers (metres): a wall standing at the support's edge projects onto
   // the edge and is not above it.
   double footprint_margin_m = 0.0;
+  // A plane's footprint is the hull of its inliers whose surface normal can
+  // be read and is within this many degrees of the plane's: a wall meeting
+  // the plane along a line adds nothing to it. [0, 90]
+  double flat_normal_deg = 45.0;
+  // 1: a second surface parallel to the support (normal within
+  // flat_normal_deg), within max_height_m of it, is found among the points
+  // neither on nor above the support, and what stands on it inside its
+  // footprint is above a support too (a shelf, a second table). 0: one
+  // support.
+  int second_support = 1;
   // Roles. SUPPORT: at least this share of a structure's points on the
   // support. OBJECT: at least object_min_above of them above it and a 3D
   // extent (longest side) of at most object_max_extent_m. BACKGROUND: at least

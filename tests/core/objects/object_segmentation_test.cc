@@ -9,6 +9,7 @@
 #include <map>
 #include <set>
 
+#include "core/synth/clutter_generator.h"
 #include "core/synth/scene_generator.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -232,6 +233,36 @@ TEST(ObjectSegmentationTest, StackedBoxesStayApart) {
   EXPECT_EQ(apart, stacked);
 }
 
+TEST(ObjectSegmentationTest, ObjectsOnASecondSurfaceAreFound) {
+  // Clutter scenes with a shelf or a second table: what stands on it is found
+  // (IoU >= 0.5) with a second support, and is not above the one support
+  // without it. No object comes from the background (wall, floor, furniture:
+  // one segment of label 0).
+  int on_second = 0, found = 0, found_without = 0;
+  for (uint64_t seed = 1; seed <= 6; ++seed) {
+    ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
+                         synth::GenerateClutterScene({.seed = seed}));
+    ASSERT_OK_AND_ASSIGN(ObjectSegmentation with, SegmentTruth(scene));
+    ASSERT_OK_AND_ASSIGN(ObjectSegmentation without,
+                         SegmentTruth(scene, {.second_support = 0}));
+    for (const synth::SceneObject& o : scene.objects) {
+      if (o.resting_on != 0) continue;
+      ++on_second;
+      found +=
+          BestObjectIoU(scene.instance_labels, o.id, with.object_labels) >= 0.5;
+      found_without += BestObjectIoU(scene.instance_labels, o.id,
+                                     without.object_labels) >= 0.5;
+    }
+    EXPECT_LT(BestObjectIoU(scene.instance_labels, 0, with.object_labels), 0.05)
+        << "seed " << seed;
+  }
+  ASSERT_GT(on_second, 0);
+  EXPECT_EQ(found_without, 0);
+  // Measured: 8 of the 10 objects on a second surface in seeds 1-6.
+  EXPECT_EQ(on_second, 10);
+  EXPECT_GE(found, 8);
+}
+
 TEST(ObjectSegmentationTest, ResultsAreIdenticalForAnyThreadCount) {
   for (uint64_t seed : {4, 9}) {
     ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
@@ -317,7 +348,7 @@ TEST(ObjectSegmentationTest, BadInputIsRefusedByName) {
   EXPECT_EQ(o.cell_px, ObjectOptions().cell_px);  // unchanged on error
   ASSERT_OK(SetObjectOption(o, "min_convexity", 0.1));
   EXPECT_EQ(o.min_convexity, 0.1);
-  EXPECT_EQ(ListObjectOptions().size(), 24u);
+  EXPECT_EQ(ListObjectOptions().size(), 26u);
 }
 
 }  // namespace

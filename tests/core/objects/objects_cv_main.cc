@@ -6,16 +6,99 @@
 //
 //   objects_cv --folds=5 --pipeline=structure_discovery \
 //     --grid="min_convexity=-0.1,0,0.1;above_min_m=0.008,0.012,0.016"
+//   objects_cv --clutter=30 --simple=30 --misses
+// (--misses: also how each synthetic object is found or missed)
 
 #include <cstdlib>
 #include <iostream>
+#include <map>
+#include <set>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "core/synth/clutter_generator.h"
 #include "core/synth/scene_generator.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 #include "tests/core/objects/object_cv.h"
+
+namespace {
+
+// How the defaults' object segmentation treats each ground-truth object of a
+// synthetic scene: found (an object with IoU >= 0.5); merged (the object
+// overlapping it most covers at least half of it), in the scene segmentation
+// when the segment overlapping it most also holds 20 % of another object, else
+// by the joining rules; split (several objects cover half of it); mostly
+// uncovered, on the second surface or elsewhere. False objects have half their
+// pixels on no ground-truth object.
+struct Misses {
+  int found = 0, merged_in_segment = 0, merged_by_joining = 0, split = 0,
+      second_surface = 0, uncovered = 0, false_objects = 0;
+};
+
+void CountMisses(const discern::objects_cv::CvScene& s,
+                 const std::set<int>& on_second, Misses& out) {
+  absl::StatusOr<discern::objects::ObjectSegmentation> seg =
+      discern::objects::SegmentObjects(s.frame, s.structures, s.labels, {},
+                                       s.support);
+  if (!seg.ok()) return;
+  std::map<int, int> truth_area, object_area;
+  std::map<std::pair<int, int>, int> truth_object, truth_segment;
+  for (int y = 0; y < s.truth.rows; ++y) {
+    for (int x = 0; x < s.truth.cols; ++x) {
+      const int t = s.truth.at<int32_t>(y, x);
+      const int o = seg->object_labels.at<int32_t>(y, x);
+      const int l = s.labels.at<int32_t>(y, x);
+      ++truth_area[t];
+      if (o >= 0) {
+        ++object_area[o];
+        ++truth_object[{t, o}];
+      }
+      if (l >= 0) ++truth_segment[{t, l}];
+    }
+  }
+  for (const auto& [t, area] : truth_area) {
+    if (t < 2) continue;
+    double best_iou = 0;
+    int most = 0, covered = 0;
+    for (const auto& [k, v] : truth_object) {
+      if (k.first != t) continue;
+      covered += v;
+      most = std::max(most, v);
+      best_iou = std::max(best_iou, static_cast<double>(v) /
+                                        (area + object_area[k.second] - v));
+    }
+    if (best_iou >= 0.5) {
+      ++out.found;
+    } else if (2 * most >= area) {
+      int segment = -1, segment_overlap = 0;
+      for (const auto& [k, v] : truth_segment) {
+        if (k.first == t && v > segment_overlap) {
+          segment_overlap = v;
+          segment = k.second;
+        }
+      }
+      bool spans = false;
+      for (const auto& [k, v] : truth_segment)
+        spans |= k.second == segment && k.first >= 2 && k.first != t &&
+                 5 * v >= truth_area[k.first];
+      ++(spans ? out.merged_in_segment : out.merged_by_joining);
+    } else if (2 * covered >= area) {
+      ++out.split;
+    } else {
+      ++(on_second.count(t) ? out.second_surface : out.uncovered);
+    }
+  }
+  for (const auto& [o, area] : object_area) {
+    int background = 0;
+    for (const auto& [k, v] : truth_object)
+      if (k.second == o && k.first < 2) background += v;
+    out.false_objects += 2 * background >= area;
+  }
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace discern::objects_cv;
@@ -27,6 +110,7 @@ int main(int argc, char** argv) {
   Segmenter segmenter = Segmenter::kStructureDiscovery;
   std::string dump;
   int clutter = 0, simple = 0;  // synthetic scenes scored with the defaults
+  bool misses = false;          // --misses: how each synthetic object fares
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a.rfind("--folds=", 0) == 0) {
@@ -37,6 +121,8 @@ int main(int argc, char** argv) {
       clutter = std::atoi(a.c_str() + 10);
     } else if (a.rfind("--simple=", 0) == 0) {
       simple = std::atoi(a.c_str() + 9);
+    } else if (a == "--misses") {
+      misses = true;
     } else if (a.rfind("--dump=", 0) == 0) {
       dump = a.substr(7);
     } else if (a == "--pipeline=tabletop") {
@@ -84,6 +170,7 @@ int main(int argc, char** argv) {
   for (const auto& [count, is_clutter] :
        {std::pair{simple, false}, std::pair{clutter, true}}) {
     std::vector<CvScene> synth_scenes;
+    Misses missed;
     for (int i = 1; i <= count; ++i) {
       absl::StatusOr<discern::synth::SyntheticScene> sc =
           is_clutter ? discern::synth::GenerateClutterScene(
@@ -95,6 +182,18 @@ int main(int argc, char** argv) {
           Prepare((is_clutter ? "clutter_" : "synthetic_") + std::to_string(i),
                   is_clutter ? "clutter" : "synthetic", std::move(sc->frame),
                   sc->instance_labels, segmenter);
+      if (prepared.ok() && misses) {
+        // Objects on the second surface, or stacked on one that is.
+        std::set<int> on_second;
+        for (bool grew = true; grew;) {
+          grew = false;
+          for (const discern::synth::SceneObject& o : sc->objects)
+            if (!on_second.count(o.id) &&
+                (o.resting_on == 0 || on_second.count(o.resting_on)))
+              grew = on_second.insert(o.id).second;
+        }
+        CountMisses(*prepared, on_second, missed);
+      }
       if (prepared.ok()) synth_scenes.push_back(*std::move(prepared));
     }
     std::vector<SceneScore> scores;
@@ -110,6 +209,14 @@ int main(int argc, char** argv) {
                                            : "synthetic simple, defaults",
                                 Pool(ptrs))
                 << "\n";
+    if (misses && !ptrs.empty()) {
+      std::cout << "  objects: found " << missed.found << ", merged in the "
+                << "scene segmentation " << missed.merged_in_segment
+                << ", merged by joining " << missed.merged_by_joining
+                << ", split " << missed.split << ", on the second surface "
+                << missed.second_surface << ", uncovered " << missed.uncovered
+                << "; false objects " << missed.false_objects << "\n";
+    }
     if (!dump.empty()) {
       for (const CvScene& sc : synth_scenes) scenes->push_back(sc);
     }
