@@ -29,6 +29,20 @@
 namespace discern::server {
 namespace {
 
+// Sanitizer builds run the server several times slower (and LeakSanitizer
+// scans the heap at exit): time bounds stretch by this factor there.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr double kSlowdown = 5.0;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+constexpr double kSlowdown = 5.0;
+#else
+constexpr double kSlowdown = 1.0;
+#endif
+#else
+constexpr double kSlowdown = 1.0;
+#endif
+
 // A discern-server child process with its stdout on a pipe.
 class ServerProcess {
  public:
@@ -326,7 +340,7 @@ TEST(ServerBinary, SigtermEndsLongAnalysesWithinTheGracePeriodPlusASecond) {
   server.Signal(SIGTERM);
   EXPECT_EQ(server.Wait(absl::Seconds(10)), 0);
   const double seconds = absl::ToDoubleSeconds(absl::Now() - sent);
-  EXPECT_LE(seconds, 1.0 + 1.0) << "grace 1 s";
+  EXPECT_LE(seconds, 1.0 + 1.0 * kSlowdown) << "grace 1 s";
   for (std::thread& t : clients) t.join();
   EXPECT_EQ(answered.load(), 4);  // every call got a status
   std::printf("SIGTERM with 4 long analyses: exited after %.2f s\n", seconds);
