@@ -25,9 +25,9 @@ each frame from its write to its result:
         discern_active_streams (sampled every 0.5 s from its metrics endpoint) must never pass 16.
   - solo again: 30 frames, once the server has no analysis in flight (it must get there within 15 s).
 The three parts are processes of their own (this script with --well-behaved / --hostile), so that they share
-no interpreter lock, and the hostile one runs at nice 19: on a small machine the attackers' own Python work
-then does not take the CPU the measurement is about, while what the server does for them runs at its normal
-priority.
+no interpreter lock, and the hostile one runs under SCHED_IDLE (on CPU time nothing else wants): on a small
+machine the attackers' own Python work then does not take the CPU the measurement is about, while what the
+server does for them runs at its normal priority.
 
 Asserts: the well-behaved client's p99 under attack is at most 2x its solo p99 (the larger of the two solo
 runs, so that load from outside the test that starts midway does not fail it; a frame not answered within 30 s
@@ -226,7 +226,7 @@ def well_behaved(address):
     report("END", state)
 
 
-# --- The hostile client (its own process, nice 19) -----------------------------------------------------------
+# --- The hostile client (its own process, SCHED_IDLE) --------------------------------------------------------
 def hostile(address):
     bomb_png, big_png = png(16384, 16384), png(4096, 4096)
     stats = {"bomb_bytes": len(bomb_png), "big_png_bytes": len(big_png)}
@@ -440,17 +440,25 @@ sampler.start()
 rss_start_mb = status_kb(proc.pid, "VmRSS") / 1024.0
 
 
-def role(name, niceness):
+def idle_priority():
+    """In the child before exec: only CPU time no other process wants (every thread it starts inherits it)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, OSError):
+        os.nice(19)
+
+
+def role(name, idle):
     return subprocess.Popen([sys.executable, os.path.abspath(__file__), name, address, STUBS],
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-                            preexec_fn=(lambda: os.nice(niceness)) if niceness else None)
+                            preexec_fn=idle_priority if idle else None)
 
 
-hostile_proc = role("--hostile", 19)
+hostile_proc = role("--hostile", True)
 ready = line_of(hostile_proc, "READY") or {}
 print("hostile client ready: PNG bomb of %s bytes for 16384 x 16384, colour-only frame with %s bytes of PNG for "
       "4096 x 4096" % (ready.get("bomb_bytes"), ready.get("big_png_bytes")), flush=True)
-client = role("--well-behaved", 0)
+client = role("--well-behaved", False)
 frame_name = line_of(client, "FRAME")
 solo = line_of(client, "SOLO") or []
 print("well-behaved client: %s, structure discovery, one frame at a time on one stream" % frame_name)
