@@ -382,15 +382,13 @@ absl::StatusOr<PlaneSegmentation> SegmentTabletop(
       }
     }
     if (support >= 0 && !candidates[support].prism.empty()) {
-      pcl::PointIndices::Ptr prism_indices(new pcl::PointIndices);
-      prism_indices->indices = candidates[support].prism;
       pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(
           new pcl::search::KdTree<pcl::PointXYZ>);
       tree->setInputCloud(work.cloud, std::make_shared<const pcl::Indices>(
                                           candidates[support].prism));
       std::vector<pcl::PointIndices> clusters;
       if (absl::Status s = ExtractEuclideanClusters(
-              *work.cloud, prism_indices->indices, *tree,
+              *work.cloud, candidates[support].prism, *tree,
               options.cluster_tolerance_m, options.min_cluster_points,
               options.max_cluster_points, clusters);
           !s.ok()) {

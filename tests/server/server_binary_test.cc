@@ -21,6 +21,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/server/server_test_util.h"
+#include "tests/testing/sanitizers.h"
 
 #ifndef DISCERN_SERVER_BINARY
 #error "DISCERN_SERVER_BINARY must name the discern-server executable"
@@ -29,19 +30,7 @@
 namespace discern::server {
 namespace {
 
-// Sanitizer builds run the server several times slower (and LeakSanitizer
-// scans the heap at exit): time bounds stretch by this factor there.
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-constexpr double kSlowdown = 5.0;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-constexpr double kSlowdown = 5.0;
-#else
-constexpr double kSlowdown = 1.0;
-#endif
-#else
-constexpr double kSlowdown = 1.0;
-#endif
+constexpr double kSlowdown = ::discern::testing::kSanitizerSlowdown;
 
 // A discern-server child process with its stdout on a pipe.
 class ServerProcess {
