@@ -230,6 +230,11 @@ const std::vector<OptionEntry>& OptionTable() {
        [](RecognizeOptions& o) -> void* { return &o.sift.double_image; }},
       {"sift.sigma", "SIFT base blur, pixels.", Kind::kDouble, 0.5, 5, false,
        [](RecognizeOptions& o) -> void* { return &o.sift.sigma; }},
+      {"sift.max_pixels",
+       "pixels of SIFT's first octave at most; a larger search area is "
+       "scaled down first (bounds one uninterruptible SIFT call).",
+       Kind::kInt, 65536, 8388608, false,
+       [](RecognizeOptions& o) -> void* { return &o.sift.max_pixels; }},
   };
   return *table;
 }

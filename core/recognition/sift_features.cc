@@ -1,6 +1,7 @@
 #include "core/recognition/sift_features.h"
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 #include <string>
 
@@ -35,7 +36,20 @@ absl::Status Validate(const SiftOptions& options) {
     return absl::InvalidArgumentError(
         absl::StrCat("sift.sigma must be in [0.5, 5], got ", options.sigma));
   }
+  if (options.max_pixels < (1 << 16) || options.max_pixels > (1 << 23)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sift.max_pixels must be in [65536, 8388608], got ",
+                     options.max_pixels));
+  }
   return absl::OkStatus();
+}
+
+double SiftBaseScale(const cv::Size& size, const SiftOptions& options) {
+  const double doubling =
+      options.double_image || size.width < 16 || size.height < 16 ? 2.0 : 1.0;
+  const double pixels = static_cast<double>(size.width) * size.height;
+  if (pixels <= 0.0) return doubling;
+  return std::min(doubling, std::sqrt(options.max_pixels / pixels));
 }
 
 absl::StatusOr<cv::Mat> ToGray(const cv::Mat& image) {
@@ -78,22 +92,33 @@ absl::StatusOr<SiftFeatures> ExtractSift(const cv::Mat& gray,
         cv::SIFT::create(0, options.octave_layers, options.contrast_threshold,
                          options.edge_threshold, options.sigma);
     cv::Mat descriptors;
-    if (options.double_image || gray.cols < 16 || gray.rows < 16) {
+    // OpenCV always doubles its input, so the image is resized by half the
+    // first octave's scale: not at all for Lowe's doubling, by 0.5 to start
+    // at the original resolution, by less for an image over max_pixels.
+    const double resize = SiftBaseScale(gray.size(), options) / 2.0;
+    if (resize >= 1.0) {
       sift->detectAndCompute(gray, mask, out.keypoints, descriptors);
     } else {
-      // OpenCV doubles its input; giving it the image halved starts the pyramid
-      // at the original resolution.
-      cv::Mat half, half_mask;
-      cv::resize(gray, half, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+      cv::Mat small, small_mask;
+      const cv::Size size(std::max(1, cvRound(gray.cols * resize)),
+                          std::max(1, cvRound(gray.rows * resize)));
+      cv::resize(gray, small, size, 0, 0, cv::INTER_AREA);
       if (!mask.empty()) {
-        cv::resize(mask, half_mask, half.size(), 0, 0, cv::INTER_NEAREST);
+        cv::resize(mask, small_mask, size, 0, 0, cv::INTER_NEAREST);
       }
-      sift->detectAndCompute(half, half_mask, out.keypoints, descriptors);
+      sift->detectAndCompute(small, small_mask, out.keypoints, descriptors);
+      // Pixel centres map back as x = (x' + 0.5) / s - 0.5, per axis (the
+      // rounded size makes the two factors differ slightly); sizes by the
+      // mean factor, and the octave by the whole octaves the resize skipped.
+      const float sx = static_cast<float>(gray.cols) / size.width;
+      const float sy = static_cast<float>(gray.rows) / size.height;
+      const int skipped =
+          static_cast<int>(std::lround(std::log2(0.5 * (sx + sy))));
       for (cv::KeyPoint& k : out.keypoints) {
-        // Half-image pixel centres map back as x = 2 x' + 0.5.
-        k.pt = k.pt * 2.0f + cv::Point2f(0.5f, 0.5f);
-        k.size *= 2.0f;
-        const int octave = static_cast<int8_t>(k.octave & 255) + 1;
+        k.pt = cv::Point2f((k.pt.x + 0.5f) * sx - 0.5f,
+                           (k.pt.y + 0.5f) * sy - 0.5f);
+        k.size *= 0.5f * (sx + sy);
+        const int octave = static_cast<int8_t>(k.octave & 255) + skipped;
         k.octave = (k.octave & ~255) | (octave & 255);
       }
     }

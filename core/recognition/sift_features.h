@@ -33,7 +33,19 @@ struct SiftOptions {
   // back: the same pyramid from octave 0 up, about 4x less work, but the
   // finest-scale keypoints (octave -1) are lost.
   bool double_image = true;
+  // The pixels of SIFT's first octave at most (the image after Lowe's
+  // doubling, or as given when double_image is false). A larger image is
+  // scaled down to this budget before the detector runs and its keypoints are
+  // mapped back, so that one call costs at most about 0.3 s (OpenCV's SIFT
+  // cannot be interrupted, and its cost grows with the pixels: 2.7 s for a
+  // doubled 2560x1920 image). The default keeps a doubled 640x480 frame (1.2
+  // MP) as it is. Range: [65536, 8388608].
+  int max_pixels = 1 << 21;
 };
+
+// The factor SIFT's first octave has relative to an image of `size`: 2 when
+// doubled, 1 when not, less when that would exceed max_pixels.
+double SiftBaseScale(const cv::Size& size, const SiftOptions& options);
 
 // OK, or kInvalidArgument naming the first field out of range.
 absl::Status Validate(const SiftOptions& options);

@@ -171,6 +171,39 @@ BENCHMARK(BM_SiftOnly)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
+// One SIFT call (Lowe's doubling allowed) on the scene resized to a width of
+// N pixels (4:3): up to sift.max_pixels (2 MP in the first octave) the cost
+// grows with the pixels, beyond it the image is searched scaled down, so one
+// call, which nothing can interrupt, stays bounded whatever the image size.
+void BM_SiftLargeImage(benchmark::State& state) {
+  const cv::Mat gray = ColorAsGray(SceneFrame());
+  const int width = static_cast<int>(state.range(0));
+  cv::Mat image;
+  cv::resize(gray, image, cv::Size(width, width * 3 / 4), 0, 0,
+             cv::INTER_CUBIC);
+  const SiftOptions options;
+  size_t n = 0;
+  const double cpu0 = ProcessCpuSeconds();
+  for (auto _ : state) {
+    absl::StatusOr<SiftFeatures> f = ExtractSift(image, cv::Mat(), options);
+    if (!f.ok()) std::abort();
+    n = f->keypoints.size();
+  }
+  state.counters["process_cpu_ms"] = 1e3 * (ProcessCpuSeconds() - cpu0) /
+                                     static_cast<double>(state.iterations());
+  state.counters["keypoints"] = static_cast<double>(n);
+  const double s = SiftBaseScale(image.size(), options);
+  state.counters["first_octave_mpx"] = s * s * image.total() / 1e6;
+}
+BENCHMARK(BM_SiftLargeImage)
+    ->Arg(640)
+    ->Arg(1280)
+    ->Arg(2560)
+    ->Arg(4096)
+    ->ArgName("width")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
 // Adding one model to an index that already holds N (includes the Bentley-Saxe
 // merges it triggers).
 void BM_AddModel(benchmark::State& state) {

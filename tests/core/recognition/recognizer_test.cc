@@ -8,6 +8,7 @@
 #include <thread>
 #include <vector>
 
+#include "core/common/status_macros.h"
 #include "core/recognition/object_model.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -469,20 +470,9 @@ TEST(Recognizer, RenamedAndRemovedModelsShowInDetections) {
   EXPECT_TRUE(found.empty());
 }
 
-TEST(Recognizer, FindsBoxInClutteredScene) {
-  DISCERN_REQUIRE_DATA(box_path, "images/box.png");
-  DISCERN_REQUIRE_DATA(scene_path, "images/box_in_scene.png");
-  const cv::Mat box = cv::imread(box_path.string(), cv::IMREAD_GRAYSCALE);
-  const cv::Mat scene = cv::imread(scene_path.string(), cv::IMREAD_GRAYSCALE);
-  ASSERT_FALSE(box.empty());
-  ASSERT_FALSE(scene.empty());
-  ASSERT_OK_AND_ASSIGN(ObjectModel model,
-                       BuildModel("box", {TrainingImage{.image = box}}));
-  model.id = 7;
-  ASSERT_OK_AND_ASSIGN(auto recognizer, Recognizer::Create());
-  ASSERT_OK(recognizer->AddModel(model));
-  ASSERT_OK_AND_ASSIGN(std::vector<Detection> found,
-                       recognizer->Recognize(GrayFrame(scene)));
+// The box of images/box.png found in images/box_in_scene.png, the scene
+// resized by `scale` (pixel centres map as x' = (x + 0.5) scale - 0.5).
+void ExpectBoxFound(const std::vector<Detection>& found, double scale) {
   ASSERT_EQ(found.size(), 1u);
   const Detection& d = found[0];
   EXPECT_EQ(d.label, "box");
@@ -491,35 +481,100 @@ TEST(Recognizer, FindsBoxInClutteredScene) {
   std::vector<cv::Point2f> quad;
   for (const auto& p : d.quad) quad.emplace_back(p.x(), p.y());
   printf(
-      "box: %d inliers, confidence %.3f, quad (%.1f, %.1f) (%.1f, %.1f) (%.1f, "
-      "%.1f) (%.1f, %.1f)\n",
-      d.inlier_count, d.confidence, quad[0].x, quad[0].y, quad[1].x, quad[1].y,
-      quad[2].x, quad[2].y, quad[3].x, quad[3].y);
+      "box at scale %.1f: %d inliers, confidence %.3f, quad (%.1f, %.1f) "
+      "(%.1f, %.1f) (%.1f, %.1f) (%.1f, %.1f)\n",
+      scale, d.inlier_count, d.confidence, quad[0].x, quad[0].y, quad[1].x,
+      quad[1].y, quad[2].x, quad[2].y, quad[3].x, quad[3].y);
+  auto at = [scale](float x, float y) {
+    return cv::Point2f(static_cast<float>((x + 0.5) * scale - 0.5),
+                       static_cast<float>((y + 0.5) * scale - 0.5));
+  };
   // Hand-measured on the image (pixels): points on the box's visible face (its
   // top-left corner, the "BASTONCINI" lettering, the "PAN DUCALE" label, the
   // photo of the biscuits, the visible lower-left part) must be inside the
   // quad; points on the rice box, the book, the bag below and the wall to the
   // left must not.
-  for (const cv::Point2f p :
-       {cv::Point2f(125, 170), cv::Point2f(140, 215), cv::Point2f(175, 205),
-        cv::Point2f(215, 240), cv::Point2f(240, 280), cv::Point2f(105, 258)}) {
+  for (const cv::Point2f p : {at(125, 170), at(140, 215), at(175, 205),
+                              at(215, 240), at(240, 280), at(105, 258)}) {
     EXPECT_GT(cv::pointPolygonTest(quad, p, false), 0)
         << "box point " << p << " not inside the quad";
   }
-  for (const cv::Point2f p : {cv::Point2f(310, 240), cv::Point2f(300, 100),
-                              cv::Point2f(150, 330), cv::Point2f(60, 200)}) {
+  for (const cv::Point2f p :
+       {at(310, 240), at(300, 100), at(150, 330), at(60, 200)}) {
     EXPECT_LT(cv::pointPolygonTest(quad, p, false), 0)
         << "clutter point " << p << " inside the quad";
   }
   // The box's top-left corner, measured at (119, 162), is the quad's first
   // vertex (the image's (0, 0)).
-  EXPECT_NEAR(quad[0].x, 119.0f, 6.0f);
-  EXPECT_NEAR(quad[0].y, 162.0f, 6.0f);
+  EXPECT_NEAR(quad[0].x, at(119, 162).x, 6.0 * scale);
+  EXPECT_NEAR(quad[0].y, at(119, 162).y, 6.0 * scale);
   EXPECT_GE(d.inlier_count, 30);
   EXPECT_GT(d.confidence, 0.5);
   EXPECT_LE(d.confidence, 1.0);
   EXPECT_FALSE(d.has_3d);
   EXPECT_EQ(d.structure, -1);
+}
+
+struct BoxPair {
+  cv::Mat box;
+  cv::Mat scene;
+};
+
+BoxPair LoadBoxPair(const std::filesystem::path& box_path,
+                    const std::filesystem::path& scene_path) {
+  BoxPair pair{cv::imread(box_path.string(), cv::IMREAD_GRAYSCALE),
+               cv::imread(scene_path.string(), cv::IMREAD_GRAYSCALE)};
+  EXPECT_FALSE(pair.box.empty());
+  EXPECT_FALSE(pair.scene.empty());
+  return pair;
+}
+
+absl::StatusOr<std::vector<Detection>> FindBox(const cv::Mat& box,
+                                               const cv::Mat& scene) {
+  DISCERN_ASSIGN_OR_RETURN(ObjectModel model,
+                           BuildModel("box", {TrainingImage{.image = box}}));
+  model.id = 7;
+  DISCERN_ASSIGN_OR_RETURN(auto recognizer, Recognizer::Create());
+  DISCERN_RETURN_IF_ERROR(recognizer->AddModel(model));
+  return recognizer->Recognize(GrayFrame(scene));
+}
+
+TEST(Recognizer, FindsBoxInClutteredScene) {
+  DISCERN_REQUIRE_DATA(box_path, "images/box.png");
+  DISCERN_REQUIRE_DATA(scene_path, "images/box_in_scene.png");
+  const BoxPair pair = LoadBoxPair(box_path, scene_path);
+  ASSERT_OK_AND_ASSIGN(std::vector<Detection> found,
+                       FindBox(pair.box, pair.scene));
+  ExpectBoxFound(found, 1.0);
+}
+
+// Images over sift.max_pixels are searched scaled down to it (SIFT cannot be
+// interrupted, so one call must stay short), with their keypoints mapped back:
+// the box is still found, and where it is, in a scene five times the size
+// (2560x1920; its first octave would have 19.7 MP doubled) and by a model
+// registered from a photo four times the size (1296x892, 4.6 MP doubled).
+TEST(Recognizer, FindsBoxInSceneOverThePixelBudget) {
+  DISCERN_REQUIRE_DATA(box_path, "images/box.png");
+  DISCERN_REQUIRE_DATA(scene_path, "images/box_in_scene.png");
+  const BoxPair pair = LoadBoxPair(box_path, scene_path);
+  cv::Mat large_scene;
+  cv::resize(pair.scene, large_scene, cv::Size(), 5.0, 5.0, cv::INTER_CUBIC);
+  ASSERT_LT(SiftBaseScale(large_scene.size(), SiftOptions{}), 1.0);
+  ASSERT_OK_AND_ASSIGN(std::vector<Detection> found,
+                       FindBox(pair.box, large_scene));
+  ExpectBoxFound(found, 5.0);
+}
+
+TEST(Recognizer, FindsBoxByModelOverThePixelBudget) {
+  DISCERN_REQUIRE_DATA(box_path, "images/box.png");
+  DISCERN_REQUIRE_DATA(scene_path, "images/box_in_scene.png");
+  const BoxPair pair = LoadBoxPair(box_path, scene_path);
+  cv::Mat large_box;
+  cv::resize(pair.box, large_box, cv::Size(), 4.0, 4.0, cv::INTER_CUBIC);
+  ASSERT_LT(SiftBaseScale(large_box.size(), SiftOptions{}), 2.0);
+  ASSERT_OK_AND_ASSIGN(std::vector<Detection> found,
+                       FindBox(large_box, pair.scene));
+  ExpectBoxFound(found, 1.0);
 }
 
 }  // namespace
