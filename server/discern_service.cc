@@ -11,6 +11,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
+#include "core/common/cancel.h"
 #include "core/common/status_macros.h"
 #include "grpcpp/support/proto_buffer_reader.h"
 #include "server/logging.h"
@@ -733,7 +734,10 @@ grpc::ServerUnaryReactor* DiscernService::RegisterObject(
       "RegisterObject", context, request_bytes, response_bytes, true,
       [](const v1::RegisterObjectRequest& request,
          v1::RegisterObjectResponse* response, const pipeline::Pipeline& p,
-         const CancelToken&) -> absl::Status {
+         const CancelToken& token) -> absl::Status {
+        // The call's deadline and cancellation reach the analysis of a
+        // from_structure frame and the SIFT of each training image.
+        const ScopedCancel scope(&token);
         const bool from_structure = request.has_from_structure();
         if (from_structure == (request.images_size() > 0)) {
           return absl::InvalidArgumentError(

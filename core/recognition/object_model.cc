@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/cancel.h"
 #include "core/common/status_macros.h"
 #include "core/geometry/range_projection.h"
 #include "core/geometry/upsample.h"
@@ -284,6 +285,9 @@ absl::StatusOr<ObjectModel> BuildModel(const std::string& label,
   ObjectModel model;
   model.label = label;
   for (size_t i = 0; i < images.size(); ++i) {
+    // A cancelled registration extracts no more images (each one is a single
+    // SIFT call, bounded by sift.max_pixels).
+    DISCERN_RETURN_IF_ERROR(CheckCancel("registration"));
     DISCERN_ASSIGN_OR_RETURN(TrainingView view,
                              BuildView(images[i], i, options));
     model.views.push_back(std::move(view));

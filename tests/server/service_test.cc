@@ -4,7 +4,10 @@
 // cancellation, admission limits, message size limits, token auth, health,
 // reflection, model management, server info and metrics.
 
+#include <sys/resource.h>
+
 #include <atomic>
+#include <cstdio>
 #include <set>
 #include <thread>
 
@@ -14,6 +17,7 @@
 #include "gtest/gtest.h"
 #include "protos/grpc/health/v1/health.grpc.pb.h"
 #include "tests/server/server_test_util.h"
+#include "tests/testing/sanitizers.h"
 #include "tests/testing/status_matchers.h"
 // Last: it pulls in <resolv.h>, whose _res macro breaks Eigen headers included
 // after it.
@@ -272,6 +276,49 @@ TEST_F(ServiceTest, DeadlineExceededStopsTheCall) {
   request.mutable_options()->CopyFrom(TabletopOptions());
   *request.mutable_frame() = SmallFrames()[0];
   EXPECT_TRUE(stub_->Analyze(&again, request, &response).ok());
+}
+
+double ProcessCpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_utime.tv_usec * 1e-6 + u.ru_stime.tv_sec +
+         u.ru_stime.tv_usec * 1e-6;
+}
+
+// A registration from a structure analyses its frame first: the call's
+// deadline stops that analysis inside structure discovery, so the server
+// spends almost no CPU after the client has been told DEADLINE_EXCEEDED (100
+// thresholds a modality take about 2.3 s to the end).
+TEST_F(ServiceTest, DeadlineStopsARegistrationsAnalysis) {
+  v1::RegisterObjectRequest request;
+  request.set_label("slow");
+  v1::FrameStructure* fs = request.mutable_from_structure();
+  *fs->mutable_frame() = FullFrame();
+  auto& params = *fs->mutable_options()->mutable_parameters();
+  params["structure.image_k_min"] = 20;
+  params["structure.image_k_max"] = 1000;
+  params["structure.image_k_step"] = 10;
+  params["structure.range_k_min"] = 0.1;
+  params["structure.range_k_max"] = 10;
+  params["structure.range_k_step"] = 0.1;
+  v1::RegisterObjectResponse response;
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() +
+                       std::chrono::milliseconds(300));
+  const grpc::Status status =
+      stub_->RegisterObject(&context, request, &response);
+  ASSERT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED)
+      << status.error_message();
+  const double cpu0 = ProcessCpuSeconds();
+  absl::SleepFor(absl::Milliseconds(1500));
+  const double after_s = ProcessCpuSeconds() - cpu0;
+  printf("CPU in the 1.5 s after the deadline: %.0f ms\n", 1e3 * after_s);
+  EXPECT_LT(after_s, 0.25 * discern::testing::kSanitizerSlowdown);
+  // Nothing was registered.
+  v1::ListObjectsResponse list;
+  grpc::ClientContext list_context;
+  ASSERT_TRUE(stub_->ListObjects(&list_context, {}, &list).ok());
+  EXPECT_EQ(list.models_size(), 0);
 }
 
 TEST_F(ServiceTest, CancellingAStreamEndsItOnTheServer) {
