@@ -307,13 +307,7 @@ TEST(ServerBinary, SigtermEndsLongAnalysesWithinTheGracePeriodPlusASecond) {
   ASSERT_EQ(frames.size(), 1u);
   v1::AnalyzeRequest request;
   *request.mutable_frame() = frames[0];
-  auto& params = *request.mutable_options()->mutable_parameters();
-  params["structure.image_k_min"] = 20;
-  params["structure.image_k_max"] = 1000;
-  params["structure.image_k_step"] = 10;
-  params["structure.range_k_min"] = 0.1;
-  params["structure.range_k_max"] = 10;
-  params["structure.range_k_step"] = 0.1;
+  *request.mutable_options() = testing::SlowStructureOptions();
   std::vector<std::thread> clients;
   std::atomic<int> answered{0};
   for (int i = 0; i < 4; ++i) {

@@ -83,6 +83,20 @@ inline v1::AnalyzeOptions TabletopOptions() {
   return o;
 }
 
+// Structure discovery with 100 thresholds a modality: within the budgets, and
+// about 2.3 s on a 640x480 frame, for the tests of deadlines and shutdown.
+inline v1::AnalyzeOptions SlowStructureOptions() {
+  v1::AnalyzeOptions o;
+  auto& params = *o.mutable_parameters();
+  params["structure.image_k_min"] = 20;
+  params["structure.image_k_max"] = 1000;
+  params["structure.image_k_step"] = 10;
+  params["structure.range_k_min"] = 0.1;
+  params["structure.range_k_max"] = 10;
+  params["structure.range_k_step"] = 0.1;
+  return o;
+}
+
 }  // namespace discern::server::testing
 
 #endif  // DISCERN_TESTS_SERVER_SERVER_TEST_UTIL_H_

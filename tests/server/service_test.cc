@@ -294,13 +294,7 @@ TEST_F(ServiceTest, DeadlineStopsARegistrationsAnalysis) {
   request.set_label("slow");
   v1::FrameStructure* fs = request.mutable_from_structure();
   *fs->mutable_frame() = FullFrame();
-  auto& params = *fs->mutable_options()->mutable_parameters();
-  params["structure.image_k_min"] = 20;
-  params["structure.image_k_max"] = 1000;
-  params["structure.image_k_step"] = 10;
-  params["structure.range_k_min"] = 0.1;
-  params["structure.range_k_max"] = 10;
-  params["structure.range_k_step"] = 0.1;
+  *fs->mutable_options() = testing::SlowStructureOptions();
   v1::RegisterObjectResponse response;
   grpc::ClientContext context;
   context.set_deadline(std::chrono::system_clock::now() +
