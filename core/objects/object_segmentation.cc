@@ -111,6 +111,10 @@ const std::vector<Field>& Fields() {
       {"second_support", 0, 1, true,
        "1: objects also stand on a second surface parallel to the support",
        nullptr, &ObjectOptions::second_support},
+      {"support_band_cells", 0, 8, true,
+       "rings of cells on the support next to a part's cells above it that "
+       "its object keeps",
+       nullptr, &ObjectOptions::support_band_cells},
       {"keep_no_depth", 0, 2, true,
        "a part's pixels without depth in its object: 0 none, 1 holes, 2 all",
        nullptr, &ObjectOptions::keep_no_depth},
@@ -915,6 +919,35 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   // keep_no_depth 1 the holes inside it (at least 5 of the 8 neighbours, or
   // of the cells two away, above the support in the same part), with 2 all.
   std::vector<uint8_t> hole(g.point.size(), 0);
+  // Cells on the support next to a part's cells above it (support_band_cells
+  // rings, within the same part) belong to its object too: an object's
+  // lowest pixels are within support_distance_m of the plane.
+  if (options.support_band_cells > 0) {
+    std::vector<int> band;  // cells on the support in a part, not yet kept
+    for (size_t i = 0; i < g.cls.size(); ++i)
+      if (g.cls[i] == kOn && g.seg[i] >= 0 && part[g.seg[i]])
+        band.push_back(static_cast<int>(i));
+    std::vector<int> grown, rest;
+    for (int ring = 0; ring < options.support_band_cells && !band.empty();
+         ++ring) {
+      grown.clear();
+      rest.clear();
+      for (int i : band) {
+        const int gx = i % g.width, gy = i / g.width;
+        bool next_to = false;
+        for (int dy = -1; dy <= 1 && !next_to; ++dy)
+          for (int dx = -1; dx <= 1 && !next_to; ++dx) {
+            const int x = gx + dx, y = gy + dy;
+            if (x < 0 || y < 0 || x >= g.width || y >= g.height) continue;
+            const int j = g.Index(x, y);
+            next_to = g.seg[j] == g.seg[i] && (g.cls[j] == kAbove || hole[j]);
+          }
+        (next_to ? grown : rest).push_back(i);
+      }
+      for (int i : grown) hole[i] = 1;
+      band.swap(rest);
+    }
+  }
   if (options.keep_no_depth != 0) {
     for (int gy = 0; gy < g.height; ++gy) {
       for (int gx = 0; gx < g.width; ++gx) {
@@ -957,7 +990,8 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
         const int l = row[x];
         if (l < 0 || l >= n || !part[l]) continue;
         const uint8_t cls = g.cls[g.Index(x / c, gy)];
-        if (cls != kAbove && !(cls == kNoDepth && hole[g.Index(x / c, gy)]))
+        if (cls != kAbove &&
+            !((cls == kNoDepth || cls == kOn) && hole[g.Index(x / c, gy)]))
           continue;
         inst[x] = root_of[l];
         ++count[root_of[l]];

@@ -119,6 +119,11 @@ struct ObjectOptions {
   // without depth mostly surrounded by the part's cells above the support:
   // grazing angles, specular spots), 2 all of them.
   int keep_no_depth = 1;
+  // Rings of cells on the support (within support_distance_m of it) next to a
+  // part's cells above it, in the same scene segment, that its object keeps:
+  // an object's lowest pixels are as close to the plane as the table's, and
+  // above_min_m alone cuts them off. [0, 8]
+  int support_band_cells = 3;
   // Threads for the roles; 0 = all hardware threads. Results are identical for
   // any count.
   int num_threads = 0;

@@ -348,7 +348,7 @@ TEST(ObjectSegmentationTest, BadInputIsRefusedByName) {
   EXPECT_EQ(o.cell_px, ObjectOptions().cell_px);  // unchanged on error
   ASSERT_OK(SetObjectOption(o, "min_convexity", 0.1));
   EXPECT_EQ(o.min_convexity, 0.1);
-  EXPECT_EQ(ListObjectOptions().size(), 26u);
+  EXPECT_EQ(ListObjectOptions().size(), 27u);
 }
 
 }  // namespace

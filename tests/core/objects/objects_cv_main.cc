@@ -106,7 +106,8 @@ int main(int argc, char** argv) {
   // The grid the shipped defaults were chosen from (docs/objects.md).
   std::string grid_spec =
       "min_convexity=-0.1,-0.05,0;segment_min_above=0.35,0.5,0.65;"
-      "above_min_m=0.006,0.008,0.012;keep_no_depth=0,1,2";
+      "above_min_m=0.006,0.008,0.012;keep_no_depth=0,1,2;"
+      "support_band_cells=0,1,2,3,4";
   Segmenter segmenter = Segmenter::kStructureDiscovery;
   std::string dump;
   int clutter = 0, simple = 0;  // synthetic scenes scored with the defaults
