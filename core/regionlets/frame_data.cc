@@ -41,16 +41,17 @@ absl::StatusOr<FrameData> PrepareFrame(const RgbdFrame& frame,
                                        const FrameDataOptions& o) {
   if (absl::Status s = Validate(o); !s.ok()) return s;
   if (absl::Status s = Validate(frame); !s.ok()) return s;
-  if (frame.range_kind == RangeKind::kNone) {
-    return absl::InvalidArgumentError(
-        "range_kind: structure discovery needs range data (depth or points)");
-  }
-  absl::StatusOr<PointCloud> full = geometry::RangeInColorFrame(frame);
-  if (!full.ok()) return full.status();
   FrameData data;
   data.image_size = frame.color.size();
   data.rgb = ColorAsRgb(frame);
   data.focal_px = 0.5 * (frame.color_intrinsics.fx + frame.color_intrinsics.fy);
+  if (frame.range_kind == RangeKind::kNone) {
+    data.has_range = false;
+    data.owner = cv::Mat(data.image_size, CV_32SC1, cv::Scalar(-1));
+    return data;
+  }
+  absl::StatusOr<PointCloud> full = geometry::RangeInColorFrame(frame);
+  if (!full.ok()) return full.status();
   int stride = 1;
   if (full->IsOrganized() && o.range_target_width > 0 &&
       full->width > o.range_target_width) {

@@ -36,8 +36,9 @@ struct FrameDataOptions {
 
 absl::Status Validate(const FrameDataOptions& options);
 
-// kInvalidArgument for an invalid frame (Validate(RgbdFrame)), a frame without
-// range data, or invalid options.
+// kInvalidArgument for an invalid frame (Validate(RgbdFrame)) or invalid
+// options. A colour-only frame (RangeKind::kNone) gives FrameData without
+// points (has_range false, owner all -1), for image segmentations only.
 absl::StatusOr<FrameData> PrepareFrame(const RgbdFrame& frame,
                                        const FrameDataOptions& options = {});
 

@@ -32,6 +32,9 @@ struct FrameData {
   cv::Size image_size;    // colour image
   cv::Mat rgb;            // CV_8UC3, RGB order, colour image size
   double focal_px = 0.0;  // colour camera's mean focal length (pixels)
+  // false for a colour-only frame: `cloud`, `pixels` and `pixel_of_point` are
+  // empty, `owner` is all -1 and only image segmentations apply.
+  bool has_range = true;
   PointCloud cloud;  // range points in the colour camera frame (metres), maybe
                      // subsampled
   int range_stride = 1;  // grid subsampling applied to organized range data

@@ -140,6 +140,21 @@ class Scorer {
         bins_(bins),
         width_(data.image_size.width),
         height_(data.image_size.height) {
+    // Without range data only the 2D cues count (appearance, compactness,
+    // colour histogram); the 3D features are not computed.
+    const double range_w = data.has_range ? 1.0 : 0.0;
+    regionlet_w_ = {o.w_appearance,
+                    o.shape_model == kShapeNone ? 0.0 : range_w * o.w_shape,
+                    range_w * o.w_self_continuity, range_w * o.w_verticality,
+                    o.w_compactness};
+    cell_w_ = {range_w * o.w_self_continuity, range_w * o.w_verticality,
+               o.w_compactness};
+    pair_w_ = {range_w * o.w_pair_continuity,
+               range_w * o.w_concavity,
+               range_w * o.w_projection,
+               range_w * o.w_alignment,
+               o.w_color,
+               range_w * o.w_surface};
     // One padding row (plus a pixel) on each side: the 4-neighbours of any
     // pixel are addressable, and read 0 outside the image rows.
     mask_.assign(static_cast<size_t>(width_) * height_ + 2 * (width_ + 1), 0);
@@ -216,6 +231,11 @@ class Scorer {
   const ScoringOptions& o_;
   const std::vector<uint16_t>& bins_;
   const int width_, height_;
+  // The weights of Eq. 4 (regionlet and sub-regionlet) and Eq. 6, in the
+  // order of the feature arrays; the 3D ones 0 without range data.
+  std::array<double, 5> regionlet_w_;
+  std::array<double, 3> cell_w_;
+  std::array<double, 6> pair_w_;
   std::vector<uint8_t>
       mask_;  // the regionlet's pixels, at mask_[width_ + 1 + p]
   // Per-regionlet scratch, reused (no allocation once grown).
@@ -440,9 +460,7 @@ RegionletScore Scorer::Score(const Regionlet& r) {
     c.verticality = Verticality(c.pca, c.pix, c.mean_z);
     c.compactness = Compactness(c.area, c.perimeter);
     const double v[3] = {c.self_continuity, c.verticality, c.compactness};
-    const double w[3] = {o_.w_self_continuity, o_.w_verticality,
-                         o_.w_compactness};
-    c.log_phi = LogMean(v, w, 3);
+    c.log_phi = LogMean(v, cell_w_.data(), 3);
   }
   for (size_t t = pixel_tail; t < r.pixels.size(); ++t)
     perimeter += perimeter_of(r.pixels[t]);
@@ -497,12 +515,9 @@ RegionletScore Scorer::Score(const Regionlet& r) {
   const double verticality = Verticality(pca, all_pix, mean_z);
   const double compactness =
       Compactness(static_cast<int>(r.pixels.size()), perimeter);
-  const double shape_w = o_.shape_model == kShapeNone ? 0.0 : o_.w_shape;
   const double rv[5] = {appearance, shape, self_continuity, verticality,
                         compactness};
-  const double rw[5] = {o_.w_appearance, shape_w, o_.w_self_continuity,
-                        o_.w_verticality, o_.w_compactness};
-  const double log_phi_r = LogMean(rv, rw, 5);
+  const double log_phi_r = LogMean(rv, regionlet_w_.data(), 5);
 
   // Pairwise terms (Eq. 6) on neighbouring sub-regionlets, each unordered pair
   // evaluated once.
@@ -553,11 +568,8 @@ RegionletScore Scorer::Score(const Regionlet& r) {
       double inter = 0.0;
       if (a.area > 0 && b.area > 0) inter = HistogramIntersection(a, b);
       const double values[6] = {pc, cv, proj, align, inter, surf};
-      const double weights[6] = {o_.w_pair_continuity, o_.w_concavity,
-                                 o_.w_projection,      o_.w_alignment,
-                                 o_.w_color,           o_.w_surface};
       for (int k = 0; k < 6; ++k) sums[k] += values[k];
-      const double lp = LogMean(values, weights, 6);
+      const double lp = LogMean(values, pair_w_.data(), 6);
       ++npairs;
       pair_log_sum[i] += lp;
       pair_log_sum[j] += lp;
@@ -592,24 +604,35 @@ RegionletScore Scorer::Score(const Regionlet& r) {
 
   const double inv_sub = nsub > 0 ? 1.0 / nsub : 0.0,
                inv_pairs = npairs > 0 ? 1.0 / npairs : 0.0;
-  out.features = {{"appearance", appearance},
-                  {"shape", shape},
-                  {"self_continuity", self_continuity},
-                  {"verticality", verticality},
-                  {"compactness", compactness},
-                  {"sub_self_continuity", sub_sums[0] * inv_sub},
-                  {"sub_verticality", sub_sums[1] * inv_sub},
-                  {"sub_compactness", sub_sums[2] * inv_sub},
-                  {"pair_continuity", sums[0] * inv_pairs},
-                  {"concavity", sums[1] * inv_pairs},
-                  {"projection", sums[2] * inv_pairs},
-                  {"alignment", sums[3] * inv_pairs},
-                  {"color_histogram", sums[4] * inv_pairs},
-                  {"surface_compatibility", sums[5] * inv_pairs},
-                  {"log_phi_regionlet", log_phi_r},
-                  {"log_children", children},
-                  {"subregionlets", static_cast<double>(nsub)},
-                  {"pairs", static_cast<double>(npairs)}};
+  if (data_.has_range) {
+    out.features = {{"appearance", appearance},
+                    {"shape", shape},
+                    {"self_continuity", self_continuity},
+                    {"verticality", verticality},
+                    {"compactness", compactness},
+                    {"sub_self_continuity", sub_sums[0] * inv_sub},
+                    {"sub_verticality", sub_sums[1] * inv_sub},
+                    {"sub_compactness", sub_sums[2] * inv_sub},
+                    {"pair_continuity", sums[0] * inv_pairs},
+                    {"concavity", sums[1] * inv_pairs},
+                    {"projection", sums[2] * inv_pairs},
+                    {"alignment", sums[3] * inv_pairs},
+                    {"color_histogram", sums[4] * inv_pairs},
+                    {"surface_compatibility", sums[5] * inv_pairs},
+                    {"log_phi_regionlet", log_phi_r},
+                    {"log_children", children},
+                    {"subregionlets", static_cast<double>(nsub)},
+                    {"pairs", static_cast<double>(npairs)}};
+  } else {
+    out.features = {{"appearance", appearance},
+                    {"compactness", compactness},
+                    {"sub_compactness", sub_sums[2] * inv_sub},
+                    {"color_histogram", sums[4] * inv_pairs},
+                    {"log_phi_regionlet", log_phi_r},
+                    {"log_children", children},
+                    {"subregionlets", static_cast<double>(nsub)},
+                    {"pairs", static_cast<double>(npairs)}};
+  }
 
   // Centroid and PCA box of its points.
   out.centroid = pca.mean.cast<float>();

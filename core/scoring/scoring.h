@@ -116,7 +116,11 @@ struct RegionletScore {
   float plane_rms_m = 0.0f;
 };
 
-// One score per regionlet (same order). kInvalidArgument for invalid options or
+// One score per regionlet (same order). Without range data
+// (FrameData::has_range false) only the 2D features enter the score and the
+// features list: appearance, compactness, sub_compactness and color_histogram
+// (with the log terms and counts); the 3D ones are absent, not zero.
+// kInvalidArgument for invalid options or
 // regionlets that do not belong to `data` (pixel or point indices out of
 // range).
 absl::StatusOr<std::vector<RegionletScore>> ScoreRegionlets(

@@ -152,9 +152,26 @@ absl::Status Validate(const StructureOptions& o) {
   return scoring::Validate(ScoringOptionsOf(o));
 }
 
-absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
-                                                   const StructureOptions& o) {
-  if (absl::Status s = Validate(o); !s.ok()) return s;
+absl::StatusOr<StructureResult> DiscoverStructures(
+    const RgbdFrame& frame, const StructureOptions& options) {
+  if (absl::Status s = Validate(options); !s.ok()) return s;
+  // A colour-only frame is analysed image-only: no range segmentations, and
+  // regionlets and their cells need no points.
+  const StructureOptions* chosen = &options;
+  StructureOptions image_only;
+  if (frame.range_kind == RangeKind::kNone) {
+    if (!options.use_image) {
+      return absl::FailedPreconditionError(
+          "use_image: 0 leaves only the range segmentations, and the frame has "
+          "no range data (a depth image or a point cloud)");
+    }
+    image_only = options;
+    image_only.use_range = 0;
+    image_only.min_regionlet_points = 0;
+    image_only.min_cell_points = 0;
+    chosen = &image_only;
+  }
+  const StructureOptions& o = *chosen;
   const Clock::time_point t_total = Clock::now();
   StructureResult result;
   auto stage = [&](const char* name, double ms) {
@@ -484,7 +501,8 @@ absl::StatusOr<StructureResult> DiscoverStructures(const RgbdFrame& frame,
         s.features.push_back({"demoted_by_iou", ranking->demoted_by_iou[id]});
         s.features.push_back(
             {"covered_fraction", ranking->covered_fraction[id]});
-        s.features.push_back({"plane_rms_m", sc.plane_rms_m});
+        if (data.has_range)
+          s.features.push_back({"plane_rms_m", sc.plane_rms_m});
         s.box = r.box;
         s.mask = cv::Mat::zeros(r.box.height(), r.box.width(), CV_8UC1);
         // One division per run of pixels in one row, not per pixel.

@@ -154,8 +154,12 @@ struct StructureResult {
 absl::Status Validate(const StructureOptions& options);
 
 // Structure discovery on one frame (any colour/range resolutions and R,t).
-// kInvalidArgument for invalid options, an invalid frame (Validate(RgbdFrame))
-// or a frame without range data.
+// A colour-only frame (RangeKind::kNone) is analysed image-only whatever
+// use_range says: image segmentations, regionlets without points, and only the
+// 2D cues of the scoring (the 3D features are absent from
+// Structure::features, and point_labels is empty). kInvalidArgument for
+// invalid options or an invalid frame (Validate(RgbdFrame));
+// kFailedPrecondition for a colour-only frame with use_image = 0.
 absl::StatusOr<StructureResult> DiscoverStructures(
     const RgbdFrame& frame, const StructureOptions& options = {});
 

@@ -516,10 +516,21 @@ TEST(BuildRegionlets, RejectsBadInputs) {
                               {.subregionlet_divisor = 0}),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("subregionlet_divisor")));
+  // A colour-only frame has frame data without points, for image
+  // segmentations.
   RgbdFrame no_range = scene.frame;
   no_range.range_kind = RangeKind::kNone;
-  EXPECT_THAT(PrepareFrame(no_range),
-              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("range")));
+  ASSERT_OK_AND_ASSIGN(FrameData colour_only, PrepareFrame(no_range));
+  EXPECT_FALSE(colour_only.has_range);
+  EXPECT_TRUE(colour_only.cloud.empty());
+  EXPECT_EQ(colour_only.owner.size(), no_range.color.size());
+  EXPECT_EQ(cv::countNonZero(colour_only.owner >= 0), 0);
+  ASSERT_OK_AND_ASSIGN(
+      std::vector<Regionlet> image_only,
+      BuildRegionlets(colour_only, {{Modality::kImage, &image}},
+                      {.min_points = 0, .min_cell_points = 0}));
+  EXPECT_FALSE(image_only.empty());
+  for (const Regionlet& r : image_only) EXPECT_TRUE(r.points.empty());
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "core/structure/structure.h"
 
+#include <set>
 #include <string>
 
 #include "core/synth/scene_generator.h"
@@ -137,12 +138,44 @@ TEST(DiscoverStructures, SameResultForAnyThreadCount) {
   }
 }
 
-TEST(DiscoverStructures, RejectsFrameWithoutRangeAndBadOptions) {
+// A colour-only frame is analysed image-only without being told: image
+// structures without points, no range features, no point labels; with the
+// image segmentations off there is nothing to run.
+TEST(DiscoverStructures, ColourOnlyFrameRunsImageOnly) {
   synth::SyntheticScene scene = Scene(2);
   RgbdFrame colour_only = scene.frame;
   colour_only.range_kind = RangeKind::kNone;
-  EXPECT_THAT(DiscoverStructures(colour_only),
-              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("range")));
+  colour_only.depth = cv::Mat();
+  ASSERT_OK_AND_ASSIGN(StructureResult result, DiscoverStructures(colour_only));
+  ASSERT_GT(result.structures.size(), 0u);
+  EXPECT_TRUE(result.point_labels.empty());
+  for (const Structure& s : result.structures) {
+    EXPECT_EQ(s.modality, Modality::kImage);
+    EXPECT_EQ(s.point_count, 0);
+    std::set<std::string> names;
+    for (const auto& [name, value] : s.features) names.insert(name);
+    EXPECT_TRUE(names.count("appearance") && names.count("compactness") &&
+                names.count("color_histogram"));
+    for (const char* range :
+         {"shape", "self_continuity", "verticality", "pair_continuity",
+          "concavity", "projection", "alignment", "surface_compatibility",
+          "plane_rms_m"})
+      EXPECT_EQ(names.count(range), 0u) << range;
+  }
+  int owned = 0;
+  for (int y = 0; y < result.scene_labels.rows; ++y)
+    for (int x = 0; x < result.scene_labels.cols; ++x)
+      owned += result.scene_labels.at<int32_t>(y, x) >= 0;
+  EXPECT_GT(owned, result.scene_labels.total() / 2);
+  StructureOptions range_only;
+  range_only.use_image = 0;
+  EXPECT_THAT(
+      DiscoverStructures(colour_only, range_only),
+      StatusIs(absl::StatusCode::kFailedPrecondition, HasSubstr("use_image")));
+}
+
+TEST(DiscoverStructures, RejectsBadOptionsAndFrames) {
+  synth::SyntheticScene scene = Scene(2);
   StructureOptions o;
   o.merge_iou = 0.0;
   EXPECT_THAT(
