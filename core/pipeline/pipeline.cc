@@ -114,6 +114,34 @@ struct Segmentation {
   std::vector<StageTiming> timings;
 };
 
+// The inputs of PipelineNeeds, against the options in effect.
+absl::Status CheckFrameInputs(const PipelineOptions& options,
+                              [[maybe_unused]] const StageOptions& stages,
+                              bool has_range, const std::string& field) {
+  if (has_range) return absl::OkStatus();
+  for (PipelineKind kind : options.pipelines) {
+    const std::vector<std::string> needs = PipelineNeeds(kind);
+    const bool range =
+        std::find(needs.begin(), needs.end(), "range") != needs.end();
+#if DISCERN_PIPELINE_HAS_STRUCTURE
+    if (kind == PipelineKind::kStructureDiscovery &&
+        !stages.structure.use_image) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          field, ".range: ", PipelineName(kind),
+          " with structure.use_image = 0 needs range data (a depth image or a "
+          "point cloud); the frame has none"));
+    }
+#endif
+    if (range) {
+      return absl::FailedPreconditionError(
+          absl::StrCat(field, ".range: ", PipelineName(kind),
+                       " needs range data (a depth image or a point cloud); "
+                       "the frame has none"));
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<Segmentation> RunSegmentation(PipelineKind kind,
                                              const RgbdFrame& frame,
                                              const StageOptions& stages) {
@@ -162,6 +190,24 @@ const char* PipelineName(PipelineKind kind) {
   return "unknown";
 }
 
+std::vector<std::string> PipelineNeeds(PipelineKind kind) {
+  switch (kind) {
+    case PipelineKind::kStructureDiscovery:
+      return {"color"};
+    case PipelineKind::kTabletop:
+    case PipelineKind::kHoughMeanShift:
+      return {"color", "range"};
+  }
+  return {"color", "range"};
+}
+
+absl::Status CheckFrameInputs(const PipelineOptions& options, bool has_range,
+                              const std::string& field) {
+  if (has_range) return absl::OkStatus();
+  DISCERN_ASSIGN_OR_RETURN(StageOptions stages, StageOptionsFor(options));
+  return CheckFrameInputs(options, stages, has_range, field);
+}
+
 absl::Status Validate(const PipelineOptions& options) {
   if (options.pipelines.empty())
     return absl::InvalidArgumentError("pipelines: empty (name at least one)");
@@ -198,6 +244,9 @@ absl::StatusOr<SceneResult> Pipeline::Analyze(const RgbdFrame& frame,
     return absl::FailedPreconditionError(
         "recognition: this pipeline has no recognizer (no model store open)");
   }
+  const bool has_range = frame.range_kind != RangeKind::kNone;
+  DISCERN_RETURN_IF_ERROR(
+      CheckFrameInputs(options, stages, has_range, "frame"));
 
   SceneResult result;
   result.frame_id = frame.frame_id;
@@ -339,6 +388,11 @@ absl::StatusOr<SceneResult> Pipeline::Analyze(const RgbdFrame& frame,
     result.timings.push_back({"recognition", MsSince(t0)});
   }
 
+  if (!has_range) {
+    result.warnings.push_back(
+        "objects: the frame has no range data, so no support plane is found: "
+        "every structure's role is UNKNOWN and object_count is 0");
+  }
   for (Structure& s : result.structures) {
     if (!options.include_masks) s.mask = cv::Mat();
     if (!options.include_features) s.features.clear();

@@ -49,6 +49,12 @@ enum class PipelineKind { kStructureDiscovery, kTabletop, kHoughMeanShift };
 // "structure_discovery", "tabletop", "hough_mean_shift".
 const char* PipelineName(PipelineKind kind);
 
+// The inputs `kind` needs of a frame, by the wire message's field names:
+// "color" for every pipeline, and "range" (a depth image or a point cloud)
+// for tabletop and hough_mean_shift. Structure discovery runs image-only on a
+// colour-only frame, and recognition needs only the colour image.
+std::vector<std::string> PipelineNeeds(PipelineKind kind);
+
 struct PipelineOptions {
   // The pipelines to run, in order, each at most once; not empty.
   std::vector<PipelineKind> pipelines = {PipelineKind::kStructureDiscovery};
@@ -73,6 +79,15 @@ struct PipelineOptions {
 // twice, top_n < 0, or a parameter whose name is unknown (the message names the
 // key) or whose value is out of the option's range.
 absl::Status Validate(const PipelineOptions& options);
+
+// OK when a frame with (`has_range`) or without range data has what every
+// pipeline of `options` needs; else kFailedPrecondition naming the input and
+// the first pipeline that needs it: "<field>.range: tabletop needs range data
+// (a depth image or a point cloud); the frame has none" (structure discovery
+// needs it only with structure.use_image = 0). kInvalidArgument for invalid
+// options.
+absl::Status CheckFrameInputs(const PipelineOptions& options, bool has_range,
+                              const std::string& field = "frame");
 
 struct SceneResult {
   std::string frame_id;
@@ -121,7 +136,11 @@ class Pipeline {
   // (named), kCancelled / kDeadlineExceeded as soon as `cancel` says so (it is
   // installed on this thread for the stages' inner loops, and any token the
   // caller installed already stays in force), kFailedPrecondition when
-  // recognition is asked for without a recognizer, and the stages' own errors.
+  // recognition is asked for without a recognizer or when a pipeline needs
+  // range data the frame lacks (CheckFrameInputs), and the stages' own
+  // errors. On a colour-only frame the object roles cannot be found (they need
+  // a support plane): every structure is UNKNOWN, object_count is 0 and
+  // `warnings` says so.
   absl::StatusOr<SceneResult> Analyze(
       const RgbdFrame& frame, const PipelineOptions& options = {},
       const CancelToken* cancel = nullptr) const;

@@ -115,7 +115,7 @@ absl::Status Validate(const HoughMeanShiftOptions& options);
 
 // Planes (roles set), clusters ranked by size, a label image of the colour
 // image's size and stage timings. Errors: kInvalidArgument for invalid options
-// or an invalid frame or a frame without range data.
+// or an invalid frame; kFailedPrecondition for a frame without range data.
 absl::StatusOr<PlaneSegmentation> SegmentHoughMeanShift(
     const RgbdFrame& frame, const HoughMeanShiftOptions& options = {});
 

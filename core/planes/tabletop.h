@@ -68,9 +68,9 @@ absl::Status Validate(const TabletopOptions& options);
 
 // Planes (the chosen support first, kSupport; other candidate planes
 // kBackground), clusters ranked by size, a label image of the colour image's
-// size and stage timings. Errors: kInvalidArgument for invalid options, an
-// invalid frame or a frame without range data; kInternal when a PCL class
-// throws.
+// size and stage timings. Errors: kInvalidArgument for invalid options or an
+// invalid frame; kFailedPrecondition for a frame without range data;
+// kInternal when a PCL class throws.
 absl::StatusOr<PlaneSegmentation> SegmentTabletop(
     const RgbdFrame& frame, const TabletopOptions& options = {});
 

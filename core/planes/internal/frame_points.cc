@@ -16,6 +16,11 @@ absl::StatusOr<ColorPoints> ColorAlignedPoints(const RgbdFrame& frame,
                                                bool upsample,
                                                float max_relative_jump) {
   if (absl::Status s = Validate(frame); !s.ok()) return s;
+  if (frame.range_kind == RangeKind::kNone) {
+    return absl::FailedPreconditionError(
+        "range: the plane pipelines need range data (a depth image or a point "
+        "cloud); the frame has none");
+  }
   absl::StatusOr<PointCloud> cloud = geometry::RangeInColorFrame(frame);
   if (!cloud.ok()) return cloud.status();
   const CameraIntrinsics& ci = frame.color_intrinsics;

@@ -38,7 +38,8 @@ struct ColorPoints {
 // organized range data that is not already a colour-resolution grid, the range
 // data is first up-sampled into the colour camera by linear interpolation
 // (geometry::UpsampleRangeToColor), so that there is one point per covered
-// colour pixel. Errors: the frame's own validation errors (kInvalidArgument).
+// colour pixel. Errors: the frame's own validation errors (kInvalidArgument);
+// kFailedPrecondition for a frame without range data.
 absl::StatusOr<ColorPoints> ColorAlignedPoints(const RgbdFrame& frame,
                                                bool upsample,
                                                float max_relative_jump);

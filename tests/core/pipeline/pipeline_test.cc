@@ -6,6 +6,7 @@
 
 #include <set>
 
+#include "absl/strings/str_cat.h"
 #include "core/recognition/recognizer.h"
 #include "core/store/model_store.h"
 #include "core/synth/scene_generator.h"
@@ -310,14 +311,99 @@ TEST_F(PipelineTest, PassedDeadlineGivesDeadlineExceeded) {
       StatusIs(absl::StatusCode::kDeadlineExceeded, HasSubstr("tabletop")));
 }
 
-TEST_F(PipelineTest, ColourOnlyFrameIsAnInvalidArgumentFromTheStage) {
-  RgbdFrame frame = Scene().frame;
-  frame.range_kind = RangeKind::kNone;
-  frame.depth = cv::Mat();
-  EXPECT_EQ(pipeline_->Analyze(frame, {.pipelines = {PipelineKind::kTabletop}})
-                .status()
-                .code(),
-            absl::StatusCode::kInvalidArgument);
+// The scoring features computed from range points; on a colour-only frame
+// they are absent from a structure's features (not zero).
+bool IsRangeFeature(const std::string& name) {
+  static const std::set<std::string> kRange = {
+      "shape",           "self_continuity",
+      "verticality",     "sub_self_continuity",
+      "sub_verticality", "pair_continuity",
+      "concavity",       "projection",
+      "alignment",       "surface_compatibility",
+      "plane_rms_m"};
+  return kRange.count(name) > 0;
+}
+
+RgbdFrame ColourOnly(const RgbdFrame& frame) {
+  RgbdFrame colour_only = frame;
+  colour_only.range_kind = RangeKind::kNone;
+  colour_only.depth = cv::Mat();
+  return colour_only;
+}
+
+// Structure discovery runs image-only on a colour-only frame with the default
+// options: structures from the image segmentations with only the 2D cues,
+// every role UNKNOWN (no support plane) and a warning saying why.
+TEST_F(PipelineTest, ColourOnlyFrameIsAnalysedImageOnly) {
+  ASSERT_OK_AND_ASSIGN(SceneResult with_range,
+                       pipeline_->Analyze(Scene().frame));
+  ASSERT_GT(with_range.object_count, 0);
+  ASSERT_OK_AND_ASSIGN(SceneResult scene,
+                       pipeline_->Analyze(ColourOnly(Scene().frame)));
+  printf("colour-only: %zu structures (with range: %zu)\n",
+         scene.structures.size(), with_range.structures.size());
+  ASSERT_GT(scene.structures.size(), 0u);
+  EXPECT_EQ(scene.object_count, 0);
+  int with_appearance = 0;
+  for (const Structure& s : scene.structures) {
+    EXPECT_EQ(s.modality, Modality::kImage);
+    EXPECT_EQ(s.role, StructureRole::kUnknown);
+    EXPECT_EQ(s.point_count, 0);
+    EXPECT_GT(s.pixel_count, 0);
+    for (const auto& [name, value] : s.features) {
+      EXPECT_FALSE(IsRangeFeature(name)) << name << " on a colour-only frame";
+      with_appearance += name == "appearance";
+    }
+  }
+  EXPECT_EQ(with_appearance, static_cast<int>(scene.structures.size()));
+  // With range data the same features are there.
+  bool range_features = false;
+  for (const Structure& s : with_range.structures)
+    for (const auto& [name, value] : s.features)
+      range_features |= IsRangeFeature(name);
+  EXPECT_TRUE(range_features);
+  bool warned = false;
+  for (const std::string& w : scene.warnings)
+    warned |= w.find("objects: the frame has no range data") == 0;
+  EXPECT_TRUE(warned) << "no objects warning";
+  for (const std::string& w : with_range.warnings)
+    EXPECT_EQ(w.find("objects:"), std::string::npos) << w;
+}
+
+TEST_F(PipelineTest, ColourOnlyFrameIsAFailedPreconditionForRangePipelines) {
+  const RgbdFrame frame = ColourOnly(Scene().frame);
+  for (PipelineKind kind :
+       {PipelineKind::kTabletop, PipelineKind::kHoughMeanShift}) {
+    EXPECT_THAT(
+        pipeline_->Analyze(frame, {.pipelines = {kind}}),
+        StatusIs(absl::StatusCode::kFailedPrecondition,
+                 HasSubstr(absl::StrCat("frame.range: ", PipelineName(kind),
+                                        " needs range data"))));
+  }
+  // Named even after a pipeline that runs on it.
+  EXPECT_THAT(pipeline_->Analyze(
+                  frame, {.pipelines = {PipelineKind::kStructureDiscovery,
+                                        PipelineKind::kHoughMeanShift}}),
+              StatusIs(absl::StatusCode::kFailedPrecondition,
+                       HasSubstr("hough_mean_shift needs range data")));
+  // Structure discovery with the image segmentations off has nothing left.
+  EXPECT_THAT(
+      pipeline_->Analyze(frame, {.parameters = {{"structure.use_image", 0}}}),
+      StatusIs(absl::StatusCode::kFailedPrecondition,
+               HasSubstr("frame.range: structure_discovery with "
+                         "structure.use_image = 0 needs range data")));
+}
+
+TEST(PipelineNeeds, ListsTheInputsOfEachPipeline) {
+  EXPECT_EQ(PipelineNeeds(PipelineKind::kStructureDiscovery),
+            std::vector<std::string>{"color"});
+  EXPECT_EQ(PipelineNeeds(PipelineKind::kTabletop),
+            (std::vector<std::string>{"color", "range"}));
+  EXPECT_EQ(PipelineNeeds(PipelineKind::kHoughMeanShift),
+            (std::vector<std::string>{"color", "range"}));
+  EXPECT_THAT(CheckFrameInputs({}, false), IsOk());
+  EXPECT_THAT(CheckFrameInputs({.pipelines = {PipelineKind::kTabletop}}, true),
+              IsOk());
 }
 
 TEST(PipelineWithoutStore, RecognitionAndModelsNeedAStore) {

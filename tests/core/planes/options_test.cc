@@ -138,14 +138,18 @@ TEST(TabletopOptions, SetsByNameAndRejectsUnknownNames) {
   }
 }
 
-TEST(PlanePipelines, FrameWithoutRangeDataIsInvalidArgument) {
+// Both need range data: a colour-only frame is a failed precondition, not a
+// bad argument.
+TEST(PlanePipelines, FrameWithoutRangeDataIsAFailedPrecondition) {
   RgbdFrame frame;
   frame.color = cv::Mat(48, 64, CV_8UC3, cv::Scalar(0, 0, 0));
   frame.color_intrinsics = KinectIntrinsics().Scaled(0.1);
   EXPECT_THAT(SegmentHoughMeanShift(frame),
-              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("range")));
+              StatusIs(absl::StatusCode::kFailedPrecondition,
+                       HasSubstr("need range data")));
   EXPECT_THAT(SegmentTabletop(frame),
-              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("range")));
+              StatusIs(absl::StatusCode::kFailedPrecondition,
+                       HasSubstr("need range data")));
 }
 
 }  // namespace
