@@ -838,6 +838,10 @@ grpc::ServerUnaryReactor* DiscernService::GetServerInfo(
         response->set_version(options_.version);
         for (pipeline::PipelineKind kind : pipeline::Pipeline::Available()) {
           response->add_pipelines(PipelineToProto(kind));
+          v1::PipelineInputs* inputs = response->add_pipeline_inputs();
+          inputs->set_pipeline(PipelineToProto(kind));
+          for (const std::string& need : pipeline::PipelineNeeds(kind))
+            inputs->add_needs(need);
         }
         OptionsToProto(pipeline::PipelineOptions{},
                        response->mutable_default_options());

@@ -12,24 +12,6 @@
 #include "server/result_size.h"
 
 namespace discern::server {
-namespace {
-
-// Whether `kind` works on the frame's range data. Every segmentation pipeline
-// does: structure discovery's range segmentations and 3D features, the
-// tabletop's RANSAC plane and clusters, Hough + mean shift's planes; a
-// colour-only frame fails inside each of them after decoding.
-bool NeedsRangeData(pipeline::PipelineKind kind) {
-  switch (kind) {
-    case pipeline::PipelineKind::kStructureDiscovery:
-    case pipeline::PipelineKind::kTabletop:
-    case pipeline::PipelineKind::kHoughMeanShift:
-      return true;
-  }
-  return true;
-}
-
-}  // namespace
-
 absl::Status ParseRequest(const grpc::ByteBuffer& bytes, const char* method,
                           const std::string& peer,
                           google::protobuf::Message* message) {
@@ -56,17 +38,7 @@ absl::Status CheckPrerequisites(const pipeline::PipelineOptions& options,
                                 const std::string& field) {
   const bool has_range = frame.has_range() && frame.range().data_case() !=
                                                   v1::RangeData::DATA_NOT_SET;
-  if (has_range) return absl::OkStatus();
-  for (pipeline::PipelineKind kind : options.pipelines) {
-    if (NeedsRangeData(kind)) {
-      return wire::Invalid(
-          field + ".range",
-          absl::StrCat(pipeline::PipelineName(kind),
-                       " needs range data (depth or points); the frame has "
-                       "none (refused before decoding)"));
-    }
-  }
-  return absl::OkStatus();
+  return pipeline::CheckFrameInputs(options, has_range, field);
 }
 
 absl::StatusOr<RgbdFrame> DecodeFrame(const v1::Frame& frame,

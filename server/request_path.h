@@ -46,12 +46,13 @@ absl::Status ParseRequest(const grpc::ByteBuffer& bytes, const char* method,
                           const std::string& peer,
                           google::protobuf::Message* message);
 
-// OK when the frame carries what every pipeline of `options` needs, judged
-// from the wire message alone (nothing is decoded). Every segmentation
-// pipeline works on range data, so a frame without depth image or point set is
-// INVALID_ARGUMENT "<field>.range: structure_discovery needs range data (depth
-// or points); the frame has none (refused before decoding)", naming the first
-// pipeline listed.
+// OK when the frame carries what every pipeline of `options` needs
+// (pipeline::CheckFrameInputs), judged from the wire message alone (nothing is
+// decoded). Tabletop and Hough + mean shift need range data, so a frame
+// without depth image or point set is FAILED_PRECONDITION "<field>.range:
+// tabletop needs range data (a depth image or a point cloud); the frame has
+// none", naming the first such pipeline; structure discovery runs image-only
+// on it.
 absl::Status CheckPrerequisites(const pipeline::PipelineOptions& options,
                                 const v1::Frame& frame,
                                 const std::string& field = "frame");

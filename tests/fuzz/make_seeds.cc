@@ -137,8 +137,9 @@ int Run(const fs::path& data, const fs::path& out) {
 
   // Requests through the server's request path (request_fuzz.cc): the TUM
   // crop as above, the mOSD crop as an organized and as an unorganized point
-  // set with its colours as the image, and a colour-only frame (refused by the
-  // range prerequisite); as AnalyzeRequests and as StreamAnalyzeRequests.
+  // set with its colours as the image, and a colour-only frame (decoded for
+  // structure discovery, refused by the range prerequisite of tabletop and
+  // Hough + mean shift); as AnalyzeRequests and as StreamAnalyzeRequests.
   discern::v1::AnalyzeRequest tum_raw;
   if (!discern::server::FrameToProto(frame, tum_raw.mutable_frame()).ok())
     return 1;

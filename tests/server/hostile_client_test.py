@@ -17,8 +17,8 @@ each frame from its write to its result:
         cost O(N^2).
       * bombs: every 0.25 s an Analyze whose colour is a 260 KB PNG of 16384 x 16384 pixels (with range data,
         so that the image header check decides: INVALID_ARGUMENT "PNG header says 16384x16384"), or a
-        colour-only frame with a valid 4096 x 4096 PNG (INVALID_ARGUMENT naming frame.range: structure
-        discovery needs range data, refused before decoding).
+        colour-only tabletop frame with a valid 4096 x 4096 PNG (FAILED_PRECONDITION naming frame.range:
+        tabletop needs range data, refused before decoding).
       * idle streams: waves of 64 streams that open and never send. The per-peer limit leaves room for 14
         (16 less the two long streams above): the others get RESOURCE_EXHAUSTED naming max_streams_per_peer,
         the admitted ones DEADLINE_EXCEEDED naming stream_first_message_timeout_s after 5 s. The server's
@@ -309,19 +309,20 @@ def hostile(address):
         colour_only = pb.AnalyzeRequest(frame=frame_pb2.Frame(
             frame_id="colour-only", color=frame_pb2.ColorImage(encoded=frame_pb2.EncodedImage(data=big_png)),
             color_intrinsics=frame_pb2.CameraIntrinsics(width=4096, height=4096, fx=500, fy=500, cx=2047.5,
-                                                        cy=2047.5)))
-        expected = [(bomb, "PNG header says 16384x16384"),
-                    (colour_only, "frame.range: structure_discovery needs range data (depth or points)")]
+                                                        cy=2047.5)),
+            options=pb.AnalyzeOptions(pipelines=[scene_pb2.PIPELINE_TABLETOP]))
+        expected = [(bomb, "INVALID_ARGUMENT", "PNG header says 16384x16384"),
+                    (colour_only, "FAILED_PRECONDITION", "frame.range: tabletop needs range data")]
         calls = []
         while time.monotonic() < attack_end:
-            request, want = expected[len(calls) % 2]
+            request, want_code, want = expected[len(calls) % 2]
             start = time.monotonic()
             try:
                 stub.Analyze(request, timeout=20)
                 code, details = "OK", ""
             except grpc.RpcError as e:
                 code, details = e.code().name, e.details() or ""
-            calls.append((request.frame.frame_id, code == "INVALID_ARGUMENT" and want in details,
+            calls.append((request.frame.frame_id, code == want_code and want in details,
                           time.monotonic() - start, code, details[:120]))
             time.sleep(0.25)
         stats["bombs"] = calls

@@ -59,34 +59,45 @@ pipeline::PipelineOptions Only(pipeline::PipelineKind kind) {
   return o;
 }
 
-TEST(CheckPrerequisites, EveryPipelineNeedsRangeDataAndIsNamed) {
+TEST(CheckPrerequisites, RangePipelinesNeedRangeDataAndAreNamed) {
   v1::Frame colour_only = SmallFrame();
   colour_only.clear_range();
   for (pipeline::PipelineKind kind :
-       {pipeline::PipelineKind::kStructureDiscovery,
-        pipeline::PipelineKind::kTabletop,
+       {pipeline::PipelineKind::kTabletop,
         pipeline::PipelineKind::kHoughMeanShift}) {
-    EXPECT_THAT(CheckPrerequisites(Only(kind), colour_only),
-                StatusIs(absl::StatusCode::kInvalidArgument,
-                         AllOf(HasSubstr("frame.range: "),
-                               HasSubstr(pipeline::PipelineName(kind)),
-                               HasSubstr("needs range data (depth or points)"),
-                               HasSubstr("refused before decoding"))));
+    EXPECT_THAT(
+        CheckPrerequisites(Only(kind), colour_only),
+        StatusIs(absl::StatusCode::kFailedPrecondition,
+                 AllOf(HasSubstr("frame.range: "),
+                       HasSubstr(pipeline::PipelineName(kind)),
+                       HasSubstr("needs range data (a depth image or a point "
+                                 "cloud); the frame has none"))));
     EXPECT_THAT(CheckPrerequisites(Only(kind), SmallFrame()), IsOk());
   }
+  // Structure discovery runs image-only on it, unless its image
+  // segmentations are off.
+  EXPECT_THAT(CheckPrerequisites({}, colour_only), IsOk());
+  pipeline::PipelineOptions range_only;
+  range_only.parameters = {{"structure.use_image", 0}};
+  EXPECT_THAT(CheckPrerequisites(range_only, colour_only),
+              StatusIs(absl::StatusCode::kFailedPrecondition,
+                       HasSubstr("frame.range: structure_discovery with "
+                                 "structure.use_image = 0 needs range data")));
   // An empty RangeData (no member of its oneof set) is no range data either.
   v1::Frame empty_range = SmallFrame();
   empty_range.mutable_range()->Clear();
-  EXPECT_THAT(CheckPrerequisites({}, empty_range),
-              StatusIs(absl::StatusCode::kInvalidArgument,
-                       HasSubstr("structure_discovery needs range data")));
-  // The first pipeline listed is named; the field prefix is the caller's.
+  EXPECT_THAT(
+      CheckPrerequisites(Only(pipeline::PipelineKind::kTabletop), empty_range),
+      StatusIs(absl::StatusCode::kFailedPrecondition,
+               HasSubstr("tabletop needs range data")));
+  // The first pipeline that needs it is named; the field prefix is the
+  // caller's.
   pipeline::PipelineOptions two;
-  two.pipelines = {pipeline::PipelineKind::kTabletop,
-                   pipeline::PipelineKind::kStructureDiscovery};
+  two.pipelines = {pipeline::PipelineKind::kStructureDiscovery,
+                   pipeline::PipelineKind::kTabletop};
   EXPECT_THAT(
       CheckPrerequisites(two, colour_only, "from_structure.frame"),
-      StatusIs(absl::StatusCode::kInvalidArgument,
+      StatusIs(absl::StatusCode::kFailedPrecondition,
                HasSubstr("from_structure.frame.range: tabletop needs range")));
 }
 
@@ -95,10 +106,11 @@ TEST(DecodeFrame, RangePrerequisiteIsCheckedBeforeTheColourIsDecoded) {
   // an error naming frame.range shows that nothing was decoded.
   const v1::Frame f = ColourOnlyBigPng();
   const absl::Time start = absl::Now();
-  EXPECT_THAT(DecodeFrame(f, {}),
-              StatusIs(absl::StatusCode::kInvalidArgument,
-                       HasSubstr("frame.range: structure_discovery needs "
-                                 "range data (depth or points)")));
+  const pipeline::PipelineOptions tabletop =
+      Only(pipeline::PipelineKind::kTabletop);
+  EXPECT_THAT(DecodeFrame(f, tabletop),
+              StatusIs(absl::StatusCode::kFailedPrecondition,
+                       HasSubstr("frame.range: tabletop needs range data")));
   std::printf("a %zu-byte PNG of 4096 x 4096 refused in %.3f ms\n",
               f.color().encoded().data().size(),
               absl::ToDoubleMilliseconds(absl::Now() - start));
@@ -108,10 +120,13 @@ TEST(DecodeFrame, RangePrerequisiteIsCheckedBeforeTheColourIsDecoded) {
   decodable.mutable_range()->mutable_points()->set_xyz(
       std::string(reinterpret_cast<const char*>(point), sizeof(point)));
   const absl::Time decode_start = absl::Now();
-  ASSERT_OK_AND_ASSIGN(RgbdFrame big, DecodeFrame(decodable, {}));
+  ASSERT_OK_AND_ASSIGN(RgbdFrame big, DecodeFrame(decodable, tabletop));
   EXPECT_EQ(big.color.cols, 4096);
   std::printf("with range data it is decoded in %.1f ms\n",
               absl::ToDoubleMilliseconds(absl::Now() - decode_start));
+  // Structure discovery takes the colour-only frame as it is.
+  ASSERT_OK_AND_ASSIGN(RgbdFrame colour_only, DecodeFrame(f, {}));
+  EXPECT_EQ(colour_only.range_kind, RangeKind::kNone);
   // The frame_id cap comes first, and a frame without colour keeps its
   // "frame.color: missing" whatever the options.
   v1::Frame long_id = f;
@@ -170,7 +185,7 @@ TEST(RequestPath, WholeAnalyzeAndStreamPathsOfBytes) {
 
   request.mutable_frame()->clear_range();
   EXPECT_THAT(AnalyzeRequestPath(Bytes(request)),
-              StatusIs(absl::StatusCode::kInvalidArgument,
+              StatusIs(absl::StatusCode::kFailedPrecondition,
                        HasSubstr("frame.range: hough_mean_shift needs")));
   grpc::Slice junk(std::string("\xff\xff\xff\xff garbage"));
   EXPECT_THAT(AnalyzeRequestPath(grpc::ByteBuffer(&junk, 1)),
@@ -189,12 +204,12 @@ TEST(RequestPath, WholeAnalyzeAndStreamPathsOfBytes) {
   *second.mutable_frame() = SmallFrame();
   second.mutable_frame()->clear_range();
   EXPECT_THAT(StreamRequestPath(Bytes(second), &stream_options),
-              StatusIs(absl::StatusCode::kInvalidArgument,
+              StatusIs(absl::StatusCode::kFailedPrecondition,
                        HasSubstr("frame.range: tabletop needs range data")));
 }
 
-// Through the service: Analyze answers INVALID_ARGUMENT naming frame.range,
-// and a stream gets an error result for that frame and goes on.
+// Through the service: a tabletop Analyze answers FAILED_PRECONDITION naming
+// frame.range, and a stream gets an error result for that frame and goes on.
 TEST(RequestPathService, ColourOnlyFrameIsRefusedInAnalyzeAndInAStream) {
   ASSERT_OK_AND_ASSIGN(std::unique_ptr<DiscernServer> server,
                        DiscernServer::Start(LoopbackConfig()));
@@ -202,13 +217,14 @@ TEST(RequestPathService, ColourOnlyFrameIsRefusedInAnalyzeAndInAStream) {
   {
     v1::AnalyzeRequest request;
     *request.mutable_frame() = ColourOnlyBigPng();
+    request.mutable_options()->add_pipelines(v1::PIPELINE_TABLETOP);
     v1::AnalyzeResponse response;
     grpc::ClientContext context;
     const grpc::Status status = stub->Analyze(&context, request, &response);
-    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
     EXPECT_THAT(status.error_message(),
-                HasSubstr("frame.range: structure_discovery needs range data "
-                          "(depth or points)"));
+                HasSubstr("frame.range: tabletop needs range data (a depth "
+                          "image or a point cloud); the frame has none"));
   }
   {
     grpc::ClientContext context;
@@ -233,7 +249,7 @@ TEST(RequestPathService, ColourOnlyFrameIsRefusedInAnalyzeAndInAStream) {
     EXPECT_FALSE(results[0].has_error());
     EXPECT_EQ(results[1].frame_id(), "f1");
     EXPECT_EQ(results[1].error().code(),
-              static_cast<int>(grpc::StatusCode::INVALID_ARGUMENT));
+              static_cast<int>(grpc::StatusCode::FAILED_PRECONDITION));
     EXPECT_THAT(results[1].error().message(),
                 HasSubstr("frame.range: tabletop needs range data"));
     EXPECT_FALSE(results[2].has_error());
