@@ -282,6 +282,44 @@ TEST_F(ClientE2E, ImagesOfAnotherSizeWithoutIntrinsicsGetDerivedOnes) {
   EXPECT_THAT(r.out, HasSubstr("warning: frame.range_intrinsics: missing"));
 }
 
+// The find-object use: register a picture, then analyse a camera photo of
+// another size given as a colour image alone (512x384, no --depth, no
+// --intrinsics). The client sends no intrinsics, the server derives them and
+// analyses the frame image-only, and the box is found where it was measured
+// by hand (tests/core/recognition/recognizer_test.cc), without 3D.
+TEST_F(ClientE2E, ColourOnlyPhotoFindsARegisteredPicture) {
+  DISCERN_REQUIRE_DATA(box, "images/box.png");
+  DISCERN_REQUIRE_DATA(scene, "images/box_in_scene.png");
+  const RunResult reg =
+      Client({"register", "--label", "box", "--image", box.string()});
+  ASSERT_EQ(reg.exit_code, 0) << Describe(reg);
+  const size_t at = reg.out.find("model_id=");
+  ASSERT_NE(at, std::string::npos) << reg.out;
+  const std::string id = std::to_string(std::atoll(reg.out.c_str() + at + 9));
+  const fs::path out = TempDir("colour_only_out");
+  const RunResult r = Client({"--recognition", "on", "--out", out.string(),
+                              "analyze", "--color", scene.string()});
+  // The model is not left for the other tests of the suite.
+  const RunResult del = Client({"objects", "delete", id});
+  EXPECT_EQ(del.exit_code, 0) << Describe(del);
+  ASSERT_EQ(r.exit_code, 0) << Describe(r);
+  EXPECT_THAT(r.out, HasSubstr("warning: frame.color_intrinsics: missing; "
+                               "derived from the 512x384 image"));
+  EXPECT_THAT(r.out, HasSubstr("warning: objects: the frame has no range "
+                               "data"));
+  const nlohmann::json j = ReadJson(out / "box_in_scene.json");
+  EXPECT_FALSE(j["structures"].empty());
+  EXPECT_EQ(j["object_count"], 0);
+  ASSERT_FALSE(j["objects"].empty()) << r.out;
+  const nlohmann::json& d = j["objects"][0];
+  EXPECT_EQ(d["label"], "box");
+  EXPECT_TRUE(d["centroid"].is_null());
+  EXPECT_GE(d["inlier_count"].get<int>(), 30);
+  ASSERT_EQ(d["quad"].size(), 4u);
+  EXPECT_NEAR(d["quad"][0][0].get<double>(), 119.0, 6.0);
+  EXPECT_NEAR(d["quad"][0][1].get<double>(), 162.0, 6.0);
+}
+
 TEST_F(ClientE2E, RegistersListsShowsAndDeletesAnObject) {
   const fs::path tum = TempDir("register");
   ASSERT_EQ(Client({"synth", tum.string(), "--frames", "1"}).exit_code, 0);

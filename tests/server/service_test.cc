@@ -8,7 +8,9 @@
 
 #include <atomic>
 #include <cstdio>
+#include <fstream>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
@@ -19,6 +21,7 @@
 #include "tests/server/server_test_util.h"
 #include "tests/testing/sanitizers.h"
 #include "tests/testing/status_matchers.h"
+#include "tests/testing/test_data.h"
 // Last: it pulls in <resolv.h>, whose _res macro breaks Eigen headers included
 // after it.
 #include "httplib.h"
@@ -561,6 +564,110 @@ TEST_F(ServiceTest, ServerInfoListsPipelinesParametersAndLimits) {
   EXPECT_EQ(info.default_options().pipelines(0),
             v1::PIPELINE_STRUCTURE_DISCOVERY);
   EXPECT_FALSE(info.tls());
+  // What each pipeline needs of a frame, one entry per pipeline in order.
+  ASSERT_EQ(info.pipeline_inputs_size(), info.pipelines_size());
+  for (int i = 0; i < info.pipeline_inputs_size(); ++i) {
+    const v1::PipelineInputs& inputs = info.pipeline_inputs(i);
+    EXPECT_EQ(inputs.pipeline(), info.pipelines(i));
+    const std::vector<std::string> needs(inputs.needs().begin(),
+                                         inputs.needs().end());
+    if (inputs.pipeline() == v1::PIPELINE_STRUCTURE_DISCOVERY) {
+      EXPECT_EQ(needs, std::vector<std::string>{"color"});
+    } else {
+      EXPECT_EQ(needs, (std::vector<std::string>{"color", "range"}));
+    }
+  }
+}
+
+std::string ReadFile(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  return bytes.str();
+}
+
+// The most basic use of recognition: register a picture of an object, then
+// find it in a photo sent as a colour-only frame (a 512x384 PNG, no range
+// data, no intrinsics). Structure discovery runs image-only, every structure's
+// role is UNKNOWN with a warning saying why, and the box is found where it
+// was measured by hand (tests/core/recognition/recognizer_test.cc), without
+// 3D. Tabletop and Hough + mean shift refuse the frame, naming what is
+// missing.
+TEST_F(ServiceTest, ColourOnlyPhotoIsAnalysedAndTheRegisteredBoxFound) {
+  DISCERN_REQUIRE_DATA(box_path, "images/box.png");
+  DISCERN_REQUIRE_DATA(scene_path, "images/box_in_scene.png");
+  {
+    v1::RegisterObjectRequest request;
+    request.set_label("box");
+    request.add_images()->mutable_image()->mutable_encoded()->set_data(
+        ReadFile(box_path));
+    v1::RegisterObjectResponse registered;
+    grpc::ClientContext context;
+    const grpc::Status s =
+        stub_->RegisterObject(&context, request, &registered);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+  }
+  v1::AnalyzeRequest request;
+  request.mutable_frame()->set_frame_id("photo");
+  request.mutable_frame()->mutable_color()->mutable_encoded()->set_data(
+      ReadFile(scene_path));
+  v1::AnalyzeResponse response;
+  {
+    grpc::ClientContext context;
+    const grpc::Status s = stub_->Analyze(&context, request, &response);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+  }
+  const v1::AnalyzeResult& r = response.result();
+  EXPECT_EQ(r.image_width(), 512u);
+  EXPECT_EQ(r.image_height(), 384u);
+  ASSERT_GT(r.structures_size(), 0);
+  for (const v1::Structure& st : r.structures()) {
+    EXPECT_EQ(st.pipeline(), v1::PIPELINE_STRUCTURE_DISCOVERY);
+    EXPECT_EQ(st.role(), v1::STRUCTURE_ROLE_UNKNOWN);
+    EXPECT_EQ(st.point_count(), 0u);
+    EXPECT_TRUE(st.features().contains("appearance"));
+    EXPECT_FALSE(st.features().contains("self_continuity"));
+    EXPECT_FALSE(st.features().contains("plane_rms_m"));
+  }
+  EXPECT_EQ(r.object_count(), 0u);
+  bool objects_warning = false, intrinsics_warning = false;
+  for (const std::string& w : r.warnings()) {
+    objects_warning |= w.find("objects: the frame has no range data") == 0;
+    intrinsics_warning |= w.find("color_intrinsics") != std::string::npos;
+  }
+  EXPECT_TRUE(objects_warning);
+  EXPECT_TRUE(intrinsics_warning);
+  ASSERT_GT(r.detections_size(), 0);
+  const v1::Detection& d = r.detections(0);
+  EXPECT_EQ(d.label(), "box");
+  EXPECT_FALSE(d.has_3d());
+  EXPECT_GE(d.inlier_count(), 30u);
+  ASSERT_EQ(d.quad_size(), 4);
+  // The box's top-left corner, measured at (119, 162), is the quad's first
+  // vertex.
+  std::printf(
+      "colour-only photo: %d structures, box with %u inliers, confidence "
+      "%.3f, first vertex (%.1f, %.1f), %.1f px from (119, 162)\n",
+      r.structures_size(), d.inlier_count(), d.confidence(), d.quad(0).x(),
+      d.quad(0).y(), std::hypot(d.quad(0).x() - 119.0, d.quad(0).y() - 162.0));
+  EXPECT_NEAR(d.quad(0).x(), 119.0, 6.0);
+  EXPECT_NEAR(d.quad(0).y(), 162.0, 6.0);
+
+  for (v1::Pipeline pipeline :
+       {v1::PIPELINE_TABLETOP, v1::PIPELINE_HOUGH_MEAN_SHIFT}) {
+    v1::AnalyzeRequest refused = request;
+    refused.mutable_options()->add_pipelines(pipeline);
+    grpc::ClientContext context;
+    const grpc::Status s = stub_->Analyze(&context, refused, &response);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+    EXPECT_THAT(
+        s.error_message(),
+        HasSubstr(absl::StrCat(
+            "frame.range: ",
+            pipeline == v1::PIPELINE_TABLETOP ? "tabletop" : "hough_mean_shift",
+            " needs range data (a depth image or a point cloud); the "
+            "frame has none")));
+  }
 }
 
 TEST_F(ServiceTest, RegisterListGetDeleteObjects) {
