@@ -9,7 +9,6 @@
 //   recognition_bench --benchmark_repetitions=5
 //   --benchmark_report_aggregates_only=true
 
-#include <sys/resource.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -22,6 +21,7 @@
 #include "core/recognition/recognizer.h"
 #include "core/store/model_store.h"
 #include "tests/core/recognition/synthetic_scenes.h"
+#include "tests/testing/process_cpu.h"
 
 namespace discern::recognition {
 namespace {
@@ -44,15 +44,7 @@ const std::vector<ObjectModel>& Models() {
   return *models;
 }
 
-// CPU seconds of the whole process (every thread: OpenCV's and TBB's workers
-// too), so that the work per call can be reported on a shared machine where
-// wall-clock time is inflated by other processes.
-double ProcessCpuSeconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_stime.tv_sec +
-         1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
+using ::discern::testing::ProcessCpuSeconds;
 
 testing::SyntheticScene Scene() {
   const cv::Mat background = testing::Texture({640, 480}, 424242, 120);

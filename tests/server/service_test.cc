@@ -4,8 +4,6 @@
 // cancellation, admission limits, message size limits, token auth, health,
 // reflection, model management, server info and metrics.
 
-#include <sys/resource.h>
-
 #include <atomic>
 #include <cstdio>
 #include <fstream>
@@ -19,6 +17,7 @@
 #include "gtest/gtest.h"
 #include "protos/grpc/health/v1/health.grpc.pb.h"
 #include "tests/server/server_test_util.h"
+#include "tests/testing/process_cpu.h"
 #include "tests/testing/sanitizers.h"
 #include "tests/testing/status_matchers.h"
 #include "tests/testing/test_data.h"
@@ -281,13 +280,6 @@ TEST_F(ServiceTest, DeadlineExceededStopsTheCall) {
   EXPECT_TRUE(stub_->Analyze(&again, request, &response).ok());
 }
 
-double ProcessCpuSeconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_utime.tv_usec * 1e-6 + u.ru_stime.tv_sec +
-         u.ru_stime.tv_usec * 1e-6;
-}
-
 // A registration from a structure analyses its frame first: the call's
 // deadline stops that analysis inside structure discovery, so the server
 // spends almost no CPU after the client has been told DEADLINE_EXCEEDED (100
@@ -306,9 +298,9 @@ TEST_F(ServiceTest, DeadlineStopsARegistrationsAnalysis) {
       stub_->RegisterObject(&context, request, &response);
   ASSERT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED)
       << status.error_message();
-  const double cpu0 = ProcessCpuSeconds();
+  const double cpu0 = discern::testing::ProcessCpuSeconds();
   absl::SleepFor(absl::Milliseconds(1500));
-  const double after_s = ProcessCpuSeconds() - cpu0;
+  const double after_s = discern::testing::ProcessCpuSeconds() - cpu0;
   printf("CPU in the 1.5 s after the deadline: %.0f ms\n", 1e3 * after_s);
   EXPECT_LT(after_s, 0.25 * discern::testing::kSanitizerSlowdown);
   // Nothing was registered.

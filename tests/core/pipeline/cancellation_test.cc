@@ -9,8 +9,6 @@
 // tolerance. Each is run once to its end (it must take long enough to be
 // stopped in the middle), then with a deadline at a third of that time.
 
-#include <sys/resource.h>
-
 #include <chrono>
 #include <string>
 #include <thread>
@@ -24,6 +22,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "opencv2/imgproc.hpp"
+#include "tests/testing/process_cpu.h"
 #include "tests/testing/sanitizers.h"
 #include "tests/testing/status_matchers.h"
 
@@ -34,13 +33,7 @@ using ::discern::testing::StatusIs;
 
 constexpr double kSlowdown = ::discern::testing::kSanitizerSlowdown;
 
-// Process CPU time (every thread), seconds.
-double ProcessCpuSeconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_utime.tv_usec * 1e-6 + u.ru_stime.tv_sec +
-         u.ru_stime.tv_usec * 1e-6;
-}
+using ::discern::testing::ProcessCpuSeconds;
 
 const synth::SyntheticScene& Scene() {
   static const synth::SyntheticScene* scene = [] {
