@@ -4,7 +4,9 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <initializer_list>
 #include <thread>
+#include <tuple>
 
 #include "Eigen/Eigenvalues"
 #include "absl/strings/str_cat.h"
@@ -141,7 +143,8 @@ class Scorer {
         width_(data.image_size.width),
         height_(data.image_size.height) {
     // Without range data only the 2D cues count (appearance, compactness,
-    // colour histogram); the 3D features are not computed.
+    // colour histogram): the 3D features, read on no points, weigh 0 and are
+    // left out of the features list.
     const double range_w = data.has_range ? 1.0 : 0.0;
     regionlet_w_ = {o.w_appearance,
                     o.shape_model == kShapeNone ? 0.0 : range_w * o.w_shape,
@@ -604,34 +607,30 @@ RegionletScore Scorer::Score(const Regionlet& r) {
 
   const double inv_sub = nsub > 0 ? 1.0 / nsub : 0.0,
                inv_pairs = npairs > 0 ? 1.0 / npairs : 0.0;
-  if (data_.has_range) {
-    out.features = {{"appearance", appearance},
-                    {"shape", shape},
-                    {"self_continuity", self_continuity},
-                    {"verticality", verticality},
-                    {"compactness", compactness},
-                    {"sub_self_continuity", sub_sums[0] * inv_sub},
-                    {"sub_verticality", sub_sums[1] * inv_sub},
-                    {"sub_compactness", sub_sums[2] * inv_sub},
-                    {"pair_continuity", sums[0] * inv_pairs},
-                    {"concavity", sums[1] * inv_pairs},
-                    {"projection", sums[2] * inv_pairs},
-                    {"alignment", sums[3] * inv_pairs},
-                    {"color_histogram", sums[4] * inv_pairs},
-                    {"surface_compatibility", sums[5] * inv_pairs},
-                    {"log_phi_regionlet", log_phi_r},
-                    {"log_children", children},
-                    {"subregionlets", static_cast<double>(nsub)},
-                    {"pairs", static_cast<double>(npairs)}};
-  } else {
-    out.features = {{"appearance", appearance},
-                    {"compactness", compactness},
-                    {"sub_compactness", sub_sums[2] * inv_sub},
-                    {"color_histogram", sums[4] * inv_pairs},
-                    {"log_phi_regionlet", log_phi_r},
-                    {"log_children", children},
-                    {"subregionlets", static_cast<double>(nsub)},
-                    {"pairs", static_cast<double>(npairs)}};
+  // The 3D features only where there is range data (absent, not 0, without).
+  const bool r3 = data_.has_range;
+  out.features.reserve(18);
+  for (const auto& [name, value, is_3d] :
+       std::initializer_list<std::tuple<const char*, double, bool>>{
+           {"appearance", appearance, false},
+           {"shape", shape, true},
+           {"self_continuity", self_continuity, true},
+           {"verticality", verticality, true},
+           {"compactness", compactness, false},
+           {"sub_self_continuity", sub_sums[0] * inv_sub, true},
+           {"sub_verticality", sub_sums[1] * inv_sub, true},
+           {"sub_compactness", sub_sums[2] * inv_sub, false},
+           {"pair_continuity", sums[0] * inv_pairs, true},
+           {"concavity", sums[1] * inv_pairs, true},
+           {"projection", sums[2] * inv_pairs, true},
+           {"alignment", sums[3] * inv_pairs, true},
+           {"color_histogram", sums[4] * inv_pairs, false},
+           {"surface_compatibility", sums[5] * inv_pairs, true},
+           {"log_phi_regionlet", log_phi_r, false},
+           {"log_children", children, false},
+           {"subregionlets", static_cast<double>(nsub), false},
+           {"pairs", static_cast<double>(npairs), false}}) {
+    if (r3 || !is_3d) out.features.push_back({name, value});
   }
 
   // Centroid and PCA box of its points.
