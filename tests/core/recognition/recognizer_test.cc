@@ -515,20 +515,6 @@ void ExpectBoxFound(const std::vector<Detection>& found, double scale) {
   EXPECT_EQ(d.structure, -1);
 }
 
-struct BoxPair {
-  cv::Mat box;
-  cv::Mat scene;
-};
-
-BoxPair LoadBoxPair(const std::filesystem::path& box_path,
-                    const std::filesystem::path& scene_path) {
-  BoxPair pair{cv::imread(box_path.string(), cv::IMREAD_GRAYSCALE),
-               cv::imread(scene_path.string(), cv::IMREAD_GRAYSCALE)};
-  EXPECT_FALSE(pair.box.empty());
-  EXPECT_FALSE(pair.scene.empty());
-  return pair;
-}
-
 absl::StatusOr<std::vector<Detection>> FindBox(const cv::Mat& box,
                                                const cv::Mat& scene) {
   DISCERN_ASSIGN_OR_RETURN(ObjectModel model,
@@ -539,12 +525,23 @@ absl::StatusOr<std::vector<Detection>> FindBox(const cv::Mat& box,
   return recognizer->Recognize(GrayFrame(scene));
 }
 
-TEST(Recognizer, FindsBoxInClutteredScene) {
-  DISCERN_REQUIRE_DATA(box_path, "images/box.png");
-  DISCERN_REQUIRE_DATA(scene_path, "images/box_in_scene.png");
-  const BoxPair pair = LoadBoxPair(box_path, scene_path);
-  ASSERT_OK_AND_ASSIGN(std::vector<Detection> found,
-                       FindBox(pair.box, pair.scene));
+// images/box.png and images/box_in_scene.png, grey; the test is skipped
+// without the shared data.
+class BoxPairTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    DISCERN_REQUIRE_DATA(box_path, "images/box.png");
+    DISCERN_REQUIRE_DATA(scene_path, "images/box_in_scene.png");
+    box_ = cv::imread(box_path.string(), cv::IMREAD_GRAYSCALE);
+    scene_ = cv::imread(scene_path.string(), cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(box_.empty());
+    ASSERT_FALSE(scene_.empty());
+  }
+  cv::Mat box_, scene_;
+};
+
+TEST_F(BoxPairTest, FindsBoxInClutteredScene) {
+  ASSERT_OK_AND_ASSIGN(std::vector<Detection> found, FindBox(box_, scene_));
   ExpectBoxFound(found, 1.0);
 }
 
@@ -553,27 +550,21 @@ TEST(Recognizer, FindsBoxInClutteredScene) {
 // the box is still found, and where it is, in a scene five times the size
 // (2560x1920; its first octave would have 19.7 MP doubled) and by a model
 // registered from a photo four times the size (1296x892, 4.6 MP doubled).
-TEST(Recognizer, FindsBoxInSceneOverThePixelBudget) {
-  DISCERN_REQUIRE_DATA(box_path, "images/box.png");
-  DISCERN_REQUIRE_DATA(scene_path, "images/box_in_scene.png");
-  const BoxPair pair = LoadBoxPair(box_path, scene_path);
+TEST_F(BoxPairTest, FindsBoxInSceneOverThePixelBudget) {
   cv::Mat large_scene;
-  cv::resize(pair.scene, large_scene, cv::Size(), 5.0, 5.0, cv::INTER_CUBIC);
+  cv::resize(scene_, large_scene, cv::Size(), 5.0, 5.0, cv::INTER_CUBIC);
   ASSERT_LT(SiftBaseScale(large_scene.size(), SiftOptions{}), 1.0);
   ASSERT_OK_AND_ASSIGN(std::vector<Detection> found,
-                       FindBox(pair.box, large_scene));
+                       FindBox(box_, large_scene));
   ExpectBoxFound(found, 5.0);
 }
 
-TEST(Recognizer, FindsBoxByModelOverThePixelBudget) {
-  DISCERN_REQUIRE_DATA(box_path, "images/box.png");
-  DISCERN_REQUIRE_DATA(scene_path, "images/box_in_scene.png");
-  const BoxPair pair = LoadBoxPair(box_path, scene_path);
+TEST_F(BoxPairTest, FindsBoxByModelOverThePixelBudget) {
   cv::Mat large_box;
-  cv::resize(pair.box, large_box, cv::Size(), 4.0, 4.0, cv::INTER_CUBIC);
+  cv::resize(box_, large_box, cv::Size(), 4.0, 4.0, cv::INTER_CUBIC);
   ASSERT_LT(SiftBaseScale(large_box.size(), SiftOptions{}), 2.0);
   ASSERT_OK_AND_ASSIGN(std::vector<Detection> found,
-                       FindBox(large_box, pair.scene));
+                       FindBox(large_box, scene_));
   ExpectBoxFound(found, 1.0);
 }
 
