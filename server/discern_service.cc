@@ -651,7 +651,12 @@ grpc::ServerUnaryReactor* DiscernService::RunUnary(
     Request request;
     Response response;
     absl::Status status = ParseRequest(*request_bytes, method, peer, &request);
-    if (status.ok()) status = work(request, &response, p, *token);
+    if (status.ok()) {
+      // The call's deadline and cancellation reach every stage the method
+      // runs (the analysis of a frame, the SIFT of each training image).
+      const ScopedCancel scope(token.get());
+      status = work(request, &response, p, *token);
+    }
     if (status.ok()) status = SerializeResponse(response, response_bytes);
     if (heavy) inflight_.fetch_sub(1);
     metrics_->CountRequest(method, static_cast<int>(status.code()));
@@ -734,10 +739,7 @@ grpc::ServerUnaryReactor* DiscernService::RegisterObject(
       "RegisterObject", context, request_bytes, response_bytes, true,
       [](const v1::RegisterObjectRequest& request,
          v1::RegisterObjectResponse* response, const pipeline::Pipeline& p,
-         const CancelToken& token) -> absl::Status {
-        // The call's deadline and cancellation reach the analysis of a
-        // from_structure frame and the SIFT of each training image.
-        const ScopedCancel scope(&token);
+         const CancelToken&) -> absl::Status {
         const bool from_structure = request.has_from_structure();
         if (from_structure == (request.images_size() > 0)) {
           return absl::InvalidArgumentError(
