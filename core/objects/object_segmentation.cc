@@ -915,10 +915,11 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
       uf.Join(s, best_neighbor[s]);
   }
 
-  // Cells without depth that belong to their part's object: with
-  // keep_no_depth 1 the holes inside it (at least 5 of the 8 neighbours, or
-  // of the cells two away, above the support in the same part), with 2 all.
-  std::vector<uint8_t> hole(g.point.size(), 0);
+  // Cells not above the support that belong to their part's object anyway
+  // (`kept`): the support band, and the cells without depth of keep_no_depth
+  // (1: the holes inside it, at least 5 of the 8 neighbours, or of the cells
+  // two away, above the support in the same part; 2: all).
+  std::vector<uint8_t> kept(g.point.size(), 0);
   // Cells on the support next to a part's cells above it (support_band_cells
   // rings, within the same part) belong to its object too: an object's
   // lowest pixels are within support_distance_m of the plane.
@@ -940,11 +941,11 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
             const int x = gx + dx, y = gy + dy;
             if (x < 0 || y < 0 || x >= g.width || y >= g.height) continue;
             const int j = g.Index(x, y);
-            next_to = g.seg[j] == g.seg[i] && (g.cls[j] == kAbove || hole[j]);
+            next_to = g.seg[j] == g.seg[i] && (g.cls[j] == kAbove || kept[j]);
           }
         (next_to ? grown : rest).push_back(i);
       }
-      for (int i : grown) hole[i] = 1;
+      for (int i : grown) kept[i] = 1;
       band.swap(rest);
     }
   }
@@ -954,10 +955,10 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
         const int i = g.Index(gx, gy);
         if (g.cls[i] != kNoDepth || g.seg[i] < 0 || !part[g.seg[i]]) continue;
         if (options.keep_no_depth == 2) {
-          hole[i] = 1;
+          kept[i] = 1;
           continue;
         }
-        for (int r = 1; r <= 2 && !hole[i]; ++r) {
+        for (int r = 1; r <= 2 && !kept[i]; ++r) {
           int above = 0;
           for (int dy = -r; dy <= r; dy += r)
             for (int dx = -r; dx <= r; dx += r) {
@@ -968,7 +969,7 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
               const int j = g.Index(x, y);
               above += g.cls[j] == kAbove && g.seg[j] == g.seg[i];
             }
-          hole[i] = above >= 5;
+          kept[i] = above >= 5;
         }
       }
     }
@@ -990,9 +991,7 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
         const int l = row[x];
         if (l < 0 || l >= n || !part[l]) continue;
         const uint8_t cls = g.cls[g.Index(x / c, gy)];
-        if (cls != kAbove &&
-            !((cls == kNoDepth || cls == kOn) && hole[g.Index(x / c, gy)]))
-          continue;
+        if (cls != kAbove && !kept[g.Index(x / c, gy)]) continue;
         inst[x] = root_of[l];
         ++count[root_of[l]];
       }
