@@ -38,18 +38,7 @@
 #include "tests/client/subprocess.h"
 #include "tests/server/server_test_util.h"
 #include "tests/testing/image_bombs.h"
-
-// ASan and TSan bring their own allocator (as in core/common/memory.cc): ASan
-// keeps freed blocks in its quarantine (quarantine_size_mb, 256 MiB by
-// default), so the resident size of a sanitizer build says nothing about what
-// the code holds.
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define DISCERN_SANITIZER_ALLOCATOR 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-#define DISCERN_SANITIZER_ALLOCATOR 1
-#endif
-#endif
+#include "tests/testing/sanitizers.h"
 
 namespace discern::server {
 namespace {
@@ -1019,9 +1008,12 @@ TEST_F(BadInputCatalogueTest,
   EXPECT_EQ(results.size() + dropped, static_cast<uint64_t>(kFrames));
   ASSERT_FALSE(results.empty());
   EXPECT_EQ(IndexOf(results.back().frame_id(), "big"), kFrames - 1);
-#ifndef DISCERN_SANITIZER_ALLOCATOR
+#ifndef DISCERN_TEST_SANITIZED
   EXPECT_LT(growth, int64_t{64} << 20);
 #else
+  // ASan and TSan bring their own allocator (as in core/common/memory.cc), so
+  // the resident size of a sanitizer build says nothing about what the code
+  // holds.
   // The 150 MiB of ids freed pass through the sanitizer's allocator: under
   // ASan its quarantine holds up to 256 MiB of them resident (measured: 320 MiB
   // of growth, 26 MiB with quarantine_size_mb=0; Release: 11 MiB). The bound is
