@@ -114,15 +114,18 @@ struct Segmentation {
   std::vector<StageTiming> timings;
 };
 
+// Whether `kind` needs range data: the plane pipelines fit planes to it;
+// structure discovery runs image-only without it.
+bool NeedsRange(PipelineKind kind) {
+  return kind != PipelineKind::kStructureDiscovery;
+}
+
 // The inputs of PipelineNeeds, against the options in effect.
 absl::Status CheckFrameInputs(const PipelineOptions& options,
                               [[maybe_unused]] const StageOptions& stages,
                               bool has_range, const std::string& field) {
   if (has_range) return absl::OkStatus();
   for (PipelineKind kind : options.pipelines) {
-    const std::vector<std::string> needs = PipelineNeeds(kind);
-    const bool range =
-        std::find(needs.begin(), needs.end(), "range") != needs.end();
 #if DISCERN_PIPELINE_HAS_STRUCTURE
     if (kind == PipelineKind::kStructureDiscovery &&
         !stages.structure.use_image) {
@@ -132,7 +135,7 @@ absl::Status CheckFrameInputs(const PipelineOptions& options,
           "point cloud); the frame has none"));
     }
 #endif
-    if (range) {
+    if (NeedsRange(kind)) {
       return absl::FailedPreconditionError(
           absl::StrCat(field, ".range: ", PipelineName(kind),
                        " needs range data (a depth image or a point cloud); "
@@ -191,14 +194,8 @@ const char* PipelineName(PipelineKind kind) {
 }
 
 std::vector<std::string> PipelineNeeds(PipelineKind kind) {
-  switch (kind) {
-    case PipelineKind::kStructureDiscovery:
-      return {"color"};
-    case PipelineKind::kTabletop:
-    case PipelineKind::kHoughMeanShift:
-      return {"color", "range"};
-  }
-  return {"color", "range"};
+  if (NeedsRange(kind)) return {"color", "range"};
+  return {"color"};
 }
 
 absl::Status CheckFrameInputs(const PipelineOptions& options, bool has_range,
