@@ -134,8 +134,11 @@ int main(int argc, char** argv) {
   discern::client::AnalyzeCommand analyze;
   CLI::App* analyze_cmd = app.add_subcommand(
       "analyze", "analyse one frame from files through Analyze");
-  analyze_cmd->add_option("--pcd", analyze.pcd,
-                          "an organized coloured PCD file");
+  analyze_cmd->add_option(
+      "--pcd", analyze.pcd,
+      "a coloured PCD file; an unorganized one is seen through --intrinsics, "
+      "or without them through a 640x480 virtual camera at its origin that "
+      "sees all its points");
   analyze_cmd->add_option("--color", analyze.color,
                           "colour image (PNG/JPEG/...)");
   analyze_cmd->add_option("--depth", analyze.depth,

@@ -36,6 +36,9 @@ absl::StatusOr<RgbdFrame> ReadFrameFiles(const AnalyzeCommand& c) {
       absl::StatusOr<CameraIntrinsics> k = io::ReadIntrinsics(c.intrinsics);
       if (!k.ok()) return k.status();
       options.intrinsics = *k;
+      // An unorganized cloud is seen through the given camera; without one,
+      // through a virtual camera that sees all of it.
+      options.unorganized_in_intrinsics = true;
     }
     return io::ReadPcdFrame(c.pcd, options);
   }

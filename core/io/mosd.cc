@@ -72,11 +72,40 @@ absl::StatusOr<MosdScene> ReadMosdScene(const std::string& path) {
         absl::StrCat(path, ": not an mOSD scene: ", reason));
   };
   if (contents.labels.empty()) return fail("the cloud has no 'label' field");
-  if (!contents.cloud.IsOrganized()) return fail("the cloud is unorganized");
   if (!contents.cloud.HasColors())
     return fail("the cloud has no rgb/rgba field");
-  const int w = contents.cloud.width, h = contents.cloud.height;
+  for (size_t i = 0; i < contents.labels.size(); ++i) {
+    if (contents.labels[i] < 0)
+      return fail(
+          absl::StrCat("negative label ", contents.labels[i], " at point ", i));
+  }
   MosdScene scene;
+  // An unorganized scene (its grid and invalid points dropped) is seen again
+  // through the Kinect it was taken with; each pixel takes the label of the
+  // point that owns it, 0 where none does.
+  CameraIntrinsics intrinsics = KinectIntrinsics();
+  std::vector<int32_t> labels;
+  absl::StatusOr<RgbdFrame> frame;
+  if (contents.cloud.IsOrganized()) {
+    intrinsics.width = contents.cloud.width;
+    intrinsics.height = contents.cloud.height;
+    labels = std::move(contents.labels);
+    frame = FrameFromOrganizedCloud(std::move(contents.cloud), intrinsics);
+  } else {
+    cv::Mat owner;
+    frame = FrameFromUnorganizedCloud(contents.cloud, intrinsics, &owner);
+    if (frame.ok()) {
+      labels.assign(owner.total(), 0);
+      for (int y = 0; y < owner.rows; ++y)
+        for (int x = 0; x < owner.cols; ++x)
+          if (const int32_t i = owner.at<int32_t>(y, x); i >= 0)
+            labels[static_cast<size_t>(y) * owner.cols + x] =
+                contents.labels[i];
+    }
+  }
+  if (!frame.ok()) return fail(frame.status().message());
+  scene.frame = *std::move(frame);
+  const int w = scene.frame.color.cols, h = scene.frame.color.rows;
   scene.part_labels = cv::Mat(h, w, CV_32SC1);
   scene.object_labels = cv::Mat(h, w, CV_32SC1);
   int max_object = kMosdTableLabel;
@@ -84,23 +113,13 @@ absl::StatusOr<MosdScene> ReadMosdScene(const std::string& path) {
     int32_t* part = scene.part_labels.ptr<int32_t>(y);
     int32_t* object = scene.object_labels.ptr<int32_t>(y);
     for (int x = 0; x < w; ++x) {
-      const int32_t label = contents.labels[static_cast<size_t>(y) * w + x];
-      if (label < 0)
-        return fail(absl::StrCat("negative label ", label, " at pixel (", x,
-                                 ", ", y, ")"));
+      const int32_t label = labels[static_cast<size_t>(y) * w + x];
       part[x] = label;
       object[x] = MosdObjectLabel(label);
       max_object = std::max(max_object, object[x]);
     }
   }
   scene.num_objects = max_object - kMosdTableLabel;
-  CameraIntrinsics intrinsics = KinectIntrinsics();
-  intrinsics.width = w;
-  intrinsics.height = h;
-  absl::StatusOr<RgbdFrame> frame =
-      FrameFromOrganizedCloud(std::move(contents.cloud), intrinsics);
-  if (!frame.ok()) return fail(frame.status().message());
-  scene.frame = *std::move(frame);
   const std::string stem = std::filesystem::path(path).stem().string();
   scene.frame.frame_id = stem;
   bool test = false;

@@ -1,11 +1,12 @@
 // File: core/io/mosd.h
 //
 // The Modified Object Segmentation Database (mOSD, Richtsfeld et al. 2012,
-// relabelled by S. Alexandrov): organized 640x480 PCD files with a per-point
-// ground-truth "label" field. Label 0 = no depth or cropped, 1..9 = parts of
-// the supporting table, 20..29 = parts of the first object, 30..39 = the
-// second, and so on. The colour image comes back whole from the cloud (cropped
-// points keep their colour); intrinsics are fx = fy = 525, c = (319.5, 239.5).
+// relabelled by S. Alexandrov): 640x480 PCD files (organized, a few not) with a
+// per-point ground-truth "label" field. Label 0 = no depth or cropped, 1..9 =
+// parts of the supporting table, 20..29 = parts of the first object, 30..39 =
+// the second, and so on. The colour image comes back whole from the cloud
+// (cropped points keep their colour); intrinsics are fx = fy = 525, c = (319.5,
+// 239.5).
 //
 //   DISCERN_ASSIGN_OR_RETURN(MosdScene scene, io::ReadMosdScene(dir +
 //   "/learn0.pcd"));
@@ -41,8 +42,12 @@ struct MosdScene {
   int index = -1;        // N of learnN.pcd / testN.pcd, -1 otherwise
 };
 
-// Reads one mOSD scene. Errors: those of ReadPcd; a cloud that is not
-// organized, has no colours or no "label" field; a negative label.
+// Reads one mOSD scene. An unorganized scene (a grid's valid points only, as
+// three of the database's scenes are) is projected through the Kinect's
+// intrinsics into its 640x480 grid (FrameFromUnorganizedCloud): pixels no
+// point falls on have no depth, no colour (black) and label 0. Errors: those
+// of ReadPcd; a cloud without colours or without a "label" field; a negative
+// label.
 absl::StatusOr<MosdScene> ReadMosdScene(const std::string& path);
 
 // The object label of a raw part label (the mapping above).

@@ -753,11 +753,109 @@ absl::StatusOr<RgbdFrame> FrameFromOrganizedCloud(
   return frame;
 }
 
+absl::StatusOr<CameraIntrinsics> VirtualCameraFor(const PointCloud& cloud,
+                                                  int width, int height) {
+  if (width < 2 || height < 2 || width > 16384 || height > 16384) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "virtual camera: size ", width, "x", height, " outside [2, 16384]"));
+  }
+  double max_tan_x = 0.0, max_tan_y = 0.0;
+  size_t valid = 0, behind = 0;
+  for (const Eigen::Vector3f& p : cloud.points) {
+    if (!IsValidPoint(p)) continue;
+    ++valid;
+    if (!(p.z() > 0.0f)) {
+      ++behind;
+      continue;
+    }
+    max_tan_x =
+        std::max(max_tan_x, std::abs(static_cast<double>(p.x()) / p.z()));
+    max_tan_y =
+        std::max(max_tan_y, std::abs(static_cast<double>(p.y()) / p.z()));
+  }
+  if (valid == 0)
+    return absl::InvalidArgumentError("cloud: has no valid point");
+  if (behind > 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "cloud: ", behind, " of ", valid,
+        " points are not in front of its origin (z <= 0), so no camera there "
+        "sees them all; give the camera's intrinsics"));
+  }
+  CameraIntrinsics k;
+  k.width = width;
+  k.height = height;
+  k.cx = (width - 1) / 2.0;
+  k.cy = (height - 1) / 2.0;
+  // The largest focal length keeping |f tan| <= c on both axes; a cloud on
+  // the axis gets a 1-degree field of view.
+  const double kMinTan = std::tan(0.5 * M_PI / 180.0);
+  k.fx = k.fy = std::min(k.cx / std::max(max_tan_x, kMinTan),
+                         k.cy / std::max(max_tan_y, kMinTan));
+  return k;
+}
+
+absl::StatusOr<RgbdFrame> FrameFromUnorganizedCloud(
+    const PointCloud& cloud, const CameraIntrinsics& intrinsics,
+    cv::Mat* owner) {
+  if (cloud.IsOrganized()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cloud: is organized (", cloud.width, "x", cloud.height,
+                     "); it has its own grid"));
+  }
+  if (!cloud.HasColors())
+    return absl::InvalidArgumentError("cloud: has no rgb/rgba colours");
+  DISCERN_RETURN_IF_ERROR(Validate(cloud));
+  if (absl::Status s = Validate(intrinsics); !s.ok()) {
+    return absl::Status(s.code(), absl::StrCat("intrinsics: ", s.message()));
+  }
+  const int w = intrinsics.width, h = intrinsics.height;
+  cv::Mat index(h, w, CV_32SC1, cv::Scalar(-1));
+  size_t inside = 0;
+  for (size_t i = 0; i < cloud.points.size(); ++i) {
+    const Eigen::Vector3f& p = cloud.points[i];
+    if (!IsValidPoint(p) || !(p.z() > 0.0f)) continue;
+    const double u = intrinsics.fx * p.x() / p.z() + intrinsics.cx;
+    const double v = intrinsics.fy * p.y() / p.z() + intrinsics.cy;
+    if (!(u > -0.5 && v > -0.5 && u < w - 0.5 && v < h - 0.5)) continue;
+    int32_t& slot = index.at<int32_t>(static_cast<int>(std::lround(v)),
+                                      static_cast<int>(std::lround(u)));
+    if (slot < 0) ++inside;
+    if (slot < 0 || p.z() < cloud.points[slot].z())
+      slot = static_cast<int32_t>(i);
+  }
+  if (inside == 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "cloud: none of its ", cloud.points.size(), " points falls inside the ",
+        w, "x", h, " image of the camera"));
+  }
+  PointCloud grid = PointCloud::Organized(w, h);
+  grid.colors.assign(grid.points.size(), Rgb8{0, 0, 0});
+  for (int y = 0; y < h; ++y) {
+    const int32_t* row = index.ptr<int32_t>(y);
+    for (int x = 0; x < w; ++x) {
+      if (row[x] < 0) continue;
+      const size_t j = static_cast<size_t>(y) * w + x;
+      grid.points[j] = cloud.points[row[x]];
+      grid.colors[j] = cloud.colors[row[x]];
+    }
+  }
+  if (owner != nullptr) *owner = index;
+  return FrameFromOrganizedCloud(std::move(grid), intrinsics);
+}
+
 absl::StatusOr<RgbdFrame> ReadPcdFrame(const std::string& path,
                                        const ReadPcdFrameOptions& options) {
   DISCERN_ASSIGN_OR_RETURN(PointCloud cloud, ReadPcd(path));
-  absl::StatusOr<RgbdFrame> frame =
-      FrameFromOrganizedCloud(std::move(cloud), options.intrinsics);
+  absl::StatusOr<RgbdFrame> frame = [&]() -> absl::StatusOr<RgbdFrame> {
+    if (cloud.IsOrganized())
+      return FrameFromOrganizedCloud(std::move(cloud), options.intrinsics);
+    if (options.unorganized_in_intrinsics)
+      return FrameFromUnorganizedCloud(cloud, options.intrinsics);
+    DISCERN_ASSIGN_OR_RETURN(
+        CameraIntrinsics k,
+        VirtualCameraFor(cloud, options.virtual_width, options.virtual_height));
+    return FrameFromUnorganizedCloud(cloud, k);
+  }();
   if (!frame.ok())
     return absl::Status(frame.status().code(),
                         absl::StrCat(path, ": ", frame.status().message()));

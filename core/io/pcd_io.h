@@ -65,22 +65,54 @@ struct ReadPcdFrameOptions {
   // range intrinsics. Their size must equal the cloud's; the default is the
   // Kinect's (640x480, f = 525, c = (319.5, 239.5)).
   CameraIntrinsics intrinsics = KinectIntrinsics();
+  // An unorganized cloud is seen through the camera of `intrinsics` when true
+  // (the camera it was taken with: an mOSD scene's Kinect, or intrinsics the
+  // user gives), and otherwise through a virtual camera of virtual_width x
+  // virtual_height that sees all its points (VirtualCameraFor).
+  bool unorganized_in_intrinsics = false;
+  int virtual_width = 640;
+  int virtual_height = 480;
   int64_t timestamp_ns = 0;
 };
 
-// An organized coloured PCD as a registered frame: colour = the points' colours
-// as a CV_8UC3 RGB image of the cloud's size (colours are kept at NaN points,
-// as mOSD and PCL's grabbers store them), range = kPoints with the organized
+// A coloured PCD as a registered frame: colour = the points' colours as a
+// CV_8UC3 RGB image of the cloud's size (colours are kept at NaN points, as
+// mOSD and PCL's grabbers store them), range = kPoints with the organized
 // cloud, range and colour intrinsics = options.intrinsics, range_to_color =
-// identity, frame_id = the file stem. Errors: those of ReadPcd, an unorganized
-// cloud, a cloud without colours, intrinsics of another size than the cloud.
+// identity, frame_id = the file stem. An unorganized cloud is first seen
+// through a camera (FrameFromUnorganizedCloud; options say which). Errors:
+// those of ReadPcd and of the From*Cloud functions.
 absl::StatusOr<RgbdFrame> ReadPcdFrame(const std::string& path,
                                        const ReadPcdFrameOptions& options = {});
 
 // The frame of an already loaded organized coloured cloud (what ReadPcdFrame
-// does after reading).
+// does after reading). Errors: an unorganized cloud, a cloud without colours,
+// intrinsics of another size than the cloud.
 absl::StatusOr<RgbdFrame> FrameFromOrganizedCloud(
     PointCloud cloud, const CameraIntrinsics& intrinsics);
+
+// An unorganized coloured cloud seen through a pinhole camera at its origin
+// looking along +z (`intrinsics`; distortion is not applied): each point is
+// projected to its nearest pixel and the nearest point (smallest z; ties to
+// the lower index) owns it, giving the organized cloud of the camera's grid
+// (invalid where no point falls) and its colour image (black there), as
+// FrameFromOrganizedCloud makes a frame of. `owner`, when given, gets per
+// pixel the index of the point that owns it (CV_32SC1, -1 none), so that
+// per-point data such as labels maps to pixels. Points outside the image are
+// not in the frame. Errors: an organized cloud or one without colours,
+// invalid intrinsics, and no point inside the image.
+absl::StatusOr<RgbdFrame> FrameFromUnorganizedCloud(
+    const PointCloud& cloud, const CameraIntrinsics& intrinsics,
+    cv::Mat* owner = nullptr);
+
+// A width x height pinhole camera at the cloud's origin looking along +z that
+// sees every valid point: the principal point in the image's centre and the
+// largest focal length (the same for both axes) that keeps all points inside.
+// kInvalidArgument when the cloud has no valid point or a point is not in
+// front of the origin (z <= 0: such a cloud, a 360-degree scan, has no such
+// camera; give one with its intrinsics).
+absl::StatusOr<CameraIntrinsics> VirtualCameraFor(const PointCloud& cloud,
+                                                  int width, int height);
 
 struct WritePcdOptions {
   PcdDataFormat data_format = PcdDataFormat::kBinaryCompressed;

@@ -21,6 +21,7 @@
 #include "tests/client/subprocess.h"
 #include "tests/testing/status_matchers.h"
 #include "tests/testing/test_data.h"
+#include "tests/testing/unorganized_scene.h"
 
 namespace discern::client {
 namespace {
@@ -389,6 +390,31 @@ TEST_F(ClientE2E, EvalGoesOnPastFailingScenesAndExitsWithTheirCount) {
   const nlohmann::json j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["overall"]["frames"], 1);
   EXPECT_EQ(j["overall"]["objects"], 2);
+}
+
+TEST_F(ClientE2E, EvaluatesAnUnorganizedSceneAsItsOrganizedOne) {
+  // learn0 without its grid and its invalid points (as three scenes of the
+  // database are stored): eval reads it through the Kinect's camera and
+  // scores it as the organized scene.
+  DISCERN_REQUIRE_DATA(learn, "mosd/learn");
+  const fs::path dir = TempDir("eval_unorganized");
+  ASSERT_OK(::discern::testing::WriteUnorganizedCopy(
+                (learn / "learn0.pcd").string(), (dir / "learn0.pcd").string())
+                .status());
+  const RunResult flat =
+      Client({"--pipeline", "tabletop", "eval", dir.string(), "--json"});
+  ASSERT_EQ(flat.exit_code, 0) << Describe(flat);
+  const RunResult grid = Client({"--pipeline", "tabletop", "eval",
+                                 learn.string(), "--limit", "1", "--json"});
+  ASSERT_EQ(grid.exit_code, 0) << Describe(grid);
+  const nlohmann::json a = nlohmann::json::parse(flat.out)["overall"];
+  const nlohmann::json b = nlohmann::json::parse(grid.out)["overall"];
+  EXPECT_EQ(a["frames"], 1);
+  EXPECT_EQ(a["objects"], b["objects"]);
+  for (const char* key : {"found_mask_rate", "mean_segmentation_mask_iou",
+                          "uois_overlap_f", "uois_boundary_f"})
+    EXPECT_NEAR(a[key].get<double>(), b[key].get<double>(), 1e-9) << key;
+  EXPECT_GT(a["uois_overlap_f"].get<double>(), 0.9);
 }
 
 TEST_F(ClientE2E, EvaluatesSyntheticScenesIntoATable) {

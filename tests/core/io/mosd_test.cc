@@ -10,12 +10,16 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/testing/status_matchers.h"
+#include "tests/testing/temp_dir.h"
 #include "tests/testing/test_data.h"
+#include "tests/testing/unorganized_scene.h"
 
 namespace discern::io {
 namespace {
 
 using ::discern::testing::StatusIs;
+using ::discern::testing::TempDir;
+using ::discern::testing::WriteUnorganizedCopy;
 using ::testing::HasSubstr;
 
 TEST(MosdTest, LearnSceneLoadsAsKinectFrameWithLabels) {
@@ -130,6 +134,45 @@ TEST(MosdTest, CylindricalSceneHasItsCategory) {
   ASSERT_OK_AND_ASSIGN(MosdScene scene, ReadMosdScene(path.string()));
   EXPECT_EQ(scene.index, 40);
   EXPECT_EQ(scene.category, "cylindrical");
+}
+
+TEST(MosdTest, UnorganizedSceneReadsAsItsOrganizedScene) {
+  // A learn scene made unorganized as the database's three such scenes are
+  // (grid and invalid points dropped): read back through the Kinect, every
+  // valid pixel has its point, colour and label again, and the pixels without
+  // a point have no depth and label 0.
+  DISCERN_REQUIRE_DATA(path, "mosd/learn/learn30.pcd");
+  TempDir tmp;
+  const std::string unorganized = tmp.File("learn30.pcd");
+  ASSERT_OK_AND_ASSIGN(size_t points,
+                       WriteUnorganizedCopy(path.string(), unorganized));
+  ASSERT_OK_AND_ASSIGN(MosdScene want, ReadMosdScene(path.string()));
+  ASSERT_OK_AND_ASSIGN(MosdScene got, ReadMosdScene(unorganized));
+  EXPECT_EQ(got.frame.frame_id, "learn30");
+  EXPECT_EQ(got.category, "occluded");
+  EXPECT_EQ(got.num_objects, want.num_objects);
+  ASSERT_TRUE(got.frame.points.IsOrganized());
+  ASSERT_EQ(got.object_labels.size(), want.object_labels.size());
+  EXPECT_OK(Validate(got.frame));
+  int valid = 0, mismatched = 0;
+  for (int y = 0; y < 480; ++y) {
+    for (int x = 0; x < 640; ++x) {
+      const Eigen::Vector3f& p = want.frame.points.at(x, y);
+      if (!IsValidPoint(p)) {
+        mismatched += IsValidPoint(got.frame.points.at(x, y)) ||
+                      got.part_labels.at<int>(y, x) != 0;
+        continue;
+      }
+      ++valid;
+      mismatched +=
+          got.frame.points.at(x, y) != p ||
+          got.part_labels.at<int>(y, x) != want.part_labels.at<int>(y, x) ||
+          got.frame.color.at<cv::Vec3b>(y, x) !=
+              want.frame.color.at<cv::Vec3b>(y, x);
+    }
+  }
+  EXPECT_EQ(static_cast<size_t>(valid), points);
+  EXPECT_EQ(mismatched, 0);
 }
 
 TEST(MosdTest, CloudWithoutLabelsIsNotAScene) {

@@ -15,36 +15,18 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/testing/status_matchers.h"
+#include "tests/testing/temp_dir.h"
 #include "tests/testing/test_data.h"
 
 namespace discern::io {
 namespace {
 
 using ::discern::testing::StatusIs;
+using ::discern::testing::TempDir;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 namespace fs = std::filesystem;
-
-class TempDir {
- public:
-  TempDir() {
-    path_ = fs::temp_directory_path() /
-            absl::StrCat(
-                "discern_io_",
-                ::testing::UnitTest::GetInstance()->current_test_info()->name(),
-                "_", getpid());
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  std::string File(const std::string& name) const {
-    return (path_ / name).string();
-  }
-
- private:
-  fs::path path_;
-};
 
 void WriteText(const std::string& path, const std::string& text) {
   std::ofstream(path, std::ios::binary) << text;
@@ -191,12 +173,12 @@ TEST(PcdIoTest, OrganizedColouredCloudBecomesFrame) {
                        HasSubstr("differs from the cloud's 640x480")));
 }
 
-TEST(PcdIoTest, UnorganizedOrColourlessCloudIsNoFrame) {
+TEST(PcdIoTest, ColourlessCloudIsNoFrame) {
   TempDir tmp;
   ASSERT_OK(WritePcd(tmp.File("u.pcd"), PointCloud::Unorganized({{1, 2, 3}})));
   EXPECT_THAT(
       ReadPcdFrame(tmp.File("u.pcd")),
-      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("unorganized")));
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("no rgb/rgba")));
   PointCloud grey = SmallCloud();
   grey.colors.clear();
   ASSERT_OK(WritePcd(tmp.File("g.pcd"), grey));
@@ -205,6 +187,59 @@ TEST(PcdIoTest, UnorganizedOrColourlessCloudIsNoFrame) {
   EXPECT_THAT(
       ReadPcdFrame(tmp.File("g.pcd"), options),
       StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("no rgb/rgba")));
+}
+
+TEST(PcdIoTest, UnorganizedCloudIsSeenByAVirtualCameraThatSeesAllOfIt) {
+  // Four coloured points in front of the origin, one far off-axis: the
+  // virtual camera's field of view is just wide enough for it, each point
+  // lands on its own pixel with its colour, and the nearest of two points on
+  // one ray owns the pixel.
+  PointCloud cloud = PointCloud::Unorganized({{0.0f, 0.0f, 1.0f},
+                                              {0.5f, 0.1f, 1.0f},
+                                              {-0.2f, -0.3f, 2.0f},
+                                              {0.0f, 0.0f, 2.0f}});
+  cloud.colors = {{255, 0, 0}, {0, 255, 0}, {0, 0, 255}, {9, 9, 9}};
+  TempDir tmp;
+  ASSERT_OK(WritePcd(tmp.File("u.pcd"), cloud));
+  ASSERT_OK_AND_ASSIGN(RgbdFrame frame, ReadPcdFrame(tmp.File("u.pcd")));
+  ASSERT_EQ(frame.color.size(), cv::Size(640, 480));
+  ASSERT_TRUE(frame.points.IsOrganized());
+  EXPECT_EQ(frame.range_kind, RangeKind::kPoints);
+  EXPECT_OK(Validate(frame));
+  const CameraIntrinsics& k = frame.color_intrinsics;
+  EXPECT_DOUBLE_EQ(k.cx, 319.5);
+  EXPECT_DOUBLE_EQ(k.cy, 239.5);
+  // The widest point, x/z = 0.5, lands on the image's last column.
+  EXPECT_NEAR(k.fx, 319.5 / 0.5, 1e-9);
+  EXPECT_EQ(frame.points.CountValid(), 3u);
+  for (int i : {0, 1, 2}) {
+    const Eigen::Vector3f& p = cloud.points[i];
+    const int u = static_cast<int>(std::lround(k.fx * p.x() / p.z() + k.cx));
+    const int v = static_cast<int>(std::lround(k.fy * p.y() / p.z() + k.cy));
+    EXPECT_EQ(frame.points.at(u, v), p) << i;
+    const cv::Vec3b c = frame.color.at<cv::Vec3b>(v, u);
+    EXPECT_EQ(
+        c, cv::Vec3b(cloud.colors[i].r, cloud.colors[i].g, cloud.colors[i].b))
+        << i;
+  }
+  EXPECT_EQ(frame.points.at(639, 303), cloud.points[1]);  // the last column
+}
+
+TEST(PcdIoTest, UnorganizedCloudBehindItsOriginNeedsACamera) {
+  PointCloud cloud = PointCloud::Unorganized({{0, 0, 1}, {0, 0, -1}});
+  cloud.colors = {{1, 2, 3}, {4, 5, 6}};
+  EXPECT_THAT(VirtualCameraFor(cloud, 640, 480),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("1 of 2 points are not in front")));
+  // Through given intrinsics, what the camera cannot see is not in the frame.
+  ASSERT_OK_AND_ASSIGN(RgbdFrame frame,
+                       FrameFromUnorganizedCloud(cloud, KinectIntrinsics()));
+  EXPECT_EQ(frame.points.CountValid(), 1u);
+  PointCloud away = PointCloud::Unorganized({{0, 0, -1}});
+  away.colors = {{1, 2, 3}};
+  EXPECT_THAT(FrameFromUnorganizedCloud(away, KinectIntrinsics()),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("none of its 1 points falls inside")));
 }
 
 // ---- Bad files ----
