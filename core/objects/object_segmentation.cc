@@ -93,6 +93,10 @@ const std::vector<Field>& Fields() {
       {"min_convexity", -2.0, 2.0, false,
        "parts are joined at a mean convexity of at least this (0 = flat)",
        &ObjectOptions::min_convexity},
+      {"split_jump", 0, 1, false,
+       "a part's cells are cut into pieces where neighbours' depths differ by "
+       "more than this fraction of the depth (0: never)",
+       &ObjectOptions::split_jump},
       {"fragment_max_pixels", 0, 1000000, true,
        "smaller parts join their best-connected neighbour", nullptr,
        &ObjectOptions::fragment_max_pixels},
@@ -723,6 +727,113 @@ uint64_t PairKey(int a, int b) {
   return (static_cast<uint64_t>(a) << 32) | static_cast<uint32_t>(b);
 }
 
+// The units the joining rules work on: a part's cells above the support, one
+// unit per part, or (split_jump > 0) its pieces, connected by 4-neighbours of
+// the same segment whose depths differ by at most split_jump of the depth.
+// Units are ordered by segment, then by size (the largest first), so that a
+// lower unit index is a better-ranked segment.
+// Fills `unit` (per cell, -1 none) and returns each unit's segment.
+std::vector<int> BuildUnits(const Grid& g, const std::vector<char>& part,
+                            const ObjectOptions& o, std::vector<int>& unit) {
+  const size_t cells = g.point.size();
+  unit.assign(cells, -1);
+  auto in_part = [&](size_t i) {
+    return g.cls[i] == kAbove && g.seg[i] >= 0 && part[g.seg[i]];
+  };
+  std::vector<int> seg_of;
+  if (o.split_jump <= 0.0) {
+    std::vector<int> unit_of_seg(part.size(), -1);
+    for (size_t s = 0; s < part.size(); ++s) {
+      if (!part[s]) continue;
+      unit_of_seg[s] = static_cast<int>(seg_of.size());
+      seg_of.push_back(static_cast<int>(s));
+    }
+    for (size_t i = 0; i < cells; ++i)
+      if (in_part(i)) unit[i] = unit_of_seg[g.seg[i]];
+    return seg_of;
+  }
+  const float cut = static_cast<float>(o.split_jump);
+  auto connected = [&](int a, int b) {
+    if (g.seg[a] != g.seg[b] || !in_part(b)) return false;
+    const Eigen::Vector3f& pa = g.point[a];
+    const Eigen::Vector3f& pb = g.point[b];
+    return std::abs(pa.z() - pb.z()) <= cut * std::min(pa.z(), pb.z());
+  };
+  auto for_neighbors = [&](int a, auto&& fn) {
+    const int ax = a % g.width, ay = a / g.width;
+    if (ax > 0) fn(a - 1);
+    if (ax + 1 < g.width) fn(a + 1);
+    if (ay > 0) fn(a - g.width);
+    if (ay + 1 < g.height) fn(a + g.width);
+  };
+  std::vector<int> piece(cells, -1), piece_seg, piece_size, stack;
+  for (size_t start = 0; start < cells; ++start) {
+    if (piece[start] >= 0 || !in_part(start)) continue;
+    const int id = static_cast<int>(piece_seg.size());
+    piece_seg.push_back(g.seg[start]);
+    piece_size.push_back(0);
+    piece[start] = id;
+    stack.assign(1, static_cast<int>(start));
+    while (!stack.empty()) {
+      const int a = stack.back();
+      stack.pop_back();
+      ++piece_size[id];
+      for_neighbors(a, [&](int b) {
+        if (piece[b] >= 0 || !connected(a, b)) return;
+        piece[b] = id;
+        stack.push_back(b);
+      });
+    }
+  }
+  // Pieces that no cut separates from another (islands of a segment, apart
+  // only where it has no cells above the support) are its largest piece.
+  const int pieces = static_cast<int>(piece_seg.size());
+  std::vector<char> has_cut(pieces, 0);
+  for (size_t a = 0; a < cells; ++a) {
+    if (piece[a] < 0) continue;
+    const int ax = static_cast<int>(a) % g.width;
+    const int ay = static_cast<int>(a) / g.width;
+    for (const int b :
+         {ax + 1 < g.width ? static_cast<int>(a) + 1 : -1,
+          ay + 1 < g.height ? static_cast<int>(a) + g.width : -1}) {
+      if (b < 0 || piece[b] < 0 || piece[b] == piece[a] ||
+          g.seg[b] != g.seg[static_cast<int>(a)])
+        continue;
+      has_cut[piece[a]] = has_cut[piece[b]] = 1;
+    }
+  }
+  std::vector<int> largest(part.size(), -1);
+  for (int id = 0; id < pieces; ++id) {
+    int& l = largest[piece_seg[id]];
+    if (l < 0 || piece_size[id] > piece_size[l]) l = id;
+  }
+  std::vector<int> merged(pieces);
+  for (int id = 0; id < pieces; ++id) {
+    merged[id] = has_cut[id] ? id : largest[piece_seg[id]];
+    if (merged[id] != id) {
+      piece_size[merged[id]] += piece_size[id];
+      piece_size[id] = 0;
+    }
+  }
+  for (size_t i = 0; i < cells; ++i)
+    if (piece[i] >= 0) piece[i] = merged[piece[i]];
+  std::vector<int> order;
+  for (int id = 0; id < pieces; ++id)
+    if (merged[id] == id) order.push_back(id);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    if (piece_seg[a] != piece_seg[b]) return piece_seg[a] < piece_seg[b];
+    return piece_size[a] > piece_size[b];
+  });
+  std::vector<int> unit_of_piece(pieces, -1);
+  for (int u = 0; u < static_cast<int>(order.size()); ++u) {
+    unit_of_piece[order[u]] = u;
+    seg_of.push_back(piece_seg[order[u]]);
+  }
+  for (size_t i = 0; i < cells; ++i)
+    if (piece[i] >= 0) unit[i] = unit_of_piece[piece[i]];
+  return seg_of;
+}
+
 }  // namespace
 
 absl::Status Validate(const ObjectOptions& options) {
@@ -831,33 +942,41 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
     part[s] = owned_above[s] > 0 &&
               owned_above[s] >= options.segment_min_above * owned_depth[s];
   }
+  // The units the joining rules work on (BuildUnits): each part, or its
+  // pieces. main_unit is a segment's largest piece.
+  std::vector<int> cell_unit;
+  const std::vector<int> seg_of = BuildUnits(g, part, options, cell_unit);
+  const int units = static_cast<int>(seg_of.size());
+  const bool split = units > 0 && options.split_jump > 0.0;
+  std::vector<int> main_unit(n, -1);
+  for (int u = units - 1; u >= 0; --u) main_unit[seg_of[u]] = u;
 
   const absl::Time t_parts = absl::Now();
-  // Contacts between parts: 4-neighbour cells above the support, in two
-  // parts, without a depth jump; convexity read probe_cells inside each.
+  // Contacts between units: 4-neighbour cells above the support, in two
+  // units, without a depth jump; convexity read probe_cells inside each.
   std::unordered_map<uint64_t, Contact> contacts;
   const float jump = static_cast<float>(options.max_relative_jump);
   const int k = options.probe_cells;
-  auto probe = [&](int x, int y, int dx, int dy, int seg, Eigen::Vector3f& p,
+  auto probe = [&](int x, int y, int dx, int dy, int unit, Eigen::Vector3f& p,
                    Eigen::Vector3f& nrm) {
     const int px = x + dx * k, py = y + dy * k;
     if (px < 0 || py < 0 || px >= g.width || py >= g.height) return false;
     const int i = g.Index(px, py);
-    if (g.seg[i] != seg || g.cls[i] != kAbove) return false;
+    if (cell_unit[i] != unit || g.cls[i] != kAbove) return false;
     p = g.point[i];
     return CellNormal(g, px, py, 2, jump, nrm);
   };
   for (int gy = 0; gy < g.height; ++gy) {
     for (int gx = 0; gx < g.width; ++gx) {
       const int a = g.Index(gx, gy);
-      if (g.cls[a] != kAbove || g.seg[a] < 0 || !part[g.seg[a]]) continue;
+      if (cell_unit[a] < 0) continue;
       for (int dir = 0; dir < 2; ++dir) {
         const int dx = dir == 0 ? 1 : 0, dy = dir == 0 ? 0 : 1;
         const int bx = gx + dx, by = gy + dy;
         if (bx >= g.width || by >= g.height) continue;
         const int b = g.Index(bx, by);
-        const int sa = g.seg[a], sb = g.seg[b];
-        if (sb < 0 || sb == sa || !part[sb] || g.cls[b] != kAbove) continue;
+        const int sa = cell_unit[a], sb = cell_unit[b];
+        if (sb < 0 || sb == sa) continue;
         const Eigen::Vector3f& pa = g.point[a];
         const Eigen::Vector3f& pb = g.point[b];
         if (std::abs(pa.z() - pb.z()) > jump * std::min(pa.z(), pb.z()))
@@ -879,11 +998,15 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
     }
   }
 
-  // Owned pixels per part (from the grid's cells), for the fragment rule.
-  std::vector<int> part_pixels(n, 0);
-  for (size_t i = 0; i < g.seg.size(); ++i)
-    if (g.seg[i] >= 0 && part[g.seg[i]]) part_pixels[g.seg[i]] += c * c;
-  UnionFind uf(std::max(n, 1));
+  // Owned pixels per unit (from the grid's cells; a part's cells outside its
+  // pieces count to its largest), for the fragment rule.
+  std::vector<int> unit_pixels(units, 0);
+  for (size_t i = 0; i < g.seg.size(); ++i) {
+    if (g.seg[i] < 0 || !part[g.seg[i]]) continue;
+    unit_pixels[cell_unit[i] >= 0 ? cell_unit[i] : main_unit[g.seg[i]]] +=
+        c * c;
+  }
+  UnionFind uf(std::max(units, 1));
   std::vector<std::pair<uint64_t, Contact>> ordered(contacts.begin(),
                                                     contacts.end());
   std::sort(ordered.begin(), ordered.end(),
@@ -896,7 +1019,7 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
       uf.Join(static_cast<int>(key >> 32), static_cast<int>(key & 0xffffffffu));
   }
   // Fragments join their best-connected neighbour, whatever the edge.
-  std::vector<int> best_neighbor(n, -1), best_cells(n, 0);
+  std::vector<int> best_neighbor(units, -1), best_cells(units, 0);
   for (const auto& [key, ct] : ordered) {
     const int a = static_cast<int>(key >> 32);
     const int b = static_cast<int>(key & 0xffffffffu);
@@ -909,10 +1032,22 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
       best_neighbor[b] = a;
     }
   }
-  for (int s = 0; s < n; ++s) {
-    if (part[s] && part_pixels[s] < options.fragment_max_pixels &&
-        best_neighbor[s] >= 0 && best_cells[s] >= options.min_contact_cells)
-      uf.Join(s, best_neighbor[s]);
+  for (int u = 0; u < units; ++u) {
+    if (unit_pixels[u] < options.fragment_max_pixels && best_neighbor[u] >= 0 &&
+        best_cells[u] >= options.min_contact_cells)
+      uf.Join(u, best_neighbor[u]);
+  }
+  // Pieces of a fragment's size that nothing joined stay with their
+  // segment's largest.
+  if (split) {
+    std::vector<int> set_size(units, 0);
+    for (int u = 0; u < units; ++u) ++set_size[uf.Find(u)];
+    for (int u = 0; u < units; ++u) {
+      const int main = main_unit[seg_of[u]];
+      if (u != main && set_size[uf.Find(u)] == 1 &&
+          unit_pixels[u] < options.fragment_max_pixels)
+        uf.Join(u, main);
+    }
   }
 
   // Cells not above the support that belong to their part's object anyway
@@ -974,12 +1109,37 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
       }
     }
   }
-  // Instance pixels: a part's owned pixels whose cell is above the support.
+  // Kept cells belong to the unit of the nearest cell above the support in
+  // their segment.
+  if (split) {
+    std::vector<int> frontier, next;
+    for (size_t i = 0; i < cell_unit.size(); ++i)
+      if (cell_unit[i] >= 0) frontier.push_back(static_cast<int>(i));
+    while (!frontier.empty()) {
+      next.clear();
+      for (int i : frontier) {
+        const int gx = i % g.width, gy = i / g.width;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int x = gx + dx, y = gy + dy;
+            if (x < 0 || y < 0 || x >= g.width || y >= g.height) continue;
+            const int j = g.Index(x, y);
+            if (!kept[j] || cell_unit[j] >= 0 || g.seg[j] != g.seg[i]) continue;
+            cell_unit[j] = cell_unit[i];
+            next.push_back(j);
+          }
+      }
+      frontier.swap(next);
+    }
+  }
+  // Instance pixels: a part's owned pixels whose cell is above the support
+  // (or kept), in the unit of their cell (their segment's largest where the
+  // cell's centre is in another segment).
   // In row bands on ParallelFor, each band counting into its own slot.
   constexpr int kBands = 8;
-  std::vector<int> root_of(n);
-  for (int i = 0; i < n; ++i) root_of[i] = uf.Find(i);
-  std::vector<std::vector<int>> band_pixels(kBands, std::vector<int>(n, 0));
+  std::vector<int> root_of(units);
+  for (int u = 0; u < units; ++u) root_of[u] = uf.Find(u);
+  std::vector<std::vector<int>> band_pixels(kBands, std::vector<int>(units, 0));
   cv::Mat instance(h, w, CV_32SC1, cv::Scalar(-1));
   ParallelFor(labels.empty() ? 0 : kBands, options.num_threads, [&](int band) {
     std::vector<int>& count = band_pixels[band];
@@ -990,30 +1150,32 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
       for (int x = 0; x < w; ++x) {
         const int l = row[x];
         if (l < 0 || l >= n || !part[l]) continue;
-        const uint8_t cls = g.cls[g.Index(x / c, gy)];
-        if (cls != kAbove && !kept[g.Index(x / c, gy)]) continue;
-        inst[x] = root_of[l];
-        ++count[root_of[l]];
+        const int ci = g.Index(x / c, gy);
+        if (g.cls[ci] != kAbove && !kept[ci]) continue;
+        int u = cell_unit[ci];
+        if (u < 0 || seg_of[u] != l) u = main_unit[l];
+        inst[x] = root_of[u];
+        ++count[root_of[u]];
       }
     }
   });
-  std::vector<int> root_pixels(n, 0);
+  std::vector<int> root_pixels(units, 0);
   for (const std::vector<int>& count : band_pixels)
-    for (int i = 0; i < n; ++i) root_pixels[i] += count[i];
+    for (int u = 0; u < units; ++u) root_pixels[u] += count[u];
   // Objects in the order of their best-ranked part (the root is the lowest
-  // index of its set).
-  std::vector<int> object_of_root(n, -1);
+  // index of its set, and units are in segment order).
+  std::vector<int> object_of_root(units, -1);
   std::vector<int> roots;
-  for (int s = 0; s < n; ++s) {
-    if (uf.Find(s) == s && root_pixels[s] >= options.min_object_pixels) {
-      object_of_root[s] = static_cast<int>(roots.size());
-      roots.push_back(s);
+  for (int u = 0; u < units; ++u) {
+    if (uf.Find(u) == u && root_pixels[u] >= options.min_object_pixels) {
+      object_of_root[u] = static_cast<int>(roots.size());
+      roots.push_back(u);
     }
   }
   std::vector<int> parts_of(roots.size(), 0);
-  for (int s = 0; s < n; ++s) {
-    const int r = uf.Find(s);
-    if (part[s] && object_of_root[r] >= 0) ++parts_of[object_of_root[r]];
+  for (int u = 0; u < units; ++u) {
+    const int r = uf.Find(u);
+    if (object_of_root[r] >= 0) ++parts_of[object_of_root[r]];
   }
 
   // Each object as a Structure: its mask, box, points, centroid and 3D box.
@@ -1065,7 +1227,7 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   std::vector<Structure> objects(m);
   for (int o = 0; o < m; ++o) {
     Structure& s = objects[o];
-    const Structure& best = structures[roots[o]];
+    const Structure& best = structures[seg_of[roots[o]]];
     s.score = best.score;
     s.modality = Modality::kObject;
     s.threshold_k = best.threshold_k;
@@ -1102,7 +1264,7 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
       s.box3d.center = (mean + axes * (0.5 * (lo + hi))).cast<float>();
     }
     s.features.emplace_back("object_parts", parts_of[o]);
-    s.features.emplace_back("object_best_part_rank", roots[o]);
+    s.features.emplace_back("object_best_part_rank", seg_of[roots[o]]);
   }
 
   // Parts above the support that are too long for an object (a wall strip
@@ -1142,9 +1304,11 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   // structure (a tabletop cluster, a segment that is a whole object): it moves
   // to the front with the object's mask instead of being listed twice.
   std::vector<char> moved(n, 0);
+  std::vector<int> new_index(n, -1);
   for (int o = 0; o < m_kept; ++o) {
-    const int r = roots[o];
-    if (parts_of[o] != 1 || pixels[o] < 0.9 * structures[r].pixel_count)
+    const int r = seg_of[roots[o]];
+    if (moved[r] || parts_of[o] != 1 ||
+        pixels[o] < 0.9 * structures[r].pixel_count)
       continue;
     Structure& s = structures[r];
     s.box = objects[o].box;
@@ -1155,14 +1319,12 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
     s.role = StructureRole::kObject;
     objects[o] = std::move(s);
     moved[r] = 1;
+    new_index[r] = o;
   }
 
   const absl::Time t_objects = absl::Now();
   // Roles of every structure, objects first; each task writes its own
   // structure, so the result does not depend on the thread count.
-  std::vector<int> new_index(n, -1);
-  for (int o = 0; o < m_kept; ++o)
-    if (moved[roots[o]]) new_index[roots[o]] = o;
   out.object_count = m_kept;
   out.structures = std::move(objects);
   out.structures.reserve(m_kept + n);

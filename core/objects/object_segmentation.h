@@ -109,6 +109,16 @@ struct ObjectOptions {
   int min_contact_cells = 4;
   int probe_cells = 4;
   double min_convexity = 0.0;
+  // A part's cells above the support are cut into pieces where neighbouring
+  // cells' depths differ by more than split_jump of the depth (0: never; more
+  // than max_relative_jump, since a surface seen at a grazing angle steps by a
+  // few per cent from cell to cell), and the joining rules work on the
+  // pieces: a scene segment that spans two objects, one in front of the
+  // other, comes apart where they meet. Pieces that no jump separates from
+  // another (islands of a segment) stay one, and a piece of a fragment's size
+  // (fragment_max_pixels) that no rule joins to another stays with its
+  // segment's largest piece.
+  double split_jump = 0.08;
   // A part with fewer pixels than this is a fragment: it joins the neighbour
   // it shares the most continuous contact with, whatever the edge.
   int fragment_max_pixels = 1500;

@@ -1,7 +1,9 @@
 // Roles and the object segmentation (core/objects), per 640x480 frame:
 //   BM_Objects_*            SegmentObjects alone on the frame's structure
 //                           discovery result (computed once), with the
-//                           sub-stage medians as counters;
+//                           sub-stage medians as counters; split:0 is the
+//                           same without the cut of parts at depth jumps
+//                           (split_jump 0), the reference for its cost;
 //   BM_Structure_* and      structure discovery alone and followed by
 //   BM_StructureObjects_*   SegmentObjects, in the same process, so that the
 //                           difference of their medians is the added cost per
@@ -82,6 +84,8 @@ void RunObjects(benchmark::State& state, const std::vector<Item>& items) {
     state.SkipWithError("no frames (set DISCERN_DATA_DIR for mOSD)");
     return;
   }
+  objects::ObjectOptions options;
+  if (state.range(0) == 0) options.split_jump = 0.0;
   std::map<std::string, std::vector<double>> stage_ms;
   size_t i = 0;
   for (auto _ : state) {
@@ -90,7 +94,7 @@ void RunObjects(benchmark::State& state, const std::vector<Item>& items) {
     std::vector<Structure> structures = item.result.structures;
     state.ResumeTiming();
     absl::StatusOr<objects::ObjectSegmentation> seg = objects::SegmentObjects(
-        item.frame, std::move(structures), item.result.scene_labels);
+        item.frame, std::move(structures), item.result.scene_labels, options);
     if (!seg.ok()) {
       state.SkipWithError(std::string(seg.status().message()).c_str());
       return;
@@ -144,8 +148,18 @@ void BM_StructureObjects_Synthetic(benchmark::State& s) {
   RunStructure(s, Synthetic(), true);
 }
 
-BENCHMARK(BM_Objects_Mosd)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Objects_Synthetic)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Objects_Mosd)
+    ->ArgName("split")
+    ->Arg(1)
+    ->Arg(0)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_Objects_Synthetic)
+    ->ArgName("split")
+    ->Arg(1)
+    ->Arg(0)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_Structure_Mosd)
     ->Arg(2)
     ->Unit(benchmark::kMillisecond)

@@ -175,7 +175,8 @@ Pooled Pool(const std::vector<const SceneScore*>& scores) {
 
 absl::StatusOr<CvResult> CrossValidate(const std::vector<CvScene>& scenes,
                                        const std::vector<Config>& grid,
-                                       int folds) {
+                                       int folds,
+                                       const std::vector<CvScene>& train_only) {
   if (folds < 2 || scenes.size() < static_cast<size_t>(folds))
     return absl::InvalidArgumentError(
         absl::StrCat("folds: ", folds, " for ", scenes.size(), " scenes"));
@@ -188,9 +189,15 @@ absl::StatusOr<CvResult> CrossValidate(const std::vector<CvScene>& scenes,
       DISCERN_ASSIGN_OR_RETURN(SceneScore sc, Score(s, o));
       score[c].push_back(sc);
     }
+    for (const CvScene& s : train_only) {
+      DISCERN_ASSIGN_OR_RETURN(SceneScore sc, Score(s, o));
+      score[c].push_back(sc);
+    }
   }
+  const size_t all_scenes = scenes.size() + train_only.size();
   // Stratified folds: the i-th scene of a category goes to fold i mod k.
-  std::vector<int> fold(scenes.size());
+  // train_only scenes are in no fold (-1).
+  std::vector<int> fold(all_scenes, -1);
   std::map<std::string, int> seen;
   for (size_t i = 0; i < scenes.size(); ++i)
     fold[i] = seen[scenes[i].category]++ % folds;
@@ -200,7 +207,7 @@ absl::StatusOr<CvResult> CrossValidate(const std::vector<CvScene>& scenes,
     for (size_t c = 0; c < grid.size(); ++c) {
       double v = 0;
       int n = 0;
-      for (size_t i = 0; i < scenes.size(); ++i) {
+      for (size_t i = 0; i < all_scenes; ++i) {
         if (!in_set(i)) continue;
         v += score[c][i].Objective();
         ++n;
@@ -230,7 +237,8 @@ absl::StatusOr<CvResult> CrossValidate(const std::vector<CvScene>& scenes,
   const size_t all = best_on([](size_t) { return true; });
   out.chosen_on_all = grid[all];
   std::vector<const SceneScore*> in_sample;
-  for (const SceneScore& s : score[all]) in_sample.push_back(&s);
+  for (size_t i = 0; i < scenes.size(); ++i)
+    in_sample.push_back(&score[all][i]);
   out.in_sample = Pool(in_sample);
   std::vector<SceneScore> default_scores;
   for (const CvScene& s : scenes) {

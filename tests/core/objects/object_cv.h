@@ -90,9 +90,12 @@ struct CvResult {
   Pooled defaults;       // ObjectOptions{} on every scene
 };
 
-absl::StatusOr<CvResult> CrossValidate(const std::vector<CvScene>& scenes,
-                                       const std::vector<Config>& grid,
-                                       int folds);
+// `train_only` scenes (synthetic clutter: the learn set has none) are in
+// every fold's selection set and never held out, so that the choice also has
+// to hold in clutter; the figures reported for clutter come from other seeds.
+absl::StatusOr<CvResult> CrossValidate(
+    const std::vector<CvScene>& scenes, const std::vector<Config>& grid,
+    int folds, const std::vector<CvScene>& train_only = {});
 
 std::string FormatPooled(const std::string& label, const Pooled& p);
 

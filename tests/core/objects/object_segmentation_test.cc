@@ -233,6 +233,61 @@ TEST(ObjectSegmentationTest, StackedBoxesStayApart) {
   EXPECT_EQ(apart, stacked);
 }
 
+TEST(ObjectSegmentationTest, ObjectsInOneSegmentComeApartAtDepthJumps) {
+  // Two touching objects of a clutter scene given as one segment (as an image
+  // segmentation merges them when they look alike): where one stands in front
+  // of the other, the segment's cells above the support are cut at the depth
+  // jump between them and each object is found on its own. Side by side, with
+  // no jump where they touch, they stay one; so without the cut (split_jump
+  // 0) no pair comes apart at all.
+  int pairs = 0, apart = 0, apart_without_cut = 0;
+  ObjectOptions no_cut;
+  no_cut.split_jump = 0.0;
+  for (uint64_t seed = 1; seed <= 10; ++seed) {
+    ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
+                         synth::GenerateClutterScene({.seed = seed}));
+    const cv::Mat truth = TruthSegments(scene);
+    // Touching pairs: at least 30 4-neighbour pixel pairs, both objects.
+    std::map<std::pair<int, int>, int> touching;
+    for (int y = 0; y + 1 < truth.rows; ++y)
+      for (int x = 0; x + 1 < truth.cols; ++x) {
+        const int a = truth.at<int32_t>(y, x);
+        for (const int b :
+             {truth.at<int32_t>(y, x + 1), truth.at<int32_t>(y + 1, x)})
+          if (a >= 2 && b >= 2 && a != b)
+            ++touching[{std::min(a, b), std::max(a, b)}];
+      }
+    const int n = 2 + static_cast<int>(scene.objects.size());
+    for (const auto& [pair, contact] : touching) {
+      const auto [a, b] = pair;
+      if (contact < 30 || cv::countNonZero(truth == a) < 1500 ||
+          cv::countNonZero(truth == b) < 1500)
+        continue;
+      cv::Mat seg = truth.clone();
+      seg.setTo(a, truth == b);
+      ++pairs;
+      for (const bool cut : {true, false}) {
+        ASSERT_OK_AND_ASSIGN(
+            ObjectSegmentation out,
+            SegmentObjects(scene.frame, StructuresOf(seg, n), seg,
+                           cut ? ObjectOptions{} : no_cut));
+        int oa = -1, ob = -1;
+        const bool found_a =
+            BestObjectIoU(truth, a, out.object_labels, &oa) >= 0.5;
+        const bool found_b =
+            BestObjectIoU(truth, b, out.object_labels, &ob) >= 0.5;
+        const bool separate = found_a && found_b && oa != ob;
+        (cut ? apart : apart_without_cut) += separate;
+      }
+    }
+  }
+  ASSERT_GT(pairs, 10);
+  EXPECT_EQ(apart_without_cut, 0);
+  // Measured: 8 of 48 pairs (the others touch side by side, or the one in
+  // front is too thin for its own piece).
+  EXPECT_GE(apart, 7) << apart << " of " << pairs;
+}
+
 TEST(ObjectSegmentationTest, ObjectsOnASecondSurfaceAreFound) {
   // Clutter scenes with a shelf or a second table: what stands on it is found
   // (IoU >= 0.5) with a second support, and is not above the one support
@@ -348,7 +403,7 @@ TEST(ObjectSegmentationTest, BadInputIsRefusedByName) {
   EXPECT_EQ(o.cell_px, ObjectOptions().cell_px);  // unchanged on error
   ASSERT_OK(SetObjectOption(o, "min_convexity", 0.1));
   EXPECT_EQ(o.min_convexity, 0.1);
-  EXPECT_EQ(ListObjectOptions().size(), 27u);
+  EXPECT_EQ(ListObjectOptions().size(), 28u);
 }
 
 }  // namespace

@@ -6,8 +6,10 @@
 //
 //   objects_cv --folds=5 --pipeline=structure_discovery \
 //     --grid="min_convexity=-0.1,0,0.1;above_min_m=0.008,0.012,0.016"
-//   objects_cv --clutter=30 --simple=30 --misses
-// (--misses: also how each synthetic object is found or missed)
+//   objects_cv --clutter=30 --simple=30 --misses --train-clutter=20
+// (--misses: also how each synthetic object is found or missed;
+// --train-clutter=N: N synthetic clutter scenes of other seeds join every
+// fold's selection set, never its held-out scenes)
 
 #include <cstdlib>
 #include <iostream>
@@ -38,9 +40,10 @@ struct Misses {
 };
 
 void CountMisses(const discern::objects_cv::CvScene& s,
+                 const discern::objects::ObjectOptions& options,
                  const std::set<int>& on_second, Misses& out) {
   absl::StatusOr<discern::objects::ObjectSegmentation> seg =
-      discern::objects::SegmentObjects(s.frame, s.structures, s.labels, {},
+      discern::objects::SegmentObjects(s.frame, s.structures, s.labels, options,
                                        s.support);
   if (!seg.ok()) return;
   std::map<int, int> truth_area, object_area;
@@ -103,15 +106,21 @@ void CountMisses(const discern::objects_cv::CvScene& s,
 int main(int argc, char** argv) {
   using namespace discern::objects_cv;
   int folds = 5;
-  // The grid the shipped defaults were chosen from (docs/objects.md).
+  // The grid the shipped defaults were chosen from (docs/objects.md). Ties
+  // keep the first configuration, and each axis lists its previous default
+  // first, so that a tie changes nothing.
   std::string grid_spec =
-      "min_convexity=-0.1,-0.05,0;segment_min_above=0.35,0.5,0.65;"
-      "above_min_m=0.006,0.008,0.012;keep_no_depth=0,1,2;"
-      "support_band_cells=0,1,2,3,4";
+      "min_convexity=0,-0.05,-0.1;segment_min_above=0.35,0.5;"
+      "above_min_m=0.006,0.008;keep_no_depth=1,2;support_band_cells=3,2;"
+      "split_jump=0,0.05,0.08,0.12";
   Segmenter segmenter = Segmenter::kStructureDiscovery;
   std::string dump;
-  int clutter = 0, simple = 0;  // synthetic scenes scored with the defaults
-  bool misses = false;          // --misses: how each synthetic object fares
+  int clutter = 0, simple = 0;  // synthetic scenes, scored with the choice
+  // Synthetic clutter scenes in every fold's selection set (seeds from
+  // kTrainSeed on, apart from the reported scenes' 1..clutter).
+  int train_clutter = 0;
+  constexpr int kTrainSeed = 1001;
+  bool misses = false;  // --misses: how each synthetic object fares
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a.rfind("--folds=", 0) == 0) {
@@ -120,6 +129,8 @@ int main(int argc, char** argv) {
       grid_spec = a.substr(7);
     } else if (a.rfind("--clutter=", 0) == 0) {
       clutter = std::atoi(a.c_str() + 10);
+    } else if (a.rfind("--train-clutter=", 0) == 0) {
+      train_clutter = std::atoi(a.c_str() + 16);
     } else if (a.rfind("--simple=", 0) == 0) {
       simple = std::atoi(a.c_str() + 9);
     } else if (a == "--misses") {
@@ -151,9 +162,21 @@ int main(int argc, char** argv) {
     std::cerr << scenes.status() << "\n";
     return 1;
   }
-  std::cout << scenes->size() << " scenes, " << grid->size()
-            << " configurations, " << folds << " folds\n";
-  absl::StatusOr<CvResult> r = CrossValidate(*scenes, *grid, folds);
+  std::vector<CvScene> train_only;
+  for (int i = 0; i < train_clutter; ++i) {
+    absl::StatusOr<discern::synth::SyntheticScene> sc =
+        discern::synth::GenerateClutterScene(
+            {.seed = static_cast<uint64_t>(kTrainSeed + i)});
+    if (!sc.ok()) continue;
+    absl::StatusOr<CvScene> prepared =
+        Prepare("train_clutter_" + std::to_string(kTrainSeed + i), "clutter",
+                std::move(sc->frame), sc->instance_labels, segmenter);
+    if (prepared.ok()) train_only.push_back(*std::move(prepared));
+  }
+  std::cout << scenes->size() << " scenes (+" << train_only.size()
+            << " synthetic clutter scenes in every selection set), "
+            << grid->size() << " configurations, " << folds << " folds\n";
+  absl::StatusOr<CvResult> r = CrossValidate(*scenes, *grid, folds, train_only);
   if (!r.ok()) {
     std::cerr << r.status() << "\n";
     return 1;
@@ -167,7 +190,14 @@ int main(int argc, char** argv) {
   std::cout << FormatPooled("chosen, in-sample", r->in_sample) << "\n";
   std::cout << FormatPooled("shipped defaults, all scenes", r->defaults)
             << "\n";
-  // Synthetic scenes, never tuned on: the shipped defaults' figures.
+  // Synthetic scenes, never tuned on: the figures of the configuration chosen
+  // on all learn scenes (the defaults, once shipped).
+  absl::StatusOr<discern::objects::ObjectOptions> chosen =
+      Apply(r->chosen_on_all);
+  if (!chosen.ok()) {
+    std::cerr << chosen.status() << "\n";
+    return 1;
+  }
   for (const auto& [count, is_clutter] :
        {std::pair{simple, false}, std::pair{clutter, true}}) {
     std::vector<CvScene> synth_scenes;
@@ -193,21 +223,20 @@ int main(int argc, char** argv) {
                 (o.resting_on == 0 || on_second.count(o.resting_on)))
               grew = on_second.insert(o.id).second;
         }
-        CountMisses(*prepared, on_second, missed);
+        CountMisses(*prepared, *chosen, on_second, missed);
       }
       if (prepared.ok()) synth_scenes.push_back(*std::move(prepared));
     }
     std::vector<SceneScore> scores;
     for (const CvScene& sc : synth_scenes) {
-      absl::StatusOr<SceneScore> one =
-          Score(sc, discern::objects::ObjectOptions{});
+      absl::StatusOr<SceneScore> one = Score(sc, *chosen);
       if (one.ok()) scores.push_back(*one);
     }
     std::vector<const SceneScore*> ptrs;
     for (const SceneScore& sc : scores) ptrs.push_back(&sc);
     if (!ptrs.empty())
-      std::cout << FormatPooled(is_clutter ? "synthetic clutter, defaults"
-                                           : "synthetic simple, defaults",
+      std::cout << FormatPooled(is_clutter ? "synthetic clutter, chosen"
+                                           : "synthetic simple, chosen",
                                 Pool(ptrs))
                 << "\n";
     if (misses && !ptrs.empty()) {

@@ -16,8 +16,8 @@ namespace {
 // The grid the shipped defaults were chosen from (docs/objects.md), reduced to
 // its decisive axes so that the test stays under a minute.
 constexpr char kGrid[] =
-    "min_convexity=-0.1,0;segment_min_above=0.2,0.35;keep_no_depth=0,1;"
-    "support_band_cells=0,3";
+    "min_convexity=-0.1,0;segment_min_above=0.2,0.35;support_band_cells=0,3;"
+    "split_jump=0,0.08";
 
 TEST(ObjectsCrossValidation, HeldOutFoldsOfTheMosdLearnSet) {
   DISCERN_REQUIRE_DATA(dir, "mosd/learn");
@@ -29,11 +29,12 @@ TEST(ObjectsCrossValidation, HeldOutFoldsOfTheMosdLearnSet) {
   std::cout << FormatPooled("held-out", r.held_out) << "\n"
             << FormatPooled("shipped defaults", r.defaults) << "\n";
   // Floors just under the measured held-out figures (docs/objects.md).
-  EXPECT_GE(r.held_out.overlap_f, 0.90);
-  EXPECT_GE(r.held_out.boundary_f, 0.79);
-  EXPECT_GE(r.held_out.detected_075, 0.86);
-  EXPECT_GE(r.held_out.found_mask, 0.91);
-  EXPECT_GE(r.held_out.recall5_objects, 0.91);
+  // Measured: 91.7 / 81.3 / 91.4, found and recall@5 94.6.
+  EXPECT_GE(r.held_out.overlap_f, 0.91);
+  EXPECT_GE(r.held_out.boundary_f, 0.80);
+  EXPECT_GE(r.held_out.detected_075, 0.90);
+  EXPECT_GE(r.held_out.found_mask, 0.93);
+  EXPECT_GE(r.held_out.recall5_objects, 0.93);
 }
 
 }  // namespace
