@@ -12,6 +12,7 @@
 #include "core/recognition/object_model.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "opencv2/calib3d.hpp"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 #include "tests/core/recognition/synthetic_scenes.h"
@@ -566,6 +567,82 @@ TEST_F(BoxPairTest, FindsBoxByModelOverThePixelBudget) {
   ASSERT_OK_AND_ASSIGN(std::vector<Detection> found,
                        FindBox(large_box, scene_));
   ExpectBoxFound(found, 1.0);
+}
+
+// The homography of a planar model (w x h pixels) seen by a 1024x768 camera
+// (f = 800 px) tilted `tilt_deg` out of plane about an axis at `axis_deg` in
+// the plane, turned `roll_deg` in the image, at the distance that shows it at
+// `scale` times its size when facing the camera.
+cv::Matx33d ViewHomography(int w, int h, double tilt_deg, double axis_deg,
+                           double roll_deg, double scale) {
+  const double f = 800.0, deg = M_PI / 180.0;
+  const cv::Vec3d axis(std::cos(axis_deg * deg), std::sin(axis_deg * deg), 0);
+  cv::Matx33d tilt, roll;
+  cv::Rodrigues(axis * (tilt_deg * deg), tilt);
+  cv::Rodrigues(cv::Vec3d(0, 0, roll_deg * deg), roll);
+  const cv::Matx33d r = roll * tilt;
+  const double z = f / scale;
+  const cv::Matx33d k(f, 0, 511.5, 0, f, 383.5, 0, 0, 1);
+  // Model pixel (u, v) -> plane point (u - w/2, v - h/2, 0) -> camera.
+  const cv::Matx33d rt(r(0, 0), r(0, 1), 0, r(1, 0), r(1, 1), 0, r(2, 0),
+                       r(2, 1), z);
+  const cv::Matx33d centre(1, 0, -w / 2.0, 0, 1, -h / 2.0, 0, 0, 1);
+  return k * rt * centre;
+}
+
+// Recognition under strong viewpoint change, as in the Oxford affine
+// sequences: the box photo warped by views tilted 0-50 degrees out of plane,
+// turned in the image and at scales 0.5-2, over a textured background.
+// Each detection's quad (the model's outline through the refined homography)
+// must lie within 3 px of the true projection at every vertex in 95 % of the
+// views. Measured: 32 of 32, the worst 2.9 px (with three views per tilt and
+// scale, 47 of 48, the worst 5.3 px).
+TEST_F(BoxPairTest, QuadCornersStayWithin3PxUnderStrongViewpointChange) {
+  ASSERT_OK_AND_ASSIGN(ObjectModel model,
+                       BuildModel("box", {TrainingImage{.image = box_}}));
+  model.id = 3;
+  ASSERT_OK_AND_ASSIGN(auto recognizer, Recognizer::Create());
+  ASSERT_OK(recognizer->AddModel(model));
+  const std::vector<Eigen::Vector2f>& outline = model.views[0].outline;
+  cv::RNG rng(20261224);
+  int views = 0, within = 0, found = 0;
+  double worst = 0.0;
+  for (double tilt : {0.0, 20.0, 35.0, 50.0}) {
+    for (double scale : {0.5, 1.0, 1.5, 2.0}) {
+      for (int k = 0; k < 2; ++k) {
+        const double axis = rng.uniform(0.0, 180.0);
+        const double roll = rng.uniform(-30.0, 30.0);
+        const cv::Matx33d hm =
+            ViewHomography(box_.cols, box_.rows, tilt, axis, roll, scale);
+        // Background: smoothed noise, a texture with keypoints of its own.
+        cv::Mat scene(768, 1024, CV_8UC1);
+        rng.fill(scene, cv::RNG::UNIFORM, 0, 256);
+        cv::GaussianBlur(scene, scene, cv::Size(0, 0), 3.0);
+        cv::warpPerspective(box_, scene, hm, scene.size(), cv::INTER_LINEAR,
+                            cv::BORDER_TRANSPARENT);
+        ++views;
+        ASSERT_OK_AND_ASSIGN(std::vector<Detection> got,
+                             recognizer->Recognize(GrayFrame(scene)));
+        if (got.empty() || got[0].quad.size() != outline.size()) continue;
+        ++found;
+        double err = 0.0;
+        for (size_t i = 0; i < outline.size(); ++i) {
+          const cv::Vec3d p = hm * cv::Vec3d(outline[i].x(), outline[i].y(), 1);
+          err = std::max(err, std::hypot(got[0].quad[i].x() - p[0] / p[2],
+                                         got[0].quad[i].y() - p[1] / p[2]));
+        }
+        worst = std::max(worst, err);
+        within += err <= 3.0;
+        if (err > 3.0)
+          printf("  tilt %.0f, scale %.1f, axis %.0f, roll %.0f: %.2f px\n",
+                 tilt, scale, axis, roll, err);
+      }
+    }
+  }
+  printf(
+      "viewpoint change: %d views, %d found, %d within 3 px, worst %.2f px\n",
+      views, found, within, worst);
+  EXPECT_GE(within, views * 95 / 100) << within << " of " << views;
 }
 
 }  // namespace
