@@ -142,7 +142,8 @@ int main(int argc, char** argv) {
   analyze_cmd->add_option("--color", analyze.color,
                           "colour image (PNG/JPEG/...)");
   analyze_cmd->add_option("--depth", analyze.depth,
-                          "16-bit depth image registered to the colour image");
+                          "16-bit depth image registered to the colour image; "
+                          "alone, a range-only frame on its own grid");
   analyze_cmd
       ->add_option("--depth-scale", analyze.depth_units_per_metre,
                    "depth units per metre (TUM: 5000)")

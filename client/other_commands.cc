@@ -9,6 +9,7 @@
 #include "absl/strings/str_split.h"
 #include "client/commands.h"
 #include "client/internal/command_util.h"
+#include "client/overlay.h"
 #include "client/proto_convert.h"
 #include "client/result_json.h"
 #include "client/rle.h"
@@ -42,9 +43,35 @@ absl::StatusOr<RgbdFrame> ReadFrameFiles(const AnalyzeCommand& c) {
     }
     return io::ReadPcdFrame(c.pcd, options);
   }
-  if (c.color.empty())
+  if (c.color.empty() && c.depth.empty())
     return absl::InvalidArgumentError(
-        "analyze: --pcd FILE or --color FILE is required");
+        "analyze: --pcd FILE, --color FILE or --depth FILE is required");
+  if (c.color.empty()) {
+    // A depth camera alone: a range-only frame on the depth camera's grid
+    // (the same intrinsics rule as for a colour image).
+    if (!(c.depth_units_per_metre > 0.0))
+      return absl::InvalidArgumentError("depth_units_per_metre: must be > 0");
+    absl::StatusOr<cv::Mat> depth =
+        io::ReadDepthImage(c.depth, c.depth_units_per_metre);
+    if (!depth.ok()) return depth.status();
+    RgbdFrame frame;
+    frame.range_kind = RangeKind::kDepthImage;
+    frame.depth = *depth;
+    frame.range_intrinsics =
+        depth->cols == 640 && depth->rows == 480
+            ? KinectIntrinsics()
+            : IntrinsicsFromFieldOfView(depth->cols, depth->rows);
+    if (!c.intrinsics.empty()) {
+      absl::StatusOr<CameraIntrinsics> read = io::ReadIntrinsics(
+          c.intrinsics, {.width = depth->cols, .height = depth->rows});
+      if (!read.ok()) return read.status();
+      frame.range_intrinsics = *read;
+    }
+    if (absl::Status s = SetRangeOnlyColorGrid(frame); !s.ok()) return s;
+    frame.frame_id = std::filesystem::path(c.depth).stem().string();
+    if (absl::Status s = Validate(frame); !s.ok()) return s;
+    return frame;
+  }
   absl::StatusOr<cv::Mat> rgb = io::ReadColorImage(c.color);
   if (!rgb.ok()) return rgb.status();
   // Without --intrinsics: the Kinect's for a 640x480 image (the recorded data
@@ -145,7 +172,8 @@ absl::Status RunAnalyze(const CommandContext& context,
       out << "warning: " << w << "\n";
   }
   if (*writer != nullptr) {
-    if (absl::Status s = (*writer)->Write(*result, ColorAsRgb(*frame)); !s.ok())
+    if (absl::Status s = (*writer)->Write(*result, OverlayBackground(*frame));
+        !s.ok())
       return s;
     if (context.output.report) {
       Report report{

@@ -60,6 +60,28 @@ cv::Vec3b RankColor(int rank, int count) {
   return rgb.at<cv::Vec3b>(0, 0);
 }
 
+cv::Mat OverlayBackground(const RgbdFrame& frame) {
+  if (frame.has_color) return ColorAsRgb(frame);
+  if (frame.range_kind != RangeKind::kDepthImage ||
+      frame.depth.size() != frame.color.size())
+    return frame.color;
+  double lo = 0.0, hi = 0.0;
+  cv::Mat valid = frame.depth > 0.0f;  // NaN compares false
+  cv::minMaxLoc(frame.depth, &lo, &hi, nullptr, nullptr, valid);
+  cv::Mat grey(frame.depth.size(), CV_8UC1, cv::Scalar(0));
+  const double span = std::max(hi - lo, 1e-6);
+  for (int y = 0; y < grey.rows; ++y) {
+    const float* d = frame.depth.ptr<float>(y);
+    uint8_t* g = grey.ptr<uint8_t>(y);
+    for (int x = 0; x < grey.cols; ++x)
+      if (d[x] > 0.0f)
+        g[x] = static_cast<uint8_t>(235.0 - 180.0 * (d[x] - lo) / span);
+  }
+  cv::Mat rgb;
+  cv::cvtColor(grey, rgb, cv::COLOR_GRAY2RGB);
+  return rgb;
+}
+
 absl::StatusOr<cv::Mat> DrawOverlay(const cv::Mat& rgb,
                                     const FrameResult& result,
                                     const OverlayOptions& options) {

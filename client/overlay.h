@@ -14,6 +14,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "client/frame_result.h"
+#include "core/common/rgbd_frame.h"
 #include "opencv2/core.hpp"
 
 namespace discern::client {
@@ -33,10 +34,16 @@ absl::Status Validate(const OverlayOptions& options);
 // last.
 cv::Vec3b RankColor(int rank, int count);
 
+// What an overlay is drawn on: the frame's colour image (RGB), or for a
+// range-only frame its depth image in grey (near bright, no reading black),
+// else the black grid.
+cv::Mat OverlayBackground(const RgbdFrame& frame);
+
 // The overlay of `result` on `rgb`: objects (and structures of unknown role)
 // filled, support and background structures outlined only. `rgb` is CV_8UC3
-// RGB or CV_8UC1 grey, of the result's image size. Errors (kInvalidArgument): options invalid, `rgb` of
-// another type or size, a structure mask not of its box's size.
+// RGB or CV_8UC1 grey, of the result's image size. Errors (kInvalidArgument):
+// options invalid, `rgb` of another type or size, a structure mask not of its
+// box's size.
 absl::StatusOr<cv::Mat> DrawOverlay(const cv::Mat& rgb,
                                     const FrameResult& result,
                                     const OverlayOptions& options = {});

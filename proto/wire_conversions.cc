@@ -573,46 +573,58 @@ absl::StatusOr<RgbdFrame> FrameFromProto(const v1::Frame& proto,
   RgbdFrame frame;
   frame.frame_id = proto.frame_id();
   frame.timestamp_ns = proto.timestamp_ns();
-  if (!proto.has_color())
-    return Invalid(field + ".color", "missing (a frame needs a colour image)");
+  const bool has_color = proto.has_color();
+  const bool has_range_data =
+      proto.has_range() &&
+      proto.range().data_case() != v1::RangeData::DATA_NOT_SET;
+  if (!has_color && !has_range_data) {
+    return Invalid(field + ".color",
+                   "missing, and the frame has no range data either (a frame "
+                   "needs a colour image, range data or both)");
+  }
   auto warn = [&](const std::string& w) {
     if (warnings != nullptr) warnings->push_back(w);
   };
-  if (!proto.has_color_intrinsics() || proto.color_intrinsics().width() == 0) {
-    // Derived from the image's size: a raw image's stated size, an encoded
-    // one's header (read, not decoded).
-    DISCERN_ASSIGN_OR_RETURN(
-        const cv::Size size,
-        StatedSize(proto.color().has_encoded(), proto.color().encoded().data(),
-                   proto.color().raw().width(), proto.color().raw().height(),
-                   field + ".color.encoded.data", field + ".color_intrinsics",
-                   "colour"));
-    frame.color_intrinsics = IntrinsicsFromFieldOfView(size.width, size.height);
-    warn(absl::StrCat(field, ".color_intrinsics: missing; ",
-                      DescribeDerivedIntrinsics(frame.color_intrinsics)));
-  } else {
-    DISCERN_ASSIGN_OR_RETURN(frame.color_intrinsics,
-                             IntrinsicsFromProto(proto.color_intrinsics(),
-                                                 field + ".color_intrinsics"));
+  if (has_color) {
+    if (!proto.has_color_intrinsics() ||
+        proto.color_intrinsics().width() == 0) {
+      // Derived from the image's size: a raw image's stated size, an encoded
+      // one's header (read, not decoded).
+      DISCERN_ASSIGN_OR_RETURN(
+          const cv::Size size,
+          StatedSize(proto.color().has_encoded(),
+                     proto.color().encoded().data(),
+                     proto.color().raw().width(), proto.color().raw().height(),
+                     field + ".color.encoded.data", field + ".color_intrinsics",
+                     "colour"));
+      frame.color_intrinsics =
+          IntrinsicsFromFieldOfView(size.width, size.height);
+      warn(absl::StrCat(field, ".color_intrinsics: missing; ",
+                        DescribeDerivedIntrinsics(frame.color_intrinsics)));
+    } else {
+      DISCERN_ASSIGN_OR_RETURN(
+          frame.color_intrinsics,
+          IntrinsicsFromProto(proto.color_intrinsics(),
+                              field + ".color_intrinsics"));
+    }
+    if (proto.color().has_encoded()) {
+      DISCERN_RETURN_IF_ERROR(CheckEncodedSize(
+          proto.color().encoded().data(), frame.color_intrinsics,
+          field + ".color.encoded.data", field + ".color_intrinsics"));
+    }
+    DISCERN_ASSIGN_OR_RETURN(DecodedColor color,
+                             ColorFromProto(proto.color(), field + ".color"));
+    if (color.image.cols != frame.color_intrinsics.width ||
+        color.image.rows != frame.color_intrinsics.height) {
+      return Invalid(field + ".color_intrinsics",
+                     absl::StrCat("size ", frame.color_intrinsics.width, "x",
+                                  frame.color_intrinsics.height,
+                                  " differs from the colour image's ",
+                                  color.image.cols, "x", color.image.rows));
+    }
+    frame.color = std::move(color.image);
+    frame.color_format = color.format;
   }
-  if (proto.color().has_encoded()) {
-    DISCERN_RETURN_IF_ERROR(CheckEncodedSize(
-        proto.color().encoded().data(), frame.color_intrinsics,
-        field + ".color.encoded.data", field + ".color_intrinsics"));
-  }
-  DISCERN_ASSIGN_OR_RETURN(DecodedColor color,
-                           ColorFromProto(proto.color(), field + ".color"));
-  if (color.image.cols != frame.color_intrinsics.width ||
-      color.image.rows != frame.color_intrinsics.height) {
-    return Invalid(field + ".color_intrinsics",
-                   absl::StrCat("size ", frame.color_intrinsics.width, "x",
-                                frame.color_intrinsics.height,
-                                " differs from the colour image's ",
-                                color.image.cols, "x", color.image.rows));
-  }
-  frame.color = std::move(color.image);
-  frame.color_format = color.format;
-
   const bool has_range_intrinsics =
       proto.has_range_intrinsics() && proto.range_intrinsics().width() != 0;
   if (has_range_intrinsics) {
@@ -650,7 +662,7 @@ absl::StatusOr<RgbdFrame> FrameFromProto(const v1::Frame& proto,
                        field + ".range.depth_png.png",
                        field + ".range_intrinsics", "depth"));
         const int width = size.width, height = size.height;
-        if (width == frame.color_intrinsics.width &&
+        if (has_color && width == frame.color_intrinsics.width &&
             height == frame.color_intrinsics.height) {
           frame.range_intrinsics = frame.color_intrinsics;
           warn(absl::StrCat(field,
@@ -684,6 +696,19 @@ absl::StatusOr<RgbdFrame> FrameFromProto(const v1::Frame& proto,
   DISCERN_ASSIGN_OR_RETURN(
       frame.range_to_color,
       TransformFromProto(proto.range_to_color(), field + ".range_to_color"));
+  if (!has_color) {
+    // A range-only frame: results come on the range camera's grid.
+    if (!frame.range_to_color.isApprox(Eigen::Isometry3d::Identity())) {
+      warn(absl::StrCat(field,
+                        ".range_to_color: ignored; without a colour image the "
+                        "results are in the range sensor's frame"));
+    }
+    DISCERN_RETURN_IF_ERROR(Prefixed(SetRangeOnlyColorGrid(frame), field));
+    warn(absl::StrCat(
+        field, ".color: missing; analysed range-only on the range camera's ",
+        frame.color_intrinsics.width, "x", frame.color_intrinsics.height,
+        " grid (no image segmentations, no colour cue, no recognition)"));
+  }
   DISCERN_RETURN_IF_ERROR(Prefixed(Validate(frame), field));
   return frame;
 }
@@ -702,8 +727,11 @@ absl::Status FrameToProto(const RgbdFrame& frame, v1::Frame* out,
   v1::Frame proto;
   proto.set_frame_id(frame.frame_id);
   proto.set_timestamp_ns(frame.timestamp_ns);
-  IntrinsicsToProto(frame.color_intrinsics, proto.mutable_color_intrinsics());
-  if (encoding.encode_png) {
+  // A range-only frame sends no colour image (its placeholder is the
+  // server's to make again).
+  if (!frame.has_color) {
+  } else if (encoding.encode_png) {
+    IntrinsicsToProto(frame.color_intrinsics, proto.mutable_color_intrinsics());
     DISCERN_ASSIGN_OR_RETURN(
         std::string png, io::EncodePng(frame.color_format == ColorFormat::kBgr8
                                            ? ColorAsRgb(frame)
@@ -712,6 +740,7 @@ absl::Status FrameToProto(const RgbdFrame& frame, v1::Frame* out,
         v1::IMAGE_ENCODING_PNG);
     proto.mutable_color()->mutable_encoded()->set_data(std::move(png));
   } else {
+    IntrinsicsToProto(frame.color_intrinsics, proto.mutable_color_intrinsics());
     v1::RawImage* raw = proto.mutable_color()->mutable_raw();
     raw->set_width(frame.color.cols);
     raw->set_height(frame.color.rows);

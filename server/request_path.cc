@@ -38,7 +38,8 @@ absl::Status CheckPrerequisites(const pipeline::PipelineOptions& options,
                                 const std::string& field) {
   const bool has_range = frame.has_range() && frame.range().data_case() !=
                                                   v1::RangeData::DATA_NOT_SET;
-  return pipeline::CheckFrameInputs(options, has_range, field);
+  return pipeline::CheckFrameInputs(options, has_range, field,
+                                    frame.has_color());
 }
 
 absl::StatusOr<RgbdFrame> DecodeFrame(const v1::Frame& frame,
@@ -46,8 +47,9 @@ absl::StatusOr<RgbdFrame> DecodeFrame(const v1::Frame& frame,
                                       const std::string& field,
                                       std::vector<std::string>* warnings) {
   DISCERN_RETURN_IF_ERROR(wire::CheckFrameId(frame.frame_id(), field));
-  // Without a colour image FrameFromProto answers "missing" first.
-  if (frame.has_color())
+  // A frame with neither colour nor range data gets FrameFromProto's
+  // "missing" first.
+  if (frame.has_color() || frame.has_range())
     DISCERN_RETURN_IF_ERROR(CheckPrerequisites(options, frame, field));
   return FrameFromProto(frame, field, warnings);
 }

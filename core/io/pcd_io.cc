@@ -753,47 +753,6 @@ absl::StatusOr<RgbdFrame> FrameFromOrganizedCloud(
   return frame;
 }
 
-absl::StatusOr<CameraIntrinsics> VirtualCameraFor(const PointCloud& cloud,
-                                                  int width, int height) {
-  if (width < 2 || height < 2 || width > 16384 || height > 16384) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "virtual camera: size ", width, "x", height, " outside [2, 16384]"));
-  }
-  double max_tan_x = 0.0, max_tan_y = 0.0;
-  size_t valid = 0, behind = 0;
-  for (const Eigen::Vector3f& p : cloud.points) {
-    if (!IsValidPoint(p)) continue;
-    ++valid;
-    if (!(p.z() > 0.0f)) {
-      ++behind;
-      continue;
-    }
-    max_tan_x =
-        std::max(max_tan_x, std::abs(static_cast<double>(p.x()) / p.z()));
-    max_tan_y =
-        std::max(max_tan_y, std::abs(static_cast<double>(p.y()) / p.z()));
-  }
-  if (valid == 0)
-    return absl::InvalidArgumentError("cloud: has no valid point");
-  if (behind > 0) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "cloud: ", behind, " of ", valid,
-        " points are not in front of its origin (z <= 0), so no camera there "
-        "sees them all; give the camera's intrinsics"));
-  }
-  CameraIntrinsics k;
-  k.width = width;
-  k.height = height;
-  k.cx = (width - 1) / 2.0;
-  k.cy = (height - 1) / 2.0;
-  // The largest focal length keeping |f tan| <= c on both axes; a cloud on
-  // the axis gets a 1-degree field of view.
-  const double kMinTan = std::tan(0.5 * M_PI / 180.0);
-  k.fx = k.fy = std::min(k.cx / std::max(max_tan_x, kMinTan),
-                         k.cy / std::max(max_tan_y, kMinTan));
-  return k;
-}
-
 absl::StatusOr<RgbdFrame> FrameFromUnorganizedCloud(
     const PointCloud& cloud, const CameraIntrinsics& intrinsics,
     cv::Mat* owner) {

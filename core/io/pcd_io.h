@@ -68,7 +68,7 @@ struct ReadPcdFrameOptions {
   // An unorganized cloud is seen through the camera of `intrinsics` when true
   // (the camera it was taken with: an mOSD scene's Kinect, or intrinsics the
   // user gives), and otherwise through a virtual camera of virtual_width x
-  // virtual_height that sees all its points (VirtualCameraFor).
+  // virtual_height that sees all its points (VirtualCameraFor, rgbd_frame.h).
   bool unorganized_in_intrinsics = false;
   int virtual_width = 640;
   int virtual_height = 480;
@@ -104,15 +104,6 @@ absl::StatusOr<RgbdFrame> FrameFromOrganizedCloud(
 absl::StatusOr<RgbdFrame> FrameFromUnorganizedCloud(
     const PointCloud& cloud, const CameraIntrinsics& intrinsics,
     cv::Mat* owner = nullptr);
-
-// A width x height pinhole camera at the cloud's origin looking along +z that
-// sees every valid point: the principal point in the image's centre and the
-// largest focal length (the same for both axes) that keeps all points inside.
-// kInvalidArgument when the cloud has no valid point or a point is not in
-// front of the origin (z <= 0: such a cloud, a 360-degree scan, has no such
-// camera; give one with its intrinsics).
-absl::StatusOr<CameraIntrinsics> VirtualCameraFor(const PointCloud& cloud,
-                                                  int width, int height);
 
 struct WritePcdOptions {
   PcdDataFormat data_format = PcdDataFormat::kBinaryCompressed;

@@ -123,7 +123,31 @@ bool NeedsRange(PipelineKind kind) {
 // The inputs of PipelineNeeds, against the options in effect.
 absl::Status CheckFrameInputs(const PipelineOptions& options,
                               [[maybe_unused]] const StageOptions& stages,
-                              bool has_range, const std::string& field) {
+                              bool has_range, bool has_color,
+                              const std::string& field) {
+  if (!has_range && !has_color) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": has neither a colour image nor range data"));
+  }
+  if (!has_color) {
+    if (options.recognition.value_or(false)) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          field,
+          ".color: recognition needs a colour image; the frame has "
+          "range data only"));
+    }
+#if DISCERN_PIPELINE_HAS_STRUCTURE
+    for (PipelineKind kind : options.pipelines) {
+      if (kind == PipelineKind::kStructureDiscovery &&
+          !stages.structure.use_range) {
+        return absl::FailedPreconditionError(absl::StrCat(
+            field, ".color: ", PipelineName(kind),
+            " with structure.use_range = 0 needs a colour image; the frame "
+            "has range data only"));
+      }
+    }
+#endif
+  }
   if (has_range) return absl::OkStatus();
   for (PipelineKind kind : options.pipelines) {
 #if DISCERN_PIPELINE_HAS_STRUCTURE
@@ -194,15 +218,15 @@ const char* PipelineName(PipelineKind kind) {
 }
 
 std::vector<std::string> PipelineNeeds(PipelineKind kind) {
-  if (NeedsRange(kind)) return {"color", "range"};
-  return {"color"};
+  if (NeedsRange(kind)) return {"range"};
+  return {"color|range"};
 }
 
 absl::Status CheckFrameInputs(const PipelineOptions& options, bool has_range,
-                              const std::string& field) {
-  if (has_range) return absl::OkStatus();
+                              const std::string& field, bool has_color) {
+  if (has_range && has_color) return absl::OkStatus();
   DISCERN_ASSIGN_OR_RETURN(StageOptions stages, StageOptionsFor(options));
-  return CheckFrameInputs(options, stages, has_range, field);
+  return CheckFrameInputs(options, stages, has_range, has_color, field);
 }
 
 absl::Status Validate(const PipelineOptions& options) {
@@ -235,15 +259,18 @@ absl::StatusOr<SceneResult> Pipeline::Analyze(const RgbdFrame& frame,
   const ScopedCancel scope(cancel != nullptr ? cancel : CurrentCancelToken());
   DISCERN_RETURN_IF_ERROR(Validate(options));
   DISCERN_ASSIGN_OR_RETURN(StageOptions stages, StageOptionsFor(options));
+  // By default recognition runs when models are registered and the frame has
+  // a colour image (a range-only frame has nothing for SIFT).
   const bool recognize = options.recognition.value_or(
-      recognizer_ != nullptr && recognizer_->ModelCount() > 0);
+      recognizer_ != nullptr && recognizer_->ModelCount() > 0 &&
+      frame.has_color);
   if (recognize && recognizer_ == nullptr) {
     return absl::FailedPreconditionError(
         "recognition: this pipeline has no recognizer (no model store open)");
   }
   const bool has_range = frame.range_kind != RangeKind::kNone;
   DISCERN_RETURN_IF_ERROR(
-      CheckFrameInputs(options, stages, has_range, "frame"));
+      CheckFrameInputs(options, stages, has_range, frame.has_color, "frame"));
 
   SceneResult result;
   result.frame_id = frame.frame_id;

@@ -50,9 +50,10 @@ enum class PipelineKind { kStructureDiscovery, kTabletop, kHoughMeanShift };
 const char* PipelineName(PipelineKind kind);
 
 // The inputs `kind` needs of a frame, by the wire message's field names:
-// "color" for every pipeline, and "range" (a depth image or a point cloud)
-// for tabletop and hough_mean_shift. Structure discovery runs image-only on a
-// colour-only frame, and recognition needs only the colour image.
+// "range" (a depth image or a point cloud) for tabletop and hough_mean_shift;
+// "color|range" (either or both) for structure discovery, which runs
+// image-only on a colour-only frame and range-only on a range-only one.
+// Recognition needs the colour image.
 std::vector<std::string> PipelineNeeds(PipelineKind kind);
 
 struct PipelineOptions {
@@ -80,14 +81,18 @@ struct PipelineOptions {
 // key) or whose value is out of the option's range.
 absl::Status Validate(const PipelineOptions& options);
 
-// OK when a frame with (`has_range`) or without range data has what every
-// pipeline of `options` needs; else kFailedPrecondition naming the input and
-// the first pipeline that needs it: "<field>.range: tabletop needs range data
-// (a depth image or a point cloud); the frame has none" (structure discovery
-// needs it only with structure.use_image = 0). kInvalidArgument for invalid
-// options.
+// OK when a frame with (`has_range`) or without range data, and with
+// (`has_color`) or without a colour image, has what every stage of `options`
+// needs; else kFailedPrecondition naming the input and the first stage that
+// needs it: "<field>.range: tabletop needs range data (a depth image or a
+// point cloud); the frame has none", "<field>.color: recognition needs a
+// colour image; ..." (recognition only when asked for: by default a frame
+// without colour is not searched). Structure discovery needs range data only
+// with structure.use_image = 0 and colour only with structure.use_range = 0.
+// kInvalidArgument for invalid options or a frame with neither.
 absl::Status CheckFrameInputs(const PipelineOptions& options, bool has_range,
-                              const std::string& field = "frame");
+                              const std::string& field = "frame",
+                              bool has_color = true);
 
 struct SceneResult {
   std::string frame_id;

@@ -45,6 +45,7 @@ absl::StatusOr<FrameData> PrepareFrame(const RgbdFrame& frame,
   data.image_size = frame.color.size();
   data.rgb = ColorAsRgb(frame);
   data.focal_px = 0.5 * (frame.color_intrinsics.fx + frame.color_intrinsics.fy);
+  data.has_color = frame.has_color;
   if (frame.range_kind == RangeKind::kNone) {
     data.has_range = false;
     data.owner = cv::Mat(data.image_size, CV_32SC1, cv::Scalar(-1));

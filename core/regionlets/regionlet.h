@@ -35,6 +35,9 @@ struct FrameData {
   // false for a colour-only frame: `cloud`, `pixels` and `pixel_of_point` are
   // empty, `owner` is all -1 and only image segmentations apply.
   bool has_range = true;
+  // false for a range-only frame: `rgb` is a black placeholder and the colour
+  // cue (the colour histogram) is absent.
+  bool has_color = true;
   PointCloud cloud;  // range points in the colour camera frame (metres), maybe
                      // subsampled
   int range_stride = 1;  // grid subsampling applied to organized range data

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cmath>
 #include <initializer_list>
+#include <string_view>
 #include <thread>
 #include <tuple>
 
@@ -146,18 +147,18 @@ class Scorer {
     // colour histogram): the 3D features, read on no points, weigh 0 and are
     // left out of the features list.
     const double range_w = data.has_range ? 1.0 : 0.0;
+    // Without a colour image (a range-only frame) the colour cue weighs 0 and
+    // is left out likewise.
+    const double color_w = data.has_color ? 1.0 : 0.0;
     regionlet_w_ = {o.w_appearance,
                     o.shape_model == kShapeNone ? 0.0 : range_w * o.w_shape,
                     range_w * o.w_self_continuity, range_w * o.w_verticality,
                     o.w_compactness};
     cell_w_ = {range_w * o.w_self_continuity, range_w * o.w_verticality,
                o.w_compactness};
-    pair_w_ = {range_w * o.w_pair_continuity,
-               range_w * o.w_concavity,
-               range_w * o.w_projection,
-               range_w * o.w_alignment,
-               o.w_color,
-               range_w * o.w_surface};
+    pair_w_ = {range_w * o.w_pair_continuity, range_w * o.w_concavity,
+               range_w * o.w_projection,      range_w * o.w_alignment,
+               color_w * o.w_color,           range_w * o.w_surface};
     // One padding row (plus a pixel) on each side: the 4-neighbours of any
     // pixel are addressable, and read 0 outside the image rows.
     mask_.assign(static_cast<size_t>(width_) * height_ + 2 * (width_ + 1), 0);
@@ -630,7 +631,9 @@ RegionletScore Scorer::Score(const Regionlet& r) {
            {"log_children", children, false},
            {"subregionlets", static_cast<double>(nsub), false},
            {"pairs", static_cast<double>(npairs), false}}) {
-    if (r3 || !is_3d) out.features.push_back({name, value});
+    if ((r3 || !is_3d) &&
+        (data_.has_color || std::string_view(name) != "color_histogram"))
+      out.features.push_back({name, value});
   }
 
   // Centroid and PCA box of its points.

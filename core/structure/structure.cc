@@ -171,6 +171,19 @@ absl::StatusOr<StructureResult> DiscoverStructures(
     image_only.min_cell_points = 0;
     chosen = &image_only;
   }
+  // A range-only frame (no colour image: `color` is a placeholder) is
+  // analysed range-only: no image segmentations, and the colour cue is absent.
+  StructureOptions range_only;
+  if (!frame.has_color) {
+    if (!options.use_range) {
+      return absl::FailedPreconditionError(
+          "use_range: 0 leaves only the image segmentations, and the frame has "
+          "no colour image");
+    }
+    range_only = options;
+    range_only.use_image = 0;
+    chosen = &range_only;
+  }
   const StructureOptions& o = *chosen;
   const Clock::time_point t_total = Clock::now();
   StructureResult result;

@@ -262,6 +262,31 @@ TEST_F(ClientE2E, AnalyzesColourDepthAndIntrinsicsFiles) {
 // An 800x600 camera without an intrinsics file: the client sends none (it
 // never takes the Kinect's for another size) and the server derives them
 // from the size, saying so.
+TEST_F(ClientE2E, AnalyzesADepthImageAlone) {
+  // A depth camera without a colour camera: --depth alone is a range-only
+  // frame on the depth image's grid, which structure discovery and the plane
+  // pipelines analyse, with the overlay drawn on the depth image.
+  const fs::path tum = TempDir("analyze_depth_only");
+  ASSERT_EQ(Client({"synth", tum.string(), "--frames", "1"}).exit_code, 0);
+  for (const char* pipeline :
+       {"structure_discovery", "tabletop", "hough_mean_shift"}) {
+    const fs::path out = TempDir(std::string("depth_only_") + pipeline);
+    const RunResult r =
+        Client({"--pipeline", pipeline, "--out", out.string(), "--overlays",
+                "analyze", "--depth",
+                (tum / "depth" / "synth_000000.png").string(), "--depth-scale",
+                "5000", "--intrinsics", (tum / "intrinsics.json").string()});
+    ASSERT_EQ(r.exit_code, 0) << Describe(r);
+    EXPECT_THAT(r.out, HasSubstr("analysed range-only")) << pipeline;
+    const nlohmann::json j = ReadJson(out / "synth_000000.json");
+    EXPECT_GT(j["object_count"].get<int>(), 0) << pipeline;
+    const cv::Mat overlay = cv::imread(
+        (out / "overlays" / "synth_000000.png").string(), cv::IMREAD_COLOR);
+    ASSERT_FALSE(overlay.empty()) << pipeline;
+    EXPECT_GT(cv::mean(overlay)[0], 20.0) << "the depth image, not black";
+  }
+}
+
 TEST_F(ClientE2E, ImagesOfAnotherSizeWithoutIntrinsicsGetDerivedOnes) {
   const fs::path tum = TempDir("analyze_800");
   ASSERT_EQ(Client({"synth", tum.string(), "--frames", "1"}).exit_code, 0);

@@ -448,6 +448,34 @@ std::vector<BadCase> Catalogue() {
                  p->set_xyz(std::string(1001, '\0'));
                },
                grpc::StatusCode::INVALID_ARGUMENT, "frame.range.points"});
+  c.push_back({"neither a colour image nor range data",
+               [](v1::AnalyzeRequest* r) {
+                 r->mutable_frame()->clear_color();
+                 r->mutable_frame()->clear_range();
+               },
+               grpc::StatusCode::INVALID_ARGUMENT,
+               "frame.color: missing, and the frame has no range data"});
+  c.push_back({"recognition asked for on a range-only frame",
+               [](v1::AnalyzeRequest* r) {
+                 r->mutable_frame()->clear_color();
+                 r->mutable_options()->mutable_recognition()->set_value(true);
+               },
+               grpc::StatusCode::FAILED_PRECONDITION,
+               "frame.color: recognition needs a colour image"});
+  c.push_back({"range-only cloud behind its origin, no camera",
+               [](v1::AnalyzeRequest* r) {
+                 r->mutable_frame()->clear_color();
+                 r->mutable_frame()->clear_range_intrinsics();
+                 v1::PointSet* p =
+                     r->mutable_frame()->mutable_range()->mutable_points();
+                 const float xyz[6] = {0, 0, 1, 0, 0, -1};
+                 p->set_xyz(std::string(reinterpret_cast<const char*>(xyz),
+                                        sizeof(xyz)));
+                 p->set_width(2);
+                 p->set_height(1);
+               },
+               grpc::StatusCode::INVALID_ARGUMENT,
+               "1 of 2 points are not in front of its origin"});
   c.push_back({"unknown parameter name",
                [](v1::AnalyzeRequest* r) {
                  (*r->mutable_options()
@@ -687,9 +715,10 @@ TEST_F(BadInputCatalogueTest,
     if (i == 0) *r.mutable_options() = TabletopOptions();
     requests.push_back(std::move(r));
   }
-  // Frames 2..4 are garbage: no colour, a truncated PNG, Inf depth; frame 5 is
-  // good again.
+  // Frames 2..4 are garbage: neither colour nor range data, a truncated PNG,
+  // Inf depth; frame 5 is good again.
   requests[2].mutable_frame()->clear_color();
+  requests[2].mutable_frame()->clear_range();
   requests[3].mutable_frame()->mutable_color()->mutable_encoded()->set_data(
       ColorAs(".png").substr(0, 50));
   SetFloatDepth(requests[4].mutable_frame(), 1, 1,

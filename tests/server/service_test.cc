@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -564,9 +565,9 @@ TEST_F(ServiceTest, ServerInfoListsPipelinesParametersAndLimits) {
     const std::vector<std::string> needs(inputs.needs().begin(),
                                          inputs.needs().end());
     if (inputs.pipeline() == v1::PIPELINE_STRUCTURE_DISCOVERY) {
-      EXPECT_EQ(needs, std::vector<std::string>{"color"});
+      EXPECT_EQ(needs, std::vector<std::string>{"color|range"});
     } else {
-      EXPECT_EQ(needs, (std::vector<std::string>{"color", "range"}));
+      EXPECT_EQ(needs, std::vector<std::string>{"range"});
     }
   }
 }
@@ -576,6 +577,52 @@ std::string ReadFile(const std::filesystem::path& path) {
   std::ostringstream bytes;
   bytes << in.rdbuf();
   return bytes.str();
+}
+
+// A depth camera without a colour camera: a frame of a depth image and its
+// intrinsics only. Every pipeline analyses it on the depth camera's grid
+// (structure discovery range-only, the plane pipelines as ever), the objects
+// are found, the warnings say how it was analysed, and recognition, asked
+// for, is a FAILED_PRECONDITION naming frame.color.
+TEST_F(ServiceTest, DepthOnlyFrameIsAnalysedByEveryPipeline) {
+  v1::AnalyzeRequest request;
+  *request.mutable_frame() = SyntheticFrames(1, 0.5, 3).at(0);
+  request.mutable_frame()->clear_color();
+  request.mutable_frame()->clear_color_intrinsics();
+  for (v1::Pipeline p : {v1::PIPELINE_STRUCTURE_DISCOVERY,
+                         v1::PIPELINE_TABLETOP, v1::PIPELINE_HOUGH_MEAN_SHIFT})
+    request.mutable_options()->add_pipelines(p);
+  v1::AnalyzeResponse response;
+  {
+    grpc::ClientContext context;
+    const grpc::Status s = stub_->Analyze(&context, request, &response);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+  }
+  const v1::AnalyzeResult& r = response.result();
+  EXPECT_EQ(r.image_width(), 320u);
+  EXPECT_EQ(r.image_height(), 240u);
+  std::map<v1::Pipeline, int> structures, objects;
+  for (const v1::Structure& st : r.structures()) {
+    ++structures[st.pipeline()];
+    objects[st.pipeline()] += st.role() == v1::STRUCTURE_ROLE_OBJECT;
+    EXPECT_FALSE(st.features().contains("color_histogram"));
+  }
+  for (v1::Pipeline p :
+       {v1::PIPELINE_STRUCTURE_DISCOVERY, v1::PIPELINE_TABLETOP,
+        v1::PIPELINE_HOUGH_MEAN_SHIFT}) {
+    EXPECT_GT(structures[p], 0) << v1::Pipeline_Name(p);
+    EXPECT_GT(objects[p], 0) << v1::Pipeline_Name(p);
+  }
+  bool warned = false;
+  for (const std::string& w : r.warnings())
+    warned |= w.find("frame.color: missing; analysed range-only") == 0;
+  EXPECT_TRUE(warned);
+  request.mutable_options()->mutable_recognition()->set_value(true);
+  grpc::ClientContext context;
+  const grpc::Status s = stub_->Analyze(&context, request, &response);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_THAT(s.error_message(),
+              HasSubstr("frame.color: recognition needs a colour image"));
 }
 
 // The most basic use of recognition: register a picture of an object, then

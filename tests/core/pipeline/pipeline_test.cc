@@ -394,13 +394,65 @@ TEST_F(PipelineTest, ColourOnlyFrameIsAFailedPreconditionForRangePipelines) {
                          "structure.use_image = 0 needs range data")));
 }
 
+RgbdFrame RangeOnly(const RgbdFrame& frame) {
+  RgbdFrame range_only = frame;
+  EXPECT_OK(SetRangeOnlyColorGrid(range_only));
+  return range_only;
+}
+
+// A frame without a colour image (SetRangeOnlyColorGrid: the range camera's
+// grid with a black placeholder) is analysed by every pipeline: structure
+// discovery range-only (range segmentations, no colour cue), the plane
+// pipelines as with colour, the objects on the range camera's grid; by
+// default it is not searched for registered objects, and asking for
+// recognition is a FAILED_PRECONDITION naming frame.color.
+TEST_F(PipelineTest, RangeOnlyFrameIsAnalysedByEveryPipeline) {
+  const RgbdFrame frame = RangeOnly(Scene().frame);
+  ASSERT_FALSE(frame.has_color);
+  auto objects = [](const SceneResult& r) {
+    int n = 0;
+    for (const Structure& s : r.structures)
+      n += s.role == StructureRole::kObject;
+    return n;
+  };
+  for (PipelineKind kind :
+       {PipelineKind::kStructureDiscovery, PipelineKind::kTabletop,
+        PipelineKind::kHoughMeanShift}) {
+    const PipelineOptions options{.pipelines = {kind}};
+    ASSERT_OK_AND_ASSIGN(SceneResult with_color,
+                         pipeline_->Analyze(Scene().frame, options));
+    ASSERT_OK_AND_ASSIGN(SceneResult scene, pipeline_->Analyze(frame, options));
+    printf("range-only %s: %zu structures, %d objects (with colour %zu, %d)\n",
+           PipelineName(kind), scene.structures.size(), objects(scene),
+           with_color.structures.size(), objects(with_color));
+    EXPECT_GT(objects(scene), 0) << PipelineName(kind);
+    for (const Structure& s : scene.structures) {
+      EXPECT_NE(s.modality, Modality::kImage) << PipelineName(kind);
+      for (const auto& [name, value] : s.features)
+        EXPECT_NE(name, "color_histogram") << "colour cue, range-only frame";
+    }
+    // The plane pipelines read range data only: the same objects either way.
+    if (kind != PipelineKind::kStructureDiscovery)
+      EXPECT_EQ(objects(scene), objects(with_color)) << PipelineName(kind);
+  }
+  EXPECT_THAT(
+      pipeline_->Analyze(frame, {.recognition = true}),
+      StatusIs(absl::StatusCode::kFailedPrecondition,
+               HasSubstr("frame.color: recognition needs a colour image")));
+  EXPECT_THAT(
+      pipeline_->Analyze(frame, {.parameters = {{"structure.use_range", 0}}}),
+      StatusIs(absl::StatusCode::kFailedPrecondition,
+               HasSubstr("frame.color: structure_discovery with "
+                         "structure.use_range = 0 needs a colour image")));
+}
+
 TEST(PipelineNeeds, ListsTheInputsOfEachPipeline) {
   EXPECT_EQ(PipelineNeeds(PipelineKind::kStructureDiscovery),
-            std::vector<std::string>{"color"});
+            std::vector<std::string>{"color|range"});
   EXPECT_EQ(PipelineNeeds(PipelineKind::kTabletop),
-            (std::vector<std::string>{"color", "range"}));
+            (std::vector<std::string>{"range"}));
   EXPECT_EQ(PipelineNeeds(PipelineKind::kHoughMeanShift),
-            (std::vector<std::string>{"color", "range"}));
+            (std::vector<std::string>{"range"}));
   EXPECT_THAT(CheckFrameInputs({}, false), IsOk());
   EXPECT_THAT(CheckFrameInputs({.pipelines = {PipelineKind::kTabletop}}, true),
               IsOk());
