@@ -24,6 +24,8 @@ PACKAGES=(
   python3-yaml
   # libFuzzer targets and sanitizer builds (scripts/fuzz.sh, scripts/sanitize.sh)
   clang libclang-rt-14-dev
+  # robot recordings: MCAP chunk compression (core/io/recording.cc)
+  libzstd-dev liblz4-dev
 )
 
 missing=()
@@ -32,13 +34,27 @@ for p in "${PACKAGES[@]}"; do
     missing+=("$p")
   fi
 done
-if [ ${#missing[@]} -eq 0 ]; then
-  echo "install_deps: all ${#PACKAGES[@]} packages present"
-  exit 0
+# Node.js and npm run the independent writers and readers of recordings in the tests (tests/node). A node that
+# is already installed (with its npm) is used as it is: Debian's npm package conflicts with other node builds.
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  missing+=(nodejs npm)
 fi
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
-echo "install_deps: installing ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install_deps: all ${#PACKAGES[@]} packages present"
+else
+  echo "install_deps: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# The npm packages of tests/node, exactly as its package-lock.json pins them, into tests/node/node_modules
+# (nothing global). Reinstalled only when the lock file is newer than the installed tree.
+node_dir="$(cd "$(dirname "$0")/.." && pwd)/tests/node"
+if [ ! -f "$node_dir/node_modules/.package-lock.json" ] ||
+   [ "$node_dir/package-lock.json" -nt "$node_dir/node_modules/.package-lock.json" ]; then
+  echo "install_deps: npm ci in tests/node"
+  (cd "$node_dir" && npm ci --no-audit --no-fund --loglevel=error)
+fi

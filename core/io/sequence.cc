@@ -21,12 +21,50 @@
 #include "absl/strings/string_view.h"
 #include "core/common/status_macros.h"
 #include "core/io/image_io.h"
+#include "core/io/internal/associate.h"
+#include "core/io/internal/bag_scanner.h"
 #include "core/io/intrinsics_io.h"
 #include "core/io/pcd_io.h"
 
 namespace discern::io {
 
 namespace fs = std::filesystem;
+
+namespace internal {
+
+std::vector<std::pair<size_t, size_t>> Associate(const std::vector<Stamped>& a,
+                                                 const std::vector<Stamped>& b,
+                                                 int64_t max_ns) {
+  struct Candidate {
+    int64_t diff;
+    size_t i, j;
+  };
+  std::vector<Candidate> candidates;
+  size_t start = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    while (start < b.size() && b[start].ns < a[i].ns - max_ns) ++start;
+    for (size_t j = start; j < b.size() && b[j].ns <= a[i].ns + max_ns; ++j) {
+      candidates.push_back({std::abs(a[i].ns - b[j].ns), i, j});
+    }
+  }
+  std::stable_sort(
+      candidates.begin(), candidates.end(),
+      [](const Candidate& x, const Candidate& y) { return x.diff < y.diff; });
+  std::vector<bool> used_a(a.size()), used_b(b.size());
+  std::vector<std::pair<size_t, size_t>> pairs;
+  for (const Candidate& c : candidates) {
+    if (used_a[c.i] || used_b[c.j]) continue;
+    used_a[c.i] = used_b[c.j] = true;
+    pairs.emplace_back(c.i, c.j);
+  }
+  std::sort(pairs.begin(), pairs.end());
+  return pairs;
+}
+
+}  // namespace internal
+
+using internal::Associate;
+using internal::Stamped;
 
 namespace {
 
@@ -181,11 +219,6 @@ absl::Status ForEachTextLine(
   return absl::OkStatus();
 }
 
-struct Stamped {
-  int64_t ns = 0;
-  std::string path;
-};
-
 // A TUM list: "timestamp path" per line, '#' comments.
 absl::StatusOr<std::vector<Stamped>> ReadTumList(const fs::path& file) {
   std::vector<Stamped> out;
@@ -250,37 +283,6 @@ absl::StatusOr<std::vector<StampedPose>> ReadPoses(const fs::path& file,
   return out;
 }
 
-// Greedy one-to-one association by increasing time difference (TUM
-// associate.py). Returns index pairs in the order of `a`.
-std::vector<std::pair<size_t, size_t>> Associate(const std::vector<Stamped>& a,
-                                                 const std::vector<Stamped>& b,
-                                                 int64_t max_ns) {
-  struct Candidate {
-    int64_t diff;
-    size_t i, j;
-  };
-  std::vector<Candidate> candidates;
-  size_t start = 0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    while (start < b.size() && b[start].ns < a[i].ns - max_ns) ++start;
-    for (size_t j = start; j < b.size() && b[j].ns <= a[i].ns + max_ns; ++j) {
-      candidates.push_back({std::abs(a[i].ns - b[j].ns), i, j});
-    }
-  }
-  std::stable_sort(
-      candidates.begin(), candidates.end(),
-      [](const Candidate& x, const Candidate& y) { return x.diff < y.diff; });
-  std::vector<bool> used_a(a.size()), used_b(b.size());
-  std::vector<std::pair<size_t, size_t>> pairs;
-  for (const Candidate& c : candidates) {
-    if (used_a[c.i] || used_b[c.j]) continue;
-    used_a[c.i] = used_b[c.j] = true;
-    pairs.emplace_back(c.i, c.j);
-  }
-  std::sort(pairs.begin(), pairs.end());
-  return pairs;
-}
-
 std::optional<fs::path> FindIntrinsicsFile(const fs::path& dir) {
   for (const char* name : {"intrinsics.json", "intrinsics.yaml",
                            "intrinsics.yml", "intrinsics.xml"}) {
@@ -317,6 +319,10 @@ const char* SequenceLayoutName(SequenceLayout layout) {
       return "pcd_files";
     case SequenceLayout::kColorDepthPose:
       return "color_depth_pose";
+    case SequenceLayout::kMcap:
+      return "mcap";
+    case SequenceLayout::kRosbag2Sqlite:
+      return "rosbag2_sqlite3";
   }
   return "?";
 }
@@ -339,6 +345,15 @@ absl::Status Validate(const SequenceReaderOptions& options) {
     return absl::InvalidArgumentError(
         absl::StrCat("nominal_frame_rate_hz: must be finite and > 0, got ",
                      options.nominal_frame_rate_hz));
+  }
+  if (!std::isfinite(options.start_s) || options.start_s < 0.0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "start_s: must be finite and >= 0, got ", options.start_s));
+  }
+  if (!std::isfinite(options.duration_s) || options.duration_s < 0.0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "duration_s: must be finite and >= 0 (0 = to the end), got ",
+        options.duration_s));
   }
   if (options.intrinsics.has_value()) {
     if (absl::Status s = Validate(*options.intrinsics); !s.ok()) {
@@ -378,6 +393,11 @@ class SequenceScanner {
       case SequenceLayout::kColorDepthPose:
         DISCERN_RETURN_IF_ERROR(ScanColorDepthPose());
         break;
+      case SequenceLayout::kMcap:
+      case SequenceLayout::kRosbag2Sqlite:
+        DISCERN_RETURN_IF_ERROR(
+            BagScanner::Scan(path_, layout, options_, reader_.get()));
+        break;
       case SequenceLayout::kAuto:
         break;
     }
@@ -397,6 +417,7 @@ class SequenceScanner {
       reader_->depth_intrinsics_ = reader_->color_intrinsics_;
     if (options_.depth_units_per_metre > 0.0)
       reader_->depth_units_per_metre_ = options_.depth_units_per_metre;
+    DISCERN_RETURN_IF_ERROR(KeepWindow());
     return std::move(reader_);
   }
 
@@ -406,7 +427,48 @@ class SequenceScanner {
         absl::StrCat(path_.string(), ": ", reason));
   }
 
+  // Frames in [start_s, start_s + duration_s) from the first frame.
+  absl::Status KeepWindow() {
+    if (options_.start_s == 0.0 && options_.duration_s == 0.0)
+      return absl::OkStatus();
+    std::vector<SequenceReader::Entry>& entries = reader_->entries_;
+    if (entries.empty()) return absl::OkStatus();
+    const int64_t t0 = entries.front().timestamp_ns;
+    const int64_t from =
+        t0 + static_cast<int64_t>(std::llround(options_.start_s * 1e9));
+    const int64_t to = options_.duration_s > 0.0
+                           ? from + static_cast<int64_t>(
+                                        std::llround(options_.duration_s * 1e9))
+                           : INT64_MAX;
+    const double span_s = (entries.back().timestamp_ns - t0) / 1e9;
+    std::erase_if(entries, [&](const SequenceReader::Entry& e) {
+      return e.timestamp_ns < from || e.timestamp_ns >= to;
+    });
+    if (entries.empty()) {
+      return absl::OutOfRangeError(absl::StrFormat(
+          "%s: no frames in [%.3f s, %s) of a sequence spanning %.3f s",
+          path_.string(), options_.start_s,
+          options_.duration_s > 0.0
+              ? absl::StrFormat("%.3f s",
+                                options_.start_s + options_.duration_s)
+              : std::string("the end"),
+          span_s));
+    }
+    return absl::OkStatus();
+  }
+
   absl::StatusOr<SequenceLayout> Detect() const {
+    const std::string ext = absl::AsciiStrToLower(path_.extension().string());
+    if (IsFile(path_) && ext == ".mcap") return SequenceLayout::kMcap;
+    if (IsFile(path_) && ext == ".db3") return SequenceLayout::kRosbag2Sqlite;
+    if (IsFile(path_) && ext == ".bag") {
+      return Fail(
+          "ROS 1 bags are not read yet; convert the bag to MCAP first (mcap "
+          "convert in.bag out.mcap, or rosbags-convert) and stream the .mcap");
+    }
+    if (IsDir(path_) && IsFile(path_ / "metadata.yaml")) {
+      return BagScanner::DetectFolder(path_);
+    }
     if (HasGlobChars(path_.filename().string()) || IsFile(path_))
       return SequenceLayout::kPcdFiles;
     std::error_code ec;
@@ -424,10 +486,13 @@ class SequenceScanner {
     if (IsDir(path_ / "color") && IsDir(path_ / "depth"))
       return SequenceLayout::kColorDepthPose;
     if (!ListFiles(path_, "*.pcd").empty()) return SequenceLayout::kPcdFiles;
+    if (!ListFiles(path_, "*.mcap").empty()) return SequenceLayout::kMcap;
+    if (!ListFiles(path_, "*.db3").empty())
+      return SequenceLayout::kRosbag2Sqlite;
     return Fail(
         "no known sequence layout (expected rgb.txt + depth.txt, pcd/ or tiff/ "
         "of a PCL grabber, color/ + depth/, "
-        "or .pcd files)");
+        "or .pcd files, an .mcap or .db3 recording or a rosbag2 folder)");
   }
 
   absl::Status ScanTum() {
@@ -683,7 +748,9 @@ absl::StatusOr<RgbdFrame> SequenceReader::Read(size_t i) const {
   }
   const Entry& e = entries_[i];
   RgbdFrame frame;
-  if (!e.pcd_path.empty()) {
+  if (bag_ != nullptr) {
+    DISCERN_ASSIGN_OR_RETURN(frame, ReadBagFrame(e));
+  } else if (!e.pcd_path.empty()) {
     DISCERN_ASSIGN_OR_RETURN(PointCloud cloud, ReadPcd(e.pcd_path));
     const CameraIntrinsics k =
         Sized(*color_intrinsics_, cloud.width, cloud.height);

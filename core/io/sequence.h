@@ -24,6 +24,34 @@
 //   kColorDepthPose color/N.png + depth/N.pgm (16-bit, millimetres) + pose.txt
 //   (one "tx ty tz qx qy qz qw"
 //                   line per frame, camera to world), N numeric.
+//   kMcap           a ROS 2 (or ROS 1) MCAP file, or a rosbag2 folder whose
+//                   metadata.yaml names mcap storage; see "Robot recordings".
+//   kRosbag2Sqlite  a rosbag2 sqlite3 .db3 file, or a rosbag2 folder holding
+//                   one (metadata.yaml names sqlite3 storage).
+//
+// Robot recordings (kMcap, kRosbag2Sqlite; recording.h reads the storage,
+// ros_messages.h the messages). Topics, unless named in the options:
+//   colour  the sensor_msgs/Image (else CompressedImage) topic whose name holds
+//           none of "depth", "infra", "ir", "disparity", "confidence",
+//           "mask"; one whose name holds "color", "colour" or "rgb" first,
+//           then by name;
+//   depth   the sensor_msgs/Image (else CompressedImage ".../compressedDepth")
+//           topic whose name holds "depth"; one holding "aligned" or
+//           "registered" (depth already in the colour camera) first, then by
+//           name;
+//   cloud   the first sensor_msgs/PointCloud2 topic by name, used only when
+//           there is no depth topic;
+//   camera  sensor_msgs/CameraInfo "camera_info" beside each image topic (the
+//   info    image topic's namespace: /cam/color/image_raw[/compressed] ->
+//           /cam/color/camera_info); its first message gives the intrinsics.
+// Colour and depth (or cloud) messages are paired one to one by header stamp,
+// closest first, within max_time_difference_s (the TUM pairing); a stamp of 0
+// is replaced by the recording's log time. The depth-to-colour transform
+// (range_to_color) comes from tf2_msgs/TFMessage on /tf_static, chained
+// through the tree from the depth frame to the colour frame; identity when the
+// frames are the same (aligned depth) or no transform joins them (a warning).
+// Depth units: 16UC1 in millimetres (1000 per metre), 32FC1 in metres.
+// A recording cut short plays up to the cut (see warnings()).
 // Intrinsics, in order of precedence: options.intrinsics;
 // options.intrinsics_path; a file in the folder (intrinsics.{json,yaml,yml,xml}
 // for kTum / kColorDepthPose / kPcdFiles, the grabber XML for the PCL layouts);
@@ -53,13 +81,18 @@
 
 namespace discern::io {
 
+struct BagTopics;   // bag_sequence.cc
+struct BagScanner;  // bag_sequence.cc
+
 enum class SequenceLayout {
   kAuto,
   kTum,
   kPclGrabberPcd,
   kPclGrabberTiff,
   kPcdFiles,
-  kColorDepthPose
+  kColorDepthPose,
+  kMcap,
+  kRosbag2Sqlite
 };
 
 // "tum", "pcl_grabber_pcd", ... (for messages and logs).
@@ -76,6 +109,18 @@ struct SequenceReaderOptions {
   std::string intrinsics_path;  // an intrinsics file (see intrinsics_io.h)
   double nominal_frame_rate_hz =
       30.0;  // timestamps for layouts that store none, > 0
+  // The part of the sequence to read, in seconds from its first frame's
+  // timestamp: frames at [start_s, start_s + duration_s). Both >= 0;
+  // duration_s 0 = to the end.
+  double start_s = 0.0;
+  double duration_s = 0.0;
+  // Robot recordings: topics to use instead of the automatic choice (empty =
+  // automatic; see the file comment).
+  std::string color_topic;
+  std::string depth_topic;
+  std::string cloud_topic;
+  std::string color_info_topic;
+  std::string depth_info_topic;
 };
 
 // OK, or kInvalidArgument naming the field.
@@ -83,10 +128,13 @@ absl::Status Validate(const SequenceReaderOptions& options);
 
 class SequenceReader {
  public:
-  // Scans `path` (a folder, a glob of PCD files or one PCD file) and lists its
-  // frames; frames are read lazily by Read(). Errors: kNotFound for a missing
-  // path; kInvalidArgument for an unknown layout, a malformed list / pose /
-  // calibration file, a forced layout that does not fit, or invalid options.
+  // Scans `path` (a folder, a glob of PCD files, one PCD file, an MCAP file or
+  // a rosbag2 folder or .db3 file) and lists its frames; frames are read
+  // lazily by Read(). Errors: kNotFound for a missing path; kInvalidArgument
+  // for an unknown layout, a malformed list / pose / calibration file, a forced
+  // layout that does not fit, invalid options, or a recording without a usable
+  // colour topic (the message lists its topics and types); kOutOfRange for a
+  // start_s past the end.
   static absl::StatusOr<std::unique_ptr<SequenceReader>> Create(
       const std::string& path, const SequenceReaderOptions& options = {});
 
@@ -97,6 +145,11 @@ class SequenceReader {
     return entries_.at(i).frame_id;
   }
   bool has_poses() const { return has_poses_; }
+  // What was read with a problem that did not stop the sequence (a recording
+  // cut short, a skipped chunk, a missing transform), and for robot
+  // recordings which topics were chosen; for the user to see.
+  const std::vector<std::string>& warnings() const { return warnings_; }
+  const std::vector<std::string>& notes() const { return notes_; }
 
   // Frame i (0-based): colour RGB8, range as a depth image in metres (kTum,
   // kPclGrabberTiff, kColorDepthPose) or organized points (kPclGrabberPcd,
@@ -118,6 +171,11 @@ class SequenceReader {
     int64_t timestamp_ns = 0;
     std::string frame_id;
     std::optional<Eigen::Isometry3d> pose;
+    // Robot recordings: the messages of the frame (indexes into the
+    // recording's messages(), -1 = none).
+    int64_t color_message = -1;
+    int64_t depth_message = -1;
+    int64_t cloud_message = -1;
   };
   SequenceReader() = default;
 
@@ -129,8 +187,15 @@ class SequenceReader {
   std::optional<CameraIntrinsics> color_intrinsics_;
   std::optional<CameraIntrinsics> depth_intrinsics_;
   bool has_poses_ = false;
+  std::vector<std::string> warnings_;
+  std::vector<std::string> notes_;
+  // Robot recordings: the recording and how its topics map to frames.
+  std::shared_ptr<const BagTopics> bag_;
+
+  absl::StatusOr<RgbdFrame> ReadBagFrame(const Entry& e) const;
 
   friend class SequenceScanner;
+  friend struct BagScanner;
 };
 
 // Writes `frames` in the TUM layout: rgb/<name>.png (8-bit RGB),
