@@ -84,7 +84,11 @@ struct StreamCommand {
                        // after the first)
   int max_frames = 0;  // stop after this many frames; 0 = one pass (unbounded
                        // with loop). >= 0
-  double duration_s = 0.0;  // stop sending after this long; 0 = no limit. >= 0
+  // The part of the source to play: from start_s seconds after its first
+  // frame, for duration_s seconds of its timestamps (with loop: duration_s of
+  // sending). >= 0; duration_s 0 = no limit.
+  double start_s = 0.0;
+  double duration_s = 0.0;
   std::string mode = "lossless";  // "lossless" (back-pressure) or "realtime"
                                   // (server keeps the newest frame)
   int max_queued_frames =

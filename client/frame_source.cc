@@ -50,11 +50,38 @@ class RecordedSource final : public FrameSource {
           absl::StrCat("frame ", index, " of ", size()));
     return reader_->Read(static_cast<size_t>(index));
   }
+  std::vector<std::string> notes() const override { return reader_->notes(); }
+  std::vector<std::string> warnings() const override {
+    return reader_->warnings();
+  }
 
  private:
   std::unique_ptr<io::SequenceReader> reader_;
   std::string path_;
 };
+
+// The synthetic frames in [start_s, start_s + duration_s) of their timestamps.
+absl::Status KeepWindow(const FrameSourceOptions& options,
+                        std::vector<synth::SyntheticScene>* frames) {
+  if (!(options.start_s >= 0.0) || !(options.duration_s >= 0.0))
+    return absl::InvalidArgumentError("start_s, duration_s: must be >= 0");
+  if (options.start_s == 0.0 && options.duration_s == 0.0)
+    return absl::OkStatus();
+  const int64_t t0 = frames->front().frame.timestamp_ns;
+  const double from = options.start_s,
+               to = options.duration_s > 0.0
+                        ? options.start_s + options.duration_s
+                        : 1e300;
+  std::erase_if(*frames, [&](const synth::SyntheticScene& s) {
+    const double t = (s.frame.timestamp_ns - t0) / 1e9;
+    return t < from - 1e-9 || t >= to - 1e-9;
+  });
+  if (frames->empty())
+    return absl::OutOfRangeError(
+        absl::StrCat("source: no synthetic frames from ", options.start_s,
+                     " s for ", options.duration_s, " s"));
+  return absl::OkStatus();
+}
 
 }  // namespace
 
@@ -74,6 +101,8 @@ absl::StatusOr<std::unique_ptr<FrameSource>> OpenFrameSource(
     absl::StatusOr<synth::SyntheticSequence> sequence =
         synth::GenerateSequence(sequence_options);
     if (!sequence.ok()) return sequence.status();
+    if (absl::Status s = KeepWindow(options, &sequence->frames); !s.ok())
+      return s;
     return std::make_unique<SyntheticSource>(*std::move(sequence),
                                              options.synthetic_seed);
   }
@@ -81,6 +110,10 @@ absl::StatusOr<std::unique_ptr<FrameSource>> OpenFrameSource(
   if (options.intrinsics.width > 0)
     reader_options.intrinsics = options.intrinsics;
   reader_options.intrinsics_path = options.intrinsics_path;
+  reader_options.start_s = options.start_s;
+  reader_options.duration_s = options.duration_s;
+  reader_options.max_time_difference_s = options.max_time_difference_s;
+  reader_options.topics = options.topics;
   absl::StatusOr<std::unique_ptr<io::SequenceReader>> reader =
       io::SequenceReader::Create(spec, reader_options);
   if (!reader.ok()) return reader.status();

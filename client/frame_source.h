@@ -2,8 +2,9 @@
 //
 // The recorded sequences `stream` sends, behind one interface: every layout
 // core/io's SequenceReader reads (a TUM RGB-D folder, a folder or glob of PCD
-// files, the PCL grabber layout, the color/depth/pose.txt rgbd-sequence layout;
-// see core/io/sequence.h), or the project's synthetic sequence ("synthetic" or
+// files, the PCL grabber layout, the color/depth/pose.txt rgbd-sequence layout,
+// robot recordings: ROS 2 MCAP files, rosbag2 folders and .db3 files; see
+// core/io/sequence.h), or the project's synthetic sequence ("synthetic" or
 // "synthetic:N" for N frames, core/synth). Recorded frames are loaded on
 // demand, so long sequences stream in constant memory.
 //
@@ -17,11 +18,13 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "core/common/camera_intrinsics.h"
 #include "core/common/rgbd_frame.h"
+#include "core/io/sequence.h"
 
 namespace discern::client {
 
@@ -33,6 +36,10 @@ class FrameSource {
   // Frame `index` (0 <= index < size()) with its recorded timestamp; errors are
   // the readers'.
   virtual absl::StatusOr<RgbdFrame> Frame(int index) = 0;
+  // For the user: which topics a robot recording plays (notes) and what was
+  // wrong with it but did not stop it, such as a file cut short (warnings).
+  virtual std::vector<std::string> notes() const { return {}; }
+  virtual std::vector<std::string> warnings() const { return {}; }
 };
 
 struct FrameSourceOptions {
@@ -45,6 +52,16 @@ struct FrameSourceOptions {
   // SequenceReaderOptions for the order of precedence.
   CameraIntrinsics intrinsics;
   std::string intrinsics_path;
+  // The part of the source to play, in seconds of its timestamps from the
+  // first frame: [start_s, start_s + duration_s). >= 0; duration_s 0 = to the
+  // end.
+  double start_s = 0.0;
+  double duration_s = 0.0;
+  // Colour-depth pairing window of sequences that pair by timestamp (TUM
+  // lists, robot recordings). > 0
+  double max_time_difference_s = 0.02;
+  // Robot recordings: topics to play instead of the automatic choice.
+  io::RecordingTopics topics;
 };
 
 // Opens `spec` (see the file comment). Errors: an invalid "synthetic:N"

@@ -105,9 +105,33 @@ int main(int argc, char** argv) {
   stream_cmd
       ->add_option("source", stream.source,
                    "TUM folder, PCD folder or glob, PCL grabber folder, "
-                   "color/depth/pose.txt folder, or "
-                   "synthetic[:N]")
+                   "color/depth/pose.txt folder, ROS 2 recording (.mcap, "
+                   "rosbag2 folder, .db3), or synthetic[:N]")
       ->required();
+  stream_cmd->footer(
+      "Robot recordings (.mcap, rosbag2 folders with metadata.yaml, .db3):\n"
+      "  colour  a sensor_msgs/Image or CompressedImage topic whose name "
+      "holds none of depth, infra,\n"
+      "          ir, disparity, confidence, mask: names with color, colour or "
+      "rgb first, then Image\n"
+      "          before CompressedImage, then by name\n"
+      "  depth   a sensor_msgs/Image or CompressedImage .../compressedDepth "
+      "topic whose name holds\n"
+      "          depth: names with aligned or registered first, then Image "
+      "before CompressedImage,\n"
+      "          then by name (16UC1 in mm, 32FC1 in m)\n"
+      "  cloud   the first sensor_msgs/PointCloud2 topic by name, when there "
+      "is no depth topic\n"
+      "  info    sensor_msgs/CameraInfo <image namespace>/camera_info, e.g. "
+      "/camera/color/camera_info\n"
+      "          for /camera/color/image_raw; else --intrinsics or the Kinect "
+      "default\n"
+      "  Colour and depth are paired one to one by header stamp, closest "
+      "first, at most\n"
+      "  --max-time-difference-s apart; depth-to-colour from /tf_static "
+      "(identity when the frames\n"
+      "  are the same). A recording cut short plays up to the cut, with a "
+      "warning.");
   stream_cmd
       ->add_option("--rate", stream.rate, "recorded, max, or frames per second")
       ->capture_default_str();
@@ -116,8 +140,35 @@ int main(int argc, char** argv) {
       ->add_option("--max-frames", stream.max_frames,
                    "stop after this many frames; 0 = one pass")
       ->capture_default_str();
-  stream_cmd->add_option("--duration-s", stream.duration_s,
-                         "stop sending after this long; 0 = no limit");
+  stream_cmd->add_option(
+      "--start-s", stream.start_s,
+      "start this many seconds into the source (its timestamps)");
+  stream_cmd->add_option(
+      "--duration-s", stream.duration_s,
+      "play this many seconds of the source from --start-s (its timestamps; "
+      "with --loop: seconds of sending); 0 = no limit");
+  stream_cmd
+      ->add_option("--max-time-difference-s",
+                   stream.source_options.max_time_difference_s,
+                   "pair colour and depth at most this far apart (TUM lists, "
+                   "robot recordings)")
+      ->capture_default_str();
+  stream_cmd->add_option("--color-topic",
+                         stream.source_options.topics.color_topic,
+                         "robot recordings: the colour image topic");
+  stream_cmd->add_option("--depth-topic",
+                         stream.source_options.topics.depth_topic,
+                         "robot recordings: the depth image topic");
+  stream_cmd->add_option("--cloud-topic",
+                         stream.source_options.topics.cloud_topic,
+                         "robot recordings: a PointCloud2 topic to use "
+                         "instead of depth");
+  stream_cmd->add_option("--color-info-topic",
+                         stream.source_options.topics.color_info_topic,
+                         "robot recordings: the colour CameraInfo topic");
+  stream_cmd->add_option("--depth-info-topic",
+                         stream.source_options.topics.depth_info_topic,
+                         "robot recordings: the depth CameraInfo topic");
   stream_cmd
       ->add_option("--mode", stream.mode,
                    "lossless (back-pressure) or realtime (newest frame wins)")

@@ -44,6 +44,8 @@ absl::Status ValidateStream(const StreamCommand& c, double* fps) {
     return absl::InvalidArgumentError("max_frames: must be >= 0");
   if (!(c.duration_s >= 0.0))
     return absl::InvalidArgumentError("duration_s: must be >= 0");
+  if (!(c.start_s >= 0.0))
+    return absl::InvalidArgumentError("start_s: must be >= 0");
   if (c.mode != "lossless" && c.mode != "realtime") {
     return absl::InvalidArgumentError(
         absl::StrCat("mode: \"", c.mode, "\"; use lossless or realtime"));
@@ -70,13 +72,22 @@ absl::Status RunStream(const CommandContext& context,
   absl::StatusOr<std::unique_ptr<OutputWriter>> writer =
       client_internal::MaybeWriter(context);
   if (!writer.ok()) return writer.status();
+  // Without --loop the duration is a window of the source's timestamps (a
+  // seek, whatever the rate); with --loop it bounds the time spent sending.
+  FrameSourceOptions source_options = command.source_options;
+  source_options.start_s = command.start_s;
+  if (!command.loop) source_options.duration_s = command.duration_s;
   absl::StatusOr<std::unique_ptr<FrameSource>> source =
-      OpenFrameSource(command.source, command.source_options);
+      OpenFrameSource(command.source, source_options);
   if (!source.ok()) return source.status();
   absl::StatusOr<std::unique_ptr<DiscernClient>> client =
       client_internal::Connect(context);
   if (!client.ok()) return client.status();
   std::ostream& out = *context.out;
+  for (const std::string& note : (*source)->notes())
+    out << "source: " << note << "\n";
+  for (const std::string& warning : (*source)->warnings())
+    out << "warning: " << warning << "\n";
   out << "streaming " << (*source)->description() << " to "
       << context.connection.servers << " (" << command.mode << ", rate "
       << command.rate << (command.loop ? ", looping" : "") << ")\n";
@@ -107,7 +118,7 @@ absl::Status RunStream(const CommandContext& context,
       for (int i = 0; i < src.size(); ++i) {
         if (stop.load() ||
             (command.max_frames > 0 && sent.load() >= command.max_frames) ||
-            (command.duration_s > 0.0 &&
+            (command.loop && command.duration_s > 0.0 &&
              MsBetween(start, Clock::now()) >= command.duration_s * 1000.0)) {
           stream->WritesDone();
           return;

@@ -181,14 +181,17 @@ class BagScanner::Scanner {
       return aligned + (t.type == kImage ? 0 : 1);
     };
     const auto any_rank = [](int) -> std::optional<int> { return 0; };
-    DISCERN_ASSIGN_OR_RETURN(bag->color, Choose(options_.color_topic, "colour",
-                                                kImageTypes, color_rank));
-    DISCERN_ASSIGN_OR_RETURN(bag->depth, Choose(options_.depth_topic, "depth",
-                                                kImageTypes, depth_rank));
-    if (bag->depth < 0 || !options_.cloud_topic.empty()) {
-      DISCERN_ASSIGN_OR_RETURN(bag->cloud, Choose(options_.cloud_topic, "cloud",
-                                                  kCloudTypes, any_rank));
-      if (!options_.cloud_topic.empty()) bag->depth = -1;
+    DISCERN_ASSIGN_OR_RETURN(
+        bag->color,
+        Choose(options_.topics.color_topic, "colour", kImageTypes, color_rank));
+    DISCERN_ASSIGN_OR_RETURN(
+        bag->depth,
+        Choose(options_.topics.depth_topic, "depth", kImageTypes, depth_rank));
+    if (bag->depth < 0 || !options_.topics.cloud_topic.empty()) {
+      DISCERN_ASSIGN_OR_RETURN(
+          bag->cloud,
+          Choose(options_.topics.cloud_topic, "cloud", kCloudTypes, any_rank));
+      if (!options_.topics.cloud_topic.empty()) bag->depth = -1;
     }
     if (bag->color < 0 && bag->cloud < 0) {
       return absl::InvalidArgumentError(
@@ -221,12 +224,12 @@ class BagScanner::Scanner {
     const int image = bag->color >= 0 ? bag->color : bag->cloud;
     DISCERN_ASSIGN_OR_RETURN(
         std::optional<CameraIntrinsics> color_k,
-        Intrinsics(options_.color_info_topic, image, "colour"));
+        Intrinsics(options_.topics.color_info_topic, image, "colour"));
     if (color_k.has_value()) reader_->color_intrinsics_ = color_k;
     if (bag->depth >= 0) {
       DISCERN_ASSIGN_OR_RETURN(
           std::optional<CameraIntrinsics> depth_k,
-          Intrinsics(options_.depth_info_topic, bag->depth, "depth"));
+          Intrinsics(options_.topics.depth_info_topic, bag->depth, "depth"));
       if (depth_k.has_value()) reader_->depth_intrinsics_ = depth_k;
     }
 

@@ -31,14 +31,14 @@
 //
 // Robot recordings (kMcap, kRosbag2Sqlite; recording.h reads the storage,
 // ros_messages.h the messages). Topics, unless named in the options:
-//   colour  the sensor_msgs/Image (else CompressedImage) topic whose name holds
+//   colour  a sensor_msgs/Image or CompressedImage topic whose name holds
 //           none of "depth", "infra", "ir", "disparity", "confidence",
-//           "mask"; one whose name holds "color", "colour" or "rgb" first,
-//           then by name;
-//   depth   the sensor_msgs/Image (else CompressedImage ".../compressedDepth")
-//           topic whose name holds "depth"; one holding "aligned" or
-//           "registered" (depth already in the colour camera) first, then by
-//           name;
+//           "mask": names holding "color", "colour" or "rgb" first, then
+//           Image before CompressedImage, then by name;
+//   depth   a sensor_msgs/Image or CompressedImage ".../compressedDepth" topic
+//           whose name holds "depth": names holding "aligned" or "registered"
+//           (depth already in the colour camera) first, then Image before
+//           CompressedImage, then by name;
 //   cloud   the first sensor_msgs/PointCloud2 topic by name, used only when
 //           there is no depth topic;
 //   camera  sensor_msgs/CameraInfo "camera_info" beside each image topic (the
@@ -98,6 +98,16 @@ enum class SequenceLayout {
 // "tum", "pcl_grabber_pcd", ... (for messages and logs).
 const char* SequenceLayoutName(SequenceLayout layout);
 
+// Robot recordings: topics to use instead of the automatic choice (empty =
+// automatic; see the file comment).
+struct RecordingTopics {
+  std::string color_topic;
+  std::string depth_topic;
+  std::string cloud_topic;  // instead of depth
+  std::string color_info_topic;
+  std::string depth_info_topic;
+};
+
 struct SequenceReaderOptions {
   SequenceLayout layout = SequenceLayout::kAuto;  // kAuto: detect; a PCL
                                                   // grabber folder prefers pcd/
@@ -114,13 +124,7 @@ struct SequenceReaderOptions {
   // duration_s 0 = to the end.
   double start_s = 0.0;
   double duration_s = 0.0;
-  // Robot recordings: topics to use instead of the automatic choice (empty =
-  // automatic; see the file comment).
-  std::string color_topic;
-  std::string depth_topic;
-  std::string cloud_topic;
-  std::string color_info_topic;
-  std::string depth_info_topic;
+  RecordingTopics topics;
 };
 
 // OK, or kInvalidArgument naming the field.

@@ -10,6 +10,7 @@ if(TARGET discern-server)
     DEPS discern::client_lib discern::io PkgConfig::HTTPLIB
     TIMEOUT 300)
   target_compile_definitions(client_e2e_test PRIVATE DISCERN_CLIENT_BIN="$<TARGET_FILE:discern-client>"
-                                                     DISCERN_SERVER_BIN="$<TARGET_FILE:discern-server>")
+                                                     DISCERN_SERVER_BIN="$<TARGET_FILE:discern-server>"
+                                                     DISCERN_NODE_TESTS_DIR="${PROJECT_SOURCE_DIR}/tests/node")
   add_dependencies(client_e2e_test discern-client discern-server)
 endif()

@@ -13,12 +13,14 @@
 
 #include "client/rle.h"
 #include "core/io/image_io.h"
+#include "core/io/sequence.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 #include "tests/client/subprocess.h"
+#include "tests/testing/node_recordings.h"
 #include "tests/testing/status_matchers.h"
 #include "tests/testing/test_data.h"
 #include "tests/testing/unorganized_scene.h"
@@ -221,6 +223,92 @@ TEST_F(ClientE2E, StreamsThePclGrabberLayout) {
       {"--pipeline", "tabletop", "stream", grabber.string(), "--rate", "max"});
   ASSERT_EQ(r.exit_code, 0) << Describe(r);
   EXPECT_THAT(r.out, HasSubstr("3 frames sent, 3 results"));
+}
+
+// Per-frame result JSON files of `dir` in name order, without what differs
+// between runs or sources (the frame id, the timings).
+std::vector<nlohmann::json> ResultsWithoutIds(const fs::path& dir) {
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (e.path().extension() == ".json") files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  std::vector<nlohmann::json> out;
+  for (const fs::path& f : files) {
+    nlohmann::json j = ReadJson(f);
+    j.erase("frame_id");
+    j.erase("timings_ms");
+    out.push_back(std::move(j));
+  }
+  return out;
+}
+
+// A ROS 2 recording written by other implementations (@mcap/core and
+// @foxglove/rosmsg2-serialization, sql.js for .db3) from the frames of a TUM
+// folder streams to the same results as the folder itself.
+TEST_F(ClientE2E, StreamsRos2RecordingsLikeTheirFrames) {
+  const std::string node = ::discern::testing::FindNode();
+  if (node.empty())
+    GTEST_SKIP() << "node not found (scripts/install_deps.sh installs it)";
+  const fs::path dir = TempDir("ros2");
+  ASSERT_EQ(
+      Client({"synth", (dir / "tum").string(), "--frames", "3"}).exit_code, 0);
+  ASSERT_OK_AND_ASSIGN(auto seq,
+                       io::SequenceReader::Create((dir / "tum").string()));
+  std::vector<RgbdFrame> frames;
+  for (size_t i = 0; i < seq->size(); ++i) {
+    ASSERT_OK_AND_ASSIGN(RgbdFrame f, seq->Read(i));
+    frames.push_back(std::move(f));
+  }
+  const std::string error = ::discern::testing::WriteNodeRecordings(
+      node, dir, frames, {{"run.mcap", "zstd_raw"}, {"run_db3", "db3"}});
+  ASSERT_TRUE(error.empty()) << error;
+  std::vector<std::vector<nlohmann::json>> results;
+  for (const char* source : {"tum", "run.mcap", "run_db3"}) {
+    const fs::path out = dir / (std::string("out_") + source);
+    const RunResult r =
+        Client({"--pipeline", "tabletop", "--out", out.string(), "stream",
+                (dir / source).string(), "--rate", "max"});
+    ASSERT_EQ(r.exit_code, 0) << Describe(r);
+    EXPECT_THAT(r.out, HasSubstr("3 frames sent, 3 results"));
+    if (std::string(source) != "tum") {
+      EXPECT_THAT(r.out, HasSubstr("source: colour: /camera/color/image_raw "
+                                   "(sensor_msgs/Image, 3 messages)"));
+      EXPECT_THAT(
+          r.out,
+          HasSubstr("source: depth: /camera/aligned_depth_to_color/image_raw"));
+      EXPECT_THAT(r.out, ::testing::Not(HasSubstr("warning:")));
+    }
+    results.push_back(ResultsWithoutIds(out));
+  }
+  ASSERT_EQ(results[0].size(), 3u);
+  EXPECT_FALSE(results[0][0]["structures"].empty());
+  for (size_t source = 1; source < results.size(); ++source) {
+    ASSERT_EQ(results[source].size(), results[0].size());
+    for (size_t i = 0; i < results[0].size(); ++i) {
+      EXPECT_TRUE(results[source][i] == results[0][i])
+          << "source " << source << " frame " << i
+          << " differs from the TUM folder's: "
+          << nlohmann::json::diff(results[0][i], results[source][i])
+                 .dump()
+                 .substr(0, 2000);
+    }
+  }
+
+  // --start-s / --duration-s pick frames by their recorded time (30 Hz).
+  const RunResult window =
+      Client({"--pipeline", "tabletop", "stream", (dir / "run.mcap").string(),
+              "--rate", "max", "--start-s", "0.02", "--duration-s", "0.03"});
+  ASSERT_EQ(window.exit_code, 0) << Describe(window);
+  EXPECT_THAT(window.out, HasSubstr("1 frames sent, 1 results"));
+
+  // A recording without a usable topic names what it has.
+  const RunResult bad =
+      Client({"stream", (dir / "run.mcap").string(), "--color-topic", "/nope"});
+  EXPECT_EQ(bad.exit_code, 1) << Describe(bad);
+  EXPECT_THAT(bad.err, HasSubstr("colour topic /nope is not in the recording"));
+  EXPECT_THAT(bad.err, HasSubstr("/camera/color/camera_info "
+                                 "(sensor_msgs/CameraInfo, cdr, 1 messages)"));
 }
 
 TEST_F(ClientE2E, StreamsAGlobOfPcdFiles) {

@@ -21,6 +21,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
+#include "tests/testing/node_recordings.h"
 #include "tests/testing/status_matchers.h"
 #include "tests/testing/test_data.h"
 
@@ -33,29 +34,6 @@ using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
 constexpr int64_t kFirstStamp = 1700000000123456789;
-
-std::string FindNode() {
-  if (const char* env = std::getenv("DISCERN_NODE");
-      env != nullptr && *env != '\0')
-    return env;
-  const char* path = std::getenv("PATH");
-  for (const auto& dir : std::vector<std::string>(
-           absl::StrSplit(path != nullptr ? path : "", ':'))) {
-    if (!dir.empty() && fs::exists(fs::path(dir) / "node"))
-      return (fs::path(dir) / "node").string();
-  }
-  return "";
-}
-
-std::string ReadAll(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
-void WriteAll(const fs::path& p, std::string_view bytes) {
-  std::ofstream(p, std::ios::binary)
-      .write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-}
 
 // A colour pattern and a sloped depth plane with holes, `width` x `height`.
 RgbdFrame PatternFrame(int width, int height, int index) {
@@ -84,7 +62,7 @@ RgbdFrame PatternFrame(int width, int height, int index) {
 class RecordingTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    node_ = FindNode();
+    node_ = testing::FindNode();
     if (node_.empty())
       GTEST_SKIP() << "node not found (scripts/install_deps.sh installs it)";
     dir_ = fs::temp_directory_path() /
@@ -102,64 +80,10 @@ class RecordingTest : public ::testing::Test {
   // Writes `frames` and asks the node writer for `outputs` (path -> variant).
   void WriteRecordings(
       const std::vector<RgbdFrame>& frames,
-      const std::vector<std::pair<std::string, std::string>>& outputs,
-      const CameraIntrinsics* depth_k = nullptr) {
-    nlohmann::json spec;
-    const RgbdFrame& f0 = frames.at(0);
-    spec["width"] = f0.color.cols;
-    spec["height"] = f0.color.rows;
-    const CameraIntrinsics& ck = f0.color_intrinsics;
-    const CameraIntrinsics& dk =
-        depth_k != nullptr ? *depth_k : f0.range_intrinsics;
-    spec["color_k"] = {ck.fx, ck.fy, ck.cx, ck.cy};
-    spec["depth_k"] = {dk.fx, dk.fy, dk.cx, dk.cy};
-    for (size_t i = 0; i < frames.size(); ++i) {
-      const RgbdFrame& f = frames[i];
-      const std::string n = absl::StrCat("f", i);
-      cv::Mat rgb = ColorAsRgb(f);
-      ASSERT_TRUE(rgb.isContinuous());
-      WriteAll(dir_ / (n + ".rgb"),
-               std::string_view(reinterpret_cast<const char*>(rgb.data),
-                                rgb.total() * 3));
-      ASSERT_TRUE(f.depth.isContinuous());
-      WriteAll(dir_ / (n + ".f32"),
-               std::string_view(reinterpret_cast<const char*>(f.depth.data),
-                                f.depth.total() * 4));
-      ASSERT_OK_AND_ASSIGN(std::string png, EncodePng(rgb));
-      WriteAll(dir_ / (n + ".png"), png);
-      ASSERT_OK_AND_ASSIGN(std::string mm, EncodeDepthPng(f.depth, 1000.0));
-      WriteAll(dir_ / (n + "_mm.png"), mm);
-      std::vector<float> xyz;
-      for (int y = 0; y < f.depth.rows; ++y) {
-        for (int x = 0; x < f.depth.cols; ++x) {
-          const float z = f.depth.at<float>(y, x);
-          const Eigen::Vector3d p =
-              f.range_intrinsics.BackProject(Eigen::Vector2d(x, y), z);
-          for (int k = 0; k < 3; ++k)
-            xyz.push_back(z > 0 ? static_cast<float>(p[k]) : NAN);
-        }
-      }
-      WriteAll(dir_ / (n + ".xyz"),
-               std::string_view(reinterpret_cast<const char*>(xyz.data()),
-                                xyz.size() * 4));
-      spec["frames"].push_back({{"stamp_ns", absl::StrCat(f.timestamp_ns)},
-                                {"rgb", n + ".rgb"},
-                                {"depth_m", n + ".f32"},
-                                {"rgb_png", n + ".png"},
-                                {"depth_mm_png", n + "_mm.png"},
-                                {"xyz", n + ".xyz"}});
-    }
-    for (const auto& [path, variant] : outputs)
-      spec["outputs"].push_back({{"path", path}, {"variant", variant}});
-    WriteAll(dir_ / "spec.json", spec.dump());
-    const std::string cmd =
-        absl::StrCat("'", node_, "' '", DISCERN_NODE_TESTS_DIR,
-                     "/write_recordings.js' '", (dir_ / "spec.json").string(),
-                     "' 2>'", (dir_ / "node.log").string(), "'");
-    ASSERT_EQ(std::system(cmd.c_str()), 0)
-        << "the node writer failed (run scripts/install_deps.sh for its "
-           "packages):\n"
-        << ReadAll(dir_ / "node.log");
+      const std::vector<std::pair<std::string, std::string>>& outputs) {
+    const std::string error =
+        testing::WriteNodeRecordings(node_, dir_, frames, outputs);
+    ASSERT_TRUE(error.empty()) << error;
   }
 
   std::string node_;
@@ -264,7 +188,8 @@ TEST_F(RecordingTest, ChoosesTopicsByTheStatedRuleAndReadsBigEndianLz4) {
 
   // A named topic that is not there: the error lists what is.
   EXPECT_THAT(
-      SequenceReader::Create(path, {.color_topic = "/camera/rgb"}).status(),
+      SequenceReader::Create(path, {.topics = {.color_topic = "/camera/rgb"}})
+          .status(),
       StatusIs(
           absl::StatusCode::kInvalidArgument,
           ::testing::AllOf(
@@ -275,17 +200,18 @@ TEST_F(RecordingTest, ChoosesTopicsByTheStatedRuleAndReadsBigEndianLz4) {
   // A named depth topic of mono8 images opens, and its frames say why they
   // fail.
   ASSERT_OK_AND_ASSIGN(
-      seq, SequenceReader::Create(
-               path, {.depth_topic = "/cam/infra1/image_rect_raw"}));
+      seq,
+      SequenceReader::Create(
+          path, {.topics = {.depth_topic = "/cam/infra1/image_rect_raw"}}));
   EXPECT_THAT(seq->Read(0).status(),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("/cam/infra1/image_rect_raw at "
                                  "1700000000.123456789 s: sensor_msgs/Image: "
                                  "depth encoding \"mono8\" is not supported")));
   // The unaligned (all zero) depth, by name.
-  ASSERT_OK_AND_ASSIGN(seq,
-                       SequenceReader::Create(
-                           path, {.depth_topic = "/cam/depth/image_rect_raw"}));
+  ASSERT_OK_AND_ASSIGN(
+      seq, SequenceReader::Create(
+               path, {.topics = {.depth_topic = "/cam/depth/image_rect_raw"}}));
   ASSERT_OK_AND_ASSIGN(RgbdFrame f, seq->Read(1));
   EXPECT_EQ(cv::countNonZero(f.depth), 0);
 }
