@@ -612,7 +612,8 @@ absl::StatusOr<PointCloud> CloudFromPointCloud2(const RosPointCloud2& m) {
     if (bytes == 0)
       return fail(absl::StrCat("field \"", f.name, "\" has unknown datatype ",
                                int{f.datatype}));
-    if (uint64_t{f.offset} + uint64_t{bytes} * std::max<uint32_t>(f.count, 1) >
+    if (uint64_t{f.offset} +
+            static_cast<uint64_t>(bytes) * std::max<uint32_t>(f.count, 1) >
         m.point_step)
       return fail(absl::StrCat("field \"", f.name, "\" at offset ", f.offset,
                                " runs past point_step ", m.point_step));

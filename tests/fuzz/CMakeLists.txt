@@ -6,7 +6,8 @@ option(DISCERN_FUZZ "Build the libFuzzer binaries (clang only) instead of the re
 
 set(discern_fuzz_targets)
 if(TARGET discern_io)
-  list(APPEND discern_fuzz_targets "image=discern::io" "pcd=discern::io" "intrinsics=discern::io")
+  list(APPEND discern_fuzz_targets "image=discern::io" "pcd=discern::io" "intrinsics=discern::io" "mcap=discern::io"
+       "cdr=discern::io")
 endif()
 if(TARGET discern_server_lib)
   list(APPEND discern_fuzz_targets "frame_proto=discern::server_lib" "config=discern::server_lib"
@@ -58,5 +59,8 @@ endforeach()
 if(NOT DISCERN_FUZZ AND TARGET discern_server_lib)
   add_executable(fuzz_make_seeds make_seeds.cc)
   target_include_directories(fuzz_make_seeds PRIVATE ${PROJECT_SOURCE_DIR})
-  target_link_libraries(fuzz_make_seeds PRIVATE discern::server_lib discern::io opencv_imgcodecs opencv_imgproc)
+  target_link_libraries(fuzz_make_seeds PRIVATE discern::server_lib discern::io opencv_imgcodecs opencv_imgproc
+                        nlohmann_json::nlohmann_json)
+  # The mcap and cdr seeds come from tests/node's independent writer.
+  target_compile_definitions(fuzz_make_seeds PRIVATE DISCERN_NODE_TESTS_DIR="${PROJECT_SOURCE_DIR}/tests/node")
 endif()

@@ -14,6 +14,12 @@
 // - intrinsics: the PCL grabber XML, and the JSON and OpenCV YAML and XML
 //   forms of TUM intrinsics.
 // - config: a server YAML config.
+// - mcap: recordings of two 16x12 TUM crops written by tests/node's
+//   independent writer (zstd and lz4 chunks, big-endian CDR, unindexed with
+//   CompressedImage and compressedDepth, PointCloud2, /tf_static, a file cut
+//   short); needs node and tests/node's packages.
+// - cdr: the first message of every topic of those recordings, behind the
+//   cdr target's selector byte.
 // Usage: make_seeds OUT_DIR (run by scripts/fuzz.sh --seeds; the output is
 // committed).
 
@@ -25,10 +31,12 @@
 #include "core/io/image_io.h"
 #include "core/io/intrinsics_io.h"
 #include "core/io/pcd_io.h"
+#include "core/io/recording.h"
 #include "discern/v1/discern_service.pb.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 #include "server/proto_conversions.h"
+#include "tests/testing/node_recordings.h"
 
 namespace {
 
@@ -258,6 +266,76 @@ int Run(const fs::path& data, const fs::path& out) {
               "521.0 15.7 0. 0. 1.</data></camera_matrix>\n"
               "<distortion_coefficients>\n  <_>0.2</_><_>-0.8</_><_>0.</_><_>0."
               "</_><_>1.1</_></distortion_coefficients>\n</opencv_storage>\n");
+
+  // Recordings by the independent writer, and their messages.
+  {
+    const std::string node = discern::testing::FindNode();
+    if (node.empty()) {
+      std::cerr << "node not found: the mcap and cdr seeds need it\n";
+      return 1;
+    }
+    const fs::path work = fs::temp_directory_path() /
+                          ("discern_seeds_" + std::to_string(getpid()));
+    fs::remove_all(work);
+    fs::create_directories(work);
+    std::vector<discern::RgbdFrame> frames;
+    for (int i = 0; i < 2; ++i) {
+      discern::RgbdFrame f = frame;
+      f.color = (*rgb)(crop + cv::Point(40 * i, 0)).clone();
+      f.depth = (*depth)(crop + cv::Point(40 * i, 0)).clone();
+      f.timestamp_ns = 1305031102175304000 + i * 33333333;
+      frames.push_back(f);
+    }
+    const std::vector<std::pair<std::string, std::string>> variants = {
+        {"zstd.mcap", "zstd_raw"},
+        {"lz4_be.mcap", "lz4_bgr_mm_be"},
+        {"plain.mcap", "plain_unindexed_compressed"},
+        {"cloud.mcap", "cloud_fields"},
+        {"tf.mcap", "tf_depth"},
+        {"cut.mcap", "cut"}};
+    const std::string error =
+        discern::testing::WriteNodeRecordings(node, work, frames, variants);
+    if (!error.empty()) {
+      std::cerr << error << "\n";
+      return 1;
+    }
+    static constexpr const char* kTypes[] = {
+        "sensor_msgs/Image", "sensor_msgs/CompressedImage",
+        "sensor_msgs/CameraInfo", "sensor_msgs/PointCloud2",
+        "tf2_msgs/TFMessage"};
+    for (const auto& [name, variant] : variants) {
+      absl::StatusOr<std::string> bytes =
+          discern::io::ReadFileBytes((work / name).string());
+      if (!bytes.ok()) return 1;
+      ok &= Write(out / "mcap" / name, *bytes);
+      absl::StatusOr<std::unique_ptr<discern::io::Recording>> rec =
+          discern::io::OpenMcapBytes(*bytes, name);
+      if (!rec.ok()) {
+        std::cerr << rec.status() << "\n";
+        return 1;
+      }
+      std::vector<bool> seen((*rec)->topics().size());
+      for (const discern::io::RecordingMessage& m : (*rec)->messages()) {
+        const discern::io::RecordingTopic& t = (*rec)->topics()[m.topic];
+        if (seen[m.topic] || t.encoding != discern::io::MessageEncoding::kCdr)
+          continue;
+        seen[m.topic] = true;
+        int selector = -1;
+        for (int k = 0; k < 5; ++k) {
+          if (t.type == kTypes[k]) selector = k;
+        }
+        absl::StatusOr<std::string> message = (*rec)->Read(m);
+        if (selector < 0 || !message.ok()) continue;
+        std::string stem = variant + t.name;
+        for (char& c : stem) {
+          if (c == '/') c = '_';
+        }
+        ok &= Write(out / "cdr" / (stem + ".bin"),
+                    std::string(1, static_cast<char>(selector)) + *message);
+      }
+    }
+    fs::remove_all(work);
+  }
 
   // Server config.
   ok &= Write(
