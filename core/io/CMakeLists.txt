@@ -6,8 +6,8 @@
 
 discern_cc_library(NAME io
   SRCS image_io.cc pcd_io.cc mosd.cc intrinsics_io.cc sequence.cc yaml_text.cc recording.cc rosbag2_sqlite.cc
-       ros_messages.cc bag_sequence.cc
-  HDRS image_io.h pcd_io.h mosd.h intrinsics_io.h sequence.h yaml_text.h recording.h ros_messages.h
+       ros_messages.cc bag_sequence.cc mcap_writer.cc
+  HDRS image_io.h pcd_io.h mosd.h intrinsics_io.h sequence.h yaml_text.h recording.h ros_messages.h mcap_writer.h
   DEPS discern::common absl::status absl::statusor opencv_core
   PRIVATE_DEPS absl::strings absl::str_format opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json
                yaml-cpp tinyxml2::tinyxml2 JPEG::JPEG PkgConfig::ZSTD PkgConfig::LZ4 SQLite::SQLite3

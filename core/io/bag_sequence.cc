@@ -391,8 +391,15 @@ class BagScanner::Scanner {
     const std::vector<RecordingMessage>& messages = rec_->messages();
     for (size_t i = 0; i < messages.size(); ++i) {
       if (messages[i].topic != topic) continue;
-      DISCERN_ASSIGN_OR_RETURN(std::string bytes, rec_->Read(messages[i]));
+      // The header is at the start: 4 + 8 + 4 bytes and the frame id.
+      DISCERN_ASSIGN_OR_RETURN(std::string bytes,
+                               rec_->ReadPrefix(messages[i], 4096));
       absl::StatusOr<RosHeader> h = DecodeHeader(bytes, t.encoding);
+      if (!h.ok() && bytes.size() < messages[i].size) {
+        // A frame id longer than the prefix.
+        DISCERN_ASSIGN_OR_RETURN(bytes, rec_->Read(messages[i]));
+        h = DecodeHeader(bytes, t.encoding);
+      }
       if (!h.ok()) {
         return absl::InvalidArgumentError(
             absl::StrCat(rec_->path(), ": ", t.name, " message ", out.size(),

@@ -23,6 +23,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
 #include "core/common/status_macros.h"
+#include "core/io/internal/mcap_format.h"
 
 namespace discern::io {
 
@@ -134,28 +135,17 @@ class FileSource final : public ByteSource {
 
 // ---- MCAP records ----
 
-constexpr std::array<uint8_t, 8> kMcapMagic = {0x89, 'M',  'C',  'A',
-                                               'P',  0x30, '\r', '\n'};
-constexpr uint8_t kOpHeader = 0x01, kOpFooter = 0x02, kOpSchema = 0x03,
-                  kOpChannel = 0x04, kOpMessage = 0x05, kOpChunk = 0x06,
-                  kOpChunkIndex = 0x08, kOpDataEnd = 0x0F;
-constexpr uint64_t kRecordPrefix = 9;  // opcode + uint64 length
-constexpr uint64_t kFooterRecord = kRecordPrefix + 20;
-
-uint32_t Crc32(std::string_view data) {
-  static const std::array<uint32_t, 256> table = [] {
-    std::array<uint32_t, 256> t{};
-    for (uint32_t i = 0; i < 256; ++i) {
-      uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  uint32_t c = 0xFFFFFFFFu;
-  for (unsigned char b : data) c = table[(c ^ b) & 0xFF] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
+using mcap::Crc32;
+using mcap::kFooterRecord;
+using mcap::kOpChannel;
+using mcap::kOpChunk;
+using mcap::kOpChunkIndex;
+using mcap::kOpDataEnd;
+using mcap::kOpFooter;
+using mcap::kOpMessage;
+using mcap::kOpSchema;
+using mcap::kRecordPrefix;
+constexpr const std::array<uint8_t, 8>& kMcapMagic = mcap::kMagic;
 
 // Little-endian fields of one record's content; every read checks the bytes
 // left, and the first failure sticks.
@@ -279,12 +269,14 @@ class McapRecording final : public Recording {
     return absl::OkStatus();
   }
 
-  absl::StatusOr<std::string> Read(const RecordingMessage& m) const override {
+  absl::StatusOr<std::string> ReadPrefix(const RecordingMessage& m,
+                                         uint64_t max_bytes) const override {
+    const uint64_t n = std::min(m.size, max_bytes);
     if (m.block < 0) {
       if (m.offset > source_->size() || m.size > source_->size() - m.offset)
         return absl::DataLossError(absl::StrCat(path_, ": message at byte ",
                                                 m.offset, " is past the end"));
-      return source_->Read(m.offset, m.size);
+      return source_->Read(m.offset, n);
     }
     if (static_cast<size_t>(m.block) >= chunks_.size())
       return absl::InvalidArgumentError(
@@ -294,7 +286,7 @@ class McapRecording final : public Recording {
     if (m.offset > chunk->size() || m.size > chunk->size() - m.offset)
       return absl::DataLossError(
           absl::StrCat(path_, ": message past the end of chunk ", m.block));
-    return chunk->substr(m.offset, m.size);
+    return chunk->substr(m.offset, n);
   }
 
  private:
@@ -456,7 +448,6 @@ class McapRecording final : public Recording {
         return Fail(at, "opcode 0x00 is reserved (not an MCAP record)");
       }
       // Header, message indexes, attachments, metadata: nothing to play.
-      (void)kOpHeader;
       at = content_at + len;
     }
     return absl::OkStatus();

@@ -91,8 +91,12 @@ class Recording {
   // The serialized bytes of `message` (one of messages()). Errors
   // (kInvalidArgument, kDataLoss for a file changed since it was opened):
   // the storage's. Safe to call from several threads.
-  virtual absl::StatusOr<std::string> Read(
-      const RecordingMessage& message) const = 0;
+  absl::StatusOr<std::string> Read(const RecordingMessage& message) const {
+    return ReadPrefix(message, message.size);
+  }
+  // The first min(max_bytes, message.size) bytes only (a header, cheaply).
+  virtual absl::StatusOr<std::string> ReadPrefix(
+      const RecordingMessage& message, uint64_t max_bytes) const = 0;
 
   // "topic (type, N messages)" lines of every topic, for error messages.
   std::string DescribeTopics() const;

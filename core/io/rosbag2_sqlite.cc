@@ -101,13 +101,15 @@ class SqliteRecording final : public Recording {
       if (rc != SQLITE_DONE)
         return Fail("reading the messages table failed (a damaged database?)");
     }
-    if (sqlite3_prepare_v2(db_, "SELECT data FROM messages WHERE id = ?", -1,
-                           &read_, nullptr) != SQLITE_OK)
+    if (sqlite3_prepare_v2(
+            db_, "SELECT substr(data, 1, ?2) FROM messages WHERE id = ?1", -1,
+            &read_, nullptr) != SQLITE_OK)
       return Fail("cannot prepare the message query");
     return absl::OkStatus();
   }
 
-  absl::StatusOr<std::string> Read(const RecordingMessage& m) const override {
+  absl::StatusOr<std::string> ReadPrefix(const RecordingMessage& m,
+                                         uint64_t max_bytes) const override {
     if (m.size > options_.max_block_bytes) {
       return absl::InvalidArgumentError(absl::StrCat(
           path_, ": message ", m.block, " of ", m.size,
@@ -116,6 +118,9 @@ class SqliteRecording final : public Recording {
     std::lock_guard<std::mutex> lock(mu_);
     sqlite3_reset(read_);
     sqlite3_bind_int64(read_, 1, m.block);
+    sqlite3_bind_int64(
+        read_, 2,
+        static_cast<int64_t>(std::min<uint64_t>(max_bytes, INT32_MAX)));
     if (sqlite3_step(read_) != SQLITE_ROW)
       return absl::DataLossError(
           absl::StrCat(path_, ": message ", m.block, " is gone"));

@@ -9,7 +9,8 @@
 //   std::string error = WriteNodeRecordings(node, dir, frames, {{"run.mcap",
 //   "zstd_raw"}});
 //
-// Variants: see write_recordings.js. Needs DISCERN_NODE_TESTS_DIR (the
+// Variants: see write_recordings.js. ReadMcapWithNode reads an MCAP file back
+// with @mcap/core (tests/node/read_mcap.js). Needs DISCERN_NODE_TESTS_DIR (the
 // tests/node folder) defined by the test target.
 
 #ifndef DISCERN_TESTS_TESTING_NODE_RECORDINGS_H_
@@ -128,6 +129,29 @@ inline std::string WriteNodeRecordings(
         "packages):\n",
         ReadWholeFile(dir / "node.log"));
   }
+  return "";
+}
+
+// What @mcap/core reads in the MCAP file `path` (tests/node/read_mcap.js's
+// JSON) into `json`; returns "" or what failed.
+inline std::string ReadMcapWithNode(const std::string& node,
+                                    const std::filesystem::path& path,
+                                    nlohmann::json* json) {
+  const std::filesystem::path out = path.string() + ".read.json",
+                              log = path.string() + ".read.log";
+  const std::string cmd = absl::StrCat(
+      "'", node, "' '", DISCERN_NODE_TESTS_DIR, "/read_mcap.js' '",
+      path.string(), "' >'", out.string(), "' 2>'", log.string(), "'");
+  const int rc = std::system(cmd.c_str());
+  const std::string text = ReadWholeFile(out), errors = ReadWholeFile(log);
+  std::filesystem::remove(out);
+  std::filesystem::remove(log);
+  if (rc != 0)
+    return absl::StrCat("@mcap/core cannot read ", path.string(), ":\n",
+                        errors);
+  *json = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (json->is_discarded())
+    return absl::StrCat("read_mcap.js printed no JSON: ", text);
   return "";
 }
 
