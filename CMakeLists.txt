@@ -43,6 +43,7 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 # MCAP chunk decompression (core/io/recording.cc)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+find_package(ZLIB REQUIRED)  # MCAP CRCs
 
 include(cmake/discern_helpers.cmake)
 

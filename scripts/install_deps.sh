@@ -24,8 +24,8 @@ PACKAGES=(
   python3-yaml
   # libFuzzer targets and sanitizer builds (scripts/fuzz.sh, scripts/sanitize.sh)
   clang libclang-rt-14-dev
-  # robot recordings: MCAP chunk compression (core/io/recording.cc)
-  libzstd-dev liblz4-dev
+  # robot recordings: MCAP chunk compression and CRCs (core/io/recording.cc, mcap_writer.cc)
+  libzstd-dev liblz4-dev zlib1g-dev
 )
 
 missing=()

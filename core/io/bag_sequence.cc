@@ -235,13 +235,8 @@ class BagScanner::Scanner {
 
     // Stamps and pairing.
     std::vector<StampedMessage> color, range;
-    if (bag->color >= 0) {
-      DISCERN_ASSIGN_OR_RETURN(color, Stamps(bag->color));
-    }
     const int range_topic = bag->depth >= 0 ? bag->depth : bag->cloud;
-    if (range_topic >= 0) {
-      DISCERN_ASSIGN_OR_RETURN(range, Stamps(range_topic));
-    }
+    DISCERN_RETURN_IF_ERROR(Stamps(bag->color, range_topic, &color, &range));
     const int64_t max_ns = static_cast<int64_t>(
         std::llround(options_.max_time_difference_s * 1e9));
     auto entry = [&](const StampedMessage& m) {
@@ -384,13 +379,17 @@ class BagScanner::Scanner {
     return std::optional<CameraIntrinsics>();
   }
 
-  // Header stamps of every message of `topic` (log time where the stamp is 0).
-  absl::StatusOr<std::vector<StampedMessage>> Stamps(int topic) {
-    const RecordingTopic& t = rec_->topics()[topic];
-    std::vector<StampedMessage> out;
+  // Header stamps of every message of topics `a` and `b` (-1 = none), in
+  // one pass over the file (log time where the stamp is 0), each in time
+  // order.
+  absl::Status Stamps(int a, int b, std::vector<StampedMessage>* out_a,
+                      std::vector<StampedMessage>* out_b) {
     const std::vector<RecordingMessage>& messages = rec_->messages();
     for (size_t i = 0; i < messages.size(); ++i) {
-      if (messages[i].topic != topic) continue;
+      const int topic = messages[i].topic;
+      if (topic != a && topic != b) continue;
+      const RecordingTopic& t = rec_->topics()[topic];
+      std::vector<StampedMessage>* out = topic == a ? out_a : out_b;
       // The header is at the start: 4 + 8 + 4 bytes and the frame id.
       DISCERN_ASSIGN_OR_RETURN(std::string bytes,
                                rec_->ReadPrefix(messages[i], 4096));
@@ -402,17 +401,19 @@ class BagScanner::Scanner {
       }
       if (!h.ok()) {
         return absl::InvalidArgumentError(
-            absl::StrCat(rec_->path(), ": ", t.name, " message ", out.size(),
+            absl::StrCat(rec_->path(), ": ", t.name, " message ", out->size(),
                          ": ", h.status().message()));
       }
-      out.push_back({h->stamp_ns != 0 ? h->stamp_ns : messages[i].log_time_ns,
-                     static_cast<int64_t>(i), h->frame_id});
+      out->push_back({h->stamp_ns != 0 ? h->stamp_ns : messages[i].log_time_ns,
+                      static_cast<int64_t>(i), h->frame_id});
     }
-    std::stable_sort(out.begin(), out.end(),
-                     [](const StampedMessage& a, const StampedMessage& b) {
-                       return a.stamp_ns < b.stamp_ns;
-                     });
-    return out;
+    for (std::vector<StampedMessage>* out : {out_a, out_b}) {
+      std::stable_sort(out->begin(), out->end(),
+                       [](const StampedMessage& x, const StampedMessage& y) {
+                         return x.stamp_ns < y.stamp_ns;
+                       });
+    }
+    return absl::OkStatus();
   }
 
   // colour_from_range out of /tf_static.

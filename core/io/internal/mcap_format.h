@@ -1,15 +1,18 @@
 // File: core/io/internal/mcap_format.h
 //
 // The constants of the MCAP format shared by its reader (recording.cc) and
-// writer (mcap_writer.cc), and the CRC-32 it uses (the zlib / IEEE 802.3
-// polynomial, reflected).
+// writer (mcap_writer.cc), and the CRC-32 it uses (zlib's, the IEEE 802.3
+// polynomial).
 
 #ifndef DISCERN_CORE_IO_INTERNAL_MCAP_FORMAT_H_
 #define DISCERN_CORE_IO_INTERNAL_MCAP_FORMAT_H_
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <string_view>
+
+#include "zlib.h"
 
 namespace discern::io::mcap {
 
@@ -22,20 +25,17 @@ inline constexpr uint8_t kOpHeader = 0x01, kOpFooter = 0x02, kOpSchema = 0x03,
 inline constexpr uint64_t kRecordPrefix = 9;  // opcode + uint64 length
 inline constexpr uint64_t kFooterRecord = kRecordPrefix + 20;
 
-// CRC-32 of `data`, continuing from `crc` (0 to start).
+// CRC-32 of `data`, continuing from `crc` (0 to start): zlib's.
 inline uint32_t Crc32(std::string_view data, uint32_t crc = 0) {
-  static const std::array<uint32_t, 256> table = [] {
-    std::array<uint32_t, 256> t{};
-    for (uint32_t i = 0; i < 256; ++i) {
-      uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  uint32_t c = crc ^ 0xFFFFFFFFu;
-  for (unsigned char b : data) c = table[(c ^ b) & 0xFF] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
+  // zlib takes lengths as uInt: feed it in pieces.
+  uLong c = crc;
+  while (!data.empty()) {
+    const size_t n = std::min<size_t>(data.size(), 1u << 30);
+    c = crc32(c, reinterpret_cast<const Bytef*>(data.data()),
+              static_cast<uInt>(n));
+    data.remove_prefix(n);
+  }
+  return static_cast<uint32_t>(c);
 }
 
 }  // namespace discern::io::mcap
