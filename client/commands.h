@@ -65,6 +65,8 @@ struct OutputSettings {
   bool labels = false;    // --labels
   bool overlays = false;  // --overlays
   bool report = false;    // --report
+  std::string
+      mcap;  // --mcap: the results as MCAP (foxglove_writer.h); empty = none
 };
 
 struct CommandContext {

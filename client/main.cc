@@ -86,6 +86,10 @@ int main(int argc, char** argv) {
                "send colour and depth as PNG rather than raw bytes");
   app.add_option("--out", context.output.dir,
                  "write <frame_id>.json per frame into this folder");
+  app.add_option("--mcap", context.output.mcap,
+                 "stream: also write the results into this MCAP file "
+                 "(Foxglove schemas: image, calibration, annotations, 3D "
+                 "scene, the discern result), for Foxglove or Lichtblick");
   app.add_flag("--labels", context.output.labels,
                "also write <frame_id>_labels.png (16-bit, 1 + rank, 0 none) "
                "and <frame_id>_objects.png (16-bit, 1 + object index among "

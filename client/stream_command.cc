@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "client/commands.h"
+#include "client/foxglove_writer.h"
 #include "client/internal/command_util.h"
 #include "client/progress.h"
 #include "client/proto_convert.h"
@@ -25,7 +26,11 @@ using client_internal::MsBetween;
 struct Sent {
   std::string frame_id;
   Clock::time_point at;
-  cv::Mat rgb;  // kept only for overlays
+  cv::Mat rgb;  // kept only for overlays and --mcap
+  // --mcap: the frame's recorded time (plus the loop's offset on later
+  // passes) and its colour camera.
+  int64_t timestamp_ns = 0;
+  CameraIntrinsics intrinsics;
 };
 
 absl::Status ValidateStream(const StreamCommand& c, double* fps) {
@@ -97,8 +102,16 @@ absl::Status RunStream(const CommandContext& context,
                         : (command.max_frames > 0
                                ? std::min(command.max_frames, (*source)->size())
                                : (*source)->size());
-  const bool keep_rgb =
-      *writer != nullptr && (context.output.overlays || context.output.report);
+  std::unique_ptr<FoxgloveWriter> mcap;
+  if (!context.output.mcap.empty()) {
+    absl::StatusOr<std::unique_ptr<FoxgloveWriter>> m =
+        FoxgloveWriter::Create(context.output.mcap);
+    if (!m.ok()) return m.status();
+    mcap = *std::move(m);
+  }
+  const bool keep_rgb = (*writer != nullptr &&
+                         (context.output.overlays || context.output.report)) ||
+                        mcap != nullptr;
   const WireOptions wire{.encode_png = context.analysis.encode_png};
 
   std::unique_ptr<DiscernClient::Stream> stream = (*client)->StartStream();
@@ -158,7 +171,9 @@ absl::Status RunStream(const CommandContext& context,
         {
           std::lock_guard<std::mutex> lock(mu);
           in_flight.push_back({frame->frame_id, Clock::now(),
-                               keep_rgb ? ColorAsRgb(*frame) : cv::Mat()});
+                               keep_rgb ? ColorAsRgb(*frame) : cv::Mat(),
+                               frame->timestamp_ns + pass_offset_ns,
+                               frame->color_intrinsics});
         }
         if (!stream->Write(request))
           return;  // the server ended the call; Finish() tells why
@@ -183,7 +198,7 @@ absl::Status RunStream(const CommandContext& context,
   v1::StreamAnalyzeResponse response;
   while (stream->Read(&response)) {
     const v1::AnalyzeResult& r = response.result();
-    Sent entry{r.frame_id(), Clock::now(), cv::Mat()};
+    Sent entry{r.frame_id(), Clock::now(), cv::Mat(), r.timestamp_ns(), {}};
     {
       std::lock_guard<std::mutex> lock(mu);
       while (!in_flight.empty()) {
@@ -221,6 +236,16 @@ absl::Status RunStream(const CommandContext& context,
       stage_ms[t.stage].push_back(t.ms);
       if (t.stage == "total") server_ms.push_back(t.ms);
     }
+    if (mcap != nullptr) {
+      if (absl::Status s = mcap->Write(entry.timestamp_ns, *result, r,
+                                       entry.rgb, entry.intrinsics);
+          !s.ok()) {
+        write_status = s;
+        stop.store(true);
+        stream->Cancel();
+        break;
+      }
+    }
     if (*writer != nullptr) {
       if (absl::Status s = (*writer)->Write(*result, entry.rgb); !s.ok()) {
         write_status = s;
@@ -244,6 +269,9 @@ absl::Status RunStream(const CommandContext& context,
   const double elapsed_s = MsBetween(start, Clock::now()) / 1000.0;
   if (!write_status.ok()) return write_status;
   if (!send_status.ok()) return send_status;
+  if (mcap != nullptr) {
+    if (absl::Status s = mcap->Close(); !s.ok()) return s;
+  }
   if (!finish.ok())
     return absl::Status(finish.code(),
                         absl::StrCat("StreamAnalyze: ", finish.message()));
@@ -266,6 +294,10 @@ absl::Status RunStream(const CommandContext& context,
                            absl::StrFormat("%.1f", Percentile(values, 0.95))});
   }
   out << FormatTextTable(latency_table) << FormatTextTable(stages);
+  if (mcap != nullptr) {
+    out << "mcap: " << mcap->path() << " (" << mcap->frames_written()
+        << " frames; open it in Foxglove or Lichtblick)\n";
+  }
   if (*writer != nullptr) {
     out << "results: " << (*writer)->dir() << " ("
         << (*writer)->frames_written() << " frames: <frame_id>.json"

@@ -35,3 +35,15 @@ discern_cc_library(NAME wire
   HDRS wire_conversions.h
   DEPS discern::common discern::proto absl::status absl::statusor Eigen3::Eigen opencv_core
   PRIVATE_DEPS discern::io absl::strings opencv_imgproc)
+
+# discern::foxglove_proto: the Foxglove message schemas (proto/foxglove, MIT, generated from @foxglove/schemas by
+# scripts/generate_foxglove_protos.js) that the client's MCAP output writes.
+file(GLOB discern_foxglove_protos ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/*.proto)
+add_library(discern_foxglove_proto STATIC ${discern_foxglove_protos})
+protobuf_generate(TARGET discern_foxglove_proto LANGUAGE cpp
+                  IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+                  PROTOC_OUT_DIR ${discern_proto_out})
+target_include_directories(discern_foxglove_proto PUBLIC ${discern_proto_out})
+target_link_libraries(discern_foxglove_proto PUBLIC protobuf::libprotobuf)
+target_compile_options(discern_foxglove_proto PRIVATE -w)
+add_library(discern::foxglove_proto ALIAS discern_foxglove_proto)

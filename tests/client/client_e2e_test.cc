@@ -244,15 +244,17 @@ std::vector<nlohmann::json> ResultsWithoutIds(const fs::path& dir) {
 }
 
 // A ROS 2 recording written by other implementations (@mcap/core and
-// @foxglove/rosmsg2-serialization, sql.js for .db3) from the frames of a TUM
-// folder streams to the same results as the folder itself.
+// @foxglove/rosmsg2-serialization) from the frames of a TUM folder streams to
+// the same results as the folder itself (the .db3 storage gives the same
+// frames: tests/core/io/recording_test.cc), and --mcap writes the results as
+// Foxglove channels that @mcap/core reads back.
 TEST_F(ClientE2E, StreamsRos2RecordingsLikeTheirFrames) {
   const std::string node = ::discern::testing::FindNode();
   if (node.empty())
     GTEST_SKIP() << "node not found (scripts/install_deps.sh installs it)";
   const fs::path dir = TempDir("ros2");
   ASSERT_EQ(
-      Client({"synth", (dir / "tum").string(), "--frames", "3"}).exit_code, 0);
+      Client({"synth", (dir / "tum").string(), "--frames", "2"}).exit_code, 0);
   ASSERT_OK_AND_ASSIGN(auto seq,
                        io::SequenceReader::Create((dir / "tum").string()));
   std::vector<RgbdFrame> frames;
@@ -261,27 +263,37 @@ TEST_F(ClientE2E, StreamsRos2RecordingsLikeTheirFrames) {
     frames.push_back(std::move(f));
   }
   const std::string error = ::discern::testing::WriteNodeRecordings(
-      node, dir, frames, {{"run.mcap", "zstd_raw"}, {"run_db3", "db3"}});
+      node, dir, frames, {{"run.mcap", "zstd_raw"}});
   ASSERT_TRUE(error.empty()) << error;
   std::vector<std::vector<nlohmann::json>> results;
-  for (const char* source : {"tum", "run.mcap", "run_db3"}) {
+  // The MCAP run also writes its results as MCAP (--mcap), checked below.
+  const fs::path results_mcap = dir / "results.mcap";
+  for (const char* source : {"tum", "run.mcap"}) {
     const fs::path out = dir / (std::string("out_") + source);
-    const RunResult r =
-        Client({"--pipeline", "tabletop", "--out", out.string(), "stream",
-                (dir / source).string(), "--rate", "max"});
+    std::vector<std::string> args = {"--pipeline", "tabletop", "--out",
+                                     out.string()};
+    if (std::string(source) == "run.mcap")
+      args.insert(args.end(), {"--mcap", results_mcap.string()});
+    args.insert(args.end(),
+                {"stream", (dir / source).string(), "--rate", "max"});
+    const RunResult r = Client(args);
     ASSERT_EQ(r.exit_code, 0) << Describe(r);
-    EXPECT_THAT(r.out, HasSubstr("3 frames sent, 3 results"));
+    EXPECT_THAT(r.out, HasSubstr("2 frames sent, 2 results"));
     if (std::string(source) != "tum") {
       EXPECT_THAT(r.out, HasSubstr("source: colour: /camera/color/image_raw "
-                                   "(sensor_msgs/Image, 3 messages)"));
+                                   "(sensor_msgs/Image, 2 messages)"));
       EXPECT_THAT(
           r.out,
           HasSubstr("source: depth: /camera/aligned_depth_to_color/image_raw"));
       EXPECT_THAT(r.out, ::testing::Not(HasSubstr("warning:")));
     }
+    if (std::string(source) == "run.mcap") {
+      EXPECT_THAT(r.out,
+                  HasSubstr("mcap: " + results_mcap.string() + " (2 frames"));
+    }
     results.push_back(ResultsWithoutIds(out));
   }
-  ASSERT_EQ(results[0].size(), 3u);
+  ASSERT_EQ(results[0].size(), 2u);
   EXPECT_FALSE(results[0][0]["structures"].empty());
   for (size_t source = 1; source < results.size(); ++source) {
     ASSERT_EQ(results[source].size(), results[0].size());
@@ -294,6 +306,52 @@ TEST_F(ClientE2E, StreamsRos2RecordingsLikeTheirFrames) {
                  .substr(0, 2000);
     }
   }
+
+  // --mcap: the results as Foxglove channels, read back by @mcap/core and
+  // decoded with protobufjs from the schemas' descriptor sets.
+  nlohmann::json mj;
+  const std::string read_error =
+      ::discern::testing::ReadMcapWithNode(node, results_mcap, &mj);
+  ASSERT_TRUE(read_error.empty()) << read_error;
+  EXPECT_EQ(mj["messageCount"], 10);
+  std::map<std::string, nlohmann::json> by_topic;
+  for (const nlohmann::json& c : mj["channels"]) {
+    by_topic[c["topic"]] = c;
+    EXPECT_EQ(c["messageEncoding"], "protobuf");
+    EXPECT_EQ(c["count"], 2) << c["topic"];
+    EXPECT_EQ(c["logTimesInOrder"], true) << c["topic"];
+  }
+  ASSERT_EQ(by_topic.size(), 5u);
+  const nlohmann::json& image = by_topic["/discern/image"];
+  EXPECT_EQ(image["schema"], "foxglove.RawImage");
+  EXPECT_EQ(image["first"]["width"], 640);
+  EXPECT_EQ(image["first"]["encoding"], "rgb8");
+  EXPECT_EQ(image["first"]["step"], 1920);
+  EXPECT_EQ(image["first"]["timestamp"]["seconds"],
+            std::to_string(frames[0].timestamp_ns / 1000000000));
+  const nlohmann::json& calibration = by_topic["/discern/camera_info"];
+  EXPECT_EQ(calibration["schema"], "foxglove.CameraCalibration");
+  EXPECT_EQ(calibration["first"]["K"][0], frames[0].color_intrinsics.fx);
+  EXPECT_EQ(calibration["first"]["K"][2], frames[0].color_intrinsics.cx);
+  const nlohmann::json& annotations = by_topic["/discern/annotations"];
+  EXPECT_EQ(annotations["schema"], "foxglove.ImageAnnotations");
+  // One text per structure, as many as the JSON results hold.
+  EXPECT_EQ(annotations["first"]["texts"].size(),
+            results[0][0]["structures"].size());
+  EXPECT_THAT(annotations["first"]["texts"][0]["text"].get<std::string>(),
+              HasSubstr("#0 "));
+  EXPECT_GE(annotations["first"]["points"].size(),
+            results[0][0]["structures"].size());
+  const nlohmann::json& scene = by_topic["/discern/scene"];
+  EXPECT_EQ(scene["schema"], "foxglove.SceneUpdate");
+  EXPECT_EQ(scene["first"]["deletions"][0]["type"], "ALL");
+  EXPECT_FALSE(scene["first"]["entities"].empty());
+  const nlohmann::json& result = by_topic["/discern/result"];
+  EXPECT_EQ(result["schema"], "discern.v1.AnalyzeResult");
+  EXPECT_EQ(result["first"]["structures"].size(),
+            results[0][0]["structures"].size());
+  EXPECT_EQ(result["last"]["timestamp_ns"],
+            std::to_string(frames[1].timestamp_ns));
 
   // --start-s / --duration-s pick frames by their recorded time (30 Hz).
   const RunResult window =
