@@ -44,6 +44,7 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 find_package(ZLIB REQUIRED)  # MCAP CRCs
+find_package(BZip2 REQUIRED)  # ROS 1 bag chunks
 
 include(cmake/discern_helpers.cmake)
 

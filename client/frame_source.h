@@ -3,7 +3,8 @@
 // The recorded sequences `stream` sends, behind one interface: every layout
 // core/io's SequenceReader reads (a TUM RGB-D folder, a folder or glob of PCD
 // files, the PCL grabber layout, the color/depth/pose.txt rgbd-sequence layout,
-// robot recordings: ROS 2 MCAP files, rosbag2 folders and .db3 files; see
+// robot recordings: ROS 2 MCAP files, rosbag2 folders, .db3 files and ROS 1
+// .bag files; see
 // core/io/sequence.h), or the project's synthetic sequence ("synthetic" or
 // "synthetic:N" for N frames, core/synth). Recorded frames are loaded on
 // demand, so long sequences stream in constant memory.

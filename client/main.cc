@@ -110,10 +110,11 @@ int main(int argc, char** argv) {
       ->add_option("source", stream.source,
                    "TUM folder, PCD folder or glob, PCL grabber folder, "
                    "color/depth/pose.txt folder, ROS 2 recording (.mcap, "
-                   "rosbag2 folder, .db3), or synthetic[:N]")
+                   "rosbag2 folder, .db3), ROS 1 .bag, or synthetic[:N]")
       ->required();
   stream_cmd->footer(
-      "Robot recordings (.mcap, rosbag2 folders with metadata.yaml, .db3):\n"
+      "Robot recordings (.mcap, rosbag2 folders with metadata.yaml, .db3, "
+      "ROS 1 .bag):\n"
       "  colour  a sensor_msgs/Image or CompressedImage topic whose name "
       "holds none of depth, infra,\n"
       "          ir, disparity, confidence, mask: names with color, colour or "

@@ -6,7 +6,7 @@
 #   scripts/fuzz.sh --seeds BUILD_DIR       rewrite tests/fuzz/corpus from DISCERN_DATA_DIR with BUILD_DIR's
 #                                           fuzz_make_seeds (a normal build)
 #
-# Targets: frame_proto analyze_request stream_request image pcd rle config intrinsics mcap cdr. A crash input is kept in
+# Targets: frame_proto analyze_request stream_request image pcd rle config intrinsics mcap cdr ros1bag. A crash input is kept in
 # tests/fuzz/regressions/<target>/ (commit it: the normal and the ASan build replay it as the ctest test
 # fuzz_replay_<target>); the script then exits 1.
 # Environment: DISCERN_FUZZ_BUILD (default build-asan), JOBS (ninja -j, default 2), DISCERN_FUZZ_SEED (libFuzzer's
@@ -18,7 +18,7 @@ ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 # ccache keyed relative to the checkout, so a clone in another folder reuses the cache.
 export CCACHE_BASEDIR="$ROOT"
 export CCACHE_NOHASHDIR=1
-ALL_TARGETS=(frame_proto analyze_request stream_request image pcd rle config intrinsics mcap cdr)
+ALL_TARGETS=(frame_proto analyze_request stream_request image pcd rle config intrinsics mcap cdr ros1bag)
 
 if [ "${1:-}" = "--seeds" ]; then
   build="${2:?usage: fuzz.sh --seeds BUILD_DIR}"

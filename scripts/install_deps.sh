@@ -24,8 +24,10 @@ PACKAGES=(
   python3-yaml
   # libFuzzer targets and sanitizer builds (scripts/fuzz.sh, scripts/sanitize.sh)
   clang libclang-rt-14-dev
-  # robot recordings: MCAP chunk compression and CRCs (core/io/recording.cc, mcap_writer.cc)
-  libzstd-dev liblz4-dev zlib1g-dev
+  # robot recordings: MCAP chunk compression and CRCs, ROS 1 bz2 chunks (core/io/recording.cc, mcap_writer.cc)
+  libzstd-dev liblz4-dev zlib1g-dev libbz2-dev
+  # the ROS 1 reference writer of the bag tests (tests/python/write_ros1_bags.py)
+  python3-rosbag python3-sensor-msgs python3-tf2-msgs
 )
 
 missing=()

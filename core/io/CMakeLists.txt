@@ -10,7 +10,7 @@ discern_cc_library(NAME io
   HDRS image_io.h pcd_io.h mosd.h intrinsics_io.h sequence.h yaml_text.h recording.h ros_messages.h mcap_writer.h
   DEPS discern::common absl::status absl::statusor opencv_core
   PRIVATE_DEPS absl::strings absl::str_format opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json
-               yaml-cpp tinyxml2::tinyxml2 JPEG::JPEG PkgConfig::ZSTD PkgConfig::LZ4 ZLIB::ZLIB SQLite::SQLite3
+               yaml-cpp tinyxml2::tinyxml2 JPEG::JPEG PkgConfig::ZSTD PkgConfig::LZ4 ZLIB::ZLIB BZip2::BZip2 SQLite::SQLite3
                ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES})
 target_include_directories(discern_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(discern_io PRIVATE ${PCL_DEFINITIONS})

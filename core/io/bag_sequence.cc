@@ -554,25 +554,27 @@ absl::Status BagScanner::Scan(const fs::path& path, SequenceLayout layout,
       file = storage.second;
     } else {
       std::vector<fs::path> found;
+      const char* want = layout == SequenceLayout::kMcap      ? ".mcap"
+                         : layout == SequenceLayout::kRos1Bag ? ".bag"
+                                                              : ".db3";
       for (const auto& entry : fs::directory_iterator(path, ec)) {
         const std::string ext =
             absl::AsciiStrToLower(entry.path().extension().string());
-        if (ext == (layout == SequenceLayout::kMcap ? ".mcap" : ".db3"))
-          found.push_back(entry.path());
+        if (ext == want) found.push_back(entry.path());
       }
       std::sort(found.begin(), found.end());
       if (found.size() != 1) {
         return absl::InvalidArgumentError(
-            absl::StrCat(path.string(), ": ", found.size(), " ",
-                         layout == SequenceLayout::kMcap ? ".mcap" : ".db3",
+            absl::StrCat(path.string(), ": ", found.size(), " ", want,
                          " files; name the one to play"));
       }
       file = found[0];
     }
   }
   absl::StatusOr<std::unique_ptr<Recording>> recording =
-      layout == SequenceLayout::kMcap ? OpenMcapFile(file.string())
-                                      : OpenRosbag2Sqlite(file.string());
+      layout == SequenceLayout::kMcap      ? OpenMcapFile(file.string())
+      : layout == SequenceLayout::kRos1Bag ? OpenRos1Bag(file.string())
+                                           : OpenRosbag2Sqlite(file.string());
   if (!recording.ok()) return recording.status();
   BagScanner::Scanner scanner(options, reader, &reader->warnings_,
                               &reader->notes_);

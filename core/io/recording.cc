@@ -5,6 +5,7 @@
 
 #include "core/io/recording.h"
 
+#include <bzlib.h>
 #include <fcntl.h>
 #include <lz4frame.h>
 #include <sys/stat.h>
@@ -19,6 +20,7 @@
 #include <optional>
 #include <utility>
 
+#include "absl/strings/escaping.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
@@ -207,13 +209,175 @@ struct ChunkInfo {
   std::string compression;
 };
 
-class McapRecording final : public Recording {
+// Chunks of records, compressed ("" none, "zstd", "lz4" frames, "bz2"), read
+// on demand and cached: the part MCAP files and ROS 1 bags share.
+class ChunkedRecording : public Recording {
  public:
-  McapRecording(std::unique_ptr<ByteSource> source, std::string path,
-                const RecordingOptions& options)
+  absl::StatusOr<std::string> ReadPrefix(const RecordingMessage& m,
+                                         uint64_t max_bytes) const override {
+    const uint64_t n = std::min(m.size, max_bytes);
+    if (m.block < 0) {
+      if (m.offset > source_->size() || m.size > source_->size() - m.offset)
+        return absl::DataLossError(absl::StrCat(path_, ": message at byte ",
+                                                m.offset, " is past the end"));
+      return source_->Read(m.offset, n);
+    }
+    if (static_cast<size_t>(m.block) >= chunks_.size())
+      return absl::InvalidArgumentError(
+          absl::StrCat(path_, ": no chunk ", m.block));
+    std::shared_ptr<const std::string> chunk;
+    DISCERN_ASSIGN_OR_RETURN(chunk, CachedChunk(static_cast<size_t>(m.block)));
+    if (m.offset > chunk->size() || m.size > chunk->size() - m.offset)
+      return absl::DataLossError(
+          absl::StrCat(path_, ": message past the end of chunk ", m.block));
+    return chunk->substr(m.offset, n);
+  }
+
+ protected:
+  ChunkedRecording(std::unique_ptr<ByteSource> source, std::string path,
+                   const RecordingOptions& options)
       : source_(std::move(source)), options_(options) {
     path_ = std::move(path);
   }
+
+  absl::StatusOr<std::string> Decompress(const ChunkInfo& c) const {
+    DISCERN_ASSIGN_OR_RETURN(std::string stored,
+                             source_->Read(c.records_offset, c.records_size));
+    if (c.compression.empty()) {
+      if (stored.size() != c.uncompressed_size)
+        return absl::InvalidArgumentError(
+            absl::StrCat("uncompressed chunk of ", stored.size(),
+                         " bytes claims ", c.uncompressed_size));
+      return stored;
+    }
+    // The output grows with what the decoder really produces, up to the
+    // declared size, so a small chunk that claims a huge size costs nothing.
+    std::string out;
+    out.resize(static_cast<size_t>(
+        std::min<uint64_t>(c.uncompressed_size, stored.size() * 4 + 65536)));
+    size_t produced = 0;
+    if (c.compression == "zstd") {
+      std::unique_ptr<ZSTD_DStream, size_t (*)(ZSTD_DStream*)> ds(
+          ZSTD_createDStream(), ZSTD_freeDStream);
+      if (ds == nullptr)
+        return absl::ResourceExhaustedError("zstd: out of memory");
+      ZSTD_initDStream(ds.get());
+      ZSTD_inBuffer in{stored.data(), stored.size(), 0};
+      uint8_t probe = 0;
+      while (true) {
+        // Full at the declared size: one more byte of output would be too much.
+        const bool full =
+            produced == out.size() && out.size() >= c.uncompressed_size;
+        if (produced == out.size() && !full)
+          out.resize(static_cast<size_t>(
+              std::min<uint64_t>(c.uncompressed_size, out.size() * 2)));
+        ZSTD_outBuffer o =
+            full ? ZSTD_outBuffer{&probe, 1, 0}
+                 : ZSTD_outBuffer{out.data(), out.size(), produced};
+        const size_t in_before = in.pos, out_before = o.pos;
+        const size_t ret = ZSTD_decompressStream(ds.get(), &o, &in);
+        if (ZSTD_isError(ret))
+          return absl::InvalidArgumentError(
+              absl::StrCat("zstd: ", ZSTD_getErrorName(ret)));
+        if (full && o.pos > 0)
+          return absl::InvalidArgumentError(
+              "zstd: more data than the chunk's uncompressed_size");
+        if (!full) produced = o.pos;
+        if (ret == 0 && in.pos == in.size) break;  // every frame complete
+        const bool room_left = full || o.pos < o.size;
+        if (in.pos == in.size && room_left)
+          return absl::InvalidArgumentError(
+              "zstd: the compressed data ends inside a frame");
+        if (in.pos == in_before && o.pos == out_before)
+          return absl::InvalidArgumentError(
+              "zstd: the decoder makes no progress");
+      }
+    } else if (c.compression == "bz2") {
+      // ROS 1 bags: the declared size is the exact output size.
+      out.resize(static_cast<size_t>(c.uncompressed_size));
+      unsigned int n = static_cast<unsigned int>(out.size());
+      const int rc =
+          BZ2_bzBuffToBuffDecompress(out.data(), &n, stored.data(),
+                                     static_cast<unsigned int>(stored.size()),
+                                     /*small=*/0, /*verbosity=*/0);
+      if (rc != BZ_OK)
+        return absl::InvalidArgumentError(absl::StrCat(
+            "bz2: error ", rc,
+            " (corrupt or cut data, or more than the declared size)"));
+      produced = n;
+    } else {  // lz4 frame
+      LZ4F_dctx* dctx = nullptr;
+      if (LZ4F_isError(LZ4F_createDecompressionContext(&dctx, LZ4F_VERSION)))
+        return absl::ResourceExhaustedError("lz4: out of memory");
+      size_t in_pos = 0;
+      size_t hint = 1;
+      while (in_pos < stored.size()) {
+        if (produced == out.size()) {
+          if (out.size() >= c.uncompressed_size) {
+            LZ4F_freeDecompressionContext(dctx);
+            return absl::InvalidArgumentError(
+                "lz4: more data than the chunk's uncompressed_size");
+          }
+          out.resize(static_cast<size_t>(
+              std::min<uint64_t>(c.uncompressed_size, out.size() * 2)));
+        }
+        size_t out_n = out.size() - produced;
+        size_t in_n = stored.size() - in_pos;
+        hint = LZ4F_decompress(dctx, out.data() + produced, &out_n,
+                               stored.data() + in_pos, &in_n, nullptr);
+        if (LZ4F_isError(hint)) {
+          LZ4F_freeDecompressionContext(dctx);
+          return absl::InvalidArgumentError(
+              absl::StrCat("lz4: ", LZ4F_getErrorName(hint)));
+        }
+        produced += out_n;
+        in_pos += in_n;
+        if (in_n == 0 && out_n == 0)
+          break;  // no progress: stop rather than spin
+        if (hint == 0 && in_pos == stored.size()) break;
+      }
+      LZ4F_freeDecompressionContext(dctx);
+      if (hint != 0)
+        return absl::InvalidArgumentError(
+            "lz4: the compressed data ends inside a frame");
+    }
+    if (produced != c.uncompressed_size)
+      return absl::InvalidArgumentError(
+          absl::StrCat("decompressed to ", produced,
+                       " bytes, the chunk declares ", c.uncompressed_size));
+    out.resize(produced);
+    return out;
+  }
+
+  // The last two chunks read are kept: colour and depth of one frame usually
+  // share a chunk, and a frame's messages at most straddle two.
+  absl::StatusOr<std::shared_ptr<const std::string>> CachedChunk(
+      size_t index) const {
+    std::lock_guard<std::mutex> lock(cache_mu_);
+    for (const auto& [i, data] : cache_) {
+      if (i == index) return data;
+    }
+    absl::StatusOr<std::string> records = Decompress(chunks_[index]);
+    if (!records.ok()) return records.status();
+    auto data = std::make_shared<const std::string>(*std::move(records));
+    if (cache_.size() >= 2) cache_.erase(cache_.begin());
+    cache_.emplace_back(index, data);
+    return data;
+  }
+
+  std::unique_ptr<ByteSource> source_;
+  RecordingOptions options_;
+  std::vector<ChunkInfo> chunks_;
+  mutable std::mutex cache_mu_;
+  mutable std::vector<std::pair<size_t, std::shared_ptr<const std::string>>>
+      cache_;
+};
+
+class McapRecording final : public ChunkedRecording {
+ public:
+  McapRecording(std::unique_ptr<ByteSource> source, std::string path,
+                const RecordingOptions& options)
+      : ChunkedRecording(std::move(source), std::move(path), options) {}
 
   std::string format() const override { return "mcap"; }
 
@@ -267,26 +431,6 @@ class McapRecording final : public Recording {
            .message_count = 0});
     }
     return absl::OkStatus();
-  }
-
-  absl::StatusOr<std::string> ReadPrefix(const RecordingMessage& m,
-                                         uint64_t max_bytes) const override {
-    const uint64_t n = std::min(m.size, max_bytes);
-    if (m.block < 0) {
-      if (m.offset > source_->size() || m.size > source_->size() - m.offset)
-        return absl::DataLossError(absl::StrCat(path_, ": message at byte ",
-                                                m.offset, " is past the end"));
-      return source_->Read(m.offset, n);
-    }
-    if (static_cast<size_t>(m.block) >= chunks_.size())
-      return absl::InvalidArgumentError(
-          absl::StrCat(path_, ": no chunk ", m.block));
-    std::shared_ptr<const std::string> chunk;
-    DISCERN_ASSIGN_OR_RETURN(chunk, CachedChunk(static_cast<size_t>(m.block)));
-    if (m.offset > chunk->size() || m.size > chunk->size() - m.offset)
-      return absl::DataLossError(
-          absl::StrCat(path_, ": message past the end of chunk ", m.block));
-    return chunk->substr(m.offset, n);
   }
 
  private:
@@ -587,127 +731,215 @@ class McapRecording final : public Recording {
     return absl::OkStatus();
   }
 
-  absl::StatusOr<std::string> Decompress(const ChunkInfo& c) const {
-    DISCERN_ASSIGN_OR_RETURN(std::string stored,
-                             source_->Read(c.records_offset, c.records_size));
-    if (c.compression.empty()) {
-      if (stored.size() != c.uncompressed_size)
-        return absl::InvalidArgumentError(
-            absl::StrCat("uncompressed chunk of ", stored.size(),
-                         " bytes claims ", c.uncompressed_size));
-      return stored;
-    }
-    // The output grows with what the decoder really produces, up to the
-    // declared size, so a small chunk that claims a huge size costs nothing.
-    std::string out;
-    out.resize(static_cast<size_t>(
-        std::min<uint64_t>(c.uncompressed_size, stored.size() * 4 + 65536)));
-    size_t produced = 0;
-    if (c.compression == "zstd") {
-      std::unique_ptr<ZSTD_DStream, size_t (*)(ZSTD_DStream*)> ds(
-          ZSTD_createDStream(), ZSTD_freeDStream);
-      if (ds == nullptr)
-        return absl::ResourceExhaustedError("zstd: out of memory");
-      ZSTD_initDStream(ds.get());
-      ZSTD_inBuffer in{stored.data(), stored.size(), 0};
-      uint8_t probe = 0;
-      while (true) {
-        // Full at the declared size: one more byte of output would be too much.
-        const bool full =
-            produced == out.size() && out.size() >= c.uncompressed_size;
-        if (produced == out.size() && !full)
-          out.resize(static_cast<size_t>(
-              std::min<uint64_t>(c.uncompressed_size, out.size() * 2)));
-        ZSTD_outBuffer o =
-            full ? ZSTD_outBuffer{&probe, 1, 0}
-                 : ZSTD_outBuffer{out.data(), out.size(), produced};
-        const size_t in_before = in.pos, out_before = o.pos;
-        const size_t ret = ZSTD_decompressStream(ds.get(), &o, &in);
-        if (ZSTD_isError(ret))
-          return absl::InvalidArgumentError(
-              absl::StrCat("zstd: ", ZSTD_getErrorName(ret)));
-        if (full && o.pos > 0)
-          return absl::InvalidArgumentError(
-              "zstd: more data than the chunk's uncompressed_size");
-        if (!full) produced = o.pos;
-        if (ret == 0 && in.pos == in.size) break;  // every frame complete
-        const bool room_left = full || o.pos < o.size;
-        if (in.pos == in.size && room_left)
-          return absl::InvalidArgumentError(
-              "zstd: the compressed data ends inside a frame");
-        if (in.pos == in_before && o.pos == out_before)
-          return absl::InvalidArgumentError(
-              "zstd: the decoder makes no progress");
-      }
-    } else {  // lz4 frame
-      LZ4F_dctx* dctx = nullptr;
-      if (LZ4F_isError(LZ4F_createDecompressionContext(&dctx, LZ4F_VERSION)))
-        return absl::ResourceExhaustedError("lz4: out of memory");
-      size_t in_pos = 0;
-      size_t hint = 1;
-      while (in_pos < stored.size()) {
-        if (produced == out.size()) {
-          if (out.size() >= c.uncompressed_size) {
-            LZ4F_freeDecompressionContext(dctx);
-            return absl::InvalidArgumentError(
-                "lz4: more data than the chunk's uncompressed_size");
-          }
-          out.resize(static_cast<size_t>(
-              std::min<uint64_t>(c.uncompressed_size, out.size() * 2)));
-        }
-        size_t out_n = out.size() - produced;
-        size_t in_n = stored.size() - in_pos;
-        hint = LZ4F_decompress(dctx, out.data() + produced, &out_n,
-                               stored.data() + in_pos, &in_n, nullptr);
-        if (LZ4F_isError(hint)) {
-          LZ4F_freeDecompressionContext(dctx);
-          return absl::InvalidArgumentError(
-              absl::StrCat("lz4: ", LZ4F_getErrorName(hint)));
-        }
-        produced += out_n;
-        in_pos += in_n;
-        if (in_n == 0 && out_n == 0)
-          break;  // no progress: stop rather than spin
-        if (hint == 0 && in_pos == stored.size()) break;
-      }
-      LZ4F_freeDecompressionContext(dctx);
-      if (hint != 0)
-        return absl::InvalidArgumentError(
-            "lz4: the compressed data ends inside a frame");
-    }
-    if (produced != c.uncompressed_size)
-      return absl::InvalidArgumentError(
-          absl::StrCat("decompressed to ", produced,
-                       " bytes, the chunk declares ", c.uncompressed_size));
-    out.resize(produced);
-    return out;
-  }
-
-  // The last two chunks read are kept: colour and depth of one frame usually
-  // share a chunk, and a frame's messages at most straddle two.
-  absl::StatusOr<std::shared_ptr<const std::string>> CachedChunk(
-      size_t index) const {
-    std::lock_guard<std::mutex> lock(cache_mu_);
-    for (const auto& [i, data] : cache_) {
-      if (i == index) return data;
-    }
-    absl::StatusOr<std::string> records = Decompress(chunks_[index]);
-    if (!records.ok()) return records.status();
-    auto data = std::make_shared<const std::string>(*std::move(records));
-    if (cache_.size() >= 2) cache_.erase(cache_.begin());
-    cache_.emplace_back(index, data);
-    return data;
-  }
-
-  std::unique_ptr<ByteSource> source_;
-  RecordingOptions options_;
   uint64_t data_end_ = 0;  // where the footer starts, when there is one
   std::map<uint16_t, Schema> schemas_;
   std::map<uint16_t, Channel> channels_;
-  std::vector<ChunkInfo> chunks_;
-  mutable std::mutex cache_mu_;
-  mutable std::vector<std::pair<size_t, std::shared_ptr<const std::string>>>
-      cache_;
+};
+
+// ROS 1 bags (format 2.0): "#ROSBAG V2.0\n", then records of a header (uint32
+// length, fields "name=value" each with a uint32 length) and data (uint32
+// length). Chunks (op 0x05, "none", "bz2" or "lz4") hold connection (0x07)
+// and message (0x02) records; the index after the chunks is not needed, so a
+// bag cut short (or never reindexed) plays up to the last complete chunk.
+class Ros1Recording final : public ChunkedRecording {
+ public:
+  Ros1Recording(std::unique_ptr<ByteSource> source, std::string path,
+                const RecordingOptions& options)
+      : ChunkedRecording(std::move(source), std::move(path), options) {}
+
+  std::string format() const override { return "ros1 bag"; }
+
+  absl::Status Load() {
+    static constexpr std::string_view kMagic = "#ROSBAG V2.0\n";
+    const uint64_t size = source_->size();
+    if (size < kMagic.size()) return Fail(0, "too short to be a ROS 1 bag");
+    DISCERN_ASSIGN_OR_RETURN(std::string head, source_->Read(0, kMagic.size()));
+    if (head != kMagic) {
+      return Fail(0,
+                  absl::StrCat("not a ROS 1 bag of format 2.0 (starts with \"",
+                               absl::CHexEscape(head.substr(0, 12)),
+                               "\"; expected #ROSBAG V2.0)"));
+    }
+    uint64_t at = kMagic.size();
+    while (at < size) {
+      // Header length, header, data length.
+      if (size - at < 4) {
+        Truncated(at, "a record header");
+        break;
+      }
+      DISCERN_ASSIGN_OR_RETURN(std::string len_bytes, source_->Read(at, 4));
+      const uint64_t header_len = Fields(len_bytes).U32();
+      if (header_len > size - at - 4 || size - at - 4 - header_len < 4) {
+        Truncated(at,
+                  absl::StrCat("a record header of ", header_len, " bytes"));
+        break;
+      }
+      if (header_len > options_.max_block_bytes)
+        return Fail(at,
+                    absl::StrCat("record header of ", header_len, " bytes"));
+      DISCERN_ASSIGN_OR_RETURN(std::string header,
+                               source_->Read(at + 4, header_len));
+      DISCERN_ASSIGN_OR_RETURN(std::string data_len_bytes,
+                               source_->Read(at + 4 + header_len, 4));
+      const uint64_t data_len = Fields(data_len_bytes).U32();
+      const uint64_t data_at = at + 8 + header_len;
+      if (data_len > size - data_at) {
+        Truncated(at, absl::StrCat("a record of ", data_len, " bytes"));
+        break;
+      }
+      std::map<std::string, std::string> h;
+      DISCERN_RETURN_IF_ERROR(ParseHeader(header, at, &h));
+      const std::string op = h["op"];
+      if (op == "\x05") {  // chunk
+        ChunkInfo info;
+        info.record_offset = at;
+        info.records_offset = data_at;
+        info.records_size = data_len;
+        info.compression = h["compression"];
+        if (info.compression == "none") info.compression.clear();
+        if (h["size"].size() != 4)
+          return Fail(at, "chunk without its 4-byte size field");
+        info.uncompressed_size = Fields(h["size"]).U32();
+        if (info.compression != "" && info.compression != "bz2" &&
+            info.compression != "lz4")
+          return Fail(at, absl::StrCat("chunk compression \"", info.compression,
+                                       "\" is not supported (none, bz2, lz4)"));
+        if (info.uncompressed_size > options_.max_block_bytes)
+          return Fail(at, absl::StrCat("chunk of ", info.uncompressed_size,
+                                       " bytes, above the limit of ",
+                                       options_.max_block_bytes));
+        const int64_t block = static_cast<int64_t>(chunks_.size());
+        chunks_.push_back(info);
+        absl::StatusOr<std::string> records = Decompress(info);
+        if (!records.ok()) {
+          warnings_.push_back(
+              absl::StrCat(path_, ": chunk at byte ", at,
+                           " skipped: ", records.status().message()));
+        } else {
+          DISCERN_RETURN_IF_ERROR(ScanRecords(*records, block, at));
+        }
+      } else if (op == "\x07" || op == "\x02") {  // outside chunks
+        if (data_len > options_.max_block_bytes)
+          return Fail(at, absl::StrCat("record of ", data_len, " bytes"));
+        DISCERN_ASSIGN_OR_RETURN(std::string data,
+                                 source_->Read(data_at, data_len));
+        DISCERN_RETURN_IF_ERROR(AddRecord(h, data, at, /*block=*/-1, data_at));
+      } else if (op.size() != 1) {
+        return Fail(at, "record without a one-byte op field");
+      }
+      at = data_at + data_len;
+    }
+    // Topics from the connections, in connection order; several connections
+    // of one topic (several publishers) are one topic.
+    std::map<std::string, int> by_name;
+    std::map<uint32_t, int> topic_of;
+    for (const auto& [conn, c] : connections_) {
+      auto it = by_name.find(c.topic);
+      if (it == by_name.end()) {
+        it = by_name.emplace(c.topic, static_cast<int>(topics_.size())).first;
+        topics_.push_back({.name = c.topic,
+                           .type = NormalizeRosType(c.type),
+                           .encoding_name = "ros1",
+                           .encoding = MessageEncoding::kRos1,
+                           .message_count = 0});
+      }
+      topic_of[conn] = it->second;
+    }
+    for (RecordingMessage& m : messages_) {
+      m.topic = topic_of[static_cast<uint32_t>(m.topic)];
+      ++topics_[m.topic].message_count;
+    }
+    return absl::OkStatus();
+  }
+
+ private:
+  struct Connection {
+    std::string topic, type;
+  };
+
+  absl::Status Fail(uint64_t offset, absl::string_view reason) const {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path_, ": byte ", offset, ": ", reason));
+  }
+  void Truncated(uint64_t at, absl::string_view what) {
+    warnings_.push_back(
+        absl::StrCat(path_, ": cut short at byte ", at, " of ", source_->size(),
+                     " (", what, " runs past the end); playing the ",
+                     messages_.size(), " messages before the cut"));
+  }
+
+  // "name=value" fields, each behind a uint32 length.
+  absl::Status ParseHeader(std::string_view header, uint64_t at,
+                           std::map<std::string, std::string>* out) const {
+    Fields f(header);
+    while (f.remaining() > 0) {
+      std::string_view field = f.String();
+      if (!f.ok()) return Fail(at, "record header field runs past the header");
+      const size_t eq = field.find('=');
+      if (eq == std::string_view::npos)
+        return Fail(at, "record header field without '='");
+      (*out)[std::string(field.substr(0, eq))] =
+          std::string(field.substr(eq + 1));
+    }
+    return absl::OkStatus();
+  }
+
+  absl::Status ScanRecords(std::string_view records, int64_t block,
+                           uint64_t chunk_at) {
+    Fields f(records);
+    while (f.remaining() > 0) {
+      const uint64_t rat = f.pos();
+      std::string_view header = f.String();
+      std::string_view data = f.String();
+      if (!f.ok()) {
+        warnings_.push_back(absl::StrCat(
+            path_, ": chunk at byte ", chunk_at, ": record at offset ", rat,
+            " runs past the chunk's end; the rest of the chunk is skipped"));
+        break;
+      }
+      std::map<std::string, std::string> h;
+      DISCERN_RETURN_IF_ERROR(ParseHeader(header, chunk_at, &h));
+      const uint64_t data_offset =
+          static_cast<uint64_t>(data.data() - records.data());
+      DISCERN_RETURN_IF_ERROR(AddRecord(h, data, chunk_at, block, data_offset));
+    }
+    return absl::OkStatus();
+  }
+
+  absl::Status AddRecord(std::map<std::string, std::string>& h,
+                         std::string_view data, uint64_t at, int64_t block,
+                         uint64_t data_offset) {
+    const std::string& op = h["op"];
+    if (h["conn"].size() != 4)
+      return absl::OkStatus();  // index records and the like
+    const uint32_t conn = Fields(h["conn"]).U32();
+    if (op == "\x07") {
+      // The data is the connection header: topic, type, md5sum, ...
+      std::map<std::string, std::string> ch;
+      DISCERN_RETURN_IF_ERROR(ParseHeader(data, at, &ch));
+      Connection c{.topic = h["topic"], .type = ch["type"]};
+      if (c.topic.empty()) c.topic = ch["topic"];
+      connections_[conn] = std::move(c);
+    } else if (op == "\x02") {
+      if (connections_.find(conn) == connections_.end())
+        return Fail(at, absl::StrCat("message on connection ", conn,
+                                     ", which no connection record defines"));
+      if (h["time"].size() != 8)
+        return Fail(at, "message without its 8-byte time field");
+      Fields t(h["time"]);
+      const uint64_t sec = t.U32(), nsec = t.U32();
+      RecordingMessage m;
+      m.topic = static_cast<int>(conn);  // the connection until Load() maps it
+      m.log_time_ns = static_cast<int64_t>(sec * 1000000000 + nsec);
+      m.block = block;
+      m.offset = data_offset;
+      m.size = data.size();
+      messages_.push_back(m);
+    }
+    return absl::OkStatus();
+  }
+
+  std::map<uint32_t, Connection> connections_;
 };
 
 absl::StatusOr<std::unique_ptr<Recording>> OpenMcap(
@@ -734,6 +966,27 @@ absl::StatusOr<std::unique_ptr<Recording>> OpenMcapBytes(
     const RecordingOptions& options) {
   return OpenMcap(std::make_unique<MemorySource>(std::move(bytes)), name,
                   options);
+}
+
+absl::StatusOr<std::unique_ptr<Recording>> OpenRos1Bag(
+    const std::string& path, const RecordingOptions& options) {
+  DISCERN_RETURN_IF_ERROR(Validate(options));
+  DISCERN_ASSIGN_OR_RETURN(std::unique_ptr<FileSource> file,
+                           FileSource::Open(path));
+  auto recording =
+      std::make_unique<Ros1Recording>(std::move(file), path, options);
+  DISCERN_RETURN_IF_ERROR(recording->Load());
+  return std::unique_ptr<Recording>(std::move(recording));
+}
+
+absl::StatusOr<std::unique_ptr<Recording>> OpenRos1BagBytes(
+    std::string bytes, const std::string& name,
+    const RecordingOptions& options) {
+  DISCERN_RETURN_IF_ERROR(Validate(options));
+  auto recording = std::make_unique<Ros1Recording>(
+      std::make_unique<MemorySource>(std::move(bytes)), name, options);
+  DISCERN_RETURN_IF_ERROR(recording->Load());
+  return std::unique_ptr<Recording>(std::move(recording));
 }
 
 }  // namespace discern::io

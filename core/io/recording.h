@@ -1,11 +1,12 @@
 // File: core/io/recording.h
 //
 // Robot recordings read message by message: MCAP files (ROS 2's default
-// storage since Iron, and any other MCAP with ROS 2 CDR or ROS 1 messages) and
-// rosbag2 sqlite3 databases (.db3, the default of Humble). A Recording lists
-// its topics and the messages of each, in file order, and reads any message's
-// serialized bytes on demand, so a long recording is indexed once and then
-// played in constant memory. Decoding the bytes is ros_messages.h's job.
+// storage since Iron, and any other MCAP with ROS 2 CDR or ROS 1 messages),
+// rosbag2 sqlite3 databases (.db3, the default of Humble) and ROS 1 bags. A
+// Recording lists its topics and the messages of each, in file order, and reads
+// any message's serialized bytes on demand, so a long recording is indexed once
+// and then played in constant memory. Decoding the bytes is ros_messages.h's
+// job.
 //
 // MCAP (the published specification, version 0x30): records inside and outside
 // chunks; chunks stored uncompressed, "zstd" or "lz4" (LZ4 frame format). A
@@ -17,6 +18,10 @@
 // before it is used, and chunk CRCs are verified when present.
 //
 // rosbag2 sqlite3: the "topics" and "messages" tables of a .db3 file.
+//
+// ROS 1 bags (format 2.0): the chunks (none, bz2, lz4) and their connection
+// and message records, scanned in file order; the index at the end is not
+// needed, so an unindexed or cut bag plays up to its last complete chunk.
 //
 //   DISCERN_ASSIGN_OR_RETURN(std::unique_ptr<Recording> bag,
 //                            OpenRecording("run.mcap"));
@@ -77,7 +82,7 @@ class Recording {
  public:
   virtual ~Recording() = default;
 
-  // "mcap" or "rosbag2 sqlite3".
+  // "mcap", "rosbag2 sqlite3" or "ros1 bag".
   virtual std::string format() const = 0;
   const std::string& path() const { return path_; }
   const std::vector<RecordingTopic>& topics() const { return topics_; }
@@ -124,6 +129,17 @@ absl::StatusOr<std::unique_ptr<Recording>> OpenMcapBytes(
 // kInvalidArgument for a file that is not SQLite or lacks rosbag2's tables.
 absl::StatusOr<std::unique_ptr<Recording>> OpenRosbag2Sqlite(
     const std::string& path, const RecordingOptions& options = {});
+
+// A ROS 1 bag (format 2.0; chunks none, bz2 or lz4), and the same over bytes
+// in memory. Errors: kNotFound for a missing file; kInvalidArgument for a file
+// that is not a version 2.0 bag, a chunk compressed otherwise, or a record
+// that contradicts itself. A bag cut short plays up to its last complete chunk
+// (a warning).
+absl::StatusOr<std::unique_ptr<Recording>> OpenRos1Bag(
+    const std::string& path, const RecordingOptions& options = {});
+absl::StatusOr<std::unique_ptr<Recording>> OpenRos1BagBytes(
+    std::string bytes, const std::string& name = "<memory>",
+    const RecordingOptions& options = {});
 
 // "sensor_msgs/msg/Image" -> "sensor_msgs/Image".
 std::string NormalizeRosType(std::string_view type);

@@ -323,6 +323,8 @@ const char* SequenceLayoutName(SequenceLayout layout) {
       return "mcap";
     case SequenceLayout::kRosbag2Sqlite:
       return "rosbag2_sqlite3";
+    case SequenceLayout::kRos1Bag:
+      return "ros1_bag";
   }
   return "?";
 }
@@ -395,6 +397,7 @@ class SequenceScanner {
         break;
       case SequenceLayout::kMcap:
       case SequenceLayout::kRosbag2Sqlite:
+      case SequenceLayout::kRos1Bag:
         DISCERN_RETURN_IF_ERROR(
             BagScanner::Scan(path_, layout, options_, reader_.get()));
         break;
@@ -461,11 +464,7 @@ class SequenceScanner {
     const std::string ext = absl::AsciiStrToLower(path_.extension().string());
     if (IsFile(path_) && ext == ".mcap") return SequenceLayout::kMcap;
     if (IsFile(path_) && ext == ".db3") return SequenceLayout::kRosbag2Sqlite;
-    if (IsFile(path_) && ext == ".bag") {
-      return Fail(
-          "ROS 1 bags are not read yet; convert the bag to MCAP first (mcap "
-          "convert in.bag out.mcap, or rosbags-convert) and stream the .mcap");
-    }
+    if (IsFile(path_) && ext == ".bag") return SequenceLayout::kRos1Bag;
     if (IsDir(path_) && IsFile(path_ / "metadata.yaml")) {
       return BagScanner::DetectFolder(path_);
     }
@@ -489,10 +488,11 @@ class SequenceScanner {
     if (!ListFiles(path_, "*.mcap").empty()) return SequenceLayout::kMcap;
     if (!ListFiles(path_, "*.db3").empty())
       return SequenceLayout::kRosbag2Sqlite;
+    if (!ListFiles(path_, "*.bag").empty()) return SequenceLayout::kRos1Bag;
     return Fail(
         "no known sequence layout (expected rgb.txt + depth.txt, pcd/ or tiff/ "
         "of a PCL grabber, color/ + depth/, "
-        "or .pcd files, an .mcap or .db3 recording or a rosbag2 folder)");
+        "or .pcd files, an .mcap, .db3 or .bag recording or a rosbag2 folder)");
   }
 
   absl::Status ScanTum() {

@@ -28,9 +28,10 @@
 //                   metadata.yaml names mcap storage; see "Robot recordings".
 //   kRosbag2Sqlite  a rosbag2 sqlite3 .db3 file, or a rosbag2 folder holding
 //                   one (metadata.yaml names sqlite3 storage).
+//   kRos1Bag        a ROS 1 .bag file (format 2.0).
 //
-// Robot recordings (kMcap, kRosbag2Sqlite; recording.h reads the storage,
-// ros_messages.h the messages). Topics, unless named in the options:
+// Robot recordings (kMcap, kRosbag2Sqlite, kRos1Bag; recording.h reads the
+// storage, ros_messages.h the messages). Topics, unless named in the options:
 //   colour  a sensor_msgs/Image or CompressedImage topic whose name holds
 //           none of "depth", "infra", "ir", "disparity", "confidence",
 //           "mask": names holding "color", "colour" or "rgb" first, then
@@ -92,7 +93,8 @@ enum class SequenceLayout {
   kPcdFiles,
   kColorDepthPose,
   kMcap,
-  kRosbag2Sqlite
+  kRosbag2Sqlite,
+  kRos1Bag
 };
 
 // "tum", "pcl_grabber_pcd", ... (for messages and logs).

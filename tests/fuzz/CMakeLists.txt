@@ -7,7 +7,7 @@ option(DISCERN_FUZZ "Build the libFuzzer binaries (clang only) instead of the re
 set(discern_fuzz_targets)
 if(TARGET discern_io)
   list(APPEND discern_fuzz_targets "image=discern::io" "pcd=discern::io" "intrinsics=discern::io" "mcap=discern::io"
-       "cdr=discern::io")
+       "cdr=discern::io" "ros1bag=discern::io")
 endif()
 if(TARGET discern_server_lib)
   list(APPEND discern_fuzz_targets "frame_proto=discern::server_lib" "config=discern::server_lib"

@@ -19,7 +19,10 @@
 //   CompressedImage and compressedDepth, PointCloud2, /tf_static, a file cut
 //   short); needs node and tests/node's packages.
 // - cdr: the first message of every topic of those recordings, behind the
-//   cdr target's selector byte.
+//   cdr target's selector byte; ROS 1 messages of the ros1bag seeds with the
+//   ROS 1 bit set.
+// - ros1bag: ROS 1 bags of the same crops written by Debian's python3-rosbag
+//   (bz2 and lz4 chunks, /tf_static, a bag cut short).
 // Usage: make_seeds OUT_DIR (run by scripts/fuzz.sh --seeds; the output is
 // committed).
 
@@ -299,10 +302,35 @@ int Run(const fs::path& data, const fs::path& out) {
       std::cerr << error << "\n";
       return 1;
     }
+    // The first message of each topic, behind the cdr target's selector byte
+    // (`ros1_bit` set for ROS 1 messages).
     static constexpr const char* kTypes[] = {
         "sensor_msgs/Image", "sensor_msgs/CompressedImage",
         "sensor_msgs/CameraInfo", "sensor_msgs/PointCloud2",
         "tf2_msgs/TFMessage"};
+    auto write_cdr_seeds = [&](const discern::io::Recording& rec,
+                               const std::string& variant, int ros1_bit) {
+      std::vector<bool> seen(rec.topics().size());
+      for (const discern::io::RecordingMessage& m : rec.messages()) {
+        const discern::io::RecordingTopic& t = rec.topics()[m.topic];
+        if (seen[m.topic] || t.encoding == discern::io::MessageEncoding::kOther)
+          continue;
+        seen[m.topic] = true;
+        int selector = -1;
+        for (int k = 0; k < 5; ++k) {
+          if (t.type == kTypes[k]) selector = k;
+        }
+        absl::StatusOr<std::string> message = rec.Read(m);
+        if (selector < 0 || !message.ok()) continue;
+        std::string stem = variant + t.name;
+        for (char& c : stem) {
+          if (c == '/') c = '_';
+        }
+        ok &= Write(
+            out / "cdr" / (stem + ".bin"),
+            std::string(1, static_cast<char>(ros1_bit | selector)) + *message);
+      }
+    };
     for (const auto& [name, variant] : variants) {
       absl::StatusOr<std::string> bytes =
           discern::io::ReadFileBytes((work / name).string());
@@ -314,25 +342,37 @@ int Run(const fs::path& data, const fs::path& out) {
         std::cerr << rec.status() << "\n";
         return 1;
       }
-      std::vector<bool> seen((*rec)->topics().size());
-      for (const discern::io::RecordingMessage& m : (*rec)->messages()) {
-        const discern::io::RecordingTopic& t = (*rec)->topics()[m.topic];
-        if (seen[m.topic] || t.encoding != discern::io::MessageEncoding::kCdr)
-          continue;
-        seen[m.topic] = true;
-        int selector = -1;
-        for (int k = 0; k < 5; ++k) {
-          if (t.type == kTypes[k]) selector = k;
-        }
-        absl::StatusOr<std::string> message = (*rec)->Read(m);
-        if (selector < 0 || !message.ok()) continue;
-        std::string stem = variant + t.name;
-        for (char& c : stem) {
-          if (c == '/') c = '_';
-        }
-        ok &= Write(out / "cdr" / (stem + ".bin"),
-                    std::string(1, static_cast<char>(selector)) + *message);
+      write_cdr_seeds(**rec, variant, 0);
+    }
+    // ROS 1 bags by python3-rosbag.
+    const std::string python = discern::testing::FindRosbagPython();
+    if (python.empty()) {
+      std::cerr << "python3-rosbag not found: the ros1bag seeds need it\n";
+      return 1;
+    }
+    const std::vector<std::pair<std::string, std::string>> bags = {
+        {"bz2.bag", "ros1_bz2"},
+        {"lz4_tf.bag", "ros1_lz4"},
+        {"cut.bag", "ros1_cut"}};
+    if (std::string e =
+            discern::testing::WriteRos1Bags(python, work, frames, bags);
+        !e.empty()) {
+      std::cerr << e << "\n";
+      return 1;
+    }
+    for (const auto& [name, variant] : bags) {
+      absl::StatusOr<std::string> bytes =
+          discern::io::ReadFileBytes((work / name).string());
+      if (!bytes.ok()) return 1;
+      ok &= Write(out / "ros1bag" / name, *bytes);
+      if (variant == "ros1_cut") continue;
+      absl::StatusOr<std::unique_ptr<discern::io::Recording>> rec =
+          discern::io::OpenRos1BagBytes(*bytes, name);
+      if (!rec.ok()) {
+        std::cerr << rec.status() << "\n";
+        return 1;
       }
+      write_cdr_seeds(**rec, variant, 0x80);
     }
     fs::remove_all(work);
   }

@@ -17,13 +17,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       discern::io::OpenMcapBytes(
           std::string(reinterpret_cast<const char*>(data), size), "fuzz.mcap",
           {.max_block_bytes = 16 << 20});
-  if (!rec.ok()) return 0;
-  (void)(*rec)->DescribeTopics();
-  for (const discern::io::RecordingMessage& m : (*rec)->messages()) {
-    absl::StatusOr<std::string> bytes = (*rec)->Read(m);
-    if (!bytes.ok()) continue;
-    const discern::io::RecordingTopic& t = (*rec)->topics()[m.topic];
-    discern::fuzz::DecodeRosMessage(t.type, *bytes, t.encoding);
-  }
+  if (rec.ok()) discern::fuzz::DecodeRecording(**rec);
   return 0;
 }

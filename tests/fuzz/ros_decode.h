@@ -10,6 +10,7 @@
 
 #include <string_view>
 
+#include "core/io/recording.h"
 #include "core/io/ros_messages.h"
 
 namespace discern::fuzz {
@@ -38,6 +39,18 @@ inline void DecodeRosMessage(std::string_view type, std::string_view bytes,
     (void)io::DecodeTfMessage(bytes, encoding);
   } else {
     (void)io::DecodeHeader(bytes, encoding);
+  }
+}
+
+// Every message of an opened recording (mcap and ros1bag targets), read back
+// and decoded as its topic's type.
+inline void DecodeRecording(const io::Recording& rec) {
+  (void)rec.DescribeTopics();
+  for (const io::RecordingMessage& m : rec.messages()) {
+    absl::StatusOr<std::string> bytes = rec.Read(m);
+    if (!bytes.ok()) continue;
+    const io::RecordingTopic& t = rec.topics()[m.topic];
+    DecodeRosMessage(t.type, *bytes, t.encoding);
   }
 }
 

@@ -63,12 +63,11 @@ inline void WriteWholeFile(const std::filesystem::path& p,
 }
 
 // Writes the frames (colour, depth as float metres, PNGs, back-projected
-// points) and a spec into `dir`, then runs the node writer for `outputs`
-// (path relative to `dir`, variant). The frames need depth images and one
-// camera. Returns "" or what failed.
-inline std::string WriteNodeRecordings(
-    const std::string& node, const std::filesystem::path& dir,
-    const std::vector<RgbdFrame>& frames,
+// points) and spec.json naming `outputs` (path relative to `dir`, variant)
+// into `dir`. The frames need depth images and one camera. Returns "" or what
+// failed.
+inline std::string WriteFrameSpec(
+    const std::filesystem::path& dir, const std::vector<RgbdFrame>& frames,
     const std::vector<std::pair<std::string, std::string>>& outputs) {
   if (frames.empty()) return "no frames";
   nlohmann::json spec;
@@ -120,16 +119,56 @@ inline std::string WriteNodeRecordings(
   for (const auto& [path, variant] : outputs)
     spec["outputs"].push_back({{"path", path}, {"variant", variant}});
   WriteWholeFile(dir / "spec.json", spec.dump());
-  const std::string cmd = absl::StrCat(
-      "'", node, "' '", DISCERN_NODE_TESTS_DIR, "/write_recordings.js' '",
-      (dir / "spec.json").string(), "' 2>'", (dir / "node.log").string(), "'");
+  return "";
+}
+
+// Runs `program script dir/spec.json`; returns "" or its error output.
+inline std::string RunSpecWriter(const std::string& program,
+                                 const std::string& script,
+                                 const std::filesystem::path& dir) {
+  const std::string cmd = absl::StrCat("'", program, "' '", script, "' '",
+                                       (dir / "spec.json").string(), "' 2>'",
+                                       (dir / "writer.log").string(), "'");
   if (std::system(cmd.c_str()) != 0) {
     return absl::StrCat(
-        "the node writer failed (scripts/install_deps.sh installs its "
-        "packages):\n",
-        ReadWholeFile(dir / "node.log"));
+        script, " failed (scripts/install_deps.sh installs its packages):\n",
+        ReadWholeFile(dir / "writer.log"));
   }
   return "";
+}
+
+// The frames (WriteFrameSpec) written as `outputs` by tests/node's writer.
+inline std::string WriteNodeRecordings(
+    const std::string& node, const std::filesystem::path& dir,
+    const std::vector<RgbdFrame>& frames,
+    const std::vector<std::pair<std::string, std::string>>& outputs) {
+  if (std::string e = WriteFrameSpec(dir, frames, outputs); !e.empty())
+    return e;
+  return RunSpecWriter(
+      node, absl::StrCat(DISCERN_NODE_TESTS_DIR, "/write_recordings.js"), dir);
+}
+
+// Debian's python3 when it has python3-rosbag (the ROS 1 reference
+// implementation), else "".
+inline std::string FindRosbagPython() {
+  if (std::system("/usr/bin/python3 -c 'import rosbag, sensor_msgs.msg, "
+                  "tf2_msgs.msg' >/dev/null 2>&1") != 0)
+    return "";
+  return "/usr/bin/python3";
+}
+
+// The frames written as ROS 1 `outputs` by tests/python/write_ros1_bags.py
+// (python3-rosbag).
+inline std::string WriteRos1Bags(
+    const std::string& python, const std::filesystem::path& dir,
+    const std::vector<RgbdFrame>& frames,
+    const std::vector<std::pair<std::string, std::string>>& outputs) {
+  if (std::string e = WriteFrameSpec(dir, frames, outputs); !e.empty())
+    return e;
+  return RunSpecWriter(
+      python,
+      absl::StrCat(DISCERN_NODE_TESTS_DIR, "/../python/write_ros1_bags.py"),
+      dir);
 }
 
 // What @mcap/core reads in the MCAP file `path` (tests/node/read_mcap.js's

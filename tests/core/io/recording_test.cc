@@ -383,6 +383,77 @@ TEST_F(RecordingTest, RgbdSequenceAndTumFramesStreamLikeTheirFiles) {
                {.intrinsics = fr2});
 }
 
+// ---- ROS 1 bags written by Debian's python3-rosbag ----
+
+class Ros1BagTest : public RecordingTest {
+ protected:
+  void SetUp() override {
+    python_ = testing::FindRosbagPython();
+    if (python_.empty())
+      GTEST_SKIP()
+          << "python3-rosbag not found (scripts/install_deps.sh installs it)";
+    RecordingTest::SetUp();
+  }
+  void WriteBags(
+      const std::vector<RgbdFrame>& frames,
+      const std::vector<std::pair<std::string, std::string>>& outputs) {
+    const std::string error =
+        testing::WriteRos1Bags(python_, dir_, frames, outputs);
+    ASSERT_TRUE(error.empty()) << error;
+  }
+  std::string python_;
+};
+
+TEST_F(Ros1BagTest, Bz2BagGivesTheFramesBack) {
+  const std::vector<RgbdFrame> frames = PatternFrames(3);
+  WriteBags(frames, {{"run.bag", "ros1_bz2"}});
+  ASSERT_OK_AND_ASSIGN(std::unique_ptr<Recording> rec,
+                       OpenRos1Bag((dir_ / "run.bag").string()));
+  EXPECT_EQ(rec->format(), "ros1 bag");
+  EXPECT_EQ(rec->messages().size(), 8u);  // 2 camera_info + 3 colour + 3 depth
+  ExpectFrames((dir_ / "run.bag").string(), InMillimetres(frames), 1e-6);
+  ASSERT_OK_AND_ASSIGN(auto seq,
+                       SequenceReader::Create((dir_ / "run.bag").string()));
+  EXPECT_EQ(seq->layout(), SequenceLayout::kRos1Bag);
+}
+
+TEST_F(Ros1BagTest, Lz4BagWithTfStaticGivesFramesAndTransform) {
+  const std::vector<RgbdFrame> frames = PatternFrames(2);
+  WriteBags(frames, {{"run.bag", "ros1_lz4"}});
+  ASSERT_OK_AND_ASSIGN(auto seq,
+                       SequenceReader::Create((dir_ / "run.bag").string()));
+  EXPECT_THAT(seq->warnings(), ::testing::IsEmpty());
+  ASSERT_EQ(seq->size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    ASSERT_OK_AND_ASSIGN(RgbdFrame f, seq->Read(i));
+    EXPECT_EQ(f.timestamp_ns, frames[i].timestamp_ns);
+    EXPECT_TRUE(SamePixels(ColorAsRgb(f), ColorAsRgb(frames[i])));
+    EXPECT_EQ(MaxDepthDifference(f.depth, frames[i].depth), 0.0);
+    ExpectSameIntrinsics(f.color_intrinsics, frames[i].color_intrinsics);
+    // color_from_depth = inverse(T(0, 0.025, 0)) * T(0.015, 0, 0).
+    EXPECT_TRUE(f.range_to_color.linear().isIdentity(1e-12));
+    EXPECT_TRUE(f.range_to_color.translation().isApprox(
+        Eigen::Vector3d(0.015, -0.025, 0), 1e-12))
+        << f.range_to_color.translation().transpose();
+  }
+}
+
+TEST_F(Ros1BagTest, CutBagPlaysUpToTheCutWithAWarning) {
+  std::vector<RgbdFrame> frames;
+  for (int i = 0; i < 5; ++i) frames.push_back(PatternFrame(320, 320, i));
+  WriteBags(frames, {{"cut.bag", "ros1_cut"}});
+  ASSERT_OK_AND_ASSIGN(auto seq,
+                       SequenceReader::Create((dir_ / "cut.bag").string()));
+  EXPECT_THAT(absl::StrJoin(seq->warnings(), "\n"),
+              HasSubstr("cut short at byte"));
+  ASSERT_GE(seq->size(), 1u);
+  ASSERT_LT(seq->size(), frames.size());
+  for (size_t i = 0; i < seq->size(); ++i) {
+    ASSERT_OK_AND_ASSIGN(RgbdFrame f, seq->Read(i));
+    EXPECT_TRUE(SamePixels(ColorAsRgb(f), ColorAsRgb(frames[i])));
+  }
+}
+
 // ---- hand-made bytes: what the independent writers cannot produce ----
 
 TEST(RecordingBytesTest, NotMcapAndBadChunksAreClearErrors) {
