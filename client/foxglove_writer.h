@@ -1,6 +1,6 @@
 // File: client/foxglove_writer.h
 //
-// `--mcap OUT.mcap`: the results of a run as an MCAP file with protobuf
+// `--mcap OUT.mcap` (stream, analyze): the results of a run as an MCAP file with protobuf
 // channels in the Foxglove schemas (proto/foxglove), for Foxglove and
 // Lichtblick to open and scrub through. Every message is stamped with its
 // frame's recorded timestamp. Channels (frame_id "camera", the colour camera):

@@ -87,7 +87,7 @@ int main(int argc, char** argv) {
   app.add_option("--out", context.output.dir,
                  "write <frame_id>.json per frame into this folder");
   app.add_option("--mcap", context.output.mcap,
-                 "stream: also write the results into this MCAP file "
+                 "stream, analyze: also write the results into this MCAP file "
                  "(Foxglove schemas: image, calibration, annotations, 3D "
                  "scene, the discern result), for Foxglove or Lichtblick");
   app.add_flag("--labels", context.output.labels,
@@ -310,6 +310,11 @@ int main(int argc, char** argv) {
   context.tty = discern::client::IsTerminal(stdout);
   if (context.output.labels) analysis.object_image = true;
   absl::Status status = ParseParameters(params, &analysis.parameters);
+  if (status.ok() && !context.output.mcap.empty() && !*stream_cmd &&
+      !*analyze_cmd) {
+    status = absl::InvalidArgumentError(
+        "mcap: --mcap is written by stream and analyze only");
+  }
   if (status.ok()) {
     if (*stream_cmd) {
       status = RunStream(context, stream);

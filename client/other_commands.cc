@@ -8,11 +8,13 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "client/commands.h"
+#include "client/foxglove_writer.h"
 #include "client/internal/command_util.h"
 #include "client/proto_convert.h"
 #include "client/result_json.h"
 #include "client/rle.h"
 #include "core/common/default_intrinsics.h"
+#include "core/common/status_macros.h"
 #include "core/io/image_io.h"
 #include "core/io/intrinsics_io.h"
 #include "core/io/pcd_io.h"
@@ -143,6 +145,16 @@ absl::Status RunAnalyze(const CommandContext& context,
     out << FormatTextTable(client_internal::StructureTable(*result, 20));
     for (const std::string& w : result->warnings)
       out << "warning: " << w << "\n";
+  }
+  if (!context.output.mcap.empty()) {
+    absl::StatusOr<std::unique_ptr<FoxgloveWriter>> mcap =
+        FoxgloveWriter::Create(context.output.mcap);
+    if (!mcap.ok()) return mcap.status();
+    DISCERN_RETURN_IF_ERROR(
+        (*mcap)->Write(frame->timestamp_ns, *result, response->result(),
+                       ColorAsRgb(*frame), frame->color_intrinsics));
+    DISCERN_RETURN_IF_ERROR((*mcap)->Close());
+    if (!command.json) out << "mcap: " << (*mcap)->path() << "\n";
   }
   if (*writer != nullptr) {
     if (absl::Status s = (*writer)->Write(*result, ColorAsRgb(*frame)); !s.ok())

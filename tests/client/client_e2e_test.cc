@@ -369,6 +369,36 @@ TEST_F(ClientE2E, StreamsRos2RecordingsLikeTheirFrames) {
                                  "(sensor_msgs/CameraInfo, cdr, 1 messages)"));
 }
 
+// analyze --mcap writes its one frame the same way; the subcommands that do
+// not write MCAP refuse the flag rather than ignore it.
+TEST_F(ClientE2E, AnalyzeWritesMcapAndOtherCommandsRefuseIt) {
+  const std::string node = ::discern::testing::FindNode();
+  if (node.empty())
+    GTEST_SKIP() << "node not found (scripts/install_deps.sh installs it)";
+  const fs::path dir = TempDir("analyze_mcap");
+  ASSERT_EQ(
+      Client({"synth", (dir / "tum").string(), "--frames", "1"}).exit_code, 0);
+  const fs::path mcap = dir / "one.mcap";
+  const RunResult r = Client(
+      {"--pipeline", "tabletop", "--mcap", mcap.string(), "analyze", "--color",
+       (dir / "tum" / "rgb" / "synth_000000.png").string(), "--depth",
+       (dir / "tum" / "depth" / "synth_000000.png").string(), "--depth-scale",
+       "5000", "--intrinsics", (dir / "tum" / "intrinsics.json").string()});
+  ASSERT_EQ(r.exit_code, 0) << Describe(r);
+  EXPECT_THAT(r.out, HasSubstr("mcap: " + mcap.string()));
+  nlohmann::json j;
+  const std::string error =
+      ::discern::testing::ReadMcapWithNode(node, mcap, &j);
+  ASSERT_TRUE(error.empty()) << error;
+  EXPECT_EQ(j["messageCount"], 5);
+  for (const nlohmann::json& c : j["channels"])
+    EXPECT_EQ(c["count"], 1) << c["topic"];
+  const RunResult bad = Client({"--mcap", (dir / "x.mcap").string(), "health"});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_THAT(bad.err,
+              HasSubstr("--mcap is written by stream and analyze only"));
+}
+
 TEST_F(ClientE2E, StreamsAGlobOfPcdFiles) {
   DISCERN_REQUIRE_DATA(learn, "mosd/learn/learn0.pcd");
   const RunResult r = Client({"--pipeline", "tabletop", "stream",
