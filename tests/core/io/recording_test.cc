@@ -510,8 +510,8 @@ TEST(RosMessagesTest, CdrAlignmentEndiannessAndStrings) {
   };
   for (bool big : {false, true}) {
     SCOPED_TRACE(big ? "big endian" : "little endian");
-    ASSERT_OK_AND_ASSIGN(RosImage m,
-                         DecodeImage(image(big), MessageEncoding::kCdr));
+    const std::string full = image(big);  // the decoded views point into it
+    ASSERT_OK_AND_ASSIGN(RosImage m, DecodeImage(full, MessageEncoding::kCdr));
     EXPECT_EQ(m.header.stamp_ns, 12000000500);
     EXPECT_EQ(m.header.frame_id, "cam");
     EXPECT_EQ(m.encoding, "16UC1");
@@ -521,7 +521,6 @@ TEST(RosMessagesTest, CdrAlignmentEndiannessAndStrings) {
     EXPECT_FLOAT_EQ(depth.at<float>(0, 1), 2.0f);
     // Every cut of the message is an error naming the field, never a read past
     // it.
-    const std::string full = image(big);
     for (size_t n = 0; n < full.size(); ++n) {
       EXPECT_FALSE(DecodeImage(full.substr(0, n), MessageEncoding::kCdr).ok())
           << n;
