@@ -36,9 +36,11 @@ for p in "${PACKAGES[@]}"; do
     missing+=("$p")
   fi
 done
-# Node.js and npm run the independent writers and readers of recordings in the tests (tests/node). A node that
-# is already installed (with its npm) is used as it is: Debian's npm package conflicts with other node builds.
-if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+# Node.js and npm run the independent writers and readers of recordings in the tests (tests/node; absent where
+# only this script is copied, as in deploy/Containerfile.build-base, which then needs neither). A node that is
+# already installed (with its npm) is used as it is: Debian's npm package conflicts with other node builds.
+node_dir="$(cd "$(dirname "$0")/.." && pwd)/tests/node"
+if [ -f "$node_dir/package.json" ] && { ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; }; then
   missing+=(nodejs npm)
 fi
 SUDO=""
@@ -54,9 +56,8 @@ fi
 
 # The npm packages of tests/node, exactly as its package-lock.json pins them, into tests/node/node_modules
 # (nothing global). Reinstalled only when the lock file is newer than the installed tree.
-node_dir="$(cd "$(dirname "$0")/.." && pwd)/tests/node"
-if [ ! -f "$node_dir/node_modules/.package-lock.json" ] ||
-   [ "$node_dir/package-lock.json" -nt "$node_dir/node_modules/.package-lock.json" ]; then
+if [ -f "$node_dir/package.json" ] && { [ ! -f "$node_dir/node_modules/.package-lock.json" ] ||
+   [ "$node_dir/package-lock.json" -nt "$node_dir/node_modules/.package-lock.json" ]; }; then
   echo "install_deps: npm ci in tests/node"
   (cd "$node_dir" && npm ci --no-audit --no-fund --loglevel=error)
 fi
