@@ -65,6 +65,8 @@ struct OutputSettings {
   bool labels = false;    // --labels
   bool overlays = false;  // --overlays
   bool report = false;    // --report
+  std::string
+      mcap;  // --mcap: the results as MCAP (foxglove_writer.h); empty = none
 };
 
 struct CommandContext {
@@ -84,7 +86,11 @@ struct StreamCommand {
                        // after the first)
   int max_frames = 0;  // stop after this many frames; 0 = one pass (unbounded
                        // with loop). >= 0
-  double duration_s = 0.0;  // stop sending after this long; 0 = no limit. >= 0
+  // The part of the source to play: from start_s seconds after its first
+  // frame, for duration_s seconds of its timestamps (with loop: duration_s of
+  // sending). >= 0; duration_s 0 = no limit.
+  double start_s = 0.0;
+  double duration_s = 0.0;
   std::string mode = "lossless";  // "lossless" (back-pressure) or "realtime"
                                   // (server keeps the newest frame)
   int max_queued_frames =
