@@ -14,9 +14,11 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "client/commands.h"
+#include "client/foxglove_writer.h"
 #include "client/internal/command_util.h"
 #include "client/label_image.h"
 #include "client/proto_convert.h"
+#include "core/common/status_macros.h"
 #include "core/eval/dataset_evaluation.h"
 #include "core/eval/metrics.h"
 #include "core/eval/uois_metrics.h"
@@ -220,6 +222,16 @@ absl::Status RunEval(const CommandContext& context,
   absl::StatusOr<std::unique_ptr<OutputWriter>> writer =
       client_internal::MaybeWriter(context);
   if (!writer.ok()) return writer.status();
+  // --mcap: every scene's result on its own second of the file's time line
+  // (labelled scenes have no recorded time), in the order evaluated.
+  std::unique_ptr<FoxgloveWriter> mcap;
+  if (!context.output.mcap.empty()) {
+    absl::StatusOr<std::unique_ptr<FoxgloveWriter>> m =
+        FoxgloveWriter::Create(context.output.mcap);
+    if (!m.ok()) return m.status();
+    mcap = *std::move(m);
+  }
+  int64_t mcap_scenes = 0;
   absl::StatusOr<std::unique_ptr<DiscernClient>> client =
       client_internal::Connect(context);
   if (!client.ok()) return client.status();
@@ -335,6 +347,15 @@ absl::Status RunEval(const CommandContext& context,
           !s.ok())
         return s;
     }
+    if (mcap != nullptr) {
+      DISCERN_RETURN_IF_ERROR(mcap->Write(
+          ++mcap_scenes * 1'000'000'000LL, *result, response->result(),
+          ColorAsRgb(scene->frame), scene->frame.color_intrinsics));
+    }
+  }
+  if (mcap != nullptr) {
+    DISCERN_RETURN_IF_ERROR(mcap->Close());
+    log << "mcap: " << mcap->path() << "\n";
   }
   const eval::EvalSummary summary = eval::Summarize(dataset);
   if (command.json) {

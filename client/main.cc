@@ -87,9 +87,10 @@ int main(int argc, char** argv) {
   app.add_option("--out", context.output.dir,
                  "write <frame_id>.json per frame into this folder");
   app.add_option("--mcap", context.output.mcap,
-                 "stream, analyze: also write the results into this MCAP file "
-                 "(Foxglove schemas: image, calibration, annotations, 3D "
-                 "scene, the discern result), for Foxglove or Lichtblick");
+                 "stream, analyze, eval: also write the results into this "
+                 "MCAP file (Foxglove schemas: image, calibration, "
+                 "annotations, 3D scene, the discern result), for Foxglove or "
+                 "Lichtblick");
   app.add_flag("--labels", context.output.labels,
                "also write <frame_id>_labels.png (16-bit, 1 + rank, 0 none) "
                "and <frame_id>_objects.png (16-bit, 1 + object index among "
@@ -312,9 +313,9 @@ int main(int argc, char** argv) {
   if (context.output.labels) analysis.object_image = true;
   absl::Status status = ParseParameters(params, &analysis.parameters);
   if (status.ok() && !context.output.mcap.empty() && !*stream_cmd &&
-      !*analyze_cmd) {
+      !*analyze_cmd && !*eval_cmd) {
     status = absl::InvalidArgumentError(
-        "mcap: --mcap is written by stream and analyze only");
+        "mcap: --mcap is written by stream, analyze and eval only");
   }
   if (status.ok()) {
     if (*stream_cmd) {

@@ -369,8 +369,8 @@ TEST_F(ClientE2E, StreamsRos2RecordingsLikeTheirFrames) {
                                  "(sensor_msgs/CameraInfo, cdr, 1 messages)"));
 }
 
-// analyze --mcap writes its one frame the same way; the subcommands that do
-// not write MCAP refuse the flag rather than ignore it.
+// analyze --mcap writes its one frame the same way, eval each scene; the
+// subcommands that do not write MCAP refuse the flag rather than ignore it.
 TEST_F(ClientE2E, AnalyzeWritesMcapAndOtherCommandsRefuseIt) {
   const std::string node = ::discern::testing::FindNode();
   if (node.empty())
@@ -396,7 +396,19 @@ TEST_F(ClientE2E, AnalyzeWritesMcapAndOtherCommandsRefuseIt) {
   const RunResult bad = Client({"--mcap", (dir / "x.mcap").string(), "health"});
   EXPECT_EQ(bad.exit_code, 1);
   EXPECT_THAT(bad.err,
-              HasSubstr("--mcap is written by stream and analyze only"));
+              HasSubstr("--mcap is written by stream, analyze and eval only"));
+  // eval writes one message per channel and scene, a second apart.
+  const fs::path scenes = dir / "eval.mcap";
+  const RunResult ev = Client({"--pipeline", "tabletop", "--mcap",
+                               scenes.string(), "eval", "synthetic:2"});
+  ASSERT_EQ(ev.exit_code, 0) << Describe(ev);
+  EXPECT_THAT(ev.out, HasSubstr("mcap: " + scenes.string()));
+  const std::string eval_error =
+      ::discern::testing::ReadMcapWithNode(node, scenes, &j);
+  ASSERT_TRUE(eval_error.empty()) << eval_error;
+  EXPECT_EQ(j["messageCount"], 10);
+  for (const nlohmann::json& c : j["channels"])
+    EXPECT_EQ(c["count"], 2) << c["topic"];
 }
 
 TEST_F(ClientE2E, StreamsAGlobOfPcdFiles) {
