@@ -8,9 +8,9 @@ endif()
 
 discern_cc_library(NAME server_lib
   SRCS proto_conversions.cc status_conversions.cc worker_pool.cc metrics.cc logging.cc discern_service.cc
-       server_config.cc server.cc result_size.cc request_path.cc
+       server_config.cc server.cc result_size.cc request_path.cc model_sync.cc
   HDRS proto_conversions.h status_conversions.h worker_pool.h metrics.h logging.h discern_service.h
-       server_config.h server.h result_size.h request_path.h
+       server_config.h server.h result_size.h request_path.h model_sync.h
   DEPS discern::pipeline discern::proto discern::wire gRPC::grpc++ absl::status absl::statusor
        absl::synchronization absl::time nlohmann_json::nlohmann_json opencv_core
   PRIVATE_DEPS discern::io gRPC::grpc++_reflection absl::strings yaml-cpp PkgConfig::HTTPLIB opencv_imgproc)

@@ -873,6 +873,8 @@ grpc::ServerUnaryReactor* DiscernService::GetServerInfo(
         limits->set_max_connection_age_grace_s(
             options_.max_connection_age_grace_s);
         response->set_model_count(p.ModelCount());
+        response->set_model_store_backend(options_.model_store_backend);
+        response->set_model_store_revision(p.AppliedRevision());
         response->set_tls(options_.tls);
         response->set_token_auth(!options_.tokens.empty());
         return absl::OkStatus();

@@ -41,7 +41,11 @@ ABSL_FLAG(std::string, metrics_host, "127.0.0.1",
 ABSL_FLAG(int, metrics_port, -1,
           "port of http://HOST:PORT/metrics; -1 off, 0 a free one (printed)");
 ABSL_FLAG(std::string, model_store, "discern_models.db",
-          "SQLite model store file (created when missing)");
+          "model store: a SQLite file (created when missing), or a PostgreSQL "
+          "URI postgresql://user@host:5432/db?sslmode=verify-full shared by "
+          "the replicas");
+ABSL_FLAG(std::string, model_store_password_file, "",
+          "PostgreSQL: file holding the password, used when the URI has none");
 ABSL_FLAG(int, worker_threads, 2, "threads doing the analyses");
 ABSL_FLAG(int, max_concurrent_analyses, 32,
           "unary calls admitted at once; beyond: RESOURCE_EXHAUSTED");
@@ -139,6 +143,7 @@ void ApplyFlags(discern::server::ServerConfig& c, bool from_file) {
   DISCERN_APPLY(metrics_host);
   DISCERN_APPLY(metrics_port);
   DISCERN_APPLY(model_store);
+  DISCERN_APPLY(model_store_password_file);
   DISCERN_APPLY(worker_threads);
   DISCERN_APPLY(max_concurrent_analyses);
   DISCERN_APPLY(max_streams);

@@ -54,6 +54,18 @@ void Metrics::SetModelCountSource(std::function<int()> source) {
   model_count_ = std::move(source);
 }
 
+void Metrics::SetStoreRevisionSource(std::function<int64_t()> source) {
+  absl::MutexLock lock(&mu_);
+  store_revision_ = std::move(source);
+}
+
+void Metrics::CountStoreChanges(int64_t added, int64_t removed,
+                                int64_t renamed) {
+  store_added_ += added;
+  store_removed_ += removed;
+  store_renamed_ += renamed;
+}
+
 int64_t Metrics::RequestCount(const std::string& method, int code) const {
   absl::MutexLock lock(&mu_);
   auto it = requests_.find({method, code});
@@ -150,6 +162,41 @@ std::string Metrics::RenderPrometheus() const {
   absl::StrAppend(&out, "# HELP discern_models Registered object models.\n",
                   "# TYPE discern_models gauge\n", "discern_models ",
                   model_count_ ? model_count_() : 0, "\n");
+  if (store_revision_) {
+    absl::StrAppend(
+        &out,
+        "# HELP discern_model_store_revision The model store revision this "
+        "replica's recognizer has applied.\n",
+        "# TYPE discern_model_store_revision gauge\n",
+        "discern_model_store_revision ", store_revision_(), "\n");
+  }
+  if (store_up_.load() >= 0) {
+    absl::StrAppend(
+        &out,
+        "# HELP discern_model_store_up 1 when the model store answered the "
+        "watcher's last check, else 0.\n",
+        "# TYPE discern_model_store_up gauge\ndiscern_model_store_up ",
+        store_up_.load(), "\n");
+    absl::StrAppend(
+        &out,
+        "# HELP discern_model_store_syncs_total Syncs of the recognizer with "
+        "the model store, by result.\n",
+        "# TYPE discern_model_store_syncs_total counter\n",
+        "discern_model_store_syncs_total{result=\"ok\"} ", store_syncs_.load(),
+        "\n", "discern_model_store_syncs_total{result=\"error\"} ",
+        store_sync_errors_.load(), "\n");
+    absl::StrAppend(
+        &out,
+        "# HELP discern_model_store_changes_total Changes made by other "
+        "processes (or restored backups) applied to the recognizer.\n",
+        "# TYPE discern_model_store_changes_total counter\n",
+        "discern_model_store_changes_total{change=\"added\"} ",
+        store_added_.load(), "\n",
+        "discern_model_store_changes_total{change=\"removed\"} ",
+        store_removed_.load(), "\n",
+        "discern_model_store_changes_total{change=\"renamed\"} ",
+        store_renamed_.load(), "\n");
+  }
   return out;
 }
 

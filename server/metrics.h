@@ -44,6 +44,13 @@ class Metrics {
   void CountRejected();             // admissions refused (RESOURCE_EXHAUSTED)
   // Where the model count comes from (the recognizer), read at render time.
   void SetModelCountSource(std::function<int()> source);
+  // The model store watcher (server/model_sync.h): the store revision the
+  // recognizer holds (read at render time), whether the store answered the
+  // last check, and the syncs and changes it applied.
+  void SetStoreRevisionSource(std::function<int64_t()> source);
+  void SetStoreUp(bool up) { store_up_ = up ? 1 : 0; }
+  void CountStoreSync(bool ok) { ++(ok ? store_syncs_ : store_sync_errors_); }
+  void CountStoreChanges(int64_t added, int64_t removed, int64_t renamed);
 
   int64_t queue_depth() const { return queue_depth_.load(); }
   int64_t inflight() const { return inflight_.load(); }
@@ -69,6 +76,13 @@ class Metrics {
   std::map<std::string, Histogram> stages_ ABSL_GUARDED_BY(mu_);
   std::map<std::string, Histogram> latency_ ABSL_GUARDED_BY(mu_);
   std::function<int()> model_count_ ABSL_GUARDED_BY(mu_);
+  std::function<int64_t()> store_revision_ ABSL_GUARDED_BY(mu_);
+  std::atomic<int> store_up_{-1};  // -1: no watcher
+  std::atomic<int64_t> store_syncs_{0};
+  std::atomic<int64_t> store_sync_errors_{0};
+  std::atomic<int64_t> store_added_{0};
+  std::atomic<int64_t> store_removed_{0};
+  std::atomic<int64_t> store_renamed_{0};
   std::atomic<int64_t> dropped_frames_{0};
   std::atomic<int64_t> queue_depth_{0};
   std::atomic<int64_t> active_streams_{0};

@@ -106,8 +106,26 @@ absl::StatusOr<std::unique_ptr<DiscernServer>> DiscernServer::Start(
 
   // The model store and the recognizer; health turns SERVING only once they are
   // ready.
+  store::ModelStoreOptions store_options;
+  if (!config.model_store_password_file.empty()) {
+    std::ifstream in(config.model_store_password_file, std::ios::binary);
+    if (!in) {
+      s->Shutdown(absl::ZeroDuration());
+      return absl::NotFoundError(absl::StrCat(
+          "model_store_password_file: cannot read ",
+          config.model_store_password_file));
+    }
+    std::stringstream ss;
+    ss << in.rdbuf();
+    store_options.password = ss.str();
+    while (!store_options.password.empty() &&
+           (store_options.password.back() == '\n' ||
+            store_options.password.back() == '\r')) {
+      store_options.password.pop_back();
+    }
+  }
   absl::StatusOr<std::unique_ptr<store::ModelStore>> store =
-      store::ModelStore::Open(config.model_store);
+      store::ModelStore::Open(config.model_store, store_options);
   if (!store.ok()) {
     s->Shutdown(absl::ZeroDuration());
     return absl::Status(
@@ -127,6 +145,14 @@ absl::StatusOr<std::unique_ptr<DiscernServer>> DiscernServer::Start(
   recognition::Recognizer* recognizer = s->recognizer_.get();
   s->metrics_.SetModelCountSource(
       [recognizer] { return recognizer->ModelCount(); });
+  const pipeline::Pipeline* pipeline = s->pipeline_.get();
+  s->metrics_.SetStoreRevisionSource(
+      [pipeline] { return pipeline->AppliedRevision(); });
+  if (config.model_store != ":memory:") {
+    s->sync_ = std::make_unique<ModelSync>(s->pipeline_.get(), s->store_.get(),
+                                           &s->metrics_);
+    s->sync_->Start();
+  }
 
   if (config.metrics_port >= 0) {
     s->http_ = std::make_unique<httplib::Server>();
@@ -162,7 +188,9 @@ absl::StatusOr<std::unique_ptr<DiscernServer>> DiscernServer::Start(
        {"mutual_tls", !config.tls_client_ca_file.empty()},
        {"token_auth", !service_options.tokens.empty()},
        {"models", *loaded},
-       {"model_store", config.model_store},
+       {"model_store", s->store_->Describe()},
+       {"model_store_backend", s->store_->Backend()},
+       {"model_store_revision", s->pipeline_->AppliedRevision()},
        {"metrics_port", s->metrics_port_}});
   return s;
 }
@@ -187,10 +215,12 @@ void DiscernServer::Shutdown(absl::Duration grace) {
     http_->stop();
     if (http_thread_.joinable()) http_thread_.join();
   }
+  if (sync_ != nullptr) sync_->Stop();
   server_.reset();
+  sync_.reset();
   pipeline_.reset();
   recognizer_.reset();
-  store_.reset();  // closes the SQLite database (WAL checkpoint)
+  store_.reset();  // closes the database (SQLite: WAL checkpoint)
   Log(LogLevel::kInfo, "stopped");
 }
 

@@ -6,9 +6,12 @@
 // and benchmarks.
 //
 // Start-up order: listen (health NOT_SERVING), open the model store and load
-// its models into the recognizer, then serve (health SERVING). Shutdown: health
-// NOT_SERVING, new calls UNAVAILABLE, streams drain, in-flight calls get
-// `grace` to finish (then are cancelled), workers join, the store is closed.
+// its models into the recognizer, start the store watcher (live reload of
+// other replicas' changes, server/model_sync.h), then serve (health SERVING).
+// Health stays SERVING while the store is unreachable: analyses go on with the
+// models loaded. Shutdown: health NOT_SERVING, new calls UNAVAILABLE, streams
+// drain, in-flight calls get `grace` to finish (then are cancelled), the
+// watcher and the workers join, the store is closed.
 //
 //   DISCERN_ASSIGN_OR_RETURN(std::unique_ptr<DiscernServer> server,
 //   DiscernServer::Start(config)); std::cout << "listening on " <<
@@ -30,6 +33,7 @@
 #include "grpcpp/server.h"
 #include "server/discern_service.h"
 #include "server/metrics.h"
+#include "server/model_sync.h"
 #include "server/server_config.h"
 
 namespace httplib {
@@ -64,6 +68,7 @@ class DiscernServer {
   std::unique_ptr<store::ModelStore> store_;
   std::unique_ptr<recognition::Recognizer> recognizer_;
   std::unique_ptr<pipeline::Pipeline> pipeline_;
+  std::unique_ptr<ModelSync> sync_;  // live reload (not for ":memory:")
   std::unique_ptr<DiscernService> service_;
   std::unique_ptr<grpc::Server> server_;
   std::unique_ptr<httplib::Server> http_;

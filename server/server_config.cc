@@ -16,6 +16,7 @@
 #include "absl/strings/strip.h"
 #include "core/common/memory.h"
 #include "core/io/yaml_text.h"
+#include "core/store/model_store.h"
 #include "yaml-cpp/yaml.h"
 
 namespace discern::server {
@@ -93,6 +94,7 @@ absl::Status LoadConfigFile(const std::string& path, ServerConfig* config) {
           {"metrics_host", Setter(&c.metrics_host)},
           {"metrics_port", Setter(&c.metrics_port)},
           {"model_store", Setter(&c.model_store)},
+          {"model_store_password_file", Setter(&c.model_store_password_file)},
           {"worker_threads", Setter(&c.worker_threads)},
           {"max_concurrent_analyses", Setter(&c.max_concurrent_analyses)},
           {"max_streams", Setter(&c.max_streams)},
@@ -250,6 +252,9 @@ absl::StatusOr<ServiceOptions> ServiceOptionsFor(const ServerConfig& c) {
       return absl::InvalidArgumentError("auth_token_file: holds no token");
   }
   o.version = c.version;
+  o.model_store_backend =
+      store::ModelStore::IsPostgresLocation(c.model_store) ? "postgresql"
+                                                           : "sqlite";
   o.max_receive_message_bytes =
       static_cast<uint64_t>(c.max_receive_message_bytes);
   o.max_send_message_bytes = static_cast<uint64_t>(c.max_send_message_bytes);

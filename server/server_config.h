@@ -30,9 +30,14 @@ struct ServerConfig {
   // http://metrics_host:metrics_port/metrics; -1 = off, 0 = a free port.
   std::string metrics_host = "127.0.0.1";
   int metrics_port = -1;
-  std::string model_store =
-      "discern_models.db";  // SQLite file (created when missing); ":memory:" =
-                            // private
+  // The model store: a SQLite file (created when missing; ":memory:" =
+  // private), or a PostgreSQL libpq URI "postgresql://user@host/db?sslmode=..."
+  // shared by every replica (docs/deploy.md).
+  std::string model_store = "discern_models.db";
+  // PostgreSQL: a file holding the password (only the password; a trailing
+  // newline is ignored), used when the URI has none. libpq's PGPASSWORD,
+  // PGPASSFILE and ~/.pgpass work too.
+  std::string model_store_password_file;
   int worker_threads = 2;   // >= 1
   int max_concurrent_analyses = 32;
   int max_streams = 64;

@@ -5,6 +5,14 @@ target_include_directories(discern_testing INTERFACE ${PROJECT_SOURCE_DIR})
 target_link_libraries(discern_testing INTERFACE GTest::gmock absl::status absl::statusor)
 add_library(discern::testing ALIAS discern_testing)
 
+# A real PostgreSQL server for a test (tests/testing/postgres_server.h): initdb + pg_ctl from Debian's
+# postgresql package, in a temporary directory, as an unprivileged user.
+add_library(discern_testing_postgres STATIC testing/postgres_server.cc testing/postgres_server.h)
+target_include_directories(discern_testing_postgres PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(discern_testing_postgres PUBLIC absl::status absl::statusor absl::strings
+                      PRIVATE PkgConfig::LIBPQ)
+add_library(discern::testing_postgres ALIAS discern_testing_postgres)
+
 discern_cc_test(NAME common_test
   SRCS core/common/camera_intrinsics_test.cc core/common/exact_quotient_test.cc core/common/memory_test.cc
     core/common/rgbd_frame_test.cc

@@ -3,6 +3,7 @@
 #include "core/pipeline/pipeline.h"
 
 #include <algorithm>
+#include <set>
 #include <string_view>
 
 #include "absl/strings/str_cat.h"
@@ -451,35 +452,119 @@ std::vector<PipelineKind> Pipeline::Available() {
 absl::StatusOr<int> Pipeline::LoadModels() const {
   if (store_ == nullptr || recognizer_ == nullptr)
     return absl::FailedPreconditionError("no model store is open");
-  DISCERN_ASSIGN_OR_RETURN(std::vector<recognition::ObjectModel> models,
-                           store_->GetAll());
-  int loaded = 0;
-  for (const recognition::ObjectModel& m : models) {
-    absl::Status s = recognizer_->AddModel(m);
-    if (s.code() == absl::StatusCode::kAlreadyExists) continue;
-    DISCERN_RETURN_IF_ERROR(s);
-    ++loaded;
+  DISCERN_ASSIGN_OR_RETURN(SyncReport report, SyncModels());
+  if (!report.skipped.empty()) {
+    // At start-up a model that cannot be read is an error, as before.
+    return absl::DataLossError(report.skipped.front());
   }
-  return loaded;
+  return report.added + report.replaced;
 }
 
-namespace {
+absl::StatusOr<SyncReport> Pipeline::SyncModels() const {
+  if (store_ == nullptr || recognizer_ == nullptr)
+    return absl::FailedPreconditionError("no model store is open");
+  absl::MutexLock lock(&sync_->mu);
+  return SyncLocked();
+}
 
-absl::StatusOr<recognition::ObjectModel> StoreAndIndex(
-    recognition::ObjectModel model, store::ModelStore* store,
-    recognition::Recognizer* recognizer) {
-  DISCERN_ASSIGN_OR_RETURN(model.id, store->Add(model));
-  absl::Status indexed = recognizer->AddModel(model);
+absl::StatusOr<SyncReport> Pipeline::SyncLocked() const {
+  DISCERN_ASSIGN_OR_RETURN(store::ModelListing listing,
+                           store_->ListWithRevision());
+  SyncReport report;
+  report.revision = listing.revision;
+  std::map<int64_t, Applied>& applied = sync_->applied;
+  std::map<int64_t, const store::ModelSummary*> stored;
+  for (const store::ModelSummary& m : listing.models) stored[m.id] = &m;
+  const std::vector<int64_t> indexed_ids = recognizer_->ModelIds();
+  std::set<int64_t> indexed(indexed_ids.begin(), indexed_ids.end());
+  // Removed, and replaced (same id, another creation time).
+  for (int64_t id : indexed_ids) {
+    auto it = stored.find(id);
+    bool replaced = false;
+    if (it != stored.end()) {
+      auto a = applied.find(id);
+      replaced = a != applied.end() && a->second.created_unix_ms != 0 &&
+                 a->second.created_unix_ms != it->second->created_unix_ms;
+      if (!replaced) continue;
+    }
+    absl::Status s = recognizer_->RemoveModel(id);
+    if (!s.ok() && s.code() != absl::StatusCode::kNotFound) return s;
+    applied.erase(id);
+    indexed.erase(id);
+    if (replaced) {
+      ++report.replaced;
+    } else {
+      ++report.removed;
+    }
+  }
+  // Renamed, and what this process registered (creation time not known yet).
+  std::vector<int64_t> to_add;
+  for (const store::ModelSummary& m : listing.models) {
+    if (!indexed.count(m.id)) {
+      to_add.push_back(m.id);
+      continue;
+    }
+    Applied& a = applied[m.id];
+    if (a.created_unix_ms == 0) a.created_unix_ms = m.created_unix_ms;
+    if (!a.label.empty() && a.label != m.label) {
+      absl::Status s = recognizer_->RenameModel(m.id, m.label);
+      if (!s.ok() && s.code() != absl::StatusCode::kNotFound) return s;
+      ++report.renamed;
+    }
+    a.label = m.label;
+  }
+  // Added: read one by one (a big store does not sit in memory twice), indexed
+  // together as one segment.
+  std::vector<recognition::ObjectModel> models;
+  for (int64_t id : to_add) {
+    absl::StatusOr<recognition::ObjectModel> m = store_->Get(id);
+    if (m.status().code() == absl::StatusCode::kNotFound) continue;  // deleted
+    if (m.status().code() == absl::StatusCode::kDataLoss) {
+      report.skipped.push_back(std::string(m.status().message()));
+      continue;
+    }
+    if (!m.ok()) return m.status();
+    models.push_back(*std::move(m));
+  }
+  auto record = [&](const recognition::ObjectModel& m) {
+    const store::ModelSummary* summary = stored.at(m.id);
+    applied[m.id] = {m.label, summary->created_unix_ms};
+  };
+  if (models.size() > 1 && recognizer_->AddModels(models).ok()) {
+    for (const recognition::ObjectModel& m : models) record(m);
+    report.added += static_cast<int>(models.size());
+  } else {
+    for (const recognition::ObjectModel& m : models) {
+      absl::Status s = recognizer_->AddModel(m);
+      if (s.ok() || s.code() == absl::StatusCode::kAlreadyExists) {
+        record(m);
+        if (s.ok()) ++report.added;
+      } else {
+        report.skipped.push_back(
+            absl::StrCat("model ", m.id, " (\"", m.label, "\"): ", s.message()));
+      }
+    }
+  }
+  // What was skipped is retried by the next sync (the watcher's periodic full
+  // one, at the latest).
+  sync_->revision.store(listing.revision);
+  return report;
+}
+
+absl::StatusOr<recognition::ObjectModel> Pipeline::StoreAndIndex(
+    recognition::ObjectModel model) const {
+  absl::MutexLock lock(&sync_->mu);
+  DISCERN_ASSIGN_OR_RETURN(model.id, store_->Add(model));
+  absl::Status indexed = recognizer_->AddModel(model);
   if (!indexed.ok()) {
     // Keep the store and the index in agreement: a model the recognizer refuses
     // is not kept.
-    (void)store->Delete(model.id);
+    (void)store_->Delete(model.id);
     return indexed;
   }
+  sync_->applied[model.id] = {model.label, 0};
   return model;
 }
-
-}  // namespace
 
 absl::StatusOr<recognition::ObjectModel> Pipeline::RegisterObject(
     const std::string& label,
@@ -489,7 +574,7 @@ absl::StatusOr<recognition::ObjectModel> Pipeline::RegisterObject(
   DISCERN_RETURN_IF_ERROR(store::ValidateLabel(label));
   DISCERN_ASSIGN_OR_RETURN(recognition::ObjectModel model,
                            recognition::BuildModel(label, images));
-  return StoreAndIndex(std::move(model), store_, recognizer_);
+  return StoreAndIndex(std::move(model));
 }
 
 absl::StatusOr<recognition::ObjectModel> Pipeline::RegisterStructure(
@@ -513,7 +598,7 @@ absl::StatusOr<recognition::ObjectModel> Pipeline::RegisterStructure(
   DISCERN_ASSIGN_OR_RETURN(recognition::ObjectModel model,
                            recognition::BuildModelFromStructure(
                                label, frame, scene.structures[structure_rank]));
-  return StoreAndIndex(std::move(model), store_, recognizer_);
+  return StoreAndIndex(std::move(model));
 }
 
 absl::StatusOr<std::vector<store::ModelSummary>> Pipeline::ListObjects() const {
@@ -531,11 +616,13 @@ absl::StatusOr<recognition::ObjectModel> Pipeline::GetObject(int64_t id) const {
 absl::Status Pipeline::DeleteObject(int64_t id) const {
   if (store_ == nullptr)
     return absl::FailedPreconditionError("no model store is open");
+  absl::MutexLock lock(&sync_->mu);
   DISCERN_RETURN_IF_ERROR(store_->Delete(id));
   if (recognizer_ != nullptr) {
     absl::Status s = recognizer_->RemoveModel(id);
     if (!s.ok() && s.code() != absl::StatusCode::kNotFound) return s;
   }
+  sync_->applied.erase(id);
   return absl::OkStatus();
 }
 

@@ -18,13 +18,18 @@
 //   10}));
 //
 // Thread safety: Analyze, the model calls and Parameters may run concurrently
-// (the recognizer and the store are thread-safe); the Pipeline holds no mutable
-// state of its own.
+// (the recognizer and the store are thread-safe). The only state of its own is
+// what SyncModels applied (the model ids, labels and creation times in the
+// recognizer, and the store revision they came from), behind a mutex that also
+// serializes the model calls' store-and-index steps with SyncModels; Analyze
+// never takes it.
 
 #ifndef DISCERN_CORE_PIPELINE_PIPELINE_H_
 #define DISCERN_CORE_PIPELINE_PIPELINE_H_
 
+#include <atomic>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -33,6 +38,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "core/common/cancel.h"
 #include "core/common/rgbd_frame.h"
 #include "core/common/scene.h"
@@ -125,6 +131,22 @@ struct ParameterInfo {
   std::string description;  // with unit and range
 };
 
+// What one SyncModels call changed in the recognizer.
+struct SyncReport {
+  int64_t revision = 0;  // the store revision now applied
+  int added = 0;
+  int removed = 0;
+  int renamed = 0;
+  int replaced = 0;  // same id, another model (a database restored from a
+                     // backup): removed, then the stored one added
+  // Models the store lists but that could not be read or indexed (a damaged
+  // view, kDataLoss); they are left out and tried again by the next sync.
+  std::vector<std::string> skipped;
+  bool changed() const {
+    return added + removed + renamed + replaced > 0 || !skipped.empty();
+  }
+};
+
 class Pipeline {
  public:
   // `recognizer` and `store` may be null (recognition and model management are
@@ -151,9 +173,24 @@ class Pipeline {
   // The pipelines this build can run.
   static std::vector<PipelineKind> Available();
 
-  // Loads every model of the store into the recognizer (start-up). Returns the
-  // number loaded.
+  // Loads every model of the store into the recognizer (start-up; SyncModels
+  // on an empty recognizer). Returns the number loaded.
   absl::StatusOr<int> LoadModels() const;
+
+  // Brings the recognizer in line with the store (live reload of other
+  // processes' changes): the store's models the recognizer lacks are read and
+  // added, models the store no longer holds are removed, changed labels are
+  // renamed, and a model whose creation time differs under the same id (a
+  // restored backup) is replaced. The recognizer is updated model by model
+  // while analyses go on (each analysis sees the index as it was when it
+  // started). Serialized with RegisterObject / RegisterStructure /
+  // DeleteObject, so that a deletion that returned is never undone by a sync
+  // that read the store before it.
+  absl::StatusOr<SyncReport> SyncModels() const;
+
+  // The store revision the last SyncModels (or LoadModels) applied; -1 before
+  // the first.
+  int64_t AppliedRevision() const { return sync_->revision.load(); }
 
   // Builds a model from training images, stores it (durable once this returns)
   // and adds it to the recognizer.
@@ -176,11 +213,29 @@ class Pipeline {
   int ModelCount() const;
 
  private:
+  struct Applied {
+    std::string label;
+    int64_t created_unix_ms = 0;  // 0: not known yet (registered here)
+  };
+  struct SyncState {
+    absl::Mutex mu;  // serializes SyncModels and the store-and-index steps
+    std::map<int64_t, Applied> applied ABSL_GUARDED_BY(mu);
+    std::atomic<int64_t> revision{-1};
+  };
+
   Pipeline(recognition::Recognizer* recognizer, store::ModelStore* store)
-      : recognizer_(recognizer), store_(store) {}
+      : recognizer_(recognizer),
+        store_(store),
+        sync_(std::make_unique<SyncState>()) {}
+
+  absl::StatusOr<recognition::ObjectModel> StoreAndIndex(
+      recognition::ObjectModel model) const;
+  absl::StatusOr<SyncReport> SyncLocked() const
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(sync_->mu);
 
   recognition::Recognizer* const recognizer_;
   store::ModelStore* const store_;
+  const std::unique_ptr<SyncState> sync_;
 };
 
 }  // namespace discern::pipeline

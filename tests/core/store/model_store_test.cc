@@ -1,17 +1,22 @@
 #include "core/store/model_store.h"
 
+#include <libpq-fe.h>
 #include <sqlite3.h>
 
 #include <atomic>
 #include <chrono>
+#include <set>
 #include <fstream>
 #include <thread>
 #include <vector>
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "tests/core/store/store_backends.h"
 #include "tests/core/store/store_test_util.h"
 #include "tests/testing/status_matchers.h"
+#include "absl/time/clock.h"
+#include "core/store/postgres_model_store.h"
 
 namespace discern::store {
 namespace {
@@ -21,8 +26,8 @@ using ::discern::testing::StatusIs;
 using ::testing::HasSubstr;
 using ::testing::SizeIs;
 
-TEST(ModelStore, AddThenGetReturnsTheSameContent) {
-  ASSERT_OK_AND_ASSIGN(auto store, ModelStore::Open(":memory:"));
+TEST_P(StoreTest, AddThenGetReturnsTheSameContent) {
+  ASSERT_OK_AND_ASSIGN(auto store, Open());
   const recognition::ObjectModel model =
       SyntheticModel("mug", 11, 120, /*with_points=*/true, /*views=*/2);
   ASSERT_OK_AND_ASSIGN(int64_t id, store->Add(model));
@@ -33,8 +38,8 @@ TEST(ModelStore, AddThenGetReturnsTheSameContent) {
   EXPECT_TRUE(SameContent(model, back, &why)) << why;
 }
 
-TEST(ModelStore, ListReportsCountsAndCreationTime) {
-  ASSERT_OK_AND_ASSIGN(auto store, ModelStore::Open(":memory:"));
+TEST_P(StoreTest, ListReportsCountsAndCreationTime) {
+  ASSERT_OK_AND_ASSIGN(auto store, Open());
   const int64_t before_ms =
       std::chrono::duration_cast<std::chrono::milliseconds>(
           std::chrono::system_clock::now().time_since_epoch())
@@ -55,8 +60,8 @@ TEST(ModelStore, ListReportsCountsAndCreationTime) {
   EXPECT_LE(all[1].created_unix_ms, before_ms + 60000);
 }
 
-TEST(ModelStore, DuplicateLabelIsAlreadyExists) {
-  ASSERT_OK_AND_ASSIGN(auto store, ModelStore::Open(":memory:"));
+TEST_P(StoreTest, DuplicateLabelIsAlreadyExists) {
+  ASSERT_OK_AND_ASSIGN(auto store, Open());
   ASSERT_OK(store->Add(SyntheticModel("box", 1, 10, false)).status());
   EXPECT_THAT(store->Add(SyntheticModel("box", 2, 10, false)),
               StatusIs(absl::StatusCode::kAlreadyExists, HasSubstr("\"box\"")));
@@ -64,8 +69,8 @@ TEST(ModelStore, DuplicateLabelIsAlreadyExists) {
   EXPECT_THAT(all, SizeIs(1));  // the failed Add left nothing behind
 }
 
-TEST(ModelStore, RenameAndDelete) {
-  ASSERT_OK_AND_ASSIGN(auto store, ModelStore::Open(":memory:"));
+TEST_P(StoreTest, RenameAndDelete) {
+  ASSERT_OK_AND_ASSIGN(auto store, Open());
   ASSERT_OK_AND_ASSIGN(int64_t a,
                        store->Add(SyntheticModel("a", 1, 10, false)));
   ASSERT_OK_AND_ASSIGN(int64_t b,
@@ -91,8 +96,8 @@ TEST(ModelStore, RenameAndDelete) {
   EXPECT_GT(c, b);
 }
 
-TEST(ModelStore, RejectsInvalidModelsNamingTheField) {
-  ASSERT_OK_AND_ASSIGN(auto store, ModelStore::Open(":memory:"));
+TEST_P(StoreTest, RejectsInvalidModelsNamingTheField) {
+  ASSERT_OK_AND_ASSIGN(auto store, Open());
   recognition::ObjectModel m = SyntheticModel("m", 1, 10, false);
   m.views[0].descriptors = cv::Mat(10, 64, CV_32F, cv::Scalar(0));
   EXPECT_THAT(store->Add(m), StatusIs(absl::StatusCode::kInvalidArgument,
@@ -106,7 +111,7 @@ TEST(ModelStore, RejectsInvalidModelsNamingTheField) {
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("views")));
 }
 
-TEST(ModelStore, OpenRejectsBadArguments) {
+TEST(SqliteModelStore, OpenRejectsBadArguments) {
   EXPECT_THAT(ModelStore::Open(""),
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("path")));
   EXPECT_THAT(ModelStore::Open(":memory:", {.busy_timeout_ms = -1}),
@@ -121,16 +126,14 @@ TEST(ModelStore, OpenRejectsBadArguments) {
       StatusIs(absl::StatusCode::kNotFound, HasSubstr("read_only")));
 }
 
-TEST(ModelStore, ModelsSurviveReopening) {
-  const auto path = (ScratchDir() / "models.db").string();
+TEST_P(StoreTest, ModelsSurviveReopening) {
   int64_t id = 0;
   const recognition::ObjectModel model = SyntheticModel("kept", 5, 200, true);
   {
-    ASSERT_OK_AND_ASSIGN(auto store, ModelStore::Open(path));
+    ASSERT_OK_AND_ASSIGN(auto store, Open());
     ASSERT_OK_AND_ASSIGN(id, store->Add(model));
   }
-  ASSERT_OK_AND_ASSIGN(auto store,
-                       ModelStore::Open(path, {.verify_on_open = true}));
+  ASSERT_OK_AND_ASSIGN(auto store, Open({.verify_on_open = true}));
   ASSERT_OK_AND_ASSIGN(recognition::ObjectModel back, store->Get(id));
   std::string why;
   EXPECT_TRUE(SameContent(model, back, &why)) << why;
@@ -140,21 +143,22 @@ TEST(ModelStore, ModelsSurviveReopening) {
   EXPECT_EQ(check, "ok");
 }
 
-TEST(ModelStore, ReadOnlyStoreRefusesWrites) {
-  const auto path = (ScratchDir() / "models.db").string();
+TEST_P(StoreTest, ReadOnlyStoreRefusesWrites) {
   {
-    ASSERT_OK_AND_ASSIGN(auto store, ModelStore::Open(path));
+    ASSERT_OK_AND_ASSIGN(auto store, Open());
     ASSERT_OK(store->Add(SyntheticModel("a", 1, 10, false)).status());
   }
-  ASSERT_OK_AND_ASSIGN(auto store, ModelStore::Open(path, {.read_only = true}));
+  ASSERT_OK_AND_ASSIGN(auto store, Open({.read_only = true}));
   ASSERT_OK_AND_ASSIGN(auto all, store->List());
   EXPECT_THAT(all, SizeIs(1));
   EXPECT_THAT(
       store->Add(SyntheticModel("b", 2, 10, false)),
       StatusIs(absl::StatusCode::kFailedPrecondition, HasSubstr("read-only")));
+  EXPECT_THAT(store->Delete(1), StatusIs(absl::StatusCode::kFailedPrecondition,
+                                         HasSubstr("read-only")));
 }
 
-TEST(ModelStore, GarbageFileIsDataLoss) {
+TEST(SqliteModelStore, GarbageFileIsDataLoss) {
   const auto path = ScratchDir() / "garbage.db";
   {
     std::ofstream out(path, std::ios::binary);
@@ -166,59 +170,36 @@ TEST(ModelStore, GarbageFileIsDataLoss) {
                        HasSubstr("file is not a database")));
 }
 
-TEST(ModelStore, ForeignDatabaseIsFailedPrecondition) {
-  const auto path = (ScratchDir() / "other.db").string();
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(db, "CREATE TABLE invoices(id INTEGER)", nullptr,
-                         nullptr, nullptr),
-            SQLITE_OK);
-  sqlite3_close(db);
-  EXPECT_THAT(
-      ModelStore::Open(path),
-      StatusIs(absl::StatusCode::kFailedPrecondition, HasSubstr("invoices")));
-}
-
-TEST(ModelStore, NewerSchemaIsFailedPrecondition) {
-  const auto path = (ScratchDir() / "models.db").string();
-  { ASSERT_OK(ModelStore::Open(path).status()); }
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(db, "UPDATE schema_version SET version = 99", nullptr,
-                         nullptr, nullptr),
-            SQLITE_OK);
-  sqlite3_close(db);
-  EXPECT_THAT(ModelStore::Open(path),
+TEST_P(StoreTest, NewerSchemaIsFailedPrecondition) {
+  { ASSERT_OK(Open().status()); }
+  ASSERT_EQ(RawExec("UPDATE " + Table("schema_version") + " SET version = 99"),
+            "");
+  EXPECT_THAT(Open(),
               StatusIs(absl::StatusCode::kFailedPrecondition, HasSubstr("99")));
 }
 
-TEST(ModelStore, DamagedDescriptorBlobIsDataLoss) {
-  const auto path = (ScratchDir() / "models.db").string();
+TEST_P(StoreTest, DamagedDescriptorBlobIsDataLoss) {
   int64_t id = 0;
   {
-    ASSERT_OK_AND_ASSIGN(auto store, ModelStore::Open(path));
+    ASSERT_OK_AND_ASSIGN(auto store, Open());
     ASSERT_OK_AND_ASSIGN(id, store->Add(SyntheticModel("a", 1, 10, false)));
   }
-  // Flip one descriptor byte behind the store's back (the SQLite file itself
+  // Flip one descriptor byte behind the store's back (the database itself
   // stays sound).
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(db,
-                         "UPDATE views SET descriptors = substr(descriptors, "
-                         "1, 100) || x'AB' || "
-                         "substr(descriptors, 102)",
-                         nullptr, nullptr, nullptr),
-            SQLITE_OK);
-  sqlite3_close(db);
-  ASSERT_OK_AND_ASSIGN(auto store, ModelStore::Open(path));
+  ASSERT_EQ(RawExec(postgres()
+                        ? "UPDATE discern_views SET descriptors = "
+                          "overlay(descriptors placing '\\xab'::bytea from 101 "
+                          "for 1)"
+                        : "UPDATE views SET descriptors = substr(descriptors, "
+                          "1, 100) || x'AB' || substr(descriptors, 102)"),
+            "");
+  ASSERT_OK_AND_ASSIGN(auto store, Open());
   EXPECT_THAT(store->Get(id),
               StatusIs(absl::StatusCode::kDataLoss, HasSubstr("checksum")));
 }
 
-TEST(ModelStore, FullDatabaseIsResourceExhausted) {
-  const auto path = (ScratchDir() / "models.db").string();
-  ASSERT_OK_AND_ASSIGN(auto store,
-                       ModelStore::Open(path, {.max_size_bytes = 64 * 1024}));
+TEST_P(StoreTest, FullDatabaseIsResourceExhausted) {
+  ASSERT_OK_AND_ASSIGN(auto store, Open({.max_size_bytes = 64 * 1024}));
   // Each model is about 130 KB of descriptors: the first already exceeds the 64
   // KB limit.
   EXPECT_THAT(
@@ -230,7 +211,7 @@ TEST(ModelStore, FullDatabaseIsResourceExhausted) {
   EXPECT_EQ(check, "ok");
 }
 
-TEST(ModelStore, WriterBlockedPastTheBusyTimeoutIsUnavailableWhileReadsGoOn) {
+TEST(SqliteModelStore, WriterBlockedPastTheBusyTimeoutIsUnavailableWhileReadsGoOn) {
   const auto path = (ScratchDir() / "models.db").string();
   ASSERT_OK_AND_ASSIGN(auto store,
                        ModelStore::Open(path, {.busy_timeout_ms = 200}));
@@ -254,12 +235,11 @@ TEST(ModelStore, WriterBlockedPastTheBusyTimeoutIsUnavailableWhileReadsGoOn) {
   EXPECT_OK(store->Add(SyntheticModel("b", 2, 10, false)).status());
 }
 
-TEST(ModelStore, ReadersKeepWorkingWhileAWriterAdds) {
-  const auto path = (ScratchDir() / "models.db").string();
-  ASSERT_OK_AND_ASSIGN(auto writer, ModelStore::Open(path));
+TEST_P(StoreTest, ReadersKeepWorkingWhileAWriterAdds) {
+  ASSERT_OK_AND_ASSIGN(auto writer, Open());
   ASSERT_OK_AND_ASSIGN(int64_t first,
                        writer->Add(SyntheticModel("seed", 1, 400, false)));
-  ASSERT_OK_AND_ASSIGN(auto reader, ModelStore::Open(path));
+  ASSERT_OK_AND_ASSIGN(auto reader, Open());
   std::atomic<bool> done{false};
   std::atomic<int> failures{0}, reads{0};
   std::thread read_thread([&] {
@@ -287,6 +267,229 @@ TEST(ModelStore, ReadersKeepWorkingWhileAWriterAdds) {
   ASSERT_OK_AND_ASSIGN(auto all, reader->List());
   EXPECT_THAT(all, SizeIs(41));
 }
+
+
+// --- both back ends: what live reload builds on ---------------------------
+
+TEST_P(StoreTest, RevisionCountsEveryCommittedChange) {
+  ASSERT_OK_AND_ASSIGN(auto store, Open());
+  ASSERT_OK_AND_ASSIGN(int64_t r0, store->Revision());
+  ASSERT_OK_AND_ASSIGN(int64_t a, store->Add(SyntheticModel("a", 1, 10, false)));
+  ASSERT_OK_AND_ASSIGN(int64_t r1, store->Revision());
+  EXPECT_EQ(r1, r0 + 1);
+  // A failed change leaves it.
+  EXPECT_THAT(store->Add(SyntheticModel("a", 2, 10, false)),
+              StatusIs(absl::StatusCode::kAlreadyExists, ::testing::_));
+  EXPECT_THAT(store->Delete(a + 1000), StatusIs(absl::StatusCode::kNotFound, ::testing::_));
+  ASSERT_OK_AND_ASSIGN(int64_t r1b, store->Revision());
+  EXPECT_EQ(r1b, r1);
+  ASSERT_OK(store->Rename(a, "b"));
+  ASSERT_OK_AND_ASSIGN(int64_t r2, store->Revision());
+  EXPECT_GT(r2, r1);
+  ASSERT_OK(store->Delete(a));
+  ASSERT_OK_AND_ASSIGN(int64_t r3, store->Revision());
+  EXPECT_GT(r3, r2);
+  // Another store object (another process alike) sees the same counter, and a
+  // listing carries the revision it was read at.
+  ASSERT_OK_AND_ASSIGN(auto other, Open());
+  ASSERT_OK_AND_ASSIGN(int64_t b,
+                       other->Add(SyntheticModel("c", 3, 10, false)));
+  ASSERT_OK_AND_ASSIGN(ModelListing listing, store->ListWithRevision());
+  EXPECT_EQ(listing.revision, r3 + 1);
+  ASSERT_THAT(listing.models, SizeIs(1));
+  EXPECT_EQ(listing.models[0].id, b);
+  EXPECT_EQ(listing.models[0].label, "c");
+}
+
+TEST_P(StoreTest, WaitForChangeWakesOnAnotherWriterOrEndsOnCancel) {
+  ASSERT_OK_AND_ASSIGN(auto watcher, Open());
+  ASSERT_OK_AND_ASSIGN(auto writer, Open());
+  ASSERT_OK_AND_ASSIGN(int64_t before, watcher->Revision());
+  // The first wait sets up what it needs (PostgreSQL: LISTEN).
+  (void)watcher->WaitForChange(absl::Milliseconds(10));
+  std::thread add([&] {
+    absl::SleepFor(absl::Milliseconds(100));
+    ASSERT_OK(writer->Add(SyntheticModel("x", 1, 10, false)).status());
+  });
+  const absl::Time start = absl::Now();
+  bool signalled = false;
+  while (!signalled && absl::Now() - start < absl::Seconds(2)) {
+    signalled = watcher->WaitForChange(watcher->RevisionPollInterval());
+    ASSERT_OK_AND_ASSIGN(int64_t now, watcher->Revision());
+    if (now != before) break;
+  }
+  add.join();
+  const absl::Duration took = absl::Now() - start;
+  ASSERT_OK_AND_ASSIGN(int64_t after, watcher->Revision());
+  EXPECT_EQ(after, before + 1);
+  EXPECT_LT(took, absl::Seconds(1));
+  if (postgres()) EXPECT_TRUE(signalled) << "no NOTIFY within 2 s";
+  // CancelWait ends a wait at once (the store watcher's shutdown).
+  std::thread cancel([&] {
+    absl::SleepFor(absl::Milliseconds(50));
+    watcher->CancelWait();
+  });
+  const absl::Time wait_start = absl::Now();
+  EXPECT_FALSE(watcher->WaitForChange(absl::Seconds(20)));
+  cancel.join();
+  EXPECT_LT(absl::Now() - wait_start, absl::Seconds(5));
+}
+
+TEST_P(StoreTest, ConcurrentRegistrationsOfOneLabelLetExactlyOneWin) {
+  ASSERT_OK_AND_ASSIGN(auto a, Open());
+  ASSERT_OK_AND_ASSIGN(auto b, Open());
+  for (int round = 0; round < 10; ++round) {
+    const std::string label = absl::StrCat("same-", round);
+    std::atomic<int> go{0};
+    absl::Status sa, sb;
+    std::thread ta([&] {
+      ++go;
+      while (go.load() < 2) {
+      }
+      sa = a->Add(SyntheticModel(label, 1, 200, false)).status();
+    });
+    std::thread tb([&] {
+      ++go;
+      while (go.load() < 2) {
+      }
+      sb = b->Add(SyntheticModel(label, 2, 200, false)).status();
+    });
+    ta.join();
+    tb.join();
+    EXPECT_TRUE(sa.ok() != sb.ok()) << sa << " / " << sb;
+    const absl::Status& lost = sa.ok() ? sb : sa;
+    EXPECT_THAT(lost, StatusIs(absl::StatusCode::kAlreadyExists,
+                               HasSubstr(label)));
+  }
+  ASSERT_OK_AND_ASSIGN(auto all, a->List());
+  EXPECT_THAT(all, SizeIs(10));
+  ASSERT_OK_AND_ASSIGN(std::string check, a->IntegrityCheck());
+  EXPECT_EQ(check, "ok");
+}
+
+TEST_P(StoreTest, ForeignDatabaseIsFailedPrecondition) {
+  ASSERT_EQ(RawExec(postgres() ? "CREATE TABLE discern_models(id INTEGER)"
+                               : "CREATE TABLE invoices(id INTEGER)"),
+            "");
+  EXPECT_THAT(Open(), StatusIs(absl::StatusCode::kFailedPrecondition,
+                               HasSubstr(postgres() ? "discern_models"
+                                                    : "invoices")));
+}
+
+TEST(SqliteModelStore, Version1FileIsMigratedAndReadOnlyOneStillReads) {
+  const auto path = (ScratchDir() / "models.db").string();
+  int64_t id = 0;
+  {
+    ASSERT_OK_AND_ASSIGN(auto store, ModelStore::Open(path));
+    ASSERT_OK_AND_ASSIGN(id, store->Add(SyntheticModel("old", 1, 10, false)));
+  }
+  // Make it what a version 1 build wrote: no revision table or triggers.
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db,
+                         "DROP TRIGGER models_inserted; DROP TRIGGER "
+                         "models_updated; DROP TRIGGER models_deleted; DROP "
+                         "TABLE revision; UPDATE schema_version SET version = 1",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(db);
+  {
+    // Read-only: left as it is, still readable, with a revision to watch.
+    ASSERT_OK_AND_ASSIGN(auto store,
+                         ModelStore::Open(path, {.read_only = true}));
+    ASSERT_OK_AND_ASSIGN(int version, store->SchemaVersion());
+    EXPECT_EQ(version, 1);
+    EXPECT_OK(store->Get(id).status());
+    EXPECT_OK(store->Revision().status());
+  }
+  ASSERT_OK_AND_ASSIGN(auto store, ModelStore::Open(path));
+  ASSERT_OK_AND_ASSIGN(int version, store->SchemaVersion());
+  EXPECT_EQ(version, 2);
+  ASSERT_OK_AND_ASSIGN(int64_t r0, store->Revision());
+  ASSERT_OK(store->Delete(id));
+  ASSERT_OK_AND_ASSIGN(int64_t r1, store->Revision());
+  EXPECT_EQ(r1, r0 + 1);
+}
+
+TEST(PostgresModelStore, PasswordsAreMaskedInDescriptions) {
+  EXPECT_EQ(PostgresModelStore::MaskPassword(
+                "postgresql://discern:s3cret@db.example:5432/models"),
+            "postgresql://discern:***@db.example:5432/models");
+  EXPECT_EQ(PostgresModelStore::MaskPassword(
+                "postgresql:///models?host=/run/pg&password=s3cret&port=1"),
+            "postgresql:///models?host=/run/pg&password=***&port=1");
+  EXPECT_EQ(PostgresModelStore::MaskPassword("postgresql://u@h/db"),
+            "postgresql://u@h/db");
+}
+
+TEST(PostgresModelStore, UnreachableServerIsUnavailableAtOnce) {
+  const auto dir = ScratchDir();
+  const absl::Time start = absl::Now();
+  EXPECT_THAT(ModelStore::Open("postgresql:///nothing?host=" + dir.string() +
+                               "&port=1"),
+              StatusIs(absl::StatusCode::kUnavailable,
+                       HasSubstr("cannot connect to PostgreSQL")));
+  EXPECT_LT(absl::Now() - start, absl::Seconds(5));
+}
+
+TEST(PostgresModelStore, WriterBlockedPastTheLockTimeoutIsUnavailableWhileReadsGoOn) {
+  std::string why;
+  discern::testing::PostgresServer* pg = SharedPostgres(&why);
+  if (pg == nullptr) DISCERN_SKIP_OR_FAIL_WITHOUT_POSTGRES(why);
+  ASSERT_OK(pg->CreateDatabase("lock_test"));
+  ASSERT_OK_AND_ASSIGN(auto store, ModelStore::Open(pg->Uri("lock_test"),
+                                                    {.busy_timeout_ms = 200}));
+  ASSERT_OK_AND_ASSIGN(int64_t id,
+                       store->Add(SyntheticModel("a", 1, 10, false)));
+  // Another connection holds a lock that writers need and readers do not.
+  PGconn* other = PQconnectdb(pg->Uri("lock_test").c_str());
+  ASSERT_EQ(PQstatus(other), CONNECTION_OK);
+  PQclear(PQexec(other, "BEGIN; LOCK TABLE discern_models IN EXCLUSIVE MODE"));
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_THAT(store->Add(SyntheticModel("b", 2, 10, false)),
+              StatusIs(absl::StatusCode::kUnavailable, HasSubstr("lock")));
+  const double waited_ms = std::chrono::duration<double, std::milli>(
+                               std::chrono::steady_clock::now() - start)
+                               .count();
+  EXPECT_GE(waited_ms, 150.0);
+  EXPECT_OK(store->Get(id).status());
+  PQclear(PQexec(other, "ROLLBACK"));
+  PQfinish(other);
+  EXPECT_OK(store->Add(SyntheticModel("b", 2, 10, false)).status());
+}
+
+TEST(PostgresModelStore, ServerRestartIsUnavailableThenReconnects) {
+  std::string why;
+  std::unique_ptr<discern::testing::PostgresServer> pg =
+      discern::testing::PostgresServer::Start(&why);
+  if (pg == nullptr) DISCERN_SKIP_OR_FAIL_WITHOUT_POSTGRES(why);
+  ASSERT_OK(pg->CreateDatabase("restart"));
+  ASSERT_OK_AND_ASSIGN(auto store, ModelStore::Open(pg->Uri("restart")));
+  ASSERT_OK_AND_ASSIGN(int64_t id,
+                       store->Add(SyntheticModel("a", 1, 10, false)));
+  ASSERT_OK(pg->Stop());
+  // Down: every call fails fast with UNAVAILABLE (back-off between attempts).
+  const absl::Time start = absl::Now();
+  EXPECT_THAT(store->Add(SyntheticModel("b", 2, 10, false)),
+              StatusIs(absl::StatusCode::kUnavailable, ::testing::_));
+  EXPECT_THAT(store->Get(id), StatusIs(absl::StatusCode::kUnavailable, ::testing::_));
+  EXPECT_THAT(store->Revision(), StatusIs(absl::StatusCode::kUnavailable, ::testing::_));
+  EXPECT_LT(absl::Now() - start, absl::Seconds(5));
+  ASSERT_OK(pg->Restart());
+  // Back: within the back-off's 5 s ceiling the calls work again, on fresh
+  // connections.
+  absl::Status added;
+  for (int i = 0; i < 100; ++i) {
+    added = store->Add(SyntheticModel("b", 2, 10, false)).status();
+    if (added.ok()) break;
+    absl::SleepFor(absl::Milliseconds(100));
+  }
+  EXPECT_OK(added);
+  ASSERT_OK_AND_ASSIGN(auto all, store->List());
+  EXPECT_THAT(all, SizeIs(2));
+}
+
+DISCERN_STORE_BACKENDS(StoreTest);
 
 }  // namespace
 }  // namespace discern::store
