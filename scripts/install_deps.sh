@@ -14,6 +14,8 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # model store, JSON, client CLI, metrics endpoint, config
   libsqlite3-dev nlohmann-json3-dev libcli11-dev libcpp-httplib-dev libyaml-cpp-dev
+  # the PostgreSQL model store (libpq) and the real PostgreSQL 15 server its tests start (initdb, pg_ctl)
+  libpq-dev postgresql
   # OpenCV XML and PCL grabber XML intrinsics files
   libtinyxml2-dev
   # JPEG decoding that refuses corrupt or cut data (core/io)

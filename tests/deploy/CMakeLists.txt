@@ -38,3 +38,16 @@ if(TARGET discern_server_lib AND TARGET discern_synth)
     DEPS discern::server_lib discern::synth
     TIMEOUT 120 LABELS deploy)
 endif()
+
+if(TARGET discern_server_lib AND TARGET discern_synth AND TARGET discern-server)
+  # Replicas that agree: three discern-server processes on one store (a SQLite file; a database on a real
+  # PostgreSQL the test starts) see each other's registrations and deletions within a second; and the faults
+  # of a PostgreSQL store (database stopped while streaming, SIGKILL during registrations, one label from two
+  # replicas at once, a restored older backup).
+  discern_cc_test(NAME deploy_replicas_test
+    SRCS replicas_test.cc
+    DEPS discern::server_lib discern::synth discern::testing_postgres PkgConfig::HTTPLIB
+    TIMEOUT 300 LABELS deploy)
+  target_compile_definitions(deploy_replicas_test PRIVATE DISCERN_SERVER_BINARY="$<TARGET_FILE:discern-server>")
+  add_dependencies(deploy_replicas_test discern-server)
+endif()

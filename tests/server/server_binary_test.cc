@@ -22,6 +22,7 @@
 #include "gtest/gtest.h"
 #include "tests/server/server_test_util.h"
 #include "tests/testing/sanitizers.h"
+#include "tests/testing/server_process.h"
 
 #ifndef DISCERN_SERVER_BINARY
 #error "DISCERN_SERVER_BINARY must name the discern-server executable"
@@ -33,76 +34,12 @@ namespace {
 constexpr double kSlowdown = ::discern::testing::kSanitizerSlowdown;
 
 // A discern-server child process with its stdout on a pipe.
-class ServerProcess {
+class ServerProcess : public ::discern::testing::ServerProcess {
  public:
-  // `env` entries ("NAME", "value") are set in the child only.
   explicit ServerProcess(
       const std::vector<std::string>& args,
-      const std::vector<std::pair<std::string, std::string>>& env = {}) {
-    int out[2];
-    if (pipe(out) != 0) return;
-    pid_ = fork();
-    if (pid_ == 0) {
-      for (const auto& [name, value] : env) {
-        setenv(name.c_str(), value.c_str(), 1);
-      }
-      dup2(out[1], STDOUT_FILENO);
-      close(out[0]);
-      close(out[1]);
-      std::vector<char*> argv;
-      static std::string binary = DISCERN_SERVER_BINARY;
-      argv.push_back(binary.data());
-      std::vector<std::string> copy = args;
-      for (std::string& a : copy) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      execv(binary.c_str(), argv.data());
-      _exit(127);
-    }
-    close(out[1]);
-    stdout_ = fdopen(out[0], "r");
-  }
-  ~ServerProcess() {
-    if (pid_ > 0 && !waited_) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-    if (stdout_ != nullptr) fclose(stdout_);
-  }
-
-  // The address from "discern-server listening on HOST:PORT", or "" when the
-  // process ends first.
-  std::string WaitForAddress() {
-    char line[512];
-    const std::regex pattern(
-        "^discern-server listening on (127\\.0\\.0\\.1:[0-9]+)\n?$");
-    while (stdout_ != nullptr &&
-           fgets(line, sizeof(line), stdout_) != nullptr) {
-      std::cmatch m;
-      if (std::regex_match(line, m, pattern)) return m[1].str();
-    }
-    return "";
-  }
-
-  void Signal(int sig) { kill(pid_, sig); }
-
-  // The exit status, or -1 when it does not exit within `timeout`.
-  int Wait(absl::Duration timeout) {
-    const absl::Time end = absl::Now() + timeout;
-    while (absl::Now() < end) {
-      int status = 0;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        waited_ = true;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      }
-      absl::SleepFor(absl::Milliseconds(20));
-    }
-    return -1;
-  }
-
- private:
-  pid_t pid_ = -1;
-  FILE* stdout_ = nullptr;
-  bool waited_ = false;
+      const std::vector<std::pair<std::string, std::string>>& env = {})
+      : ::discern::testing::ServerProcess(DISCERN_SERVER_BINARY, args, env) {}
 };
 
 std::unique_ptr<v1::Discern::Stub> Connect(const std::string& address) {
