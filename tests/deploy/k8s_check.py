@@ -1,5 +1,11 @@
 #!/usr/bin/env python3
-"""Offline check of deploy/k8s against the server and the image (issue 8, docs/deploy.md).
+"""Offline check of deploy/k8s against the server and the image (issues 8 and 21, docs/deploy.md).
+
+Two layouts are checked: the base deploy/k8s (the SQLite single-node layout, the embedded default) and the
+overlay deploy/k8s/overlays/postgres (a PostgreSQL model store: no volume, no affinity, the URI and password
+from a Secret), rendered here by a small kustomize (resources, strategic-merge patches with $patch: delete and
+null), together with the PostgreSQL StatefulSet of deploy/k8s/postgres that the overlay's example Secret
+points at.
 
 Parses every manifest and checks the fields that must agree with discern-server and deploy/Containerfile:
 the server's defaults come from the binary itself (`discern-server --helpfull`), the image's configuration
@@ -104,8 +110,198 @@ def load_manifests(k8s_dir):
     return docs, problems
 
 
-def check(docs, image_cf, defaults, image, kustomize_files):
-    """Returns the list of problems (empty when everything agrees)."""
+# The strategic-merge keys of the lists the patches touch.
+MERGE_KEYS = {"containers": "name", "initContainers": "name", "env": "name", "volumes": "name",
+              "volumeMounts": "mountPath", "ports": "containerPort"}
+
+
+def strip_directives(value):
+    if isinstance(value, dict):
+        return {k: strip_directives(v) for k, v in value.items() if not k.startswith("$")}
+    if isinstance(value, list):
+        return [strip_directives(v) for v in value]
+    return value
+
+
+def merge(base, patch):
+    """Strategic merge of `patch` into `base` (in place): maps merge, null deletes a key, the lists in
+    MERGE_KEYS merge by their key ($patch: delete removes an item), other lists are replaced."""
+    for key, value in patch.items():
+        if key.startswith("$"):
+            continue
+        if value is None:
+            base.pop(key, None)
+        elif isinstance(value, dict) and isinstance(base.get(key), dict):
+            merge(base[key], value)
+        elif isinstance(value, list) and isinstance(base.get(key), list) and key in MERGE_KEYS:
+            merge_key = MERGE_KEYS[key]
+            for item in value:
+                found = [b for b in base[key] if isinstance(b, dict) and b.get(merge_key) == item.get(merge_key)]
+                if item.get("$patch") == "delete":
+                    base[key] = [b for b in base[key] if not (isinstance(b, dict) and b in found)]
+                elif found:
+                    merge(found[0], item)
+                else:
+                    base[key].append(strip_directives(item))
+        else:
+            base[key] = strip_directives(copy.deepcopy(value))
+
+
+def render_kustomization(directory):
+    """The documents `kustomize build directory` gives, for the features these manifests use: resources
+    (files and directories), patches / patchesStrategicMerge as strategic-merge patches. Raises ValueError."""
+    directory = pathlib.Path(directory)
+    k = yaml.safe_load((directory / "kustomization.yaml").read_text())
+    docs = []
+    for resource in k.get("resources", []):
+        path = (directory / resource).resolve()
+        if path.is_dir():
+            docs += render_kustomization(path)
+        else:
+            docs += [(path.name, d) for d in yaml.safe_load_all(path.read_text()) if d is not None]
+    patches = [p["path"] if isinstance(p, dict) else p for p in k.get("patches", []) + k.get("patchesStrategicMerge", [])]
+    for patch_file in patches:
+        for patch in yaml.safe_load_all((directory / patch_file).read_text()):
+            if patch is None:
+                continue
+            name = patch.get("metadata", {}).get("name")
+            targets = [(f, d) for f, d in docs if d.get("kind") == patch.get("kind")
+                       and d.get("metadata", {}).get("name") == name]
+            if not targets:
+                raise ValueError(f"{directory.name}/{patch_file}: patches {patch.get('kind')} {name}, which the "
+                                 f"resources do not have")
+            if patch.get("$patch") == "delete":
+                docs = [(f, d) for f, d in docs if all(d is not t for _, t in targets)]
+            else:
+                for _, target in targets:
+                    merge(target, patch)
+    return docs
+
+
+def by_kind(docs):
+    out = {}
+    for f, d in docs:
+        out.setdefault(d["kind"], []).append((f, d))
+    return out
+
+
+def load_postgres_layout(root):
+    """The overlay rendered, plus the StatefulSet kustomization and the overlay's example Secret under the
+    keys _statefulset, _pg_service and _secret. Returns (docs, problems)."""
+    k8s = pathlib.Path(root) / "deploy" / "k8s"
+    overlay = k8s / "overlays" / "postgres"
+    problems = []
+    try:
+        docs = by_kind(render_kustomization(overlay))
+    except (OSError, ValueError, yaml.YAMLError) as e:
+        return {}, [f"overlays/postgres: cannot render: {e}"]
+    try:
+        pg = by_kind(render_kustomization(k8s / "postgres"))
+    except (OSError, ValueError, yaml.YAMLError) as e:
+        return {}, [f"postgres: cannot render: {e}"]
+    docs["_statefulset"] = pg.get("StatefulSet", [])
+    docs["_pg_service"] = pg.get("Service", [])
+    try:
+        docs["_secret"] = [("secret.example.yaml", d) for d in
+                           yaml.safe_load_all((overlay / "secret.example.yaml").read_text()) if d is not None]
+    except (OSError, yaml.YAMLError) as e:
+        problems.append(f"overlays/postgres/secret.example.yaml: {e}")
+        docs["_secret"] = []
+    return docs, problems
+
+
+def parse_pg_uri(uri):
+    """(user, host, port, database) of postgresql://user@host:port/db?..., or None."""
+    m = re.match(r"^postgres(?:ql)?://(?:([^:@/]*)(?::[^@/]*)?@)?([^:/?]*)(?::(\d+))?/([^?]*)", uri)
+    if not m:
+        return None
+    return m.group(1) or "", m.group(2), int(m.group(3) or 5432), m.group(4)
+
+
+def check_postgres_store(docs, c, spec, config, need):
+    """The PostgreSQL layout's store: URI and password from the Secret, the StatefulSet it points at."""
+    env = {e["name"]: e for e in c.get("env", [])}
+    store = env.get("FLAGS_model_store", {})
+    ref = store.get("valueFrom", {}).get("secretKeyRef", {})
+    if not need("value" not in store and ref.get("name") and ref.get("key"),
+                "overlays/postgres: FLAGS_model_store must come from a Secret (valueFrom.secretKeyRef), "
+                "not a literal in the manifest"):
+        return
+    secrets = [d for _, d in docs.get("_secret", []) if d.get("kind") == "Secret"]
+    if not need(len(secrets) == 1 and secrets[0].get("metadata", {}).get("name") == ref["name"],
+                f"overlays/postgres: secret.example.yaml does not show the Secret {ref['name']!r} the pods read"):
+        return
+    data = secrets[0].get("stringData", {})
+    uri = str(data.get(ref["key"], ""))
+    need(uri.startswith("postgresql://") or uri.startswith("postgres://"),
+         f"overlays/postgres: the Secret's {ref['key']!r} is {uri!r}, not a postgresql:// URI")
+    # The password: a file on a volume of that Secret, whose key exists.
+    password_file = config.get("model_store_password_file", "")
+    mounts = {m["mountPath"].rstrip("/"): m["name"] for m in c.get("volumeMounts", [])}
+    volumes = {v["name"]: v for v in spec.get("volumes", [])}
+    folder, _, key = password_file.rpartition("/")
+    volume = volumes.get(mounts.get(folder, ""), {})
+    if need(volume.get("secret", {}).get("secretName") == ref["name"],
+            f"overlays/postgres: model_store_password_file {password_file!r} is not on a volume of the "
+            f"Secret {ref['name']!r}"):
+        need(key in data, f"overlays/postgres: the Secret has no key {key!r} for model_store_password_file")
+        mode = volume["secret"].get("defaultMode", 0o644)
+        need(mode & 0o044, f"overlays/postgres: the Secret volume's defaultMode {oct(mode)} is readable by "
+                           f"neither the group (fsGroup) nor others")
+    for v in spec.get("volumes", []):
+        need("persistentVolumeClaim" not in v,
+             f"overlays/postgres: volume {v['name']!r} still claims a PersistentVolumeClaim")
+    need("podAffinity" not in spec.get("affinity", {}),
+         "overlays/postgres: the pods still must share a node (podAffinity): nothing needs that any more")
+    # The StatefulSet the example URI reaches.
+    parsed = parse_pg_uri(uri)
+    sts = docs.get("_statefulset", [])
+    services = docs.get("_pg_service", [])
+    if not (need(parsed is not None, f"overlays/postgres: cannot parse the example URI {uri!r}")
+            and need(len(sts) == 1, f"postgres: expected one StatefulSet, found {len(sts)}")
+            and need(len(services) == 1, f"postgres: expected one Service, found {len(services)}")):
+        return
+    user, host, port, database = parsed
+    sts, service = sts[0][1], services[0][1]
+    need(sts.get("apiVersion") == "apps/v1", f"postgres: StatefulSet apiVersion {sts.get('apiVersion')}")
+    need(service["metadata"]["name"] == host,
+         f"postgres: the Service is {service['metadata']['name']!r}, the example URI's host {host!r}")
+    need(sts["spec"].get("serviceName") == service["metadata"]["name"],
+         f"postgres: StatefulSet serviceName {sts['spec'].get('serviceName')!r} != the Service")
+    pod = sts["spec"]["template"]
+    labels = pod.get("metadata", {}).get("labels", {})
+    selector = service["spec"].get("selector", {})
+    need(selector and all(labels.get(k) == v for k, v in selector.items()),
+         "postgres: the Service's selector does not match the StatefulSet's pods")
+    pg = pod["spec"]["containers"][0]
+    ports = {p.get("name"): p["containerPort"] for p in pg.get("ports", [])}
+    service_ports = {p.get("port"): p.get("targetPort") for p in service["spec"].get("ports", [])}
+    if need(port in service_ports, f"postgres: the Service has no port {port} (the example URI's)"):
+        target = service_ports[port]
+        need((ports.get(target) if isinstance(target, str) else target) == 5432,
+             f"postgres: Service port {port} does not reach the container's 5432")
+    pg_env = {e["name"]: e.get("value") for e in pg.get("env", [])}
+    need(pg_env.get("POSTGRES_USER") == user,
+         f"postgres: POSTGRES_USER {pg_env.get('POSTGRES_USER')!r} != the example URI's user {user!r}")
+    need(pg_env.get("POSTGRES_DB") == database,
+         f"postgres: POSTGRES_DB {pg_env.get('POSTGRES_DB')!r} != the example URI's database {database!r}")
+    claims = {t["metadata"]["name"]: t for t in sts["spec"].get("volumeClaimTemplates", [])}
+    data_mounts = [m for m in pg.get("volumeMounts", []) if m["name"] in claims]
+    if need(len(data_mounts) == 1, "postgres: the data directory is not on a volumeClaimTemplate"):
+        pgdata = pg_env.get("PGDATA") or data_mounts[0]["mountPath"]
+        need(pgdata.startswith(data_mounts[0]["mountPath"].rstrip("/") + "/"),
+             f"postgres: PGDATA {pgdata!r} is not a folder below the volume {data_mounts[0]['mountPath']!r} "
+             f"(initdb refuses a volume root with lost+found)")
+        need(claims[data_mounts[0]["name"]]["spec"].get("accessModes") == ["ReadWriteOnce"],
+             "postgres: the data volume should be ReadWriteOnce")
+    args = " ".join(str(a) for a in pg.get("args", []))
+    need("fsync=off" not in args and "synchronous_commit=off" not in args,
+         "postgres: fsync / synchronous_commit turned off: acknowledged registrations could be lost")
+
+
+def check(docs, image_cf, defaults, image, kustomize_files, layout="sqlite"):
+    """Returns the list of problems (empty when everything agrees). `layout`: "sqlite" (the base) or
+    "postgres" (the overlay, with the StatefulSet)."""
     problems = []
 
     def need(cond, message):
@@ -113,7 +309,12 @@ def check(docs, image_cf, defaults, image, kustomize_files):
             problems.append(message)
         return cond
 
-    for kind, api in EXPECTED_KINDS.items():
+    expected = dict(EXPECTED_KINDS)
+    if layout == "postgres":
+        expected.pop("PersistentVolumeClaim")
+        need(not docs.get("PersistentVolumeClaim"),
+             "overlays/postgres: the model store volume's PersistentVolumeClaim is still there")
+    for kind, api in expected.items():
         found = docs.get(kind, [])
         if need(len(found) == 1, f"{kind}: expected exactly one, found {len(found)}"):
             need(found[0][1]["apiVersion"] == api, f"{kind}: apiVersion {found[0][1]['apiVersion']}, expected {api}")
@@ -122,7 +323,7 @@ def check(docs, image_cf, defaults, image, kustomize_files):
     deployment = docs["Deployment"][0][1]
     service = docs["Service"][0][1]
     hpa = docs["HorizontalPodAutoscaler"][0][1]
-    pvc = docs["PersistentVolumeClaim"][0][1]
+    pvc = docs["PersistentVolumeClaim"][0][1] if layout == "sqlite" else None
 
     if kustomize_files is not None:
         resources = docs.get("Kustomization", [(None, {})])[0][1].get("resources", [])
@@ -150,7 +351,8 @@ def check(docs, image_cf, defaults, image, kustomize_files):
     # Effective configuration: server default < image ENV < Deployment env.
     config = dict(defaults)
     for source, env in (("Containerfile ENV", image_cf["env"]),
-                        ("Deployment env", {e["name"]: str(e.get("value", "")) for e in c.get("env", [])})):
+                        ("Deployment env", {e["name"]: str(e.get("value", "<from " + str(list(e.get(
+                            "valueFrom", {"nothing": 0}))[0]) + ">")) for e in c.get("env", [])})):
         for key, value in env.items():
             if not key.startswith("FLAGS_"):
                 continue
@@ -209,17 +411,26 @@ def check(docs, image_cf, defaults, image, kustomize_files):
         for what in ("cpu", "memory"):
             need(what in resources.get(part, {}), f"Deployment: resources.{part}.{what} missing")
 
-    # The model store file lies on the PVC-backed volume, which the image declares as a VOLUME.
+    # SQLite: the model store file lies on the PVC-backed volume, which the image declares as a VOLUME, and
+    # (ReadWriteOnce) every replica must run on the node that mounts it.
+    # PostgreSQL: the URI and password from a Secret, no volume, no affinity (check_postgres_store).
     store = config["model_store"]
     mounts = {m["name"]: m["mountPath"] for m in c.get("volumeMounts", [])}
     volumes = {v["name"]: v for v in spec.get("volumes", [])}
     holder = [n for n, p in mounts.items() if store.startswith(p.rstrip("/") + "/")]
-    if need(len(holder) == 1, f"Deployment: no volumeMount holds model_store {store}"):
+    if layout == "postgres":
+        check_postgres_store(docs, c, spec, config, need)
+    elif need(len(holder) == 1, f"Deployment: no volumeMount holds model_store {store}"):
         claim = volumes.get(holder[0], {}).get("persistentVolumeClaim", {}).get("claimName")
         need(claim == pvc["metadata"]["name"],
              f"Deployment: the model store volume claims {claim!r}, the PVC is {pvc['metadata']['name']!r}")
         need(mounts[holder[0]] in image_cf["volume"],
              f"Containerfile: VOLUME {image_cf['volume']} lacks the model store folder {mounts[holder[0]]}")
+        affinity = spec.get("affinity", {}).get("podAffinity", {}).get(
+            "requiredDuringSchedulingIgnoredDuringExecution", [])
+        need(any(t.get("topologyKey") == "kubernetes.io/hostname" for t in affinity),
+             "Deployment: the replicas share a ReadWriteOnce volume but no required podAffinity keeps them on "
+             "one node")
 
     uid = (image_cf["user"] or "").split(":")[0]
     need(uid.isdigit() and uid != "0", f"Containerfile: USER {image_cf['user']!r} is not a numeric non-root uid")
@@ -291,6 +502,61 @@ def mutations():
             name="other")),
         ("root user", lambda d, i: i.update(user="root")),
         ("connection age off", lambda d, i: env(d, "FLAGS_max_connection_age_s", "0")),
+        ("affinity dropped", lambda d, i: dep(d)["spec"]["template"]["spec"].pop("affinity")),
+    ]
+
+
+def postgres_mutations():
+    """The same for the PostgreSQL layout."""
+
+    def dep(docs):
+        return docs["Deployment"][0][1]
+
+    def pod(docs):
+        return dep(docs)["spec"]["template"]["spec"]
+
+    def ctr(docs):
+        return pod(docs)["containers"][0]
+
+    def env(docs, name):
+        return [e for e in ctr(docs)["env"] if e["name"] == name][0]
+
+    def sts(docs):
+        return docs["_statefulset"][0][1]
+
+    def sts_env(docs, name, value):
+        for e in sts(docs)["spec"]["template"]["spec"]["containers"][0]["env"]:
+            if e["name"] == name:
+                e["value"] = value
+
+    def pvc_kept(docs, image):
+        docs["PersistentVolumeClaim"] = [("pvc.yaml", {"apiVersion": "v1", "kind": "PersistentVolumeClaim",
+                                                       "metadata": {"name": "discern-models"}})]
+
+    def literal_store(docs, image):
+        e = env(docs, "FLAGS_model_store")
+        e.pop("valueFrom")
+        e["value"] = "postgresql://discern:secret@db/discern"
+
+    return [
+        ("PVC kept", pvc_kept),
+        ("affinity kept", lambda d, i: pod(d).update(affinity={"podAffinity": {
+            "requiredDuringSchedulingIgnoredDuringExecution": [{"topologyKey": "kubernetes.io/hostname"}]}})),
+        ("store literal in env", literal_store),
+        ("other secret", lambda d, i: env(d, "FLAGS_model_store")["valueFrom"]["secretKeyRef"].update(
+            name="other")),
+        ("password off the secret", lambda d, i: env(d, "FLAGS_model_store_password_file").update(
+            value="/tmp/password")),
+        ("secret unreadable", lambda d, i: [v for v in pod(d)["volumes"] if "secret" in v][0]["secret"].update(
+            defaultMode=0o400)),
+        ("URI not postgresql", lambda d, i: d["_secret"][0][1]["stringData"].update(uri="/var/lib/models.db")),
+        ("URI host elsewhere", lambda d, i: d["_secret"][0][1]["stringData"].update(
+            uri="postgresql://discern@db.other:5432/discern")),
+        ("database renamed", lambda d, i: sts_env(d, "POSTGRES_DB", "models")),
+        ("PGDATA on the volume root", lambda d, i: sts_env(d, "PGDATA", "/var/lib/postgresql/data")),
+        ("fsync off", lambda d, i: sts(d)["spec"]["template"]["spec"]["containers"][0]["args"].extend(
+            ["-c", "fsync=off"])),
+        ("service port moved", lambda d, i: d["_pg_service"][0][1]["spec"]["ports"][0].update(port=5433)),
     ]
 
 
@@ -316,30 +582,43 @@ def main():
     if (k8s_dir / "kustomization.yaml").exists():
         kustomize = [f.name for f in sorted(k8s_dir.glob("*.yaml")) if f.name != "kustomization.yaml"]
 
+    pg_docs, pg_problems = load_postgres_layout(root)
+
     if args.self_test:
-        if problems or check(docs, image_cf, defaults, image, kustomize):
+        if (problems or check(docs, image_cf, defaults, image, kustomize) or pg_problems
+                or check(pg_docs, image_cf, defaults, image, None, "postgres")):
             print("FAIL: the manifests themselves do not pass; run without --self-test")
             return 1
-        missed = 0
-        for what, mutate in mutations():
-            d, i = copy.deepcopy(docs), copy.deepcopy(image_cf)
-            mutate(d, i)
-            found = check(d, i, defaults, image, kustomize)
-            print(f"{'ok  ' if found else 'MISS'} - {what}: {found[0] if found else 'not detected'}")
-            missed += not found
-        print(f"{len(mutations()) - missed} passed, {missed} failed")
+        missed = total = 0
+        for layout, base, kust, cases in (("sqlite", docs, kustomize, mutations()),
+                                          ("postgres", pg_docs, None, postgres_mutations())):
+            for what, mutate in cases:
+                d, i = copy.deepcopy(base), copy.deepcopy(image_cf)
+                mutate(d, i)
+                found = check(d, i, defaults, image, kust, layout)
+                print(f"{'ok  ' if found else 'MISS'} - {layout}: {what}: {found[0] if found else 'not detected'}")
+                missed += not found
+                total += 1
+        print(f"{total - missed} passed, {missed} failed")
         return 1 if missed else 0
 
     problems += check(docs, image_cf, defaults, image, kustomize)
+    pg_problems += check(pg_docs, image_cf, defaults, image, None, "postgres") if pg_docs else []
     print(f"server defaults: port={defaults['port']} metrics_port={defaults['metrics_port']} "
           f"shutdown_grace_s={defaults['shutdown_grace_s']} max_connection_age_s={defaults['max_connection_age_s']}; "
           f"image {image}")
     for kind, found in sorted(docs.items()):
         print(f"parsed {kind} {found[0][1].get('metadata', {}).get('name', '')} ({found[0][0]})")
+    for kind, found in sorted(pg_docs.items()):
+        for f, d in found:
+            print(f"rendered overlays/postgres: {d.get('kind')} {d.get('metadata', {}).get('name', '')} ({f})")
     for p in problems:
-        print(f"FAIL: {p}")
-    print("k8s_check: " + ("all fields agree" if not problems else f"{len(problems)} problem(s)"))
-    return 1 if problems else 0
+        print(f"FAIL: sqlite layout: {p}")
+    for p in pg_problems:
+        print(f"FAIL: postgres layout: {p}")
+    both = len(problems) + len(pg_problems)
+    print("k8s_check: " + ("all fields agree in both layouts" if not both else f"{both} problem(s)"))
+    return 1 if both else 0
 
 
 if __name__ == "__main__":

@@ -3,8 +3,11 @@
 # its own model store, and discern-client's client-side round-robin over `--server a,b,c`.
 # Checks (one line each, then "N passed, N failed"):
 #   - a stream through the comma list gets every result, counted by the replicas' metrics endpoints;
-#   - a model registered through the list is stored by exactly one replica, and only that replica lists it:
-#     replicas do not share object models (docs/deploy.md, "How replicas share object models").
+#   - with a store each, a model registered through the list is stored by exactly one replica, and only that
+#     replica lists it (docs/deploy.md, "How replicas share object models": replicas share models by sharing a
+#     store);
+#   - two servers on one store file: a model registered through one is recognised by the other within seconds
+#     without a restart (live reload; tests/deploy/replicas_test.cc measures it, and runs PostgreSQL too).
 # Usage: multi_replica_test.sh DISCERN_SERVER DISCERN_CLIENT
 set -euo pipefail
 SERVER_BIN=$1
@@ -107,8 +110,8 @@ done
 check "the registered model is held by exactly one replica ($holders of 3)" test "$holders" -eq 1
 
 # Two servers on one store file (what the Kubernetes Deployment's replicas do on their shared volume): the
-# second loads the models it finds at start; a model registered later through the first is listed by both
-# (ListObjects reads the file) but recognised only by the first until the second restarts (discern_models).
+# second loads the models it finds at start; a model registered later through the first is listed by both and,
+# by live reload, recognised by both (discern_models) without a restart.
 if [ "$holder" -gt 0 ]; then
   "$SERVER_BIN" --port 0 --metrics_port 0 --model_store "$WORK/replica$holder.db" \
     >"$WORK/shared.out" 2>"$WORK/shared.log" &
@@ -124,10 +127,17 @@ if [ "$holder" -gt 0 ]; then
   "$CLIENT_BIN" --server "${addresses[$((holder - 1))]}" register --label registered-later \
     --image "$(ls "$WORK"/synth/rgb/*.png | head -n1)" >>"$WORK/register.out" 2>&1
   check "it lists a model registered later through the first server" test "$(listed "$shared" registered-later)" -eq 1
+  shared_models=0
+  for _ in $(seq 1 50); do  # live reload: SQLite's change counter is read every 200 ms
+    shared_models=$(gauge "$shared_metrics" discern_models)
+    [ "$shared_models" -eq 2 ] && break
+    sleep 0.1
+  done
   first_models=$(gauge "${metrics[$((holder - 1))]}" discern_models)
-  shared_models=$(gauge "$shared_metrics" discern_models)
-  check "but only the first recognises it until a restart (discern_models $first_models vs $shared_models)" \
-    test "$first_models" -eq 2 -a "$shared_models" -eq 1
+  check "and both recognise it without a restart (discern_models $first_models and $shared_models)" \
+    test "$first_models" -eq 2 -a "$shared_models" -eq 2
+  revisions="$(gauge "${metrics[$((holder - 1))]}" discern_model_store_revision) $(gauge "$shared_metrics" discern_model_store_revision)"
+  check "at the same store revision ($revisions)" test "${revisions% *}" -eq "${revisions#* }"
 fi
 
 echo "multi_replica: $pass passed, $fail failed"

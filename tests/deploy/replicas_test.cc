@@ -26,6 +26,7 @@
 #include "grpcpp/create_channel.h"
 #include "gtest/gtest.h"
 #include "httplib.h"
+#include "tests/core/store/store_test_util.h"
 #include "tests/server/server_test_util.h"
 #include "tests/testing/postgres_server.h"
 #include "tests/testing/sanitizers.h"
@@ -152,6 +153,11 @@ std::string MetricValue(const std::string& metrics_address,
   return "";
 }
 
+double Percentile(std::vector<double> v, double p) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(p * v.size()))];
+}
+
 class ReplicasTest : public ::testing::TestWithParam<Backend> {
  protected:
   void SetUp() override {
@@ -266,26 +272,12 @@ TEST_P(ReplicasTest, RegistrationAndDeletionReachEveryReplicaWithinOneSecond) {
 }
 
 // 100 registrations through A: the time until C's recognizer holds each, p50
-// and p99 (target: p99 under 1 s); and C's analysis latency meanwhile against
-// its latency with no registrations.
+// and p99 (target: p99 under 1 s).
 TEST_P(ReplicasTest, HundredRegistrationsAreVisibleOnOtherReplicasWithinASecond) {
   StartReplicas(3);
   v1::Discern::Stub* a = replica(0).stub.get();
   v1::Discern::Stub* c = replica(2).stub.get();
   constexpr int kRegistrations = 100;
-  // C's analysis latency, before and while the registrations stream in.
-  auto analyse_ms = [&] {
-    const absl::Time start = absl::Now();
-    (void)Detected(c);
-    return absl::ToDoubleMilliseconds(absl::Now() - start);
-  };
-  std::vector<double> quiet;
-  for (int i = 0; i < 8; ++i) quiet.push_back(analyse_ms());
-  std::atomic<bool> done{false};
-  std::vector<double> busy;
-  std::thread analyses([&] {
-    while (!done.load()) busy.push_back(analyse_ms());
-  });
   std::vector<double> visible_ms;
   for (int k = 1; k <= kRegistrations; ++k) {
     ASSERT_TRUE(Register(a, absl::StrCat("object-", k), nullptr, k % 2).ok());
@@ -296,26 +288,66 @@ TEST_P(ReplicasTest, HundredRegistrationsAreVisibleOnOtherReplicasWithinASecond)
                                           << " never reached C";
     visible_ms.push_back(absl::ToDoubleMilliseconds(took));
   }
-  done = true;
-  analyses.join();
-  auto percentile = [](std::vector<double> v, double p) {
-    std::sort(v.begin(), v.end());
-    return v[std::min(v.size() - 1, static_cast<size_t>(p * v.size()))];
-  };
   std::printf(
       "%s: %d registrations via A visible on C after p50 %.1f ms, p99 %.1f "
-      "ms, max %.1f ms; C's analyses p50 %.1f ms quiet, %.1f ms during the "
-      "registrations (%zu analyses)\n",
+      "ms, max %.1f ms\n",
       GetParam() == Backend::kSqlite ? "sqlite" : "postgresql",
-      kRegistrations, percentile(visible_ms, 0.5), percentile(visible_ms, 0.99),
-      percentile(visible_ms, 1.0), percentile(quiet, 0.5), percentile(busy, 0.5),
-      busy.size());
-  EXPECT_LT(percentile(visible_ms, 0.99), 1000.0 * kSlowdown);
-  // The recognizer's updates do not pause analyses (the two cores are shared
-  // with A's SIFT of every registration, so only a gross stall fails this).
-  ASSERT_FALSE(busy.empty());
-  EXPECT_LT(percentile(busy, 0.5), 3.0 * percentile(quiet, 0.5) + 250.0);
+      kRegistrations, Percentile(visible_ms, 0.5), Percentile(visible_ms, 0.99),
+      Percentile(visible_ms, 1.0));
+  EXPECT_LT(Percentile(visible_ms, 0.99), 1000.0 * kSlowdown);
   EXPECT_EQ(Listed(c).size(), static_cast<size_t>(kRegistrations));
+}
+
+// The reload does not pause analyses: C's analysis latency while 100 models
+// stream into the store (written by this process, so that the only extra work
+// on C is applying them) against its latency with none.
+TEST_P(ReplicasTest, AnalysisLatencyHoldsWhileModelsStreamIn) {
+  StartReplicas(1);
+  v1::Discern::Stub* c = replica(0).stub.get();
+  ASSERT_TRUE(Register(c, "seed").ok());
+  auto analyse_ms = [&] {
+    const absl::Time start = absl::Now();
+    EXPECT_EQ(Detected(c).count("seed"), 1u);
+    return absl::ToDoubleMilliseconds(absl::Now() - start);
+  };
+  std::vector<double> quiet;
+  for (int i = 0; i < 12; ++i) quiet.push_back(analyse_ms());
+  ASSERT_OK_AND_ASSIGN(std::unique_ptr<store::ModelStore> store,
+                       store::ModelStore::Open(location_));
+  std::atomic<bool> done{false};
+  std::atomic<int> added{0};
+  std::thread writer([&] {
+    for (int k = 0; k < 100 && !done.load(); ++k) {
+      if (store->Add(store::SyntheticModel(absl::StrCat("streamed-", k), k + 1,
+                                           300, false))
+              .ok()) {
+        ++added;
+      }
+      absl::SleepFor(absl::Milliseconds(50));
+    }
+  });
+  std::vector<double> busy;
+  while (added.load() < 100 && busy.size() < 200) busy.push_back(analyse_ms());
+  done = true;
+  writer.join();
+  ASSERT_GE(WaitFor(absl::Seconds(10),
+                    [&] { return Info(c).model_count() == 101u; }),
+            absl::ZeroDuration());
+  // The same index size as at the end of the stream, nothing streaming.
+  std::vector<double> after;
+  for (int i = 0; i < 12; ++i) after.push_back(analyse_ms());
+  std::printf(
+      "%s: C's analyses p50 %.1f ms quiet with 1 model, %.1f ms while %d "
+      "models streamed in (%zu analyses), %.1f ms after with all of them\n",
+      GetParam() == Backend::kSqlite ? "sqlite" : "postgresql",
+      Percentile(quiet, 0.5), Percentile(busy, 0.5), added.load(), busy.size(),
+      Percentile(after, 0.5));
+  ASSERT_FALSE(busy.empty());
+  // A pause for the reload would cost whole analyses; the index growing to
+  // 100 more models is what `after` measures.
+  EXPECT_LT(Percentile(busy, 0.5),
+            2.0 * std::max(Percentile(quiet, 0.5), Percentile(after, 0.5)) +
+                100.0);
 }
 
 // Two replicas registering one label at the same instant: one wins, the other
