@@ -1,8 +1,9 @@
-// The crash test of the model store: a child process registers models in a loop
-// and is killed with SIGKILL at random instants; after every kill the parent
-// checks the file's integrity and that every registration the child
-// acknowledged (reported on a pipe after Add returned) is present with exactly
-// the content it wrote.
+// The crash test of the model store, for both back ends: a child process
+// registers models in a loop and is killed with SIGKILL at random instants;
+// after every kill the parent checks the store's integrity and that every
+// registration the child acknowledged (reported on a pipe after Add returned)
+// is present with exactly the content it wrote, and that nothing half-written
+// is visible.
 
 #include <signal.h>
 #include <sys/wait.h>
@@ -17,6 +18,7 @@
 #include "core/store/model_store.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "tests/core/store/store_backends.h"
 #include "tests/core/store/store_test_util.h"
 #include "tests/testing/status_matchers.h"
 
@@ -49,12 +51,14 @@ int KeypointsOf(int k) { return 50 + (k * 37) % 400; }
   _exit(0);
 }
 
-TEST(ModelStoreDurability, AcknowledgedModelsSurviveSigkillAtRandomInstants) {
-  const std::string path = (ScratchDir() / "models.db").string();
+using ModelStoreDurability = StoreTest;
+
+TEST_P(ModelStoreDurability, AcknowledgedModelsSurviveSigkillAtRandomInstants) {
+  const std::string path = Location();
   { ASSERT_OK(ModelStore::Open(path).status()); }
   std::mt19937 rng(20260101);
   std::uniform_int_distribution<int> delay_us(2000, 300000);
-  constexpr int kRounds = 30;
+  const int kRounds = postgres() ? 20 : 30;
   int total_acknowledged = 0, rounds_with_ack = 0;
   std::map<int64_t, std::pair<int, int>> all_acknowledged;  // id -> (round, k)
   for (int round = 0; round < kRounds; ++round) {
@@ -123,6 +127,8 @@ TEST(ModelStoreDurability, AcknowledgedModelsSurviveSigkillAtRandomInstants) {
   EXPECT_GE(rounds_with_ack, kRounds / 2)
       << "the writer rarely got to commit: the test proves little";
 }
+
+DISCERN_STORE_BACKENDS(ModelStoreDurability);
 
 }  // namespace
 }  // namespace discern::store

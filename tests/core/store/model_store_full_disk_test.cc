@@ -3,11 +3,14 @@
 // before it still reads back byte-identical, from the same store object and
 // from a freshly opened one; once space is freed, registrations work again.
 //
-// Two ways to fill the store: SQLite's page limit (max_size_bytes, everywhere)
-// and a real full file system (a 1 MiB tmpfs mounted in a private mount
-// namespace of a forked child, with a ballast file that is deleted
-// afterwards; skipped where the process may not mount, i.e.
-// without CAP_SYS_ADMIN).
+// Both back ends, two ways to fill the store: the store's size limit
+// (max_size_bytes: SQLite's page limit; PostgreSQL's bytes of stored views)
+// and a real full file system, a 1 MiB tmpfs mounted in a private mount
+// namespace (SQLite: of a forked child that holds the store file there, with a
+// ballast file deleted afterwards; PostgreSQL: of the server, whose tablespace
+// for the store's tables lies there, with a ballast table dropped
+// afterwards). Skipped where the process may not mount, i.e. without
+// CAP_SYS_ADMIN.
 
 #include <sched.h>
 #include <sys/mount.h>
@@ -28,6 +31,7 @@
 #include "core/store/model_store.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "tests/core/store/store_backends.h"
 #include "tests/core/store/store_test_util.h"
 #include "tests/testing/status_matchers.h"
 
@@ -84,8 +88,10 @@ std::string CheckIntact(const ModelStore& store,
   return "";
 }
 
-TEST(ModelStoreFull, PageLimitReachedKeepsTheExistingModels) {
-  const std::string path = (ScratchDir() / "models.db").string();
+using ModelStoreFull = StoreTest;
+
+TEST_P(ModelStoreFull, PageLimitReachedKeepsTheExistingModels) {
+  const std::string path = Location();
   // Room for a few models, not for twenty.
   ASSERT_OK_AND_ASSIGN(auto store,
                        ModelStore::Open(path, {.max_size_bytes = 1 << 20}));
@@ -180,7 +186,7 @@ constexpr int kCannotMount = 77;
   _exit(0);
 }
 
-TEST(ModelStoreFull, FullFileSystemKeepsTheExistingModels) {
+TEST(SqliteModelStoreFull, FullFileSystemKeepsTheExistingModels) {
   const std::string dir = ScratchDir().string();
   int fds[2];
   ASSERT_EQ(pipe(fds), 0);
@@ -220,6 +226,58 @@ TEST(ModelStoreFull, FullFileSystemKeepsTheExistingModels) {
   EXPECT_EQ(r.at("after_freeing"), "ok");
   EXPECT_EQ(r.at("intact_after"), "");
 }
+
+TEST(PostgresModelStoreFull, FullFileSystemKeepsTheExistingModels) {
+  std::string why;
+  std::unique_ptr<discern::testing::PostgresServer> pg =
+      discern::testing::PostgresServer::Start(&why, {.tmpfs_size = "1m"});
+  if (pg == nullptr) {
+    if (why.find("cannot mount") != std::string::npos)
+      GTEST_SKIP() << "cannot mount a tmpfs here (needs CAP_SYS_ADMIN)";
+    DISCERN_SKIP_OR_FAIL_WITHOUT_POSTGRES(why);
+  }
+  ASSERT_OK(pg->CreateDatabase("full"));
+  ASSERT_OK(pg->Sql("postgres", "CREATE TABLESPACE small LOCATION '" +
+                                    pg->tmpfs_dir() + "'")
+                .status());
+  // 256 KiB of someone else's data in the same tablespace (random bytes, so
+  // not compressed).
+  ASSERT_OK(pg->Sql("full",
+                    "CREATE TABLE ballast(b bytea) TABLESPACE small; "
+                    "ALTER TABLE ballast ALTER b SET STORAGE EXTERNAL; "
+                    "INSERT INTO ballast SELECT decode(string_agg(lpad(to_hex("
+                    "(random() * 255)::int), 2, '0'), ''), 'hex') FROM "
+                    "generate_series(1, 262144)")
+                .status());
+  // The store's tables go to the 1 MiB tablespace (the catalogs and the WAL
+  // stay on the data directory's file system).
+  const std::string uri =
+      pg->Uri("full") + "&options=-c%20default_tablespace%3Dsmall";
+  ASSERT_OK_AND_ASSIGN(auto store, ModelStore::Open(uri));
+  const FillResult fill = FillUp(*store, 40);
+  printf("full tablespace (1 MiB): %zu models acknowledged, then: %s\n",
+         fill.ids.size(), std::string(fill.failure.message()).c_str());
+  EXPECT_GE(fill.ids.size(), 2u);
+  EXPECT_LT(fill.ids.size(), 40u);
+  EXPECT_THAT(fill.failure, StatusIs(absl::StatusCode::kResourceExhausted,
+                                     HasSubstr("full")));
+  EXPECT_EQ(CheckIntact(*store, fill.ids), "");
+  {
+    ASSERT_OK_AND_ASSIGN(auto reopened, ModelStore::Open(uri));
+    EXPECT_EQ(CheckIntact(*reopened, fill.ids), "");
+  }
+  // Deleting a model does not help at once (its space is reused only after a
+  // VACUUM, which itself needs a little room), but deleting something else
+  // does: the ballast table written before the store filled the tablespace.
+  ASSERT_OK(pg->Sql("full", "DROP TABLE ballast").status());
+  std::vector<int64_t> ids = fill.ids;
+  ASSERT_OK_AND_ASSIGN(int64_t again,
+                       store->Add(Filler(static_cast<int>(ids.size()))));
+  ids.push_back(again);
+  EXPECT_EQ(CheckIntact(*store, ids), "");
+}
+
+DISCERN_STORE_BACKENDS(ModelStoreFull);
 
 }  // namespace
 }  // namespace discern::store
