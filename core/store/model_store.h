@@ -63,7 +63,7 @@ struct ModelStoreOptions {
   // PostgreSQL only: the password when the URI has none (read by the server
   // from --model_store_password_file); libpq's own PGPASSWORD, PGPASSFILE and
   // ~/.pgpass work as well.
-  std::string password;
+  std::string password = "";
   // PostgreSQL only: connections for the calls (the change watcher has one of
   // its own). Range: [1, 64].
   int pool_size = 4;

@@ -37,11 +37,11 @@ class PostgresServer {
  public:
   struct Options {
     // Extra server settings ("name=value"), given to postgres as -c.
-    std::vector<std::string> settings;
+    std::vector<std::string> settings = {};
     // When set, the server runs in a private mount namespace with a tmpfs of
     // this size ("1m") mounted at tmpfs_dir() (for the full-disk tests: make a
     // tablespace there). Needs CAP_SYS_ADMIN; Start fails without.
-    std::string tmpfs_size;
+    std::string tmpfs_size = "";
   };
 
   // A started server, or nullptr with `why` saying what failed.
