@@ -375,6 +375,10 @@ absl::Status RunInfo(const CommandContext& context, bool json) {
       << absl::StrJoin(pipelines, ", ") << ", " << info->model_count()
       << " models, tls " << (info->tls() ? "on" : "off") << ", token auth "
       << (info->token_auth() ? "on" : "off") << "\n"
+      << "model store: "
+      << (info->model_store_backend().empty() ? "unknown"
+                                              : info->model_store_backend())
+      << " at revision " << info->model_store_revision() << "\n"
       << absl::StrFormat(
              "limits: receive %d bytes, send %d bytes, %d concurrent analyses, "
              "%d streams, queue %d (max %d), connection age %s\n",

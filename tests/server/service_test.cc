@@ -556,6 +556,9 @@ TEST_F(ServiceTest, ServerInfoListsPipelinesParametersAndLimits) {
   EXPECT_EQ(info.default_options().pipelines(0),
             v1::PIPELINE_STRUCTURE_DISCOVERY);
   EXPECT_FALSE(info.tls());
+  // The store: the in-memory SQLite one, at the revision loaded at start.
+  EXPECT_EQ(info.model_store_backend(), "sqlite");
+  EXPECT_EQ(info.model_store_revision(), 0);
   // What each pipeline needs of a frame, one entry per pipeline in order.
   ASSERT_EQ(info.pipeline_inputs_size(), info.pipelines_size());
   for (int i = 0; i < info.pipeline_inputs_size(); ++i) {
