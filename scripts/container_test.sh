@@ -4,7 +4,11 @@
 #   1. health: `discern-client health` from the host, and the image's own HEALTHCHECK (podman healthcheck run);
 #   2. streaming: the synthetic sequence through StreamAnalyze, every frame answered, results written;
 #   3. persistence: a model registered, the container restarted (same volume), the model listed again;
-#   4. the container runs as the non-root user and stops cleanly on SIGTERM within the grace period.
+#   4. the container runs as the non-root user and stops cleanly on SIGTERM within the grace period;
+#   5. PostgreSQL: two containers of the image on one PostgreSQL 15 started on the host (initdb + pg_ctl from
+#      Debian's postgresql package, as an unprivileged user, password authentication over TCP with the
+#      password in a file mounted into the containers): a model registered through one is recognised by the
+#      other without a restart, and both report the postgresql back end at the same revision.
 # .ci/run calls it as its own step after the unit tests. Exits non-zero on any failure, prints one line per
 # check and each step's time. Warm (build base stored, ccache filled) it takes a few minutes; cold (no base
 # image, empty ccache) the package install and the compile dominate (docs/deploy.md has both figures).
@@ -338,6 +342,100 @@ check "the model is still there after the restart" listed
 models=$(metric discern_models)
 check "the restarted server loaded it (discern_models = $models)" test "$models" -ge 1
 podman logs "$NAME" >"$WORK/server-2.log" 2>&1
+
+# ---- the same image on a PostgreSQL model store (docs/deploy.md) ----
+step "PostgreSQL on the host, two containers on it"
+PG_BIN=$(ls -d /usr/lib/postgresql/*/bin 2>/dev/null | sort -V | tail -n1)
+PG_DIR=$(mktemp -d /tmp/discern_container_pg.XXXXXX)
+chmod 755 "$PG_DIR"
+PG_PORT=$(free_port)
+pg_user=""
+if [ "$(id -u)" -eq 0 ]; then
+  pg_user=$(getent passwd postgres >/dev/null && echo postgres || echo nobody)
+  chown "$pg_user" "$PG_DIR"
+fi
+as_pg() {  # PostgreSQL refuses to run as root
+  if [ -n "$pg_user" ]; then
+    setpriv --reuid="$pg_user" --regid="$(id -g "$pg_user")" --clear-groups -- "$@"
+  else
+    "$@"
+  fi
+}
+pg_cleanup() {
+  as_pg "$PG_BIN/pg_ctl" -D "$PG_DIR/data" -m immediate -w stop >/dev/null 2>&1 || true
+  rm -rf "$PG_DIR"
+}
+NAME2=$NAME-2
+cleanup_pg_containers() {
+  podman rm -f -t 0 "$NAME-pg" "$NAME2" >/dev/null 2>&1 || true
+}
+trap 'cleanup; cleanup_pg_containers; pg_cleanup' EXIT
+# The password in a file, mounted into the containers (readable by their uid 10001).
+PG_SECRETS=$WORK/pg-secrets
+rm -rf "$PG_SECRETS"
+mkdir -p "$PG_SECRETS"
+head -c 18 /dev/urandom | base64 | tr -d '/+=' >"$PG_SECRETS/password"
+chmod 0644 "$PG_SECRETS/password"
+cp "$PG_SECRETS/password" "$PG_DIR/pwfile"
+[ -n "$pg_user" ] && chown "$pg_user" "$PG_DIR/pwfile"
+pg_ok=1
+if [ -z "$PG_BIN" ] ||
+  ! as_pg "$PG_BIN/initdb" -D "$PG_DIR/data" -U discern --pwfile="$PG_DIR/pwfile" --auth-local=trust \
+    --auth-host=scram-sha-256 -E UTF8 --locale=C --no-sync >"$WORK/pg-initdb.log" 2>&1 ||
+  ! as_pg "$PG_BIN/pg_ctl" -D "$PG_DIR/data" -l "$PG_DIR/server.log" -w -t 60 \
+    -o "-c listen_addresses=127.0.0.1 -c port=$PG_PORT -c unix_socket_directories=$PG_DIR" start \
+    >"$WORK/pg-start.log" 2>&1 ||
+  ! as_pg "$PG_BIN/createdb" -h "$PG_DIR" -p "$PG_PORT" -U discern discern >>"$WORK/pg-start.log" 2>&1; then
+  pg_ok=0
+  cat "$WORK/pg-initdb.log" "$WORK/pg-start.log" "$PG_DIR/server.log" 2>/dev/null | tail -20
+fi
+check "PostgreSQL started on the host (127.0.0.1:$PG_PORT, password authentication)" test "$pg_ok" -eq 1
+if [ "$pg_ok" -eq 1 ]; then
+  PG_URI="postgresql://discern@127.0.0.1:$PG_PORT/discern?sslmode=disable"
+  PORT_A=$(free_port)
+  MPORT_A=$(free_port)
+  PORT_B=$(free_port)
+  MPORT_B=$(free_port)
+  start_pg_container() {  # start_pg_container <name> <port> <metrics port>
+    podman run -d --name "$1" "${PODMAN_RUN_FLAGS[@]}" "${RUN_FLAGS[@]}" --health-interval disable \
+      -v "$PG_SECRETS:/etc/discern/postgres:ro" -e "FLAGS_port=$2" -e "FLAGS_metrics_port=$3" \
+      -e "FLAGS_model_store=$PG_URI" -e FLAGS_model_store_password_file=/etc/discern/postgres/password \
+      "$IMAGE" >/dev/null
+  }
+  start_pg_container "$NAME-pg" "$PORT_A" "$MPORT_A"
+  start_pg_container "$NAME2" "$PORT_B" "$MPORT_B"
+  NAME_SAVED=$NAME SERVER_SAVED=$SERVER
+  NAME=$NAME-pg SERVER=127.0.0.1:$PORT_A
+  a_s=$(wait_serving) || a_s=-1
+  NAME=$NAME2 SERVER=127.0.0.1:$PORT_B
+  b_s=$(wait_serving) || b_s=-1
+  NAME=$NAME_SAVED SERVER=$SERVER_SAVED
+  echo "on PostgreSQL: container A SERVING after ${a_s} s, B after ${b_s} s"
+  check "both containers on the PostgreSQL store are SERVING" test "$a_s" -ge 0 -a "$b_s" -ge 0
+  info_b=$("$CLIENT" --server "127.0.0.1:$PORT_B" info 2>&1 || true)
+  check "discern-client info names the postgresql store" grep -q "model store: postgresql" <<<"$info_b"
+  check "register through container A" \
+    "$CLIENT" --server "127.0.0.1:$PORT_A" register --label pg-shared-model --image "$train"
+  models_b=0
+  for _ in $(seq 1 50); do
+    models_b=$(MPORT=$MPORT_B metric discern_models)
+    [ "$models_b" -ge 1 ] && break
+    sleep 0.1
+  done
+  check "container B recognises it without a restart (discern_models = $models_b)" test "$models_b" -ge 1
+  rev_a=$(MPORT=$MPORT_A metric discern_model_store_revision)
+  rev_b=$(MPORT=$MPORT_B metric discern_model_store_revision)
+  check "both at the same store revision ($rev_a, $rev_b)" test "$rev_a" -ge 1 -a "$rev_a" -eq "$rev_b"
+  podman logs "$NAME-pg" >"$WORK/server-pg-a.log" 2>&1 || true
+  podman logs "$NAME2" >"$WORK/server-pg-b.log" 2>&1 || true
+  check "the logs show the URI without the password" \
+    test "$(grep -c "$(cat "$PG_SECRETS/password")" "$WORK/server-pg-a.log" "$WORK/server-pg-b.log" | awk -F: '{s += $2} END {print s}')" -eq 0
+  t0=$(date +%s.%N)
+  podman stop -t 30 "$NAME-pg" "$NAME2" >/dev/null
+  check "both stop cleanly (exit 0)" test "$(podman inspect -f '{{.State.ExitCode}}' "$NAME-pg")$(podman inspect -f '{{.State.ExitCode}}' "$NAME2")" = 00
+fi
+cleanup_pg_containers
+pg_cleanup
 
 end_step
 echo "== container_test: step times"
