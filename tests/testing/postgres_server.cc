@@ -204,11 +204,45 @@ std::unique_ptr<PostgresServer> PostgresServer::Start(std::string* why,
     *why = absl::StrCat("initdb failed (exit ", rc, "): ", out);
     return nullptr;
   }
+  pg->StartReaper();
   if (absl::Status s = pg->StartServer(); !s.ok()) {
     *why = std::string(s.message());
     return nullptr;
   }
   return pg;
+}
+
+void PostgresServer::StartReaper() {
+  // A process of its own session that waits for this one to go (the pipe's
+  // write end closes with the last process holding it, however it ended: a
+  // crash, ctest's timeout kill), then stops the server (SIGQUIT: immediate
+  // shutdown) and removes the directory, so that no server outlives its test.
+  int fds[2];
+  if (pipe2(fds, O_CLOEXEC) != 0) return;
+  const std::string script = absl::StrCat(
+      "cat >/dev/null; pid=$(head -n1 '", data_dir_,
+      "/postmaster.pid' 2>/dev/null); if [ -n \"$pid\" ]; then kill -QUIT "
+      "\"$pid\" 2>/dev/null; sleep 2; fi; umount -l '", dir_,
+      "/tmpfs' 2>/dev/null; rm -rf '", dir_, "'");
+  const pid_t pid = fork();
+  if (pid == 0) {
+    setsid();
+    dup2(fds[0], STDIN_FILENO);  // dup2 clears FD_CLOEXEC on the copy
+    const int null_fd = open("/dev/null", O_WRONLY);
+    if (null_fd >= 0) {
+      dup2(null_fd, STDOUT_FILENO);
+      dup2(null_fd, STDERR_FILENO);
+    }
+    execl("/bin/sh", "sh", "-c", script.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  close(fds[0]);
+  if (pid < 0) {
+    close(fds[1]);
+    return;
+  }
+  reaper_fd_ = fds[1];
+  reaper_pid_ = pid;
 }
 
 absl::Status PostgresServer::StartServer() {
@@ -246,6 +280,8 @@ PostgresServer::~PostgresServer() {
     umount2((dir_ + "/tmpfs").c_str(), MNT_DETACH);
     std::filesystem::remove_all(dir_, ec);
   }
+  if (reaper_fd_ >= 0) close(reaper_fd_);  // the reaper finds nothing left
+  if (reaper_pid_ > 0) waitpid(reaper_pid_, nullptr, 0);
 }
 
 std::string PostgresServer::Uri(const std::string& db) const {

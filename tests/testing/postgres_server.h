@@ -17,6 +17,10 @@
 //   ASSERT_OK(pg->CreateDatabase("models"));
 //   ModelStore::Open(pg->Uri("models"));
 //
+// A reaper process (its own session) stops the server and removes the
+// directory when the test process ends without doing so itself (a crash,
+// ctest's timeout).
+//
 // Where PostgreSQL cannot start the tests skip, saying why; under CI (CI=true
 // or DISCERN_REQUIRE_POSTGRES=1) they fail instead, so that CI cannot pass
 // without having run them.
@@ -87,6 +91,7 @@ class PostgresServer {
  private:
   PostgresServer() = default;
   absl::Status StartServer();
+  void StartReaper();
   // Runs argv (as the server's user when `as_server_user`); output into
   // `output`; the exit status.
   int Run(const std::vector<std::string>& argv, bool as_server_user,
@@ -98,6 +103,8 @@ class PostgresServer {
   int port_ = 0;
   int uid_ = -1, gid_ = -1;  // the server's user when we are root
   bool running_ = false;
+  int reaper_fd_ = -1;   // write end of the reaper's pipe
+  int reaper_pid_ = -1;
 };
 
 // True when tests that need PostgreSQL must fail rather than skip (CI=true or
