@@ -204,6 +204,25 @@ std::unique_ptr<PostgresServer> PostgresServer::Start(std::string* why,
     *why = absl::StrCat("initdb failed (exit ", rc, "): ", out);
     return nullptr;
   }
+  if (options.tls) {
+    for (const char* name : {"server", "other"}) {
+      const int tls_rc = pg->Run(
+          {"/usr/bin/openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes",
+           "-days", "2", "-subj", "/CN=localhost", "-addext",
+           "subjectAltName=DNS:localhost,IP:127.0.0.1", "-keyout",
+           absl::StrCat(pg->dir_, "/", name, ".key"), "-out",
+           absl::StrCat(pg->dir_, "/", name, ".crt")},
+          /*as_server_user=*/true, &out);
+      if (tls_rc != 0) {
+        *why = absl::StrCat("openssl req failed (exit ", tls_rc, "): ", out);
+        return nullptr;
+      }
+    }
+    chmod((pg->dir_ + "/server.key").c_str(), 0600);
+    pg->settings_.push_back("ssl=on");
+    pg->settings_.push_back("ssl_cert_file=" + pg->dir_ + "/server.crt");
+    pg->settings_.push_back("ssl_key_file=" + pg->dir_ + "/server.key");
+  }
   pg->StartReaper();
   if (absl::Status s = pg->StartServer(); !s.ok()) {
     *why = std::string(s.message());

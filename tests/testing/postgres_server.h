@@ -46,6 +46,10 @@ class PostgresServer {
     // this size ("1m") mounted at tmpfs_dir() (for the full-disk tests: make a
     // tablespace there). Needs CAP_SYS_ADMIN; Start fails without.
     std::string tmpfs_size = "";
+    // TLS (ssl=on) with a self-signed certificate for localhost / 127.0.0.1,
+    // made with openssl (server_cert() is its file, for sslrootcert=), and a
+    // second, unrelated one (other_cert(), for a failing verify-full).
+    bool tls = false;
   };
 
   // A started server, or nullptr with `why` saying what failed.
@@ -67,6 +71,8 @@ class PostgresServer {
   const std::string& dir() const { return dir_; }
   std::string tmpfs_dir() const { return dir_ + "/tmpfs"; }
   const std::string& bin_dir() const { return bin_dir_; }
+  std::string server_cert() const { return dir_ + "/server.crt"; }
+  std::string other_cert() const { return dir_ + "/other.crt"; }
 
   absl::Status CreateDatabase(const std::string& db);
   // Runs `sql` (one or more statements) in `db` as the superuser; the first

@@ -516,6 +516,32 @@ TEST(PostgresModelStore, ServerRestartIsUnavailableThenReconnects) {
   EXPECT_THAT(all, SizeIs(2));
 }
 
+// TLS is libpq's: sslmode (and sslrootcert, ...) in the URI. verify-full with
+// the server's certificate connects over TLS; with an unrelated CA it is
+// refused, UNAVAILABLE naming the certificate.
+TEST(PostgresModelStore, TlsIsWhatTheUriAsks) {
+  std::string why;
+  std::unique_ptr<discern::testing::PostgresServer> pg =
+      discern::testing::PostgresServer::Start(&why, {.tls = true});
+  if (pg == nullptr) DISCERN_SKIP_OR_FAIL_WITHOUT_POSTGRES(why);
+  ASSERT_OK(pg->CreateDatabase("tls"));
+  ASSERT_OK_AND_ASSIGN(
+      auto store, ModelStore::Open(pg->TcpUri("tls") +
+                                   "?sslmode=verify-full&sslrootcert=" +
+                                   pg->server_cert()));
+  ASSERT_OK(store->Add(SyntheticModel("a", 1, 10, false)).status());
+  ASSERT_OK_AND_ASSIGN(
+      std::string encrypted,
+      pg->Sql("postgres",
+              "SELECT count(*) FROM pg_stat_ssl s JOIN pg_stat_activity a "
+              "USING (pid) WHERE s.ssl AND a.datname = 'tls'"));
+  EXPECT_GE(std::stoi(encrypted), 1) << "no TLS connection to the database";
+  EXPECT_THAT(ModelStore::Open(pg->TcpUri("tls") +
+                               "?sslmode=verify-full&sslrootcert=" +
+                               pg->other_cert()),
+              StatusIs(absl::StatusCode::kUnavailable, HasSubstr("certificate")));
+}
+
 DISCERN_STORE_BACKENDS(StoreTest);
 
 }  // namespace
