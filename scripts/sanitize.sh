@@ -61,7 +61,7 @@ fi
 # ServiceTest.HundredStreamedFramesAllArriveInOrderWithTheirIds streams 100 full analyses under its own 120 s
 # deadline, which TSan's slowdown exceeds (DEADLINE_EXCEEDED at 121-127 s, no report), and alone would take most
 # of the step's budget; EightConcurrentStreamsStayIsolated covers the streaming concurrency (8 streams at once).
-TSAN_EXCLUDE='^(MosdRecognition\.|([A-Za-z]+/)?SyntheticRecognition\.|([A-Za-z]+/)?ModelStoreDurability\.AcknowledgedModelsSurviveSigkillAtRandomInstants(/[A-Za-z]+)?$|ServiceTest\.HundredStreamedFramesAllArriveInOrderWithTheirIds$)'
+TSAN_EXCLUDE='^(MosdRecognition\.|([A-Za-z]+/)?SyntheticRecognition\.|([A-Za-z]+/)?ModelStoreDurability\.AcknowledgedModelsSurviveSigkillAtRandomInstants(/[A-Za-z]+( .*)?)?$|ServiceTest\.HundredStreamedFramesAllArriveInOrderWithTheirIds$)'
 
 # build-asan: clang (libFuzzer needs it) with ASan + UBSan, and the coverage instrumentation of libFuzzer
 # (fuzzer-no-link) everywhere, so that the same build runs the whole suite and the fuzz targets of
