@@ -344,10 +344,16 @@ TEST_P(ReplicasTest, AnalysisLatencyHoldsWhileModelsStreamIn) {
       Percentile(after, 0.5));
   ASSERT_FALSE(busy.empty());
   // A pause for the reload would cost whole analyses; the index growing to
-  // 100 more models is what `after` measures.
-  EXPECT_LT(Percentile(busy, 0.5),
-            2.0 * std::max(Percentile(quiet, 0.5), Percentile(after, 0.5)) +
-                100.0);
+  // 100 more models is what `after` measures. Under a sanitizer an analysis
+  // takes seconds, so the stream holds two or three of them and the writer's
+  // own (instrumented) work shares the two cores: the figures are printed,
+  // not bounded.
+  if (kSlowdown == 1.0) {
+    EXPECT_GE(busy.size(), 5u);
+    EXPECT_LT(Percentile(busy, 0.5),
+              2.0 * std::max(Percentile(quiet, 0.5), Percentile(after, 0.5)) +
+                  100.0);
+  }
 }
 
 // Two replicas registering one label at the same instant: one wins, the other
