@@ -45,6 +45,8 @@ pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 find_package(ZLIB REQUIRED)  # MCAP CRCs
 find_package(BZip2 REQUIRED)  # ROS 1 bag chunks
+# The PostgreSQL model store (core/store/postgres_model_store.h): libpq from libpq-dev.
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 
 include(cmake/discern_helpers.cmake)
 
