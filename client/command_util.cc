@@ -95,6 +95,12 @@ absl::StatusOr<std::unique_ptr<OutputWriter>> MaybeWriter(
       {.dir = o.dir, .labels = o.labels, .overlays = o.overlays || o.report});
 }
 
+absl::StatusOr<std::unique_ptr<FoxgloveWriter>> MaybeMcap(
+    const CommandContext& context) {
+  if (context.output.mcap.empty()) return std::unique_ptr<FoxgloveWriter>();
+  return FoxgloveWriter::Create(context.output.mcap);
+}
+
 std::string ResultSummary(const FrameResult& result) {
   std::string out = absl::StrCat(result.structures.size(), " structures");
   const Structure* best = nullptr;

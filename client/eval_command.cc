@@ -224,13 +224,10 @@ absl::Status RunEval(const CommandContext& context,
   if (!writer.ok()) return writer.status();
   // --mcap: every scene's result on its own second of the file's time line
   // (labelled scenes have no recorded time), in the order evaluated.
-  std::unique_ptr<FoxgloveWriter> mcap;
-  if (!context.output.mcap.empty()) {
-    absl::StatusOr<std::unique_ptr<FoxgloveWriter>> m =
-        FoxgloveWriter::Create(context.output.mcap);
-    if (!m.ok()) return m.status();
-    mcap = *std::move(m);
-  }
+  absl::StatusOr<std::unique_ptr<FoxgloveWriter>> mcap_or =
+      client_internal::MaybeMcap(context);
+  if (!mcap_or.ok()) return mcap_or.status();
+  std::unique_ptr<FoxgloveWriter> mcap = *std::move(mcap_or);
   int64_t mcap_scenes = 0;
   absl::StatusOr<std::unique_ptr<DiscernClient>> client =
       client_internal::Connect(context);

@@ -175,7 +175,7 @@ absl::Status RunAnalyze(const CommandContext& context,
   }
   if (!context.output.mcap.empty()) {
     absl::StatusOr<std::unique_ptr<FoxgloveWriter>> mcap =
-        FoxgloveWriter::Create(context.output.mcap);
+        client_internal::MaybeMcap(context);
     if (!mcap.ok()) return mcap.status();
     DISCERN_RETURN_IF_ERROR(
         (*mcap)->Write(frame->timestamp_ns, *result, response->result(),

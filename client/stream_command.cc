@@ -102,13 +102,10 @@ absl::Status RunStream(const CommandContext& context,
                         : (command.max_frames > 0
                                ? std::min(command.max_frames, (*source)->size())
                                : (*source)->size());
-  std::unique_ptr<FoxgloveWriter> mcap;
-  if (!context.output.mcap.empty()) {
-    absl::StatusOr<std::unique_ptr<FoxgloveWriter>> m =
-        FoxgloveWriter::Create(context.output.mcap);
-    if (!m.ok()) return m.status();
-    mcap = *std::move(m);
-  }
+  absl::StatusOr<std::unique_ptr<FoxgloveWriter>> mcap_or =
+      client_internal::MaybeMcap(context);
+  if (!mcap_or.ok()) return mcap_or.status();
+  std::unique_ptr<FoxgloveWriter> mcap = *std::move(mcap_or);
   const bool keep_rgb = (*writer != nullptr &&
                          (context.output.overlays || context.output.report)) ||
                         mcap != nullptr;

@@ -53,7 +53,8 @@ fi
 # Tests of those binaries left out of TSan (extended regex on the ctest name), with the reason: the recognition
 # quality tests over real data and synthetic sweeps (MosdRecognition: the 45-scene mOSD learn set;
 # SyntheticRecognition: the corner sweeps, under any instantiation prefix, 30-150 s each in Release) run on one
-# thread of discern's, take minutes in Release and 10x more under TSan; the ASan suite runs them. The recognizer's
+# thread of discern's, take minutes in Release and 10x more under TSan; the ASan suite runs them (so does the
+# viewpoint sweep BoxPairTest.QuadCornersStayWithin3PxUnderStrongViewpointChange: 32 SIFT searches of 1024x768). The recognizer's
 # concurrency test (ConcurrentRecognitionWhileModelsAreAddedAndRemoved) stays. The model store's kill -9 test
 # (ModelStoreDurability.AcknowledgedModelsSurviveSigkillAtRandomInstants, on both back ends) SIGKILLs a child
 # writer at random instants and insists that half the rounds committed something first; under TSan's slowdown the child commits in
@@ -61,7 +62,7 @@ fi
 # ServiceTest.HundredStreamedFramesAllArriveInOrderWithTheirIds streams 100 full analyses under its own 120 s
 # deadline, which TSan's slowdown exceeds (DEADLINE_EXCEEDED at 121-127 s, no report), and alone would take most
 # of the step's budget; EightConcurrentStreamsStayIsolated covers the streaming concurrency (8 streams at once).
-TSAN_EXCLUDE='^(MosdRecognition\.|([A-Za-z]+/)?SyntheticRecognition\.|([A-Za-z]+/)?ModelStoreDurability\.AcknowledgedModelsSurviveSigkillAtRandomInstants(/[A-Za-z]+( .*)?)?$|ServiceTest\.HundredStreamedFramesAllArriveInOrderWithTheirIds$)'
+TSAN_EXCLUDE='^(MosdRecognition\.|([A-Za-z]+/)?SyntheticRecognition\.|([A-Za-z]+/)?ModelStoreDurability\.AcknowledgedModelsSurviveSigkillAtRandomInstants(/[A-Za-z]+( .*)?)?$|ServiceTest\.HundredStreamedFramesAllArriveInOrderWithTheirIds$|BoxPairTest\.QuadCornersStayWithin3PxUnderStrongViewpointChange$)'
 
 # build-asan: clang (libFuzzer needs it) with ASan + UBSan, and the coverage instrumentation of libFuzzer
 # (fuzzer-no-link) everywhere, so that the same build runs the whole suite and the fuzz targets of

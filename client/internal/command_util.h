@@ -13,6 +13,7 @@
 
 #include "absl/status/statusor.h"
 #include "client/commands.h"
+#include "client/foxglove_writer.h"
 #include "client/frame_result.h"
 #include "client/output_writer.h"
 #include "client/report.h"
@@ -30,6 +31,10 @@ v1::Pipeline FirstPipeline(const v1::AnalyzeOptions& options);
 // kInvalidArgument when --labels,
 // --overlays or --report is given without --out.
 absl::StatusOr<std::unique_ptr<OutputWriter>> MaybeWriter(
+    const CommandContext& context);
+
+// The --mcap writer, or null without --mcap.
+absl::StatusOr<std::unique_ptr<FoxgloveWriter>> MaybeMcap(
     const CommandContext& context);
 
 // "12 structures, best score -3.21 (cereal_box), 1 plane, 0 objects".
