@@ -210,7 +210,7 @@ class Params {
 };
 
 // One connection and what the call has done on it.
-struct Session {
+struct CallOnConn {
   PGconn* conn = nullptr;
   bool commit_sent = false;  // after this a broken connection leaves the
                              // outcome unknown: no retry
@@ -278,7 +278,7 @@ struct PostgresModelStore::Impl {
                : std::min(b * 2, absl::Seconds(5));
   }
 
-  // A new connection with the session settings applied.
+  // A new connection with the per-connection settings applied.
   absl::StatusOr<Conn> Connect() const {
     std::vector<const char*> keys, values;
     const std::string timeout = std::to_string(options.connect_timeout_s);
@@ -308,7 +308,7 @@ struct PostgresModelStore::Impl {
           absl::StrCat("cannot connect to PostgreSQL (",
                        MaskPassword(uri), "): ", Trimmed(PQerrorMessage(c.get()))));
     }
-    Session s{c.get()};
+    CallOnConn s{c.get()};
     // Durable COMMIT whatever the server's default; lock waits bounded like
     // SQLite's busy timeout; quiet notices.
     DISCERN_RETURN_IF_ERROR(s.Exec("SET synchronous_commit = on"));
@@ -383,12 +383,12 @@ struct PostgresModelStore::Impl {
   // Runs `fn` on a pooled connection; once more on a fresh connection when
   // the first one (an idle, possibly stale one) broke before a COMMIT was sent.
   template <typename Fn>
-  auto Run(Fn fn) -> decltype(fn(std::declval<Session&>())) {
+  auto Run(Fn fn) -> decltype(fn(std::declval<CallOnConn&>())) {
     for (int attempt = 0;; ++attempt) {
       bool fresh = false;
       absl::StatusOr<Conn> c = Acquire(&fresh);
       if (!c.ok()) return c.status();
-      Session s{c->get()};
+      CallOnConn s{c->get()};
       auto out = fn(s);
       const bool broken = PQstatus(c->get()) != CONNECTION_OK;
       if (!broken && PQtransactionStatus(c->get()) != PQTRANS_IDLE) {
@@ -404,7 +404,7 @@ struct PostgresModelStore::Impl {
   bool ConnectListener() ABSL_EXCLUSIVE_LOCKS_REQUIRED(listen_mu) {
     absl::StatusOr<Conn> c = Connect();
     if (c.ok()) {
-      Session s{c->get()};
+      CallOnConn s{c->get()};
       if (s.Exec(absl::StrCat("LISTEN ", kChannel).c_str()).ok()) {
         listen = *std::move(c);
         listen_backoff = absl::ZeroDuration();
@@ -467,7 +467,7 @@ namespace {
 // Creates the schema in an empty database, or checks (and migrates) the
 // version of an existing one; under an advisory lock so that replicas starting
 // at once do not race.
-absl::Status EnsureSchema(Session& s, bool read_only) {
+absl::Status EnsureSchema(CallOnConn& s, bool read_only) {
   DISCERN_RETURN_IF_ERROR(s.Exec("BEGIN"));
   if (!read_only) {
     DISCERN_RETURN_IF_ERROR(
@@ -530,7 +530,7 @@ absl::StatusOr<std::unique_ptr<ModelStore>> PostgresModelStore::Open(
   impl->cancel_fd = eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   if (impl->cancel_fd < 0)
     return absl::InternalError("eventfd failed for the change watcher");
-  DISCERN_RETURN_IF_ERROR(impl->Run([&](Session& s) {
+  DISCERN_RETURN_IF_ERROR(impl->Run([&](CallOnConn& s) {
     return EnsureSchema(s, options.read_only);
   }));
   auto store = std::unique_ptr<PostgresModelStore>(
@@ -555,7 +555,7 @@ absl::StatusOr<int64_t> PostgresModelStore::Add(const ObjectModel& model) {
   for (const TrainingView& v : model.views) encoded.push_back(Encode(v));
   const int64_t now_ms = internal::NowUnixMs();
   const int64_t max_size = impl_->options.max_size_bytes;
-  return impl_->Run([&](Session& s) -> absl::StatusOr<int64_t> {
+  return impl_->Run([&](CallOnConn& s) -> absl::StatusOr<int64_t> {
     DISCERN_RETURN_IF_ERROR(s.Exec("BEGIN"));
     absl::StatusOr<Result> ins = s.Query(
         "INSERT INTO discern_models(label, created_unix_ms, view_count, "
@@ -615,7 +615,7 @@ absl::StatusOr<int64_t> PostgresModelStore::Add(const ObjectModel& model) {
 }
 
 absl::StatusOr<ModelListing> PostgresModelStore::ListWithRevision() const {
-  return impl_->Run([&](Session& s) -> absl::StatusOr<ModelListing> {
+  return impl_->Run([&](CallOnConn& s) -> absl::StatusOr<ModelListing> {
     // One statement: one snapshot for the revision and the models.
     DISCERN_ASSIGN_OR_RETURN(
         Result r,
@@ -638,7 +638,7 @@ absl::StatusOr<ModelListing> PostgresModelStore::ListWithRevision() const {
 }
 
 absl::StatusOr<ObjectModel> PostgresModelStore::Get(int64_t id) const {
-  return impl_->Run([&](Session& s) -> absl::StatusOr<ObjectModel> {
+  return impl_->Run([&](CallOnConn& s) -> absl::StatusOr<ObjectModel> {
     DISCERN_ASSIGN_OR_RETURN(
         Result r,
         s.Query("SELECT m.label, m.view_count, v.view_index, v.image_width, "
@@ -681,7 +681,7 @@ absl::Status PostgresModelStore::Rename(int64_t id, const std::string& label) {
   DISCERN_RETURN_IF_ERROR(ValidateLabel(label));
   if (impl_->options.read_only)
     return absl::FailedPreconditionError("the store is read-only");
-  return impl_->Run([&](Session& s) -> absl::Status {
+  return impl_->Run([&](CallOnConn& s) -> absl::Status {
     absl::StatusOr<Result> r =
         s.Query("UPDATE discern_models SET label = $1 WHERE id = $2",
                 Params().Text(label).Int(id), "rename model");
@@ -701,7 +701,7 @@ absl::Status PostgresModelStore::Rename(int64_t id, const std::string& label) {
 absl::Status PostgresModelStore::Delete(int64_t id) {
   if (impl_->options.read_only)
     return absl::FailedPreconditionError("the store is read-only");
-  return impl_->Run([&](Session& s) -> absl::Status {
+  return impl_->Run([&](CallOnConn& s) -> absl::Status {
     // One statement (the views go by ON DELETE CASCADE): one transaction.
     DISCERN_ASSIGN_OR_RETURN(
         Result r,
@@ -714,7 +714,7 @@ absl::Status PostgresModelStore::Delete(int64_t id) {
 }
 
 absl::StatusOr<std::string> PostgresModelStore::IntegrityCheck() const {
-  return impl_->Run([&](Session& s) -> absl::StatusOr<std::string> {
+  return impl_->Run([&](CallOnConn& s) -> absl::StatusOr<std::string> {
     DISCERN_ASSIGN_OR_RETURN(
         Result r,
         s.Query("SELECT m.id, m.view_count, count(v.model_id)::int8 FROM "
@@ -733,7 +733,7 @@ absl::StatusOr<std::string> PostgresModelStore::IntegrityCheck() const {
 }
 
 absl::StatusOr<int> PostgresModelStore::SchemaVersion() const {
-  return impl_->Run([&](Session& s) -> absl::StatusOr<int> {
+  return impl_->Run([&](CallOnConn& s) -> absl::StatusOr<int> {
     DISCERN_ASSIGN_OR_RETURN(
         Result r,
         s.Query("SELECT max(version) FROM discern_schema_version", Params(),
@@ -745,7 +745,7 @@ absl::StatusOr<int> PostgresModelStore::SchemaVersion() const {
 }
 
 absl::StatusOr<int64_t> PostgresModelStore::Revision() const {
-  return impl_->Run([&](Session& s) -> absl::StatusOr<int64_t> {
+  return impl_->Run([&](CallOnConn& s) -> absl::StatusOr<int64_t> {
     DISCERN_ASSIGN_OR_RETURN(
         Result r,
         s.Query("SELECT value FROM discern_revision", Params(), "revision"));

@@ -14,7 +14,7 @@
 // back end's, core/store/model_codec.h) and discern_revision, a one-row
 // counter bumped at COMMIT by a deferred trigger on discern_models, which also
 // sends NOTIFY discern_models with the new revision. A registration is one
-// transaction (synchronous_commit=on is set for every session, so COMMIT
+// transaction (synchronous_commit=on is set on every connection, so COMMIT
 // returns once the WAL is flushed).
 //
 // Connections: a pool of up to pool_size for the calls, and one that LISTENs

@@ -232,7 +232,7 @@ std::unique_ptr<PostgresServer> PostgresServer::Start(std::string* why,
 }
 
 void PostgresServer::StartReaper() {
-  // A process of its own session that waits for this one to go (the pipe's
+  // A process (setsid: its own process group) that waits for this one to go (the pipe's
   // write end closes with the last process holding it, however it ended: a
   // crash, ctest's timeout kill), then stops the server (SIGQUIT: immediate
   // shutdown) and removes the directory, so that no server outlives its test.

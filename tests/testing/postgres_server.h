@@ -17,7 +17,7 @@
 //   ASSERT_OK(pg->CreateDatabase("models"));
 //   ModelStore::Open(pg->Uri("models"));
 //
-// A reaper process (its own session) stops the server and removes the
+// A reaper process (in a process group of its own, setsid) stops the server and removes the
 // directory when the test process ends without doing so itself (a crash,
 // ctest's timeout).
 //
