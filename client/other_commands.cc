@@ -48,27 +48,35 @@ absl::StatusOr<RgbdFrame> ReadFrameFiles(const AnalyzeCommand& c) {
   if (c.color.empty() && c.depth.empty())
     return absl::InvalidArgumentError(
         "analyze: --pcd FILE, --color FILE or --depth FILE is required");
-  if (c.color.empty()) {
-    // A depth camera alone: a range-only frame on the depth camera's grid
-    // (the same intrinsics rule as for a colour image).
+  // Without --intrinsics: the Kinect's for a 640x480 image (the recorded data
+  // discern ships with), otherwise none are sent and the server derives them
+  // from the image size (IntrinsicsFromFieldOfView, the same values used
+  // here) and says so in the result's warnings.
+  auto intrinsics_for =
+      [&](const cv::Mat& image) -> absl::StatusOr<CameraIntrinsics> {
+    if (!c.intrinsics.empty()) {
+      return io::ReadIntrinsics(c.intrinsics,
+                                {.width = image.cols, .height = image.rows});
+    }
+    return image.cols == 640 && image.rows == 480
+               ? KinectIntrinsics()
+               : IntrinsicsFromFieldOfView(image.cols, image.rows);
+  };
+  auto read_depth = [&]() -> absl::StatusOr<cv::Mat> {
     if (!(c.depth_units_per_metre > 0.0))
       return absl::InvalidArgumentError("depth_units_per_metre: must be > 0");
-    absl::StatusOr<cv::Mat> depth =
-        io::ReadDepthImage(c.depth, c.depth_units_per_metre);
+    return io::ReadDepthImage(c.depth, c.depth_units_per_metre);
+  };
+  if (c.color.empty()) {
+    // A depth camera alone: a range-only frame on the depth camera's grid.
+    absl::StatusOr<cv::Mat> depth = read_depth();
     if (!depth.ok()) return depth.status();
     RgbdFrame frame;
     frame.range_kind = RangeKind::kDepthImage;
     frame.depth = *depth;
-    frame.range_intrinsics =
-        depth->cols == 640 && depth->rows == 480
-            ? KinectIntrinsics()
-            : IntrinsicsFromFieldOfView(depth->cols, depth->rows);
-    if (!c.intrinsics.empty()) {
-      absl::StatusOr<CameraIntrinsics> read = io::ReadIntrinsics(
-          c.intrinsics, {.width = depth->cols, .height = depth->rows});
-      if (!read.ok()) return read.status();
-      frame.range_intrinsics = *read;
-    }
+    absl::StatusOr<CameraIntrinsics> k = intrinsics_for(*depth);
+    if (!k.ok()) return k.status();
+    frame.range_intrinsics = *k;
     if (absl::Status s = SetRangeOnlyColorGrid(frame); !s.ok()) return s;
     frame.frame_id = std::filesystem::path(c.depth).stem().string();
     if (absl::Status s = Validate(frame); !s.ok()) return s;
@@ -76,25 +84,12 @@ absl::StatusOr<RgbdFrame> ReadFrameFiles(const AnalyzeCommand& c) {
   }
   absl::StatusOr<cv::Mat> rgb = io::ReadColorImage(c.color);
   if (!rgb.ok()) return rgb.status();
-  // Without --intrinsics: the Kinect's for a 640x480 image (the recorded data
-  // discern ships with), otherwise none are sent and the server derives them
-  // from the image size (IntrinsicsFromFieldOfView, the same values used
-  // here) and says so in the result's warnings.
-  CameraIntrinsics k = rgb->cols == 640 && rgb->rows == 480
-                           ? KinectIntrinsics()
-                           : IntrinsicsFromFieldOfView(rgb->cols, rgb->rows);
-  if (!c.intrinsics.empty()) {
-    absl::StatusOr<CameraIntrinsics> read = io::ReadIntrinsics(
-        c.intrinsics, {.width = rgb->cols, .height = rgb->rows});
-    if (!read.ok()) return read.status();
-    k = *read;
-  }
+  absl::StatusOr<CameraIntrinsics> intrinsics = intrinsics_for(*rgb);
+  if (!intrinsics.ok()) return intrinsics.status();
+  const CameraIntrinsics k = *intrinsics;
   RgbdFrame frame;
   if (!c.depth.empty()) {
-    if (!(c.depth_units_per_metre > 0.0))
-      return absl::InvalidArgumentError("depth_units_per_metre: must be > 0");
-    absl::StatusOr<cv::Mat> depth =
-        io::ReadDepthImage(c.depth, c.depth_units_per_metre);
+    absl::StatusOr<cv::Mat> depth = read_depth();
     if (!depth.ok()) return depth.status();
     frame = MakeRegisteredFrame(*rgb, *depth, k);
   } else {
