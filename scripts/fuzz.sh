@@ -6,7 +6,7 @@
 #   scripts/fuzz.sh --seeds BUILD_DIR       rewrite tests/fuzz/corpus from DISCERN_DATA_DIR with BUILD_DIR's
 #                                           fuzz_make_seeds (a normal build)
 #
-# Targets: frame_proto analyze_request stream_request image pcd rle config intrinsics mcap cdr ros1bag. A crash input is kept in
+# Targets run one per core at a time (FUZZ_PARALLEL). Targets: frame_proto analyze_request stream_request image pcd rle config intrinsics mcap cdr ros1bag. A crash input is kept in
 # tests/fuzz/regressions/<target>/ (commit it: the normal and the ASan build replay it as the ctest test
 # fuzz_replay_<target>); the script then exits 1.
 # Environment: DISCERN_FUZZ_BUILD (default build-asan), JOBS (ninja -j, default 2), DISCERN_FUZZ_SEED (libFuzzer's
@@ -42,22 +42,35 @@ echo "== fuzz build took $(($(date +%s) - start)) s"
 
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:allocator_may_return_null=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
-failed=()
-for t in "${targets[@]}"; do
-  work="$build/fuzz-work/$t"          # inputs the fuzzer finds interesting (not committed)
-  keep="$ROOT/tests/fuzz/regressions/$t"
+mkdir -p "$build/fuzz-work"
+# One target's run; its verdict is the exit status and its lines are printed when it ends.
+fuzz_one() {  # target
+  local t="$1" work="$build/fuzz-work/$1" keep="$ROOT/tests/fuzz/regressions/$1" start
   mkdir -p "$work" "$keep"
-  echo "=== fuzz_$t: ${seconds}s"
   start=$(date +%s)
   if ! "$build/tests/fuzz/fuzz_$t" -max_total_time="$seconds" -seed="${DISCERN_FUZZ_SEED:-1}" -timeout=25 -rss_limit_mb=2560 \
       -max_len=65536 -print_final_stats=1 -artifact_prefix="$keep/" "$work" "$ROOT/tests/fuzz/corpus/$t" \
       2>"$build/fuzz-work/$t.log"; then
-    failed+=("$t")
     echo "fuzz_$t FAILED after $(($(date +%s) - start))s; input kept in $keep/, log $build/fuzz-work/$t.log"
     grep -m1 -A25 "ERROR\|runtime error\|deadly signal\|timeout" "$build/fuzz-work/$t.log" || true
-  else
-    echo "fuzz_$t: clean ($(grep -m1 'stat::number_of_executed_units' "$build/fuzz-work/$t.log" || true))"
+    return 1
   fi
+  echo "fuzz_$t: clean in $(($(date +%s) - start))s ($(grep -m1 'stat::number_of_executed_units' "$build/fuzz-work/$t.log" || true))"
+}
+
+# Targets run FUZZ_PARALLEL at a time (default: one per core). Each is single-threaded with a fixed seed, so
+# running side by side changes only how many inputs fit in its time, not which ones it tries first.
+parallel="${FUZZ_PARALLEL:-$(nproc)}"
+echo "=== ${#targets[@]} targets, ${seconds}s each, $parallel at a time"
+failed=()
+for t in "${targets[@]}"; do
+  while [ "$(jobs -rp | wc -l)" -ge "$parallel" ]; do wait -n || true; done
+  rm -f "$build/fuzz-work/$t.rc"
+  (if fuzz_one "$t"; then rc=0; else rc=1; fi; echo "$rc" >"$build/fuzz-work/$t.rc") &
+done
+wait
+for t in "${targets[@]}"; do
+  if [ "$(cat "$build/fuzz-work/$t.rc" 2>/dev/null)" != 0 ]; then failed+=("$t"); fi
 done
 if [ ${#failed[@]} -gt 0 ]; then
   echo "crashes in: ${failed[*]}"

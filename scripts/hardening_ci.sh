@@ -4,7 +4,7 @@
 #              (scripts/sanitize.sh asan; the few tests that cannot run under it are excluded there by name,
 #              each with its reason)
 #   2. tsan  - the server and concurrency tests built with ThreadSanitizer (scripts/sanitize.sh tsan)
-#   3. fuzz  - (the fuzz targets are built in build-asan, with the suite) a libFuzzer run of every target, DISCERN_FUZZ_SECONDS each (default 60), from the committed
+#   3. fuzz  - (the fuzz targets are built in build-asan, with the suite) a libFuzzer run of every target, DISCERN_FUZZ_SECONDS each (default 60), one per core at a time, from the committed
 #              seeds (scripts/fuzz.sh); a crash, timeout or OOM input is kept in tests/fuzz/regressions/<target>/
 #              to be committed as a regression test, and the step fails.
 # Every step runs even when an earlier one failed; the exit status is non-zero if any failed. Each step's time
