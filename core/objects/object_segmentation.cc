@@ -161,7 +161,12 @@ struct Grid {
   bool Valid(int i) const { return IsValidPoint(point[i]); }
 };
 
-absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell) {
+// The nearest point per cell. The range data's rows are projected in bands on
+// ParallelFor, each band listing the (cell, point) pairs it reads; the lists
+// are then applied in band order, so every cell keeps the first nearest point
+// of the sequential reading whatever the thread count.
+absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell,
+                               int num_threads) {
   Grid g;
   g.cell = cell;
   g.width = (frame.color.cols + cell - 1) / cell;
@@ -170,7 +175,13 @@ absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell) {
   g.point.assign(n, InvalidPoint());
   const Eigen::Isometry3f to_color = frame.range_to_color.cast<float>();
   const bool distorted = frame.color_intrinsics.HasDistortion();
-  auto add = [&](const Eigen::Vector3f& raw) {
+  struct Hit {
+    int cell;
+    Eigen::Vector3f p;
+  };
+  constexpr int kBands = 8;
+  std::vector<std::vector<Hit>> hits(kBands);
+  auto add = [&](std::vector<Hit>& out, const Eigen::Vector3f& raw) {
     if (!IsValidPoint(raw)) return;
     const Eigen::Vector3f p = to_color * raw;
     const Eigen::Vector2f uv =
@@ -179,8 +190,25 @@ absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell) {
     const int cx = static_cast<int>(uv.x()) / cell;
     const int cy = static_cast<int>(uv.y()) / cell;
     if (cx >= g.width || cy >= g.height) return;
-    Eigen::Vector3f& slot = g.point[g.Index(cx, cy)];
-    if (!IsValidPoint(slot) || p.z() < slot.z()) slot = p;
+    out.push_back({g.Index(cx, cy), p});
+  };
+  // `rows` source rows read every `stride`-th, in bands; read_row(y, out)
+  // adds one row's points.
+  auto read = [&](int rows, int stride, auto&& read_row) {
+    const int sampled = (rows + stride - 1) / stride;
+    ParallelFor(kBands, num_threads, [&](int band) {
+      std::vector<Hit>& out = hits[band];
+      out.reserve(n / kBands + 1);
+      for (int r = band * sampled / kBands; r < (band + 1) * sampled / kBands;
+           ++r)
+        read_row(r * stride, out);
+    });
+    for (const std::vector<Hit>& band : hits) {
+      for (const Hit& hit : band) {
+        Eigen::Vector3f& slot = g.point[hit.cell];
+        if (!IsValidPoint(slot) || hit.p.z() < slot.z()) slot = hit.p;
+      }
+    }
   };
   // Range data denser than the grid is read with a stride (one point per
   // cell is all the grid keeps).
@@ -190,15 +218,15 @@ absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell) {
     const CameraIntrinsics& k = frame.range_intrinsics;
     const int sx = std::max(1, frame.depth.cols / g.width);
     const int sy = std::max(1, frame.depth.rows / g.height);
-    for (int v = 0; v < frame.depth.rows; v += sy) {
+    read(frame.depth.rows, sy, [&](int v, std::vector<Hit>& out) {
       const float* row = frame.depth.ptr<float>(v);
       for (int u = 0; u < frame.depth.cols; u += sx) {
         const float z = row[u];
         if (!(z > 0.0f) || !std::isfinite(z)) continue;
-        add({static_cast<float>((u - k.cx) * z / k.fx),
-             static_cast<float>((v - k.cy) * z / k.fy), z});
+        add(out, {static_cast<float>((u - k.cx) * z / k.fx),
+                  static_cast<float>((v - k.cy) * z / k.fy), z});
       }
-    }
+    });
     return g;
   }
   PointCloud back_projected;
@@ -208,17 +236,19 @@ absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell) {
   }
   const PointCloud& cloud =
       frame.range_kind == RangeKind::kPoints ? frame.points : back_projected;
-  int stride_x = 1, stride_y = 1;
   if (cloud.IsOrganized()) {
-    stride_x = std::max(1, cloud.width / g.width);
-    stride_y = std::max(1, cloud.height / g.height);
+    const int stride_x = std::max(1, cloud.width / g.width);
+    const int stride_y = std::max(1, cloud.height / g.height);
+    read(cloud.height, stride_y, [&](int y, std::vector<Hit>& out) {
+      const Eigen::Vector3f* row =
+          cloud.points.data() + static_cast<size_t>(y) * cloud.width;
+      for (int x = 0; x < cloud.width; x += stride_x) add(out, row[x]);
+    });
+  } else {
+    // An unorganized cloud in bands of points, as rows of one point.
+    read(static_cast<int>(cloud.size()), 1,
+         [&](int i, std::vector<Hit>& out) { add(out, cloud.points[i]); });
   }
-  const int rows = cloud.IsOrganized() ? cloud.height : 1;
-  const int cols =
-      cloud.IsOrganized() ? cloud.width : static_cast<int>(cloud.size());
-  for (int y = 0; y < rows; y += stride_y)
-    for (int x = 0; x < cols; x += stride_x)
-      add(cloud.points[static_cast<size_t>(y) * cols + x]);
   return g;
 }
 
@@ -535,41 +565,47 @@ SupportSearch FindSupport(const Grid& g, const ObjectOptions& o,
   return out;
 }
 
-void Classify(Grid& g, const SupportSearch& support, const ObjectOptions& o) {
+// Each cell's class and height; cells are independent, so they are read in
+// bands on ParallelFor.
+void Classify(Grid& g, const SupportSearch& support, const ObjectOptions& o,
+              int num_threads) {
   const size_t n = g.point.size();
   g.h.assign(n, std::numeric_limits<float>::quiet_NaN());
   g.cls.assign(n, kNoDepth);
   const float dist = static_cast<float>(o.support_distance_m);
   const float above_min = static_cast<float>(o.above_min_m);
   const float max_h = static_cast<float>(o.max_height_m);
-  for (size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3f& p = g.point[i];
-    if (!IsValidPoint(p)) continue;
-    if (!support.surface.found) {
-      g.cls[i] = kOutside;
-      continue;
+  constexpr int kBands = 8;
+  ParallelFor(kBands, num_threads, [&](int band) {
+    for (size_t i = band * n / kBands; i < (band + 1) * n / kBands; ++i) {
+      const Eigen::Vector3f& p = g.point[i];
+      if (!IsValidPoint(p)) continue;
+      if (!support.surface.found) {
+        g.cls[i] = kOutside;
+        continue;
+      }
+      const float h = Height(support.surface.plane, p);
+      g.h[i] = h;
+      if (std::abs(h) <= dist) {
+        g.cls[i] = kOn;
+      } else if (h < -dist) {
+        g.cls[i] = kBelow;
+      } else if (h > above_min && h <= max_h &&
+                 support.footprint.Contains(p, o.footprint_margin_m)) {
+        g.cls[i] = kAbove;
+      } else {
+        g.cls[i] = kOutside;
+      }
+      if (g.cls[i] == kAbove || !support.second_found) continue;
+      // Above the second surface inside its footprint: above a support too.
+      const float h2 = Height(support.second_plane, p);
+      if (h2 > above_min && h2 <= max_h &&
+          support.second_footprint.Contains(p, o.footprint_margin_m)) {
+        g.cls[i] = kAbove;
+        g.h[i] = h2;
+      }
     }
-    const float h = Height(support.surface.plane, p);
-    g.h[i] = h;
-    if (std::abs(h) <= dist) {
-      g.cls[i] = kOn;
-    } else if (h < -dist) {
-      g.cls[i] = kBelow;
-    } else if (h > above_min && h <= max_h &&
-               support.footprint.Contains(p, o.footprint_margin_m)) {
-      g.cls[i] = kAbove;
-    } else {
-      g.cls[i] = kOutside;
-    }
-    if (g.cls[i] == kAbove || !support.second_found) continue;
-    // Above the second surface inside its footprint: above a support too.
-    const float h2 = Height(support.second_plane, p);
-    if (h2 > above_min && h2 <= max_h &&
-        support.second_footprint.Contains(p, o.footprint_margin_m)) {
-      g.cls[i] = kAbove;
-      g.h[i] = h2;
-    }
-  }
+  });
 }
 
 // ---------------------------------------------------------------------------
@@ -615,8 +651,16 @@ struct CellStats {
   }
 };
 
+// At most about this many cells of a structure's box are read for its role:
+// a share read on 2000 cells is within a few per cent of the full count, and
+// the table and wall hypotheses, which cover much of the frame, are then read
+// at the cost of an object's.
+constexpr int kMaxRoleSamples = 2048;
+
 // The statistics of the cells under a structure's mask, read every 4 colour
-// pixels (shares and extents do not need the grid's full density).
+// pixels, or sparser on a regular lattice for a box of more than
+// kMaxRoleSamples such samples (shares and extents do not need the grid's
+// full density).
 CellStats MaskStats(const Grid& g, const Structure& s) {
   CellStats st;
   if (s.mask.empty() || s.box.empty() || s.mask.type() != CV_8UC1 ||
@@ -625,9 +669,13 @@ CellStats MaskStats(const Grid& g, const Structure& s) {
       s.box.y_max >= g.height * g.cell)
     return st;  // no mask of its box's size inside the image: no statistics
   const int c = g.cell;
-  const int step = std::max(1, 4 / c);
   const int gx0 = s.box.x_min / c, gx1 = s.box.x_max / c;
   const int gy0 = s.box.y_min / c, gy1 = s.box.y_max / c;
+  const double box_cells =
+      static_cast<double>(gx1 - gx0 + 1) * static_cast<double>(gy1 - gy0 + 1);
+  const int step = std::max(
+      std::max(1, 4 / c),
+      static_cast<int>(std::ceil(std::sqrt(box_cells / kMaxRoleSamples))));
   for (int gy = gy0; gy <= gy1; gy += step) {
     const int y = std::min(gy * c + c / 2, s.box.y_max) - s.box.y_min;
     if (y < 0) continue;
@@ -912,11 +960,12 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
     return out;
   }
 
-  DISCERN_ASSIGN_OR_RETURN(Grid g, BuildGrid(frame, options.cell_px));
+  DISCERN_ASSIGN_OR_RETURN(
+      Grid g, BuildGrid(frame, options.cell_px, options.num_threads));
   const absl::Time t_grid = absl::Now();
   const SupportSearch support = FindSupport(g, options, support_hint);
   out.support = support.surface;
-  Classify(g, support, options);
+  Classify(g, support, options, options.num_threads);
   const absl::Time t_support = absl::Now();
 
   // Scene segment per cell, and the owned statistics of each segment.

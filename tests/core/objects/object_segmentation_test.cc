@@ -9,6 +9,8 @@
 #include <map>
 #include <set>
 
+#include "Eigen/Geometry"
+#include "absl/strings/str_cat.h"
 #include "core/synth/clutter_generator.h"
 #include "core/synth/scene_generator.h"
 #include "gmock/gmock.h"
@@ -318,10 +320,16 @@ TEST(ObjectSegmentationTest, ObjectsOnASecondSurfaceAreFound) {
   EXPECT_GE(found, 8);
 }
 
+// Also with the range camera 2.5 cm beside the colour camera (a Kinect's
+// baseline), where several points fall into one grid cell at every depth edge
+// and the cell must keep the same one whichever thread read it.
 TEST(ObjectSegmentationTest, ResultsAreIdenticalForAnyThreadCount) {
-  for (uint64_t seed : {4, 9}) {
+  for (const auto& [seed, baseline_m] :
+       {std::pair<uint64_t, double>{4, 0.0}, {9, 0.0}, {9, 0.025}}) {
     ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
                          synth::GenerateScene({.seed = seed}));
+    scene.frame.range_to_color = Eigen::Translation3d(baseline_m, 0.0, 0.0) *
+                                 Eigen::Isometry3d::Identity();
     const int n = 2 + static_cast<int>(scene.objects.size());
     const cv::Mat seg = TruthSegments(scene);
     ASSERT_OK_AND_ASSIGN(ObjectSegmentation one,
@@ -330,6 +338,8 @@ TEST(ObjectSegmentationTest, ResultsAreIdenticalForAnyThreadCount) {
     ASSERT_OK_AND_ASSIGN(ObjectSegmentation three,
                          SegmentObjects(scene.frame, StructuresOf(seg, n), seg,
                                         {.num_threads = 3}));
+    SCOPED_TRACE(absl::StrCat("seed ", seed, ", baseline ", baseline_m, " m"));
+    ASSERT_GT(one.object_count, 0);
     ASSERT_EQ(one.structures.size(), three.structures.size());
     EXPECT_EQ(one.object_count, three.object_count);
     EXPECT_EQ(cv::countNonZero(one.object_labels != three.object_labels), 0);
