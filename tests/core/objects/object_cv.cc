@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <numeric>
+#include <string_view>
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
@@ -16,12 +17,23 @@
 #include "core/planes/hough_mean_shift.h"
 #include "core/planes/tabletop.h"
 #include "core/structure/structure.h"
+#include "core/structure/structure_options.h"
 
 namespace discern::objects_cv {
 
-absl::StatusOr<CvScene> Prepare(std::string name, std::string category,
-                                RgbdFrame frame, cv::Mat truth,
-                                Segmenter segmenter) {
+namespace {
+
+constexpr std::string_view kStructurePrefix = "structure.";
+
+bool IsStructureKey(std::string_view key) {
+  return key.substr(0, kStructurePrefix.size()) == kStructurePrefix;
+}
+
+}  // namespace
+
+absl::StatusOr<CvScene> Prepare(
+    std::string name, std::string category, RgbdFrame frame, cv::Mat truth,
+    Segmenter segmenter, const structure::StructureOptions& structure_options) {
   CvScene s{.name = std::move(name),
             .category = std::move(category),
             .frame = std::move(frame),
@@ -30,8 +42,9 @@ absl::StatusOr<CvScene> Prepare(std::string name, std::string category,
             .truth = std::move(truth),
             .support = std::nullopt};
   if (segmenter == Segmenter::kStructureDiscovery) {
-    DISCERN_ASSIGN_OR_RETURN(structure::StructureResult r,
-                             structure::DiscoverStructures(s.frame));
+    DISCERN_ASSIGN_OR_RETURN(
+        structure::StructureResult r,
+        structure::DiscoverStructures(s.frame, structure_options));
     s.structures = std::move(r.structures);
     s.labels = std::move(r.scene_labels);
   } else {
@@ -45,6 +58,17 @@ absl::StatusOr<CvScene> Prepare(std::string name, std::string category,
       if (p.role == PlaneRole::kSupport) s.support = p.coefficients;
   }
   return s;
+}
+
+absl::StatusOr<CvScene> Reprepare(const CvScene& scene,
+                                  const structure::StructureOptions& options) {
+  if (scene.support.has_value())
+    return absl::InvalidArgumentError(
+        absl::StrCat(scene.name,
+                     ": structure options apply to structure discovery's "
+                     "scenes, not a plane pipeline's"));
+  return Prepare(scene.name, scene.category, scene.frame, scene.truth,
+                 Segmenter::kStructureDiscovery, options);
 }
 
 absl::StatusOr<std::vector<CvScene>> LoadMosd(const std::string& dir,
@@ -117,8 +141,14 @@ absl::StatusOr<std::vector<Config>> ParseGrid(const std::string& spec) {
       if (!absl::SimpleAtod(v, &value))
         return absl::InvalidArgumentError(absl::StrCat(
             "grid: ", kv[0], ": \"", std::string(v), "\" is not a number"));
-      objects::ObjectOptions probe;
-      DISCERN_RETURN_IF_ERROR(objects::SetObjectOption(probe, kv[0], value));
+      if (IsStructureKey(kv[0])) {
+        structure::StructureOptions probe;
+        DISCERN_RETURN_IF_ERROR(structure::SetStructureOption(
+            probe, kv[0].substr(kStructurePrefix.size()), value));
+      } else {
+        objects::ObjectOptions probe;
+        DISCERN_RETURN_IF_ERROR(objects::SetObjectOption(probe, kv[0], value));
+      }
       for (const Config& c : grid) {
         Config d = c;
         d.emplace_back(kv[0], value);
@@ -133,8 +163,26 @@ absl::StatusOr<std::vector<Config>> ParseGrid(const std::string& spec) {
 absl::StatusOr<objects::ObjectOptions> Apply(const Config& config) {
   objects::ObjectOptions o;
   for (const auto& [k, v] : config)
-    DISCERN_RETURN_IF_ERROR(objects::SetObjectOption(o, k, v));
+    if (!IsStructureKey(k))
+      DISCERN_RETURN_IF_ERROR(objects::SetObjectOption(o, k, v));
   return o;
+}
+
+absl::StatusOr<structure::StructureOptions> ApplyStructure(
+    const Config& config) {
+  structure::StructureOptions o;
+  for (const auto& [k, v] : config)
+    if (IsStructureKey(k))
+      DISCERN_RETURN_IF_ERROR(structure::SetStructureOption(
+          o, std::string_view(k).substr(kStructurePrefix.size()), v));
+  return o;
+}
+
+Config StructurePart(const Config& config) {
+  Config out;
+  for (const auto& entry : config)
+    if (IsStructureKey(entry.first)) out.push_back(entry);
+  return out;
 }
 
 Pooled Pool(const std::vector<const SceneScore*>& scores) {
@@ -181,17 +229,35 @@ absl::StatusOr<CvResult> CrossValidate(const std::vector<CvScene>& scenes,
     return absl::InvalidArgumentError(
         absl::StrCat("folds: ", folds, " for ", scenes.size(), " scenes"));
   if (grid.empty()) return absl::InvalidArgumentError("grid: empty");
-  // Every configuration on every scene, once.
+  // Every configuration on every scene, once; the scenes are segmented again
+  // once for each distinct structure part of the grid (none: as given).
   std::vector<std::vector<SceneScore>> score(grid.size());
-  for (size_t c = 0; c < grid.size(); ++c) {
-    DISCERN_ASSIGN_OR_RETURN(objects::ObjectOptions o, Apply(grid[c]));
-    for (const CvScene& s : scenes) {
-      DISCERN_ASSIGN_OR_RETURN(SceneScore sc, Score(s, o));
-      score[c].push_back(sc);
+  std::vector<char> done(grid.size(), 0);
+  for (size_t first = 0; first < grid.size(); ++first) {
+    if (done[first]) continue;
+    const Config part = StructurePart(grid[first]);
+    std::vector<CvScene> resegmented;
+    if (!part.empty()) {
+      DISCERN_ASSIGN_OR_RETURN(structure::StructureOptions so,
+                               ApplyStructure(part));
+      for (const std::vector<CvScene>* set : {&scenes, &train_only})
+        for (const CvScene& s : *set) {
+          DISCERN_ASSIGN_OR_RETURN(CvScene r, Reprepare(s, so));
+          resegmented.push_back(std::move(r));
+        }
     }
-    for (const CvScene& s : train_only) {
-      DISCERN_ASSIGN_OR_RETURN(SceneScore sc, Score(s, o));
-      score[c].push_back(sc);
+    for (size_t c = first; c < grid.size(); ++c) {
+      if (done[c] || StructurePart(grid[c]) != part) continue;
+      done[c] = 1;
+      DISCERN_ASSIGN_OR_RETURN(objects::ObjectOptions o, Apply(grid[c]));
+      size_t i = 0;
+      for (const std::vector<CvScene>* set : {&scenes, &train_only})
+        for (const CvScene& s : *set) {
+          DISCERN_ASSIGN_OR_RETURN(SceneScore sc,
+                                   Score(part.empty() ? s : resegmented[i], o));
+          score[c].push_back(sc);
+          ++i;
+        }
     }
   }
   const size_t all_scenes = scenes.size() + train_only.size();

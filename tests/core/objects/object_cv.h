@@ -12,6 +12,11 @@
 //
 //   objects_cv [--folds=5] [--pipeline=structure_discovery|tabletop|hough]
 //              [--grid="min_convexity=-0.1,0,0.1;above_min_m=0.008,0.012"]
+//
+// A grid axis named "structure.<name>" is an option of structure discovery
+// (structure::ListStructureOptions): every scene is segmented again for each
+// of its values, so that the segmentation's own tuned numbers are held out
+// like the object segmentation's.
 
 #ifndef DISCERN_TESTS_CORE_OBJECTS_OBJECT_CV_H_
 #define DISCERN_TESTS_CORE_OBJECTS_OBJECT_CV_H_
@@ -26,6 +31,7 @@
 #include "core/common/rgbd_frame.h"
 #include "core/common/scene.h"
 #include "core/objects/object_segmentation.h"
+#include "core/structure/structure.h"
 #include "opencv2/core.hpp"
 
 namespace discern::objects_cv {
@@ -42,10 +48,16 @@ struct CvScene {
   std::optional<Eigen::Vector4f> support;  // the plane pipelines' support
 };
 
-// Runs `segmenter` on (frame, truth) pairs.
-absl::StatusOr<CvScene> Prepare(std::string name, std::string category,
-                                RgbdFrame frame, cv::Mat truth,
-                                Segmenter segmenter);
+// Runs `segmenter` on (frame, truth) pairs; `structure_options` are structure
+// discovery's.
+absl::StatusOr<CvScene> Prepare(
+    std::string name, std::string category, RgbdFrame frame, cv::Mat truth,
+    Segmenter segmenter,
+    const structure::StructureOptions& structure_options = {});
+
+// `scene` segmented again by structure discovery with `options`.
+absl::StatusOr<CvScene> Reprepare(const CvScene& scene,
+                                  const structure::StructureOptions& options);
 
 // The mOSD scenes of `dir` (learnN.pcd), prepared.
 absl::StatusOr<std::vector<CvScene>> LoadMosd(const std::string& dir,
@@ -68,7 +80,14 @@ std::string ConfigName(const Config& config);
 // "a=1,2;b=3" -> the cartesian product; kInvalidArgument for an unknown name
 // or a bad value.
 absl::StatusOr<std::vector<Config>> ParseGrid(const std::string& spec);
+// The object options of `config` (its "structure." entries aside).
 absl::StatusOr<objects::ObjectOptions> Apply(const Config& config);
+// The structure discovery options of `config`: its "structure.<name>" entries.
+absl::StatusOr<structure::StructureOptions> ApplyStructure(
+    const Config& config);
+// The "structure." entries of `config` alone (empty: structure discovery's
+// defaults).
+Config StructurePart(const Config& config);
 
 // Pooled scores: means over scenes of the rates, sums of the counts.
 struct Pooled {
@@ -93,6 +112,8 @@ struct CvResult {
 // `train_only` scenes (synthetic clutter: the learn set has none) are in
 // every fold's selection set and never held out, so that the choice also has
 // to hold in clutter; the figures reported for clutter come from other seeds.
+// Configurations with "structure." entries segment the scenes again
+// (Reprepare); the scenes must then come from structure discovery.
 absl::StatusOr<CvResult> CrossValidate(
     const std::vector<CvScene>& scenes, const std::vector<Config>& grid,
     int folds, const std::vector<CvScene>& train_only = {});

@@ -194,8 +194,11 @@ int main(int argc, char** argv) {
   // on all learn scenes (the defaults, once shipped).
   absl::StatusOr<discern::objects::ObjectOptions> chosen =
       Apply(r->chosen_on_all);
-  if (!chosen.ok()) {
-    std::cerr << chosen.status() << "\n";
+  absl::StatusOr<discern::structure::StructureOptions> chosen_structure =
+      ApplyStructure(r->chosen_on_all);
+  if (!chosen.ok() || !chosen_structure.ok()) {
+    std::cerr << (chosen.ok() ? chosen_structure.status() : chosen.status())
+              << "\n";
     return 1;
   }
   for (const auto& [count, is_clutter] :
@@ -212,7 +215,7 @@ int main(int argc, char** argv) {
       absl::StatusOr<CvScene> prepared =
           Prepare((is_clutter ? "clutter_" : "synthetic_") + std::to_string(i),
                   is_clutter ? "clutter" : "synthetic", std::move(sc->frame),
-                  sc->instance_labels, segmenter);
+                  sc->instance_labels, segmenter, *chosen_structure);
       if (prepared.ok() && misses) {
         // Objects on the second surface, or stacked on one that is.
         std::set<int> on_second;
@@ -255,8 +258,16 @@ int main(int argc, char** argv) {
   // objects filled and the ground-truth objects outlined.
   if (!dump.empty()) {
     absl::StatusOr<discern::objects::ObjectOptions> o = Apply(r->chosen_on_all);
-    for (const CvScene& s : *scenes) {
-      if (std::getenv("ONLY") && s.name != std::getenv("ONLY")) continue;
+    for (const CvScene& given : *scenes) {
+      if (std::getenv("ONLY") && given.name != std::getenv("ONLY")) continue;
+      // The learn scenes again with the chosen structure options (the
+      // synthetic ones were prepared with them).
+      absl::StatusOr<CvScene> again = given;
+      if (!StructurePart(r->chosen_on_all).empty() &&
+          given.name.rfind("learn", 0) == 0)
+        again = Reprepare(given, *chosen_structure);
+      if (!again.ok()) continue;
+      const CvScene& s = *again;
       absl::StatusOr<discern::objects::ObjectSegmentation> seg =
           discern::objects::SegmentObjects(s.frame, s.structures, s.labels, *o,
                                            s.support);
