@@ -28,7 +28,7 @@ foreach(module io synth eval segmentation regionlets scoring structure planes ob
     add_subdirectory(core/${module})
   endif()
 endforeach()
-foreach(dir server client deploy bench fuzz hardening)
+foreach(dir server client deploy bench fuzz hardening docs)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
