@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The container test (issue 8, docs/deploy.md): builds deploy/Containerfile with buildah and runs the image
+# The container test (docs/deploy.md): builds deploy/Containerfile with buildah and runs the image
 # with podman, for real, then talks to it from the host's discern-client:
 #   1. health: `discern-client health` from the host, and the image's own HEALTHCHECK (podman healthcheck run);
 #   2. streaming: the synthetic sequence through StreamAnalyze, every frame answered, results written;

@@ -91,7 +91,7 @@ struct ServerConfig {
   // (it is not trimmed under retain_freed_memory_mb), so one per thread makes
   // resident memory grow with the thread count. One per core cost nothing on
   // single frames and about 2-5 % of throughput with both cores saturated
-  // (docs/hardening.md section 5).
+  // (docs/hardening.md, soak and overload).
   // MALLOC_ARENA_MAX / GLIBC_TUNABLES in the environment win. Range: [-1,
   // 1024].
   int malloc_arenas = -1;

@@ -7,7 +7,7 @@
 // exceeds the trim threshold, so such buffers are first-touched again on every
 // frame: one page fault per 4 KiB page, which costs ~12 us on the 2-core VM
 // this project is measured on (tests/bench/structure_bench: ~20 % of a
-// synthetic frame, docs/structure-speed.md). RetainFreedMemory keeps freed
+// synthetic frame, docs/performance.md). RetainFreedMemory keeps freed
 // memory in the process for the next frame instead, as long-running servers
 // with tcmalloc or jemalloc do by default.
 //
@@ -38,8 +38,8 @@ absl::Status RetainFreedMemory(int64_t bytes);
 // keeps the peak of the threads that used it, and glibc does not trim its
 // secondary heaps while RetainFreedMemory keeps memory, so with one arena per
 // thread a server's resident memory grows with its thread count
-// (docs/hardening.md section 5: 2 streams on 2 cores stood at 551 MB after 20
-// minutes with glibc's arenas and at 309 MB with 2). A positive
+// (docs/hardening.md, soak and overload: 2 streams on 2 cores stood at 551 MB
+// after 20 minutes with glibc's arenas and at 309 MB with 2). A positive
 // MALLOC_ARENA_MAX, or glibc.malloc.arena_max in GLIBC_TUNABLES, wins: then
 // nothing is changed (ArenaLimitFromEnvironment() tells). Call once at start,
 // before threads allocate: glibc fixes its limit once it has made more than 8

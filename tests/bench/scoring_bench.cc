@@ -1,4 +1,4 @@
-// Scoring and ranking benchmarks (issue 3, Speed): ScoreRegionlets and
+// Scoring and ranking benchmarks: ScoreRegionlets and
 // RankRegionlets on the regionlets DiscoverStructures builds (default options)
 // for the 3 synthetic bench frames and the 45 mOSD learn scenes
 // (DISCERN_DATA_DIR; skipped without it). Inputs are built once, outside the

@@ -1,4 +1,4 @@
-// Structure discovery benchmarks (figures in docs/structure-speed.md and
+// Structure discovery benchmarks (figures in docs/performance.md and
 // docs/structure-discovery.md): DiscoverStructures end to end with per-stage
 // medians (BM_Structure_*), the geometry/segmentation/regionlet stages alone
 // with wall and process-CPU medians (BM_Stages_*), on synthetic 640x480 frames
@@ -8,7 +8,7 @@
 // frames (sigma 0.5, min size 50, full resolution, equal thread counts; also
 // on OpenCV's own graph), ratios printed at the end; and the two run back to
 // back on each frame (BM_Fh10_PairedWithOpenCv: the median of the per-frame
-// ratios, which the host's changes of speed between minutes do not bias).
+// ratios, which the machine's changes of speed between minutes do not bias).
 //
 //   structure_bench --benchmark_repetitions=5
 //   --benchmark_report_aggregates_only=true
@@ -842,7 +842,7 @@ int main(int argc, char** argv) {
   // default 256; docs/server.md), so the figures are the service's; 0 =
   // glibc's defaults, for comparison. The server's arena cap (malloc_arenas)
   // is not applied here: one frame at a time ran alike with and without it
-  // (docs/hardening.md section 5); MALLOC_ARENA_MAX sets it for a run.
+  // (docs/hardening.md, soak and overload); MALLOC_ARENA_MAX sets it for a run.
   int64_t retain_mb = 256;
   int kept = 1;
   for (int i = 1; i < argc; ++i) {

@@ -109,7 +109,7 @@ TEST_F(ClientE2E, InfoPrintsVersionPipelinesAndParameters) {
       nlohmann::json::parse(j.out)["version"].get<std::string>().empty());
 }
 
-// The output contract of issue 7: per frame <id>.json (masks as COCO RLE
+// The output contract: per frame <id>.json (masks as COCO RLE
 // agreeing with their boxes) and a 16-bit <id>_labels.png whose values 1 + rank
 // name structures of the JSON containing those pixels.
 TEST_F(ClientE2E, StreamSyntheticWritesTheOutputContract) {

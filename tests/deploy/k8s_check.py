@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Offline check of deploy/k8s against the server and the image (issues 8 and 21, docs/deploy.md).
+"""Offline check of deploy/k8s against the server and the image (docs/deploy.md).
 
 Two layouts are checked: the base deploy/k8s (the SQLite single-node layout, the embedded default) and the
 overlay deploy/k8s/overlays/postgres (a PostgreSQL model store: no volume, no affinity, the URI and password

@@ -1,4 +1,4 @@
-# Hardening tests (issue 9, docs/hardening.md): the bad-input catalogue through a real in-process server on a
+# Hardening tests (docs/hardening.md): the bad-input catalogue through a real in-process server on a
 # loopback channel, with a client process that is SIGKILLed mid-stream (vanishing_client), and the replay of
 # every kept fuzz input against the normal (non-fuzz) build.
 if(TARGET discern_server_lib AND TARGET discern_synth AND TARGET discern_server_test_protos)

@@ -102,7 +102,7 @@ TEST(PlanePipelinesOnMosd, TablePlaneAndFoundRatesOverTheWholeLearnSet) {
   // Found rates (mask IoU >= 0.5), floors just under the measured figures.
   EXPECT_GE(FoundRate(hough_eval.overall()), 0.83);
   EXPECT_GE(FoundRate(tabletop_eval.overall()),
-            0.83);  // the issue asks for at least 0.750
+            0.83);  // the target is at least 0.750
   // Measured (hough, tabletop): boxes 92.1 / 100.0 %, stacked_boxes 55.0 / 45.0
   // %, occluded 87.5 / 93.8 %, cylindrical 89.5 / 86.8 %; overall 83.9 / 84.8
   // %.

@@ -1,4 +1,4 @@
-// Recognition accuracy on seeded synthetic scenes: the acceptance
+// Recognition accuracy on seeded synthetic scenes: the acceptance
 // figures (projected corners within 3 px of the truth in >= 95 % of the cases,
 // no detection in backgrounds without the object).
 

@@ -1,4 +1,4 @@
-// The model store on a full disk (issue 9): a registration that does not fit
+// The model store on a full disk: a registration that does not fit
 // fails with kResourceExhausted naming the cause, and every model registered
 // before it still reads back byte-identical, from the same store object and
 // from a freshly opened one; once space is freed, registrations work again.

@@ -370,7 +370,7 @@ TEST_P(StoreTest, ConcurrentRegistrationsOfOneLabelLetExactlyOneWin) {
   EXPECT_EQ(check, "ok");
 }
 
-// The target of issue 21: a registration's store write (one transaction with
+// The registration target: a registration's store write (one transaction with
 // a typical model: one view, 800 keypoints, 410 KB of descriptors) has a p50
 // under 30 ms, PostgreSQL over a Unix socket included (tests/bench/store_bench
 // measures it more closely).

@@ -39,7 +39,7 @@ TEST(StructureQuality, SyntheticTabletopObjectsAreFoundInTheSceneSegmentation) {
   const eval::EvalSummary summary = eval::Summarize(dataset);
   std::printf("%s", eval::FormatTable(dataset).c_str());
   EXPECT_EQ(summary.overall.objects, 141);
-  // The requirement: at least 95 % found by mask (measured 96.5 %).
+  // The requirement: at least 95 % found by mask (measured 96.5 %).
   EXPECT_GE(summary.overall.found_mask_rate, 0.95);
   EXPECT_GE(summary.overall.found_box_rate, 0.95);  // measured 97.9 %
 }
@@ -65,7 +65,7 @@ TEST(StructureQuality, MosdLearnSetWholeSet) {
             : 100 * row.recall_at_k_mask.back().second);
   }
   EXPECT_EQ(summary.overall.objects, 112);
-  // The target is 90 % found in the scene segmentation.
+  // The target is 90 % found in the scene segmentation.
   EXPECT_GE(summary.overall.found_mask_rate, 0.91);  // measured 92.9 %
   EXPECT_GE(summary.overall.found_box_rate, 0.91);   // measured 92.9 %
   // Recall@10 of the (diversified) ranked list, mask IoU >= 0.5: measured
