@@ -8,6 +8,7 @@ RESULTS_DIR holds quality/ (objects_cv.txt, eval_<pipeline>_<set>.json, machine.
 The file opens with the summary tables that README's "Measured results" copies.
 """
 
+import functools
 import json
 import pathlib
 import re
@@ -58,9 +59,14 @@ def parse_objects_cv(text):
     return rows, chosen
 
 
+@functools.lru_cache(maxsize=None)
 def load_eval(qdir, pipeline, set_):
     f = qdir / f"eval_{pipeline}_{set_}.json"
-    return json.loads(f.read_text()) if f.exists() else None
+    try:
+        return json.loads(f.read_text())
+    except (OSError, ValueError) as e:
+        print(f"bench_report: {f} unreadable ({e}); its rows say missing", file=sys.stderr)
+        return None
 
 
 def bench_medians(sdir, name):
@@ -145,7 +151,8 @@ def quality_details(qdir):
             "| set | scenes | objects | overlap P / R / F | boundary P / R / F | %75 | found (mask) | recall@5 objects |"
             " recall@10 ranked |", "|---|---|---|---|---|---|---|---|---|"]
     for label, name in [("held-out (the result)", "**learn, held-out folds**")] + \
-            [(k, "learn, held-out, " + k.split("held-out ", 1)[1]) for k in cv_rows if k.startswith("held-out ")] + \
+            [(k, "learn, held-out, " + k.split("held-out ", 1)[1]) for k in cv_rows
+             if k.startswith("held-out ") and k != "held-out (the result)"] + \
             [("synthetic simple, chosen", "synthetic simple"), ("synthetic clutter, chosen", "synthetic clutter"),
              ("chosen, in-sample", "learn, in-sample (not a result)")]:
         r = cv_rows.get(label)
