@@ -77,7 +77,10 @@ def bench_medians(sdir, name):
     out = {}
     for b in json.loads(f.read_text()).get("benchmarks", []):
         if b.get("aggregate_name") == "median":
-            out[b["run_name"]] = b
+            # "BM_Fh10_PairedWithOpenCv/1/iterations:10/real_time" -> "BM_Fh10_PairedWithOpenCv/1"
+            parts = [p for p in b["run_name"].split("/")
+                     if p not in ("real_time", "process_time") and not p.startswith("iterations:")]
+            out["/".join(parts)] = b
     return out
 
 
@@ -117,25 +120,32 @@ def speed_summary(sdir):
             return "-"
         return f"{prefix}{ms(a)} / {prefix}{ms(b)}{unit}"
 
-    lines = ["| stage | median | command |", "|---|---|---|"]
-    lines.append("| structure discovery, mOSD / synthetic frame, 2 threads (1 thread) | "
-                 f"{pair(t(st, 'BM_Structure_Mosd/2'), t(st, 'BM_Structure_Synthetic/2'))} "
-                 f"({pair(t(st, 'BM_Structure_Mosd/1'), t(st, 'BM_Structure_Synthetic/1'))}) | "
+    def cell(d, a, b, field="real_time", prefix=""):
+        return pair(t(d, a, field), t(d, b, field), prefix=prefix)
+
+    lines = ["| stage | wall, median | CPU, median | command |", "|---|---|---|---|"]
+    lines.append("| structure discovery, mOSD / synthetic frame, 2 threads (CPU: at 1 thread, the calling thread's) | "
+                 f"{cell(st, 'BM_Structure_Mosd/2', 'BM_Structure_Synthetic/2')} | "
+                 f"{cell(st, 'BM_Structure_Mosd/1', 'BM_Structure_Synthetic/1', 'cpu_time')} | "
                  "`structure_bench --benchmark_filter=BM_Structure_` |")
-    lines.append("| roles and object segmentation on top, mOSD / synthetic | "
-                 f"{pair(t(ob, 'BM_Objects_Mosd/split:1'), t(ob, 'BM_Objects_Synthetic/split:1'), prefix='+')} | "
+    lines.append("| roles and object segmentation on top, mOSD / synthetic (CPU: the calling thread's) | "
+                 f"{cell(ob, 'BM_Objects_Mosd/split:1', 'BM_Objects_Synthetic/split:1', prefix='+')} | "
+                 f"{cell(ob, 'BM_Objects_Mosd/split:1', 'BM_Objects_Synthetic/split:1', 'cpu_time', prefix='+')} | "
                  "`objects_bench --benchmark_filter=BM_Objects_` |")
     p1, p2 = st.get("BM_Fh10_PairedWithOpenCv/1"), st.get("BM_Fh10_PairedWithOpenCv/2")
     if p1 and p2:
         lines.append("| FH, ten image thresholds, ours against OpenCV ximgproc at 1 / 2 threads | "
                      f"{ms(p1['ours_wall_ms'])} / {ms(p2['ours_wall_ms'])} ms against {ms(p1['opencv_wall_ms'])} / "
-                     f"{ms(p2['opencv_wall_ms'])} ms ({p1['ratio_wall']:.1f}x / {p2['ratio_wall']:.1f}x) | "
+                     f"{ms(p2['opencv_wall_ms'])} ms: {p1['ratio_wall']:.1f}x / {p2['ratio_wall']:.1f}x | "
+                     f"{p1['ratio_cpu']:.1f}x / {p2['ratio_cpu']:.1f}x | "
                      "`structure_bench --benchmark_filter=Fh10_Paired` |")
-    lines.append("| Hough + mean shift / PCL tabletop, mOSD learn0 frame | "
-                 f"{pair(t(pl, 'BM_HoughMeanShift/1'), t(pl, 'BM_Tabletop/1'))} | `planes_bench` |")
-    lines.append("| recognition, 10 models, six candidate regions / whole frame | "
-                 f"{pair(t(rc, 'BM_Recognize/models:10/mode:0/regions:1'), t(rc, 'BM_Recognize/models:10/mode:0/regions:0'))}"
-                 " | `recognition_bench --benchmark_filter=BM_Recognize` |")
+    lines.append("| Hough + mean shift / PCL tabletop, mOSD learn0 frame (CPU: the process's) | "
+                 f"{cell(pl, 'BM_HoughMeanShift/1', 'BM_Tabletop/1')} | "
+                 f"{cell(pl, 'BM_HoughMeanShift/1', 'BM_Tabletop/1', 'cpu_time')} | `planes_bench` |")
+    r1, r0 = "BM_Recognize/models:10/mode:0/regions:1", "BM_Recognize/models:10/mode:0/regions:0"
+    lines.append("| recognition, 10 models, six candidate regions / whole frame (CPU: the process's) | "
+                 f"{cell(rc, r1, r0)} | {cell(rc, r1, r0, 'process_cpu_ms')} | "
+                 "`recognition_bench --benchmark_filter=BM_Recognize` |")
     return lines
 
 
