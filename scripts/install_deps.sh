@@ -20,8 +20,7 @@ PACKAGES=(
   libtinyxml2-dev
   # JPEG decoding that refuses corrupt or cut data (core/io)
   libjpeg-dev
-  # the foreign client of the gRPC tests (Python grpcio with stubs generated from proto/); python3 also renders
-  # docs/results.md (scripts/bench_report.py) and checks README's figures (tests/docs)
+  # the foreign client of the gRPC tests (Python grpcio with stubs generated from proto/)
   python3 python3-grpcio python3-grpc-tools
   # the offline check of the Kubernetes manifests (tests/deploy/k8s_check.py)
   python3-yaml
