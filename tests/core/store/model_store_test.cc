@@ -3,9 +3,7 @@
 #include <libpq-fe.h>
 #include <sqlite3.h>
 
-#include <algorithm>
 #include <atomic>
-#include <cstdio>
 #include <chrono>
 #include <set>
 #include <fstream>
@@ -368,30 +366,6 @@ TEST_P(StoreTest, ConcurrentRegistrationsOfOneLabelLetExactlyOneWin) {
   EXPECT_THAT(all, SizeIs(10));
   ASSERT_OK_AND_ASSIGN(std::string check, a->IntegrityCheck());
   EXPECT_EQ(check, "ok");
-}
-
-// The registration target: a registration's store write (one transaction with
-// a typical model: one view, 800 keypoints, 410 KB of descriptors) has a p50
-// under 30 ms, PostgreSQL over a Unix socket included (tests/bench/store_bench
-// measures it more closely).
-TEST_P(StoreTest, RegistrationP50IsUnder30Ms) {
-  ASSERT_OK_AND_ASSIGN(auto store, Open());
-  const recognition::ObjectModel model = SyntheticModel("m", 7, 800, true);
-  std::vector<double> ms;
-  for (int i = 0; i < 60; ++i) {
-    recognition::ObjectModel m = model;
-    m.label = "m" + std::to_string(i);
-    const auto start = std::chrono::steady_clock::now();
-    ASSERT_OK(store->Add(m).status());
-    ms.push_back(std::chrono::duration<double, std::milli>(
-                     std::chrono::steady_clock::now() - start)
-                     .count());
-  }
-  std::sort(ms.begin(), ms.end());
-  std::printf("%s: Add p50 %.1f ms, p90 %.1f ms, max %.1f ms\n",
-              store->Backend(), ms[ms.size() / 2], ms[ms.size() * 9 / 10],
-              ms.back());
-  EXPECT_LT(ms[ms.size() / 2], 30.0 * ::discern::testing::kSanitizerSlowdown);
 }
 
 TEST_P(StoreTest, ForeignDatabaseIsFailedPrecondition) {
