@@ -46,6 +46,8 @@ POOLED = re.compile(
     r"(?P<or>[\d.]+)\s+(?P<of>[\d.]+) \| boundary P/R/F\s+(?P<bp>[\d.]+)\s+(?P<br>[\d.]+)\s+(?P<bf>[\d.]+) \| "
     r"%75\s+(?P<d75>[\d.]+) \| found\(mask\)\s+(?P<found>[\d.]+) \| recall@5 objects\s+(?P<r5>[\d.]+) \| "
     r"recall@10 ranked\s+(?P<r10>[\d.]+)")
+# ... "| scene seg found(mask) a" at the end: found in the segmentation's own scene segmentation.
+SCENE_FOUND = re.compile(r"\| scene seg found\(mask\)\s+([\d.]+)")
 
 
 def parse_objects_cv(text):
@@ -53,7 +55,10 @@ def parse_objects_cv(text):
     for line in text.splitlines():
         m = POOLED.match(line)
         if m:
-            rows[m.group("label").strip()] = m.groupdict()
+            row = m.groupdict()
+            scene = SCENE_FOUND.search(line)
+            row["sfound"] = scene.group(1) if scene else "–"
+            rows[m.group("label").strip()] = row
         elif line.startswith("fold ") or line.startswith("chosen on all scenes"):
             chosen.append(line.strip())
     return rows, chosen
@@ -159,7 +164,7 @@ def quality_details(qdir):
             "```", "DISCERN_DATA_DIR=../shared/data build/tests/core/objects/objects_cv --simple=30 --clutter=30", "```",
             "",
             "| set | scenes | objects | overlap P / R / F | boundary P / R / F | %75 | found (mask) | recall@5 objects |"
-            " recall@10 ranked |", "|---|---|---|---|---|---|---|---|---|"]
+            " recall@10 ranked | scene seg. found (mask) |", "|---|---|---|---|---|---|---|---|---|---|"]
     for label, name in [("held-out (the result)", "**learn, held-out folds**")] + \
             [(k, "learn, held-out, " + k.split("held-out ", 1)[1]) for k in cv_rows
              if k.startswith("held-out ") and k != "held-out (the result)"] + \
@@ -168,7 +173,8 @@ def quality_details(qdir):
         r = cv_rows.get(label)
         if r:
             out.append(f"| {name} | {r['scenes']} | {r['objects']} | {r['op']} / {r['or']} / {r['of']} | "
-                       f"{r['bp']} / {r['br']} / {r['bf']} | {r['d75']} | {r['found']} | {r['r5']} | {r['r10']} |")
+                       f"{r['bp']} / {r['br']} / {r['bf']} | {r['d75']} | {r['found']} | {r['r5']} | {r['r10']} | "
+                       f"{r['sfound']} |")
     out += [""] + [f"- {c}" for c in chosen] + [""]
 
     out += ["### Every pipeline through the service", "",

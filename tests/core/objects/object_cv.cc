@@ -117,6 +117,12 @@ absl::StatusOr<SceneScore> Score(const CvScene& scene,
   out.found_mask = objects_eval.found_mask;
   out.recall5_objects = objects_eval.recall_hits_mask[1];  // K = 5
   out.recall10 = ranked_eval.recall_hits_mask[2];          // K = 10
+  if (!scene.labels.empty()) {
+    DISCERN_ASSIGN_OR_RETURN(
+        eval::FrameEvaluation scene_eval,
+        eval::EvaluateFrame(gt, scene.structures, scene.labels));
+    out.scene_found_mask = scene_eval.found_mask;
+  }
   return out;
 }
 
@@ -188,7 +194,7 @@ Config StructurePart(const Config& config) {
 Pooled Pool(const std::vector<const SceneScore*>& scores) {
   Pooled p;
   std::vector<double> ms;
-  int found = 0, r5 = 0, r10 = 0;
+  int found = 0, r5 = 0, r10 = 0, scene_found = 0;
   for (const SceneScore* s : scores) {
     ++p.scenes;
     p.objects += s->objects;
@@ -202,6 +208,7 @@ Pooled Pool(const std::vector<const SceneScore*>& scores) {
     found += s->found_mask;
     r5 += s->recall5_objects;
     r10 += s->recall10;
+    scene_found += s->scene_found_mask;
     ms.push_back(s->objects_ms);
   }
   if (p.scenes > 0) {
@@ -217,6 +224,7 @@ Pooled Pool(const std::vector<const SceneScore*>& scores) {
     p.found_mask = static_cast<double>(found) / p.objects;
     p.recall5_objects = static_cast<double>(r5) / p.objects;
     p.recall10 = static_cast<double>(r10) / p.objects;
+    p.scene_found_mask = static_cast<double>(scene_found) / p.objects;
   }
   return p;
 }
@@ -322,11 +330,12 @@ std::string FormatPooled(const std::string& label, const Pooled& p) {
       "%-28s scenes %3d objects %4d | overlap P/R/F %5.1f %5.1f %5.1f | "
       "boundary P/R/F %5.1f %5.1f %5.1f | %%75 %5.1f | found(mask) %5.1f | "
       "recall@5 objects %5.1f | recall@10 ranked %5.1f | objects median %.2f "
-      "ms",
+      "ms | scene seg found(mask) %5.1f",
       label, p.scenes, p.objects, 100 * p.overlap_p, 100 * p.overlap_r,
       100 * p.overlap_f, 100 * p.boundary_p, 100 * p.boundary_r,
       100 * p.boundary_f, 100 * p.detected_075, 100 * p.found_mask,
-      100 * p.recall5_objects, 100 * p.recall10, p.median_objects_ms);
+      100 * p.recall5_objects, 100 * p.recall10, p.median_objects_ms,
+      100 * p.scene_found_mask);
 }
 
 }  // namespace discern::objects_cv

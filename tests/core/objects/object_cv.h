@@ -67,6 +67,8 @@ struct SceneScore {
   double overlap_f = 0, boundary_f = 0, detected_075 = 0;
   double overlap_p = 0, overlap_r = 0, boundary_p = 0, boundary_r = 0;
   int objects = 0, found_mask = 0, recall5_objects = 0, recall10 = 0;
+  // Found (mask IoU >= 0.5) in the segmentation's own scene segmentation.
+  int scene_found_mask = 0;
   double objects_ms = 0;
   // The selection objective: overlap F + boundary F + %75.
   double Objective() const { return overlap_f + boundary_f + detected_075; }
@@ -95,6 +97,7 @@ struct Pooled {
   double overlap_p = 0, overlap_r = 0, overlap_f = 0;
   double boundary_p = 0, boundary_r = 0, boundary_f = 0, detected_075 = 0;
   double found_mask = 0, recall5_objects = 0, recall10 = 0;  // over objects
+  double scene_found_mask = 0;                               // over objects
   double median_objects_ms = 0;
 };
 Pooled Pool(const std::vector<const SceneScore*>& scores);
