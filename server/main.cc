@@ -74,6 +74,9 @@ ABSL_FLAG(std::string, auth_tokens, "",
           "comma-separated bearer tokens accepted (enables token auth)");
 ABSL_FLAG(std::string, auth_token_file, "",
           "file of bearer tokens, one per line (enables token auth)");
+ABSL_FLAG(int64_t, stream_window_bytes, 65535,
+          "HTTP/2 receive window of each stream (bytes a client may send "
+          "ahead of what the server reads); 0 = gRPC's automatic sizing");
 ABSL_FLAG(double, shutdown_grace_s, 10.0,
           "seconds in-flight work may take to finish after SIGTERM/SIGINT");
 ABSL_FLAG(double, max_connection_age_s, 300.0,
@@ -154,6 +157,7 @@ void ApplyFlags(discern::server::ServerConfig& c, bool from_file) {
   DISCERN_APPLY(max_queued_frames);
   DISCERN_APPLY(max_receive_message_bytes);
   DISCERN_APPLY(max_send_message_bytes);
+  DISCERN_APPLY(stream_window_bytes);
   DISCERN_APPLY(tls_cert_file);
   DISCERN_APPLY(tls_key_file);
   DISCERN_APPLY(tls_client_ca_file);

@@ -90,6 +90,15 @@ absl::StatusOr<std::unique_ptr<DiscernServer>> DiscernServer::Start(
           static_cast<int>(config.max_connection_age_grace_s * 1000.0));
     }
   }
+  // LOSSLESS back-pressure that reaches the sender (docs/server.md): a frame
+  // the stream has not asked for may only fill a fixed HTTP/2 window, rather
+  // than one grown from the measured bandwidth-delay product to megabytes,
+  // which held several frames in the transport ahead of a full queue.
+  if (config.stream_window_bytes > 0) {
+    builder.AddChannelArgument(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+    builder.AddChannelArgument(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES,
+                               static_cast<int>(config.stream_window_bytes));
+  }
   builder.RegisterService(s->service_.get());
   s->server_ = builder.BuildAndStart();
   if (s->server_ == nullptr || s->port_ == 0) {
@@ -111,9 +120,9 @@ absl::StatusOr<std::unique_ptr<DiscernServer>> DiscernServer::Start(
     std::ifstream in(config.model_store_password_file, std::ios::binary);
     if (!in) {
       s->Shutdown(absl::ZeroDuration());
-      return absl::NotFoundError(absl::StrCat(
-          "model_store_password_file: cannot read ",
-          config.model_store_password_file));
+      return absl::NotFoundError(
+          absl::StrCat("model_store_password_file: cannot read ",
+                       config.model_store_password_file));
     }
     std::stringstream ss;
     ss << in.rdbuf();

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <map>
 #include <set>
 #include <string>
@@ -106,6 +107,7 @@ absl::Status LoadConfigFile(const std::string& path, ServerConfig* config) {
           {"max_queued_frames", Setter(&c.max_queued_frames)},
           {"max_receive_message_bytes", Setter(&c.max_receive_message_bytes)},
           {"max_send_message_bytes", Setter(&c.max_send_message_bytes)},
+          {"stream_window_bytes", Setter(&c.stream_window_bytes)},
           {"tls_cert_file", Setter(&c.tls_cert_file)},
           {"tls_key_file", Setter(&c.tls_key_file)},
           {"tls_client_ca_file", Setter(&c.tls_client_ca_file)},
@@ -193,6 +195,13 @@ absl::Status Validate(const ServerConfig& c) {
         "max_send_message_bytes",
         absl::StrCat(c.max_send_message_bytes, " is outside [4096, 2^31 - 1]"));
   }
+  if (!(c.stream_window_bytes == 0 ||
+        (c.stream_window_bytes >= 65535 &&
+         c.stream_window_bytes <= std::numeric_limits<int32_t>::max()))) {
+    return bad("stream_window_bytes",
+               absl::StrCat(c.stream_window_bytes,
+                            " is neither 0 nor inside [65535, 2147483647]"));
+  }
   if (c.tls_cert_file.empty() != c.tls_key_file.empty()) {
     return bad("tls_cert_file", "tls_cert_file and tls_key_file go together");
   }
@@ -252,9 +261,9 @@ absl::StatusOr<ServiceOptions> ServiceOptionsFor(const ServerConfig& c) {
       return absl::InvalidArgumentError("auth_token_file: holds no token");
   }
   o.version = c.version;
-  o.model_store_backend =
-      store::ModelStore::IsPostgresLocation(c.model_store) ? "postgresql"
-                                                           : "sqlite";
+  o.model_store_backend = store::ModelStore::IsPostgresLocation(c.model_store)
+                              ? "postgresql"
+                              : "sqlite";
   o.max_receive_message_bytes =
       static_cast<uint64_t>(c.max_receive_message_bytes);
   o.max_send_message_bytes = static_cast<uint64_t>(c.max_send_message_bytes);

@@ -38,7 +38,7 @@ struct ServerConfig {
   // newline is ignored), used when the URI has none. libpq's PGPASSWORD,
   // PGPASSFILE and ~/.pgpass work too.
   std::string model_store_password_file;
-  int worker_threads = 2;   // >= 1
+  int worker_threads = 2;  // >= 1
   int max_concurrent_analyses = 32;
   int max_streams = 64;
   // StreamAnalyze calls open at once from one client address (the peer's IP,
@@ -58,6 +58,14 @@ struct ServerConfig {
   // (5.6 MB) with room to spare.
   int64_t max_receive_message_bytes = 16 << 20;  // Range: [4096, 2^31 - 1].
   int64_t max_send_message_bytes = 16 << 20;     // Range: [4096, 2^31 - 1].
+  // The HTTP/2 receive window of every stream (gRPC's lookahead): how many
+  // bytes of a frame the server has not asked for yet the client may send.
+  // With LOSSLESS streams, a sender is then at most the queue, the frame in
+  // analysis and the frame being received ahead of its results. 0 = gRPC's
+  // automatic sizing from the measured bandwidth-delay product (the window
+  // grows to megabytes and holds several frames; faster on long fat links).
+  // Range: 0 or [65535, 2^31 - 1].
+  int64_t stream_window_bytes = 65535;
   // TLS: server certificate chain and key (PEM files). With tls_client_ca_file
   // as well, clients must present a certificate signed by that CA (mutual TLS).
   std::string tls_cert_file;

@@ -85,6 +85,23 @@ TEST(LoadConfigFile, MallocArenasIsAKeyAndValidateBoundsIt) {
   EXPECT_THAT(Validate(c).message(), HasSubstr("outside [-1, 1024]"));
 }
 
+TEST(LoadConfigFile, StreamWindowBytesIsAKeyAndValidateBoundsIt) {
+  ServerConfig c;
+  EXPECT_EQ(c.stream_window_bytes, 65535);  // fixed, not gRPC's BDP sizing
+  ASSERT_TRUE(
+      LoadConfigFile(Write("window", "stream_window_bytes: 0\n"), &c).ok());
+  EXPECT_EQ(c.stream_window_bytes, 0);
+  EXPECT_TRUE(Validate(c).ok());
+  for (int64_t bad : {int64_t{-1}, int64_t{1000}, int64_t{1} << 31}) {
+    c.stream_window_bytes = bad;
+    const absl::Status s = Validate(c);
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << bad;
+    EXPECT_THAT(s.message(), AllOf(HasSubstr("stream_window_bytes"),
+                                   HasSubstr("[65535, 2147483647]")))
+        << bad;
+  }
+}
+
 // A key less indented than an indented first key starts a second YAML
 // document; YAML::LoadFile read only the first and dropped max_streams.
 TEST(LoadConfigFile, KeyOutsideTheFirstMappingIsRefusedNotDropped) {

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "absl/synchronization/notification.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -263,6 +264,80 @@ TEST_F(ServiceTest, RealTimeStreamReportsEveryDroppedFrameAndKeepsTheNewest) {
               std::stoi(results[i].frame_id().substr(2)));
   }
   EXPECT_EQ(server_->metrics().dropped_frames(), dropped);
+}
+
+// Streams `frames` copies of the full 640x480 frame (RGB + float32 depth,
+// 2.1 MB) into a LOSSLESS stream with max_queued_frames `queue`, writing as
+// fast as Write returns, and returns after each write how many frames the
+// sender had written ahead of the results it had read.
+std::vector<int> FramesWrittenAhead(v1::Discern::Stub* stub, int frames,
+                                    int queue) {
+  // Structure discovery on 640x480 frames: far slower per frame than moving
+  // 2 MB over loopback, so the sender always waits for the server.
+  v1::AnalyzeOptions options;
+  options.set_max_queued_frames(queue);
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() +
+                       std::chrono::seconds(240));
+  auto stream = stub->StreamAnalyze(&context);
+  std::atomic<int> received{0};
+  std::thread reader([&] {
+    v1::StreamAnalyzeResponse response;
+    while (stream->Read(&response)) {
+      EXPECT_FALSE(response.result().has_error())
+          << response.result().error().message();
+      received.fetch_add(1);
+    }
+  });
+  std::vector<int> ahead;
+  for (int i = 0; i < frames; ++i) {
+    v1::StreamAnalyzeRequest request;
+    *request.mutable_frame() = WithId(FullFrame(), absl::StrCat("bp", i));
+    if (i == 0) *request.mutable_options() = options;
+    if (!stream->Write(request)) break;
+    ahead.push_back(i + 1 - received.load());
+  }
+  stream->WritesDone();
+  reader.join();
+  EXPECT_TRUE(stream->Finish().ok());
+  EXPECT_EQ(received.load(), frames);
+  return ahead;
+}
+
+// LOSSLESS back-pressure reaches the sender: with max_queued_frames 1 and a
+// pipeline much slower than the transport, a client that writes 2 MB frames as
+// fast as Write returns is never more than the queue (1) + the frame being
+// analysed (1) + the frame being received (1) ahead of the results it has
+// read. With gRPC's automatic window (stream_window_bytes 0), BDP probing
+// grows it to megabytes and several frames sit in the transport (printed for
+// comparison, not asserted: it depends on gRPC's estimate).
+TEST_F(ServiceTest, LosslessStreamHoldsTheSenderWithinTheQueue) {
+  constexpr int kFrames = 16, kQueue = 1, kBound = kQueue + 1 + 1;
+  ASSERT_GT(FullFrame().ByteSizeLong(), 2000000u);
+  const std::vector<int> ahead =
+      FramesWrittenAhead(stub_.get(), kFrames, kQueue);
+  ASSERT_EQ(ahead.size(), static_cast<size_t>(kFrames));
+  const int max_ahead = *std::max_element(ahead.begin(), ahead.end());
+  printf(
+      "stream_window_bytes %lld: frames of %zu bytes written ahead of the "
+      "results read, after each write: %s (max %d, bound %d)\n",
+      static_cast<long long>(LoopbackConfig().stream_window_bytes),
+      FullFrame().ByteSizeLong(), absl::StrJoin(ahead, " ").c_str(), max_ahead,
+      kBound);
+  EXPECT_LE(max_ahead, kBound);
+  EXPECT_GE(max_ahead, kQueue + 1);  // the sender does fill the queue
+
+  server_->Shutdown(absl::Seconds(1));
+  ServerConfig automatic = LoopbackConfig();
+  automatic.stream_window_bytes = 0;
+  StartServer(automatic);
+  const std::vector<int> unbounded =
+      FramesWrittenAhead(stub_.get(), kFrames, kQueue);
+  printf("stream_window_bytes 0: %s (max %d)\n",
+         absl::StrJoin(unbounded, " ").c_str(),
+         unbounded.empty()
+             ? 0
+             : *std::max_element(unbounded.begin(), unbounded.end()));
 }
 
 TEST_F(ServiceTest, DeadlineExceededStopsTheCall) {
