@@ -802,19 +802,22 @@ absl::StatusOr<RgbdFrame> FrameFromUnorganizedCloud(
   return FrameFromOrganizedCloud(std::move(grid), intrinsics);
 }
 
+absl::StatusOr<RgbdFrame> FrameFromCloud(PointCloud cloud,
+                                         const ReadPcdFrameOptions& options) {
+  if (cloud.IsOrganized())
+    return FrameFromOrganizedCloud(std::move(cloud), options.intrinsics);
+  if (options.unorganized_in_intrinsics)
+    return FrameFromUnorganizedCloud(cloud, options.intrinsics);
+  DISCERN_ASSIGN_OR_RETURN(
+      CameraIntrinsics k,
+      VirtualCameraFor(cloud, options.virtual_width, options.virtual_height));
+  return FrameFromUnorganizedCloud(cloud, k);
+}
+
 absl::StatusOr<RgbdFrame> ReadPcdFrame(const std::string& path,
                                        const ReadPcdFrameOptions& options) {
   DISCERN_ASSIGN_OR_RETURN(PointCloud cloud, ReadPcd(path));
-  absl::StatusOr<RgbdFrame> frame = [&]() -> absl::StatusOr<RgbdFrame> {
-    if (cloud.IsOrganized())
-      return FrameFromOrganizedCloud(std::move(cloud), options.intrinsics);
-    if (options.unorganized_in_intrinsics)
-      return FrameFromUnorganizedCloud(cloud, options.intrinsics);
-    DISCERN_ASSIGN_OR_RETURN(
-        CameraIntrinsics k,
-        VirtualCameraFor(cloud, options.virtual_width, options.virtual_height));
-    return FrameFromUnorganizedCloud(cloud, k);
-  }();
+  absl::StatusOr<RgbdFrame> frame = FrameFromCloud(std::move(cloud), options);
   if (!frame.ok())
     return absl::Status(frame.status().code(),
                         absl::StrCat(path, ": ", frame.status().message()));

@@ -85,9 +85,17 @@ struct ReadPcdFrameOptions {
 absl::StatusOr<RgbdFrame> ReadPcdFrame(const std::string& path,
                                        const ReadPcdFrameOptions& options = {});
 
-// The frame of an already loaded organized coloured cloud (what ReadPcdFrame
-// does after reading). Errors: an unorganized cloud, a cloud without colours,
-// intrinsics of another size than the cloud.
+// What ReadPcdFrame does after reading, for a cloud already loaded (a file of
+// a PCD folder, sequence.h): the frame of an organized cloud on its grid, or
+// of an unorganized one through options' camera or the virtual camera, as
+// ReadPcdFrame says. frame_id and timestamp_ns are left to the caller.
+// Errors: those of the From*Cloud functions and VirtualCameraFor.
+absl::StatusOr<RgbdFrame> FrameFromCloud(PointCloud cloud,
+                                         const ReadPcdFrameOptions& options);
+
+// The frame of an already loaded organized coloured cloud. Errors: an
+// unorganized cloud, a cloud without colours, intrinsics of another size than
+// the cloud.
 absl::StatusOr<RgbdFrame> FrameFromOrganizedCloud(
     PointCloud cloud, const CameraIntrinsics& intrinsics);
 

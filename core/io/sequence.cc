@@ -414,6 +414,7 @@ class SequenceScanner {
     if (options_.intrinsics.has_value())
       reader_->color_intrinsics_ = reader_->depth_intrinsics_ =
           options_.intrinsics;
+    reader_->intrinsics_given_ = reader_->color_intrinsics_.has_value();
     if (!reader_->color_intrinsics_.has_value())
       reader_->color_intrinsics_ = KinectIntrinsics();
     if (!reader_->depth_intrinsics_.has_value())
@@ -752,9 +753,23 @@ absl::StatusOr<RgbdFrame> SequenceReader::Read(size_t i) const {
     DISCERN_ASSIGN_OR_RETURN(frame, ReadBagFrame(e));
   } else if (!e.pcd_path.empty()) {
     DISCERN_ASSIGN_OR_RETURN(PointCloud cloud, ReadPcd(e.pcd_path));
-    const CameraIntrinsics k =
-        Sized(*color_intrinsics_, cloud.width, cloud.height);
-    absl::StatusOr<RgbdFrame> f = FrameFromOrganizedCloud(std::move(cloud), k);
+    // As ReadPcdFrame: an organized cloud on its grid; an unorganized one
+    // through the sequence's camera when intrinsics were given (options or a
+    // file), else through a virtual camera that sees all of it.
+    ReadPcdFrameOptions o;
+    o.unorganized_in_intrinsics = intrinsics_given_;
+    o.intrinsics = *color_intrinsics_;
+    if (cloud.IsOrganized()) {
+      o.intrinsics = Sized(o.intrinsics, cloud.width, cloud.height);
+    } else if (intrinsics_given_ &&
+               (o.intrinsics.width == 0 || o.intrinsics.height == 0)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          e.pcd_path,
+          ": unorganized cloud, and the sequence's intrinsics "
+          "state no image size (a PCL grabber XML); give intrinsics with a "
+          "width and height"));
+    }
+    absl::StatusOr<RgbdFrame> f = FrameFromCloud(std::move(cloud), o);
     if (!f.ok())
       return absl::Status(f.status().code(),
                           absl::StrCat(e.pcd_path, ": ", f.status().message()));

@@ -19,8 +19,11 @@
 //                   the intrinsics XML (camera_intrinsics_*.xml) beside pcd/
 //                   and tiff/; timestamps from names.
 //   kPcdFiles       a folder of .pcd files or a glob ("dir/*.pcd"), natural
-//   name order; each an organized
-//                   coloured cloud (see ReadPcdFrame).
+//   name order; each a coloured cloud,
+//                   organized or not, read as ReadPcdFrame reads it: an
+//                   unorganized cloud is seen through the sequence's
+//                   intrinsics when given (options or a file), else through
+//                   the 640x480 virtual camera that sees all its points.
 //   kColorDepthPose color/N.png + depth/N.pgm (16-bit, millimetres) + pose.txt
 //   (one "tx ty tz qx qy qz qw"
 //                   line per frame, camera to world), N numeric.
@@ -159,9 +162,10 @@ class SequenceReader {
 
   // Frame i (0-based): colour RGB8, range as a depth image in metres (kTum,
   // kPclGrabberTiff, kColorDepthPose) or organized points (kPclGrabberPcd,
-  // kPcdFiles). Errors: kOutOfRange for i >= size(), the reader errors of the
-  // frame's files, and frames that fail Validate(RgbdFrame) (e.g. intrinsics of
-  // another size than the images).
+  // kPcdFiles; an unorganized cloud is put on a camera's grid first). Errors:
+  // kOutOfRange for i >= size(), the reader errors of the frame's files, and
+  // frames that fail Validate(RgbdFrame) (e.g. intrinsics of another size than
+  // the images).
   absl::StatusOr<RgbdFrame> Read(size_t i) const;
 
   // Camera-to-world pose of frame i (kColorDepthPose pose.txt; kTum
@@ -192,6 +196,9 @@ class SequenceReader {
   // image".
   std::optional<CameraIntrinsics> color_intrinsics_;
   std::optional<CameraIntrinsics> depth_intrinsics_;
+  // Whether color_intrinsics_ came from the options or a file (not the Kinect
+  // default): unorganized clouds of kPcdFiles are then seen through them.
+  bool intrinsics_given_ = false;
   bool has_poses_ = false;
   std::vector<std::string> warnings_;
   std::vector<std::string> notes_;

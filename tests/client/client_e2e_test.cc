@@ -13,6 +13,7 @@
 
 #include "client/rle.h"
 #include "core/io/image_io.h"
+#include "core/io/intrinsics_io.h"
 #include "core/io/sequence.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -418,6 +419,60 @@ TEST_F(ClientE2E, StreamsAGlobOfPcdFiles) {
                               "--rate", "max", "--max-frames", "2"});
   ASSERT_EQ(r.exit_code, 0) << Describe(r);
   EXPECT_THAT(r.out, HasSubstr("2 frames sent, 2 results"));
+}
+
+// A folder of PCDs mixing an unorganized cloud (learn0 without its grid and
+// invalid points) and an organized one streams, and each frame's result is
+// the one `analyze --pcd` gives for its file: without --intrinsics through the
+// virtual camera, with them through that camera.
+TEST_F(ClientE2E, StreamsAMixedPcdFolderAsItsFilesAnalyse) {
+  DISCERN_REQUIRE_DATA(learn, "mosd/learn");
+  const fs::path dir = TempDir("unorganized_folder");
+  ASSERT_OK(
+      ::discern::testing::WriteUnorganizedCopy(
+          (learn / "learn0.pcd").string(), (dir / "learn0_flat.pcd").string())
+          .status());
+  fs::copy_file(learn / "learn1.pcd", dir / "learn1.pcd");
+  const fs::path kinect = TempDir("unorganized_folder_k") / "kinect.json";
+  ASSERT_OK(io::WriteIntrinsicsJson(kinect.string(), KinectIntrinsics()));
+  for (const bool given : {false, true}) {
+    SCOPED_TRACE(given ? "--intrinsics" : "virtual camera");
+    const fs::path out =
+        TempDir(given ? "unorganized_out_k" : "unorganized_out_v");
+    const std::vector<std::string> camera =
+        given ? std::vector<std::string>{"--intrinsics", kinect.string()}
+              : std::vector<std::string>{};
+    std::vector<std::string> stream = {"--pipeline", "tabletop", "--out",
+                                       out.string(), "stream",   dir.string(),
+                                       "--rate",     "max"};
+    stream.insert(stream.end(), camera.begin(), camera.end());
+    const RunResult s = Client(stream);
+    ASSERT_EQ(s.exit_code, 0) << Describe(s);
+    EXPECT_THAT(s.out, HasSubstr("2 frames sent, 2 results"));
+    for (const std::string id : {"learn0_flat", "learn1"}) {
+      SCOPED_TRACE(id);
+      std::vector<std::string> analyze = {"--pipeline",
+                                          "tabletop",
+                                          "analyze",
+                                          "--pcd",
+                                          (dir / (id + ".pcd")).string(),
+                                          "--json"};
+      analyze.insert(analyze.end(), camera.begin(), camera.end());
+      const RunResult a = Client(analyze);
+      ASSERT_EQ(a.exit_code, 0) << Describe(a);
+      const nlohmann::json single = nlohmann::json::parse(a.out);
+      const nlohmann::json streamed = ReadJson(out / (id + ".json"));
+      ASSERT_FALSE(single["structures"].empty());
+      ASSERT_EQ(streamed["structures"].size(), single["structures"].size());
+      for (size_t i = 0; i < single["structures"].size(); ++i) {
+        EXPECT_EQ(streamed["structures"][i]["bbox"],
+                  single["structures"][i]["bbox"]);
+        EXPECT_EQ(streamed["structures"][i]["mask"],
+                  single["structures"][i]["mask"]);
+      }
+      EXPECT_EQ(streamed["planes"].size(), single["planes"].size());
+    }
+  }
 }
 
 TEST_F(ClientE2E, AnalyzesAPcdFrameAsJson) {

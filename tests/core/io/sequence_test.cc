@@ -12,16 +12,19 @@
 #include "absl/strings/str_cat.h"
 #include "core/io/image_io.h"
 #include "core/io/intrinsics_io.h"
+#include "core/io/pcd_io.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "opencv2/imgcodecs.hpp"
 #include "tests/testing/status_matchers.h"
 #include "tests/testing/test_data.h"
+#include "tests/testing/unorganized_scene.h"
 
 namespace discern::io {
 namespace {
 
 using ::discern::testing::StatusIs;
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 namespace fs = std::filesystem;
@@ -295,6 +298,128 @@ TEST_F(SequenceTest, PcdGlobAndFolder) {
   ASSERT_OK_AND_ASSIGN(auto folder, SequenceReader::Create(dir.string()));
   EXPECT_EQ(folder->size(), 45u);
   EXPECT_EQ(folder->frame_id(44), "learn44");
+}
+
+// Two frames are the same frame: intrinsics, colour pixels and points.
+void ExpectSameFrame(const RgbdFrame& a, const RgbdFrame& b) {
+  EXPECT_EQ(a.frame_id, b.frame_id);
+  EXPECT_EQ(a.color_intrinsics.width, b.color_intrinsics.width);
+  EXPECT_EQ(a.color_intrinsics.height, b.color_intrinsics.height);
+  EXPECT_DOUBLE_EQ(a.color_intrinsics.fx, b.color_intrinsics.fx);
+  EXPECT_DOUBLE_EQ(a.color_intrinsics.cx, b.color_intrinsics.cx);
+  EXPECT_DOUBLE_EQ(a.color_intrinsics.cy, b.color_intrinsics.cy);
+  ASSERT_EQ(a.range_kind, RangeKind::kPoints);
+  ASSERT_EQ(b.range_kind, RangeKind::kPoints);
+  ASSERT_EQ(a.points.width, b.points.width);
+  ASSERT_EQ(a.points.height, b.points.height);
+  ASSERT_EQ(a.color.size(), b.color.size());
+  EXPECT_EQ(cv::norm(a.color, b.color, cv::NORM_INF), 0.0);
+  size_t differing = 0;
+  for (size_t i = 0; i < a.points.size(); ++i) {
+    const bool va = IsValidPoint(a.points.points[i]);
+    if (va != IsValidPoint(b.points.points[i]) ||
+        (va && a.points.points[i] != b.points.points[i]))
+      ++differing;
+  }
+  EXPECT_EQ(differing, 0u);
+}
+
+// A folder of unorganized clouds (mOSD learn scenes without their grid and
+// invalid points) mixed with an organized one streams as a sequence, each
+// frame what ReadPcdFrame makes of its file under the same intrinsics rule:
+// without intrinsics the unorganized clouds go through the virtual camera that
+// sees all their points, with an intrinsics file through that camera (here the
+// Kinect's, which gives back the organized scene's valid points in place).
+TEST_F(SequenceTest, UnorganizedAndMixedPcdFoldersReadAsSingleFiles) {
+  DISCERN_REQUIRE_DATA(learn, "mosd/learn");
+  ASSERT_OK_AND_ASSIGN(size_t points0,
+                       ::discern::testing::WriteUnorganizedCopy(
+                           (learn / "learn0.pcd").string(),
+                           (dir_ / "learn0_flat.pcd").string()));
+  ASSERT_OK(
+      ::discern::testing::WriteUnorganizedCopy(
+          (learn / "learn1.pcd").string(), (dir_ / "learn1_flat.pcd").string())
+          .status());
+  fs::copy_file(learn / "learn2.pcd", dir_ / "learn2.pcd");
+  ASSERT_GT(points0, 100000u);
+
+  ASSERT_OK_AND_ASSIGN(auto virtual_seq, SequenceReader::Create(dir_.string()));
+  EXPECT_EQ(virtual_seq->layout(), SequenceLayout::kPcdFiles);
+  ASSERT_EQ(virtual_seq->size(), 3u);
+  for (size_t i = 0; i < virtual_seq->size(); ++i) {
+    ASSERT_OK_AND_ASSIGN(RgbdFrame f, virtual_seq->Read(i));
+    ASSERT_OK_AND_ASSIGN(
+        RgbdFrame single,
+        ReadPcdFrame((dir_ / (virtual_seq->frame_id(i) + ".pcd")).string()));
+    SCOPED_TRACE(virtual_seq->frame_id(i));
+    ExpectSameFrame(f, single);
+    EXPECT_EQ(f.points.width, 640);
+    EXPECT_EQ(f.points.height, 480);
+  }
+  // The virtual camera is not the Kinect's: it frames the whole cloud.
+  ASSERT_OK_AND_ASSIGN(RgbdFrame flat0, virtual_seq->Read(0));
+  EXPECT_NE(flat0.color_intrinsics.fx, KinectIntrinsics().fx);
+
+  // With the Kinect's intrinsics in the folder: the camera the scenes were
+  // taken with, so learn0's points land on their own pixels.
+  ASSERT_OK(WriteIntrinsicsJson((dir_ / "intrinsics.json").string(),
+                                KinectIntrinsics()));
+  ASSERT_OK_AND_ASSIGN(auto kinect_seq, SequenceReader::Create(dir_.string()));
+  ReadPcdFrameOptions in_kinect;
+  in_kinect.unorganized_in_intrinsics = true;
+  for (size_t i = 0; i < kinect_seq->size(); ++i) {
+    ASSERT_OK_AND_ASSIGN(RgbdFrame f, kinect_seq->Read(i));
+    ASSERT_OK_AND_ASSIGN(
+        RgbdFrame single,
+        ReadPcdFrame((dir_ / (kinect_seq->frame_id(i) + ".pcd")).string(),
+                     in_kinect));
+    SCOPED_TRACE(kinect_seq->frame_id(i));
+    ExpectSameFrame(f, single);
+    EXPECT_DOUBLE_EQ(f.color_intrinsics.fx, KinectIntrinsics().fx);
+  }
+  ASSERT_OK_AND_ASSIGN(RgbdFrame grid0,
+                       ReadPcdFrame((learn / "learn0.pcd").string()));
+  ASSERT_OK_AND_ASSIGN(RgbdFrame kinect0, kinect_seq->Read(0));
+  size_t valid = 0, same = 0;
+  for (size_t i = 0; i < grid0.points.size(); ++i) {
+    if (!IsValidPoint(grid0.points.points[i])) continue;
+    ++valid;
+    same += kinect0.points.points[i] == grid0.points.points[i];
+  }
+  EXPECT_EQ(valid, points0);
+  EXPECT_GT(same, valid * 99 / 100) << same << " of " << valid;
+
+  // The same camera given as options instead of a file.
+  fs::remove(dir_ / "intrinsics.json");
+  ASSERT_OK_AND_ASSIGN(
+      auto given, SequenceReader::Create(dir_.string(),
+                                         {.intrinsics = KinectIntrinsics()}));
+  ASSERT_OK_AND_ASSIGN(RgbdFrame given0, given->Read(0));
+  ExpectSameFrame(given0, kinect0);
+}
+
+// A PCL grabber XML states no image size: an organized cloud lends it its
+// grid, an unorganized one has none, and its frame is refused by name rather
+// than put on a guessed grid.
+TEST_F(SequenceTest, UnorganizedCloudWithSizelessIntrinsicsIsRefusedByName) {
+  DISCERN_REQUIRE_DATA(learn, "mosd/learn");
+  DISCERN_REQUIRE_DATA(grabber, "pcl/grabber_sequences");
+  const fs::path xml =
+      grabber / "camera_intrinsics_frame_20121214T142255.814212.xml";
+  fs::copy_file(xml, dir_ / xml.filename());
+  ASSERT_OK(
+      ::discern::testing::WriteUnorganizedCopy(
+          (learn / "learn0.pcd").string(), (dir_ / "learn0_flat.pcd").string())
+          .status());
+  fs::copy_file(learn / "learn1.pcd", dir_ / "learn1.pcd");
+  ASSERT_OK_AND_ASSIGN(auto seq, SequenceReader::Create(dir_.string()));
+  ASSERT_EQ(seq->size(), 2u);
+  EXPECT_THAT(seq->Read(0), StatusIs(absl::StatusCode::kInvalidArgument,
+                                     AllOf(HasSubstr("learn0_flat.pcd"),
+                                           HasSubstr("state no image size"))));
+  ASSERT_OK_AND_ASSIGN(RgbdFrame organized, seq->Read(1));
+  EXPECT_EQ(organized.color_intrinsics.width, 640);
+  EXPECT_DOUBLE_EQ(organized.color_intrinsics.cx, 320.0);  // the XML's
 }
 
 TEST_F(SequenceTest, BadSequencesGivePreciseErrors) {
