@@ -872,6 +872,7 @@ grpc::ServerUnaryReactor* DiscernService::GetServerInfo(
         limits->set_max_connection_age_s(options_.max_connection_age_s);
         limits->set_max_connection_age_grace_s(
             options_.max_connection_age_grace_s);
+        limits->set_stream_window_bytes(options_.stream_window_bytes);
         response->set_model_count(p.ModelCount());
         response->set_model_store_backend(options_.model_store_backend);
         response->set_model_store_revision(p.AppliedRevision());

@@ -90,7 +90,8 @@ struct ServiceOptions {
   bool tls = false;
   double max_connection_age_s = 0.0;         // 0 = connections are not aged
   double max_connection_age_grace_s = -1.0;  // -1 = no limit
-  std::string model_store_backend;  // "sqlite" or "postgresql"
+  uint64_t stream_window_bytes = 0;          // 0 = gRPC's automatic window
+  std::string model_store_backend;           // "sqlite" or "postgresql"
 };
 
 // OK, or kInvalidArgument naming the field.

@@ -268,6 +268,7 @@ absl::StatusOr<ServiceOptions> ServiceOptionsFor(const ServerConfig& c) {
       static_cast<uint64_t>(c.max_receive_message_bytes);
   o.max_send_message_bytes = static_cast<uint64_t>(c.max_send_message_bytes);
   o.tls = !c.tls_cert_file.empty();
+  o.stream_window_bytes = static_cast<uint64_t>(c.stream_window_bytes);
   // The builder only ages connections for a positive age (server.cc), and
   // only bounds the grace for a non-negative one.
   o.max_connection_age_s = std::max(c.max_connection_age_s, 0.0);

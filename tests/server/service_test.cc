@@ -629,6 +629,7 @@ TEST_F(ServiceTest, ServerInfoListsPipelinesParametersAndLimits) {
   EXPECT_TRUE(names.count("recognition.ratio_threshold"));
   EXPECT_EQ(info.limits().max_receive_message_bytes(), 16u << 20);
   EXPECT_EQ(info.limits().max_streams(), 64u);
+  EXPECT_EQ(info.limits().stream_window_bytes(), 65535u);
   EXPECT_EQ(info.default_options().pipelines(0),
             v1::PIPELINE_STRUCTURE_DISCOVERY);
   EXPECT_FALSE(info.tls());
