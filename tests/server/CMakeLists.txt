@@ -86,3 +86,11 @@ if(DISCERN_GRPC_PYTHON AND DISCERN_OPENSSL)
 else()
   message(STATUS "server_python_client_test, server_hostile_client_test skipped: no python3 with grpcio + grpc_tools, or no openssl")
 endif()
+
+# The foreign Node client written from the .proto alone (tests/node/client_from_proto.js: @grpc/grpc-js and
+# @grpc/proto-loader as tests/node/package-lock.json pins them). node is looked up when the test runs; without
+# it, or without the npm packages, the test says so and is skipped (exit 77).
+add_test(NAME server_node_client_test
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/node/run_with_node.sh ${PROJECT_SOURCE_DIR}/tests/node/client_from_proto.js
+                 $<TARGET_FILE:discern-server> ${PROJECT_SOURCE_DIR}/proto ${CMAKE_CURRENT_SOURCE_DIR}/protos)
+set_tests_properties(server_node_client_test PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS server)
