@@ -7,7 +7,8 @@
 //  - BM_TransportShare: unary Analyze of 640x480 frames (structure discovery,
 //  the default pipeline); the
 //    transport's share = (client round trip - server "pipeline" time) / server
-//    "pipeline" time, medians.
+//    "pipeline" time, medians; /-1 with the server's default stream window,
+//    /0 with gRPC's automatic one.
 // Run: build-<you>/tests/bench/server_bench (add --benchmark_filter=... to pick
 // one).
 
@@ -29,28 +30,36 @@ namespace {
 
 const std::vector<v1::Frame>& Frames() { return bench::SyntheticProtoFrames(); }
 
-DiscernServer& Server() {
-  static DiscernServer* server = [] {
+// The server with the default stream window (window_bytes < 0) or the given
+// one (0 = gRPC's automatic window), started on first use.
+DiscernServer& Server(int64_t window_bytes = -1) {
+  static std::mutex mu;
+  static auto* servers = new std::map<int64_t, DiscernServer*>();
+  std::lock_guard<std::mutex> lock(mu);
+  DiscernServer*& server = (*servers)[window_bytes];
+  if (server == nullptr) {
     ServerConfig c;
     c.port = 0;
     c.model_store = ":memory:";
     c.log_level = "error";
     c.worker_threads =
         static_cast<int>(std::max(2u, std::thread::hardware_concurrency()));
+    if (window_bytes >= 0) c.stream_window_bytes = window_bytes;
     absl::StatusOr<std::unique_ptr<DiscernServer>> s = DiscernServer::Start(c);
-    return s.ok() ? s->release() : nullptr;
-  }();
+    server = s.ok() ? s->release() : nullptr;
+  }
   return *server;
 }
 
-std::unique_ptr<v1::Discern::Stub> Stub() {
+std::unique_ptr<v1::Discern::Stub> Stub(int64_t window_bytes = -1) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(64 << 20);
   // A channel per stream, as separate robots would have.
   args.SetInt("discern.bench.unique",
               static_cast<int>(reinterpret_cast<intptr_t>(&args) & 0x7fffffff));
-  return v1::Discern::NewStub(grpc::CreateCustomChannel(
-      Server().address(), grpc::InsecureChannelCredentials(), args));
+  return v1::Discern::NewStub(
+      grpc::CreateCustomChannel(Server(window_bytes).address(),
+                                grpc::InsecureChannelCredentials(), args));
 }
 
 double Percentile(std::vector<double> v, double p) {
@@ -128,11 +137,12 @@ BENCHMARK(BM_Streams)
     ->UseRealTime();
 
 void BM_TransportShare(benchmark::State& state) {
-  if (Frames().empty() || &Server() == nullptr) {
+  const int64_t window = state.range(0);
+  if (Frames().empty() || &Server(window) == nullptr) {
     state.SkipWithError("no frames or server");
     return;
   }
-  auto stub = Stub();
+  auto stub = Stub(window);
   std::vector<double> transport_ms, core_ms, share;
   size_t i = 0;
   for (auto _ : state) {
@@ -159,7 +169,11 @@ void BM_TransportShare(benchmark::State& state) {
   state.counters["transport_ms_p50"] = Percentile(transport_ms, 0.5);
   state.counters["transport_share_pct_p50"] = Percentile(share, 0.5);
 }
+// Arg: the server's stream_window_bytes (-1 = its default, 0 = gRPC's
+// automatic window): what the fixed window costs a 2.1 MB request.
 BENCHMARK(BM_TransportShare)
+    ->Arg(-1)
+    ->Arg(0)
     ->Iterations(10)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
