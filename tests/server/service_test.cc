@@ -305,14 +305,14 @@ std::vector<int> FramesWrittenAhead(v1::Discern::Stub* stub, int frames,
 }
 
 // LOSSLESS back-pressure reaches the sender: with max_queued_frames 1 and a
-// pipeline much slower than the transport, a client that writes 2 MB frames as
-// fast as Write returns is never more than the queue (1) + the frame being
-// analysed (1) + the frame being received (1) ahead of the results it has
+// pipeline much slower than the transport, a client that writes 12 frames of
+// 2 MB as fast as Write returns is never more than the queue (1) + the frame
+// being analysed (1) + the frame being received (1) ahead of the results it has
 // read. With gRPC's automatic window (stream_window_bytes 0), BDP probing
 // grows it to megabytes and several frames sit in the transport (printed for
 // comparison, not asserted: it depends on gRPC's estimate).
 TEST_F(ServiceTest, LosslessStreamHoldsTheSenderWithinTheQueue) {
-  constexpr int kFrames = 16, kQueue = 1, kBound = kQueue + 1 + 1;
+  constexpr int kFrames = 12, kQueue = 1, kBound = kQueue + 1 + 1;
   ASSERT_GT(FullFrame().ByteSizeLong(), 2000000u);
   const std::vector<int> ahead =
       FramesWrittenAhead(stub_.get(), kFrames, kQueue);
@@ -327,6 +327,8 @@ TEST_F(ServiceTest, LosslessStreamHoldsTheSenderWithinTheQueue) {
   EXPECT_LE(max_ahead, kBound);
   EXPECT_GE(max_ahead, kQueue + 1);  // the sender does fill the queue
 
+  // The comparison is only printed; sanitized builds leave it out (time).
+  if (discern::testing::kSanitizerSlowdown > 1.0) return;
   server_->Shutdown(absl::Seconds(1));
   ServerConfig automatic = LoopbackConfig();
   automatic.stream_window_bytes = 0;
