@@ -416,11 +416,15 @@ absl::Status RunInfo(const CommandContext& context, bool json) {
       << " at revision " << info->model_store_revision() << "\n"
       << absl::StrFormat(
              "limits: receive %d bytes, send %d bytes, %d concurrent analyses, "
-             "%d streams, queue %d (max %d), connection age %s\n",
+             "%d streams, queue %d (max %d), stream window %s, connection age "
+             "%s\n",
              l.max_receive_message_bytes(), l.max_send_message_bytes(),
              l.max_concurrent_analyses(), l.max_streams(),
              l.default_queued_frames_per_stream(),
              l.max_queued_frames_per_stream(),
+             l.stream_window_bytes() == 0
+                 ? std::string("automatic")
+                 : absl::StrFormat("%d bytes", l.stream_window_bytes()),
              l.max_connection_age_s() <= 0.0
                  ? std::string("unlimited")
                  : absl::StrFormat(

@@ -104,6 +104,8 @@ TEST_F(ClientE2E, InfoPrintsVersionPipelinesAndParameters) {
   ASSERT_EQ(r.exit_code, 0) << Describe(r);
   EXPECT_THAT(r.out, HasSubstr("version "));
   EXPECT_THAT(r.out, HasSubstr("PIPELINE_STRUCTURE_DISCOVERY"));
+  // The window behind LOSSLESS back-pressure (the server's default).
+  EXPECT_THAT(r.out, HasSubstr("stream window 65535 bytes"));
   const RunResult j = Client({"info", "--json"});
   ASSERT_EQ(j.exit_code, 0) << Describe(j);
   EXPECT_FALSE(
