@@ -24,6 +24,9 @@
 //   model view that agree with the transform are collected and the homography
 //   is refitted by least squares on them (twice), as in Lowe's top-down
 //   matching.
+// - Pose: PnP RANSAC on each detection's inliers (core/recognition/
+//   pose_estimation.h), against the view's 3D points or, for a view without
+//   them, the view's image plane made metric by the frame's depth.
 
 #include <algorithm>
 #include <cmath>
@@ -42,6 +45,7 @@
 #include "core/common/parallel.h"
 #include "core/common/status_macros.h"
 #include "core/geometry/range_projection.h"
+#include "core/recognition/pose_estimation.h"
 #include "opencv2/calib3d.hpp"
 #include "opencv2/flann.hpp"
 #include "opencv2/imgproc.hpp"
@@ -67,6 +71,10 @@ struct Segment {
 struct ViewGeometry {
   cv::Point2f center;    // the outline's box centre, the Hough reference point
   float size_px = 0.0f;  // the outline box's larger side
+  // The centroid of the view's finite points_3d, the origin of its pose frame
+  // (PoseSource::kModelPoints); NaN without any.
+  Eigen::Vector3f points_centroid =
+      Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
 };
 
 struct ModelEntry {
@@ -124,8 +132,17 @@ ViewGeometry GeometryOf(const TrainingView& v) {
     x1 = std::max(x1, p.x());
     y1 = std::max(y1, p.y());
   }
-  return {cv::Point2f((x0 + x1) / 2, (y0 + y1) / 2),
-          std::max({x1 - x0, y1 - y0, 1.0f})};
+  ViewGeometry g{cv::Point2f((x0 + x1) / 2, (y0 + y1) / 2),
+                 std::max({x1 - x0, y1 - y0, 1.0f})};
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (const Eigen::Vector3f& p : v.points_3d) {
+    if (!p.allFinite()) continue;
+    sum += p.cast<double>();
+    ++n;
+  }
+  if (n > 0) g.points_centroid = (sum / n).cast<float>();
+  return g;
 }
 
 // ---- options table ----
@@ -212,6 +229,32 @@ const std::vector<OptionEntry>& OptionTable() {
        "run SIFT on several search areas in parallel (1) or in turn (0).",
        Kind::kBool, 0, 1, false,
        [](RecognizeOptions& o) -> void* { return &o.parallel_areas; }},
+      {"estimate_pose",
+       "6-DoF pose per detection from the model's or the frame's depth (1) "
+       "or none (0).",
+       Kind::kBool, 0, 1, false,
+       [](RecognizeOptions& o) -> void* { return &o.estimate_pose; }},
+      {"pose.ransac_reprojection_px", "PnP RANSAC inlier distance, pixels.",
+       Kind::kDouble, 0, 100, true,
+       [](RecognizeOptions& o) -> void* {
+         return &o.pose.ransac_reprojection_px;
+       }},
+      {"pose.ransac_iterations", "PnP RANSAC iterations.", Kind::kInt, 10,
+       100000, false,
+       [](RecognizeOptions& o) -> void* { return &o.pose.ransac_iterations; }},
+      {"pose.min_inliers",
+       "2D-3D correspondences and PnP inliers a pose needs.", Kind::kInt, 6,
+       10000, false,
+       [](RecognizeOptions& o) -> void* { return &o.pose.min_inliers; }},
+      {"pose.depth_search_px",
+       "radius searched for a range reading around an inlier, pixels.",
+       Kind::kInt, 0, 10, false,
+       [](RecognizeOptions& o) -> void* { return &o.pose.depth_search_px; }},
+      {"pose.max_plane_rms_m",
+       "a planar model's fit to the frame's depth may leave this RMS residual "
+       "at most, metres.",
+       Kind::kDouble, 0, 1, true,
+       [](RecognizeOptions& o) -> void* { return &o.pose.max_plane_rms_m; }},
       {"sift.max_features", "strongest SIFT features kept, 0 = all.",
        Kind::kInt, 0, 100000, false,
        [](RecognizeOptions& o) -> void* { return &o.sift.max_features; }},
@@ -344,6 +387,109 @@ float Percentile(std::vector<float>& v, double q) {
       std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
   std::nth_element(v.begin(), v.begin() + i, v.end());
   return v[i];
+}
+
+// A depth image on the colour grid (CV_32FC1, 0 = no reading) inside `roi`
+// (zero outside): per pixel the nearest of the range points that project into
+// it.
+cv::Mat DepthOnColorGrid(const std::vector<Eigen::Vector3f>& points,
+                         const std::vector<Eigen::Vector2f>& pixels, int width,
+                         int height, const cv::Rect& roi) {
+  cv::Mat depth = cv::Mat::zeros(height, width, CV_32FC1);
+  const float x0 = static_cast<float>(roi.x), x1 = x0 + roi.width;
+  const float y0 = static_cast<float>(roi.y), y1 = y0 + roi.height;
+  for (size_t i = 0; i < points.size(); ++i) {
+    // Rounds to the nearest pixel: u = floor(x + 0.5); NaN fails the tests.
+    const float x = pixels[i].x() + 0.5f, y = pixels[i].y() + 0.5f;
+    if (!(x >= x0 && x < x1 && y >= y0 && y < y1)) continue;
+    if (!(points[i].z() > 0.0f)) continue;
+    float& z = depth.at<float>(static_cast<int>(y), static_cast<int>(x));
+    if (z == 0.0f || points[i].z() < z) z = points[i].z();
+  }
+  return depth;
+}
+
+// The reading at the pixel holding `p`, or else the nearest one within
+// `radius` pixels; 0 for none.
+float DepthNear(const cv::Mat& depth, const cv::Point2f& p, int radius) {
+  const int u = static_cast<int>(std::lround(p.x)),
+            v = static_cast<int>(std::lround(p.y));
+  float best = 0.0f;
+  int best_d2 = std::numeric_limits<int>::max();
+  for (int dy = -radius; dy <= radius; ++dy) {
+    for (int dx = -radius; dx <= radius; ++dx) {
+      const int x = u + dx, y = v + dy, d2 = dx * dx + dy * dy;
+      if (x < 0 || y < 0 || x >= depth.cols || y >= depth.rows) continue;
+      const float z = depth.at<float>(y, x);
+      if (z > 0.0f && d2 < best_d2) {
+        best = z;
+        best_d2 = d2;
+      }
+    }
+  }
+  return best;
+}
+
+// One detection's inlier correspondences: model keypoint -> frame pixel.
+struct InlierPairs {
+  std::vector<int> model_keypoint;
+  std::vector<cv::Point2f> frame_px;
+};
+
+// The detection's pose from the view's own 3D points (origin at their
+// centroid), or else from the frame's depth with the view taken as a plane;
+// nullopt when neither gives one. `frame_depth` returns the depth on the
+// colour grid (empty without range data), built on first use.
+absl::StatusOr<std::optional<ObjectPose>> DetectionPose(
+    const TrainingView& view, const ViewGeometry& g, const InlierPairs& pairs,
+    const std::function<const cv::Mat&()>& frame_depth,
+    const CameraIntrinsics& intrinsics, const PoseOptions& options) {
+  std::vector<Eigen::Vector2f> image_points;
+  for (const cv::Point2f& p : pairs.frame_px)
+    image_points.emplace_back(p.x, p.y);
+  if (!view.points_3d.empty() && g.points_centroid.allFinite()) {
+    std::vector<Eigen::Vector3f> object_points;
+    for (int k : pairs.model_keypoint)
+      object_points.push_back(view.points_3d[k] - g.points_centroid);
+    DISCERN_ASSIGN_OR_RETURN(
+        std::optional<ObjectPose> pose,
+        EstimatePosePnP(object_points, image_points, intrinsics, options));
+    if (pose.has_value()) return pose;
+  }
+  const cv::Mat& depth = frame_depth();
+  if (depth.empty()) return std::nullopt;
+  std::vector<Eigen::Vector2f> model_px;
+  std::vector<Eigen::Vector3f> camera_points;
+  for (size_t i = 0; i < pairs.frame_px.size(); ++i) {
+    const cv::Point2f& m = view.keypoints[pairs.model_keypoint[i]].pt;
+    model_px.emplace_back(m.x - g.center.x, m.y - g.center.y);
+    const float z =
+        DepthNear(depth, pairs.frame_px[i], options.depth_search_px);
+    Eigen::Vector3f point =
+        Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
+    if (z > 0.0f) {
+      point =
+          intrinsics.BackProject({pairs.frame_px[i].x, pairs.frame_px[i].y}, z)
+              .cast<float>();
+    }
+    camera_points.push_back(point);
+  }
+  DISCERN_ASSIGN_OR_RETURN(
+      std::optional<PlaneFit> plane,
+      FitModelPlane(model_px, camera_points, options.min_inliers));
+  if (!plane.has_value() || plane->rms_m > options.max_plane_rms_m)
+    return std::nullopt;
+  std::vector<Eigen::Vector3f> object_points;
+  for (const Eigen::Vector2f& m : model_px)
+    object_points.emplace_back(static_cast<float>(plane->scale) * m.x(),
+                               static_cast<float>(plane->scale) * m.y(), 0.0f);
+  DISCERN_ASSIGN_OR_RETURN(
+      std::optional<ObjectPose> pose,
+      EstimatePosePnP(object_points, image_points, intrinsics, options));
+  if (!pose.has_value()) return std::nullopt;
+  pose->source = PoseSource::kFramePlane;
+  pose->model_scale_m_per_px = plane->scale;
+  return pose;
 }
 
 absl::Status ValidateRegion(const Structure& s, size_t i, int w, int h) {
@@ -879,6 +1025,8 @@ absl::StatusOr<std::vector<Detection>> Recognizer::Recognize(
   std::vector<bool> consumed(n_query, false);
   std::map<int64_t, int> instances;
   std::vector<std::vector<cv::Point2f>> accepted_quads;
+  std::vector<InlierPairs> accepted_inliers;
+  std::vector<int> accepted_views;
   const double thr = options.ransac_reprojection_px;
   for (const auto* cluster : clusters) {
     DISCERN_RETURN_IF_ERROR(CheckCancel("recognition"));
@@ -987,6 +1135,13 @@ absl::StatusOr<std::vector<Detection>> Recognizer::Recognize(
       ++instances[model_id];
       detections.push_back(std::move(d));
       accepted_quads.push_back(std::move(quad));
+      InlierPairs pairs;
+      for (int mi : inliers) {
+        pairs.model_keypoint.push_back(matches[mi].ref.keypoint);
+        pairs.frame_px.push_back(scene.keypoints[matches[mi].query].pt);
+      }
+      accepted_inliers.push_back(std::move(pairs));
+      accepted_views.push_back(view_index);
     } catch (const cv::Exception& e) {
       return absl::InternalError(
           absl::StrCat("pose verification failed: ", e.what()));
@@ -1052,6 +1207,44 @@ absl::StatusOr<std::vector<Detection>> Recognizer::Recognize(
     d.extent = {Percentile(xs, 0.95) - Percentile(xs, 0.05),
                 Percentile(ys, 0.95) - Percentile(ys, 0.05),
                 Percentile(zs, 0.95) - Percentile(zs, 0.05)};
+  }
+
+  // 6. Poses.
+  if (options.estimate_pose) {
+    cv::Mat depth;
+    bool depth_made = false;
+    const std::function<const cv::Mat&()> frame_depth =
+        [&]() -> const cv::Mat& {
+      if (!depth_made && !points.empty()) {
+        // Only where inliers can be: the detections' boxes, widened by the
+        // RANSAC distance (an inlier may lie that far off its model point's
+        // image), the outline's simplification and the search radius.
+        cv::Rect roi;
+        for (const Detection& d : detections) {
+          roi |=
+              cv::Rect(d.box.x_min, d.box.y_min, d.box.width(), d.box.height());
+        }
+        const int r =
+            options.pose.depth_search_px +
+            static_cast<int>(std::ceil(options.ransac_reprojection_px)) + 4;
+        roi = cv::Rect(roi.x - r, roi.y - r, roi.width + 2 * r,
+                       roi.height + 2 * r) &
+              cv::Rect(0, 0, width, height);
+        depth = DepthOnColorGrid(points, pixels, width, height, roi);
+      }
+      depth_made = true;
+      return depth;
+    };
+    for (size_t j = 0; j < detections.size(); ++j) {
+      DISCERN_RETURN_IF_ERROR(CheckCancel("recognition"));
+      Detection& d = detections[j];
+      const ModelEntry& entry = state->models.at(d.model_id);
+      DISCERN_ASSIGN_OR_RETURN(
+          d.pose,
+          DetectionPose(entry.model->views[accepted_views[j]],
+                        entry.geometry[accepted_views[j]], accepted_inliers[j],
+                        frame_depth, frame.color_intrinsics, options.pose));
+    }
   }
 
   std::stable_sort(detections.begin(), detections.end(),

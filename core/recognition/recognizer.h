@@ -35,6 +35,7 @@
 #include "core/common/rgbd_frame.h"
 #include "core/common/scene.h"
 #include "core/recognition/object_model.h"
+#include "core/recognition/pose_estimation.h"
 #include "core/recognition/sift_features.h"
 
 namespace discern::recognition {
@@ -101,6 +102,11 @@ struct RecognizeOptions {
   // The 3D centroid and extent need this many range points in the quad.
   // Range: [1, 1000000].
   int min_depth_points = 10;
+  // A 6-DoF pose per detection where the model view has 3D points at enough
+  // inliers, or else the frame has range data there (docs/recognition.md,
+  // "Pose"); false skips it.
+  bool estimate_pose = true;
+  PoseOptions pose;
 };
 
 // OK, or kInvalidArgument naming the first field out of range.
@@ -162,8 +168,9 @@ class Recognizer {
   // Detection::structure is the index of the region whose mask overlaps the
   // detection's quad the most (-1 when none does, or without regions). 3D
   // centroid and extent come from the frame's range points that project inside
-  // the quad. An index without models gives no detections. kInvalidArgument for
-  // an invalid frame or options, or a region whose mask disagrees with its box.
+  // the quad; the pose from the inliers (RecognizeOptions::estimate_pose). An
+  // index without models gives no detections. kInvalidArgument for an invalid
+  // frame or options, or a region whose mask disagrees with its box.
   absl::StatusOr<std::vector<Detection>> Recognize(
       const RgbdFrame& frame, const RecognizeOptions& options = {},
       const std::vector<Structure>* candidate_regions = nullptr) const;

@@ -2,7 +2,8 @@
 // clutter) against 10 and 100 registered models, with six candidate regions
 // (as the service passes the structures) or the whole frame, in three doubling
 // modes (mode 0 the defaults: small regions doubled; 1 every area doubled,
-// Lowe's; 2 none; 3 the defaults with the areas in turn, not in parallel); SIFT
+// Lowe's; 2 none; 3 the defaults with the areas in turn, not in parallel), with
+// and without the pose step; the pose step on a frame with depth; SIFT
 // extraction alone; adding one model to an index of N; the store's Add (one
 // fsync'ed transaction) and loading every model.
 //
@@ -20,6 +21,7 @@
 #include "core/recognition/object_model.h"
 #include "core/recognition/recognizer.h"
 #include "core/store/model_store.h"
+#include "tests/core/recognition/plane_renders.h"
 #include "tests/core/recognition/synthetic_scenes.h"
 #include "tests/testing/process_cpu.h"
 
@@ -103,9 +105,11 @@ RecognizeOptions OptionsFor(int64_t mode) {
 }
 
 // range(0) models; range(1) the mode; range(2) = 1 with the candidate regions,
-// 0 for the whole frame.
+// 0 for the whole frame; range(3) estimate_pose (the frame has no depth and
+// the models no 3D points, so 0 is the reference: the cost of looking).
 void BM_Recognize(benchmark::State& state) {
-  const RecognizeOptions options = OptionsFor(state.range(1));
+  RecognizeOptions options = OptionsFor(state.range(1));
+  options.estimate_pose = state.range(3) != 0;
   auto recognizer = *Recognizer::Create();
   int keypoints = 0;
   for (int i = 0; i < state.range(0); ++i) {
@@ -133,10 +137,73 @@ void BM_Recognize(benchmark::State& state) {
   state.counters["detections"] = static_cast<double>(found);
 }
 BENCHMARK(BM_Recognize)
-    ->ArgsProduct({{10, 100}, {kDefault, kAllDoubled, kNeverDoubled}, {1, 0}})
-    ->Args({10, kSequential, 1})
-    ->Args({100, kSequential, 1})
-    ->ArgNames({"models", "mode", "regions"})
+    ->ArgsProduct(
+        {{10, 100}, {kDefault, kAllDoubled, kNeverDoubled}, {1, 0}, {1}})
+    ->Args({10, kSequential, 1, 1})
+    ->Args({100, kSequential, 1, 1})
+    ->Args({10, kDefault, 1, 0})
+    ->Args({10, kDefault, 0, 0})
+    ->ArgNames({"models", "mode", "regions", "pose"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// The pose step's cost: 10 models, the object's box as the candidate region,
+// a registered Kinect frame of object 3 as a 0.24 x 0.18 m plane tilted 30
+// degrees at 0.8 m (tests/core/recognition/plane_renders.h, Kinect-like depth
+// noise). range(0) = estimate_pose; range(1) = 0: object 3 registered
+// without depth (the plane made metric from the frame's depth), 1: registered
+// with depth from a fronto-parallel render at 0.7 m (PnP on its 3D points).
+void BM_RecognizePose(benchmark::State& state) {
+  const CameraIntrinsics k = KinectIntrinsics();
+  const cv::Mat texture = testing::Texture({240, 180}, 1000 + 3, 40);
+  const cv::Mat background = testing::Texture({640, 480}, 424242, 120);
+  auto recognizer = *Recognizer::Create();
+  for (int i = 0; i < 10; ++i) {
+    if (i == 3 && state.range(1) == 1) {
+      const testing::PlaneRender trained = testing::RenderPlane(
+          texture, background, testing::MakePose(0, 0, 0, {0, 0, 0.7}), k, 1);
+      absl::StatusOr<ObjectModel> m =
+          BuildModel("object3", {TrainingImage{.image = trained.rgb,
+                                               .mask = trained.mask,
+                                               .depth_m = trained.depth_m,
+                                               .intrinsics = k}});
+      if (!m.ok()) std::abort();
+      m->id = 4;
+      if (!recognizer->AddModel(*m).ok()) std::abort();
+      continue;
+    }
+    if (!recognizer->AddModel(Models()[i]).ok()) std::abort();
+  }
+  const testing::PlaneRender render = testing::RenderPlane(
+      texture, background, testing::MakePose(30, 40, 20, {0.02, 0.01, 0.8}), k,
+      2);
+  const RgbdFrame frame = MakeRegisteredFrame(render.rgb, render.depth_m, k);
+  const cv::Rect r = cv::boundingRect(render.mask);
+  Structure region;
+  region.box = {r.x, r.y, r.x + r.width - 1, r.y + r.height - 1};
+  const std::vector<Structure> regions = {region};
+  RecognizeOptions options;
+  options.estimate_pose = state.range(0) != 0;
+  int posed = 0;
+  size_t found = 0;
+  const double cpu0 = ProcessCpuSeconds();
+  for (auto _ : state) {
+    absl::StatusOr<std::vector<Detection>> d =
+        recognizer->Recognize(frame, options, &regions);
+    if (!d.ok()) std::abort();
+    posed = 0;
+    found = d->size();
+    for (const Detection& det : *d) posed += det.pose.has_value();
+    benchmark::DoNotOptimize(d);
+  }
+  state.counters["process_cpu_ms"] = 1e3 * (ProcessCpuSeconds() - cpu0) /
+                                     static_cast<double>(state.iterations());
+  state.counters["posed"] = posed;
+  state.counters["detections"] = static_cast<double>(found);
+}
+BENCHMARK(BM_RecognizePose)
+    ->ArgsProduct({{0, 1}, {0, 1}})
+    ->ArgNames({"pose", "model_depth"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
