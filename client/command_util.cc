@@ -139,6 +139,33 @@ Table StructureTable(const FrameResult& result, int max_rows) {
   return t;
 }
 
+Table DetectionTable(const FrameResult& result) {
+  Table t{.header = {"label", "confidence", "inliers", "pose", "translation_m",
+                     "rotation_xyzw", "reproj_px", "pose_inliers"},
+          .rows = {}};
+  for (const Detection& d : result.detections) {
+    std::vector<std::string> row = {d.label,
+                                    absl::StrFormat("%.2f", d.confidence),
+                                    absl::StrCat(d.inlier_count)};
+    if (!d.pose.has_value()) {
+      row.insert(row.end(), {"none", "-", "-", "-", "-"});
+    } else {
+      const ObjectPose& p = *d.pose;
+      const Eigen::Quaternionf& q = p.rotation;
+      row.insert(
+          row.end(),
+          {p.source == PoseSource::kFramePlane ? "frame_plane" : "model_points",
+           absl::StrFormat("(%.3f,%.3f,%.3f)", p.translation_m.x(),
+                           p.translation_m.y(), p.translation_m.z()),
+           absl::StrFormat("(%.3f,%.3f,%.3f,%.3f)", q.x(), q.y(), q.z(), q.w()),
+           absl::StrFormat("%.2f", p.reprojection_error_px),
+           absl::StrCat(p.inlier_count)});
+    }
+    t.rows.push_back(std::move(row));
+  }
+  return t;
+}
+
 Table LatencyTable(const std::string& name, const LatencySummary& s) {
   return Table{
       .header = {"latency", "count", "mean_ms", "p50_ms", "p90_ms", "p95_ms",

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "core/common/camera_intrinsics.h"
 #include "core/common/scene.h"
 #include "opencv2/core.hpp"
 
@@ -33,6 +34,9 @@ struct FrameResult {
   std::vector<Structure> structures;
   std::vector<Plane> planes;
   std::vector<Detection> detections;
+  // The colour camera of the frame the client sent (width 0 when unknown):
+  // the overlay projects detections' pose axes with it.
+  CameraIntrinsics color_intrinsics;
   // The server's scene label image when it sent one (CV_16UC1, 1 + rank of the
   // owning structure, 0 none), else empty.
   cv::Mat label_image;

@@ -165,6 +165,8 @@ absl::Status RunAnalyze(const CommandContext& context,
         << client_internal::ResultSummary(*result)
         << absl::StrFormat(" (round trip %.1f ms)\n", result->latency_ms);
     out << FormatTextTable(client_internal::StructureTable(*result, 20));
+    if (!result->detections.empty())
+      out << FormatTextTable(client_internal::DetectionTable(*result));
     for (const std::string& w : result->warnings)
       out << "warning: " << w << "\n";
   }
@@ -179,6 +181,7 @@ absl::Status RunAnalyze(const CommandContext& context,
     if (!command.json) out << "mcap: " << (*mcap)->path() << "\n";
   }
   if (*writer != nullptr) {
+    result->color_intrinsics = frame->color_intrinsics;
     if (absl::Status s = (*writer)->Write(*result, OverlayBackground(*frame));
         !s.ok())
       return s;
@@ -187,7 +190,9 @@ absl::Status RunAnalyze(const CommandContext& context,
           .title = absl::StrCat("discern analyze: ", result->frame_id),
           .summary = {},
           .tables = {{"Structures",
-                      client_internal::StructureTable(*result, 1000)}},
+                      client_internal::StructureTable(*result, 1000)},
+                     {"Recognised objects",
+                      client_internal::DetectionTable(*result)}},
           .frames = {}};
       for (const StageTiming& t : result->timings)
         report.summary.push_back({t.stage, absl::StrFormat("%.1f ms", t.ms)});

@@ -77,14 +77,16 @@ absl::Status OutputWriter::Write(const FrameResult& result,
     for (const StageTiming& t : result.timings) {
       if (t.stage == "total") total_ms = t.ms;
     }
+    int posed = 0;
+    for (const Detection& d : result.detections) posed += d.pose.has_value();
     frames_.push_back(
         {.frame_id = result.frame_id,
          .overlay_path = relative,
          .caption = absl::StrFormat(
-             "%d objects among %d structures, %d planes, %d recognised, "
-             "server %.1f ms, round trip %.1f ms",
+             "%d objects among %d structures, %d planes, %d recognised "
+             "(%d with a pose), server %.1f ms, round trip %.1f ms",
              result.object_count, result.structures.size(),
-             result.planes.size(), result.detections.size(), total_ms,
+             result.planes.size(), result.detections.size(), posed, total_ms,
              result.latency_ms)});
   }
   ++frames_written_;

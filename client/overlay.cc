@@ -35,6 +35,31 @@ void Label(cv::Mat& image, const std::string& text, cv::Point at,
               cv::LINE_AA);
 }
 
+// The pose frame's axes from its origin, `length` metres each: x red, y green,
+// z blue (RGB image). An axis whose end is not in front of the camera is left
+// out.
+void DrawPoseAxes(cv::Mat& image, const ObjectPose& pose,
+                  const CameraIntrinsics& k, double length) {
+  const Eigen::Vector3d origin = pose.translation_m.cast<double>();
+  if (!(origin.z() > 0.0) || !origin.allFinite()) return;
+  const Eigen::Matrix3d r = pose.rotation.cast<double>().toRotationMatrix();
+  const Eigen::Vector2d o = k.Project(origin);
+  const cv::Scalar colours[3] = {cv::Scalar(255, 40, 40),
+                                 cv::Scalar(40, 255, 40),
+                                 cv::Scalar(60, 110, 255)};
+  for (int axis = 0; axis < 3; ++axis) {
+    const Eigen::Vector3d end = origin + length * r.col(axis);
+    if (!(end.z() > 0.0)) continue;
+    const Eigen::Vector2d e = k.Project(end);
+    if (!o.allFinite() || !e.allFinite() || o.cwiseAbs().maxCoeff() > 1e5 ||
+        e.cwiseAbs().maxCoeff() > 1e5)
+      continue;
+    cv::line(image, cv::Point(std::lround(o.x()), std::lround(o.y())),
+             cv::Point(std::lround(e.x()), std::lround(e.y())), colours[axis],
+             2, cv::LINE_AA);
+  }
+}
+
 }  // namespace
 
 absl::Status Validate(const OverlayOptions& options) {
@@ -45,6 +70,10 @@ absl::Status Validate(const OverlayOptions& options) {
   }
   if (!(options.dim >= 0.0 && options.dim <= 1.0))
     return absl::InvalidArgumentError("dim: must be in [0, 1]");
+  if (!(options.pose_axis_length_m > 0.0 && options.pose_axis_length_m <= 10.0))
+    return absl::InvalidArgumentError(
+        absl::StrCat("pose_axis_length_m: must be in (0, 10], got ",
+                     options.pose_axis_length_m));
   return absl::OkStatus();
 }
 
@@ -180,6 +209,9 @@ absl::StatusOr<cv::Mat> DrawOverlay(const cv::Mat& rgb,
     }
     Label(base, absl::StrFormat("%s %.2f", d.label, d.confidence),
           cv::Point(at.x, at.y - 4), cv::Scalar(255, 230, 0));
+    if (d.pose.has_value() && result.color_intrinsics.width > 0)
+      DrawPoseAxes(base, *d.pose, result.color_intrinsics,
+                   options.pose_axis_length_m);
   }
   return base;
 }

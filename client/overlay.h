@@ -3,7 +3,7 @@
 // The overlay image written by `--overlays`: the colour image, dimmed, with the
 // ranked structures filled in colour (the best brightest: value falls linearly
 // with rank), their outlines and rank numbers, the planes' outlines, and
-// recognised objects' quads with their labels.
+// recognised objects' quads with their labels and their poses' axes.
 //
 //   DISCERN_ASSIGN_OR_RETURN(cv::Mat overlay, DrawOverlay(rgb, result));   //
 //   CV_8UC3 RGB
@@ -25,6 +25,10 @@ struct OverlayOptions {
   double dim = 0.6;  // the background image is multiplied by this; [0, 1]
   bool draw_ranks =
       true;  // write each drawn structure's rank at its box's top-left corner
+  // Each posed detection's axes (x red, y green, z blue) are drawn this long,
+  // metres, projected with FrameResult::color_intrinsics (none without them).
+  // Range: (0, 10].
+  double pose_axis_length_m = 0.1;
 };
 
 absl::Status Validate(const OverlayOptions& options);

@@ -1,5 +1,6 @@
 #include "client/proto_convert.h"
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -66,6 +67,16 @@ absl::StatusOr<FrameResult> FrameResultFromProto(
       return absl::InvalidArgumentError(absl::StrCat(
           "result.detections[", i, "].structure_index: ", in.structure_index(),
           " out of range"));
+    }
+    if (in.has_pose()) {
+      const v1::Quaternion& q = in.pose().rotation();
+      const double norm = std::sqrt(q.x() * q.x() + q.y() * q.y() +
+                                    q.z() * q.z() + q.w() * q.w());
+      if (!(std::abs(norm - 1.0) < 1e-3)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("result.detections[", i, "].pose.rotation: norm ",
+                         norm, ", not a unit quaternion"));
+      }
     }
     d.structure =
         in.structure_index() >= 0 ? kept_index[in.structure_index()] : -1;

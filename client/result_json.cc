@@ -103,6 +103,19 @@ absl::StatusOr<nlohmann::json> FrameResultToJson(const FrameResult& result) {
       o["structure_rank"] = result.structures[d.structure].rank;
     }
     o["centroid"] = d.has_3d ? Vec3(d.centroid) : nlohmann::json(nullptr);
+    o["pose"] = nullptr;
+    if (d.pose.has_value()) {
+      const ObjectPose& pose = *d.pose;
+      const Eigen::Quaternionf& q = pose.rotation;
+      o["pose"] = {
+          {"translation_m", Vec3(pose.translation_m)},
+          {"rotation_xyzw", {q.x(), q.y(), q.z(), q.w()}},
+          {"reprojection_error_px", pose.reprojection_error_px},
+          {"inliers", pose.inlier_count},
+          {"source", pose.source == PoseSource::kFramePlane ? "frame_plane"
+                                                            : "model_points"},
+          {"model_scale_m_per_px", pose.model_scale_m_per_px}};
+    }
     objects.push_back(std::move(o));
   }
   j["objects"] = std::move(objects);

@@ -12,7 +12,10 @@
 //    "outline": [[x, y], ...]}], "objects": [{"label", "model_id",
 //    "confidence", "inlier_count", "quad": [[x, y], ...],
 //                 "bbox", "structure_rank" (or null), "centroid" (m, or null
-//                 without 3D)}]}
+//                 without 3D), "pose" (null without depth, else
+//                 {"translation_m": [x, y, z], "rotation_xyzw": [x, y, z, w],
+//                 "reprojection_error_px", "inliers", "source":
+//                 "model_points"|"frame_plane", "model_scale_m_per_px"})}]}
 //
 //   DISCERN_ASSIGN_OR_RETURN(nlohmann::json j, FrameResultToJson(result));
 

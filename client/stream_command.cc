@@ -244,6 +244,7 @@ absl::Status RunStream(const CommandContext& context,
       }
     }
     if (*writer != nullptr) {
+      result->color_intrinsics = entry.intrinsics;
       if (absl::Status s = (*writer)->Write(*result, entry.rgb); !s.ok()) {
         write_status = s;
         stop.store(true);

@@ -1035,6 +1035,22 @@ void DetectionToProto(const Detection& d, v1::Detection* proto) {
     ToProto(d.extent, proto->mutable_extent_m());
   }
   proto->set_structure_index(d.structure);
+  if (d.pose.has_value()) {
+    const ObjectPose& pose = *d.pose;
+    v1::Pose* out = proto->mutable_pose();
+    ToProto(pose.translation_m, out->mutable_translation_m());
+    const Eigen::Quaternionf q = pose.rotation.normalized();
+    out->mutable_rotation()->set_x(q.x());
+    out->mutable_rotation()->set_y(q.y());
+    out->mutable_rotation()->set_z(q.z());
+    out->mutable_rotation()->set_w(q.w());
+    out->set_reprojection_error_px(pose.reprojection_error_px);
+    out->set_inliers(static_cast<uint32_t>(std::max(0, pose.inlier_count)));
+    out->set_source(pose.source == PoseSource::kFramePlane
+                        ? v1::POSE_SOURCE_FRAME_PLANE
+                        : v1::POSE_SOURCE_MODEL_POINTS);
+    out->set_model_scale_m_per_px(pose.model_scale_m_per_px);
+  }
 }
 
 Detection DetectionFromProto(const v1::Detection& proto) {
@@ -1049,6 +1065,24 @@ Detection DetectionFromProto(const v1::Detection& proto) {
   d.centroid = ToEigen(proto.centroid()).cast<float>();
   d.extent = ToEigen(proto.extent_m()).cast<float>();
   d.structure = proto.structure_index();
+  if (proto.has_pose()) {
+    const v1::Pose& in = proto.pose();
+    ObjectPose pose;
+    pose.translation_m = ToEigen(in.translation_m()).cast<float>();
+    const Eigen::Quaterniond q(in.rotation().w(), in.rotation().x(),
+                               in.rotation().y(), in.rotation().z());
+    // A zero or non-finite quaternion on the wire is no rotation; keep the
+    // identity rather than dividing by zero.
+    if (q.coeffs().allFinite() && q.norm() > 1e-9)
+      pose.rotation = q.normalized().cast<float>();
+    pose.reprojection_error_px = in.reprojection_error_px();
+    pose.inlier_count = static_cast<int>(in.inliers());
+    pose.source = in.source() == v1::POSE_SOURCE_FRAME_PLANE
+                      ? PoseSource::kFramePlane
+                      : PoseSource::kModelPoints;
+    pose.model_scale_m_per_px = in.model_scale_m_per_px();
+    d.pose = pose;
+  }
   return d;
 }
 

@@ -44,6 +44,11 @@ std::string ResultSummary(const FrameResult& result);
 // label), at most `max_rows`.
 Table StructureTable(const FrameResult& result, int max_rows);
 
+// One row per recognised object: label, confidence, inliers and its pose
+// (source, translation in metres, quaternion xyzw, RMS reprojection error,
+// PnP inliers), or "none" without one.
+Table DetectionTable(const FrameResult& result);
+
 // Rows "count, mean, p50, p90, p95, p99, max" for a latency summary.
 Table LatencyTable(const std::string& name, const LatencySummary& s);
 

@@ -185,6 +185,57 @@ TEST(DrawOverlay, FillsStructuresAndDimsTheRest) {
       StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("fill_alpha")));
 }
 
+// A posed detection's axes are drawn from the projected origin, 0.1 m long:
+// x red, y green, z blue; without the camera's intrinsics they are not drawn,
+// and a bad axis length is refused by name.
+TEST(DrawOverlay, DrawsPoseAxesInRedGreenBlue) {
+  FrameResult r;
+  r.image_width = 200;
+  r.image_height = 160;
+  Detection d;
+  d.label = "box";
+  ObjectPose pose;  // turned 0.4 rad about the camera's x axis, 1 m ahead
+  pose.rotation =
+      Eigen::Quaternionf(Eigen::AngleAxisf(0.4f, Eigen::Vector3f::UnitX()));
+  pose.translation_m = {0.0f, 0.0f, 1.0f};
+  d.pose = pose;
+  r.detections.push_back(d);
+  const cv::Mat black(160, 200, CV_8UC3, cv::Scalar(0, 0, 0));
+  ASSERT_OK_AND_ASSIGN(cv::Mat plain, DrawOverlay(black, r));
+  EXPECT_EQ(plain.at<cv::Vec3b>(80, 110),
+            cv::Vec3b(0, 0, 0));  // no intrinsics, no axes
+  r.color_intrinsics = {.width = 200,
+                        .height = 160,
+                        .fx = 200,
+                        .fy = 200,
+                        .cx = 99.5,
+                        .cy = 79.5};
+  ASSERT_OK_AND_ASSIGN(cv::Mat overlay, DrawOverlay(black, r));
+  // The overlay's pixel halfway along an axis of the pose (x: 10 px right of
+  // the origin's (99.5, 79.5)).
+  auto mid = [&](int axis) {
+    const Eigen::Vector3d origin(0, 0, 1);
+    const Eigen::Vector3d end =
+        origin +
+        0.1 * pose.rotation.cast<double>().toRotationMatrix().col(axis);
+    const Eigen::Vector2d px = r.color_intrinsics.Project(0.5 * (origin + end));
+    return overlay.at<cv::Vec3b>(static_cast<int>(std::lround(px.y())),
+                                 static_cast<int>(std::lround(px.x())));
+  };
+  const cv::Vec3b x_mid = mid(0);
+  EXPECT_GT(x_mid[0], 200);
+  EXPECT_LT(x_mid[1], 100);
+  const cv::Vec3b y_mid = mid(1);
+  EXPECT_GT(y_mid[1], 200);
+  EXPECT_LT(y_mid[0], 100);
+  const cv::Vec3b z_mid = mid(2);
+  EXPECT_GT(z_mid[2], 200);
+  EXPECT_LT(z_mid[1], 150);
+  EXPECT_THAT(DrawOverlay(black, r, {.pose_axis_length_m = 0.0}).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("pose_axis_length_m")));
+}
+
 TEST(Progress, FormatsABarAndAPlainLine) {
   const ProgressState state{.frames_done = 5,
                             .fps = 9.75,

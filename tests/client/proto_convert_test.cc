@@ -6,11 +6,13 @@
 #include <cstring>
 
 #include "client/discern_client.h"
+#include "client/result_json.h"
 #include "client/rle.h"
 #include "core/io/image_io.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
+#include "proto/wire_conversions.h"
 #include "tests/testing/status_matchers.h"
 
 namespace discern::client {
@@ -139,6 +141,58 @@ TEST(FrameResultFromProto, DecodesTheLabelImage) {
   EXPECT_THAT(FrameResultFromProto(in).status(),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("label_image_png")));
+}
+
+// A detection's pose goes onto the wire (DetectionToProto, what the server
+// sends), back into the client's result and into the contract JSON; a
+// detection without one has no pose message and "pose": null; a rotation that
+// is not a unit quaternion is refused by field.
+TEST(FrameResultFromProto, CarriesThePoseFromTheWireToTheJson) {
+  Detection core;
+  core.label = "mug";
+  ObjectPose pose;
+  pose.rotation = Eigen::Quaternionf(
+      Eigen::AngleAxisf(0.5f, Eigen::Vector3f(1, 2, 3).normalized()));
+  pose.translation_m = {0.1f, -0.05f, 0.9f};
+  pose.reprojection_error_px = 0.7;
+  pose.inlier_count = 42;
+  pose.source = PoseSource::kFramePlane;
+  pose.model_scale_m_per_px = 0.001;
+  core.pose = pose;
+  v1::AnalyzeResult in = ResultWithMasks();
+  v1::Detection* d = in.mutable_detections(0);
+  wire::DetectionToProto(core, d);
+  d->set_structure_index(0);
+  ASSERT_TRUE(d->has_pose());
+  EXPECT_EQ(d->pose().source(), v1::POSE_SOURCE_FRAME_PLANE);
+  EXPECT_EQ(d->pose().inliers(), 42u);
+  EXPECT_FLOAT_EQ(d->pose().rotation().w(), pose.rotation.w());
+  ASSERT_OK_AND_ASSIGN(FrameResult r, FrameResultFromProto(in));
+  ASSERT_TRUE(r.detections[0].pose.has_value());
+  EXPECT_TRUE(r.detections[0].pose->rotation.isApprox(pose.rotation, 1e-6f));
+  ASSERT_OK_AND_ASSIGN(nlohmann::json j, FrameResultToJson(r));
+  const nlohmann::json& p = j["objects"][0]["pose"];
+  EXPECT_FLOAT_EQ(p["translation_m"][2].get<float>(), 0.9f);
+  EXPECT_FLOAT_EQ(p["rotation_xyzw"][0].get<float>(), pose.rotation.x());
+  EXPECT_FLOAT_EQ(p["rotation_xyzw"][3].get<float>(), pose.rotation.w());
+  EXPECT_DOUBLE_EQ(p["reprojection_error_px"].get<double>(), 0.7);
+  EXPECT_EQ(p["inliers"], 42);
+  EXPECT_EQ(p["source"], "frame_plane");
+  EXPECT_DOUBLE_EQ(p["model_scale_m_per_px"].get<double>(), 0.001);
+
+  ASSERT_OK_AND_ASSIGN(FrameResult none,
+                       FrameResultFromProto(ResultWithMasks()));
+  EXPECT_FALSE(none.detections[0].pose.has_value());
+  ASSERT_OK_AND_ASSIGN(j, FrameResultToJson(none));
+  EXPECT_TRUE(j["objects"][0]["pose"].is_null());
+
+  d->mutable_pose()->mutable_rotation()->set_w(0.0);
+  d->mutable_pose()->mutable_rotation()->set_x(0.0);
+  d->mutable_pose()->mutable_rotation()->set_y(0.0);
+  d->mutable_pose()->mutable_rotation()->set_z(0.0);
+  EXPECT_THAT(FrameResultFromProto(in).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("detections[0].pose.rotation")));
 }
 
 TEST(FrameResultFromProto, RejectsBadMasksAndIndices) {

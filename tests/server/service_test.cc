@@ -17,6 +17,8 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "protos/grpc/health/v1/health.grpc.pb.h"
+#include "tests/core/recognition/plane_renders.h"
+#include "tests/core/recognition/synthetic_scenes.h"
 #include "tests/server/server_test_util.h"
 #include "tests/testing/process_cpu.h"
 #include "tests/testing/sanitizers.h"
@@ -875,6 +877,73 @@ TEST_F(ServiceTest, ShutdownMakesNewCallsUnavailableAndHealthNotServing) {
                        std::chrono::seconds(2));
   EXPECT_EQ(stub_->GetServerInfo(&context, {}, &info).error_code(),
             grpc::StatusCode::UNAVAILABLE);
+}
+
+// A planar model registered without depth and seen in a frame with depth (a
+// rendered plane at a known pose with Kinect-like depth noise): the detection
+// on the wire carries its 6-DoF pose (the model plane made metric by the
+// frame's depth), within 1 cm and 2 degrees of the truth.
+TEST_F(ServiceTest, DetectionPoseReachesTheWire) {
+  const cv::Mat texture = recognition::testing::Texture({320, 240}, 11, 60);
+  const CameraIntrinsics k = KinectIntrinsics();
+  {
+    RgbdFrame model_frame;
+    model_frame.color = texture;
+    model_frame.color_intrinsics = {.width = 320,
+                                    .height = 240,
+                                    .fx = 300,
+                                    .fy = 300,
+                                    .cx = 159.5,
+                                    .cy = 119.5};
+    v1::Frame wire;
+    ASSERT_OK(FrameToProto(model_frame, &wire));
+    v1::RegisterObjectRequest request;
+    request.set_label("poster");
+    *request.add_images()->mutable_image() = wire.color();
+    v1::RegisterObjectResponse registered;
+    grpc::ClientContext context;
+    const grpc::Status s =
+        stub_->RegisterObject(&context, request, &registered);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+  }
+  const recognition::testing::PlanePose truth =
+      recognition::testing::MakePose(25.0, 70.0, 30.0, {0.03, -0.02, 0.8});
+  const recognition::testing::PlaneRender render =
+      recognition::testing::RenderPlane(
+          texture, recognition::testing::Texture({640, 480}, 12, 120), truth, k,
+          13);
+  v1::AnalyzeRequest request;
+  ASSERT_OK(FrameToProto(MakeRegisteredFrame(render.rgb, render.depth_m, k),
+                         request.mutable_frame()));
+  v1::AnalyzeResponse response;
+  {
+    grpc::ClientContext context;
+    const grpc::Status s = stub_->Analyze(&context, request, &response);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+  }
+  ASSERT_GT(response.result().detections_size(), 0);
+  const v1::Detection& d = response.result().detections(0);
+  EXPECT_EQ(d.label(), "poster");
+  ASSERT_TRUE(d.has_pose());
+  const v1::Pose& pose = d.pose();
+  EXPECT_EQ(pose.source(), v1::POSE_SOURCE_FRAME_PLANE);
+  EXPECT_GE(pose.inliers(), 8u);
+  EXPECT_GT(pose.reprojection_error_px(), 0.0);
+  EXPECT_LT(pose.reprojection_error_px(), 3.0);
+  EXPECT_NEAR(pose.model_scale_m_per_px(), 0.001, 0.00002);
+  const Eigen::Vector3d t(pose.translation_m().x(), pose.translation_m().y(),
+                          pose.translation_m().z());
+  const Eigen::Quaterniond q(pose.rotation().w(), pose.rotation().x(),
+                             pose.rotation().y(), pose.rotation().z());
+  EXPECT_NEAR(q.norm(), 1.0, 1e-6);
+  const double rotation_deg =
+      Eigen::AngleAxisd(q.toRotationMatrix().transpose() * truth.rotation)
+          .angle() *
+      180.0 / M_PI;
+  std::printf("pose on the wire: %.1f mm and %.2f deg from the truth\n",
+              1000.0 * (t - truth.translation).norm(), rotation_deg);
+  EXPECT_LT((t - truth.translation).norm(), 0.01);
+  EXPECT_LT(rotation_deg, 2.0);
 }
 
 }  // namespace
