@@ -489,6 +489,13 @@ std::vector<BadCase> Catalogue() {
                ->mutable_parameters())["tabletop.min_cluster_points"] = -5;
        },
        grpc::StatusCode::INVALID_ARGUMENT, "tabletop.min_cluster_points"});
+  c.push_back(
+      {"pose option out of range",
+       [](v1::AnalyzeRequest* r) {
+         (*r->mutable_options()
+               ->mutable_parameters())["recognition.pose.min_inliers"] = 3;
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "recognition.pose.min_inliers"});
   c.push_back({"NaN parameter value",
                [](v1::AnalyzeRequest* r) {
                  (*r->mutable_options()

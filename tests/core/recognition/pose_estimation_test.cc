@@ -170,6 +170,44 @@ TEST_F(BoxPoseTest, PlanarModelPoseFromFrameDepthWithin1CmAnd2Deg) {
   EXPECT_GE(tally.within, 19) << "fewer than 95 % within 1 cm and 2 deg";
 }
 
+// The same with the range data at a third of the colour resolution (213x160,
+// the colour camera's intrinsics scaled): on the colour grid only one pixel
+// in about nine has a reading, so inliers take the nearest within
+// pose.depth_search_px. At least 95 % of 20 poses within 1 cm and 2 degrees.
+TEST_F(BoxPoseTest, PlanarModelPoseFromLowResolutionDepthWithin1CmAnd2Deg) {
+  ASSERT_OK_AND_ASSIGN(ObjectModel model,
+                       BuildModel("box", {TrainingImage{.image = box_}}));
+  model.id = 1;
+  ASSERT_OK_AND_ASSIGN(auto recognizer, Recognizer::Create());
+  ASSERT_OK(recognizer->AddModel(model));
+  const CameraIntrinsics range_k = k_.Scaled(1.0 / 3);
+  cv::Mat range_background;  // only its size matters: the range image's
+  cv::resize(background_, range_background,
+             cv::Size(range_k.width, range_k.height));
+  Tally tally;
+  int seed = 200;
+  for (const PlanePose& truth : TestPoses(20, 8096)) {
+    const PlaneRender render =
+        RenderPlane(box_, background_, truth, k_, ++seed);
+    const PlaneRender range =
+        RenderPlane(box_, range_background, truth, range_k, seed);
+    RgbdFrame frame;
+    frame.color = render.rgb;
+    frame.color_intrinsics = k_;
+    frame.range_kind = RangeKind::kDepthImage;
+    frame.depth = range.depth_m;
+    frame.range_intrinsics = range_k;
+    const std::vector<Structure> regions = RegionOf(render);
+    ASSERT_OK_AND_ASSIGN(std::vector<Detection> found,
+                         recognizer->Recognize(frame, {}, &regions));
+    const std::optional<Detection> d = Found(found);
+    tally.Add(d.has_value() ? d->pose : std::nullopt, truth.rotation,
+              truth.translation);
+  }
+  tally.Print("planar model, depth at a third of the colour resolution");
+  EXPECT_GE(tally.within, 19) << "fewer than 95 % within 1 cm and 2 deg";
+}
+
 // A model registered with depth (its points_3d, in the training camera's
 // frame) seen in colour-only frames: PnP on its own 3D points. The pose frame
 // has the training camera's axes and its origin at the centroid of the view's
