@@ -166,8 +166,10 @@ void SetPose(foxglove::Pose* pose, const Eigen::Vector3f& position,
   pose->mutable_orientation()->set_w(q.w());
 }
 
-foxglove::SceneUpdate Scene(const FrameResult& r, int64_t ns,
-                            const CameraIntrinsics& k) {
+}  // namespace
+
+foxglove::SceneUpdate SceneUpdateOf(const FrameResult& r, int64_t ns,
+                                    const CameraIntrinsics& k) {
   foxglove::SceneUpdate u;
   foxglove::SceneEntityDeletion* del = u.add_deletions();
   SetTime(del->mutable_timestamp(), ns);
@@ -213,6 +215,34 @@ foxglove::SceneUpdate Scene(const FrameResult& r, int64_t ns,
       SetColor(text->mutable_color(), {1, 1, 1, 1});
     }
   }
+  // Each posed object's axes in the colour camera frame, 0.1 m long: x red,
+  // y green, z blue (as in the overlays).
+  for (size_t i = 0; i < r.detections.size(); ++i) {
+    const Detection& d = r.detections[i];
+    if (!d.pose.has_value()) continue;
+    foxglove::SceneEntity* e = u.add_entities();
+    SetTime(e->mutable_timestamp(), ns);
+    e->set_frame_id(kFrameId);
+    e->set_id(absl::StrCat("object_", i, "_pose"));
+    foxglove::KeyValuePair* kv = e->add_metadata();
+    kv->set_key("label");
+    kv->set_value(d.label);
+    const Rgba colours[3] = {
+        {1, 0.15, 0.15, 1}, {0.15, 1, 0.15, 1}, {0.25, 0.45, 1, 1}};
+    for (int axis = 0; axis < 3; ++axis) {
+      foxglove::LinePrimitive* line = e->add_lines();
+      line->set_type(foxglove::LinePrimitive::LINE_STRIP);
+      line->set_thickness(3);
+      line->set_scale_invariant(true);
+      SetColor(line->mutable_color(), colours[axis]);
+      SetPose(line->mutable_pose(), d.pose->translation_m, d.pose->rotation);
+      line->add_points();  // the origin
+      foxglove::Point3* end = line->add_points();
+      if (axis == 0) end->set_x(0.1);
+      if (axis == 1) end->set_y(0.1);
+      if (axis == 2) end->set_z(0.1);
+    }
+  }
   if (k.width > 0) {
     int index = 0;
     for (const Plane& p : r.planes) {
@@ -253,8 +283,6 @@ foxglove::SceneUpdate Scene(const FrameResult& r, int64_t ns,
   }
   return u;
 }
-
-}  // namespace
 
 absl::StatusOr<std::unique_ptr<FoxgloveWriter>> FoxgloveWriter::Create(
     const std::string& path) {
@@ -337,7 +365,7 @@ absl::Status FoxgloveWriter::Write(int64_t timestamp_ns,
   DISCERN_RETURN_IF_ERROR(mcap_->Write(
       annotations_, t, t, Annotations(result, ns).SerializeAsString()));
   DISCERN_RETURN_IF_ERROR(mcap_->Write(
-      scene_, t, t, Scene(result, ns, intrinsics).SerializeAsString()));
+      scene_, t, t, SceneUpdateOf(result, ns, intrinsics).SerializeAsString()));
   DISCERN_RETURN_IF_ERROR(
       mcap_->Write(result_, t, t, proto.SerializeAsString()));
   ++frames_;

@@ -1,8 +1,8 @@
 // File: client/foxglove_writer.h
 //
-// `--mcap OUT.mcap` (stream, analyze): the results of a run as an MCAP file with protobuf
-// channels in the Foxglove schemas (proto/foxglove), for Foxglove and
-// Lichtblick to open and scrub through. Every message is stamped with its
+// `--mcap OUT.mcap` (stream, analyze): the results of a run as an MCAP file
+// with protobuf channels in the Foxglove schemas (proto/foxglove), for Foxglove
+// and Lichtblick to open and scrub through. Every message is stamped with its
 // frame's recorded timestamp. Channels (frame_id "camera", the colour camera):
 //   /discern/image            foxglove.RawImage, the colour image (rgb8)
 //   /discern/camera_info      foxglove.CameraCalibration (K, P, plumb_bob D)
@@ -34,9 +34,17 @@
 #include "core/common/camera_intrinsics.h"
 #include "core/io/mcap_writer.h"
 #include "discern/v1/scene.pb.h"
+#include "foxglove/SceneUpdate.pb.h"
 #include "opencv2/core.hpp"
 
 namespace discern::client {
+
+// The /discern/scene message of one frame at `ns`: per structure with 3D points
+// its oriented box, centroid and label; per posed detection its axes (0.1 m
+// lines at the pose: x red, y green, z blue); with intrinsics (width > 0) the
+// planes' outlines cast onto them. All in the colour camera frame.
+foxglove::SceneUpdate SceneUpdateOf(const FrameResult& r, int64_t ns,
+                                    const CameraIntrinsics& k);
 
 class FoxgloveWriter {
  public:

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "client/foxglove_writer.h"
 #include "client/label_image.h"
 #include "client/output_writer.h"
 #include "client/overlay.h"
@@ -234,6 +235,45 @@ TEST(DrawOverlay, DrawsPoseAxesInRedGreenBlue) {
   EXPECT_THAT(DrawOverlay(black, r, {.pose_axis_length_m = 0.0}).status(),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("pose_axis_length_m")));
+}
+
+// The MCAP scene carries each posed detection's axes: three 0.1 m lines from
+// the origin at the pose, x red, y green, z blue; a detection without a pose
+// adds none.
+TEST(SceneUpdateOf, DrawsPoseAxesAtThePose) {
+  FrameResult r;
+  r.image_width = 64;
+  r.image_height = 48;
+  Detection unposed;
+  unposed.label = "far";
+  r.detections.push_back(unposed);
+  Detection d;
+  d.label = "box";
+  ObjectPose pose;
+  pose.rotation =
+      Eigen::Quaternionf(Eigen::AngleAxisf(0.3f, Eigen::Vector3f::UnitY()));
+  pose.translation_m = {0.1f, -0.2f, 0.9f};
+  d.pose = pose;
+  r.detections.push_back(d);
+  const foxglove::SceneUpdate u = SceneUpdateOf(r, 1000, CameraIntrinsics{});
+  ASSERT_EQ(u.entities_size(), 1);
+  const foxglove::SceneEntity& e = u.entities(0);
+  EXPECT_EQ(e.id(), "object_1_pose");
+  EXPECT_EQ(e.metadata(0).value(), "box");
+  ASSERT_EQ(e.lines_size(), 3);
+  for (int axis = 0; axis < 3; ++axis) {
+    const foxglove::LinePrimitive& line = e.lines(axis);
+    EXPECT_FLOAT_EQ(line.pose().position().z(), 0.9f);
+    EXPECT_FLOAT_EQ(line.pose().orientation().w(), pose.rotation.w());
+    EXPECT_FLOAT_EQ(line.pose().orientation().y(), pose.rotation.y());
+    ASSERT_EQ(line.points_size(), 2);
+    const Eigen::Vector3d end(line.points(1).x(), line.points(1).y(),
+                              line.points(1).z());
+    EXPECT_EQ(end, 0.1 * Eigen::Vector3d::Unit(axis)) << axis;
+    const double rgb[3] = {line.color().r(), line.color().g(),
+                           line.color().b()};
+    EXPECT_EQ(std::max_element(rgb, rgb + 3) - rgb, axis) << axis;
+  }
 }
 
 TEST(Progress, FormatsABarAndAPlainLine) {
