@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "client/foxglove_writer.h"
 #include "client/label_image.h"
 #include "client/output_writer.h"
 #include "client/overlay.h"
@@ -183,6 +184,96 @@ TEST(DrawOverlay, FillsStructuresAndDimsTheRest) {
   EXPECT_THAT(
       DrawOverlay(rgb, r, {.fill_alpha = 2.0}).status(),
       StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("fill_alpha")));
+}
+
+// A posed detection's axes are drawn from the projected origin, 0.1 m long:
+// x red, y green, z blue; without the camera's intrinsics they are not drawn,
+// and a bad axis length is refused by name.
+TEST(DrawOverlay, DrawsPoseAxesInRedGreenBlue) {
+  FrameResult r;
+  r.image_width = 200;
+  r.image_height = 160;
+  Detection d;
+  d.label = "box";
+  ObjectPose pose;  // turned 0.4 rad about the camera's x axis, 1 m ahead
+  pose.rotation =
+      Eigen::Quaternionf(Eigen::AngleAxisf(0.4f, Eigen::Vector3f::UnitX()));
+  pose.translation_m = {0.0f, 0.0f, 1.0f};
+  d.pose = pose;
+  r.detections.push_back(d);
+  const cv::Mat black(160, 200, CV_8UC3, cv::Scalar(0, 0, 0));
+  ASSERT_OK_AND_ASSIGN(cv::Mat plain, DrawOverlay(black, r));
+  EXPECT_EQ(plain.at<cv::Vec3b>(80, 110),
+            cv::Vec3b(0, 0, 0));  // no intrinsics, no axes
+  r.color_intrinsics = {.width = 200,
+                        .height = 160,
+                        .fx = 200,
+                        .fy = 200,
+                        .cx = 99.5,
+                        .cy = 79.5};
+  ASSERT_OK_AND_ASSIGN(cv::Mat overlay, DrawOverlay(black, r));
+  // The overlay's pixel halfway along an axis of the pose (x: 10 px right of
+  // the origin's (99.5, 79.5)).
+  auto mid = [&](int axis) {
+    const Eigen::Vector3d origin(0, 0, 1);
+    const Eigen::Vector3d end =
+        origin +
+        0.1 * pose.rotation.cast<double>().toRotationMatrix().col(axis);
+    const Eigen::Vector2d px = r.color_intrinsics.Project(0.5 * (origin + end));
+    return overlay.at<cv::Vec3b>(static_cast<int>(std::lround(px.y())),
+                                 static_cast<int>(std::lround(px.x())));
+  };
+  const cv::Vec3b x_mid = mid(0);
+  EXPECT_GT(x_mid[0], 200);
+  EXPECT_LT(x_mid[1], 100);
+  const cv::Vec3b y_mid = mid(1);
+  EXPECT_GT(y_mid[1], 200);
+  EXPECT_LT(y_mid[0], 100);
+  const cv::Vec3b z_mid = mid(2);
+  EXPECT_GT(z_mid[2], 200);
+  EXPECT_LT(z_mid[1], 150);
+  EXPECT_THAT(DrawOverlay(black, r, {.pose_axis_length_m = 0.0}).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("pose_axis_length_m")));
+}
+
+// The MCAP scene carries each posed detection's axes: three 0.1 m lines from
+// the origin at the pose, x red, y green, z blue; a detection without a pose
+// adds none.
+TEST(SceneUpdateOf, DrawsPoseAxesAtThePose) {
+  FrameResult r;
+  r.image_width = 64;
+  r.image_height = 48;
+  Detection unposed;
+  unposed.label = "far";
+  r.detections.push_back(unposed);
+  Detection d;
+  d.label = "box";
+  ObjectPose pose;
+  pose.rotation =
+      Eigen::Quaternionf(Eigen::AngleAxisf(0.3f, Eigen::Vector3f::UnitY()));
+  pose.translation_m = {0.1f, -0.2f, 0.9f};
+  d.pose = pose;
+  r.detections.push_back(d);
+  const foxglove::SceneUpdate u = SceneUpdateOf(r, 1000, CameraIntrinsics{});
+  ASSERT_EQ(u.entities_size(), 1);
+  const foxglove::SceneEntity& e = u.entities(0);
+  EXPECT_EQ(e.id(), "object_1_pose");
+  EXPECT_EQ(e.metadata(0).value(), "box");
+  ASSERT_EQ(e.lines_size(), 3);
+  for (int axis = 0; axis < 3; ++axis) {
+    const foxglove::LinePrimitive& line = e.lines(axis);
+    EXPECT_FLOAT_EQ(line.pose().position().z(), 0.9f);
+    EXPECT_FLOAT_EQ(line.pose().orientation().w(), pose.rotation.w());
+    EXPECT_FLOAT_EQ(line.pose().orientation().y(), pose.rotation.y());
+    ASSERT_EQ(line.points_size(), 2);
+    const Eigen::Vector3d end(line.points(1).x(), line.points(1).y(),
+                              line.points(1).z());
+    EXPECT_EQ(end, 0.1 * Eigen::Vector3d::Unit(axis)) << axis;
+    const double rgb[3] = {line.color().r(), line.color().g(),
+                           line.color().b()};
+    EXPECT_EQ(std::max_element(rgb, rgb + 3) - rgb, axis) << axis;
+  }
 }
 
 TEST(Progress, FormatsABarAndAPlainLine) {
