@@ -655,19 +655,30 @@ absl::StatusOr<RgbdFrame> SequenceReader::ReadBagFrame(const Entry& e) const {
     absl::StatusOr<PointCloud> cloud =
         m.ok() ? CloudFromPointCloud2(*m) : m.status();
     if (!cloud.ok()) return where(*t, cloud.status());
-    if (e.color_message < 0) {
-      // A coloured organized cloud is the whole frame.
-      if (!cloud->IsOrganized() || !cloud->HasColors()) {
-        return where(*t, absl::InvalidArgumentError(
-                             "a cloud without a colour topic must be organized "
-                             "and carry rgb/rgba"));
-      }
-      const CameraIntrinsics k =
-          sized(*color_intrinsics_, cloud->width, cloud->height);
-      absl::StatusOr<RgbdFrame> f =
-          FrameFromOrganizedCloud(*std::move(cloud), k);
+    if (e.color_message < 0 && cloud->HasColors()) {
+      // A coloured cloud is the whole frame, as a PCD file's: an organized one
+      // on its grid, an unorganized one (a merged or LiDAR cloud) seen through
+      // the recording's or the user's camera when there is one, else through
+      // the virtual camera that sees all its points.
+      ReadPcdFrameOptions o;
+      o.intrinsics = sized(*color_intrinsics_, cloud->width, cloud->height);
+      o.unorganized_in_intrinsics = intrinsics_given_;
+      if (!cloud->IsOrganized() && intrinsics_given_)
+        o.intrinsics = *color_intrinsics_;
+      absl::StatusOr<RgbdFrame> f = FrameFromCloud(*std::move(cloud), o);
       if (!f.ok()) return where(*t, f.status());
       frame = *std::move(f);
+    } else if (e.color_message < 0) {
+      // A cloud without colours and no colour topic: a range-only frame on the
+      // cloud's grid (an organized cloud with the recording's intrinsics) or
+      // the virtual camera's.
+      frame.range_kind = RangeKind::kPoints;
+      if (cloud->IsOrganized() && intrinsics_given_)
+        frame.range_intrinsics =
+            sized(*color_intrinsics_, cloud->width, cloud->height);
+      frame.points = *std::move(cloud);
+      const absl::Status s = SetRangeOnlyColorGrid(frame);
+      if (!s.ok()) return where(*t, s);
     } else {
       frame.range_kind = RangeKind::kPoints;
       cloud->colors.clear();  // the colour comes from the image

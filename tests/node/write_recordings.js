@@ -13,7 +13,7 @@
 // Files are relative to SPEC.json's folder: rgb is width*height*3 bytes (R G B), depth_m float32 little endian
 // metres, xyz float32 little endian x y z per pixel (NaN = no point), the PNGs as discern would read them.
 // Variants (each documented at its writer below): zstd_raw, lz4_bgr_mm_be, plain_unindexed_compressed,
-// cloud_fields, tf_depth, db3, cut.
+// cloud_fields, cloud_unorganized, cloud_xyz, tf_depth, db3, cut.
 "use strict";
 
 const fs = require("fs");
@@ -373,6 +373,40 @@ async function writeCloudFields(spec, dir, file) {
   await r.finish(file);
 }
 
+// cloud_unorganized, cloud_xyz: the pixels with a point as an unorganized PointCloud2 alone (height 1, width =
+// the point count, in row-major pixel order): x y z FLOAT32 at 0, 4, 8 and, in cloud_unorganized, rgb
+// (FLOAT32-packed) at 12; cloud_xyz has no colour field, as a LiDAR's or a depth camera's points.
+async function writeUnorganizedCloud(spec, dir, file, withRgb) {
+  const r = new Recorder({ useChunks: true, compressChunk: zstdChunk });
+  await r.start();
+  for (const f of spec.frames) {
+    const rgb = read(dir, f.rgb);
+    const xyz = read(dir, f.xyz);
+    const n = spec.width * spec.height;
+    const pointStep = withRgb ? 16 : 12;
+    const points = [];
+    for (let i = 0; i < n; i++) if (!Number.isNaN(xyz.readFloatLE(12 * i + 8))) points.push(i);
+    const data = Buffer.alloc(points.length * pointStep);
+    points.forEach((i, k) => {
+      const o = k * pointStep;
+      for (let c = 0; c < 3; c++) data.writeFloatLE(xyz.readFloatLE(12 * i + 4 * c), o + 4 * c);
+      if (withRgb) data.writeUInt32LE(((rgb[3 * i] << 16) | (rgb[3 * i + 1] << 8) | rgb[3 * i + 2]) >>> 0, o + 12);
+    });
+    const fields = [
+      { name: "x", offset: 0, datatype: 7, count: 1 },
+      { name: "y", offset: 4, datatype: 7, count: 1 },
+      { name: "z", offset: 8, datatype: 7, count: 1 },
+    ];
+    if (withRgb) fields.push({ name: "rgb", offset: 12, datatype: 7, count: 1 });
+    await r.add("/points", "sensor_msgs/msg/PointCloud2", f.stamp_ns,
+      cdrLittleEndian("sensor_msgs/msg/PointCloud2", {
+        header: header(f.stamp_ns, "camera_color_optical_frame"), height: 1, width: points.length, fields,
+        is_bigendian: false, point_step: pointStep, row_step: points.length * pointStep, data, is_dense: true,
+      }));
+  }
+  await r.finish(file);
+}
+
 // tf_depth: depth in its own frame, joined to colour through /tf_static: camera_link -> camera_depth_frame
 // (translation 0.015 0 0) and camera_link -> camera_color_frame (translation 0 0.025 0, rotated 90 degrees about
 // z), published as two TFMessages.
@@ -474,6 +508,8 @@ const VARIANTS = {
   lz4_bgr_mm_be: writeLz4BgrMmBe,
   plain_unindexed_compressed: writePlainUnindexedCompressed,
   cloud_fields: writeCloudFields,
+  cloud_unorganized: (spec, dir, file) => writeUnorganizedCloud(spec, dir, file, true),
+  cloud_xyz: (spec, dir, file) => writeUnorganizedCloud(spec, dir, file, false),
   tf_depth: writeTfDepth,
   cut: writeCut,
   db3: writeDb3,

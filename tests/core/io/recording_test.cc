@@ -281,6 +281,60 @@ TEST_F(RecordingTest, OrganizedPointCloud2WithFieldsInAnyOrder) {
   }
 }
 
+// An unorganized cloud alone (a merged or LiDAR cloud) plays as a PCD file of
+// it reads: a coloured one seen through the given camera, where every point
+// lands back on its own pixel, or through the virtual camera without one; one
+// without colours as a range-only frame.
+TEST_F(RecordingTest, UnorganizedPointCloud2PlaysLikeAnUnorganizedPcd) {
+  const std::vector<RgbdFrame> frames = PatternFrames(2);
+  WriteRecordings(frames, {{"unorganized.mcap", "cloud_unorganized"},
+                           {"xyz.mcap", "cloud_xyz"}});
+  int valid = 0;
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 64; ++x) valid += frames[0].depth.at<float>(y, x) > 0;
+  ASSERT_GT(valid, 2800);
+  {
+    ASSERT_OK_AND_ASSIGN(
+        std::unique_ptr<SequenceReader> seq,
+        SequenceReader::Create((dir_ / "unorganized.mcap").string(),
+                               {.intrinsics = frames[0].color_intrinsics}));
+    ASSERT_EQ(seq->size(), 2u);
+    ASSERT_OK_AND_ASSIGN(RgbdFrame f, seq->Read(0));
+    ASSERT_TRUE(f.has_color);
+    ASSERT_EQ(f.color.cols, 64);
+    ASSERT_EQ(f.color.rows, 48);
+    const cv::Mat want = ColorAsRgb(frames[0]), got = ColorAsRgb(f);
+    int same = 0, points = 0;
+    for (int y = 0; y < 48; ++y)
+      for (int x = 0; x < 64; ++x) {
+        if (!(frames[0].depth.at<float>(y, x) > 0)) continue;
+        same += got.at<cv::Vec3b>(y, x) == want.at<cv::Vec3b>(y, x);
+        points += IsValidPoint(f.points.at(x, y));
+      }
+    EXPECT_EQ(same, valid);
+    EXPECT_EQ(points, valid);
+  }
+  {
+    ASSERT_OK_AND_ASSIGN(
+        std::unique_ptr<SequenceReader> seq,
+        SequenceReader::Create((dir_ / "unorganized.mcap").string(), {}));
+    ASSERT_OK_AND_ASSIGN(RgbdFrame f, seq->Read(1));
+    ASSERT_TRUE(f.has_color);
+    EXPECT_EQ(f.color.cols, 640);
+    EXPECT_EQ(f.color.rows, 480);
+  }
+  {
+    ASSERT_OK_AND_ASSIGN(
+        std::unique_ptr<SequenceReader> seq,
+        SequenceReader::Create((dir_ / "xyz.mcap").string(), {}));
+    ASSERT_OK_AND_ASSIGN(RgbdFrame f, seq->Read(0));
+    EXPECT_FALSE(f.has_color);
+    ASSERT_EQ(f.range_kind, RangeKind::kPoints);
+    EXPECT_EQ(static_cast<int>(f.points.size()), valid);
+    EXPECT_OK(Validate(f));
+  }
+}
+
 TEST_F(RecordingTest, TfStaticGivesTheDepthToColourTransform) {
   const std::vector<RgbdFrame> frames = PatternFrames(2);
   WriteRecordings(frames, {{"tf.mcap", "tf_depth"}});
