@@ -48,8 +48,8 @@ struct RankingOptions {
   // mask IoU, demoted regionlets after all kept ones).
   int diversify = 1;
   // Mask IoU above which a lower-scoring regionlet is demoted. (0, 1]; 1
-  // demotes only exact duplicates.
-  double diversity_iou = 0.5;
+  // demotes only exact duplicates. StructureOptions' default.
+  double diversity_iou = 0.3;
   // Surface fragments (diversify 1 only): 0 off, 1 demote a planar regionlet
   // coplanar with a touching or overlapping kept planar one.
   int demote_fragments = 1;

@@ -119,8 +119,10 @@ struct StructureOptions {
   // overlapping a higher-scoring kept one by IoU > diversity_iou is demoted
   // behind all kept ones. The plain ranking (diversify 0, the paper's) puts
   // table and wall variants in every top rank (recall@10 0 % on mOSD).
+  // diversity_iou was chosen by 5-fold cross-validation over the mOSD learn
+  // set together with the object segmentation's options (docs/objects.md).
   int diversify = 1;
-  double diversity_iou = 0.5;
+  double diversity_iou = 0.3;
   // Surface fragments (ranking.h): a planar regionlet coplanar with a touching
   // higher-ranked planar one is demoted too (1), the range segmentations cut
   // a table into many object-sized flat patches that outscore the objects.

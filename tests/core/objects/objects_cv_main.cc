@@ -110,6 +110,7 @@ int main(int argc, char** argv) {
   // keep the first configuration, and each axis lists its previous default
   // first, so that a tie changes nothing.
   std::string grid_spec =
+      "structure.diversity_iou=0.5,0.4,0.3,0.2;"
       "min_convexity=0,-0.05,-0.1;segment_min_above=0.35,0.5;"
       "above_min_m=0.006,0.008;keep_no_depth=1,2;support_band_cells=3,2;"
       "split_jump=0,0.05,0.08,0.12";

@@ -168,8 +168,8 @@ TEST(Ranking, CoplanarTouchingFragmentIsDemotedButAPerpendicularOneIsNot) {
 }
 
 TEST(Ranking, RegionletCoveredByKeptOnesIsDemoted) {
-  // 2 is the union of the halves 0 and 1 (IoU 0.5 with each, not above the
-  // threshold), so it is fully covered once both are kept.
+  // 2 is the union of the halves 0 and 1 (IoU 0.5 with each, not above a
+  // threshold of 0.5), so it is fully covered once both are kept.
   const std::vector<regionlets::Regionlet> rs = {
       Rect(0, 0, 9, 9), Rect(10, 0, 19, 9), Rect(0, 0, 19, 9)};
   const std::vector<scoring::RegionletScore> sc = {
@@ -177,13 +177,15 @@ TEST(Ranking, RegionletCoveredByKeptOnesIsDemoted) {
       Score(-3, kFacing, kAt1m, 0.1f)};
   ASSERT_OK_AND_ASSIGN(
       Ranking off,
-      RankRegionlets(rs, sc, {kWidth, kHeight}, {.max_covered_fraction = 1}));
+      RankRegionlets(rs, sc, {kWidth, kHeight},
+                     {.diversity_iou = 0.5, .max_covered_fraction = 1}));
   EXPECT_THAT(off.order, ElementsAre(0, 1, 2));
   EXPECT_DOUBLE_EQ(off.covered_fraction[2], 1.0);
   EXPECT_DOUBLE_EQ(off.covered_fraction[1], 0.0);
   ASSERT_OK_AND_ASSIGN(
       Ranking on,
-      RankRegionlets(rs, sc, {kWidth, kHeight}, {.max_covered_fraction = 0.9}));
+      RankRegionlets(rs, sc, {kWidth, kHeight},
+                     {.diversity_iou = 0.5, .max_covered_fraction = 0.9}));
   EXPECT_EQ(on.demoted[2], Ranking::kCovered);
   EXPECT_EQ(on.kept, 2);
 }
@@ -218,10 +220,10 @@ TEST(Ranking, OverlapDemotionIsDecidedByTheExactMaskIoU) {
           {.diversity_iou = 240.0 / 400.0, .max_covered_fraction = 1}));
   EXPECT_EQ(at.demoted[1], Ranking::kKept);
   EXPECT_EQ(at.demoted_by_iou[1], 0.0);
-  // IoU 0.4545 stays below 0.5 and 0.4: kept, 200 of its 240 pixels covered.
+  // IoU 0.4545 stays below 0.5: kept, 200 of its 240 pixels covered.
   ASSERT_OK_AND_ASSIGN(
-      Ranking out,
-      RankRegionlets({square, beside}, {big, small}, {kWidth, kHeight}));
+      Ranking out, RankRegionlets({square, beside}, {big, small},
+                                  {kWidth, kHeight}, {.diversity_iou = 0.5}));
   EXPECT_EQ(out.demoted[1], Ranking::kKept);
   EXPECT_EQ(out.covered_fraction[1], 200.0 / 240.0);
   EXPECT_THAT(out.owned_pixels, ElementsAre(400, 40));
