@@ -161,12 +161,7 @@ struct Grid {
   bool Valid(int i) const { return IsValidPoint(point[i]); }
 };
 
-// The nearest point per cell. The range data's rows are projected in bands on
-// ParallelFor, each band listing the (cell, point) pairs it reads; the lists
-// are then applied in band order, so every cell keeps the first nearest point
-// of the sequential reading whatever the thread count.
-absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell,
-                               int num_threads) {
+absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell) {
   Grid g;
   g.cell = cell;
   g.width = (frame.color.cols + cell - 1) / cell;
@@ -175,13 +170,7 @@ absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell,
   g.point.assign(n, InvalidPoint());
   const Eigen::Isometry3f to_color = frame.range_to_color.cast<float>();
   const bool distorted = frame.color_intrinsics.HasDistortion();
-  struct Hit {
-    int cell;
-    Eigen::Vector3f p;
-  };
-  constexpr int kBands = 8;
-  std::vector<std::vector<Hit>> hits(kBands);
-  auto add = [&](std::vector<Hit>& out, const Eigen::Vector3f& raw) {
+  auto add = [&](const Eigen::Vector3f& raw) {
     if (!IsValidPoint(raw)) return;
     const Eigen::Vector3f p = to_color * raw;
     const Eigen::Vector2f uv =
@@ -190,25 +179,8 @@ absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell,
     const int cx = static_cast<int>(uv.x()) / cell;
     const int cy = static_cast<int>(uv.y()) / cell;
     if (cx >= g.width || cy >= g.height) return;
-    out.push_back({g.Index(cx, cy), p});
-  };
-  // `rows` source rows read every `stride`-th, in bands; read_row(y, out)
-  // adds one row's points.
-  auto read = [&](int rows, int stride, auto&& read_row) {
-    const int sampled = (rows + stride - 1) / stride;
-    ParallelFor(kBands, num_threads, [&](int band) {
-      std::vector<Hit>& out = hits[band];
-      out.reserve(n / kBands + 1);
-      for (int r = band * sampled / kBands; r < (band + 1) * sampled / kBands;
-           ++r)
-        read_row(r * stride, out);
-    });
-    for (const std::vector<Hit>& band : hits) {
-      for (const Hit& hit : band) {
-        Eigen::Vector3f& slot = g.point[hit.cell];
-        if (!IsValidPoint(slot) || hit.p.z() < slot.z()) slot = hit.p;
-      }
-    }
+    Eigen::Vector3f& slot = g.point[g.Index(cx, cy)];
+    if (!IsValidPoint(slot) || p.z() < slot.z()) slot = p;
   };
   // Range data denser than the grid is read with a stride (one point per
   // cell is all the grid keeps).
@@ -218,15 +190,15 @@ absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell,
     const CameraIntrinsics& k = frame.range_intrinsics;
     const int sx = std::max(1, frame.depth.cols / g.width);
     const int sy = std::max(1, frame.depth.rows / g.height);
-    read(frame.depth.rows, sy, [&](int v, std::vector<Hit>& out) {
+    for (int v = 0; v < frame.depth.rows; v += sy) {
       const float* row = frame.depth.ptr<float>(v);
       for (int u = 0; u < frame.depth.cols; u += sx) {
         const float z = row[u];
         if (!(z > 0.0f) || !std::isfinite(z)) continue;
-        add(out, {static_cast<float>((u - k.cx) * z / k.fx),
-                  static_cast<float>((v - k.cy) * z / k.fy), z});
+        add({static_cast<float>((u - k.cx) * z / k.fx),
+             static_cast<float>((v - k.cy) * z / k.fy), z});
       }
-    });
+    }
     return g;
   }
   PointCloud back_projected;
@@ -236,19 +208,17 @@ absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell,
   }
   const PointCloud& cloud =
       frame.range_kind == RangeKind::kPoints ? frame.points : back_projected;
+  int stride_x = 1, stride_y = 1;
   if (cloud.IsOrganized()) {
-    const int stride_x = std::max(1, cloud.width / g.width);
-    const int stride_y = std::max(1, cloud.height / g.height);
-    read(cloud.height, stride_y, [&](int y, std::vector<Hit>& out) {
-      const Eigen::Vector3f* row =
-          cloud.points.data() + static_cast<size_t>(y) * cloud.width;
-      for (int x = 0; x < cloud.width; x += stride_x) add(out, row[x]);
-    });
-  } else {
-    // An unorganized cloud in bands of points, as rows of one point.
-    read(static_cast<int>(cloud.size()), 1,
-         [&](int i, std::vector<Hit>& out) { add(out, cloud.points[i]); });
+    stride_x = std::max(1, cloud.width / g.width);
+    stride_y = std::max(1, cloud.height / g.height);
   }
+  const int rows = cloud.IsOrganized() ? cloud.height : 1;
+  const int cols =
+      cloud.IsOrganized() ? cloud.width : static_cast<int>(cloud.size());
+  for (int y = 0; y < rows; y += stride_y)
+    for (int x = 0; x < cols; x += stride_x)
+      add(cloud.points[static_cast<size_t>(y) * cols + x]);
   return g;
 }
 
@@ -960,8 +930,7 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
     return out;
   }
 
-  DISCERN_ASSIGN_OR_RETURN(
-      Grid g, BuildGrid(frame, options.cell_px, options.num_threads));
+  DISCERN_ASSIGN_OR_RETURN(Grid g, BuildGrid(frame, options.cell_px));
   const absl::Time t_grid = absl::Now();
   const SupportSearch support = FindSupport(g, options, support_hint);
   out.support = support.surface;

@@ -134,7 +134,7 @@ struct ObjectOptions {
   // an object's lowest pixels are as close to the plane as the table's, and
   // above_min_m alone cuts them off. [0, 8]
   int support_band_cells = 3;
-  // Threads for the grid, the roles and the per-pixel passes; 0 = all
+  // Threads for the cell classes, the roles and the per-pixel passes; 0 = all
   // hardware threads. Results are identical for any count.
   int num_threads = 0;
 };

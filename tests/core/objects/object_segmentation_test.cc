@@ -321,8 +321,7 @@ TEST(ObjectSegmentationTest, ObjectsOnASecondSurfaceAreFound) {
 }
 
 // Also with the range camera 2.5 cm beside the colour camera (a Kinect's
-// baseline), where several points fall into one grid cell at every depth edge
-// and the cell must keep the same one whichever thread read it.
+// baseline), where several points fall into one grid cell at every depth edge.
 TEST(ObjectSegmentationTest, ResultsAreIdenticalForAnyThreadCount) {
   for (const auto& [seed, baseline_m] :
        {std::pair<uint64_t, double>{4, 0.0}, {9, 0.0}, {9, 0.025}}) {
