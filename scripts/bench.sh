@@ -2,7 +2,7 @@
 # Regenerates docs/results.md, the project's measured figures, from a fresh build (scripts/build.sh):
 #
 #   scripts/bench.sh            quality and speed
-#   scripts/bench.sh quality    only the quality tables (objects_cv, discern-client eval through a server it starts)
+#   scripts/bench.sh quality    only the quality tables (objects_cv, lccp_eval, discern-client eval through a server it starts)
 #   scripts/bench.sh speed      only the speed tables (the benchmarks of tests/bench)
 #
 # The raw outputs of each half are kept in build/bench-results/{quality,speed}/; a subset run rewrites its own
@@ -60,6 +60,9 @@ run_quality() {
   step "objects_cv: 5-fold cross-validation over the mOSD learn set, synthetic simple and clutter (30 each)"
   build/tests/core/objects/objects_cv --simple=30 --clutter=30 >"$dir/objects_cv.txt"
   done_step
+  step "lccp_eval: PCL's LCCP scored like structure discovery (mOSD learn, synthetic simple and clutter)"
+  build/tests/bench/lccp_eval --simple=30 --clutter=30 >"$dir/lccp_eval.txt"
+  done_step
 
   local work
   work=$(mktemp -d)
@@ -90,6 +93,9 @@ run_speed() {
   step "structure_bench: DiscoverStructures, FH against OpenCV ximgproc (paired per frame)"
   build/tests/bench/structure_bench --benchmark_filter='BM_Structure_|BM_Fh10_PairedWithOpenCv' "${common[@]}" \
     --benchmark_out="$dir/structure_bench.json" >"$dir/structure_bench.txt"
+  done_step
+  step "lccp_bench: PCL's LCCP against DiscoverStructures at 1 and 2 threads"
+  build/tests/bench/lccp_bench "${common[@]}" --benchmark_out="$dir/lccp_bench.json" >"$dir/lccp_bench.txt"
   done_step
   step "objects_bench: roles and the object segmentation"
   build/tests/bench/objects_bench "${common[@]}" --benchmark_out="$dir/objects_bench.json" >"$dir/objects_bench.txt"

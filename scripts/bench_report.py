@@ -3,7 +3,7 @@
 
   scripts/bench_report.py RESULTS_DIR OUT.md
 
-RESULTS_DIR holds quality/ (objects_cv.txt, eval_<pipeline>_<set>.json, machine.txt) and speed/
+RESULTS_DIR holds quality/ (objects_cv.txt, lccp_eval.txt, eval_<pipeline>_<set>.json, machine.txt) and speed/
 (<bench>.json in Google Benchmark's format, machine.txt); a missing half is named as missing in the output.
 The file opens with the summary tables that README's "Measured results" copies.
 """
@@ -62,6 +62,42 @@ def parse_objects_cv(text):
         elif line.startswith("fold ") or line.startswith("chosen on all scenes"):
             chosen.append(line.strip())
     return rows, chosen
+
+
+# lccp_eval's summary line: "lccp <set> | scenes N objects N | found mask/box a b | segment precision a | mean best
+# IoU a | over/under n n | overlap P/R/F a b c | boundary P/R/F a b c | %75 a | median/p95 ms a b".
+LCCP = re.compile(
+    r"^lccp (?P<set>.*?) \| scenes (?P<scenes>\d+) objects (?P<objects>\d+) \| found mask/box (?P<fm>[\d.]+) "
+    r"(?P<fb>[\d.]+) \|.*\| overlap P/R/F (?P<op>[\d.]+) (?P<or>[\d.]+) (?P<of>[\d.]+) \| boundary P/R/F "
+    r"(?P<bp>[\d.]+) (?P<br>[\d.]+) (?P<bf>[\d.]+) \| %75 (?P<d75>[\d.]+) \| median/p95 ms (?P<med>[\d.]+) "
+    r"(?P<p95>[\d.]+)")
+
+
+def parse_lccp_eval(qdir):
+    """set name -> the summary line's fields; {} when lccp_eval.txt is missing or unreadable."""
+    try:
+        text = (qdir / "lccp_eval.txt").read_text()
+    except OSError:
+        return {}
+    return {m.group("set"): m.groupdict() for m in map(LCCP.match, text.splitlines()) if m}
+
+
+def lccp_details(qdir):
+    out = ["### PCL's LCCP baseline", "",
+           "Supervoxels + LCCPSegmentation with PCL's RGB-D example parameters (docs/structure-discovery.md), scored "
+           "like structure discovery's scene segmentation: found = some LCCP segment with mask IoU >= 0.5 (box: "
+           "PASCAL). The unseen-object metrics score LCCP's object-sized segments (500-60000 pixels, box at most half "
+           "the image's width and height: the baseline's rule, not PCL's). Time = supervoxels + LCCP per frame.", "",
+           "```", "DISCERN_DATA_DIR=../shared/data build/tests/bench/lccp_eval --simple=30 --clutter=30", "```", ""]
+    rows = parse_lccp_eval(qdir)
+    if not rows:
+        return out + ["(not run: lccp_eval.txt missing)", ""]
+    out += ["| set | scenes | objects | found mask / box | overlap P / R / F | boundary P / R / F | %75 | median / p95 ms |",
+            "|---|---|---|---|---|---|---|---|"]
+    for name, r in rows.items():
+        out.append(f"| {name} | {r['scenes']} | {r['objects']} | {r['fm']} / {r['fb']} | {r['op']} / {r['or']} / "
+                   f"{r['of']} | {r['bp']} / {r['br']} / {r['bf']} | {r['d75']} | {r['med']} / {r['p95']} |")
+    return out + [""]
 
 
 @functools.lru_cache(maxsize=None)
@@ -144,6 +180,11 @@ def speed_summary(sdir):
                      f"{ms(p2['opencv_wall_ms'])} ms: {p1['ratio_wall']:.1f}x / {p2['ratio_wall']:.1f}x | "
                      f"{p1['ratio_cpu']:.1f}x / {p2['ratio_cpu']:.1f}x | "
                      "`structure_bench --benchmark_filter=Fh10_Paired` |")
+    lc = bench_medians(sdir, "lccp_bench")
+    if "BM_Lccp_Mosd" in lc or "BM_Lccp_Synthetic" in lc:
+        lines.append("| PCL's LCCP, mOSD / synthetic frame, 1 thread (CPU: the process's) | "
+                     f"{cell(lc, 'BM_Lccp_Mosd', 'BM_Lccp_Synthetic')} | "
+                     f"{cell(lc, 'BM_Lccp_Mosd', 'BM_Lccp_Synthetic', 'median_cpu_ms')} | `lccp_bench` |")
     lines.append("| Hough + mean shift / PCL tabletop, mOSD learn0 frame (CPU: the process's) | "
                  f"{cell(pl, 'BM_HoughMeanShift/1', 'BM_Tabletop/1')} | "
                  f"{cell(pl, 'BM_HoughMeanShift/1', 'BM_Tabletop/1', 'cpu_time')} | `planes_bench` |")
@@ -216,7 +257,7 @@ def quality_details(qdir):
                              f"{pct(c['recall_at_k_mask'].get('10'))}; {pct(c['uois_overlap_f'])} / "
                              f"{pct(c['uois_boundary_f'])} / {pct(c['uois_075'])}")
             out.append(f"| {cat['category']} | {cat['objects']} | " + " | ".join(cells) + " |")
-    return out + [""]
+    return out + [""] + lccp_details(qdir)
 
 
 def bench_table(d, title, command, counters=()):
@@ -248,6 +289,10 @@ def speed_details(sdir):
                        f"{data} build/tests/bench/structure_bench --benchmark_filter='BM_Structure_|BM_Fh10_Paired' {reps}",
                        ("prepare_frame_ms", "range_graph_ms", "segmentation_ms", "regionlets_ms", "scoring_ms",
                         "ranking_ms", "ratio_wall", "ratio_cpu", "ours_wall_ms", "opencv_wall_ms"))
+    out += bench_table(bench_medians(sdir, "lccp_bench"),
+                       "lccp_bench: PCL's LCCP (1 thread) against DiscoverStructures at 1 / 2 threads "
+                       "(median_cpu_ms: the process's CPU)",
+                       f"{data} build/tests/bench/lccp_bench {reps}", ("median_wall_ms", "median_cpu_ms", "segments"))
     out += bench_table(bench_medians(sdir, "objects_bench"), "objects_bench: roles and the object segmentation",
                        f"{data} build/tests/bench/objects_bench {reps}",
                        "auto")
