@@ -188,7 +188,7 @@ def speed_summary(sdir):
     lines.append("| Hough + mean shift / PCL tabletop, mOSD learn0 frame (CPU: the process's) | "
                  f"{cell(pl, 'BM_HoughMeanShift/1', 'BM_Tabletop/1')} | "
                  f"{cell(pl, 'BM_HoughMeanShift/1', 'BM_Tabletop/1', 'cpu_time')} | `planes_bench` |")
-    r1, r0 = "BM_Recognize/models:10/mode:0/regions:1", "BM_Recognize/models:10/mode:0/regions:0"
+    r1, r0 = "BM_Recognize/models:10/mode:0/regions:1/pose:1", "BM_Recognize/models:10/mode:0/regions:0/pose:1"
     lines.append("| recognition, 10 models, six candidate regions / whole frame (CPU: the process's) | "
                  f"{cell(rc, r1, r0)} | {cell(rc, r1, r0, 'process_cpu_ms')} | "
                  "`recognition_bench --benchmark_filter=BM_Recognize` |")
