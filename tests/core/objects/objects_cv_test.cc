@@ -31,12 +31,14 @@ TEST(ObjectsCrossValidation, HeldOutFoldsOfTheMosdLearnSet) {
   std::cout << FormatPooled("held-out", r.held_out) << "\n"
             << FormatPooled("shipped defaults", r.defaults) << "\n";
   // Floors just under the measured held-out figures (docs/objects.md).
-  // Measured: 91.7 / 81.3 / 91.4, found and recall@5 94.6.
-  EXPECT_GE(r.held_out.overlap_f, 0.91);
-  EXPECT_GE(r.held_out.boundary_f, 0.80);
-  EXPECT_GE(r.held_out.detected_075, 0.90);
-  EXPECT_GE(r.held_out.found_mask, 0.93);
-  EXPECT_GE(r.held_out.recall5_objects, 0.93);
+  // Measured: 92.2 / 82.1 / 91.4, found and recall@5 94.6, the scene
+  // segmentation (structure discovery's defaults) 92.9.
+  EXPECT_GE(r.held_out.overlap_f, 0.92);
+  EXPECT_GE(r.held_out.boundary_f, 0.82);
+  EXPECT_GE(r.held_out.detected_075, 0.91);
+  EXPECT_GE(r.held_out.found_mask, 0.94);
+  EXPECT_GE(r.held_out.recall5_objects, 0.94);
+  EXPECT_GE(r.held_out.scene_found_mask, 0.92);
 }
 
 // A "structure." axis segments every scene again with that structure
