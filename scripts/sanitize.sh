@@ -27,8 +27,12 @@ export CCACHE_NOHASHDIR=1
 #    server_request_path_test, hardening_bad_input_test and the request fuzz targets run under the sanitizer.
 #  - deploy_*: Python/shell checks of the manifests and the multi-replica recipe; they exercise the deploy
 #    files, not the C++ (the servers they start are covered by server_binary_test and client_e2e_test).
+#  - lccp_eval_learn_sample: PCL's LCCP, the comparison baseline (tests/bench), not discern's code. PCL's
+#    uninstrumented SupervoxelClustering allocates a shared_ptr block with Eigen's aligned malloc that the
+#    instrumented inline template code frees with operator delete, which ASan reports as an
+#    alloc-dealloc-mismatch inside PCL (libpcl_segmentation's getVoxels).
 ASAN_EXCLUDE=(server_python_client_test server_hostile_client_test deploy_k8s_manifests_agree_with_server
-              deploy_k8s_check_catches_mismatches deploy_multi_replica_recipe)
+              deploy_k8s_check_catches_mismatches deploy_multi_replica_recipe lccp_eval_learn_sample)
 # The binaries whose tests run under TSan: the model store and the recognizer (concurrent use; the recognizer's
 # parallel area search runs on std::thread, which TSan sees), the proto conversions, and the gRPC-threaded server
 # tests: the service over loopback channels (ServiceTest: streams, cancellation, deadlines, the worker pool and
