@@ -28,6 +28,7 @@
 #include "core/eval/dataset_evaluation.h"
 #include "core/structure/structure.h"
 #include "tests/bench/bench_frames.h"
+#include "tests/bench/console_format.h"
 #include "tests/bench/lccp_baseline.h"
 
 namespace {
@@ -218,13 +219,7 @@ int main(int argc, char** argv) {
   // The console output goes through RatioReporter (to collect the
   // repetitions); another --benchmark_format gets its own reporter and no
   // ratios.
-  bool console = true;
-  for (int i = 1; i < argc; ++i) {
-    if (std::strncmp(argv[i], "--benchmark_format=", 19) == 0 &&
-        std::strcmp(argv[i] + 19, "console") != 0) {
-      console = false;
-    }
-  }
+  const bool console = discern::bench::ConsoleFormatRequested(argc, argv);
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   if (console) {

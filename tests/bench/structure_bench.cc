@@ -45,6 +45,7 @@
 #include "opencv2/core.hpp"
 #include "opencv2/imgproc.hpp"
 #include "opencv2/ximgproc/segmentation.hpp"
+#include "tests/bench/console_format.h"
 
 namespace {
 
@@ -873,13 +874,7 @@ int main(int argc, char** argv) {
   // The console output goes through FhRatioReporter (to collect the FH
   // repetitions); another --benchmark_format gets its own reporter and no
   // ratios.
-  bool console = true;
-  for (int i = 1; i < argc; ++i) {
-    if (std::strncmp(argv[i], "--benchmark_format=", 19) == 0 &&
-        std::strcmp(argv[i] + 19, "console") != 0) {
-      console = false;
-    }
-  }
+  const bool console = discern::bench::ConsoleFormatRequested(argc, argv);
   benchmark::Initialize(&argc, argv);
   if (console) {
     FhRatioReporter reporter(isatty(fileno(stdout))
