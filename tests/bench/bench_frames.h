@@ -5,7 +5,7 @@
 // (DISCERN_DATA_DIR; none without it), the stages of DiscoverStructures up to
 // the regionlets (BuildStructureInputs, the way core/structure runs them), the
 // scoring and ranking options DiscoverStructures derives from
-// StructureOptions, and an FNV-1a digest.
+// StructureOptions; the FNV-1a digest is tests/bench/digest.h's.
 //
 //   const std::vector<RgbdFrame>& frames = bench::MosdLearnFrames(1);
 //   absl::StatusOr<bench::StructureInputs> in =
@@ -34,6 +34,7 @@
 #include "core/structure/structure.h"
 #include "core/synth/scene_generator.h"
 #include "opencv2/imgproc.hpp"
+#include "tests/bench/digest.h"
 
 namespace discern::bench {
 
@@ -144,28 +145,6 @@ inline absl::StatusOr<StructureInputs> BuildStructureInputs(
   in.regionlets = std::move(*regs);
   return in;
 }
-
-// FNV-1a, 64 bit.
-struct Fnv1a {
-  uint64_t h = 1469598103934665603ull;
-  void Bytes(const void* p, size_t n) {
-    const auto* b = static_cast<const unsigned char*>(p);
-    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
-  }
-  template <typename T>
-  void Pod(const T& v) {
-    Bytes(&v, sizeof(v));
-  }
-  template <typename T>
-  void Vec(const std::vector<T>& v) {
-    Pod(static_cast<uint64_t>(v.size()));
-    if (!v.empty()) Bytes(v.data(), v.size() * sizeof(T));
-  }
-  void Str(const std::string& s) {
-    Pod(static_cast<uint64_t>(s.size()));
-    Bytes(s.data(), s.size());
-  }
-};
 
 }  // namespace discern::bench
 

@@ -24,12 +24,12 @@
 #include <vector>
 
 #include "benchmark/benchmark.h"
-#include "core/common/memory.h"
 #include "core/eval/dataset_evaluation.h"
 #include "core/structure/structure.h"
 #include "tests/bench/bench_frames.h"
 #include "tests/bench/console_format.h"
 #include "tests/bench/lccp_baseline.h"
+#include "tests/bench/memory_policy.h"
 
 namespace {
 
@@ -209,13 +209,9 @@ void PrintRatios() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // discern-server's default freed-memory policy (256 MB retained), as in
+  // The service's freed-memory policy (tests/bench/memory_policy.h), as in
   // structure_bench, so DiscoverStructures' figures are the service's.
-  if (absl::Status s = discern::common::RetainFreedMemory(int64_t{256} << 20);
-      !s.ok()) {
-    std::fprintf(stderr, "%s\n", s.ToString().c_str());
-    return 2;
-  }
+  if (int rc = discern::bench::ApplyServerMemoryPolicy(argc, argv)) return rc;
   // The console output goes through RatioReporter (to collect the
   // repetitions); another --benchmark_format gets its own reporter and no
   // ratios.

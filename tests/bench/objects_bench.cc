@@ -10,11 +10,16 @@
 //                           frame (the pipeline runs the two back to back).
 // On mOSD learn scenes (DISCERN_DATA_DIR; skipped without it) and synthetic
 // frames.
+// With discern-server's freed-memory policy (tests/bench/memory_policy.h).
 //
 //   objects_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only
+//   objects_bench --digest   # digest of SegmentObjects' results, 1 vs 2
+//   threads
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <map>
 #include <string>
 #include <vector>
@@ -24,6 +29,8 @@
 #include "core/objects/object_segmentation.h"
 #include "core/structure/structure.h"
 #include "core/synth/scene_generator.h"
+#include "tests/bench/digest.h"
+#include "tests/bench/memory_policy.h"
 
 namespace {
 
@@ -54,21 +61,25 @@ const std::vector<Item>& Synthetic() {
   return *items;
 }
 
+// Every `step`-th mOSD learn scene (none without DISCERN_DATA_DIR).
+std::vector<RgbdFrame> MosdLearnFrames(size_t step) {
+  std::vector<RgbdFrame> frames;
+  if (const char* dir = std::getenv("DISCERN_DATA_DIR")) {
+    const std::vector<std::string> paths =
+        io::ListMosdScenes(std::string(dir) + "/mosd/learn");
+    for (size_t i = 0; i < paths.size(); i += step) {
+      absl::StatusOr<io::MosdScene> s = io::ReadMosdScene(paths[i]);
+      if (s.ok()) frames.push_back(s->frame);
+    }
+  }
+  return frames;
+}
+
 // Five learn scenes, one every nine, over the four categories (as
 // structure_bench).
 const std::vector<Item>& Mosd() {
-  static const std::vector<Item>* items = [] {
-    std::vector<RgbdFrame> frames;
-    if (const char* dir = std::getenv("DISCERN_DATA_DIR")) {
-      const std::vector<std::string> paths =
-          io::ListMosdScenes(std::string(dir) + "/mosd/learn");
-      for (size_t i = 0; i < paths.size(); i += 9) {
-        absl::StatusOr<io::MosdScene> s = io::ReadMosdScene(paths[i]);
-        if (s.ok()) frames.push_back(s->frame);
-      }
-    }
-    return new std::vector<Item>(Prepare(std::move(frames)));
-  }();
+  static const std::vector<Item>* items =
+      new std::vector<Item>(Prepare(MosdLearnFrames(9)));
   return *items;
 }
 
@@ -177,6 +188,56 @@ BENCHMARK(BM_StructureObjects_Synthetic)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
+// FNV-1a over everything SegmentObjects returns but the timings: every
+// structure (objects first) with its role, the object count, the object and
+// scene label images and the support surface.
+uint64_t DigestOf(const objects::ObjectSegmentation& seg) {
+  bench::Fnv1a d;
+  d.Int(seg.object_count);
+  d.Int(static_cast<int64_t>(seg.structures.size()));
+  for (const Structure& s : seg.structures) {
+    bench::HashStructure(d, s);
+    d.Int(static_cast<int>(s.role));
+  }
+  d.Mat32(seg.object_labels);
+  d.Mat32(seg.labels);
+  d.Int(seg.support.found);
+  d.Bytes(seg.support.plane.data(), sizeof(float) * 4);
+  d.Int(seg.support.inlier_cells);
+  return d.h;
+}
+
+// objects_bench --digest: the digest of SegmentObjects' results (default
+// options) on the synthetic bench frames and every mOSD learn scene, each on
+// its DiscoverStructures result, with 1 and 2 threads;
+// returns 1 when the thread counts disagree.
+int PrintDigests() {
+  std::vector<const Item*> items;
+  for (const Item& item : Synthetic()) items.push_back(&item);
+  const std::vector<Item> learn = Prepare(MosdLearnFrames(1));
+  for (const Item& item : learn) items.push_back(&item);
+  return bench::PrintThreadDigests(
+      items.size(), [&](size_t i, int threads) -> absl::StatusOr<uint64_t> {
+        objects::ObjectOptions options;
+        options.num_threads = threads;
+        absl::StatusOr<objects::ObjectSegmentation> seg =
+            objects::SegmentObjects(items[i]->frame,
+                                    items[i]->result.structures,
+                                    items[i]->result.scene_labels, options);
+        if (!seg.ok()) return seg.status();
+        return DigestOf(*seg);
+      });
+}
+
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  if (int rc = discern::bench::ApplyServerMemoryPolicy(argc, argv)) return rc;
+  for (int i = 1; i < argc; ++i)
+    if (std::strcmp(argv[i], "--digest") == 0) return PrintDigests();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

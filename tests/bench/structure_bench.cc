@@ -30,9 +30,7 @@
 #include <utility>
 #include <vector>
 
-#include "absl/strings/numbers.h"
 #include "benchmark/benchmark.h"
-#include "core/common/memory.h"
 #include "core/io/mosd.h"
 #include "core/regionlets/build_regionlets.h"
 #include "core/regionlets/frame_data.h"
@@ -46,6 +44,8 @@
 #include "opencv2/imgproc.hpp"
 #include "opencv2/ximgproc/segmentation.hpp"
 #include "tests/bench/console_format.h"
+#include "tests/bench/digest.h"
+#include "tests/bench/memory_policy.h"
 
 namespace {
 
@@ -341,25 +341,12 @@ BENCHMARK(BM_Stages_Mosd)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
+using Digest = bench::Fnv1a;
+
 // FNV-1a over the stages' complete outputs: the range graph (features,
 // normals, sorted edges), every segmentation's labels and every regionlet
 // (pixels, points, box, neighbours, sub-regionlets, merge counts). Speed
 // changes in these stages must leave it unchanged.
-struct Digest {
-  uint64_t h = 1469598103934665603ull;
-  void Bytes(const void* p, size_t n) {
-    const auto* b = static_cast<const unsigned char*>(p);
-    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
-  }
-  template <typename T>
-  void Vec(const std::vector<T>& v) {
-    const uint64_t n = v.size();
-    Bytes(&n, sizeof(n));
-    if (!v.empty()) Bytes(v.data(), v.size() * sizeof(T));
-  }
-  void Int(int64_t v) { Bytes(&v, sizeof(v)); }
-};
-
 uint64_t DigestOf(const StageRun& r) {
   Digest d;
   d.Vec(r.range_graph.features);
@@ -448,28 +435,12 @@ std::vector<RgbdFrame> DigestFrames() {
 // counts disagree.
 int PrintDigests() {
   const std::vector<RgbdFrame> frames = DigestFrames();
-  Digest all;
-  int status = 0;
-  for (size_t i = 0; i < frames.size(); ++i) {
-    uint64_t h[2] = {0, 0};
-    for (int t = 1; t <= 2; ++t) {
-      absl::StatusOr<StageRun> r = RunStages(frames[i], t);
-      if (!r.ok()) {
-        std::printf("frame %zu: %s\n", i,
-                    std::string(r.status().message()).c_str());
-        return 1;
-      }
-      h[t - 1] = DigestOf(*r);
-    }
-    std::printf("frame %zu: %016llx%s\n", i,
-                static_cast<unsigned long long>(h[0]),
-                h[0] == h[1] ? "" : " (2 threads differ)");
-    if (h[0] != h[1]) status = 1;
-    all.Int(static_cast<int64_t>(h[0]));
-  }
-  std::printf("all %zu frames: %016llx\n", frames.size(),
-              static_cast<unsigned long long>(all.h));
-  return status;
+  return bench::PrintThreadDigests(
+      frames.size(), [&](size_t i, int threads) -> absl::StatusOr<uint64_t> {
+        absl::StatusOr<StageRun> r = RunStages(frames[i], threads);
+        if (!r.ok()) return r.status();
+        return DigestOf(*r);
+      });
 }
 
 // FNV-1a over everything DiscoverStructures returns except the timings: every
@@ -478,32 +449,8 @@ int PrintDigests() {
 uint64_t ResultDigestOf(const structure::StructureResult& r) {
   Digest d;
   d.Int(static_cast<int64_t>(r.structures.size()));
-  for (const Structure& s : r.structures) {
-    d.Int(s.rank);
-    d.Bytes(&s.score, sizeof(s.score));
-    d.Int(static_cast<int>(s.modality));
-    d.Bytes(&s.threshold_k, sizeof(s.threshold_k));
-    for (const auto& [name, value] : s.features) {
-      d.Bytes(name.data(), name.size());
-      d.Bytes(&value, sizeof(value));
-    }
-    d.Int(s.box.x_min);
-    d.Int(s.box.y_min);
-    d.Int(s.box.x_max);
-    d.Int(s.box.y_max);
-    for (int y = 0; y < s.mask.rows; ++y)
-      d.Bytes(s.mask.ptr<uint8_t>(y), s.mask.cols);
-    d.Int(s.pixel_count);
-    d.Int(s.point_count);
-    d.Bytes(s.centroid.data(), sizeof(float) * 3);
-    d.Bytes(s.box3d.center.data(), sizeof(float) * 3);
-    d.Bytes(s.box3d.axes.data(), sizeof(float) * 9);
-    d.Bytes(s.box3d.extent.data(), sizeof(float) * 3);
-    d.Int(s.detection);
-  }
-  for (int y = 0; y < r.scene_labels.rows; ++y)
-    d.Bytes(r.scene_labels.ptr<int32_t>(y),
-            sizeof(int32_t) * r.scene_labels.cols);
+  for (const Structure& s : r.structures) bench::HashStructure(d, s);
+  d.Mat32(r.scene_labels);
   d.Vec(r.point_labels);
   return d.h;
 }
@@ -513,31 +460,15 @@ uint64_t ResultDigestOf(const structure::StructureResult& r) {
 // 1 when the thread counts disagree.
 int PrintResultDigests() {
   const std::vector<RgbdFrame> frames = DigestFrames();
-  Digest all;
-  int status = 0;
-  for (size_t i = 0; i < frames.size(); ++i) {
-    uint64_t h[2] = {0, 0};
-    for (int t = 1; t <= 2; ++t) {
-      structure::StructureOptions options;
-      options.num_threads = t;
-      absl::StatusOr<structure::StructureResult> r =
-          structure::DiscoverStructures(frames[i], options);
-      if (!r.ok()) {
-        std::printf("frame %zu: %s\n", i,
-                    std::string(r.status().message()).c_str());
-        return 1;
-      }
-      h[t - 1] = ResultDigestOf(*r);
-    }
-    std::printf("frame %zu: %016llx%s\n", i,
-                static_cast<unsigned long long>(h[0]),
-                h[0] == h[1] ? "" : " (2 threads differ)");
-    if (h[0] != h[1]) status = 1;
-    all.Int(static_cast<int64_t>(h[0]));
-  }
-  std::printf("all %zu frames: %016llx\n", frames.size(),
-              static_cast<unsigned long long>(all.h));
-  return status;
+  return bench::PrintThreadDigests(
+      frames.size(), [&](size_t i, int threads) -> absl::StatusOr<uint64_t> {
+        structure::StructureOptions options;
+        options.num_threads = threads;
+        absl::StatusOr<structure::StructureResult> r =
+            structure::DiscoverStructures(frames[i], options);
+        if (!r.ok()) return r.status();
+        return ResultDigestOf(*r);
+      });
 }
 
 // The frames the FH comparison runs on: mOSD when present, else synthetic.
@@ -839,33 +770,8 @@ void PrintFhRatios() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // The freed-memory policy of discern-server (--retain_freed_memory_mb,
-  // default 256; docs/server.md), so the figures are the service's; 0 =
-  // glibc's defaults, for comparison. The server's arena cap (malloc_arenas)
-  // is not applied here: one frame at a time ran alike with and without it
-  // (docs/hardening.md, soak and overload); MALLOC_ARENA_MAX sets it for a run.
-  int64_t retain_mb = 256;
-  int kept = 1;
-  for (int i = 1; i < argc; ++i) {
-    constexpr const char kRetain[] = "--retain_freed_memory_mb=";
-    if (std::strncmp(argv[i], kRetain, sizeof(kRetain) - 1) == 0) {
-      if (!absl::SimpleAtoi(argv[i] + sizeof(kRetain) - 1, &retain_mb) ||
-          retain_mb < 0 || retain_mb > 2047) {
-        std::fprintf(stderr, "%s: want an integer in [0, 2047]\n", argv[i]);
-        return 2;
-      }
-      continue;
-    }
-    argv[kept++] = argv[i];
-  }
-  argc = kept;
-  if (absl::Status s = discern::common::RetainFreedMemory(retain_mb << 20);
-      !s.ok()) {
-    std::fprintf(stderr, "%s\n", s.ToString().c_str());
-    return 2;
-  }
-  benchmark::AddCustomContext("retain_freed_memory_mb",
-                              std::to_string(retain_mb));
+  // The service's freed-memory policy (tests/bench/memory_policy.h).
+  if (int rc = discern::bench::ApplyServerMemoryPolicy(argc, argv)) return rc;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--digest") == 0) return PrintDigests();
     if (std::strcmp(argv[i], "--result-digest") == 0)
