@@ -161,7 +161,13 @@ struct Grid {
   bool Valid(int i) const { return IsValidPoint(point[i]); }
 };
 
-absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell) {
+// The grid of a frame's range data. Each point read is moved into the colour
+// camera and projected in bands on the worker threads (the divisions of back-
+// and forward projection are most of the cost); the nearest point per cell is
+// then kept in one pass in reading order, so the grid is the same for any
+// thread count.
+absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell,
+                               int num_threads) {
   Grid g;
   g.cell = cell;
   g.width = (frame.color.cols + cell - 1) / cell;
@@ -170,17 +176,46 @@ absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell) {
   g.point.assign(n, InvalidPoint());
   const Eigen::Isometry3f to_color = frame.range_to_color.cast<float>();
   const bool distorted = frame.color_intrinsics.HasDistortion();
-  auto add = [&](const Eigen::Vector3f& raw) {
-    if (!IsValidPoint(raw)) return;
-    const Eigen::Vector3f p = to_color * raw;
+  // The cell of each pixel column and row, looked up rather than divided
+  // for every point.
+  std::vector<int> col_cell(static_cast<size_t>(g.width) * cell);
+  std::vector<int> row_cell(static_cast<size_t>(g.height) * cell);
+  for (size_t i = 0; i < col_cell.size(); ++i) col_cell[i] = i / cell;
+  for (size_t i = 0; i < row_cell.size(); ++i) row_cell[i] = i / cell;
+  const float u_end = static_cast<float>(col_cell.size());
+  const float v_end = static_cast<float>(row_cell.size());
+  // The cell a point falls in (-1: none), and the point in the colour frame.
+  auto place = [&](const Eigen::Vector3f& raw, Eigen::Vector3f& p) {
+    if (!IsValidPoint(raw)) return -1;
+    p = to_color * raw;
     const Eigen::Vector2f uv =
         geometry::ProjectPoint(p, frame.color_intrinsics, distorted);
-    if (!std::isfinite(uv.x()) || uv.x() < 0 || uv.y() < 0) return;
-    const int cx = static_cast<int>(uv.x()) / cell;
-    const int cy = static_cast<int>(uv.y()) / cell;
-    if (cx >= g.width || cy >= g.height) return;
-    Eigen::Vector3f& slot = g.point[g.Index(cx, cy)];
-    if (!IsValidPoint(slot) || p.z() < slot.z()) slot = p;
+    // Inside the cells (false for NaN too).
+    if (!(uv.x() >= 0 && uv.y() >= 0 && uv.x() < u_end && uv.y() < v_end))
+      return -1;
+    return g.Index(col_cell[static_cast<int>(uv.x())],
+                   row_cell[static_cast<int>(uv.y())]);
+  };
+  // `rows` x `cols` reads, read(y, x, p) giving the cell of the read at
+  // (y, x) and its point: projected in bands, then kept in reading order.
+  auto fill = [&](int rows, int cols, auto&& read) {
+    const size_t reads = static_cast<size_t>(rows) * cols;
+    std::vector<int> cell_of(reads);
+    std::vector<Eigen::Vector3f> placed(reads);
+    constexpr int kBands = 8;
+    ParallelFor(rows > 0 ? kBands : 0, num_threads, [&](int band) {
+      for (int y = band * rows / kBands; y < (band + 1) * rows / kBands; ++y) {
+        const size_t base = static_cast<size_t>(y) * cols;
+        for (int x = 0; x < cols; ++x)
+          cell_of[base + x] = read(y, x, placed[base + x]);
+      }
+    });
+    for (size_t j = 0; j < reads; ++j) {
+      if (cell_of[j] < 0) continue;
+      const Eigen::Vector3f& p = placed[j];
+      Eigen::Vector3f& slot = g.point[cell_of[j]];
+      if (!IsValidPoint(slot) || p.z() < slot.z()) slot = p;
+    }
   };
   // Range data denser than the grid is read with a stride (one point per
   // cell is all the grid keeps).
@@ -190,15 +225,15 @@ absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell) {
     const CameraIntrinsics& k = frame.range_intrinsics;
     const int sx = std::max(1, frame.depth.cols / g.width);
     const int sy = std::max(1, frame.depth.rows / g.height);
-    for (int v = 0; v < frame.depth.rows; v += sy) {
-      const float* row = frame.depth.ptr<float>(v);
-      for (int u = 0; u < frame.depth.cols; u += sx) {
-        const float z = row[u];
-        if (!(z > 0.0f) || !std::isfinite(z)) continue;
-        add({static_cast<float>((u - k.cx) * z / k.fx),
-             static_cast<float>((v - k.cy) * z / k.fy), z});
-      }
-    }
+    fill((frame.depth.rows + sy - 1) / sy, (frame.depth.cols + sx - 1) / sx,
+         [&](int y, int x, Eigen::Vector3f& p) {
+           const int u = x * sx, v = y * sy;
+           const float z = frame.depth.ptr<float>(v)[u];
+           if (!(z > 0.0f) || !std::isfinite(z)) return -1;
+           return place({static_cast<float>((u - k.cx) * z / k.fx),
+                         static_cast<float>((v - k.cy) * z / k.fy), z},
+                        p);
+         });
     return g;
   }
   PointCloud back_projected;
@@ -208,17 +243,22 @@ absl::StatusOr<Grid> BuildGrid(const RgbdFrame& frame, int cell) {
   }
   const PointCloud& cloud =
       frame.range_kind == RangeKind::kPoints ? frame.points : back_projected;
-  int stride_x = 1, stride_y = 1;
-  if (cloud.IsOrganized()) {
-    stride_x = std::max(1, cloud.width / g.width);
-    stride_y = std::max(1, cloud.height / g.height);
-  }
-  const int rows = cloud.IsOrganized() ? cloud.height : 1;
-  const int cols =
-      cloud.IsOrganized() ? cloud.width : static_cast<int>(cloud.size());
-  for (int y = 0; y < rows; y += stride_y)
-    for (int x = 0; x < cols; x += stride_x)
-      add(cloud.points[static_cast<size_t>(y) * cols + x]);
+  // An unorganized cloud is read in rows of kRow points, for the bands.
+  constexpr int kRow = 1024;
+  const bool organized = cloud.IsOrganized();
+  const int sx = organized ? std::max(1, cloud.width / g.width) : 1;
+  const int sy = organized ? std::max(1, cloud.height / g.height) : 1;
+  const int width = organized ? cloud.width : kRow;
+  const int rows = organized
+                       ? (cloud.height + sy - 1) / sy
+                       : (static_cast<int>(cloud.size()) + kRow - 1) / kRow;
+  const int cols = organized ? (cloud.width + sx - 1) / sx : kRow;
+  fill(rows, cols, [&](int y, int x, Eigen::Vector3f& p) {
+    const size_t i =
+        static_cast<size_t>(y) * sy * width + static_cast<size_t>(x) * sx;
+    if (i >= cloud.points.size()) return -1;
+    return place(cloud.points[i], p);
+  });
   return g;
 }
 
@@ -309,6 +349,8 @@ bool FitPlaneLs(const std::vector<Eigen::Vector3f>& pts,
 struct Footprint {
   Eigen::Vector3f origin, u, v;
   std::vector<cv::Point2f> hull;
+  std::vector<cv::Point2f> edge;  // hull[i + 1] - hull[i]
+  int orientation = 1;            // the hull's: the sign of its area
 
   void Build(const Eigen::Vector4f& plane,
              const std::vector<Eigen::Vector3f>& inliers) {
@@ -321,17 +363,33 @@ struct Footprint {
     for (const Eigen::Vector3f& p : inliers) pts.push_back(Project(p));
     hull.clear();
     if (pts.size() >= 3) cv::convexHull(pts, hull);
+    edge.clear();
+    for (size_t i = 0; i < hull.size(); ++i)
+      edge.push_back(hull[(i + 1) % hull.size()] - hull[i]);
+    double area = 0.0;
+    for (size_t i = 0; i < hull.size(); ++i)
+      area += static_cast<double>(hull[i].x) * edge[i].y -
+              static_cast<double>(hull[i].y) * edge[i].x;
+    orientation = area > 0 ? 1 : -1;
   }
   cv::Point2f Project(const Eigen::Vector3f& p) const {
     const Eigen::Vector3f q = p - origin;
     return {q.dot(u), q.dot(v)};
   }
-  // Inside the hull by at least `margin` (metres; 0: inside or on it).
+  // Inside the hull by at least `margin` (metres; 0: inside or on it). With
+  // no margin, on the inner side of (or on) every edge, each side's cross
+  // product computed as cv::pointPolygonTest computes it (float differences,
+  // double products), without its per-call overhead.
   bool Contains(const Eigen::Vector3f& p, double margin = 0.0) const {
     if (hull.size() < 3) return false;
-    if (margin <= 0.0)
-      return cv::pointPolygonTest(hull, Project(p), false) >= 0;
-    return cv::pointPolygonTest(hull, Project(p), true) >= margin;
+    const cv::Point2f q = Project(p);
+    if (margin > 0.0) return cv::pointPolygonTest(hull, q, true) >= margin;
+    for (size_t i = 0; i < hull.size(); ++i) {
+      const double side = static_cast<double>(q.y - hull[i].y) * edge[i].x -
+                          static_cast<double>(q.x - hull[i].x) * edge[i].y;
+      if (side * orientation < 0) return false;
+    }
+    return true;
   }
 };
 
@@ -585,7 +643,8 @@ struct CellStats {
   int cells = 0, depth = 0, on = 0, above = 0, below = 0, outside = 0;
   float max_height = 0.0f;
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
+  // The upper triangle of the sum of p p^T: xx, xy, xz, yy, yz, zz.
+  double sum_sq[6] = {0, 0, 0, 0, 0, 0};
 
   void Add(const Grid& g, int i) {
     ++cells;
@@ -593,7 +652,12 @@ struct CellStats {
     ++depth;
     const Eigen::Vector3d p = g.point[i].cast<double>();
     sum += p;
-    sum_sq += p * p.transpose();
+    sum_sq[0] += p.x() * p.x();
+    sum_sq[1] += p.x() * p.y();
+    sum_sq[2] += p.x() * p.z();
+    sum_sq[3] += p.y() * p.y();
+    sum_sq[4] += p.y() * p.z();
+    sum_sq[5] += p.z() * p.z();
     switch (g.cls[i]) {
       case kOn:
         ++on;
@@ -614,7 +678,10 @@ struct CellStats {
   double Extent() const {
     if (depth < 3) return 0.0;
     const Eigen::Vector3d mean = sum / depth;
-    const Eigen::Matrix3d cov = sum_sq / depth - mean * mean.transpose();
+    Eigen::Matrix3d sq;
+    sq << sum_sq[0], sum_sq[1], sum_sq[2], sum_sq[1], sum_sq[3], sum_sq[4],
+        sum_sq[2], sum_sq[4], sum_sq[5];
+    const Eigen::Matrix3d cov = sq / depth - mean * mean.transpose();
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov,
                                                       Eigen::EigenvaluesOnly);
     return std::sqrt(12.0 * std::max(0.0, es.eigenvalues()[2]));
@@ -920,8 +987,8 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   }
   const int n = static_cast<int>(structures.size());
   ObjectSegmentation out;
-  out.object_labels = cv::Mat(h, w, CV_32SC1, cv::Scalar(-1));
   if (frame.range_kind == RangeKind::kNone) {
+    out.object_labels = cv::Mat(h, w, CV_32SC1, cv::Scalar(-1));
     for (Structure& s : structures) s.role = StructureRole::kUnknown;
     out.structures = std::move(structures);
     out.labels = labels.clone();
@@ -930,7 +997,8 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
     return out;
   }
 
-  DISCERN_ASSIGN_OR_RETURN(Grid g, BuildGrid(frame, options.cell_px));
+  DISCERN_ASSIGN_OR_RETURN(
+      Grid g, BuildGrid(frame, options.cell_px, options.num_threads));
   const absl::Time t_grid = absl::Now();
   const SupportSearch support = FindSupport(g, options, support_hint);
   out.support = support.surface;
@@ -1158,17 +1226,25 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   std::vector<int> root_of(units);
   for (int u = 0; u < units; ++u) root_of[u] = uf.Find(u);
   std::vector<std::vector<int>> band_pixels(kBands, std::vector<int>(units, 0));
-  cv::Mat instance(h, w, CV_32SC1, cv::Scalar(-1));
+  // The root unit per pixel, -1 none (object indices replace them below).
+  std::vector<int> col_cell(w);
+  for (int x = 0; x < w; ++x) col_cell[x] = x / c;
+  if (labels.empty()) {
+    out.object_labels = cv::Mat(h, w, CV_32SC1, cv::Scalar(-1));
+  } else {
+    out.object_labels.create(h, w, CV_32SC1);
+  }
   ParallelFor(labels.empty() ? 0 : kBands, options.num_threads, [&](int band) {
     std::vector<int>& count = band_pixels[band];
     for (int y = band * h / kBands; y < (band + 1) * h / kBands; ++y) {
       const int32_t* row = labels.ptr<int32_t>(y);
-      int32_t* inst = instance.ptr<int32_t>(y);
-      const int gy = y / c;
+      int32_t* inst = out.object_labels.ptr<int32_t>(y);
+      const int row_base = g.Index(0, y / c);
       for (int x = 0; x < w; ++x) {
+        inst[x] = -1;
         const int l = row[x];
         if (l < 0 || l >= n || !part[l]) continue;
-        const int ci = g.Index(x / c, gy);
+        const int ci = row_base + col_cell[x];
         if (g.cls[ci] != kAbove && !kept[ci]) continue;
         int u = cell_unit[ci];
         if (u < 0 || seg_of[u] != l) u = main_unit[l];
@@ -1203,14 +1279,12 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   std::vector<std::vector<int>> band_count(kBands, std::vector<int>(m, 0));
   ParallelFor(kBands, options.num_threads, [&](int band) {
     for (int y = band * h / kBands; y < (band + 1) * h / kBands; ++y) {
-      int32_t* inst = instance.ptr<int32_t>(y);
       int32_t* obj = out.object_labels.ptr<int32_t>(y);
       for (int x = 0; x < w; ++x) {
-        if (inst[x] < 0) continue;
-        const int o = object_of_root[inst[x]];
-        inst[x] = o;
-        if (o < 0) continue;
+        if (obj[x] < 0) continue;
+        const int o = object_of_root[obj[x]];
         obj[x] = o;
+        if (o < 0) continue;
         PixelBox& b = band_boxes[band][o];
         b.x_min = std::min(b.x_min, x);
         b.x_max = std::max(b.x_max, x);
@@ -1233,17 +1307,20 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
     }
   }
   std::vector<std::vector<Eigen::Vector3f>> object_points(m);
-  for (size_t i = 0; i < g.point.size(); ++i) {
-    if (g.cls[i] != kAbove) continue;
-    const int gx = static_cast<int>(i) % g.width,
-              gy = static_cast<int>(i) / g.width;
-    const int o = out.object_labels.at<int32_t>(
-        std::min(gy * c + c / 2, h - 1), std::min(gx * c + c / 2, w - 1));
-    if (o >= 0) object_points[o].push_back(g.point[i]);
+  for (int gy = 0; gy < g.height; ++gy) {
+    const int32_t* obj =
+        out.object_labels.ptr<int32_t>(std::min(gy * c + c / 2, h - 1));
+    for (int gx = 0; gx < g.width; ++gx) {
+      const int i = g.Index(gx, gy);
+      if (g.cls[i] != kAbove) continue;
+      const int o = obj[std::min(gx * c + c / 2, w - 1)];
+      if (o >= 0) object_points[o].push_back(g.point[i]);
+    }
   }
 
+  // Each task writes its own object.
   std::vector<Structure> objects(m);
-  for (int o = 0; o < m; ++o) {
+  ParallelFor(m, options.num_threads, [&](int o) {
     Structure& s = objects[o];
     const Structure& best = structures[seg_of[roots[o]]];
     s.score = best.score;
@@ -1283,7 +1360,7 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
     }
     s.features.emplace_back("object_parts", parts_of[o]);
     s.features.emplace_back("object_best_part_rank", seg_of[roots[o]]);
-  }
+  });
 
   // Parts above the support that are too long for an object (a wall strip
   // over the table's edge, a shelf's back) are no object.
