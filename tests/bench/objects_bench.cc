@@ -8,8 +8,8 @@
 //   BM_StructureObjects_*   SegmentObjects, in the same process, so that the
 //                           difference of their medians is the added cost per
 //                           frame (the pipeline runs the two back to back).
-// On mOSD learn scenes (DISCERN_DATA_DIR; skipped without it) and synthetic
-// frames.
+// On mOSD learn scenes (DISCERN_DATA_DIR; skipped without it), synthetic
+// frames and synthetic clutter (BM_Objects_Clutter).
 // With discern-server's freed-memory policy (tests/bench/memory_policy.h).
 //
 //   objects_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only
@@ -28,6 +28,7 @@
 #include "core/io/mosd.h"
 #include "core/objects/object_segmentation.h"
 #include "core/structure/structure.h"
+#include "core/synth/clutter_generator.h"
 #include "core/synth/scene_generator.h"
 #include "tests/bench/digest.h"
 #include "tests/bench/memory_policy.h"
@@ -56,6 +57,18 @@ const std::vector<Item>& Synthetic() {
     std::vector<RgbdFrame> frames;
     for (uint64_t seed : {1, 2, 3})
       frames.push_back(synth::GenerateScene({.seed = seed})->frame);
+    return new std::vector<Item>(Prepare(std::move(frames)));
+  }();
+  return *items;
+}
+
+// Synthetic clutter scenes of seeds 1, 2, 3 (8-20 objects, touching,
+// stacked, on a second surface; docs/synthetic-scenes.md).
+const std::vector<Item>& Clutter() {
+  static const std::vector<Item>* items = [] {
+    std::vector<RgbdFrame> frames;
+    for (uint64_t seed : {1, 2, 3})
+      frames.push_back(synth::GenerateClutterScene({.seed = seed})->frame);
     return new std::vector<Item>(Prepare(std::move(frames)));
   }();
   return *items;
@@ -148,6 +161,7 @@ void RunStructure(benchmark::State& state, const std::vector<Item>& items,
 
 void BM_Objects_Mosd(benchmark::State& s) { RunObjects(s, Mosd()); }
 void BM_Objects_Synthetic(benchmark::State& s) { RunObjects(s, Synthetic()); }
+void BM_Objects_Clutter(benchmark::State& s) { RunObjects(s, Clutter()); }
 void BM_Structure_Mosd(benchmark::State& s) { RunStructure(s, Mosd(), false); }
 void BM_StructureObjects_Mosd(benchmark::State& s) {
   RunStructure(s, Mosd(), true);
@@ -166,6 +180,12 @@ BENCHMARK(BM_Objects_Mosd)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK(BM_Objects_Synthetic)
+    ->ArgName("split")
+    ->Arg(1)
+    ->Arg(0)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_Objects_Clutter)
     ->ArgName("split")
     ->Arg(1)
     ->Arg(0)
@@ -208,12 +228,14 @@ uint64_t DigestOf(const objects::ObjectSegmentation& seg) {
 }
 
 // objects_bench --digest: the digest of SegmentObjects' results (default
-// options) on the synthetic bench frames and every mOSD learn scene, each on
+// options) on the synthetic and clutter bench frames and every mOSD learn
+// scene, each on
 // its DiscoverStructures result, with 1 and 2 threads;
 // returns 1 when the thread counts disagree.
 int PrintDigests() {
   std::vector<const Item*> items;
   for (const Item& item : Synthetic()) items.push_back(&item);
+  for (const Item& item : Clutter()) items.push_back(&item);
   const std::vector<Item> learn = Prepare(MosdLearnFrames(1));
   for (const Item& item : learn) items.push_back(&item);
   return bench::PrintThreadDigests(
