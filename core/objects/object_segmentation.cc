@@ -484,14 +484,24 @@ SupportSearch FindSupport(const Grid& g, const ObjectOptions& o,
       // Adaptive termination (Hartley & Zisserman, Alg. 4.5): stop once a
       // better plane is unlikely (p = 0.999) given the inlier share so far.
       int needed = o.ransac_iterations;
+      // The points' coordinates apart, so that the count below runs on whole
+      // SIMD registers; the height is summed in Height's order (Eigen's dot:
+      // a x + (b y + c z), then + d), so the counts are Height's.
+      std::vector<float> xs(n), ys(n), zs(n);
+      for (uint32_t j = 0; j < n; ++j) {
+        xs[j] = remaining[j].x();
+        ys[j] = remaining[j].y();
+        zs[j] = remaining[j].z();
+      }
       for (int it = 0; it < needed; ++it) {
         Eigen::Vector4f plane;
         if (!PlaneThrough(remaining[rng.Next() % n], remaining[rng.Next() % n],
                           remaining[rng.Next() % n], plane))
           continue;
+        const float a = plane[0], b = plane[1], c = plane[2], d = plane[3];
         int count = 0;
-        for (const Eigen::Vector3f& p : remaining)
-          count += std::abs(Height(plane, p)) <= dist;
+        for (uint32_t j = 0; j < n; ++j)
+          count += std::abs(a * xs[j] + (b * ys[j] + c * zs[j]) + d) <= dist;
         if (count > best_count) {
           best_count = count;
           best = plane;
