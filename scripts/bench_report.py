@@ -169,9 +169,15 @@ def speed_summary(sdir):
                  f"{cell(st, 'BM_Structure_Mosd/2', 'BM_Structure_Synthetic/2')} | "
                  f"{cell(st, 'BM_Structure_Mosd/1', 'BM_Structure_Synthetic/1', 'cpu_time')} | "
                  "`structure_bench --benchmark_filter=BM_Structure_` |")
-    lines.append("| roles and object segmentation on top, mOSD / synthetic (CPU: the calling thread's) | "
-                 f"{cell(ob, 'BM_Objects_Mosd/split:1', 'BM_Objects_Synthetic/split:1', prefix='+')} | "
-                 f"{cell(ob, 'BM_Objects_Mosd/split:1', 'BM_Objects_Synthetic/split:1', 'cpu_time', prefix='+')} | "
+    def cell3(d, names, field="real_time", prefix="+"):
+        values = [t(d, n, field) for n in names]
+        if any(v is None for v in values):
+            return "-"
+        return " / ".join(f"{prefix}{ms(v)}" for v in values) + " ms"
+
+    objects = ["BM_Objects_Mosd/split:1", "BM_Objects_Synthetic/split:1", "BM_Objects_Clutter/split:1"]
+    lines.append("| roles and object segmentation on top, mOSD / synthetic / synthetic clutter (CPU: the calling "
+                 f"thread's) | {cell3(ob, objects)} | {cell3(ob, objects, 'cpu_time')} | "
                  "`objects_bench --benchmark_filter=BM_Objects_` |")
     p1, p2 = st.get("BM_Fh10_PairedWithOpenCv/1"), st.get("BM_Fh10_PairedWithOpenCv/2")
     if p1 and p2:
