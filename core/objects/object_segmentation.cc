@@ -311,7 +311,8 @@ bool PlaneThrough(const Eigen::Vector3f& a, const Eigen::Vector3f& b,
     n = -n;
     d = -d;
   }
-  plane << n, d;
+  plane.head<3>() = n;  // not `plane << n, d`: GCC 12 reads a 16-byte load
+  plane[3] = d;         // of n into it and warns (-Warray-bounds)
   return true;
 }
 

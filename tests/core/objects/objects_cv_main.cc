@@ -4,8 +4,9 @@
 // configuration chosen on all scenes (the defaults to ship) and the shipped
 // defaults' figures on all scenes (in-sample once they are the chosen ones).
 //
-//   objects_cv --folds=5 --pipeline=structure_discovery \
+//   objects_cv --folds=5 --pipeline=structure_discovery
 //     --grid="min_convexity=-0.1,0,0.1;above_min_m=0.008,0.012,0.016"
+// (one command line)
 //   objects_cv --clutter=30 --simple=30 --misses --train-clutter=20
 // (--misses: also how each synthetic object is found or missed;
 // --train-clutter=N: N synthetic clutter scenes of other seeds join every
