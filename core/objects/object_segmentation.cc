@@ -311,8 +311,10 @@ bool PlaneThrough(const Eigen::Vector3f& a, const Eigen::Vector3f& b,
     n = -n;
     d = -d;
   }
-  plane.head<3>() = n;  // not `plane << n, d`: GCC 12 reads a 16-byte load
-  plane[3] = d;         // of n into it and warns (-Warray-bounds)
+  // Set by parts: with `plane << n, d` GCC 12 warns of a 16-byte load of the
+  // 3-vector n (-Warray-bounds, a false positive).
+  plane.head<3>() = n;
+  plane[3] = d;
   return true;
 }
 
