@@ -27,6 +27,7 @@
 #include "core/eval/dataset_evaluation.h"
 #include "core/structure/structure.h"
 #include "tests/bench/bench_frames.h"
+#include "tests/bench/bench_timing.h"
 #include "tests/bench/console_format.h"
 #include "tests/bench/lccp_baseline.h"
 #include "tests/bench/memory_policy.h"
@@ -34,12 +35,6 @@
 namespace {
 
 using namespace discern;
-
-double CpuMs() {
-  timespec ts;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 
 const std::vector<RgbdFrame>& MosdFrames() {
   static const std::vector<RgbdFrame>* frames =
@@ -78,10 +73,10 @@ void RunLccpBench(benchmark::State& state, bool mosd) {
   size_t i = 0, segments = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
-    const double c0 = CpuMs();
+    const double c0 = bench::ProcessCpuMs();
     absl::StatusOr<std::vector<uint32_t>> labels =
         bench::RunLccp(inputs[i++ % inputs.size()]);
-    cpu.push_back(CpuMs() - c0);
+    cpu.push_back(bench::ProcessCpuMs() - c0);
     wall.push_back(std::chrono::duration<double, std::milli>(
                        std::chrono::steady_clock::now() - t0)
                        .count());
@@ -109,10 +104,10 @@ void RunDiscern(benchmark::State& state, bool mosd) {
   size_t i = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
-    const double c0 = CpuMs();
+    const double c0 = bench::ProcessCpuMs();
     absl::StatusOr<structure::StructureResult> r =
         structure::DiscoverStructures(frames[i++ % frames.size()], options);
-    cpu.push_back(CpuMs() - c0);
+    cpu.push_back(bench::ProcessCpuMs() - c0);
     wall.push_back(std::chrono::duration<double, std::milli>(
                        std::chrono::steady_clock::now() - t0)
                        .count());

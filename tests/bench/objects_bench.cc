@@ -30,6 +30,7 @@
 #include "core/structure/structure.h"
 #include "core/synth/clutter_generator.h"
 #include "core/synth/scene_generator.h"
+#include "tests/bench/bench_timing.h"
 #include "tests/bench/digest.h"
 #include "tests/bench/memory_policy.h"
 
@@ -96,13 +97,6 @@ const std::vector<Item>& Mosd() {
   return *items;
 }
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const size_t m = v.size() / 2;
-  return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
-}
-
 void RunObjects(benchmark::State& state, const std::vector<Item>& items) {
   if (items.empty()) {
     state.SkipWithError("no frames (set DISCERN_DATA_DIR for mOSD)");
@@ -126,7 +120,8 @@ void RunObjects(benchmark::State& state, const std::vector<Item>& items) {
     for (const StageTiming& t : seg->timings) stage_ms[t.stage].push_back(t.ms);
     benchmark::DoNotOptimize(seg->object_count);
   }
-  for (auto& [stage, ms] : stage_ms) state.counters[stage + "_ms"] = Median(ms);
+  for (auto& [stage, ms] : stage_ms)
+    state.counters[stage + "_ms"] = bench::Median(ms);
 }
 
 void RunStructure(benchmark::State& state, const std::vector<Item>& items,

@@ -28,6 +28,7 @@
 #include "core/structure/ranking.h"
 #include "core/structure/structure.h"
 #include "tests/bench/bench_frames.h"
+#include "tests/bench/bench_timing.h"
 
 namespace {
 
@@ -74,19 +75,6 @@ const Prepared& MosdInputs() {
   return *p;
 }
 
-double CpuMs() {
-  timespec ts;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const size_t m = v.size() / 2;
-  return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
-}
-
 // Runs `run(frame index)` once per iteration over the frames in turn.
 template <typename F>
 void TimeFrames(benchmark::State& state, const Prepared& p, F&& run) {
@@ -103,18 +91,18 @@ void TimeFrames(benchmark::State& state, const Prepared& p, F&& run) {
   for (auto _ : state) {
     const size_t f = i++ % p.inputs.size();
     const auto t0 = std::chrono::steady_clock::now();
-    const double c0 = CpuMs();
+    const double c0 = bench::ProcessCpuMs();
     if (!run(f)) {
       state.SkipWithError("scoring or ranking failed");
       return;
     }
-    cpu.push_back(CpuMs() - c0);
+    cpu.push_back(bench::ProcessCpuMs() - c0);
     wall.push_back(std::chrono::duration<double, std::milli>(
                        std::chrono::steady_clock::now() - t0)
                        .count());
   }
-  state.counters["median_wall_ms"] = Median(wall);
-  state.counters["median_cpu_ms"] = Median(cpu);
+  state.counters["median_wall_ms"] = bench::Median(wall);
+  state.counters["median_cpu_ms"] = bench::Median(cpu);
 }
 
 void RunScore(benchmark::State& state, const Prepared& p) {

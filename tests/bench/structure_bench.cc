@@ -43,6 +43,7 @@
 #include "opencv2/core.hpp"
 #include "opencv2/imgproc.hpp"
 #include "opencv2/ximgproc/segmentation.hpp"
+#include "tests/bench/bench_timing.h"
 #include "tests/bench/console_format.h"
 #include "tests/bench/digest.h"
 #include "tests/bench/memory_policy.h"
@@ -78,15 +79,6 @@ const std::vector<RgbdFrame>& MosdFrames() {
   return *frames;
 }
 
-// Median of `v` (v is reordered).
-double Median(std::vector<double>& v) {
-  if (v.empty()) return 0.0;
-  const size_t m = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + m, v.end());
-  if (v.size() % 2 == 1) return v[m];
-  return 0.5 * (v[m] + *std::max_element(v.begin(), v.begin() + m));
-}
-
 // End to end; counters are the per-stage medians over the iterations.
 void RunStructure(benchmark::State& state,
                   const std::vector<RgbdFrame>& frames) {
@@ -108,7 +100,8 @@ void RunStructure(benchmark::State& state,
     for (const StageTiming& t : r->timings) stage_ms[t.stage].push_back(t.ms);
     benchmark::DoNotOptimize(r->structures.data());
   }
-  for (auto& [stage, ms] : stage_ms) state.counters[stage + "_ms"] = Median(ms);
+  for (auto& [stage, ms] : stage_ms)
+    state.counters[stage + "_ms"] = bench::Median(ms);
 }
 
 void BM_Structure_Synthetic(benchmark::State& state) {
@@ -153,18 +146,6 @@ struct StageRun {
   double main_cpu_ms[5] = {0, 0, 0, 0, 0};
 };
 
-double CpuMs() {
-  timespec ts;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-double MainCpuMs() {
-  timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
 double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(
              std::chrono::steady_clock::now() - t0)
@@ -175,7 +156,7 @@ absl::StatusOr<StageRun> RunStages(const RgbdFrame& frame, int threads) {
   const structure::StructureOptions o;
   StageRun run;
   auto t0 = std::chrono::steady_clock::now();
-  double c0 = CpuMs(), m0 = MainCpuMs();
+  double c0 = bench::ProcessCpuMs(), m0 = bench::ThreadCpuMs();
   regionlets::FrameDataOptions fo;
   fo.range_target_width = o.range_target_width;
   fo.visibility_relative_jump = static_cast<float>(o.visibility_relative_jump);
@@ -187,12 +168,12 @@ absl::StatusOr<StageRun> RunStages(const RgbdFrame& frame, int threads) {
   if (!data.ok()) return data.status();
   run.data = std::move(*data);
   run.prepare_ms = MsSince(t0);
-  run.prepare_cpu_ms = CpuMs() - c0;
-  run.main_cpu_ms[0] = MainCpuMs() - m0;
+  run.prepare_cpu_ms = bench::ProcessCpuMs() - c0;
+  run.main_cpu_ms[0] = bench::ThreadCpuMs() - m0;
 
   t0 = std::chrono::steady_clock::now();
-  c0 = CpuMs();
-  m0 = MainCpuMs();
+  c0 = bench::ProcessCpuMs();
+  m0 = bench::ThreadCpuMs();
   const int width = run.data.image_size.width,
             height = run.data.image_size.height;
   cv::Mat small;
@@ -204,11 +185,11 @@ absl::StatusOr<StageRun> RunStages(const RgbdFrame& frame, int threads) {
       small, {.smoothing_sigma_px = o.image_smoothing_sigma_px});
   if (!ig.ok()) return ig.status();
   run.image_graph_ms = MsSince(t0);
-  run.image_graph_cpu_ms = CpuMs() - c0;
-  run.main_cpu_ms[1] = MainCpuMs() - m0;
+  run.image_graph_cpu_ms = bench::ProcessCpuMs() - c0;
+  run.main_cpu_ms[1] = bench::ThreadCpuMs() - m0;
   t0 = std::chrono::steady_clock::now();
-  c0 = CpuMs();
-  m0 = MainCpuMs();
+  c0 = bench::ProcessCpuMs();
+  m0 = bench::ThreadCpuMs();
   segmentation::RangeGraphOptions ro;
   ro.max_neighbors = o.range_max_neighbors;
   ro.window_radius_cells = o.range_window_radius_cells;
@@ -222,12 +203,12 @@ absl::StatusOr<StageRun> RunStages(const RgbdFrame& frame, int threads) {
   if (!rg.ok()) return rg.status();
   run.range_graph = std::move(*rg);
   run.range_graph_ms = MsSince(t0);
-  run.range_graph_cpu_ms = CpuMs() - c0;
-  run.main_cpu_ms[2] = MainCpuMs() - m0;
+  run.range_graph_cpu_ms = bench::ProcessCpuMs() - c0;
+  run.main_cpu_ms[2] = bench::ThreadCpuMs() - m0;
 
   t0 = std::chrono::steady_clock::now();
-  c0 = CpuMs();
-  m0 = MainCpuMs();
+  c0 = bench::ProcessCpuMs();
+  m0 = bench::ThreadCpuMs();
   const double area_scale = static_cast<double>(small.total()) /
                             (static_cast<double>(width) * height);
   std::vector<segmentation::ThresholdJob> jobs;
@@ -254,12 +235,12 @@ absl::StatusOr<StageRun> RunStages(const RgbdFrame& frame, int threads) {
                       &run.segs[j], run.label_sizes[j]});
   }
   run.segmentation_ms = MsSince(t0);
-  run.segmentation_cpu_ms = CpuMs() - c0;
-  run.main_cpu_ms[3] = MainCpuMs() - m0;
+  run.segmentation_cpu_ms = bench::ProcessCpuMs() - c0;
+  run.main_cpu_ms[3] = bench::ThreadCpuMs() - m0;
 
   t0 = std::chrono::steady_clock::now();
-  c0 = CpuMs();
-  m0 = MainCpuMs();
+  c0 = bench::ProcessCpuMs();
+  m0 = bench::ThreadCpuMs();
   regionlets::RegionletOptions reg;
   reg.min_pixels = o.min_regionlet_pixels;
   reg.min_points = o.min_regionlet_points;
@@ -273,8 +254,8 @@ absl::StatusOr<StageRun> RunStages(const RgbdFrame& frame, int threads) {
   if (!regs.ok()) return regs.status();
   run.regionlets = std::move(*regs);
   run.regionlets_ms = MsSince(t0);
-  run.regionlets_cpu_ms = CpuMs() - c0;
-  run.main_cpu_ms[4] = MainCpuMs() - m0;
+  run.regionlets_cpu_ms = bench::ProcessCpuMs() - c0;
+  run.main_cpu_ms[4] = bench::ThreadCpuMs() - m0;
   return run;
 }
 
@@ -307,21 +288,21 @@ void RunStageBench(benchmark::State& state,
     for (int k = 0; k < 5; ++k) main_cpu[k].push_back(r->main_cpu_ms[k]);
     benchmark::DoNotOptimize(r->regionlets.data());
   }
-  state.counters["prepare_frame_ms"] = Median(prep);
-  state.counters["image_graph_ms"] = Median(ig);
-  state.counters["range_graph_ms"] = Median(rg);
-  state.counters["segmentation_ms"] = Median(seg);
-  state.counters["regionlets_ms"] = Median(reg);
-  state.counters["prepare_frame_cpu"] = Median(cpu[0]);
-  state.counters["image_graph_cpu"] = Median(cpu[1]);
-  state.counters["range_graph_cpu"] = Median(cpu[2]);
-  state.counters["segmentation_cpu"] = Median(cpu[3]);
-  state.counters["regionlets_cpu"] = Median(cpu[4]);
-  state.counters["prepare_frame_main"] = Median(main_cpu[0]);
-  state.counters["image_graph_main"] = Median(main_cpu[1]);
-  state.counters["range_graph_main"] = Median(main_cpu[2]);
-  state.counters["segmentation_main"] = Median(main_cpu[3]);
-  state.counters["regionlets_main"] = Median(main_cpu[4]);
+  state.counters["prepare_frame_ms"] = bench::Median(prep);
+  state.counters["image_graph_ms"] = bench::Median(ig);
+  state.counters["range_graph_ms"] = bench::Median(rg);
+  state.counters["segmentation_ms"] = bench::Median(seg);
+  state.counters["regionlets_ms"] = bench::Median(reg);
+  state.counters["prepare_frame_cpu"] = bench::Median(cpu[0]);
+  state.counters["image_graph_cpu"] = bench::Median(cpu[1]);
+  state.counters["range_graph_cpu"] = bench::Median(cpu[2]);
+  state.counters["segmentation_cpu"] = bench::Median(cpu[3]);
+  state.counters["regionlets_cpu"] = bench::Median(cpu[4]);
+  state.counters["prepare_frame_main"] = bench::Median(main_cpu[0]);
+  state.counters["image_graph_main"] = bench::Median(main_cpu[1]);
+  state.counters["range_graph_main"] = bench::Median(main_cpu[2]);
+  state.counters["segmentation_main"] = bench::Median(main_cpu[3]);
+  state.counters["regionlets_main"] = bench::Median(main_cpu[4]);
 }
 
 void BM_Stages_Synthetic(benchmark::State& state) {
@@ -517,13 +498,13 @@ void TimeFh(benchmark::State& state, F&& run) {
   for (auto _ : state) {
     const RgbdFrame& f = FhFrames()[i++ % FhFrames().size()];
     const auto t0 = std::chrono::steady_clock::now();
-    const double c0 = CpuMs();
+    const double c0 = bench::ProcessCpuMs();
     run(f);
-    cpu.push_back(CpuMs() - c0);
+    cpu.push_back(bench::ProcessCpuMs() - c0);
     wall.push_back(MsSince(t0));
   }
-  state.counters["median_wall_ms"] = Median(wall);
-  state.counters["median_cpu_ms"] = Median(cpu);
+  state.counters["median_wall_ms"] = bench::Median(wall);
+  state.counters["median_cpu_ms"] = bench::Median(cpu);
 }
 
 // OpenCV ximgproc's graph, built the way its GraphSegmentationImpl builds it:
@@ -623,17 +604,17 @@ void BM_RangeFh10(benchmark::State& state) {
   size_t i = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
-    const double c0 = CpuMs();
+    const double c0 = bench::ProcessCpuMs();
     absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
         segmentation::SegmentThresholds(
             graphs[i++ % graphs.size()], ks,
             {.min_segment_size = o.range_min_segment_points, .num_threads = 1});
     benchmark::DoNotOptimize(segs->data());
-    cpu.push_back(CpuMs() - c0);
+    cpu.push_back(bench::ProcessCpuMs() - c0);
     wall.push_back(MsSince(t0));
   }
-  state.counters["median_wall_ms"] = Median(wall);
-  state.counters["median_cpu_ms"] = Median(cpu);
+  state.counters["median_wall_ms"] = bench::Median(wall);
+  state.counters["median_cpu_ms"] = bench::Median(cpu);
 }
 BENCHMARK(BM_RangeFh10)
     ->ArgName("edge_list")
@@ -701,13 +682,13 @@ void BM_Fh10_PairedWithOpenCv(benchmark::State& state) {
     for (size_t s = 0; s < 2; ++s) {
       const size_t which = (s + i) & 1;  // 0 ours, 1 OpenCV
       const auto t0 = std::chrono::steady_clock::now();
-      const double c0 = CpuMs();
+      const double c0 = bench::ProcessCpuMs();
       if (which == 0) {
         OursFh10(f, threads);
       } else {
         OpenCvFh10(f, threads);
       }
-      cpu[which] = CpuMs() - c0;
+      cpu[which] = bench::ProcessCpuMs() - c0;
       wall[which] = MsSince(t0);
     }
     ++i;
@@ -716,10 +697,10 @@ void BM_Fh10_PairedWithOpenCv(benchmark::State& state) {
     ours_wall.push_back(wall[0]);
     opencv_wall.push_back(wall[1]);
   }
-  state.counters["ratio_wall"] = Median(ratio_wall);
-  state.counters["ratio_cpu"] = Median(ratio_cpu);
-  state.counters["ours_wall_ms"] = Median(ours_wall);
-  state.counters["opencv_wall_ms"] = Median(opencv_wall);
+  state.counters["ratio_wall"] = bench::Median(ratio_wall);
+  state.counters["ratio_cpu"] = bench::Median(ratio_cpu);
+  state.counters["ours_wall_ms"] = bench::Median(ours_wall);
+  state.counters["opencv_wall_ms"] = bench::Median(opencv_wall);
 }
 BENCHMARK(BM_Fh10_PairedWithOpenCv)
     ->Arg(1)
@@ -741,7 +722,7 @@ std::pair<std::pair<double, double>, size_t> FhMedians(const std::string& key) {
     wall.push_back(w);
     cpu.push_back(c);
   }
-  return {{Median(wall), Median(cpu)}, n};
+  return {{bench::Median(wall), bench::Median(cpu)}, n};
 }
 
 // For each thread count, ours against OpenCV: the median over the
