@@ -461,8 +461,18 @@ TEST_P(PostgresFaultTest, DatabaseStoppedWhileStreamingThenBack) {
     EXPECT_TRUE(b->GetServerInfo(&context, {}, &info).ok());
     EXPECT_EQ(info.model_count(), 1u);
   }
-  EXPECT_EQ(
-      MetricValue(replica(1).metrics_address, "discern_model_store_up"), "0");
+  // The watcher notices at its next check: at most PostgreSQL's revision poll
+  // interval (2 s, server/model_sync.h) after the stop, plus the check itself.
+  EXPECT_GE(WaitFor(
+                absl::Seconds(5),
+                [&] {
+                  return MetricValue(replica(1).metrics_address,
+                                     "discern_model_store_up") == "0";
+                },
+                absl::Milliseconds(50)),
+            absl::ZeroDuration())
+      << "discern_model_store_up still "
+      << MetricValue(replica(1).metrics_address, "discern_model_store_up");
 
   // Back: A registers (retrying while it reconnects), B catches up.
   ASSERT_TRUE(pg_->Restart().ok());
