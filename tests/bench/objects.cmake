@@ -2,4 +2,4 @@
 # structure discovery alone in the same process (docs/objects.md).
 discern_cc_benchmark(NAME objects_bench
   SRCS ${CMAKE_CURRENT_LIST_DIR}/objects_bench.cc
-  DEPS discern::objects discern::structure discern::synth discern::io)
+  DEPS discern::eval discern::objects discern::structure discern::synth discern::io)

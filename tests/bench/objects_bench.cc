@@ -30,6 +30,7 @@
 #include "core/structure/structure.h"
 #include "core/synth/clutter_generator.h"
 #include "core/synth/scene_generator.h"
+#include "tests/bench/bench_frames.h"
 #include "tests/bench/bench_timing.h"
 #include "tests/bench/digest.h"
 #include "tests/bench/memory_policy.h"
@@ -54,12 +55,8 @@ std::vector<Item> Prepare(std::vector<RgbdFrame> frames) {
 }
 
 const std::vector<Item>& Synthetic() {
-  static const std::vector<Item>* items = [] {
-    std::vector<RgbdFrame> frames;
-    for (uint64_t seed : {1, 2, 3})
-      frames.push_back(synth::GenerateScene({.seed = seed})->frame);
-    return new std::vector<Item>(Prepare(std::move(frames)));
-  }();
+  static const std::vector<Item>* items =
+      new std::vector<Item>(Prepare(bench::SyntheticBenchFrames()));
   return *items;
 }
 
@@ -75,25 +72,11 @@ const std::vector<Item>& Clutter() {
   return *items;
 }
 
-// Every `step`-th mOSD learn scene (none without DISCERN_DATA_DIR).
-std::vector<RgbdFrame> MosdLearnFrames(size_t step) {
-  std::vector<RgbdFrame> frames;
-  if (const char* dir = std::getenv("DISCERN_DATA_DIR")) {
-    const std::vector<std::string> paths =
-        io::ListMosdScenes(std::string(dir) + "/mosd/learn");
-    for (size_t i = 0; i < paths.size(); i += step) {
-      absl::StatusOr<io::MosdScene> s = io::ReadMosdScene(paths[i]);
-      if (s.ok()) frames.push_back(s->frame);
-    }
-  }
-  return frames;
-}
-
 // Five learn scenes, one every nine, over the four categories (as
 // structure_bench).
 const std::vector<Item>& Mosd() {
   static const std::vector<Item>* items =
-      new std::vector<Item>(Prepare(MosdLearnFrames(9)));
+      new std::vector<Item>(Prepare(bench::MosdLearnFrames(9)));
   return *items;
 }
 
@@ -121,7 +104,7 @@ void RunObjects(benchmark::State& state, const std::vector<Item>& items) {
     benchmark::DoNotOptimize(seg->object_count);
   }
   for (auto& [stage, ms] : stage_ms)
-    state.counters[stage + "_ms"] = bench::Median(ms);
+    state.counters[stage + "_ms"] = eval::MedianMs(ms);
 }
 
 void RunStructure(benchmark::State& state, const std::vector<Item>& items,
@@ -231,7 +214,7 @@ int PrintDigests() {
   std::vector<const Item*> items;
   for (const Item& item : Synthetic()) items.push_back(&item);
   for (const Item& item : Clutter()) items.push_back(&item);
-  const std::vector<Item> learn = Prepare(MosdLearnFrames(1));
+  const std::vector<Item> learn = Prepare(bench::MosdLearnFrames(1));
   for (const Item& item : learn) items.push_back(&item);
   return bench::PrintThreadDigests(
       items.size(), [&](size_t i, int threads) -> absl::StatusOr<uint64_t> {

@@ -101,8 +101,8 @@ void TimeFrames(benchmark::State& state, const Prepared& p, F&& run) {
                        std::chrono::steady_clock::now() - t0)
                        .count());
   }
-  state.counters["median_wall_ms"] = bench::Median(wall);
-  state.counters["median_cpu_ms"] = bench::Median(cpu);
+  state.counters["median_wall_ms"] = eval::MedianMs(wall);
+  state.counters["median_cpu_ms"] = eval::MedianMs(cpu);
 }
 
 void RunScore(benchmark::State& state, const Prepared& p) {

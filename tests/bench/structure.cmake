@@ -2,4 +2,4 @@
 # GraphSegmentation is the reference for the shared-edge-list FH.
 discern_cc_benchmark(NAME structure_bench
   SRCS ${CMAKE_CURRENT_LIST_DIR}/structure_bench.cc
-  DEPS discern::structure discern::regionlets discern::segmentation discern::synth discern::io opencv_ximgproc)
+  DEPS discern::eval discern::structure discern::regionlets discern::segmentation discern::synth discern::io opencv_ximgproc)

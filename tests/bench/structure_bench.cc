@@ -15,8 +15,6 @@
 //   structure_bench --digest   # output digest of the stages, 1 vs 2 threads
 //   structure_bench --result-digest   # digest of DiscoverStructures' results
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -43,39 +41,21 @@
 #include "opencv2/core.hpp"
 #include "opencv2/imgproc.hpp"
 #include "opencv2/ximgproc/segmentation.hpp"
+#include "tests/bench/bench_frames.h"
 #include "tests/bench/bench_timing.h"
 #include "tests/bench/console_format.h"
 #include "tests/bench/digest.h"
+#include "tests/bench/median_counters_reporter.h"
 #include "tests/bench/memory_policy.h"
 
 namespace {
 
 using namespace discern;
 
-const std::vector<RgbdFrame>& SyntheticFrames() {
-  static const std::vector<RgbdFrame>* frames = [] {
-    auto* v = new std::vector<RgbdFrame>;
-    for (uint64_t seed : {1, 2, 3})
-      v->push_back(synth::GenerateScene({.seed = seed})->frame);
-    return v;
-  }();
-  return *frames;
-}
-
 // Five learn scenes, one every nine, spread over the four categories.
 const std::vector<RgbdFrame>& MosdFrames() {
-  static const std::vector<RgbdFrame>* frames = [] {
-    auto* v = new std::vector<RgbdFrame>;
-    const char* dir = std::getenv("DISCERN_DATA_DIR");
-    if (dir == nullptr) return v;
-    const std::vector<std::string> paths =
-        io::ListMosdScenes(std::string(dir) + "/mosd/learn");
-    for (size_t i = 0; i < paths.size(); i += 9) {
-      absl::StatusOr<io::MosdScene> s = io::ReadMosdScene(paths[i]);
-      if (s.ok()) v->push_back(s->frame);
-    }
-    return v;
-  }();
+  static const std::vector<RgbdFrame>* frames =
+      new std::vector<RgbdFrame>(bench::MosdLearnFrames(9));
   return *frames;
 }
 
@@ -101,11 +81,11 @@ void RunStructure(benchmark::State& state,
     benchmark::DoNotOptimize(r->structures.data());
   }
   for (auto& [stage, ms] : stage_ms)
-    state.counters[stage + "_ms"] = bench::Median(ms);
+    state.counters[stage + "_ms"] = eval::MedianMs(ms);
 }
 
 void BM_Structure_Synthetic(benchmark::State& state) {
-  RunStructure(state, SyntheticFrames());
+  RunStructure(state, bench::SyntheticBenchFrames());
 }
 void BM_Structure_Mosd(benchmark::State& state) {
   RunStructure(state, MosdFrames());
@@ -288,25 +268,25 @@ void RunStageBench(benchmark::State& state,
     for (int k = 0; k < 5; ++k) main_cpu[k].push_back(r->main_cpu_ms[k]);
     benchmark::DoNotOptimize(r->regionlets.data());
   }
-  state.counters["prepare_frame_ms"] = bench::Median(prep);
-  state.counters["image_graph_ms"] = bench::Median(ig);
-  state.counters["range_graph_ms"] = bench::Median(rg);
-  state.counters["segmentation_ms"] = bench::Median(seg);
-  state.counters["regionlets_ms"] = bench::Median(reg);
-  state.counters["prepare_frame_cpu"] = bench::Median(cpu[0]);
-  state.counters["image_graph_cpu"] = bench::Median(cpu[1]);
-  state.counters["range_graph_cpu"] = bench::Median(cpu[2]);
-  state.counters["segmentation_cpu"] = bench::Median(cpu[3]);
-  state.counters["regionlets_cpu"] = bench::Median(cpu[4]);
-  state.counters["prepare_frame_main"] = bench::Median(main_cpu[0]);
-  state.counters["image_graph_main"] = bench::Median(main_cpu[1]);
-  state.counters["range_graph_main"] = bench::Median(main_cpu[2]);
-  state.counters["segmentation_main"] = bench::Median(main_cpu[3]);
-  state.counters["regionlets_main"] = bench::Median(main_cpu[4]);
+  state.counters["prepare_frame_ms"] = eval::MedianMs(prep);
+  state.counters["image_graph_ms"] = eval::MedianMs(ig);
+  state.counters["range_graph_ms"] = eval::MedianMs(rg);
+  state.counters["segmentation_ms"] = eval::MedianMs(seg);
+  state.counters["regionlets_ms"] = eval::MedianMs(reg);
+  state.counters["prepare_frame_cpu"] = eval::MedianMs(cpu[0]);
+  state.counters["image_graph_cpu"] = eval::MedianMs(cpu[1]);
+  state.counters["range_graph_cpu"] = eval::MedianMs(cpu[2]);
+  state.counters["segmentation_cpu"] = eval::MedianMs(cpu[3]);
+  state.counters["regionlets_cpu"] = eval::MedianMs(cpu[4]);
+  state.counters["prepare_frame_main"] = eval::MedianMs(main_cpu[0]);
+  state.counters["image_graph_main"] = eval::MedianMs(main_cpu[1]);
+  state.counters["range_graph_main"] = eval::MedianMs(main_cpu[2]);
+  state.counters["segmentation_main"] = eval::MedianMs(main_cpu[3]);
+  state.counters["regionlets_main"] = eval::MedianMs(main_cpu[4]);
 }
 
 void BM_Stages_Synthetic(benchmark::State& state) {
-  RunStageBench(state, SyntheticFrames());
+  RunStageBench(state, bench::SyntheticBenchFrames());
 }
 void BM_Stages_Mosd(benchmark::State& state) {
   RunStageBench(state, MosdFrames());
@@ -400,14 +380,8 @@ uint64_t DigestOf(const StageRun& r) {
 // The frames of --digest and --result-digest: the synthetic bench frames, then
 // every mOSD learn scene (when DISCERN_DATA_DIR is set).
 std::vector<RgbdFrame> DigestFrames() {
-  std::vector<RgbdFrame> frames = SyntheticFrames();
-  if (const char* dir = std::getenv("DISCERN_DATA_DIR"); dir != nullptr) {
-    for (const std::string& p :
-         io::ListMosdScenes(std::string(dir) + "/mosd/learn")) {
-      absl::StatusOr<io::MosdScene> s = io::ReadMosdScene(p);
-      if (s.ok()) frames.push_back(s->frame);
-    }
-  }
+  std::vector<RgbdFrame> frames = bench::SyntheticBenchFrames();
+  for (RgbdFrame& f : bench::MosdLearnFrames(1)) frames.push_back(std::move(f));
   return frames;
 }
 
@@ -454,42 +428,8 @@ int PrintResultDigests() {
 
 // The frames the FH comparison runs on: mOSD when present, else synthetic.
 const std::vector<RgbdFrame>& FhFrames() {
-  return MosdFrames().empty() ? SyntheticFrames() : MosdFrames();
+  return MosdFrames().empty() ? bench::SyntheticBenchFrames() : MosdFrames();
 }
-
-// The FH benchmarks' counters (median_wall_ms, median_cpu_ms: the medians
-// over one repetition's iterations) as reported, by "name/threads": one entry
-// per repetition, and Google Benchmark's median aggregate over the
-// repetitions when it reports one. Collected by FhRatioReporter (so the
-// iteration-count estimation runs, which are not reported, do not count).
-std::map<std::string, std::vector<std::pair<double, double>>> g_fh_reps;
-// The median aggregates and the repetitions they are over (the iteration runs
-// are not reported with --benchmark_report_aggregates_only).
-std::map<std::string, std::pair<std::pair<double, double>, size_t>> g_fh_median;
-
-class FhRatioReporter : public benchmark::ConsoleReporter {
- public:
-  using benchmark::ConsoleReporter::ConsoleReporter;
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const Run& r : runs) {
-      const std::string& f = r.run_name.function_name;
-      if (f.rfind("BM_Fh10_", 0) != 0 || r.error_occurred ||
-          !r.counters.count("median_wall_ms") ||
-          !r.counters.count("median_cpu_ms")) {
-        continue;
-      }
-      const std::string key = f + "/" + r.run_name.args;
-      const std::pair<double, double> v = {r.counters.at("median_wall_ms"),
-                                           r.counters.at("median_cpu_ms")};
-      if (r.run_type == Run::RT_Iteration) {
-        g_fh_reps[key].push_back(v);
-      } else if (r.aggregate_name == "median") {
-        g_fh_median[key] = {v, static_cast<size_t>(r.repetitions)};
-      }
-    }
-    benchmark::ConsoleReporter::ReportRuns(runs);
-  }
-};
 
 template <typename F>
 void TimeFh(benchmark::State& state, F&& run) {
@@ -497,14 +437,9 @@ void TimeFh(benchmark::State& state, F&& run) {
   size_t i = 0;
   for (auto _ : state) {
     const RgbdFrame& f = FhFrames()[i++ % FhFrames().size()];
-    const auto t0 = std::chrono::steady_clock::now();
-    const double c0 = bench::ProcessCpuMs();
-    run(f);
-    cpu.push_back(bench::ProcessCpuMs() - c0);
-    wall.push_back(MsSince(t0));
+    bench::TimeCall(wall, cpu, [&] { run(f); });
   }
-  state.counters["median_wall_ms"] = bench::Median(wall);
-  state.counters["median_cpu_ms"] = bench::Median(cpu);
+  bench::RecordMedians(state, wall, cpu);
 }
 
 // OpenCV ximgproc's graph, built the way its GraphSegmentationImpl builds it:
@@ -580,7 +515,7 @@ struct RangeGraphForms {
 const RangeGraphForms& SyntheticRangeGraphs() {
   static const RangeGraphForms* forms = [] {
     auto* f = new RangeGraphForms;
-    for (const RgbdFrame& frame : SyntheticFrames()) {
+    for (const RgbdFrame& frame : bench::SyntheticBenchFrames()) {
       absl::StatusOr<StageRun> r = RunStages(frame, 1);
       if (!r.ok()) continue;
       const segmentation::SortedGraph& g = r->range_graph.graph;
@@ -603,18 +538,16 @@ void BM_RangeFh10(benchmark::State& state) {
   std::vector<double> wall, cpu;
   size_t i = 0;
   for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const double c0 = bench::ProcessCpuMs();
-    absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
-        segmentation::SegmentThresholds(
-            graphs[i++ % graphs.size()], ks,
-            {.min_segment_size = o.range_min_segment_points, .num_threads = 1});
-    benchmark::DoNotOptimize(segs->data());
-    cpu.push_back(bench::ProcessCpuMs() - c0);
-    wall.push_back(MsSince(t0));
+    bench::TimeCall(wall, cpu, [&] {
+      absl::StatusOr<std::vector<segmentation::Segmentation>> segs =
+          segmentation::SegmentThresholds(
+              graphs[i++ % graphs.size()], ks,
+              {.min_segment_size = o.range_min_segment_points,
+               .num_threads = 1});
+      benchmark::DoNotOptimize(segs->data());
+    });
   }
-  state.counters["median_wall_ms"] = bench::Median(wall);
-  state.counters["median_cpu_ms"] = bench::Median(cpu);
+  bench::RecordMedians(state, wall, cpu);
 }
 BENCHMARK(BM_RangeFh10)
     ->ArgName("edge_list")
@@ -697,10 +630,10 @@ void BM_Fh10_PairedWithOpenCv(benchmark::State& state) {
     ours_wall.push_back(wall[0]);
     opencv_wall.push_back(wall[1]);
   }
-  state.counters["ratio_wall"] = bench::Median(ratio_wall);
-  state.counters["ratio_cpu"] = bench::Median(ratio_cpu);
-  state.counters["ours_wall_ms"] = bench::Median(ours_wall);
-  state.counters["opencv_wall_ms"] = bench::Median(opencv_wall);
+  state.counters["ratio_wall"] = eval::MedianMs(ratio_wall);
+  state.counters["ratio_cpu"] = eval::MedianMs(ratio_cpu);
+  state.counters["ours_wall_ms"] = eval::MedianMs(ours_wall);
+  state.counters["opencv_wall_ms"] = eval::MedianMs(opencv_wall);
 }
 BENCHMARK(BM_Fh10_PairedWithOpenCv)
     ->Arg(1)
@@ -709,41 +642,26 @@ BENCHMARK(BM_Fh10_PairedWithOpenCv)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
-// The median over the repetitions of a benchmark's per-repetition medians
-// (wall, CPU) and the number of repetitions; {0, 0}, 0 when it did not run.
-std::pair<std::pair<double, double>, size_t> FhMedians(const std::string& key) {
-  const auto reps = g_fh_reps.find(key);
-  const size_t n = reps == g_fh_reps.end() ? 0 : reps->second.size();
-  if (const auto m = g_fh_median.find(key); m != g_fh_median.end())
-    return m->second;
-  if (n == 0) return {{0.0, 0.0}, 0};
-  std::vector<double> wall, cpu;
-  for (const auto& [w, c] : reps->second) {
-    wall.push_back(w);
-    cpu.push_back(c);
-  }
-  return {{bench::Median(wall), bench::Median(cpu)}, n};
-}
-
 // For each thread count, ours against OpenCV: the median over the
 // repetitions of each benchmark's per-repetition median, wall and CPU, and
 // the ratios of those medians (OpenCV / ours: above 1 means ours is faster).
-void PrintFhRatios() {
+void PrintFhRatios(const bench::MedianCountersReporter& reporter) {
   for (const char* t : {"1", "2"}) {
-    const auto [ocv, ocv_reps] =
-        FhMedians(std::string("BM_Fh10_OpenCvGraphSegmentation/") + t);
-    if (ocv_reps == 0) continue;
+    const auto ocv =
+        reporter.Of(std::string("BM_Fh10_OpenCvGraphSegmentation/") + t);
+    if (ocv.repetitions == 0) continue;
     for (const char* ours :
          {"BM_Fh10_SharedEdgeList", "BM_Fh10_SharedEdgeListOnOpenCvGraph"}) {
-      const auto [mine, mine_reps] = FhMedians(std::string(ours) + "/" + t);
-      if (mine_reps == 0) continue;
+      const auto mine = reporter.Of(std::string(ours) + "/" + t);
+      if (mine.repetitions == 0) continue;
       std::printf(
           "FH, ten thresholds, full resolution, %s thread(s), medians over "
           "%zu / %zu repetitions: %s wall %.1f ms, CPU %.1f ms; OpenCV "
           "ximgproc wall %.1f ms, CPU %.1f ms; ratio of wall medians %.2fx, "
           "ratio of CPU medians %.2fx\n",
-          t, mine_reps, ocv_reps, ours, mine.first, mine.second, ocv.first,
-          ocv.second, ocv.first / mine.first, ocv.second / mine.second);
+          t, mine.repetitions, ocv.repetitions, ours, mine.wall_ms, mine.cpu_ms,
+          ocv.wall_ms, ocv.cpu_ms, ocv.wall_ms / mine.wall_ms,
+          ocv.cpu_ms / mine.cpu_ms);
     }
   }
 }
@@ -758,20 +676,18 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--result-digest") == 0)
       return PrintResultDigests();
   }
-  // The console output goes through FhRatioReporter (to collect the FH
-  // repetitions); another --benchmark_format gets its own reporter and no
+  // The console output goes through MedianCountersReporter (to collect the
+  // FH repetitions); another --benchmark_format gets its own reporter and no
   // ratios.
   const bool console = discern::bench::ConsoleFormatRequested(argc, argv);
   benchmark::Initialize(&argc, argv);
   if (console) {
-    FhRatioReporter reporter(isatty(fileno(stdout))
-                                 ? benchmark::ConsoleReporter::OO_Color
-                                 : benchmark::ConsoleReporter::OO_None);
+    discern::bench::MedianCountersReporter reporter("BM_Fh10_");
     benchmark::RunSpecifiedBenchmarks(&reporter);
+    PrintFhRatios(reporter);
   } else {
     benchmark::RunSpecifiedBenchmarks();
   }
-  PrintFhRatios();
   benchmark::Shutdown();
   return 0;
 }
