@@ -1239,9 +1239,9 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   std::vector<int> root_of(units);
   for (int u = 0; u < units; ++u) root_of[u] = uf.Find(u);
   std::vector<std::vector<int>> band_pixels(kBands, std::vector<int>(units, 0));
-  // The root unit per pixel, -1 none (object indices replace them below).
-  std::vector<int> col_cell(w);
+  std::vector<int> col_cell(w);  // each pixel column's cell column
   for (int x = 0; x < w; ++x) col_cell[x] = x / c;
+  // The root unit per pixel, -1 none (object indices replace them below).
   if (labels.empty()) {
     out.object_labels = cv::Mat(h, w, CV_32SC1, cv::Scalar(-1));
   } else {
