@@ -140,6 +140,10 @@ def quality_summary(qdir):
             return "-" if not o else (f"{pct(o['overall']['uois_overlap_f'])} / {pct(o['overall']['uois_boundary_f'])}"
                                       f" / {pct(o['overall']['uois_075'])} %")
         if key == "structure_discovery" and held:
+            # Its options are chosen on the learn set: the held-out folds' figures (found in the scene
+            # segmentation, recall@10 of the ranked list); the box criterion only in-sample, through the service.
+            box = "-" if not learn else pct(learn["found_box_rate"])
+            found = f"{held['sfound']} % (box {box} % in-sample), {held['r10']} % (held-out folds)"
             learn_seg = f"{held['of']} / {held['bf']} / {held['d75']} % (held-out folds)"
         else:
             learn_seg = uois(ev["mosd"]) + " (in-sample)"
