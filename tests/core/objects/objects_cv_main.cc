@@ -294,6 +294,22 @@ int main(int argc, char** argv) {
         cv::drawContours(bgr, contours, -1, cv::Scalar(255, 255, 255), 1);
       }
       cv::imwrite(dump + "/" + s.name + ".png", bgr);
+      // The colour image as given and the scene segmentation it was cut from
+      // (one colour a segment), to tell the joining rules' merges from the
+      // segmentation's.
+      cv::Mat given_bgr, segments(s.labels.size(), CV_8UC3, cv::Scalar::all(0));
+      cv::cvtColor(s.frame.color, given_bgr, cv::COLOR_RGB2BGR);
+      cv::imwrite(dump + "/" + s.name + "_color.png", given_bgr);
+      for (int y = 0; y < s.labels.rows; ++y)
+        for (int x = 0; x < s.labels.cols; ++x) {
+          const uint32_t l = static_cast<uint32_t>(s.labels.at<int32_t>(y, x));
+          if (s.labels.at<int32_t>(y, x) < 0) continue;
+          const uint32_t h = (l + 1) * 2654435761u;
+          segments.at<cv::Vec3b>(y, x) = {static_cast<uint8_t>(h >> 24),
+                                          static_cast<uint8_t>(h >> 16),
+                                          static_cast<uint8_t>(h >> 8)};
+        }
+      cv::imwrite(dump + "/" + s.name + "_segments.png", segments);
     }
   }
   return 0;
