@@ -354,6 +354,11 @@ struct Footprint {
   std::vector<cv::Point2f> hull;
   std::vector<cv::Point2f> edge;  // hull[i + 1] - hull[i]
   int orientation = 1;            // the hull's: the sign of its area
+  cv::Point2f lo, hi;             // the hull's bounding box
+  // A box inside the hull, every point of it at least kIn inside every edge.
+  static constexpr double kIn = 1e-3;
+  bool has_inner = false;
+  cv::Point2f in_lo, in_hi;
 
   void Build(const Eigen::Vector4f& plane,
              const std::vector<Eigen::Vector3f>& inliers) {
@@ -374,6 +379,42 @@ struct Footprint {
       area += static_cast<double>(hull[i].x) * edge[i].y -
               static_cast<double>(hull[i].y) * edge[i].x;
     orientation = area > 0 ? 1 : -1;
+    lo = hi = hull.empty() ? cv::Point2f(0, 0) : hull[0];
+    for (const cv::Point2f& h : hull) {
+      lo = {std::min(lo.x, h.x), std::min(lo.y, h.y)};
+      hi = {std::max(hi.x, h.x), std::max(hi.y, h.y)};
+    }
+    // The largest box of the bounding box's shape about its centre whose
+    // corners are 1 mm inside every edge (bisection on its scale; the hull is
+    // convex, so the whole box is then inside).
+    in_lo = in_hi = (lo + hi) * 0.5f;
+    if (hull.size() < 3) return;
+    const cv::Point2f mid = in_lo, half = (hi - lo) * 0.5f;
+    std::vector<double> min_side(hull.size());  // kIn x the edge's length
+    for (size_t i = 0; i < hull.size(); ++i)
+      min_side[i] = kIn * std::hypot(edge[i].x, edge[i].y);
+    auto inside = [&](const cv::Point2f& q) {
+      for (size_t i = 0; i < hull.size(); ++i) {
+        const double side = static_cast<double>(q.y - hull[i].y) * edge[i].x -
+                            static_cast<double>(q.x - hull[i].x) * edge[i].y;
+        if (side * orientation < min_side[i]) return false;
+      }
+      return true;
+    };
+    double s_in = 0.0, s_out = 1.0;
+    for (int it = 0; it < 10; ++it) {
+      const double sc = 0.5 * (s_in + s_out);
+      const cv::Point2f a = mid - half * static_cast<float>(sc);
+      const cv::Point2f b = mid + half * static_cast<float>(sc);
+      const bool ok =
+          inside(a) && inside(b) && inside({a.x, b.y}) && inside({b.x, a.y});
+      (ok ? s_in : s_out) = sc;
+    }
+    if (s_in > 0.0) {
+      in_lo = mid - half * static_cast<float>(s_in);
+      in_hi = mid + half * static_cast<float>(s_in);
+      has_inner = true;
+    }
   }
   cv::Point2f Project(const Eigen::Vector3f& p) const {
     const Eigen::Vector3f q = p - origin;
@@ -387,6 +428,16 @@ struct Footprint {
     if (hull.size() < 3) return false;
     const cv::Point2f q = Project(p);
     if (margin > 0.0) return cv::pointPolygonTest(hull, q, true) >= margin;
+    // Two shortcuts that give the edge test's answer: clearly outside the
+    // bounding box (by 1 mm, far beyond the rounding of the sides below),
+    // and inside the inner box.
+    constexpr float kOut = 1e-3f;
+    if (q.x < lo.x - kOut || q.y < lo.y - kOut || q.x > hi.x + kOut ||
+        q.y > hi.y + kOut)
+      return false;
+    if (has_inner && q.x >= in_lo.x && q.y >= in_lo.y && q.x <= in_hi.x &&
+        q.y <= in_hi.y)
+      return true;
     for (size_t i = 0; i < hull.size(); ++i) {
       const double side = static_cast<double>(q.y - hull[i].y) * edge[i].x -
                           static_cast<double>(q.x - hull[i].x) * edge[i].y;
@@ -1242,7 +1293,10 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   constexpr int kBands = 8;
   std::vector<int> root_of(units);
   for (int u = 0; u < units; ++u) root_of[u] = uf.Find(u);
+  // Each band's pixel count and box per root, kept run by run along a row.
   std::vector<std::vector<int>> band_pixels(kBands, std::vector<int>(units, 0));
+  std::vector<std::vector<PixelBox>> band_boxes(
+      kBands, std::vector<PixelBox>(units, PixelBox{w, h, -1, -1}));
   std::vector<int> col_cell(w);  // each pixel column's cell column
   for (int x = 0; x < w; ++x) col_cell[x] = x / c;
   // The root unit per pixel, -1 none (object indices replace them below).
@@ -1253,21 +1307,40 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   }
   ParallelFor(labels.empty() ? 0 : kBands, options.num_threads, [&](int band) {
     std::vector<int>& count = band_pixels[band];
+    std::vector<PixelBox>& box = band_boxes[band];
     for (int y = band * h / kBands; y < (band + 1) * h / kBands; ++y) {
       const int32_t* row = labels.ptr<int32_t>(y);
       int32_t* inst = out.object_labels.ptr<int32_t>(y);
       const int row_base = g.Index(0, y / c);
+      int run = -1, run_start = 0;  // the root of the run of pixels so far
+      auto close_run = [&](int end) {
+        if (run < 0) return;
+        PixelBox& b = box[run];
+        b.x_min = std::min(b.x_min, run_start);
+        b.x_max = std::max(b.x_max, end - 1);
+        b.y_min = std::min(b.y_min, y);
+        b.y_max = std::max(b.y_max, y);
+        count[run] += end - run_start;
+      };
       for (int x = 0; x < w; ++x) {
-        inst[x] = -1;
+        int r = -1;
         const int l = row[x];
-        if (l < 0 || l >= n || !part[l]) continue;
-        const int ci = row_base + col_cell[x];
-        if (g.cls[ci] != kAbove && !kept[ci]) continue;
-        int u = cell_unit[ci];
-        if (u < 0 || seg_of[u] != l) u = main_unit[l];
-        inst[x] = root_of[u];
-        ++count[root_of[u]];
+        if (l >= 0 && l < n && part[l]) {
+          const int ci = row_base + col_cell[x];
+          if (g.cls[ci] == kAbove || kept[ci]) {
+            int u = cell_unit[ci];
+            if (u < 0 || seg_of[u] != l) u = main_unit[l];
+            r = root_of[u];
+          }
+        }
+        inst[x] = r;
+        if (r != run) {
+          close_run(x);
+          run = r;
+          run_start = x;
+        }
       }
+      close_run(w);
     }
   });
   std::vector<int> root_pixels(units, 0);
@@ -1291,38 +1364,25 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
 
   // Each object as a Structure: its mask, box, points, centroid and 3D box.
   int m = static_cast<int>(roots.size());
-  std::vector<std::vector<PixelBox>> band_boxes(
-      kBands, std::vector<PixelBox>(m, PixelBox{w, h, -1, -1}));
-  std::vector<std::vector<int>> band_count(kBands, std::vector<int>(m, 0));
-  ParallelFor(kBands, options.num_threads, [&](int band) {
-    for (int y = band * h / kBands; y < (band + 1) * h / kBands; ++y) {
-      int32_t* obj = out.object_labels.ptr<int32_t>(y);
-      for (int x = 0; x < w; ++x) {
-        if (obj[x] < 0) continue;
-        const int o = object_of_root[obj[x]];
-        obj[x] = o;
-        if (o < 0) continue;
-        PixelBox& b = band_boxes[band][o];
-        b.x_min = std::min(b.x_min, x);
-        b.x_max = std::max(b.x_max, x);
-        b.y_min = std::min(b.y_min, y);
-        b.y_max = std::max(b.y_max, y);
-        ++band_count[band][o];
-      }
-    }
-  });
   std::vector<PixelBox> boxes(m, PixelBox{w, h, -1, -1});
   std::vector<int> pixels(m, 0);
-  for (int band = 0; band < kBands; ++band) {
-    for (int o = 0; o < m; ++o) {
-      const PixelBox& b = band_boxes[band][o];
+  for (int o = 0; o < m; ++o) {
+    for (int band = 0; band < kBands; ++band) {
+      const PixelBox& b = band_boxes[band][roots[o]];
       boxes[o].x_min = std::min(boxes[o].x_min, b.x_min);
       boxes[o].y_min = std::min(boxes[o].y_min, b.y_min);
       boxes[o].x_max = std::max(boxes[o].x_max, b.x_max);
       boxes[o].y_max = std::max(boxes[o].y_max, b.y_max);
-      pixels[o] += band_count[band][o];
     }
+    pixels[o] = root_pixels[roots[o]];
   }
+  ParallelFor(kBands, options.num_threads, [&](int band) {
+    for (int y = band * h / kBands; y < (band + 1) * h / kBands; ++y) {
+      int32_t* obj = out.object_labels.ptr<int32_t>(y);
+      for (int x = 0; x < w; ++x)
+        if (obj[x] >= 0) obj[x] = object_of_root[obj[x]];
+    }
+  });
   std::vector<std::vector<Eigen::Vector3f>> object_points(m);
   for (int gy = 0; gy < g.height; ++gy) {
     const int32_t* obj =
@@ -1457,22 +1517,26 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   // under the heaps' locks; the roles cost 5-7 % less so (objects_bench).
   for (Structure& s : out.structures)
     s.features.reserve(s.features.size() + kRoleFeatures);
+  // One parallel pass: the scene segmentation's bands re-indexed (first, the
+  // longer tasks), then a task per structure's role.
+  out.labels = labels.empty() ? cv::Mat() : cv::Mat(h, w, CV_32SC1);
+  const int label_bands = labels.empty() ? 0 : kBands;
   ParallelFor(
-      static_cast<int>(out.structures.size()), options.num_threads, [&](int i) {
+      label_bands + static_cast<int>(out.structures.size()),
+      options.num_threads, [&](int task) {
+        if (task < label_bands) {
+          for (int y = task * h / kBands; y < (task + 1) * h / kBands; ++y) {
+            const int32_t* in = labels.ptr<int32_t>(y);
+            int32_t* o = out.labels.ptr<int32_t>(y);
+            for (int x = 0; x < w; ++x)
+              o[x] = in[x] >= 0 && in[x] < n ? new_index[in[x]] : -1;
+          }
+          return;
+        }
+        const int i = task - label_bands;
         AssignRole(g, support.surface.found, options, w, h, out.structures[i]);
         out.structures[i].rank = i;
       });
-  out.labels = labels.empty() ? cv::Mat() : cv::Mat(h, w, CV_32SC1);
-  if (!labels.empty()) {
-    ParallelFor(kBands, options.num_threads, [&](int band) {
-      for (int y = band * h / kBands; y < (band + 1) * h / kBands; ++y) {
-        const int32_t* in = labels.ptr<int32_t>(y);
-        int32_t* o = out.labels.ptr<int32_t>(y);
-        for (int x = 0; x < w; ++x)
-          o[x] = in[x] >= 0 && in[x] < n ? new_index[in[x]] : -1;
-      }
-    });
-  }
   const absl::Time end = absl::Now();
   out.timings.push_back({"objects", absl::ToDoubleMilliseconds(end - start)});
   out.timings.push_back(
