@@ -2,7 +2,7 @@
 # protobuf, and PCL stays a PRIVATE dependency of the .cc files that use it.
 
 discern_cc_library(NAME common
-  SRCS common/camera_intrinsics.cc common/memory.cc common/point_cloud.cc common/rgbd_frame.cc
+  SRCS common/camera_intrinsics.cc common/memory.cc common/parallel.cc common/point_cloud.cc common/rgbd_frame.cc
   DEPS Eigen3::Eigen absl::status absl::statusor absl::strings absl::time opencv_core opencv_imgproc)
 
 discern_cc_library(NAME geometry

@@ -43,12 +43,13 @@ ASAN_EXCLUDE=(server_python_client_test server_hostile_client_test deploy_k8s_ma
 # gRPC orders them after), and every TSan run builds and runs the canary tests/hardening/tsan_grpc_race.cc: a
 # deliberate race through a gRPC callback, which must be reported (docs/hardening.md). segmentation_test: the FH
 # threshold runner (a mutex and condition variable over a queue of passes, fed from a helper thread and finished
-# on several; ParallelFor in the graph builders), 31 tests in ~15 s under TSan.
+# on several; ParallelFor in the graph builders), 31 tests in ~15 s under TSan. common_test: ParallelFor's pool itself
+# (nested calls, eight callers at once, the cancel token on its helpers, a forked child).
 # TSAN_WITH_CLIENT=1 adds client_e2e_test (the discern-client CLI against a discern-server child, both TSan
 # builds: clean, but ~480 s of test time at -j2, which the CI budget of the step does not have; the server paths
 # it drives are the ones ServiceTest and ServerBinary cover).
 TSAN_BINARIES=(store_test recognition_test server_proto_conversions_test server_service_test server_binary_test
-               hardening_bad_input_test segmentation_test)
+               hardening_bad_input_test segmentation_test common_test)
 TSAN_TARGETS=("${TSAN_BINARIES[@]}" hardening_vanishing_client discern-server tsan_grpc_race)
 if [ "${TSAN_WITH_CLIENT:-0}" = 1 ]; then
   TSAN_BINARIES+=(client_e2e_test)

@@ -15,7 +15,7 @@ add_library(discern::testing_postgres ALIAS discern_testing_postgres)
 
 discern_cc_test(NAME common_test
   SRCS core/common/camera_intrinsics_test.cc core/common/exact_quotient_test.cc core/common/memory_test.cc
-    core/common/rgbd_frame_test.cc
+    core/common/parallel_test.cc core/common/rgbd_frame_test.cc
   DEPS discern::common)
 
 discern_cc_test(NAME geometry_test

@@ -1511,10 +1511,10 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
     new_index[i] = static_cast<int>(out.structures.size());
     out.structures.push_back(std::move(structures[i]));
   }
-  // The role features' room is made here, on the calling thread: a
-  // ParallelFor worker is a new thread, and a feature vector it reallocates
-  // (about 60 entries a structure) moves between its heap and the caller's,
-  // under the heaps' locks; the roles cost 5-7 % less so (objects_bench).
+  // The role features' room is made here, on the calling thread: a feature
+  // vector (about 60 entries a structure) that a ParallelFor helper
+  // reallocates moves between its thread's heap and the caller's, under the
+  // heaps' locks (the roles took 5-7 % longer so with a thread per call).
   for (Structure& s : out.structures)
     s.features.reserve(s.features.size() + kRoleFeatures);
   // One parallel pass: the scene segmentation's bands re-indexed (first, the
