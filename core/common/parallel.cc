@@ -17,6 +17,7 @@
 #include <condition_variable>
 #include <deque>
 #include <mutex>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -40,7 +41,11 @@ class Pool {
       queue_.push_back(&job);
       const int wanted = std::min(helpers - idle_, kMaxThreads - threads_);
       for (int t = 0; t < wanted; ++t) {
-        std::thread([this] { Loop(); }).detach();
+        try {
+          std::thread([this] { Loop(); }).detach();
+        } catch (const std::system_error&) {
+          break;  // no thread to be had (a process limit): fewer helpers
+        }
         ++threads_;
         ++idle_;  // until it takes a call: counted before it has started, so
                   // that the next calls do not start more while it starts
