@@ -16,22 +16,17 @@
 //   objects_bench --digest   # digest of SegmentObjects' results, 1 vs 2
 //   threads
 
-#include <algorithm>
-#include <cstdio>
-#include <cstdlib>
 #include <cstring>
 #include <map>
 #include <string>
 #include <vector>
 
 #include "benchmark/benchmark.h"
-#include "core/io/mosd.h"
+#include "core/eval/dataset_evaluation.h"
 #include "core/objects/object_segmentation.h"
 #include "core/structure/structure.h"
 #include "core/synth/clutter_generator.h"
-#include "core/synth/scene_generator.h"
 #include "tests/bench/bench_frames.h"
-#include "tests/bench/bench_timing.h"
 #include "tests/bench/digest.h"
 #include "tests/bench/memory_policy.h"
 

@@ -16,10 +16,8 @@
 // exit code 1 when 1 and 2 threads disagree or the structures' scores are not
 // the scores of the ranked regionlets.
 
-#include <chrono>
 #include <cstdio>
 #include <cstring>
-#include <ctime>
 #include <string>
 #include <vector>
 
@@ -90,19 +88,14 @@ void TimeFrames(benchmark::State& state, const Prepared& p, F&& run) {
   size_t i = 0;
   for (auto _ : state) {
     const size_t f = i++ % p.inputs.size();
-    const auto t0 = std::chrono::steady_clock::now();
-    const double c0 = bench::ProcessCpuMs();
-    if (!run(f)) {
+    bool ok = false;
+    bench::TimeCall(wall, cpu, [&] { ok = run(f); });
+    if (!ok) {
       state.SkipWithError("scoring or ranking failed");
       return;
     }
-    cpu.push_back(bench::ProcessCpuMs() - c0);
-    wall.push_back(std::chrono::duration<double, std::milli>(
-                       std::chrono::steady_clock::now() - t0)
-                       .count());
   }
-  state.counters["median_wall_ms"] = eval::MedianMs(wall);
-  state.counters["median_cpu_ms"] = eval::MedianMs(cpu);
+  bench::RecordMedians(state, wall, cpu);
 }
 
 void RunScore(benchmark::State& state, const Prepared& p) {
