@@ -5,11 +5,10 @@
 // take task indices from an atomic counter. The caller runs tasks itself and
 // is helped by the threads of one process-wide pool, which live as long as
 // the process: a stage's parallel-for costs a wake-up, not a thread creation
-// and join, and what the helpers allocate stays in heaps that keep their
-// caches (a new thread's heap starts empty). Hand-overs go through one mutex
-// and condition variables, so ThreadSanitizer sees every one: queueing a call
-// publishes what the caller wrote before, a helper's finish publishes what it
-// wrote. The caller's CancelToken (core/common/cancel.h) is installed on the
+// and join (the objects stage, six calls a frame, took 8-10 % less so;
+// docs/performance.md). Hand-overs go through one mutex and condition
+// variables, so ThreadSanitizer sees every one: queueing a call publishes what
+// the caller wrote before, a helper's finish publishes what it wrote. The caller's CancelToken (core/common/cancel.h) is installed on the
 // helpers for the call, so the inner loops of a task see a cancel or a
 // deadline as the caller would. Calls may nest (a task may call ParallelFor)
 // and may come from many threads at once (the server's streams): a caller

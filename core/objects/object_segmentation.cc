@@ -430,7 +430,9 @@ struct Footprint {
     if (margin > 0.0) return cv::pointPolygonTest(hull, q, true) >= margin;
     // Two shortcuts that give the edge test's answer: clearly outside the
     // bounding box (by 1 mm, far beyond the rounding of the sides below),
-    // and inside the inner box.
+    // and inside the inner box. Without them the support stage takes 5-7 %
+    // longer (objects_bench; the first is most of it on clutter frames,
+    // where a second surface's footprint is tested too).
     constexpr float kOut = 1e-3f;
     if (q.x < lo.x - kOut || q.y < lo.y - kOut || q.x > hi.x + kOut ||
         q.y > hi.y + kOut)
@@ -1514,7 +1516,7 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   // The role features' room is made here, on the calling thread: a feature
   // vector (about 60 entries a structure) that a ParallelFor helper
   // reallocates moves between its thread's heap and the caller's, under the
-  // heaps' locks (the roles took 5-7 % longer so with a thread per call).
+  // heaps' locks (the roles took about 5 % longer so; objects_bench).
   for (Structure& s : out.structures)
     s.features.reserve(s.features.size() + kRoleFeatures);
   // One parallel pass: the scene segmentation's bands re-indexed (first, the
