@@ -3,6 +3,7 @@
 #include "tests/core/objects/object_cv.h"
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 #include <string_view>
 
@@ -10,6 +11,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
+#include "core/common/parallel.h"
 #include "core/common/status_macros.h"
 #include "core/eval/metrics.h"
 #include "core/eval/uois_metrics.h"
@@ -24,6 +26,25 @@ namespace discern::objects_cv {
 namespace {
 
 constexpr std::string_view kStructurePrefix = "structure.";
+// Mean objectives this close are a tie (the same scores summed in the same
+// order are equal; the tolerance only absorbs rounding).
+constexpr double kTieTolerance = 1e-12;
+
+// The mean of a[i] - b[i] when it exceeds two standard errors of those
+// differences, else 0.
+double SignificantGain(const std::vector<double>& a,
+                       const std::vector<double>& b) {
+  const size_t n = std::min(a.size(), b.size());
+  if (n < 2) return 0;
+  double mean = 0;
+  for (size_t i = 0; i < n; ++i) mean += a[i] - b[i];
+  mean /= n;
+  double var = 0;
+  for (size_t i = 0; i < n; ++i)
+    var += (a[i] - b[i] - mean) * (a[i] - b[i] - mean);
+  var /= n - 1;
+  return mean > 2 * std::sqrt(var / n) ? mean : 0;
+}
 
 bool IsStructureKey(std::string_view key) {
   return key.substr(0, kStructurePrefix.size()) == kStructurePrefix;
@@ -229,90 +250,228 @@ Pooled Pool(const std::vector<const SceneScore*>& scores) {
   return p;
 }
 
+namespace {
+
+// Scores of configurations on the selection scenes (the scenes, then the
+// train-only ones) and mean objectives on the tie-break scenes, each computed
+// once. Scenes are segmented again for a configuration's "structure." part;
+// one such set is kept per kind at a time, since the frames and structures of
+// a hundred scenes take about a gigabyte.
+class Scorer {
+ public:
+  Scorer(const std::vector<CvScene>& scenes,
+         const std::vector<CvScene>& train_only,
+         const std::vector<CvScene>& tie_break) {
+    for (const std::vector<CvScene>* set : {&scenes, &train_only})
+      for (const CvScene& s : *set) given_[0].push_back(&s);
+    for (const CvScene& s : tie_break) given_[1].push_back(&s);
+  }
+
+  bool HasTieBreak() const { return !given_[1].empty(); }
+
+  absl::StatusOr<const std::vector<SceneScore>*> Selection(const Config& c) {
+    auto it = selection_.find(ConfigName(c));
+    if (it == selection_.end()) {
+      DISCERN_ASSIGN_OR_RETURN(std::vector<SceneScore> scores, ScoreOn(0, c));
+      it = selection_.emplace(ConfigName(c), std::move(scores)).first;
+    }
+    return &it->second;
+  }
+
+  // The objective of `c` on every tie-break scene.
+  absl::StatusOr<const std::vector<double>*> TieObjectives(const Config& c) {
+    auto it = tie_.find(ConfigName(c));
+    if (it == tie_.end()) {
+      DISCERN_ASSIGN_OR_RETURN(std::vector<SceneScore> scores, ScoreOn(1, c));
+      std::vector<double> objectives;
+      for (const SceneScore& s : scores) objectives.push_back(s.Objective());
+      it = tie_.emplace(ConfigName(c), std::move(objectives)).first;
+    }
+    return &it->second;
+  }
+
+ private:
+  // Every scene of `kind` (0 selection, 1 tie-break) scored with `c`, in
+  // parallel (SegmentObjects' results do not depend on threads).
+  absl::StatusOr<std::vector<SceneScore>> ScoreOn(int kind, const Config& c) {
+    const Config part = StructurePart(c);
+    if (!part.empty() && ConfigName(part) != part_name_[kind]) {
+      DISCERN_ASSIGN_OR_RETURN(structure::StructureOptions so,
+                               ApplyStructure(part));
+      part_scenes_[kind].clear();
+      part_name_[kind].clear();
+      for (const CvScene* s : given_[kind]) {
+        DISCERN_ASSIGN_OR_RETURN(CvScene r, Reprepare(*s, so));
+        part_scenes_[kind].push_back(std::move(r));
+      }
+      part_name_[kind] = ConfigName(part);
+    }
+    DISCERN_ASSIGN_OR_RETURN(objects::ObjectOptions o, Apply(c));
+    const size_t n = given_[kind].size();
+    std::vector<absl::StatusOr<SceneScore>> scored(n, SceneScore{});
+    ParallelFor(static_cast<int>(n), 0, [&](int i) {
+      scored[i] =
+          Score(part.empty() ? *given_[kind][i] : part_scenes_[kind][i], o);
+    });
+    std::vector<SceneScore> out;
+    for (absl::StatusOr<SceneScore>& s : scored) {
+      if (!s.ok()) return s.status();
+      out.push_back(*s);
+    }
+    return out;
+  }
+
+  std::vector<const CvScene*> given_[2];
+  std::string part_name_[2];
+  std::vector<CvScene> part_scenes_[2];
+  std::map<std::string, std::vector<SceneScore>> selection_;
+  std::map<std::string, std::vector<double>> tie_;
+};
+
+// The configuration of `grid` with the best mean objective on the selection
+// scenes `in_set` says. Among those that tie, the first listed unless another
+// beats it on the tie-break scenes by more than the noise of so few scenes:
+// a mean per-scene gain over it of more than two standard errors (of the
+// paired differences); of several such, the one of the largest gain.
+template <typename InSet>
+absl::StatusOr<size_t> BestOn(Scorer& scorer, const std::vector<Config>& grid,
+                              InSet in_set) {
+  std::vector<double> value(grid.size());
+  for (size_t c = 0; c < grid.size(); ++c) {
+    DISCERN_ASSIGN_OR_RETURN(const std::vector<SceneScore>* s,
+                             scorer.Selection(grid[c]));
+    double v = 0;
+    int n = 0;
+    for (size_t i = 0; i < s->size(); ++i) {
+      if (!in_set(i)) continue;
+      v += (*s)[i].Objective();
+      ++n;
+    }
+    value[c] = v / std::max(1, n);
+  }
+  size_t best = 0;
+  for (size_t c = 1; c < grid.size(); ++c)
+    if (value[c] > value[best] + kTieTolerance) best = c;
+  for (size_t c = 0; c < best; ++c)  // the first of those that tie
+    if (std::abs(value[c] - value[best]) <= kTieTolerance) best = c;
+  if (!scorer.HasTieBreak()) return best;
+  DISCERN_ASSIGN_OR_RETURN(const std::vector<double>* first,
+                           scorer.TieObjectives(grid[best]));
+  size_t chosen = best;
+  double chosen_gain = 0;
+  for (size_t c = best + 1; c < grid.size(); ++c) {
+    if (std::abs(value[c] - value[best]) > kTieTolerance) continue;
+    DISCERN_ASSIGN_OR_RETURN(const std::vector<double>* other,
+                             scorer.TieObjectives(grid[c]));
+    const double gain = SignificantGain(*other, *first);
+    if (gain > chosen_gain + kTieTolerance) {
+      chosen_gain = gain;
+      chosen = c;
+    }
+  }
+  return chosen;
+}
+
+}  // namespace
+
+absl::StatusOr<std::vector<std::vector<Config>>> ParseStages(
+    const std::string& spec) {
+  std::vector<std::vector<Config>> stages;
+  for (absl::string_view stage : absl::StrSplit(spec, '|')) {
+    DISCERN_ASSIGN_OR_RETURN(std::vector<Config> grid,
+                             ParseGrid(std::string(stage)));
+    stages.push_back(std::move(grid));
+  }
+  return stages;
+}
+
+Config Merge(const Config& base, const Config& over) {
+  Config out = base;
+  for (const auto& [k, v] : over) {
+    auto it = std::find_if(out.begin(), out.end(),
+                           [&](const auto& e) { return e.first == k; });
+    if (it != out.end()) {
+      it->second = v;
+    } else {
+      out.emplace_back(k, v);
+    }
+  }
+  return out;
+}
+
 absl::StatusOr<CvResult> CrossValidate(const std::vector<CvScene>& scenes,
                                        const std::vector<Config>& grid,
                                        int folds,
-                                       const std::vector<CvScene>& train_only) {
+                                       const std::vector<CvScene>& train_only,
+                                       const std::vector<CvScene>& tie_break) {
+  return CrossValidateStages(scenes, {grid}, folds, train_only, tie_break);
+}
+
+absl::StatusOr<CvResult> CrossValidateStages(
+    const std::vector<CvScene>& scenes,
+    const std::vector<std::vector<Config>>& stages, int folds,
+    const std::vector<CvScene>& train_only,
+    const std::vector<CvScene>& tie_break) {
   if (folds < 2 || scenes.size() < static_cast<size_t>(folds))
     return absl::InvalidArgumentError(
         absl::StrCat("folds: ", folds, " for ", scenes.size(), " scenes"));
-  if (grid.empty()) return absl::InvalidArgumentError("grid: empty");
-  // Every configuration on every scene, once; the scenes are segmented again
-  // once for each distinct structure part of the grid (none: as given).
-  std::vector<std::vector<SceneScore>> score(grid.size());
-  std::vector<char> done(grid.size(), 0);
-  for (size_t first = 0; first < grid.size(); ++first) {
-    if (done[first]) continue;
-    const Config part = StructurePart(grid[first]);
-    std::vector<CvScene> resegmented;
-    if (!part.empty()) {
-      DISCERN_ASSIGN_OR_RETURN(structure::StructureOptions so,
-                               ApplyStructure(part));
-      for (const std::vector<CvScene>* set : {&scenes, &train_only})
-        for (const CvScene& s : *set) {
-          DISCERN_ASSIGN_OR_RETURN(CvScene r, Reprepare(s, so));
-          resegmented.push_back(std::move(r));
-        }
-    }
-    for (size_t c = first; c < grid.size(); ++c) {
-      if (done[c] || StructurePart(grid[c]) != part) continue;
-      done[c] = 1;
-      DISCERN_ASSIGN_OR_RETURN(objects::ObjectOptions o, Apply(grid[c]));
-      size_t i = 0;
-      for (const std::vector<CvScene>* set : {&scenes, &train_only})
-        for (const CvScene& s : *set) {
-          DISCERN_ASSIGN_OR_RETURN(SceneScore sc,
-                                   Score(part.empty() ? s : resegmented[i], o));
-          score[c].push_back(sc);
-          ++i;
-        }
-    }
+  if (stages.empty()) return absl::InvalidArgumentError("grid: no stage");
+  for (const std::vector<Config>& grid : stages)
+    if (grid.empty()) return absl::InvalidArgumentError("grid: empty stage");
+  Scorer scorer(scenes, train_only, tie_break);
+  // The first stage's configurations are scored grouped by their structure
+  // part, so that each set of scenes is segmented again once.
+  std::vector<std::string> parts;
+  for (const Config& c : stages[0]) {
+    const std::string p = ConfigName(StructurePart(c));
+    if (std::find(parts.begin(), parts.end(), p) == parts.end())
+      parts.push_back(p);
   }
-  const size_t all_scenes = scenes.size() + train_only.size();
+  for (const std::string& p : parts)
+    for (const Config& c : stages[0])
+      if (ConfigName(StructurePart(c)) == p)
+        DISCERN_RETURN_IF_ERROR(scorer.Selection(c).status());
   // Stratified folds: the i-th scene of a category goes to fold i mod k.
   // train_only scenes are in no fold (-1).
-  std::vector<int> fold(all_scenes, -1);
+  std::vector<int> fold(scenes.size() + train_only.size(), -1);
   std::map<std::string, int> seen;
   for (size_t i = 0; i < scenes.size(); ++i)
     fold[i] = seen[scenes[i].category]++ % folds;
-  auto best_on = [&](auto in_set) {
-    size_t best = 0;
-    double best_value = -1;
-    for (size_t c = 0; c < grid.size(); ++c) {
-      double v = 0;
-      int n = 0;
-      for (size_t i = 0; i < all_scenes; ++i) {
-        if (!in_set(i)) continue;
-        v += score[c][i].Objective();
-        ++n;
-      }
-      v /= std::max(1, n);
-      if (v > best_value + 1e-12) {  // ties keep the earlier configuration
-        best_value = v;
-        best = c;
-      }
+  // Each stage's choice on the selection scenes `in_set` says, the later
+  // stages' grids applied over the earlier ones' choice.
+  auto choose = [&](auto in_set) -> absl::StatusOr<Config> {
+    Config chosen;
+    for (const std::vector<Config>& stage : stages) {
+      std::vector<Config> grid;
+      for (const Config& c : stage) grid.push_back(Merge(chosen, c));
+      DISCERN_ASSIGN_OR_RETURN(const size_t best, BestOn(scorer, grid, in_set));
+      chosen = grid[best];
     }
-    return best;
+    return chosen;
   };
   CvResult out;
   out.folds = folds;
   std::vector<const SceneScore*> held(scenes.size());
   for (int f = 0; f < folds; ++f) {
-    const size_t c = best_on([&](size_t i) { return fold[i] != f; });
-    out.chosen.push_back(grid[c]);
+    DISCERN_ASSIGN_OR_RETURN(Config c,
+                             choose([&](size_t i) { return fold[i] != f; }));
+    DISCERN_ASSIGN_OR_RETURN(const std::vector<SceneScore>* s,
+                             scorer.Selection(c));
+    out.chosen.push_back(std::move(c));
     for (size_t i = 0; i < scenes.size(); ++i)
-      if (fold[i] == f) held[i] = &score[c][i];
+      if (fold[i] == f) held[i] = &(*s)[i];
   }
   out.held_out = Pool(held);
   std::map<std::string, std::vector<const SceneScore*>> by_cat;
   for (size_t i = 0; i < scenes.size(); ++i)
     by_cat[scenes[i].category].push_back(held[i]);
   for (const auto& [cat, v] : by_cat) out.held_out_by_category[cat] = Pool(v);
-  const size_t all = best_on([](size_t) { return true; });
-  out.chosen_on_all = grid[all];
+  DISCERN_ASSIGN_OR_RETURN(out.chosen_on_all,
+                           choose([](size_t) { return true; }));
+  DISCERN_ASSIGN_OR_RETURN(const std::vector<SceneScore>* all,
+                           scorer.Selection(out.chosen_on_all));
   std::vector<const SceneScore*> in_sample;
-  for (size_t i = 0; i < scenes.size(); ++i)
-    in_sample.push_back(&score[all][i]);
+  for (size_t i = 0; i < scenes.size(); ++i) in_sample.push_back(&(*all)[i]);
   out.in_sample = Pool(in_sample);
   std::vector<SceneScore> default_scores;
   for (const CvScene& s : scenes) {

@@ -115,11 +115,32 @@ struct CvResult {
 // `train_only` scenes (synthetic clutter: the learn set has none) are in
 // every fold's selection set and never held out, so that the choice also has
 // to hold in clutter; the figures reported for clutter come from other seeds.
-// Configurations with "structure." entries segment the scenes again
-// (Reprepare); the scenes must then come from structure discovery.
+// `tie_break` scenes decide only between configurations whose selection
+// objective ties (options the selection scenes cannot judge), and only by a
+// gain over the first of them larger than two standard errors of the paired
+// per-scene differences; they are never held out either. Configurations with
+// "structure." entries segment the scenes again (Reprepare); the scenes must
+// then come from structure discovery.
 absl::StatusOr<CvResult> CrossValidate(
     const std::vector<CvScene>& scenes, const std::vector<Config>& grid,
-    int folds, const std::vector<CvScene>& train_only = {});
+    int folds, const std::vector<CvScene>& train_only = {},
+    const std::vector<CvScene>& tie_break = {});
+
+// Staged grids: each stage's grid is applied over the configuration the
+// earlier stages chose (its entries in place of theirs), and chosen from the
+// same way, for every fold on that fold's selection scenes. A stage of
+// options that the first stage's choice does not depend on costs its own
+// size, not a product with the first.
+absl::StatusOr<CvResult> CrossValidateStages(
+    const std::vector<CvScene>& scenes,
+    const std::vector<std::vector<Config>>& stages, int folds,
+    const std::vector<CvScene>& train_only = {},
+    const std::vector<CvScene>& tie_break = {});
+// "a=1,2;b=3|c=4,5" -> one grid per stage (ParseGrid's syntax each).
+absl::StatusOr<std::vector<std::vector<Config>>> ParseStages(
+    const std::string& spec);
+// `base` with the entries of `over` in place of its own (or after them).
+Config Merge(const Config& base, const Config& over);
 
 std::string FormatPooled(const std::string& label, const Pooled& p);
 

@@ -9,8 +9,11 @@
 // (one command line)
 //   objects_cv --clutter=30 --simple=30 --misses --train-clutter=20
 // (--misses: also how each synthetic object is found or missed;
-// --train-clutter=N: N synthetic clutter scenes of other seeds join every
-// fold's selection set, never its held-out scenes)
+// --train-clutter=N: N synthetic clutter scenes of seeds 1001 on join every
+// fold's selection set, never its held-out scenes; --tie-clutter=N (60): N
+// such scenes decide only between configurations the learn folds score the
+// same; --seed=S: the reported synthetic scenes are seeds S.., 1 on by
+// default; a grid "A|B" chooses from B over A's choice, fold by fold)
 
 #include <cstdlib>
 #include <iostream>
@@ -110,18 +113,31 @@ int main(int argc, char** argv) {
   // The grid the shipped defaults were chosen from (docs/objects.md). Ties
   // keep the first configuration, and each axis lists its previous default
   // first, so that a tie changes nothing.
+  // Later stages ('|') are applied over the earlier ones' choice: the
+  // joining rules' probes and continuity and an object's largest size, then
+  // the supports' footprints, options that the learn set mostly scores the
+  // same (their ties go to --tie-clutter's scenes).
   std::string grid_spec =
       "structure.diversity_iou=0.5,0.4,0.3,0.2;"
       "min_convexity=0,-0.05,-0.1;segment_min_above=0.35,0.5;"
       "above_min_m=0.006,0.008;keep_no_depth=1,2;support_band_cells=3,2;"
-      "split_jump=0,0.05,0.08,0.12";
+      "split_jump=0,0.05,0.08,0.12|"
+      "probe_cells=4,3,2;max_relative_jump=0.03,0.05;"
+      "object_max_extent_m=0.6,0.4|"
+      "flat_normal_deg=45,30,60;second_support=1,0";
   Segmenter segmenter = Segmenter::kStructureDiscovery;
   std::string dump;
   int clutter = 0, simple = 0;  // synthetic scenes, scored with the choice
   // Synthetic clutter scenes in every fold's selection set (seeds from
   // kTrainSeed on, apart from the reported scenes' 1..clutter).
   int train_clutter = 0;
+  // Synthetic clutter scenes that decide only between configurations the
+  // learn set scores the same (the same seeds as --train-clutter's); the
+  // shipped defaults were chosen with 60.
+  int tie_clutter = 60;
   constexpr int kTrainSeed = 1001;
+  // The reported synthetic scenes' first seed (--seed=S: seeds S..S+N-1).
+  int first_seed = 1;
   bool misses = false;  // --misses: how each synthetic object fares
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -133,6 +149,10 @@ int main(int argc, char** argv) {
       clutter = std::atoi(a.c_str() + 10);
     } else if (a.rfind("--train-clutter=", 0) == 0) {
       train_clutter = std::atoi(a.c_str() + 16);
+    } else if (a.rfind("--tie-clutter=", 0) == 0) {
+      tie_clutter = std::atoi(a.c_str() + 14);
+    } else if (a.rfind("--seed=", 0) == 0) {
+      first_seed = std::atoi(a.c_str() + 7);
     } else if (a.rfind("--simple=", 0) == 0) {
       simple = std::atoi(a.c_str() + 9);
     } else if (a == "--misses") {
@@ -153,9 +173,18 @@ int main(int argc, char** argv) {
     std::cerr << "objects_cv: set DISCERN_DATA_DIR (../shared/data)\n";
     return 2;
   }
-  absl::StatusOr<std::vector<Config>> grid = ParseGrid(grid_spec);
-  if (!grid.ok()) {
-    std::cerr << grid.status() << "\n";
+  absl::StatusOr<std::vector<std::vector<Config>>> stages =
+      ParseStages(grid_spec);
+  if (!stages.ok()) {
+    std::cerr << stages.status() << "\n";
+    return 2;
+  }
+  if (first_seed < 1 ||
+      (first_seed < kTrainSeed + std::max(train_clutter, tie_clutter) &&
+       first_seed + clutter > kTrainSeed)) {
+    std::cerr << "objects_cv: --seed: the reported scenes must not share "
+                 "seeds with the selection scenes (from "
+              << kTrainSeed << ")\n";
     return 2;
   }
   absl::StatusOr<std::vector<CvScene>> scenes =
@@ -164,21 +193,32 @@ int main(int argc, char** argv) {
     std::cerr << scenes.status() << "\n";
     return 1;
   }
-  std::vector<CvScene> train_only;
-  for (int i = 0; i < train_clutter; ++i) {
-    absl::StatusOr<discern::synth::SyntheticScene> sc =
-        discern::synth::GenerateClutterScene(
-            {.seed = static_cast<uint64_t>(kTrainSeed + i)});
-    if (!sc.ok()) continue;
-    absl::StatusOr<CvScene> prepared =
-        Prepare("train_clutter_" + std::to_string(kTrainSeed + i), "clutter",
-                std::move(sc->frame), sc->instance_labels, segmenter);
-    if (prepared.ok()) train_only.push_back(*std::move(prepared));
-  }
+  // Synthetic clutter scenes of seeds kTrainSeed.., apart from the reported
+  // scenes' 1..clutter.
+  auto selection_clutter = [&](int count) {
+    std::vector<CvScene> out;
+    for (int i = 0; i < count; ++i) {
+      absl::StatusOr<discern::synth::SyntheticScene> sc =
+          discern::synth::GenerateClutterScene(
+              {.seed = static_cast<uint64_t>(kTrainSeed + i)});
+      if (!sc.ok()) continue;
+      absl::StatusOr<CvScene> prepared =
+          Prepare("train_clutter_" + std::to_string(kTrainSeed + i), "clutter",
+                  std::move(sc->frame), sc->instance_labels, segmenter);
+      if (prepared.ok()) out.push_back(*std::move(prepared));
+    }
+    return out;
+  };
+  const std::vector<CvScene> train_only = selection_clutter(train_clutter);
+  const std::vector<CvScene> tie_break = selection_clutter(tie_clutter);
   std::cout << scenes->size() << " scenes (+" << train_only.size()
-            << " synthetic clutter scenes in every selection set), "
-            << grid->size() << " configurations, " << folds << " folds\n";
-  absl::StatusOr<CvResult> r = CrossValidate(*scenes, *grid, folds, train_only);
+            << " synthetic clutter scenes in every selection set, "
+            << tie_break.size() << " to break its ties), configurations";
+  for (size_t i = 0; i < stages->size(); ++i)
+    std::cout << (i == 0 ? " " : " then ") << (*stages)[i].size();
+  std::cout << ", " << folds << " folds\n";
+  absl::StatusOr<CvResult> r =
+      CrossValidateStages(*scenes, *stages, folds, train_only, tie_break);
   if (!r.ok()) {
     std::cerr << r.status() << "\n";
     return 1;
@@ -207,7 +247,7 @@ int main(int argc, char** argv) {
        {std::pair{simple, false}, std::pair{clutter, true}}) {
     std::vector<CvScene> synth_scenes;
     Misses missed;
-    for (int i = 1; i <= count; ++i) {
+    for (int i = first_seed; i < first_seed + count; ++i) {
       absl::StatusOr<discern::synth::SyntheticScene> sc =
           is_clutter ? discern::synth::GenerateClutterScene(
                            {.seed = static_cast<uint64_t>(i)})

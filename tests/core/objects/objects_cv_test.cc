@@ -3,9 +3,12 @@
 // the options are chosen on four folds and scored on the fifth, so that the
 // figures asserted here are not figures of options tuned on the same scenes.
 
+#include <cmath>
 #include <iostream>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/status_macros.h"
+#include "core/synth/clutter_generator.h"
 #include "core/synth/scene_generator.h"
 #include "gtest/gtest.h"
 #include "tests/core/objects/object_cv.h"
@@ -77,6 +80,110 @@ TEST(ObjectsCrossValidation, StructureAxesSegmentTheScenesAgain) {
   EXPECT_DOUBLE_EQ(r.held_out.boundary_f, want.boundary_f);
   // The scenes as given (colour and range) score otherwise.
   EXPECT_NE(r.defaults.boundary_f, want.boundary_f);
+}
+
+// Tie-break scenes decide only between configurations that tie on the
+// selection scenes: the choice on all scenes is the best selection objective,
+// then, among the tied, the first listed unless another beats it on the
+// tie-break scenes by more than two standard errors.
+TEST(ObjectsCrossValidation, TieBreakScenesDecideOnlyBetweenTiedChoices) {
+  auto prepare = [](bool clutter, uint64_t seed) -> absl::StatusOr<CvScene> {
+    absl::StatusOr<synth::SyntheticScene> sc =
+        clutter ? synth::GenerateClutterScene({.seed = seed})
+                : synth::GenerateScene({.seed = seed});
+    if (!sc.ok()) return sc.status();
+    return Prepare(absl::StrCat(clutter ? "clutter_" : "synthetic_", seed),
+                   clutter ? "clutter" : "synthetic", sc->frame,
+                   sc->instance_labels, Segmenter::kStructureDiscovery);
+  };
+  std::vector<CvScene> selection, tie_break;
+  for (uint64_t seed = 1; seed <= 4; ++seed) {
+    ASSERT_OK_AND_ASSIGN(CvScene s, prepare(false, seed));
+    selection.push_back(std::move(s));
+  }
+  for (uint64_t seed = 1001; seed <= 1012; ++seed) {
+    ASSERT_OK_AND_ASSIGN(CvScene s, prepare(true, seed));
+    tie_break.push_back(std::move(s));
+  }
+  // min_convexity 2 joins nothing (the selection scenes score it lower); the
+  // simple scenes have no second surface, so second_support ties on them,
+  // and clutter's objects on a second surface decide it.
+  ASSERT_OK_AND_ASSIGN(std::vector<Config> grid,
+                       ParseGrid("min_convexity=2,0;second_support=0,1"));
+  auto objectives =
+      [&](const std::vector<CvScene>& set,
+          const Config& c) -> absl::StatusOr<std::vector<double>> {
+    DISCERN_ASSIGN_OR_RETURN(objects::ObjectOptions o, Apply(c));
+    std::vector<double> out;
+    for (const CvScene& s : set) {
+      DISCERN_ASSIGN_OR_RETURN(SceneScore sc, Score(s, o));
+      out.push_back(sc.Objective());
+    }
+    return out;
+  };
+  auto mean = [](const std::vector<double>& v) {
+    double sum = 0;
+    for (double x : v) sum += x;
+    return sum / v.size();
+  };
+  std::vector<double> selection_mean;
+  std::vector<std::vector<double>> tie;
+  for (const Config& c : grid) {
+    ASSERT_OK_AND_ASSIGN(std::vector<double> v, objectives(selection, c));
+    ASSERT_OK_AND_ASSIGN(std::vector<double> t, objectives(tie_break, c));
+    selection_mean.push_back(mean(v));
+    tie.push_back(std::move(t));
+  }
+  size_t first_tied = 0;
+  for (size_t c = 1; c < grid.size(); ++c)
+    if (selection_mean[c] > selection_mean[first_tied] + 1e-12) first_tied = c;
+  // A tied configuration replaces the first by a paired per-scene gain of
+  // more than two standard errors.
+  size_t want = first_tied;
+  double want_gain = 0;
+  for (size_t c = first_tied + 1; c < grid.size(); ++c) {
+    if (std::abs(selection_mean[c] - selection_mean[first_tied]) > 1e-12)
+      continue;
+    std::vector<double> d;
+    for (size_t i = 0; i < tie[c].size(); ++i)
+      d.push_back(tie[c][i] - tie[first_tied][i]);
+    const double m = mean(d);
+    double var = 0;
+    for (double x : d) var += (x - m) * (x - m);
+    const double se = std::sqrt(var / (d.size() - 1) / d.size());
+    if (m > 2 * se && m > want_gain) {
+      want_gain = m;
+      want = c;
+    }
+  }
+  // The case the test is about: the best configurations tie on the selection
+  // scenes, and the tie-break scenes pick one other than the first of them.
+  ASSERT_NE(want, first_tied);
+  ASSERT_OK_AND_ASSIGN(CvResult with,
+                       CrossValidate(selection, grid, 2, {}, tie_break));
+  EXPECT_EQ(ConfigName(with.chosen_on_all), ConfigName(grid[want]));
+  ASSERT_OK_AND_ASSIGN(CvResult without, CrossValidate(selection, grid, 2));
+  EXPECT_EQ(ConfigName(without.chosen_on_all), ConfigName(grid[first_tied]));
+  // The same grid in two stages, the second over the first's choice, chooses
+  // the same.
+  ASSERT_OK_AND_ASSIGN(std::vector<std::vector<Config>> stages,
+                       ParseStages("min_convexity=2,0|second_support=0,1"));
+  ASSERT_EQ(stages.size(), 2u);
+  ASSERT_OK_AND_ASSIGN(CvResult staged, CrossValidateStages(selection, stages,
+                                                            2, {}, tie_break));
+  EXPECT_EQ(ConfigName(staged.chosen_on_all), ConfigName(grid[want]));
+  EXPECT_DOUBLE_EQ(staged.held_out.overlap_f, with.held_out.overlap_f);
+  // Tie-break scenes that cannot tell the tied configurations apart (the
+  // selection scenes themselves) leave the first.
+  ASSERT_OK_AND_ASSIGN(CvResult same,
+                       CrossValidate(selection, grid, 2, {}, selection));
+  EXPECT_EQ(ConfigName(same.chosen_on_all), ConfigName(grid[first_tied]));
+}
+
+TEST(ObjectsCrossValidation, MergeOverridesAndAppends) {
+  EXPECT_EQ(ConfigName(Merge({{"a", 1}, {"b", 2}}, {{"b", 3}, {"c", 4}})),
+            "a=1,b=3,c=4");
+  EXPECT_FALSE(ParseStages("min_convexity=0|no_such_option=1").ok());
 }
 
 TEST(ObjectsCrossValidation, UnknownStructureOptionInTheGridIsNamed) {
