@@ -210,8 +210,9 @@ def quality_details(qdir):
     cv_rows, chosen = parse_objects_cv((qdir / "objects_cv.txt").read_text())
     out += ["### Structure discovery's object segmentation, mOSD learn set, held-out folds", "",
             "5-fold cross-validation, folds stratified by category; each fold's options are chosen on the other four "
-            "and scored on it (docs/objects.md). The synthetic rows use the options chosen on all 45 scenes (the "
-            "defaults) and are never tuned on.", "",
+            "and scored on it (docs/objects.md); where configurations tie on the learn folds, 60 synthetic clutter "
+            "scenes of other seeds (1001-1060) decide. The synthetic rows use the options chosen on all 45 scenes "
+            "(the defaults) and are never tuned on.", "",
             "```", "DISCERN_DATA_DIR=../shared/data build/tests/core/objects/objects_cv --simple=30 --clutter=30", "```",
             "",
             "| set | scenes | objects | overlap P / R / F | boundary P / R / F | %75 | found (mask) | recall@5 objects |"
