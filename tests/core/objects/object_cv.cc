@@ -387,13 +387,14 @@ absl::StatusOr<std::vector<std::vector<Config>>> ParseStages(
 
 Config Merge(const Config& base, const Config& over) {
   Config out = base;
-  for (const auto& [k, v] : over) {
-    auto it = std::find_if(out.begin(), out.end(),
-                           [&](const auto& e) { return e.first == k; });
+  for (const auto& entry : over) {
+    auto it = std::find_if(out.begin(), out.end(), [&](const auto& e) {
+      return e.first == entry.first;
+    });
     if (it != out.end()) {
-      it->second = v;
+      it->second = entry.second;
     } else {
-      out.emplace_back(k, v);
+      out.push_back(entry);
     }
   }
   return out;
