@@ -253,7 +253,7 @@ Pooled Pool(const std::vector<const SceneScore*>& scores) {
 namespace {
 
 // Scores of configurations on the selection scenes (the scenes, then the
-// train-only ones) and mean objectives on the tie-break scenes, each computed
+// train-only ones) and their objectives on the tie-break scenes, each computed
 // once. Scenes are segmented again for a configuration's "structure." part;
 // one such set is kept per kind at a time, since the frames and structures of
 // a hundred scenes take about a gigabyte.
