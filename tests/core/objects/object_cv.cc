@@ -7,6 +7,7 @@
 #include <numeric>
 #include <string_view>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -355,12 +356,14 @@ absl::StatusOr<size_t> BestOn(Scorer& scorer, const std::vector<Config>& grid,
   for (size_t c = 0; c < best; ++c)  // the first of those that tie
     if (std::abs(value[c] - value[best]) <= kTieTolerance) best = c;
   if (!scorer.HasTieBreak()) return best;
-  DISCERN_ASSIGN_OR_RETURN(const std::vector<double>* first,
-                           scorer.TieObjectives(grid[best]));
+  const std::vector<double>* first = nullptr;  // scored once a tie appears
   size_t chosen = best;
   double chosen_gain = 0;
   for (size_t c = best + 1; c < grid.size(); ++c) {
     if (std::abs(value[c] - value[best]) > kTieTolerance) continue;
+    if (first == nullptr) {
+      DISCERN_ASSIGN_OR_RETURN(first, scorer.TieObjectives(grid[best]));
+    }
     DISCERN_ASSIGN_OR_RETURN(const std::vector<double>* other,
                              scorer.TieObjectives(grid[c]));
     const double gain = SignificantGain(*other, *first);
@@ -378,6 +381,9 @@ absl::StatusOr<std::vector<std::vector<Config>>> ParseStages(
     const std::string& spec) {
   std::vector<std::vector<Config>> stages;
   for (absl::string_view stage : absl::StrSplit(spec, '|')) {
+    if (absl::StripAsciiWhitespace(stage).empty())
+      return absl::InvalidArgumentError(
+          absl::StrCat("grid: \"", spec, "\" has an empty stage"));
     DISCERN_ASSIGN_OR_RETURN(std::vector<Config> grid,
                              ParseGrid(std::string(stage)));
     stages.push_back(std::move(grid));

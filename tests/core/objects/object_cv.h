@@ -11,7 +11,8 @@
 // defaults should be; its score on those scenes is in-sample and not a result.
 //
 //   objects_cv [--folds=5] [--pipeline=structure_discovery|tabletop|hough]
-//              [--grid="min_convexity=-0.1,0,0.1;above_min_m=0.008,0.012"]
+//              [--grid="min_convexity=-0.1,0,0.1;above_min_m=0.008|probe_cells=4,2"]
+//              [--tie-clutter=60] [--train-clutter=0] [--seed=1]
 //
 // A grid axis named "structure.<name>" is an option of structure discovery
 // (structure::ListStructureOptions): every scene is segmented again for each
@@ -128,15 +129,16 @@ absl::StatusOr<CvResult> CrossValidate(
 
 // Staged grids: each stage's grid is applied over the configuration the
 // earlier stages chose (its entries in place of theirs), and chosen from the
-// same way, for every fold on that fold's selection scenes. A stage of
-// options that the first stage's choice does not depend on costs its own
-// size, not a product with the first.
+// same way, for every fold on that fold's selection scenes: a later stage
+// costs at most (folds + 1) times its own size, not a product with the
+// earlier stages.
 absl::StatusOr<CvResult> CrossValidateStages(
     const std::vector<CvScene>& scenes,
     const std::vector<std::vector<Config>>& stages, int folds,
     const std::vector<CvScene>& train_only = {},
     const std::vector<CvScene>& tie_break = {});
-// "a=1,2;b=3|c=4,5" -> one grid per stage (ParseGrid's syntax each).
+// "a=1,2;b=3|c=4,5" -> one grid per stage (ParseGrid's syntax each; an empty
+// stage is kInvalidArgument).
 absl::StatusOr<std::vector<std::vector<Config>>> ParseStages(
     const std::string& spec);
 // `base` with the entries of `over` in place of its own (or after them).

@@ -118,10 +118,10 @@ int main(int argc, char** argv) {
   // the supports' footprints, options that the learn set mostly scores the
   // same (their ties go to --tie-clutter's scenes).
   std::string grid_spec =
-      "structure.diversity_iou=0.5,0.4,0.3,0.2;"
+      "structure.diversity_iou=0.3,0.5,0.4,0.2;"
       "min_convexity=0,-0.05,-0.1;segment_min_above=0.35,0.5;"
       "above_min_m=0.006,0.008;keep_no_depth=1,2;support_band_cells=3,2;"
-      "split_jump=0,0.05,0.08,0.12|"
+      "split_jump=0.08,0,0.05,0.12|"
       "probe_cells=4,3,2;max_relative_jump=0.03,0.05;"
       "object_max_extent_m=0.6,0.4|"
       "flat_normal_deg=45,30,60;second_support=1,0";
@@ -179,9 +179,10 @@ int main(int argc, char** argv) {
     std::cerr << stages.status() << "\n";
     return 2;
   }
-  if (first_seed < 1 ||
-      (first_seed < kTrainSeed + std::max(train_clutter, tie_clutter) &&
-       first_seed + clutter > kTrainSeed)) {
+  const int selection_clutter_count = std::max(train_clutter, tie_clutter);
+  if (first_seed < 1 || (selection_clutter_count > 0 &&
+                         first_seed < kTrainSeed + selection_clutter_count &&
+                         first_seed + clutter > kTrainSeed)) {
     std::cerr << "objects_cv: --seed: the reported scenes must not share "
                  "seeds with the selection scenes (from "
               << kTrainSeed << ")\n";

@@ -184,6 +184,8 @@ TEST(ObjectsCrossValidation, MergeOverridesAndAppends) {
   EXPECT_EQ(ConfigName(Merge({{"a", 1}, {"b", 2}}, {{"b", 3}, {"c", 4}})),
             "a=1,b=3,c=4");
   EXPECT_FALSE(ParseStages("min_convexity=0|no_such_option=1").ok());
+  EXPECT_FALSE(ParseStages("min_convexity=0|").ok());
+  EXPECT_FALSE(ParseStages("min_convexity=0||probe_cells=2").ok());
 }
 
 TEST(ObjectsCrossValidation, UnknownStructureOptionInTheGridIsNamed) {
