@@ -8,9 +8,10 @@
 // and join (the objects stage, six calls a frame, took 8-10 % less so;
 // docs/performance.md). Hand-overs go through one mutex and condition
 // variables, so ThreadSanitizer sees every one: queueing a call publishes what
-// the caller wrote before, a helper's finish publishes what it wrote. The caller's CancelToken (core/common/cancel.h) is installed on the
-// helpers for the call, so the inner loops of a task see a cancel or a
-// deadline as the caller would. Calls may nest (a task may call ParallelFor)
+// the caller wrote before, a helper's finish publishes what it wrote. The
+// caller's CancelToken (core/common/cancel.h) is installed on the helpers for
+// the call, so the inner loops of a task see a cancel or a deadline as the
+// caller would. Calls may nest (a task may call ParallelFor)
 // and may come from many threads at once (the server's streams): a caller
 // never waits for a helper that has not started, so every call finishes with
 // or without help.

@@ -430,9 +430,9 @@ struct Footprint {
     if (margin > 0.0) return cv::pointPolygonTest(hull, q, true) >= margin;
     // Two shortcuts that give the edge test's answer: clearly outside the
     // bounding box (by 1 mm, far beyond the rounding of the sides below),
-    // and inside the inner box. Without them the support stage takes 5-7 %
-    // longer (objects_bench; the first is most of it on clutter frames,
-    // where a second surface's footprint is tested too).
+    // and inside the inner box. Without them the support stage takes about
+    // 4-5 % longer (objects_bench; the first is most of it on clutter
+    // frames, where a second surface's footprint is tested too).
     constexpr float kOut = 1e-3f;
     if (q.x < lo.x - kOut || q.y < lo.y - kOut || q.x > hi.x + kOut ||
         q.y > hi.y + kOut)

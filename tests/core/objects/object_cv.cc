@@ -475,19 +475,16 @@ absl::StatusOr<CvResult> CrossValidateStages(
   for (const auto& [cat, v] : by_cat) out.held_out_by_category[cat] = Pool(v);
   DISCERN_ASSIGN_OR_RETURN(out.chosen_on_all,
                            choose([](size_t) { return true; }));
-  DISCERN_ASSIGN_OR_RETURN(const std::vector<SceneScore>* all,
-                           scorer.Selection(out.chosen_on_all));
-  std::vector<const SceneScore*> in_sample;
-  for (size_t i = 0; i < scenes.size(); ++i) in_sample.push_back(&(*all)[i]);
-  out.in_sample = Pool(in_sample);
-  std::vector<SceneScore> default_scores;
-  for (const CvScene& s : scenes) {
-    DISCERN_ASSIGN_OR_RETURN(SceneScore sc, Score(s, objects::ObjectOptions{}));
-    default_scores.push_back(sc);
-  }
-  std::vector<const SceneScore*> defaults;
-  for (const SceneScore& sc : default_scores) defaults.push_back(&sc);
-  out.defaults = Pool(defaults);
+  // A configuration pooled over the (learn) scenes, train-only ones aside.
+  auto on_scenes = [&](const Config& c) -> absl::StatusOr<Pooled> {
+    DISCERN_ASSIGN_OR_RETURN(const std::vector<SceneScore>* s,
+                             scorer.Selection(c));
+    std::vector<const SceneScore*> ptrs;
+    for (size_t i = 0; i < scenes.size(); ++i) ptrs.push_back(&(*s)[i]);
+    return Pool(ptrs);
+  };
+  DISCERN_ASSIGN_OR_RETURN(out.in_sample, on_scenes(out.chosen_on_all));
+  DISCERN_ASSIGN_OR_RETURN(out.defaults, on_scenes(Config{}));  // as shipped
   return out;
 }
 

@@ -15,6 +15,7 @@
 // same; --seed=S: the reported synthetic scenes are seeds S.., 1 on by
 // default; a grid "A|B" chooses from B over A's choice, fold by fold)
 
+#include <algorithm>
 #include <cstdlib>
 #include <iostream>
 #include <map>
@@ -110,13 +111,12 @@ void CountMisses(const discern::objects_cv::CvScene& s,
 int main(int argc, char** argv) {
   using namespace discern::objects_cv;
   int folds = 5;
-  // The grid the shipped defaults were chosen from (docs/objects.md). Ties
-  // keep the first configuration, and each axis lists its previous default
-  // first, so that a tie changes nothing.
-  // Later stages ('|') are applied over the earlier ones' choice: the
-  // joining rules' probes and continuity and an object's largest size, then
-  // the supports' footprints, options that the learn set mostly scores the
-  // same (their ties go to --tie-clutter's scenes).
+  // The grid the shipped defaults were chosen from (docs/objects.md). Each
+  // axis lists its previous default first, and ties keep the first
+  // configuration unless --tie-clutter's scenes decide. Later stages ('|')
+  // are applied over the earlier ones' choice: the joining rules' probes and
+  // continuity and an object's largest size, then the supports' footprints,
+  // options that the learn set mostly scores the same.
   std::string grid_spec =
       "structure.diversity_iou=0.3,0.5,0.4,0.2;"
       "min_convexity=0,-0.05,-0.1;segment_min_above=0.35,0.5;"
@@ -196,6 +196,8 @@ int main(int argc, char** argv) {
   }
   // Synthetic clutter scenes of seeds kTrainSeed.., apart from the reported
   // scenes' 1..clutter.
+  // Generated and segmented once for both uses: --train-clutter takes the
+  // first train_clutter, --tie-clutter the first tie_clutter.
   auto selection_clutter = [&](int count) {
     std::vector<CvScene> out;
     for (int i = 0; i < count; ++i) {
@@ -210,8 +212,15 @@ int main(int argc, char** argv) {
     }
     return out;
   };
-  const std::vector<CvScene> train_only = selection_clutter(train_clutter);
-  const std::vector<CvScene> tie_break = selection_clutter(tie_clutter);
+  const std::vector<CvScene> selection =
+      selection_clutter(selection_clutter_count);
+  auto first = [&](int count) {
+    return std::vector<CvScene>(
+        selection.begin(),
+        selection.begin() + std::min<size_t>(count, selection.size()));
+  };
+  const std::vector<CvScene> train_only = first(train_clutter);
+  const std::vector<CvScene> tie_break = first(tie_clutter);
   std::cout << scenes->size() << " scenes (+" << train_only.size()
             << " synthetic clutter scenes in every selection set, "
             << tie_break.size() << " to break its ties), configurations";
