@@ -119,6 +119,10 @@ const std::vector<Field>& Fields() {
        "rings of cells on the support next to a part's cells above it that "
        "its object keeps",
        nullptr, &ObjectOptions::support_band_cells},
+      {"color_split_k", 0, 100000, false,
+       "a part's pieces are also cut along colour regions (graph "
+       "segmentation of its cells, this threshold; 0: never)",
+       &ObjectOptions::color_split_k},
       {"keep_no_depth", 0, 2, true,
        "a part's pixels without depth in its object: 0 none, 1 holes, 2 all",
        nullptr, &ObjectOptions::keep_no_depth},
@@ -889,7 +893,8 @@ uint64_t PairKey(int a, int b) {
 // lower unit index is a better-ranked segment.
 // Fills `unit` (per cell, -1 none) and returns each unit's segment.
 std::vector<int> BuildUnits(const Grid& g, const std::vector<char>& part,
-                            const ObjectOptions& o, std::vector<int>& unit) {
+                            const cv::Mat& color, const ObjectOptions& o,
+                            std::vector<int>& unit) {
   const size_t cells = g.point.size();
   unit.assign(cells, -1);
   auto in_part = [&](size_t i) {
@@ -921,24 +926,106 @@ std::vector<int> BuildUnits(const Grid& g, const std::vector<char>& part,
     if (ay > 0) fn(a - g.width);
     if (ay + 1 < g.height) fn(a + g.width);
   };
-  std::vector<int> piece(cells, -1), piece_seg, piece_size, stack;
+  // Colour regions (color_split_k > 0): Felzenszwalb-Huttenlocher on the
+  // part's continuous cells, edges weighted by the distance of the cells'
+  // mean chromaticities; pieces do not cross a region's border.
+  std::vector<int> region;
+  if (o.color_split_k > 0.0 && !color.empty()) {
+    const int c = g.cell;
+    std::vector<Eigen::Vector3f> mean(cells, Eigen::Vector3f::Zero());
+    for (size_t i = 0; i < cells; ++i) {
+      if (!in_part(i)) continue;
+      const int x0 = static_cast<int>(i % g.width) * c;
+      const int y0 = static_cast<int>(i / g.width) * c;
+      Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+      int count = 0;
+      for (int y = y0; y < std::min(y0 + c, color.rows); ++y) {
+        const uint8_t* row = color.ptr<uint8_t>(y);
+        for (int x = x0; x < std::min(x0 + c, color.cols); ++x) {
+          sum += Eigen::Vector3f(row[3 * x], row[3 * x + 1], row[3 * x + 2]);
+          ++count;
+        }
+      }
+      // Chromaticity (each channel over their sum, in 0..255): a surface's
+      // shading does not cut it.
+      if (count > 0) mean[i] = sum * (255.0f / std::max(1.0f, sum.sum()));
+    }
+    // Edges in increasing weight: counting sort on weights quantised to
+    // 1/8 (stable, so the order is the cells' for equal weights).
+    constexpr float kQuantum = 8.0f;
+    constexpr int kBins = 4096;
+    struct Edge {
+      int a, b;
+      uint16_t q;
+    };
+    std::vector<Edge> edges;
+    std::vector<int> bin_start(kBins + 1, 0);
+    for (size_t a = 0; a < cells; ++a) {
+      if (!in_part(a)) continue;
+      const int ax = static_cast<int>(a) % g.width;
+      const int ay = static_cast<int>(a) / g.width;
+      for (const int b :
+           {ax + 1 < g.width ? static_cast<int>(a) + 1 : -1,
+            ay + 1 < g.height ? static_cast<int>(a) + g.width : -1}) {
+        if (b < 0 || !connected(static_cast<int>(a), b)) continue;
+        const int q = std::min(
+            kBins - 1,
+            static_cast<int>((mean[a] - mean[b]).norm() * kQuantum + 0.5f));
+        edges.push_back({static_cast<int>(a), b, static_cast<uint16_t>(q)});
+        ++bin_start[q + 1];
+      }
+    }
+    for (int q = 0; q < kBins; ++q) bin_start[q + 1] += bin_start[q];
+    std::vector<Edge> sorted(edges.size());
+    for (const Edge& e : edges) sorted[bin_start[e.q]++] = e;
+    std::vector<int> parent(cells), size(cells, 1);
+    std::iota(parent.begin(), parent.end(), 0);
+    std::vector<float> internal(cells, 0.0f);
+    auto find = [&](int v) {
+      while (parent[v] != v) v = parent[v] = parent[parent[v]];
+      return v;
+    };
+    const float k = static_cast<float>(o.color_split_k);
+    for (const Edge& e : sorted) {
+      int ra = find(e.a), rb = find(e.b);
+      if (ra == rb) continue;
+      const float w = e.q / kQuantum;
+      if (w >
+          std::min(internal[ra] + k / size[ra], internal[rb] + k / size[rb]))
+        continue;
+      if (ra > rb) std::swap(ra, rb);
+      parent[rb] = ra;
+      size[ra] += size[rb];
+      internal[ra] = w;
+    }
+    region.resize(cells);
+    for (size_t i = 0; i < cells; ++i) region[i] = find(static_cast<int>(i));
+  }
+  // Labels `id` on the cells reachable from `start` through the neighbours
+  // that `joins` accepts and `label` does not hold yet; returns how many.
+  std::vector<int> stack;
+  auto flood = [&](std::vector<int>& label, int start, int id, auto&& joins) {
+    int count = 0;
+    label[start] = id;
+    stack.assign(1, start);
+    while (!stack.empty()) {
+      const int a = stack.back();
+      stack.pop_back();
+      ++count;
+      for_neighbors(a, [&](int b) {
+        if (label[b] >= 0 || !joins(a, b)) return;
+        label[b] = id;
+        stack.push_back(b);
+      });
+    }
+    return count;
+  };
+  std::vector<int> piece(cells, -1), piece_seg, piece_size;
   for (size_t start = 0; start < cells; ++start) {
     if (piece[start] >= 0 || !in_part(start)) continue;
     const int id = static_cast<int>(piece_seg.size());
     piece_seg.push_back(g.seg[start]);
-    piece_size.push_back(0);
-    piece[start] = id;
-    stack.assign(1, static_cast<int>(start));
-    while (!stack.empty()) {
-      const int a = stack.back();
-      stack.pop_back();
-      ++piece_size[id];
-      for_neighbors(a, [&](int b) {
-        if (piece[b] >= 0 || !connected(a, b)) return;
-        piece[b] = id;
-        stack.push_back(b);
-      });
-    }
+    piece_size.push_back(flood(piece, static_cast<int>(start), id, connected));
   }
   // Pieces that no cut separates from another (islands of a segment, apart
   // only where it has no cells above the support) are its largest piece.
@@ -970,16 +1057,56 @@ std::vector<int> BuildUnits(const Grid& g, const std::vector<char>& part,
       piece_size[id] = 0;
     }
   }
-  for (size_t i = 0; i < cells; ++i)
-    if (piece[i] >= 0) piece[i] = merged[piece[i]];
+  if (!region.empty()) {
+    // Each piece comes apart along its colour regions; the regions of its
+    // islands (merged above) go to its largest region.
+    std::vector<int> sub(cells, -1), sub_piece, sub_size, sub_island;
+    for (size_t start = 0; start < cells; ++start) {
+      if (piece[start] < 0 || sub[start] >= 0) continue;
+      const int id = static_cast<int>(sub_piece.size());
+      sub_piece.push_back(merged[piece[start]]);
+      sub_island.push_back(merged[piece[start]] != piece[start]);
+      sub_size.push_back(
+          flood(sub, static_cast<int>(start), id, [&](int a, int b) {
+            return piece[b] == piece[a] && region[a] == region[b] &&
+                   connected(a, b);
+          }));
+    }
+    const int subs = static_cast<int>(sub_piece.size());
+    std::vector<int> main_sub(pieces, -1);
+    for (int id = 0; id < subs; ++id) {
+      if (sub_island[id]) continue;
+      int& l = main_sub[sub_piece[id]];
+      if (l < 0 || sub_size[id] > sub_size[l]) l = id;
+    }
+    std::vector<int> to(subs);
+    for (int id = 0; id < subs; ++id) {
+      to[id] = sub_island[id] ? main_sub[sub_piece[id]] : id;
+      if (to[id] != id) {
+        sub_size[to[id]] += sub_size[id];
+        sub_size[id] = 0;
+      }
+    }
+    std::vector<int> sub_seg(subs);
+    for (int id = 0; id < subs; ++id) sub_seg[id] = piece_seg[sub_piece[id]];
+    for (size_t i = 0; i < cells; ++i)
+      if (sub[i] >= 0) piece[i] = to[sub[i]];
+    piece_seg.swap(sub_seg);
+    piece_size.swap(sub_size);
+    merged.swap(to);
+  } else {
+    for (size_t i = 0; i < cells; ++i)
+      if (piece[i] >= 0) piece[i] = merged[piece[i]];
+  }
+  const int final_pieces = static_cast<int>(piece_seg.size());
   std::vector<int> order;
-  for (int id = 0; id < pieces; ++id)
+  for (int id = 0; id < final_pieces; ++id)
     if (merged[id] == id) order.push_back(id);
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
     if (piece_seg[a] != piece_seg[b]) return piece_seg[a] < piece_seg[b];
     return piece_size[a] > piece_size[b];
   });
-  std::vector<int> unit_of_piece(pieces, -1);
+  std::vector<int> unit_of_piece(final_pieces, -1);
   for (int u = 0; u < static_cast<int>(order.size()); ++u) {
     unit_of_piece[order[u]] = u;
     seg_of.push_back(piece_seg[order[u]]);
@@ -1101,7 +1228,8 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   // The units the joining rules work on (BuildUnits): each part, or its
   // pieces. main_unit is a segment's largest piece.
   std::vector<int> cell_unit;
-  const std::vector<int> seg_of = BuildUnits(g, part, options, cell_unit);
+  const std::vector<int> seg_of =
+      BuildUnits(g, part, frame.color, options, cell_unit);
   const int units = static_cast<int>(seg_of.size());
   const bool split = units > 0 && options.split_jump > 0.0;
   std::vector<int> main_unit(n, -1);

@@ -119,6 +119,11 @@ struct ObjectOptions {
   // (fragment_max_pixels) that no rule joins to another stays with its
   // segment's largest piece.
   double split_jump = 0.08;
+  // With split_jump > 0, pieces are also cut along colour regions: a
+  // Felzenszwalb-Huttenlocher segmentation of the part's continuous cells by
+  // their mean colour distance, with this threshold k (0: never). The joining
+  // rules put the regions of one object back at convex or flat edges.
+  double color_split_k = 0.0;
   // A part with fewer pixels than this is a fragment: it joins the neighbour
   // it shares the most continuous contact with, whatever the edge.
   int fragment_max_pixels = 1500;

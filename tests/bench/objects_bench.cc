@@ -4,6 +4,8 @@
 //                           sub-stage medians as counters; split:0 is the
 //                           same without the cut of parts at depth jumps
 //                           (split_jump 0), the reference for its cost;
+//   BM_ObjectsColour_*      the same with the opt-in colour regions
+//                           (color_split_k 2000), for their cost;
 //   BM_Structure_* and      structure discovery alone and followed by
 //   BM_StructureObjects_*   SegmentObjects, in the same process, so that the
 //                           difference of their medians is the added cost per
@@ -75,13 +77,15 @@ const std::vector<Item>& Mosd() {
   return *items;
 }
 
-void RunObjects(benchmark::State& state, const std::vector<Item>& items) {
+void RunObjects(benchmark::State& state, const std::vector<Item>& items,
+                double color_split_k = 0.0) {
   if (items.empty()) {
     state.SkipWithError("no frames (set DISCERN_DATA_DIR for mOSD)");
     return;
   }
   objects::ObjectOptions options;
   if (state.range(0) == 0) options.split_jump = 0.0;
+  options.color_split_k = color_split_k;
   std::map<std::string, std::vector<double>> stage_ms;
   size_t i = 0;
   for (auto _ : state) {
@@ -135,6 +139,13 @@ void RunStructure(benchmark::State& state, const std::vector<Item>& items,
 void BM_Objects_Mosd(benchmark::State& s) { RunObjects(s, Mosd()); }
 void BM_Objects_Synthetic(benchmark::State& s) { RunObjects(s, Synthetic()); }
 void BM_Objects_Clutter(benchmark::State& s) { RunObjects(s, Clutter()); }
+// The same with the opt-in colour regions (color_split_k 2000).
+void BM_ObjectsColour_Mosd(benchmark::State& s) {
+  RunObjects(s, Mosd(), 2000.0);
+}
+void BM_ObjectsColour_Clutter(benchmark::State& s) {
+  RunObjects(s, Clutter(), 2000.0);
+}
 void BM_Structure_Mosd(benchmark::State& s) { RunStructure(s, Mosd(), false); }
 void BM_StructureObjects_Mosd(benchmark::State& s) {
   RunStructure(s, Mosd(), true);
@@ -162,6 +173,16 @@ BENCHMARK(BM_Objects_Clutter)
     ->ArgName("split")
     ->Arg(1)
     ->Arg(0)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_ObjectsColour_Mosd)
+    ->ArgName("split")
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_ObjectsColour_Clutter)
+    ->ArgName("split")
+    ->Arg(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK(BM_Structure_Mosd)

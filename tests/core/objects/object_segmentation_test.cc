@@ -11,6 +11,7 @@
 
 #include "Eigen/Geometry"
 #include "absl/strings/str_cat.h"
+#include "core/common/status_macros.h"
 #include "core/synth/clutter_generator.h"
 #include "core/synth/scene_generator.h"
 #include "gmock/gmock.h"
@@ -235,6 +236,58 @@ TEST(ObjectSegmentationTest, StackedBoxesStayApart) {
   EXPECT_EQ(apart, stacked);
 }
 
+// Pairs of ground-truth objects (labels >= 2) that touch along at least 30
+// 4-neighbour pixel pairs, each object of at least 1500 pixels.
+std::vector<std::pair<int, int>> TouchingPairs(const cv::Mat& truth) {
+  std::map<std::pair<int, int>, int> touching;
+  for (int y = 0; y + 1 < truth.rows; ++y)
+    for (int x = 0; x + 1 < truth.cols; ++x) {
+      const int a = truth.at<int32_t>(y, x);
+      for (const int b :
+           {truth.at<int32_t>(y, x + 1), truth.at<int32_t>(y + 1, x)})
+        if (a >= 2 && b >= 2 && a != b)
+          ++touching[{std::min(a, b), std::max(a, b)}];
+    }
+  std::vector<std::pair<int, int>> out;
+  for (const auto& [pair, contact] : touching) {
+    if (contact >= 30 && cv::countNonZero(truth == pair.first) >= 1500 &&
+        cv::countNonZero(truth == pair.second) >= 1500)
+      out.push_back(pair);
+  }
+  return out;
+}
+
+// Calls fn(scene, truth, a, b) for every touching pair (TouchingPairs) of
+// the clutter scenes of seeds 1-10.
+template <typename Fn>
+void ForTouchingPairsOfClutter(Fn&& fn) {
+  for (uint64_t seed = 1; seed <= 10; ++seed) {
+    ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
+                         synth::GenerateClutterScene({.seed = seed}));
+    const cv::Mat truth = TruthSegments(scene);
+    for (const auto& [a, b] : TouchingPairs(truth)) fn(scene, truth, a, b);
+  }
+}
+
+// Whether objects `a` and `b` of `truth`, handed over as one segment, come
+// out as two objects that each find theirs (IoU >= 0.5).
+absl::StatusOr<bool> ComeApart(const synth::SyntheticScene& scene,
+                               const cv::Mat& truth, int a, int b,
+                               const ObjectOptions& options) {
+  cv::Mat seg = truth.clone();
+  seg.setTo(a, truth == b);
+  DISCERN_ASSIGN_OR_RETURN(
+      ObjectSegmentation out,
+      SegmentObjects(
+          scene.frame,
+          StructuresOf(seg, 2 + static_cast<int>(scene.objects.size())), seg,
+          options));
+  int oa = -1, ob = -1;
+  const bool found_a = BestObjectIoU(truth, a, out.object_labels, &oa) >= 0.5;
+  const bool found_b = BestObjectIoU(truth, b, out.object_labels, &ob) >= 0.5;
+  return found_a && found_b && oa != ob;
+}
+
 TEST(ObjectSegmentationTest, ObjectsInOneSegmentComeApartAtDepthJumps) {
   // Two touching objects of a clutter scene given as one segment (as an image
   // segmentation merges them when they look alike): where one stands in front
@@ -245,49 +298,75 @@ TEST(ObjectSegmentationTest, ObjectsInOneSegmentComeApartAtDepthJumps) {
   int pairs = 0, apart = 0, apart_without_cut = 0;
   ObjectOptions no_cut;
   no_cut.split_jump = 0.0;
-  for (uint64_t seed = 1; seed <= 10; ++seed) {
-    ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
-                         synth::GenerateClutterScene({.seed = seed}));
-    const cv::Mat truth = TruthSegments(scene);
-    // Touching pairs: at least 30 4-neighbour pixel pairs, both objects.
-    std::map<std::pair<int, int>, int> touching;
-    for (int y = 0; y + 1 < truth.rows; ++y)
-      for (int x = 0; x + 1 < truth.cols; ++x) {
-        const int a = truth.at<int32_t>(y, x);
-        for (const int b :
-             {truth.at<int32_t>(y, x + 1), truth.at<int32_t>(y + 1, x)})
-          if (a >= 2 && b >= 2 && a != b)
-            ++touching[{std::min(a, b), std::max(a, b)}];
-      }
-    const int n = 2 + static_cast<int>(scene.objects.size());
-    for (const auto& [pair, contact] : touching) {
-      const auto [a, b] = pair;
-      if (contact < 30 || cv::countNonZero(truth == a) < 1500 ||
-          cv::countNonZero(truth == b) < 1500)
-        continue;
-      cv::Mat seg = truth.clone();
-      seg.setTo(a, truth == b);
-      ++pairs;
-      for (const bool cut : {true, false}) {
-        ASSERT_OK_AND_ASSIGN(
-            ObjectSegmentation out,
-            SegmentObjects(scene.frame, StructuresOf(seg, n), seg,
-                           cut ? ObjectOptions{} : no_cut));
-        int oa = -1, ob = -1;
-        const bool found_a =
-            BestObjectIoU(truth, a, out.object_labels, &oa) >= 0.5;
-        const bool found_b =
-            BestObjectIoU(truth, b, out.object_labels, &ob) >= 0.5;
-        const bool separate = found_a && found_b && oa != ob;
-        (cut ? apart : apart_without_cut) += separate;
-      }
-    }
-  }
+  ForTouchingPairsOfClutter([&](const synth::SyntheticScene& scene,
+                                const cv::Mat& truth, int a, int b) {
+    ++pairs;
+    ASSERT_OK_AND_ASSIGN(const bool with_cut,
+                         ComeApart(scene, truth, a, b, ObjectOptions{}));
+    ASSERT_OK_AND_ASSIGN(const bool without,
+                         ComeApart(scene, truth, a, b, no_cut));
+    apart += with_cut;
+    apart_without_cut += without;
+  });
   ASSERT_GT(pairs, 10);
   EXPECT_EQ(apart_without_cut, 0);
   // Measured: 8 of 48 pairs (the others touch side by side, or the one in
   // front is too thin for its own piece).
   EXPECT_GE(apart, 7) << apart << " of " << pairs;
+}
+
+TEST(ObjectSegmentationTest, ColourRegionsPartObjectsOfOneSegment) {
+  // The same touching pairs of clutter scenes as one segment: with
+  // color_split_k, a segment's pieces are also cut along chromaticity regions,
+  // and objects of different colours that touch without a depth jump come
+  // apart where the default parts only those one in front of another.
+  int pairs = 0, apart = 0, apart_default = 0;
+  ObjectOptions colour;
+  colour.color_split_k = 2000;
+  ForTouchingPairsOfClutter([&](const synth::SyntheticScene& scene,
+                                const cv::Mat& truth, int a, int b) {
+    std::map<int, Rgb8> color_of;
+    for (const synth::SceneObject& o : scene.objects) color_of[o.id] = o.color;
+    if (color_of[a] == color_of[b]) return;
+    ++pairs;
+    ASSERT_OK_AND_ASSIGN(const bool with_colour,
+                         ComeApart(scene, truth, a, b, colour));
+    ASSERT_OK_AND_ASSIGN(const bool by_default,
+                         ComeApart(scene, truth, a, b, ObjectOptions{}));
+    apart += with_colour;
+    apart_default += by_default;
+  });
+  ASSERT_GT(pairs, 10);
+  // Measured: 24 of 44 pairs with color_split_k 2000, 7 by default.
+  EXPECT_GE(apart, 22) << apart << " of " << pairs;
+  EXPECT_GE(apart, apart_default + 12) << apart_default << " by default";
+}
+
+TEST(ObjectSegmentationTest, ColourRegionsKeepTexturedObjectsWhole) {
+  // Whole ground-truth segments of simple scenes, whose objects are striped,
+  // checkered or noise-textured as often as plain: with color_split_k the
+  // regions of one object's texture are joined again (fragments, convex or
+  // flat contacts), and each object is still found whole.
+  ObjectOptions colour;
+  colour.color_split_k = 2000;
+  int truth_objects = 0, recovered = 0, recovered_default = 0;
+  for (uint64_t seed = 1; seed <= 12; ++seed) {
+    ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
+                         synth::GenerateScene({.seed = seed}));
+    const cv::Mat seg = TruthSegments(scene);
+    ASSERT_OK_AND_ASSIGN(ObjectSegmentation out, SegmentTruth(scene, colour));
+    ASSERT_OK_AND_ASSIGN(ObjectSegmentation def, SegmentTruth(scene));
+    for (const synth::SceneObject& o : scene.objects) {
+      ++truth_objects;
+      recovered += BestObjectIoU(seg, o.id, out.object_labels) >= 0.8;
+      recovered_default += BestObjectIoU(seg, o.id, def.object_labels) >= 0.8;
+    }
+  }
+  // Measured: 54 of 56, as by default (the same two touching cylinders).
+  EXPECT_GE(recovered, truth_objects * 95 / 100)
+      << recovered << " of " << truth_objects;
+  EXPECT_GE(recovered, recovered_default - 1)
+      << recovered_default << " by default";
 }
 
 TEST(ObjectSegmentationTest, ObjectsOnASecondSurfaceAreFound) {
@@ -412,7 +491,10 @@ TEST(ObjectSegmentationTest, BadInputIsRefusedByName) {
   EXPECT_EQ(o.cell_px, ObjectOptions().cell_px);  // unchanged on error
   ASSERT_OK(SetObjectOption(o, "min_convexity", 0.1));
   EXPECT_EQ(o.min_convexity, 0.1);
-  EXPECT_EQ(ListObjectOptions().size(), 28u);
+  EXPECT_THAT(SetObjectOption(o, "color_split_k", -1.0),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("objects.color_split_k")));
+  EXPECT_EQ(ListObjectOptions().size(), 29u);
 }
 
 }  // namespace
