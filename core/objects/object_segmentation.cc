@@ -120,7 +120,7 @@ const std::vector<Field>& Fields() {
        "its object keeps",
        nullptr, &ObjectOptions::support_band_cells},
       {"color_split_k", 0, 100000, false,
-       "a part's pieces are also cut along colour regions (graph "
+       "a part's pieces are also cut along chromaticity regions (graph "
        "segmentation of its cells, this threshold; 0: never)",
        &ObjectOptions::color_split_k},
       {"keep_no_depth", 0, 2, true,
@@ -889,6 +889,7 @@ uint64_t PairKey(int a, int b) {
 // The units the joining rules work on: a part's cells above the support, one
 // unit per part, or (split_jump > 0) its pieces, connected by 4-neighbours of
 // the same segment whose depths differ by at most split_jump of the depth.
+// With color_split_k > 0 the pieces are cut again along colour regions.
 // Units are ordered by segment, then by size (the largest first), so that a
 // lower unit index is a better-ranked segment.
 // Fills `unit` (per cell, -1 none) and returns each unit's segment.

@@ -121,8 +121,12 @@ struct ObjectOptions {
   double split_jump = 0.08;
   // With split_jump > 0, pieces are also cut along colour regions: a
   // Felzenszwalb-Huttenlocher segmentation of the part's continuous cells by
-  // their mean colour distance, with this threshold k (0: never). The joining
-  // rules put the regions of one object back at convex or flat edges.
+  // the distance of their mean chromaticities (each channel over their sum,
+  // so that shading does not cut a surface), with this threshold k (0:
+  // never). The joining rules put an object's regions back where they read
+  // the edge between them, so objects of different colours touching without
+  // a depth jump come apart. Off by default: printed packaging loses faces
+  // and lids to it (docs/objects-alternatives.md); for plain-coloured objects.
   double color_split_k = 0.0;
   // A part with fewer pixels than this is a fragment: it joins the neighbour
   // it shares the most continuous contact with, whatever the edge.
