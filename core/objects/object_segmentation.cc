@@ -931,7 +931,9 @@ std::vector<int> BuildUnits(const Grid& g, const std::vector<char>& part,
   // part's continuous cells, edges weighted by the distance of the cells'
   // mean chromaticities; pieces do not cross a region's border.
   std::vector<int> region;
-  if (o.color_split_k > 0.0 && !color.empty()) {
+  // Only a colour image has chromaticities: a monochrome frame or a range-only
+  // frame's placeholder has no regions.
+  if (o.color_split_k > 0.0 && color.type() == CV_8UC3) {
     const int c = g.cell;
     std::vector<Eigen::Vector3f> mean(cells, Eigen::Vector3f::Zero());
     for (size_t i = 0; i < cells; ++i) {
@@ -1229,8 +1231,8 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   // The units the joining rules work on (BuildUnits): each part, or its
   // pieces. main_unit is a segment's largest piece.
   std::vector<int> cell_unit;
-  const std::vector<int> seg_of =
-      BuildUnits(g, part, frame.color, options, cell_unit);
+  const std::vector<int> seg_of = BuildUnits(
+      g, part, frame.has_color ? frame.color : cv::Mat(), options, cell_unit);
   const int units = static_cast<int>(seg_of.size());
   const bool split = units > 0 && options.split_jump > 0.0;
   std::vector<int> main_unit(n, -1);

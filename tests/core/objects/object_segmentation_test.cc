@@ -16,6 +16,7 @@
 #include "core/synth/scene_generator.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "opencv2/imgproc.hpp"
 #include "tests/testing/status_matchers.h"
 
 namespace discern::objects {
@@ -340,6 +341,24 @@ TEST(ObjectSegmentationTest, ColourRegionsPartObjectsOfOneSegment) {
   // Measured: 24 of 44 pairs with color_split_k 2000, 7 by default.
   EXPECT_GE(apart, 22) << apart << " of " << pairs;
   EXPECT_GE(apart, apart_default + 12) << apart_default << " by default";
+}
+
+TEST(ObjectSegmentationTest, ColourRegionsNeedAColourImage) {
+  // A monochrome frame (one byte a pixel) has no chromaticities: with
+  // color_split_k its objects are those of the defaults, and its image is
+  // never read as three channels.
+  ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
+                       synth::GenerateClutterScene({.seed = 4}));
+  cv::Mat gray;
+  cv::cvtColor(scene.frame.color, gray, cv::COLOR_RGB2GRAY);
+  scene.frame.color = gray;
+  scene.frame.color_format = ColorFormat::kMono8;
+  ObjectOptions colour;
+  colour.color_split_k = 2000;
+  ASSERT_OK_AND_ASSIGN(ObjectSegmentation with, SegmentTruth(scene, colour));
+  ASSERT_OK_AND_ASSIGN(ObjectSegmentation without, SegmentTruth(scene));
+  EXPECT_EQ(with.object_count, without.object_count);
+  EXPECT_EQ(cv::countNonZero(with.object_labels != without.object_labels), 0);
 }
 
 TEST(ObjectSegmentationTest, ColourRegionsKeepTexturedObjectsWhole) {
