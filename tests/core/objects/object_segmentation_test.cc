@@ -320,8 +320,10 @@ TEST(ObjectSegmentationTest, ColourRegionsPartObjectsOfOneSegment) {
   // The same touching pairs of clutter scenes as one segment: with
   // color_split_k, a segment's pieces are also cut along chromaticity regions,
   // and objects of different colours that touch without a depth jump come
-  // apart where the default parts only those one in front of another.
-  int pairs = 0, apart = 0, apart_default = 0;
+  // apart where the default parts only those one in front of another. A
+  // monochrome frame (one byte a pixel) has no chromaticities: there the
+  // option changes nothing.
+  int pairs = 0, apart = 0, apart_default = 0, apart_mono = 0;
   ObjectOptions colour;
   colour.color_split_k = 2000;
   ForTouchingPairsOfClutter([&](const synth::SyntheticScene& scene,
@@ -334,31 +336,20 @@ TEST(ObjectSegmentationTest, ColourRegionsPartObjectsOfOneSegment) {
                          ComeApart(scene, truth, a, b, colour));
     ASSERT_OK_AND_ASSIGN(const bool by_default,
                          ComeApart(scene, truth, a, b, ObjectOptions{}));
+    synth::SyntheticScene mono = scene;
+    cv::cvtColor(scene.frame.color, mono.frame.color, cv::COLOR_RGB2GRAY);
+    mono.frame.color_format = ColorFormat::kMono8;
+    ASSERT_OK_AND_ASSIGN(const bool in_mono,
+                         ComeApart(mono, truth, a, b, colour));
     apart += with_colour;
     apart_default += by_default;
+    apart_mono += in_mono;
   });
   ASSERT_GT(pairs, 10);
-  // Measured: 24 of 44 pairs with color_split_k 2000, 7 by default.
-  EXPECT_GE(apart, 22) << apart << " of " << pairs;
+  // Measured: 26 of 44 pairs with color_split_k 2000, 7 by default.
+  EXPECT_GE(apart, 24) << apart << " of " << pairs;
   EXPECT_GE(apart, apart_default + 12) << apart_default << " by default";
-}
-
-TEST(ObjectSegmentationTest, ColourRegionsNeedAColourImage) {
-  // A monochrome frame (one byte a pixel) has no chromaticities: with
-  // color_split_k its objects are those of the defaults, and its image is
-  // never read as three channels.
-  ASSERT_OK_AND_ASSIGN(synth::SyntheticScene scene,
-                       synth::GenerateClutterScene({.seed = 4}));
-  cv::Mat gray;
-  cv::cvtColor(scene.frame.color, gray, cv::COLOR_RGB2GRAY);
-  scene.frame.color = gray;
-  scene.frame.color_format = ColorFormat::kMono8;
-  ObjectOptions colour;
-  colour.color_split_k = 2000;
-  ASSERT_OK_AND_ASSIGN(ObjectSegmentation with, SegmentTruth(scene, colour));
-  ASSERT_OK_AND_ASSIGN(ObjectSegmentation without, SegmentTruth(scene));
-  EXPECT_EQ(with.object_count, without.object_count);
-  EXPECT_EQ(cv::countNonZero(with.object_labels != without.object_labels), 0);
+  EXPECT_EQ(apart_mono, apart_default);
 }
 
 TEST(ObjectSegmentationTest, ColourRegionsKeepTexturedObjectsWhole) {
