@@ -932,12 +932,11 @@ std::vector<int> BuildUnits(const Grid& g, const std::vector<char>& part,
   // part's continuous cells, edges weighted by the distance of the cells'
   // mean chromaticities; pieces do not cross a region's border.
   std::vector<int> region;
-  std::vector<Eigen::Vector3f> mean;  // each cell's chromaticity
   // Only a colour image has chromaticities: a monochrome frame or a range-only
   // frame's placeholder has no regions.
   if (o.color_split_k > 0.0 && color.type() == CV_8UC3) {
     const int c = g.cell;
-    mean.assign(cells, Eigen::Vector3f::Zero());
+    std::vector<Eigen::Vector3f> mean(cells, Eigen::Vector3f::Zero());
     for (size_t i = 0; i < cells; ++i) {
       if (!in_part(i)) continue;
       const int x0 = static_cast<int>(i % g.width) * c;
@@ -952,9 +951,10 @@ std::vector<int> BuildUnits(const Grid& g, const std::vector<char>& part,
         }
       }
       // Chromaticity (each channel over their sum, in 0..255): a surface's
-      // shading does not cut it. Each channel is lifted by kDark, so that
-      // the noise of dark pixels (shadows, black objects) is no colour.
-      constexpr float kDark = 10.0f;
+      // shading does not cut it. Each channel is lifted by kDark, so that a
+      // black cell is grey rather than no colour at all (a lift of 10, to
+      // quieten dark pixels' noise, scores lower on the learn scenes).
+      constexpr float kDark = 1.0f;
       if (count > 0) {
         const Eigen::Vector3f m =
             sum / static_cast<float>(count) + Eigen::Vector3f::Constant(kDark);
@@ -1069,9 +1069,10 @@ std::vector<int> BuildUnits(const Grid& g, const std::vector<char>& part,
     }
   }
   if (!region.empty()) {
-    // Each piece comes apart along its colour regions; each region of its
-    // islands (merged above) goes to the piece's region of the nearest mean
-    // chromaticity.
+    // Each piece comes apart along its colour regions; the regions of its
+    // islands (merged above) go to its largest region. (To the region of the
+    // nearest chromaticity instead: the learn scenes lose 3 points of
+    // boundary F.)
     std::vector<int> sub(cells, -1), sub_piece, sub_size, sub_island;
     for (size_t start = 0; start < cells; ++start) {
       if (piece[start] < 0 || sub[start] >= 0) continue;
@@ -1085,26 +1086,15 @@ std::vector<int> BuildUnits(const Grid& g, const std::vector<char>& part,
           }));
     }
     const int subs = static_cast<int>(sub_piece.size());
-    std::vector<Eigen::Vector3f> sub_mean(subs, Eigen::Vector3f::Zero());
-    for (size_t i = 0; i < cells; ++i)
-      if (sub[i] >= 0) sub_mean[sub[i]] += mean[i];
-    std::vector<std::vector<int>> regions_of(pieces);
+    std::vector<int> main_sub(pieces, -1);
     for (int id = 0; id < subs; ++id) {
-      sub_mean[id] /= static_cast<float>(sub_size[id]);
-      if (!sub_island[id]) regions_of[sub_piece[id]].push_back(id);
+      if (sub_island[id]) continue;
+      int& l = main_sub[sub_piece[id]];
+      if (l < 0 || sub_size[id] > sub_size[l]) l = id;
     }
     std::vector<int> to(subs);
     for (int id = 0; id < subs; ++id) {
-      to[id] = id;
-      if (!sub_island[id]) continue;
-      float best = std::numeric_limits<float>::max();
-      for (const int r : regions_of[sub_piece[id]]) {
-        const float d = (sub_mean[r] - sub_mean[id]).squaredNorm();
-        if (d < best) {
-          best = d;
-          to[id] = r;
-        }
-      }
+      to[id] = sub_island[id] ? main_sub[sub_piece[id]] : id;
       if (to[id] != id) {
         sub_size[to[id]] += sub_size[id];
         sub_size[id] = 0;

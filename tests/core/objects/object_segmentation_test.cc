@@ -346,8 +346,8 @@ TEST(ObjectSegmentationTest, ColourRegionsPartObjectsOfOneSegment) {
     apart_mono += in_mono;
   });
   ASSERT_GT(pairs, 10);
-  // Measured: 26 of 44 pairs with color_split_k 2000, 7 by default.
-  EXPECT_GE(apart, 24) << apart << " of " << pairs;
+  // Measured: 24 of 44 pairs with color_split_k 2000, 7 by default.
+  EXPECT_GE(apart, 22) << apart << " of " << pairs;
   EXPECT_GE(apart, apart_default + 12) << apart_default << " by default";
   EXPECT_EQ(apart_mono, apart_default);
 }
