@@ -3,5 +3,5 @@
 discern_cc_library(NAME objects
   SRCS object_segmentation.cc
   HDRS object_segmentation.h
-  DEPS discern::common discern::geometry absl::status absl::statusor absl::strings absl::time opencv_core
+  DEPS discern::common discern::geometry discern::segmentation absl::status absl::statusor absl::strings absl::time opencv_core
        opencv_imgproc)

@@ -17,6 +17,7 @@
 #include "core/common/parallel.h"
 #include "core/common/status_macros.h"
 #include "core/geometry/range_projection.h"
+#include "core/segmentation/graph_segmentation.h"
 #include "opencv2/imgproc.hpp"
 
 namespace discern::objects {
@@ -894,9 +895,11 @@ uint64_t PairKey(int a, int b) {
 // Units are ordered by segment, then by size (the largest first), so that a
 // lower unit index is a better-ranked segment.
 // Fills `unit` (per cell, -1 none) and returns each unit's segment.
-std::vector<int> BuildUnits(const Grid& g, const std::vector<char>& part,
-                            const cv::Mat& color, const ObjectOptions& o,
-                            std::vector<int>& unit) {
+absl::StatusOr<std::vector<int>> BuildUnits(const Grid& g,
+                                            const std::vector<char>& part,
+                                            const cv::Mat& color,
+                                            const ObjectOptions& o,
+                                            std::vector<int>& unit) {
   const size_t cells = g.point.size();
   unit.assign(cells, -1);
   auto in_part = [&](size_t i) {
@@ -961,56 +964,32 @@ std::vector<int> BuildUnits(const Grid& g, const std::vector<char>& part,
         mean[i] = m * (255.0f / m.sum());
       }
     }
-    // Edges in increasing weight: counting sort on weights quantised to
-    // 1/8 (stable, so the order is the cells' for equal weights).
-    constexpr float kQuantum = 8.0f;
-    constexpr int kBins = 4096;
-    struct Edge {
-      int a, b;
-      uint16_t q;
-    };
-    std::vector<Edge> edges;
-    std::vector<int> bin_start(kBins + 1, 0);
+    // core/segmentation's FH on the cells of parts (weights quantised to
+    // 1/8, no merge of small components: the fragment rule joins them).
+    std::vector<segmentation::GraphEdge> edges;
+    std::vector<uint8_t> active(cells, 0);
+    constexpr float kQuantum = 0.125f;
     for (size_t a = 0; a < cells; ++a) {
       if (!in_part(a)) continue;
+      active[a] = 1;
       const int ax = static_cast<int>(a) % g.width;
       const int ay = static_cast<int>(a) / g.width;
       for (const int b :
            {ax + 1 < g.width ? static_cast<int>(a) + 1 : -1,
             ay + 1 < g.height ? static_cast<int>(a) + g.width : -1}) {
         if (b < 0 || !connected(static_cast<int>(a), b)) continue;
-        const int q = std::min(
-            kBins - 1,
-            static_cast<int>((mean[a] - mean[b]).norm() * kQuantum + 0.5f));
-        edges.push_back({static_cast<int>(a), b, static_cast<uint16_t>(q)});
-        ++bin_start[q + 1];
+        edges.push_back({static_cast<uint32_t>(a), static_cast<uint32_t>(b),
+                         segmentation::QuantiseWeight(
+                             (mean[a] - mean[b]).norm(), kQuantum)});
       }
     }
-    for (int q = 0; q < kBins; ++q) bin_start[q + 1] += bin_start[q];
-    std::vector<Edge> sorted(edges.size());
-    for (const Edge& e : edges) sorted[bin_start[e.q]++] = e;
-    std::vector<int> parent(cells), size(cells, 1);
-    std::iota(parent.begin(), parent.end(), 0);
-    std::vector<float> internal(cells, 0.0f);
-    auto find = [&](int v) {
-      while (parent[v] != v) v = parent[v] = parent[parent[v]];
-      return v;
-    };
-    const float k = static_cast<float>(o.color_split_k);
-    for (const Edge& e : sorted) {
-      int ra = find(e.a), rb = find(e.b);
-      if (ra == rb) continue;
-      const float w = e.q / kQuantum;
-      if (w >
-          std::min(internal[ra] + k / size[ra], internal[rb] + k / size[rb]))
-        continue;
-      if (ra > rb) std::swap(ra, rb);
-      parent[rb] = ra;
-      size[ra] += size[rb];
-      internal[ra] = w;
-    }
-    region.resize(cells);
-    for (size_t i = 0; i < cells; ++i) region[i] = find(static_cast<int>(i));
+    const segmentation::SortedGraph graph = segmentation::SortEdges(
+        static_cast<int>(cells), std::move(edges), kQuantum, std::move(active));
+    DISCERN_ASSIGN_OR_RETURN(
+        segmentation::Segmentation regions,
+        segmentation::SegmentGraph(graph, o.color_split_k,
+                                   {.min_segment_size = 1, .num_threads = 1}));
+    region.assign(regions.labels.begin(), regions.labels.end());
   }
   // Labels `id` on the cells reachable from `start` through the neighbours
   // that `joins` accepts and `label` does not hold yet; returns how many.
@@ -1241,8 +1220,10 @@ absl::StatusOr<ObjectSegmentation> SegmentObjects(
   // The units the joining rules work on (BuildUnits): each part, or its
   // pieces. main_unit is a segment's largest piece.
   std::vector<int> cell_unit;
-  const std::vector<int> seg_of = BuildUnits(
-      g, part, frame.has_color ? frame.color : cv::Mat(), options, cell_unit);
+  DISCERN_ASSIGN_OR_RETURN(
+      const std::vector<int> seg_of,
+      BuildUnits(g, part, frame.has_color ? frame.color : cv::Mat(), options,
+                 cell_unit));
   const int units = static_cast<int>(seg_of.size());
   const bool split = units > 0 && options.split_jump > 0.0;
   std::vector<int> main_unit(n, -1);
