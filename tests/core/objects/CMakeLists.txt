@@ -2,7 +2,7 @@
 # mOSD learn set (objects_cv_test asserts the held-out floors; objects_cv runs any grid by hand).
 add_library(discern_object_cv STATIC object_cv.cc)
 target_link_libraries(discern_object_cv PUBLIC discern::objects discern::eval discern::io discern::structure
-                      discern::planes discern::testing)
+                      discern::planes discern::testing absl::span)
 
 discern_cc_test(NAME objects_test
   SRCS object_segmentation_test.cc objects_cv_test.cc

@@ -261,10 +261,10 @@ namespace {
 class Scorer {
  public:
   Scorer(const std::vector<CvScene>& scenes,
-         const std::vector<CvScene>& train_only,
-         const std::vector<CvScene>& tie_break) {
-    for (const std::vector<CvScene>* set : {&scenes, &train_only})
-      for (const CvScene& s : *set) given_[0].push_back(&s);
+         absl::Span<const CvScene> train_only,
+         absl::Span<const CvScene> tie_break) {
+    for (const CvScene& s : scenes) given_[0].push_back(&s);
+    for (const CvScene& s : train_only) given_[0].push_back(&s);
     for (const CvScene& s : tie_break) given_[1].push_back(&s);
   }
 
@@ -409,16 +409,15 @@ Config Merge(const Config& base, const Config& over) {
 absl::StatusOr<CvResult> CrossValidate(const std::vector<CvScene>& scenes,
                                        const std::vector<Config>& grid,
                                        int folds,
-                                       const std::vector<CvScene>& train_only,
-                                       const std::vector<CvScene>& tie_break) {
+                                       absl::Span<const CvScene> train_only,
+                                       absl::Span<const CvScene> tie_break) {
   return CrossValidateStages(scenes, {grid}, folds, train_only, tie_break);
 }
 
 absl::StatusOr<CvResult> CrossValidateStages(
     const std::vector<CvScene>& scenes,
     const std::vector<std::vector<Config>>& stages, int folds,
-    const std::vector<CvScene>& train_only,
-    const std::vector<CvScene>& tie_break) {
+    absl::Span<const CvScene> train_only, absl::Span<const CvScene> tie_break) {
   if (folds < 2 || scenes.size() < static_cast<size_t>(folds))
     return absl::InvalidArgumentError(
         absl::StrCat("folds: ", folds, " for ", scenes.size(), " scenes"));

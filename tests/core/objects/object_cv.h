@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "absl/types/span.h"
 #include "core/common/rgbd_frame.h"
 #include "core/common/scene.h"
 #include "core/objects/object_segmentation.h"
@@ -124,8 +125,8 @@ struct CvResult {
 // then come from structure discovery.
 absl::StatusOr<CvResult> CrossValidate(
     const std::vector<CvScene>& scenes, const std::vector<Config>& grid,
-    int folds, const std::vector<CvScene>& train_only = {},
-    const std::vector<CvScene>& tie_break = {});
+    int folds, absl::Span<const CvScene> train_only = {},
+    absl::Span<const CvScene> tie_break = {});
 
 // Staged grids: each stage's grid is applied over the configuration the
 // earlier stages chose (its entries in place of theirs), and chosen from the
@@ -135,8 +136,8 @@ absl::StatusOr<CvResult> CrossValidate(
 absl::StatusOr<CvResult> CrossValidateStages(
     const std::vector<CvScene>& scenes,
     const std::vector<std::vector<Config>>& stages, int folds,
-    const std::vector<CvScene>& train_only = {},
-    const std::vector<CvScene>& tie_break = {});
+    absl::Span<const CvScene> train_only = {},
+    absl::Span<const CvScene> tie_break = {});
 // "a=1,2;b=3|c=4,5" -> one grid per stage (ParseGrid's syntax each; an empty
 // stage is kInvalidArgument).
 absl::StatusOr<std::vector<std::vector<Config>>> ParseStages(

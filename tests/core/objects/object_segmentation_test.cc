@@ -372,7 +372,7 @@ TEST(ObjectSegmentationTest, ColourRegionsKeepTexturedObjectsWhole) {
       recovered_default += BestObjectIoU(seg, o.id, def.object_labels) >= 0.8;
     }
   }
-  // Measured: 54 of 56, as by default (the same two touching cylinders).
+  // Measured: 54 of 56, as by default.
   EXPECT_GE(recovered, truth_objects * 95 / 100)
       << recovered << " of " << truth_objects;
   EXPECT_GE(recovered, recovered_default - 1)

@@ -215,12 +215,11 @@ int main(int argc, char** argv) {
   const std::vector<CvScene> selection =
       selection_clutter(selection_clutter_count);
   auto first = [&](int count) {
-    return std::vector<CvScene>(
-        selection.begin(),
-        selection.begin() + std::min<size_t>(count, selection.size()));
+    return absl::MakeConstSpan(selection).first(
+        std::min<size_t>(count, selection.size()));
   };
-  const std::vector<CvScene> train_only = first(train_clutter);
-  const std::vector<CvScene> tie_break = first(tie_clutter);
+  const absl::Span<const CvScene> train_only = first(train_clutter);
+  const absl::Span<const CvScene> tie_break = first(tie_clutter);
   std::cout << scenes->size() << " scenes (+" << train_only.size()
             << " synthetic clutter scenes in every selection set, "
             << tie_break.size() << " to break its ties), configurations";
